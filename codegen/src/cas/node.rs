@@ -1,0 +1,672 @@
+//! The arena, its nodes and the simplifying constructors.
+
+use std::collections::BTreeMap;
+
+use super::fxhash::FxHashMap;
+
+/// Handle of an expression node in a [`Cas`]. Children have smaller ids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Id(pub u32);
+
+impl Id {
+    /// Index of the node in the arena.
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// Handle of an interned symbol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Sym(pub u32);
+
+/// What a symbol stands for; the emitter binds each kind differently.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SymKind {
+    /// A runtime parameter (a field of the generated `Params`).
+    Param,
+    /// Generalized coordinate number `i`.
+    Coord(usize),
+    /// Rate of generalized coordinate number `i`.
+    Rate(usize),
+    /// Time.
+    Time,
+    /// A placeholder used inside the CAS (series expansion, tests).
+    Temp,
+}
+
+/// Elementary functions of one argument.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Func {
+    /// Sine.
+    Sin,
+    /// Cosine.
+    Cos,
+    /// Tangent.
+    Tan,
+    /// Arc sine.
+    Asin,
+    /// Arc cosine.
+    Acos,
+    /// Arc tangent.
+    Atan,
+    /// Exponential.
+    Exp,
+    /// Natural logarithm.
+    Ln,
+    /// Absolute value.
+    Abs,
+    /// Sign: -1, 0 or 1.
+    Sign,
+}
+
+impl Func {
+    /// The standard name of the function (as printed).
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Atan => "atan",
+            Func::Exp => "exp",
+            Func::Ln => "log",
+            Func::Abs => "abs",
+            Func::Sign => "sign",
+        }
+    }
+
+    /// Evaluates the function.
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Asin => x.asin(),
+            Func::Acos => x.acos(),
+            Func::Atan => x.atan(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Abs => x.abs(),
+            Func::Sign => {
+                if x > 0.0 {
+                    1.0
+                } else if x < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+/// One node of the expression DAG.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// A constant, stored by its bits (never NaN; `-0.0` is stored as `0.0`).
+    Const(u64),
+    /// A symbol.
+    Sym(Sym),
+    /// A sum of two or more terms, sorted by id.
+    Add(Box<[Id]>),
+    /// A product of two or more factors, sorted by id (a constant
+    /// coefficient, if any, is one of them).
+    Mul(Box<[Id]>),
+    /// `base ^ exponent`.
+    Pow(Id, Id),
+    /// An elementary function.
+    Func(Func, Id),
+    /// `atan2(y, x)`.
+    Atan2(Id, Id),
+    /// The smaller of two values.
+    Min(Id, Id),
+    /// The larger of two values.
+    Max(Id, Id),
+    /// `if c > 0 { a } else { b }`.
+    IfPos(Id, Id, Id),
+}
+
+#[derive(Debug, Clone)]
+struct SymData {
+    name: String,
+    kind: SymKind,
+}
+
+/// The expression arena. All expressions of one model live in one `Cas`.
+#[derive(Debug, Clone, Default)]
+pub struct Cas {
+    nodes: Vec<Node>,
+    memo: FxHashMap<Node, Id>,
+    syms: Vec<SymData>,
+    sym_index: FxHashMap<String, Sym>,
+    pub(super) diff_memo: FxHashMap<(Id, Sym), Id>,
+}
+
+impl Cas {
+    /// An empty arena.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of nodes in the arena.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the arena is empty.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The node behind `id`.
+    pub fn node(&self, id: Id) -> &Node {
+        &self.nodes[id.index()]
+    }
+
+    /// Interns a symbol; a second call with the same name returns the same
+    /// symbol (and keeps the first kind).
+    pub fn symbol(&mut self, name: &str, kind: SymKind) -> Sym {
+        if let Some(&s) = self.sym_index.get(name) {
+            return s;
+        }
+        let s = Sym(self.syms.len() as u32);
+        self.syms.push(SymData {
+            name: name.to_string(),
+            kind,
+        });
+        self.sym_index.insert(name.to_string(), s);
+        s
+    }
+
+    /// Looks up an interned symbol by name.
+    pub fn lookup_symbol(&self, name: &str) -> Option<Sym> {
+        self.sym_index.get(name).copied()
+    }
+
+    /// Name of a symbol.
+    pub fn sym_name(&self, s: Sym) -> &str {
+        &self.syms[s.0 as usize].name
+    }
+
+    /// Kind of a symbol.
+    pub fn sym_kind(&self, s: Sym) -> SymKind {
+        self.syms[s.0 as usize].kind
+    }
+
+    fn intern(&mut self, node: Node) -> Id {
+        if let Some(&id) = self.memo.get(&node) {
+            return id;
+        }
+        let id = Id(self.nodes.len() as u32);
+        self.nodes.push(node.clone());
+        self.memo.insert(node, id);
+        id
+    }
+
+    /// A constant. Non-finite values are accepted (they only arise from
+    /// constant folding such as `1/0`) but NaN is stored as a sentinel-free
+    /// quiet NaN of fixed bits so that hashing stays consistent.
+    pub fn num(&mut self, v: f64) -> Id {
+        let v = if v == 0.0 { 0.0 } else { v };
+        let bits = if v.is_nan() {
+            f64::NAN.to_bits()
+        } else {
+            v.to_bits()
+        };
+        self.intern(Node::Const(bits))
+    }
+
+    /// The expression of a symbol.
+    pub fn sym(&mut self, s: Sym) -> Id {
+        self.intern(Node::Sym(s))
+    }
+
+    /// The value of `id` if it is a constant.
+    pub fn as_const(&self, id: Id) -> Option<f64> {
+        match self.nodes[id.index()] {
+            Node::Const(b) => Some(f64::from_bits(b)),
+            _ => None,
+        }
+    }
+
+    /// Whether `id` is the constant `v`.
+    pub fn is_const(&self, id: Id, v: f64) -> bool {
+        self.as_const(id) == Some(v)
+    }
+
+    /// Zero.
+    pub fn zero(&mut self) -> Id {
+        self.num(0.0)
+    }
+
+    /// One.
+    pub fn one(&mut self) -> Id {
+        self.num(1.0)
+    }
+
+    /// `a + b`.
+    pub fn add(&mut self, a: Id, b: Id) -> Id {
+        self.sum(&[a, b])
+    }
+
+    /// `a - b`.
+    pub fn sub(&mut self, a: Id, b: Id) -> Id {
+        let nb = self.neg(b);
+        self.sum(&[a, nb])
+    }
+
+    /// `-a`.
+    pub fn neg(&mut self, a: Id) -> Id {
+        let m1 = self.num(-1.0);
+        self.product(&[m1, a])
+    }
+
+    /// `a * b`.
+    pub fn mul(&mut self, a: Id, b: Id) -> Id {
+        self.product(&[a, b])
+    }
+
+    /// `a / b`.
+    pub fn div(&mut self, a: Id, b: Id) -> Id {
+        let m1 = self.num(-1.0);
+        let inv = self.pow(b, m1);
+        self.product(&[a, inv])
+    }
+
+    /// `c * a` for a constant `c`.
+    pub fn scale(&mut self, c: f64, a: Id) -> Id {
+        let c = self.num(c);
+        self.product(&[c, a])
+    }
+
+    /// Splits a term into a constant coefficient and the rest.
+    fn split_coeff(&mut self, t: Id) -> (f64, Id) {
+        match &self.nodes[t.index()] {
+            Node::Const(b) => (f64::from_bits(*b), self.one()),
+            Node::Mul(fs) => {
+                let fs = fs.clone();
+                if let Some(c) = self.as_const(fs[0]) {
+                    let rest: Vec<Id> = fs[1..].to_vec();
+                    let r = if rest.len() == 1 {
+                        rest[0]
+                    } else {
+                        self.intern(Node::Mul(rest.into_boxed_slice()))
+                    };
+                    (c, r)
+                } else {
+                    (1.0, t)
+                }
+            }
+            _ => (1.0, t),
+        }
+    }
+
+    /// A sum of any number of terms, simplified: nested sums flatten,
+    /// constants fold, like terms (equal up to a constant factor) combine.
+    pub fn sum(&mut self, terms: &[Id]) -> Id {
+        let mut constant = 0.0;
+        // Keyed by the non-constant part; ordered so the result is
+        // deterministic. Values are coefficients.
+        let mut collected: BTreeMap<Id, f64> = BTreeMap::new();
+        let mut stack: Vec<Id> = terms.to_vec();
+        while let Some(t) = stack.pop() {
+            match &self.nodes[t.index()] {
+                Node::Const(b) => constant += f64::from_bits(*b),
+                Node::Add(ts) => stack.extend(ts.iter().copied()),
+                _ => {
+                    let (c, rest) = self.split_coeff(t);
+                    *collected.entry(rest).or_insert(0.0) += c;
+                }
+            }
+        }
+        let mut out: Vec<Id> = Vec::with_capacity(collected.len() + 1);
+        for (rest, c) in collected {
+            if c == 0.0 {
+                continue;
+            }
+            if c == 1.0 {
+                out.push(rest);
+            } else {
+                let cc = self.num(c);
+                out.push(self.product(&[cc, rest]));
+            }
+        }
+        if constant != 0.0 || out.is_empty() {
+            out.push(self.num(constant));
+        }
+        if out.len() == 1 {
+            return out[0];
+        }
+        out.sort_unstable();
+        self.intern(Node::Add(out.into_boxed_slice()))
+    }
+
+    /// A product of any number of factors, simplified: nested products
+    /// flatten, constants fold, like bases combine their constant exponents.
+    pub fn product(&mut self, factors: &[Id]) -> Id {
+        let mut coeff = 1.0;
+        let mut collected: BTreeMap<Id, f64> = BTreeMap::new();
+        // Factors whose exponents are not constants keep their own entries.
+        let mut others: Vec<Id> = Vec::new();
+        let mut stack: Vec<Id> = factors.to_vec();
+        while let Some(f) = stack.pop() {
+            match &self.nodes[f.index()] {
+                Node::Const(b) => coeff *= f64::from_bits(*b),
+                Node::Mul(fs) => stack.extend(fs.iter().copied()),
+                Node::Pow(b, e) => {
+                    let (b, e) = (*b, *e);
+                    match self.as_const(e) {
+                        Some(ev) => *collected.entry(b).or_insert(0.0) += ev,
+                        None => others.push(f),
+                    }
+                }
+                _ => *collected.entry(f).or_insert(0.0) += 1.0,
+            }
+        }
+        if coeff == 0.0 {
+            return self.zero();
+        }
+        let mut out: Vec<Id> = Vec::with_capacity(collected.len() + others.len() + 1);
+        for (base, e) in collected {
+            if e == 0.0 {
+                continue;
+            }
+            let p = if e == 1.0 {
+                base
+            } else {
+                let ee = self.num(e);
+                self.pow(base, ee)
+            };
+            {
+                // `pow` may fold to a constant or a product (x^a)^b, and a
+                // base may itself be a product ((x y)^(1/2) squared).
+                match self.nodes[p.index()].clone() {
+                    Node::Const(b) => coeff *= f64::from_bits(b),
+                    Node::Mul(fs) => {
+                        for f in fs.iter() {
+                            if let Some(c) = self.as_const(*f) {
+                                coeff *= c;
+                            } else {
+                                out.push(*f);
+                            }
+                        }
+                    }
+                    _ => out.push(p),
+                }
+            }
+        }
+        out.extend(others);
+        if coeff == 0.0 {
+            return self.zero();
+        }
+        if coeff != 1.0 || out.is_empty() {
+            out.push(self.num(coeff));
+        }
+        if out.len() == 1 {
+            return out[0];
+        }
+        out.sort_unstable();
+        // A product of a constant and a sum stays a product: no expansion.
+        self.intern(Node::Mul(out.into_boxed_slice()))
+    }
+
+    /// `base ^ exponent`, simplified.
+    pub fn pow(&mut self, base: Id, exponent: Id) -> Id {
+        let ev = self.as_const(exponent);
+        let bv = self.as_const(base);
+        if let (Some(b), Some(e)) = (bv, ev) {
+            let r = if e.fract() == 0.0 && e.abs() < 64.0 {
+                b.powi(e as i32)
+            } else {
+                b.powf(e)
+            };
+            if r.is_finite() {
+                return self.num(r);
+            }
+        }
+        if let Some(e) = ev {
+            if e == 0.0 {
+                return self.one();
+            }
+            if e == 1.0 {
+                return base;
+            }
+        }
+        if let Some(b) = bv {
+            if b == 1.0 {
+                return self.one();
+            }
+            if b == 0.0 && ev.is_some_and(|e| e > 0.0) {
+                return self.zero();
+            }
+        }
+        if let Some(e) = ev {
+            let integer = e.fract() == 0.0;
+            match self.nodes[base.index()].clone() {
+                // (x^a)^n = x^(a n) for integer n.
+                Node::Pow(b, a) if integer => {
+                    if let Some(av) = self.as_const(a) {
+                        let ne = self.num(av * e);
+                        return self.pow(b, ne);
+                    }
+                }
+                // (c x y)^n = c^n x^n y^n for integer n.
+                Node::Mul(fs) if integer => {
+                    let parts: Vec<Id> = fs
+                        .iter()
+                        .map(|&f| {
+                            let ee = self.num(e);
+                            self.pow(f, ee)
+                        })
+                        .collect();
+                    return self.product(&parts);
+                }
+                _ => {}
+            }
+        }
+        self.intern(Node::Pow(base, exponent))
+    }
+
+    /// `base ^ n` for an integer `n`.
+    pub fn powi(&mut self, base: Id, n: i32) -> Id {
+        let e = self.num(n as f64);
+        self.pow(base, e)
+    }
+
+    /// `sqrt(a)`, stored as `a ^ 0.5`.
+    pub fn sqrt(&mut self, a: Id) -> Id {
+        let h = self.num(0.5);
+        self.pow(a, h)
+    }
+
+    /// An elementary function of `a`, constant-folded.
+    pub fn func(&mut self, f: Func, a: Id) -> Id {
+        if let Some(v) = self.as_const(a) {
+            let r = f.apply(v);
+            if r.is_finite() {
+                return self.num(r);
+            }
+        }
+        match (f, self.nodes[a.index()].clone()) {
+            (Func::Abs, Node::Func(Func::Abs, _)) => return a,
+            (Func::Sign, Node::Func(Func::Sign, _)) => return a,
+            _ => {}
+        }
+        self.intern(Node::Func(f, a))
+    }
+
+    /// `sin(a)`.
+    pub fn sin(&mut self, a: Id) -> Id {
+        self.func(Func::Sin, a)
+    }
+
+    /// `cos(a)`.
+    pub fn cos(&mut self, a: Id) -> Id {
+        self.func(Func::Cos, a)
+    }
+
+    /// `atan2(y, x)`, constant-folded.
+    pub fn atan2(&mut self, y: Id, x: Id) -> Id {
+        if let (Some(a), Some(b)) = (self.as_const(y), self.as_const(x)) {
+            return self.num(a.atan2(b));
+        }
+        self.intern(Node::Atan2(y, x))
+    }
+
+    /// `min(a, b)`.
+    pub fn min(&mut self, a: Id, b: Id) -> Id {
+        if a == b {
+            return a;
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.num(x.min(y));
+        }
+        let (a, b) = if a < b { (a, b) } else { (b, a) };
+        self.intern(Node::Min(a, b))
+    }
+
+    /// `max(a, b)`.
+    pub fn max(&mut self, a: Id, b: Id) -> Id {
+        if a == b {
+            return a;
+        }
+        if let (Some(x), Some(y)) = (self.as_const(a), self.as_const(b)) {
+            return self.num(x.max(y));
+        }
+        let (a, b) = if a < b { (a, b) } else { (b, a) };
+        self.intern(Node::Max(a, b))
+    }
+
+    /// `if c > 0 { a } else { b }`.
+    pub fn if_pos(&mut self, c: Id, a: Id, b: Id) -> Id {
+        if a == b {
+            return a;
+        }
+        if let Some(v) = self.as_const(c) {
+            return if v > 0.0 { a } else { b };
+        }
+        self.intern(Node::IfPos(c, a, b))
+    }
+
+    /// Children of a node, in order.
+    pub fn children(&self, id: Id) -> Vec<Id> {
+        match &self.nodes[id.index()] {
+            Node::Const(_) | Node::Sym(_) => vec![],
+            Node::Add(ts) | Node::Mul(ts) => ts.to_vec(),
+            Node::Pow(a, b) | Node::Atan2(a, b) | Node::Min(a, b) | Node::Max(a, b) => {
+                vec![*a, *b]
+            }
+            Node::Func(_, a) => vec![*a],
+            Node::IfPos(c, a, b) => vec![*c, *a, *b],
+        }
+    }
+
+    /// Rebuilds `node` with its children mapped by `f`, through the
+    /// simplifying constructors.
+    pub fn rebuild(&mut self, id: Id, f: &mut impl FnMut(&mut Cas, Id) -> Id) -> Id {
+        match self.nodes[id.index()].clone() {
+            Node::Const(_) | Node::Sym(_) => id,
+            Node::Add(ts) => {
+                let v: Vec<Id> = ts.iter().map(|&t| f(self, t)).collect();
+                self.sum(&v)
+            }
+            Node::Mul(ts) => {
+                let v: Vec<Id> = ts.iter().map(|&t| f(self, t)).collect();
+                self.product(&v)
+            }
+            Node::Pow(a, b) => {
+                let (a, b) = (f(self, a), f(self, b));
+                self.pow(a, b)
+            }
+            Node::Func(g, a) => {
+                let a = f(self, a);
+                self.func(g, a)
+            }
+            Node::Atan2(a, b) => {
+                let (a, b) = (f(self, a), f(self, b));
+                self.atan2(a, b)
+            }
+            Node::Min(a, b) => {
+                let (a, b) = (f(self, a), f(self, b));
+                self.min(a, b)
+            }
+            Node::Max(a, b) => {
+                let (a, b) = (f(self, a), f(self, b));
+                self.max(a, b)
+            }
+            Node::IfPos(c, a, b) => {
+                let (c, a, b) = (f(self, c), f(self, a), f(self, b));
+                self.if_pos(c, a, b)
+            }
+        }
+    }
+
+    /// Replaces symbols by expressions everywhere in `id`.
+    pub fn subs(&mut self, id: Id, map: &BTreeMap<Sym, Id>) -> Id {
+        let mut memo: FxHashMap<Id, Id> = FxHashMap::default();
+        self.subs_memo(id, map, &mut memo)
+    }
+
+    /// Like [`Cas::subs`], sharing a memo table across several roots.
+    pub fn subs_memo(
+        &mut self,
+        id: Id,
+        map: &BTreeMap<Sym, Id>,
+        memo: &mut FxHashMap<Id, Id>,
+    ) -> Id {
+        if let Some(&r) = memo.get(&id) {
+            return r;
+        }
+        let r = match self.nodes[id.index()] {
+            Node::Sym(s) => map.get(&s).copied().unwrap_or(id),
+            Node::Const(_) => id,
+            _ => self.rebuild(id, &mut |cas, c| cas.subs_memo(c, map, memo)),
+        };
+        memo.insert(id, r);
+        r
+    }
+
+    /// Whether `id` depends on the symbol `s`.
+    pub fn depends_on(&self, id: Id, s: Sym) -> bool {
+        self.free_symbols(id).contains(&s)
+    }
+
+    /// The symbols that occur in `id`, ordered.
+    pub fn free_symbols(&self, id: Id) -> std::collections::BTreeSet<Sym> {
+        let mut seen = vec![false; id.index() + 1];
+        let mut out = std::collections::BTreeSet::new();
+        let mut stack = vec![id];
+        while let Some(n) = stack.pop() {
+            if std::mem::replace(&mut seen[n.index()], true) {
+                continue;
+            }
+            match &self.nodes[n.index()] {
+                Node::Sym(s) => {
+                    out.insert(*s);
+                }
+                _ => stack.extend(self.children(n)),
+            }
+        }
+        out
+    }
+
+    /// Ids of every node reachable from `roots`, in increasing order (a
+    /// topological order: children first).
+    pub fn reachable(&self, roots: &[Id]) -> Vec<Id> {
+        let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
+        let mut seen = vec![false; max];
+        let mut stack: Vec<Id> = roots.to_vec();
+        while let Some(n) = stack.pop() {
+            if std::mem::replace(&mut seen[n.index()], true) {
+                continue;
+            }
+            stack.extend(self.children(n));
+        }
+        seen.iter()
+            .enumerate()
+            .filter(|(_, &s)| s)
+            .map(|(i, _)| Id(i as u32))
+            .collect()
+    }
+}

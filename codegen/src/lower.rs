@@ -1,0 +1,709 @@
+//! Lowering: a validated spec to CAS expressions, one set per phase, then
+//! Lagrange's equations and a model ready for emission.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::cas::{Cas, Func, Id, Sym, SymKind};
+use crate::emit::{CoordMeta, EventDirection, EventMeta, GenModel, OutputMeta, ParamMeta, PhaseGen};
+use crate::mechanics::{
+    self, Axis, BodyDef, FrameDef, Kinematics, Mat3, PointForce, Rotation, State, System, Vec3,
+    VectorFrame,
+};
+use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
+use crate::spec::SpecError;
+
+/// A model lowered into one CAS arena.
+#[derive(Debug, Clone)]
+pub struct Lowered {
+    /// The arena holding every expression.
+    pub cas: Cas,
+    /// The state symbols.
+    pub state: State,
+    /// Parameter symbols, in spec order.
+    pub params: Vec<Sym>,
+    /// The model, ready for emission.
+    pub model: GenModel,
+    /// Per phase: the kinematics of frames and bodies.
+    pub kinematics: Vec<Kinematics>,
+}
+
+struct Lowerer<'s> {
+    spec: &'s Spec,
+    cas: Cas,
+    state: State,
+    params: BTreeMap<String, Sym>,
+}
+
+/// Per-phase lowering context.
+struct PhaseCtx<'p> {
+    phase: &'p ast::Phase,
+    defs: BTreeMap<String, Id>,
+    /// Definitions being lowered (cycle guard; the validator rejects cycles).
+    active: BTreeSet<String>,
+    kin: Option<Kinematics>,
+}
+
+fn err(spec: &Spec, loc: Loc, msg: impl Into<String>) -> SpecError {
+    SpecError::new(&spec.file, loc, msg)
+}
+
+impl<'s> Lowerer<'s> {
+    fn expr(&mut self, cx: &mut PhaseCtx<'_>, e: &Expr) -> Result<Id, SpecError> {
+        let cas = &mut self.cas;
+        Ok(match &e.kind {
+            ExprKind::Num(v) => cas.num(*v),
+            ExprKind::Ident(name) => return self.ident(cx, name, e.loc),
+            ExprKind::Neg(a) => {
+                let a = self.expr(cx, a)?;
+                self.cas.neg(a)
+            }
+            ExprKind::Binary(op, a, b) => {
+                if op.is_comparison() {
+                    return Err(err(
+                        self.spec,
+                        e.loc,
+                        "a comparison is only allowed as the condition of if(cond, a, b)",
+                    ));
+                }
+                let a = self.expr(cx, a)?;
+                let b = self.expr(cx, b)?;
+                let cas = &mut self.cas;
+                match op {
+                    BinOp::Add => cas.add(a, b),
+                    BinOp::Sub => cas.sub(a, b),
+                    BinOp::Mul => cas.mul(a, b),
+                    BinOp::Div => cas.div(a, b),
+                    BinOp::Pow => cas.pow(a, b),
+                    _ => unreachable_comparison(cas),
+                }
+            }
+            ExprKind::Call(name, args) => return self.call(cx, name, args, e.loc),
+            ExprKind::Field(place, field) => return self.field(cx, place, field, e.loc),
+        })
+    }
+
+    fn ident(&mut self, cx: &mut PhaseCtx<'_>, name: &str, loc: Loc) -> Result<Id, SpecError> {
+        // A phase's substitution wins over everything it names.
+        if let Some(sub) = cx.phase.substitution(name) {
+            if let Some(&id) = cx.defs.get(name) {
+                return Ok(id);
+            }
+            if !cx.active.insert(name.to_string()) {
+                return Err(err(self.spec, loc, format!("`{name}` is defined in terms of itself")));
+            }
+            let sub = sub.clone();
+            let id = self.expr(cx, &sub)?;
+            cx.active.remove(name);
+            cx.defs.insert(name.to_string(), id);
+            return Ok(id);
+        }
+        match self.spec.symbol(name) {
+            Some(ast::Symbol::Time) => Ok(self.cas.sym(self.state.time)),
+            Some(ast::Symbol::Pi) => Ok(self.cas.num(std::f64::consts::PI)),
+            Some(ast::Symbol::Parameter(_)) => {
+                let s = self.params[name];
+                Ok(self.cas.sym(s))
+            }
+            Some(ast::Symbol::Coordinate(_)) => {
+                let i = self.spec.coordinate_index(name).unwrap_or(0);
+                Ok(self.cas.sym(self.state.coords[i]))
+            }
+            Some(ast::Symbol::Definition(d)) => {
+                if let Some(&id) = cx.defs.get(name) {
+                    return Ok(id);
+                }
+                if !cx.active.insert(name.to_string()) {
+                    return Err(err(self.spec, loc, format!("`{name}` is defined in terms of itself")));
+                }
+                let e = d.expr.clone();
+                let id = self.expr(cx, &e)?;
+                cx.active.remove(name);
+                cx.defs.insert(name.to_string(), id);
+                Ok(id)
+            }
+            None => Err(err(self.spec, loc, format!("unknown symbol `{name}`"))),
+        }
+    }
+
+    fn call(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        name: &str,
+        args: &[Expr],
+        loc: Loc,
+    ) -> Result<Id, SpecError> {
+        if name == "if" {
+            let (cond, a, b) = match args {
+                [c, a, b] => (c, a, b),
+                _ => return Err(err(self.spec, loc, "if() takes three arguments")),
+            };
+            let (op, l, r) = match &cond.kind {
+                ExprKind::Binary(op, l, r) if op.is_comparison() => (*op, l, r),
+                _ => {
+                    return Err(err(
+                        self.spec,
+                        cond.loc,
+                        "the condition of if() must be a comparison (<, >, <=, >=)",
+                    ))
+                }
+            };
+            let l = self.expr(cx, l)?;
+            let r = self.expr(cx, r)?;
+            let a = self.expr(cx, a)?;
+            let b = self.expr(cx, b)?;
+            let cas = &mut self.cas;
+            return Ok(match op {
+                BinOp::Gt => {
+                    let c = cas.sub(l, r);
+                    cas.if_pos(c, a, b)
+                }
+                BinOp::Lt => {
+                    let c = cas.sub(r, l);
+                    cas.if_pos(c, a, b)
+                }
+                // l >= r  <=>  not (r - l > 0)
+                BinOp::Ge => {
+                    let c = cas.sub(r, l);
+                    cas.if_pos(c, b, a)
+                }
+                // l <= r  <=>  not (l - r > 0)
+                _ => {
+                    let c = cas.sub(l, r);
+                    cas.if_pos(c, b, a)
+                }
+            });
+        }
+        let mut v = Vec::with_capacity(args.len());
+        for a in args {
+            v.push(self.expr(cx, a)?);
+        }
+        let arity = |n: usize| -> Result<(), SpecError> {
+            if v.len() == n {
+                Ok(())
+            } else {
+                Err(err(
+                    self.spec,
+                    loc,
+                    format!("{name}() takes {n} argument(s), found {}", v.len()),
+                ))
+            }
+        };
+        let f1 = |f: Func| (f, 1usize);
+        let unary = match name {
+            "sin" => Some(f1(Func::Sin)),
+            "cos" => Some(f1(Func::Cos)),
+            "tan" => Some(f1(Func::Tan)),
+            "asin" => Some(f1(Func::Asin)),
+            "acos" => Some(f1(Func::Acos)),
+            "atan" => Some(f1(Func::Atan)),
+            "exp" => Some(f1(Func::Exp)),
+            "ln" | "log" => Some(f1(Func::Ln)),
+            "abs" => Some(f1(Func::Abs)),
+            "sign" => Some(f1(Func::Sign)),
+            _ => None,
+        };
+        if let Some((f, n)) = unary {
+            arity(n)?;
+            return Ok(self.cas.func(f, v[0]));
+        }
+        match name {
+            "sqrt" => {
+                arity(1)?;
+                Ok(self.cas.sqrt(v[0]))
+            }
+            "pow" => {
+                arity(2)?;
+                Ok(self.cas.pow(v[0], v[1]))
+            }
+            "atan2" => {
+                arity(2)?;
+                Ok(self.cas.atan2(v[0], v[1]))
+            }
+            "min" | "max" if v.len() >= 2 => {
+                let mut acc = v[0];
+                for &x in &v[1..] {
+                    acc = if name == "min" {
+                        self.cas.min(acc, x)
+                    } else {
+                        self.cas.max(acc, x)
+                    };
+                }
+                Ok(acc)
+            }
+            "dot" => {
+                arity(1)?;
+                let st = &self.state;
+                self.cas
+                    .time_derivative(v[0], &st.coords, &st.rates, st.time)
+                    .ok_or_else(|| {
+                        err(
+                            self.spec,
+                            loc,
+                            "dot() of an expression that already contains a rate would need accelerations; only positional expressions can be differentiated",
+                        )
+                    })
+            }
+            _ => Err(err(self.spec, loc, format!("unknown function `{name}`"))),
+        }
+    }
+
+    fn field(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        place: &str,
+        field: &str,
+        loc: Loc,
+    ) -> Result<Id, SpecError> {
+        let Some(kin) = cx.kin.as_ref() else {
+            return Err(err(
+                self.spec,
+                loc,
+                "field access is only allowed in outputs and events",
+            ));
+        };
+        let pose = if let Some(k) = self.spec.bodies.iter().position(|b| b.name.text == place) {
+            kin.bodies[k].clone()
+        } else if let Some(k) = self.spec.frames.iter().position(|b| b.name.text == place) {
+            kin.frames[k].clone()
+        } else {
+            return Err(err(self.spec, loc, format!("unknown body or frame `{place}`")));
+        };
+        let cas = &mut self.cas;
+        let st = &self.state;
+        let r = pose.rot;
+        let what = format!("{place}.{field}");
+        let mech = |e: mechanics::MechanicsError| err(self.spec, loc, e.to_string());
+        Ok(match field {
+            "x" => pose.pos[0],
+            "y" => pose.pos[1],
+            "z" => pose.pos[2],
+            "vx" | "vy" | "vz" => {
+                let i = match field {
+                    "vx" => 0,
+                    "vy" => 1,
+                    _ => 2,
+                };
+                mechanics::dt(cas, st, pose.pos[i], &what).map_err(mech)?
+            }
+            "wx" | "wy" | "wz" => {
+                let w = mechanics::mat_vec(cas, &r, &pose.omega_body);
+                match field {
+                    "wx" => w[0],
+                    "wy" => w[1],
+                    _ => w[2],
+                }
+            }
+            "pitch" => {
+                // Elevation of the x axis above the horizontal (z down).
+                let ex2 = cas.powi(r[0][0], 2);
+                let ey2 = cas.powi(r[1][0], 2);
+                let h2 = cas.add(ex2, ey2);
+                let h = cas.sqrt(h2);
+                let mz = cas.neg(r[2][0]);
+                cas.atan2(mz, h)
+            }
+            "yaw" => cas.atan2(r[1][0], r[0][0]),
+            "roll" => cas.atan2(r[2][1], r[2][2]),
+            _ => return Err(err(self.spec, loc, format!("unknown field `{field}`"))),
+        })
+    }
+
+    fn vec3(&mut self, cx: &mut PhaseCtx<'_>, v: &ast::Vec3) -> Result<Vec3, SpecError> {
+        Ok([
+            self.expr(cx, &v[0])?,
+            self.expr(cx, &v[1])?,
+            self.expr(cx, &v[2])?,
+        ])
+    }
+
+    fn rotation(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        r: &ast::Rotation,
+    ) -> Result<Rotation, SpecError> {
+        Ok(match r {
+            ast::Rotation::Sequence(seq) => {
+                let mut out = Vec::with_capacity(seq.len());
+                for ar in seq {
+                    let axis = match ar.axis {
+                        ast::Axis::X => Axis::X,
+                        ast::Axis::Y => Axis::Y,
+                        ast::Axis::Z => Axis::Z,
+                    };
+                    out.push((axis, self.expr(cx, &ar.angle)?));
+                }
+                Rotation::Sequence(out)
+            }
+            ast::Rotation::Matrix(m) => {
+                let mut out: Mat3 = [[self.cas.zero(); 3]; 3];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        out[i][j] = self.expr(cx, &m[i][j])?;
+                    }
+                }
+                Rotation::Matrix(out)
+            }
+        })
+    }
+
+    /// Applies a small-angle expansion to a rotation and a position vector.
+    fn small(
+        &mut self,
+        sa: &Option<ast::SmallAngle>,
+        rot: Rotation,
+        pos: Vec3,
+    ) -> Result<(Rotation, Vec3), SpecError> {
+        let Some(sa) = sa else {
+            return Ok((rot, pos));
+        };
+        let small: BTreeSet<Sym> = sa
+            .coordinates
+            .iter()
+            .filter_map(|n| self.spec.coordinate_index(&n.text))
+            .map(|i| self.state.coords[i])
+            .collect();
+        let order = sa.order as usize;
+        let m = match rot {
+            Rotation::Matrix(m) => m,
+            Rotation::Sequence(seq) => {
+                let mut m = {
+                    let (z, o) = (self.cas.zero(), self.cas.one());
+                    [[o, z, z], [z, o, z], [z, z, o]]
+                };
+                for (axis, angle) in seq {
+                    let e = mechanics::elementary(&mut self.cas, axis, angle);
+                    m = mechanics::mat_mul(&mut self.cas, &m, &e);
+                }
+                m
+            }
+        };
+        let spec = self.spec;
+        let expand = |cas: &mut Cas, id: Id| {
+            cas.small_angle(id, &small, order)
+                .map_err(|e| err(spec, sa.loc, e.to_string()))
+        };
+        let mut out = m;
+        for i in 0..3 {
+            for j in 0..3 {
+                out[i][j] = expand(&mut self.cas, m[i][j])?;
+            }
+        }
+        let mut p = pos;
+        for k in 0..3 {
+            p[k] = expand(&mut self.cas, pos[k])?;
+        }
+        Ok((Rotation::Matrix(out), p))
+    }
+
+    fn place_frame(&self, name: &str) -> Option<usize> {
+        self.spec.frames.iter().position(|f| f.name.text == name)
+    }
+
+    fn phase(&mut self, phase: &ast::Phase) -> Result<(PhaseGen, Kinematics), SpecError> {
+        let spec = self.spec;
+        let mut cx = PhaseCtx {
+            phase,
+            defs: BTreeMap::new(),
+            active: BTreeSet::new(),
+            kin: None,
+        };
+        let mut sys = System {
+            frames: Vec::new(),
+            bodies: Vec::new(),
+            gravity: None,
+            potentials: Vec::new(),
+            dissipations: Vec::new(),
+            coordinate_forces: Vec::new(),
+            point_forces: Vec::new(),
+            frozen: phase
+                .frozen
+                .iter()
+                .filter_map(|n| spec.coordinate_index(&n.text))
+                .collect(),
+        };
+        for f in &spec.frames {
+            let origin = self.vec3(&mut cx, &f.origin)?;
+            let rot = self.rotation(&mut cx, &f.rotation)?;
+            let (rotation, origin) = self.small(&f.small_angle, rot, origin)?;
+            sys.frames.push(FrameDef {
+                parent: self.place_frame(&f.parent.text),
+                origin,
+                rotation,
+            });
+        }
+        for b in &spec.bodies {
+            let mass = self.expr(&mut cx, &b.mass)?;
+            let mut inertia: Mat3 = [[self.cas.zero(); 3]; 3];
+            let im = b.inertia.matrix();
+            for i in 0..3 {
+                for j in 0..3 {
+                    inertia[i][j] = self.expr(&mut cx, im[i][j])?;
+                }
+            }
+            let position = self.vec3(&mut cx, &b.position)?;
+            let rot = self.rotation(&mut cx, &b.rotation)?;
+            let (rotation, position) = self.small(&b.small_angle, rot, position)?;
+            sys.bodies.push(BodyDef {
+                frame: self.place_frame(&b.frame.text),
+                mass,
+                inertia,
+                position,
+                rotation,
+            });
+        }
+        if let Some(g) = &spec.gravity {
+            let a = self.expr(&mut cx, &g.acceleration)?;
+            let d = self.vec3(&mut cx, &g.direction)?;
+            sys.gravity = Some((a, d));
+        }
+        for s in &spec.springs {
+            let k = self.expr(&mut cx, &s.stiffness)?;
+            let d = self.expr(&mut cx, &s.deflection)?;
+            let p = self.expr(&mut cx, &s.preload)?;
+            let cas = &mut self.cas;
+            let x = cas.add(p, d);
+            let x2 = cas.powi(x, 2);
+            let e = cas.product(&[k, x2]);
+            sys.potentials.push(cas.scale(0.5, e));
+        }
+        for p in &spec.potentials {
+            let e = self.expr(&mut cx, &p.expr)?;
+            sys.potentials.push(e);
+        }
+        for d in &spec.dampers {
+            let b = self.expr(&mut cx, &d.coefficient)?;
+            let x = self.expr(&mut cx, &d.deflection)?;
+            let st = &self.state;
+            let xd = self
+                .cas
+                .time_derivative(x, &st.coords, &st.rates, st.time)
+                .ok_or_else(|| err(spec, d.name.loc, "a damper's deflection must be positional"))?;
+            let cas = &mut self.cas;
+            let x2 = cas.powi(xd, 2);
+            let e = cas.product(&[b, x2]);
+            sys.dissipations.push(cas.scale(0.5, e));
+        }
+        for d in &spec.dissipations {
+            let e = self.expr(&mut cx, &d.expr)?;
+            sys.dissipations.push(e);
+        }
+        for f in &spec.forces {
+            match &f.kind {
+                ast::ForceKind::Coordinate { coordinate, value } => {
+                    let i = spec.coordinate_index(&coordinate.text).ok_or_else(|| {
+                        err(spec, coordinate.loc, format!("unknown coordinate `{coordinate}`"))
+                    })?;
+                    let v = self.expr(&mut cx, value)?;
+                    sys.coordinate_forces.push((i, v));
+                }
+                ast::ForceKind::Point {
+                    body,
+                    point,
+                    vector,
+                    frame,
+                } => {
+                    let bi = spec.bodies.iter().position(|b| b.name.text == body.text).ok_or_else(
+                        || err(spec, body.loc, format!("unknown body `{body}`")),
+                    )?;
+                    let point = self.vec3(&mut cx, point)?;
+                    let vector = self.vec3(&mut cx, vector)?;
+                    let vf = if frame.text == ast::GROUND {
+                        VectorFrame::Ground
+                    } else if let Some(k) = self.place_frame(&frame.text) {
+                        VectorFrame::Frame(k)
+                    } else if let Some(k) =
+                        spec.bodies.iter().position(|b| b.name.text == frame.text)
+                    {
+                        VectorFrame::Body(k)
+                    } else {
+                        return Err(err(spec, frame.loc, format!("unknown frame or body `{frame}`")));
+                    };
+                    sys.point_forces.push(PointForce {
+                        body: bi,
+                        point,
+                        vector,
+                        frame: vf,
+                    });
+                }
+            }
+        }
+        let mech = |e: mechanics::MechanicsError| err(spec, phase.name.loc, e.to_string());
+        let kin = mechanics::kinematics(&mut self.cas, &self.state, &sys).map_err(mech)?;
+        let eq = mechanics::derive(&mut self.cas, &self.state, &sys, &kin).map_err(mech)?;
+        check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
+        cx.kin = Some(kin.clone());
+        let mut outputs = Vec::with_capacity(spec.outputs.len());
+        for o in &spec.outputs {
+            outputs.push(self.expr(&mut cx, &o.expr)?);
+        }
+        let mut events = Vec::with_capacity(spec.events.len());
+        for e in &spec.events {
+            events.push(self.expr(&mut cx, &e.when)?);
+        }
+        Ok((
+            PhaseGen {
+                name: phase.name.text.clone(),
+                description: phase.description.clone().unwrap_or_default(),
+                frozen: sys.frozen.iter().copied().collect(),
+                eq,
+                outputs,
+                events,
+            },
+            kin,
+        ))
+    }
+}
+
+fn unreachable_comparison(cas: &mut Cas) -> Id {
+    // Comparisons are rejected before this point; NaN keeps the
+    // function total without a panic.
+    cas.num(f64::NAN)
+}
+
+/// Structural checks of the mass matrix: every coordinate that is not
+/// frozen must carry inertia (a non-zero diagonal entry).
+fn check_mass_matrix(
+    spec: &Spec,
+    cas: &Cas,
+    eq: &mechanics::Equations,
+    frozen: &BTreeSet<usize>,
+    phase: &ast::Phase,
+) -> Result<(), SpecError> {
+    for (i, c) in spec.coordinates.iter().enumerate() {
+        if frozen.contains(&i) {
+            continue;
+        }
+        if cas.is_const(eq.mass[i][i], 0.0) {
+            let in_phase = if phase.implicit {
+                String::new()
+            } else {
+                format!(" in phase `{}`", phase.name.text)
+            };
+            return Err(err(
+                spec,
+                c.name.loc,
+                format!(
+                    "the mass matrix is singular{in_phase}: no kinetic energy depends on the rate of coordinate `{}` (give a body that moves with it a mass or inertia, or freeze it in this phase)",
+                    c.name.text
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Lowers a validated spec: every phase's equations, outputs and events.
+pub fn lower(spec: &Spec, source: &str) -> Result<Lowered, SpecError> {
+    let mut cas = Cas::new();
+    let mut params = BTreeMap::new();
+    let mut param_syms = Vec::new();
+    for p in &spec.parameters {
+        let s = cas.symbol(&p.name.text, SymKind::Param);
+        params.insert(p.name.text.clone(), s);
+        param_syms.push(s);
+    }
+    let coords: Vec<Sym> = spec
+        .coordinates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| cas.symbol(&c.name.text, SymKind::Coord(i)))
+        .collect();
+    let rates: Vec<Sym> = spec
+        .coordinates
+        .iter()
+        .enumerate()
+        .map(|(i, c)| cas.symbol(&format!("{}_dot", c.name.text), SymKind::Rate(i)))
+        .collect();
+    let time = cas.symbol(ast::TIME, SymKind::Time);
+    let mut lw = Lowerer {
+        spec,
+        cas,
+        state: State {
+            coords,
+            rates,
+            time,
+        },
+        params,
+    };
+    let mut phases = Vec::with_capacity(spec.phases.len());
+    let mut kins = Vec::with_capacity(spec.phases.len());
+    for ph in &spec.phases {
+        let (p, k) = lw.phase(ph)?;
+        phases.push(p);
+        kins.push(k);
+    }
+    let text = |s: &Option<String>| s.clone().unwrap_or_default();
+    let model = GenModel {
+        name: spec.name.text.clone(),
+        description: text(&spec.description),
+        source: source.to_string(),
+        params: spec
+            .parameters
+            .iter()
+            .map(|p| ParamMeta {
+                name: p.name.text.clone(),
+                default: p.value,
+                unit: text(&p.unit),
+                description: text(&p.description),
+            })
+            .collect(),
+        coords: spec
+            .coordinates
+            .iter()
+            .map(|c| CoordMeta {
+                name: c.name.text.clone(),
+                unit: text(&c.unit),
+                description: text(&c.description),
+                range: (c.range.lo, c.range.hi),
+                rate_range: (c.rate_range.lo, c.rate_range.hi),
+                initial: c.initial,
+                rate_initial: c.rate_initial,
+            })
+            .collect(),
+        outputs: spec
+            .outputs
+            .iter()
+            .map(|o| OutputMeta {
+                name: o.name.text.clone(),
+                unit: text(&o.unit),
+                description: text(&o.description),
+            })
+            .collect(),
+        events: spec
+            .events
+            .iter()
+            .map(|e| EventMeta {
+                name: e.name.text.clone(),
+                description: text(&e.description),
+                direction: match e.direction {
+                    ast::Direction::Rising => EventDirection::Rising,
+                    ast::Direction::Falling => EventDirection::Falling,
+                    ast::Direction::Either => EventDirection::Either,
+                },
+                from: e.from.as_ref().and_then(|n| spec.phase_index(&n.text)),
+                to: e.to.as_ref().and_then(|n| spec.phase_index(&n.text)),
+                terminal: e.terminal,
+            })
+            .collect(),
+        phases,
+    };
+    Ok(Lowered {
+        cas: lw.cas,
+        state: lw.state,
+        params: param_syms,
+        model,
+        kinematics: kins,
+    })
+}
+
+/// Loads, lowers and emits one spec file; returns the generated source and
+/// the operation counts.
+pub fn generate(
+    path: &std::path::Path,
+    source_label: &str,
+) -> Result<(String, crate::emit::Stats, Lowered), SpecError> {
+    let spec = crate::spec::load(path)?;
+    let lowered = lower(&spec, source_label)?;
+    let (code, stats) = crate::emit::emit_model(&lowered.cas, &lowered.model);
+    Ok((code, stats, lowered))
+}

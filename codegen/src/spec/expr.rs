@@ -1,0 +1,642 @@
+//! Lexer and Pratt parser of the expression language.
+//!
+//! Precedence, lowest first:
+//!
+//! | operators            | associativity   |
+//! |----------------------|-----------------|
+//! | `< > <= >=`          | none            |
+//! | `+ -`                | left            |
+//! | `* /`                | left            |
+//! | unary `-` `+`        | prefix          |
+//! | `^` `**`             | right           |
+//! | calls, `B.f`, `( )`  |                 |
+//!
+//! so `-x^2 = -(x^2)`, `2^3^2 = 2^(3^2)`, `2^-1` is allowed and `-a*b` is
+//! `(-a)*b`.
+
+use super::ast::{function_info, BinOp, Expr, ExprKind, Loc, FIELDS, FUNCTIONS};
+use super::error::{excerpt, hint};
+
+/// A parse error at a location.
+#[derive(Debug)]
+pub(crate) struct ExprError {
+    pub loc: Loc,
+    pub message: String,
+}
+
+/// Deepest nesting of parentheses, unary operators and right-associative
+/// powers the parser recurses into.
+const MAX_NESTING: usize = 200;
+/// Tallest tree accepted (long left-associative chains count too).
+const MAX_HEIGHT: usize = 256;
+
+#[derive(Debug, Clone, PartialEq)]
+enum Tok {
+    Num(f64),
+    Ident(String),
+    Plus,
+    Minus,
+    Star,
+    Slash,
+    Pow,
+    LParen,
+    RParen,
+    Comma,
+    Dot,
+    Lt,
+    Gt,
+    Le,
+    Ge,
+    Eof,
+}
+
+#[derive(Debug, Clone)]
+struct Token {
+    tok: Tok,
+    start: usize,
+    text: String,
+}
+
+fn describe(t: &Token) -> String {
+    match &t.tok {
+        Tok::Num(_) => format!("number `{}`", excerpt(&t.text)),
+        Tok::Ident(s) => format!("name `{}`", excerpt(s)),
+        Tok::Eof => "end of expression".to_string(),
+        _ => format!("`{}`", t.text),
+    }
+}
+
+fn is_ident_start(c: char) -> bool {
+    c.is_ascii_alphabetic() || c == '_'
+}
+
+fn is_ident_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_'
+}
+
+struct Lexer<'a, 'l> {
+    text: &'a str,
+    loc_of: &'l dyn Fn(usize) -> Loc,
+}
+
+impl Lexer<'_, '_> {
+    fn err(&self, offset: usize, message: impl Into<String>) -> ExprError {
+        ExprError {
+            loc: (self.loc_of)(offset),
+            message: message.into(),
+        }
+    }
+
+    fn char_at(&self, i: usize) -> Option<char> {
+        self.text.get(i..).and_then(|s| s.chars().next())
+    }
+
+    fn tokens(&self) -> Result<Vec<Token>, ExprError> {
+        let text = self.text;
+        let bytes = text.as_bytes();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while let Some(c) = self.char_at(i) {
+            let start = i;
+            if c.is_whitespace() {
+                i += c.len_utf8();
+                continue;
+            }
+            let next = self.char_at(i + c.len_utf8());
+            let digit_next = next.is_some_and(|n| n.is_ascii_digit());
+            if c.is_ascii_digit() || (c == '.' && digit_next) {
+                i = self.number(start)?;
+                let lexeme = &text[start..i];
+                let value: f64 = lexeme.parse().map_err(|_| {
+                    self.err(start, format!("malformed number `{}`", excerpt(lexeme)))
+                })?;
+                if !value.is_finite() {
+                    return Err(self.err(
+                        start,
+                        format!(
+                            "number `{}` is too large: expected a finite number",
+                            excerpt(lexeme)
+                        ),
+                    ));
+                }
+                out.push(Token {
+                    tok: Tok::Num(value),
+                    start,
+                    text: lexeme.to_string(),
+                });
+                continue;
+            }
+            if is_ident_start(c) {
+                while i < bytes.len() && is_ident_char(bytes[i] as char) {
+                    i += 1;
+                }
+                let s = &text[start..i];
+                out.push(Token {
+                    tok: Tok::Ident(s.to_string()),
+                    start,
+                    text: s.to_string(),
+                });
+                continue;
+            }
+            let two = text.get(i..i + 2).unwrap_or("");
+            let (tok, len) = match (c, two) {
+                (_, "**") => (Tok::Pow, 2),
+                (_, "<=") => (Tok::Le, 2),
+                (_, ">=") => (Tok::Ge, 2),
+                (_, "==") | (_, "!=") => {
+                    return Err(self.err(
+                        start,
+                        format!(
+                            "`{two}` is not supported: expected one of the comparisons \
+                             `<`, `>`, `<=`, `>=` (only as the condition of `if`)"
+                        ),
+                    ))
+                }
+                (_, "&&") | (_, "||") => {
+                    return Err(self.err(
+                        start,
+                        format!("logical operator `{two}` is not supported: nest `if` instead"),
+                    ))
+                }
+                ('+', _) => (Tok::Plus, 1),
+                ('-', _) => (Tok::Minus, 1),
+                ('*', _) => (Tok::Star, 1),
+                ('/', _) => (Tok::Slash, 1),
+                ('^', _) => (Tok::Pow, 1),
+                ('(', _) => (Tok::LParen, 1),
+                (')', _) => (Tok::RParen, 1),
+                (',', _) => (Tok::Comma, 1),
+                ('.', _) => (Tok::Dot, 1),
+                ('<', _) => (Tok::Lt, 1),
+                ('>', _) => (Tok::Gt, 1),
+                _ => {
+                    let extra = if c.is_alphabetic() {
+                        " (names are ASCII: letters, digits and `_`, not starting with a digit)"
+                    } else if c == '[' || c == '{' {
+                        " (only `(` `)` group expressions)"
+                    } else {
+                        ""
+                    };
+                    return Err(self.err(
+                        start,
+                        format!(
+                            "unexpected character `{}` in expression: expected a number, a name, \
+                             an operator (+ - * / ^ **), a comparison, `(`, `)` or `,`{extra}",
+                            c.escape_debug()
+                        ),
+                    ));
+                }
+            };
+            i += len;
+            out.push(Token {
+                tok,
+                start,
+                text: text[start..i].to_string(),
+            });
+        }
+        out.push(Token {
+            tok: Tok::Eof,
+            start: text.len(),
+            text: String::new(),
+        });
+        Ok(out)
+    }
+
+    /// Scans a number starting at `start`; returns the end offset.
+    fn number(&self, start: usize) -> Result<usize, ExprError> {
+        let b = self.text.as_bytes();
+        let digit = |i: usize| i < b.len() && b[i].is_ascii_digit();
+        let mut i = start;
+        while digit(i) {
+            i += 1;
+        }
+        if i < b.len() && b[i] == b'.' {
+            i += 1;
+            while digit(i) {
+                i += 1;
+            }
+        }
+        if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+            let mut j = i + 1;
+            if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+                j += 1;
+            }
+            if !digit(j) {
+                return Err(self.err(
+                    i,
+                    format!(
+                        "malformed number `{}`: expected digits after the exponent `{}`",
+                        excerpt(&self.text[start..j]),
+                        b[i] as char
+                    ),
+                ));
+            }
+            i = j;
+            while digit(i) {
+                i += 1;
+            }
+        }
+        if let Some(c) = self.char_at(i) {
+            if is_ident_char(c) || c == '.' {
+                let what = if is_ident_start(c) {
+                    format!(
+                        "expected an operator after number `{}`, found `{c}` \
+                         (implicit multiplication is not supported: write `{}*{c}`)",
+                        &self.text[start..i],
+                        &self.text[start..i]
+                    )
+                } else {
+                    format!(
+                        "malformed number `{}{}`",
+                        excerpt(&self.text[start..i]),
+                        c.escape_debug()
+                    )
+                };
+                return Err(self.err(i, what));
+            }
+        }
+        Ok(i)
+    }
+}
+
+struct Parser<'l> {
+    toks: Vec<Token>,
+    pos: usize,
+    nesting: usize,
+    loc_of: &'l dyn Fn(usize) -> Loc,
+}
+
+type Parsed = (Expr, usize);
+
+impl Parser<'_> {
+    fn peek(&self) -> &Token {
+        &self.toks[self.pos.min(self.toks.len() - 1)]
+    }
+
+    fn bump(&mut self) -> Token {
+        let t = self.peek().clone();
+        if self.pos < self.toks.len() - 1 {
+            self.pos += 1;
+        }
+        t
+    }
+
+    fn loc(&self, t: &Token) -> Loc {
+        (self.loc_of)(t.start)
+    }
+
+    fn err(&self, t: &Token, message: impl Into<String>) -> ExprError {
+        ExprError {
+            loc: self.loc(t),
+            message: message.into(),
+        }
+    }
+
+    fn check_height(&self, h: usize, t: &Token) -> Result<(), ExprError> {
+        if h > MAX_HEIGHT {
+            Err(self.err(
+                t,
+                format!("expression is too deeply nested (more than {MAX_HEIGHT} levels): split it into definitions"),
+            ))
+        } else {
+            Ok(())
+        }
+    }
+
+    fn expr(&mut self, min_bp: u8) -> Result<Parsed, ExprError> {
+        self.nesting += 1;
+        if self.nesting > MAX_NESTING {
+            let t = self.peek().clone();
+            return Err(self.err(
+                &t,
+                format!("expression is too deeply nested (more than {MAX_NESTING} levels)"),
+            ));
+        }
+        let r = self.expr_inner(min_bp);
+        self.nesting -= 1;
+        r
+    }
+
+    fn expr_inner(&mut self, min_bp: u8) -> Result<Parsed, ExprError> {
+        let (mut lhs, mut height) = self.prefix()?;
+        let mut lhs_is_cmp = false;
+        loop {
+            let t = self.peek().clone();
+            let (op, lbp, rbp) = match t.tok {
+                Tok::Lt => (BinOp::Lt, 1, 2),
+                Tok::Gt => (BinOp::Gt, 1, 2),
+                Tok::Le => (BinOp::Le, 1, 2),
+                Tok::Ge => (BinOp::Ge, 1, 2),
+                Tok::Plus => (BinOp::Add, 3, 4),
+                Tok::Minus => (BinOp::Sub, 3, 4),
+                Tok::Star => (BinOp::Mul, 5, 6),
+                Tok::Slash => (BinOp::Div, 5, 6),
+                Tok::Pow => (BinOp::Pow, 9, 8),
+                Tok::RParen | Tok::Comma | Tok::Eof => break,
+                Tok::Dot => {
+                    return Err(self.err(
+                        &t,
+                        "unexpected `.`: expected an operator (field access is written `body.field`)",
+                    ))
+                }
+                Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
+                    return Err(self.err(
+                        &t,
+                        format!(
+                            "expected an operator, `,`, `)` or end of expression, found {} \
+                             (implicit multiplication is not supported: write `*`)",
+                            describe(&t)
+                        ),
+                    ))
+                }
+            };
+            if lbp < min_bp {
+                break;
+            }
+            if op.is_comparison() && (lhs_is_cmp || lhs.is_comparison()) {
+                return Err(self.err(
+                    &t,
+                    "comparisons cannot be chained: expected a single comparison such as `a < b` \
+                     as the condition of `if`",
+                ));
+            }
+            self.bump();
+            let (rhs, rh) = self.expr(rbp)?;
+            height = 1 + height.max(rh);
+            self.check_height(height, &t)?;
+            lhs = Expr::new(
+                ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
+                self.loc(&t),
+            );
+            lhs_is_cmp = op.is_comparison();
+        }
+        Ok((lhs, height))
+    }
+
+    fn prefix(&mut self) -> Result<Parsed, ExprError> {
+        let t = self.bump();
+        match &t.tok {
+            Tok::Num(v) => Ok((Expr::num(*v, self.loc(&t)), 1)),
+            Tok::Ident(name) => {
+                let name = name.clone();
+                match self.peek().tok {
+                    Tok::LParen => self.call(name, &t),
+                    Tok::Dot => self.field(name, &t),
+                    _ => {
+                        if function_info(&name).is_some() {
+                            return Err(self.err(
+                                &t,
+                                format!("function `{name}` used without arguments: write `{name}(...)`"),
+                            ));
+                        }
+                        Ok((Expr::ident(name, self.loc(&t)), 1))
+                    }
+                }
+            }
+            Tok::LParen => {
+                let inner = self.expr(0)?;
+                let close = self.peek().clone();
+                if close.tok != Tok::RParen {
+                    return Err(self.err(
+                        &close,
+                        format!(
+                            "expected `)` to close the `(` at column {}, found {}",
+                            self.loc(&t).col,
+                            describe(&close)
+                        ),
+                    ));
+                }
+                self.bump();
+                Ok(inner)
+            }
+            Tok::Minus => {
+                let (e, h) = self.expr(7)?;
+                self.check_height(h + 1, &t)?;
+                Ok((Expr::new(ExprKind::Neg(Box::new(e)), self.loc(&t)), h + 1))
+            }
+            Tok::Plus => self.expr(7),
+            Tok::Eof if t.start == 0 || self.toks.len() == 1 => {
+                Err(self.err(&t, "empty expression: expected an expression"))
+            }
+            _ => Err(self.err(
+                &t,
+                format!(
+                    "expected an expression (a number, a name, a call or `(`), found {}",
+                    describe(&t)
+                ),
+            )),
+        }
+    }
+
+    fn field(&mut self, base: String, base_tok: &Token) -> Result<Parsed, ExprError> {
+        self.bump(); // the dot
+        let f = self.bump();
+        let Tok::Ident(field) = &f.tok else {
+            return Err(self.err(
+                &f,
+                format!(
+                    "expected a field name after `{base}.`, found {} (fields: {})",
+                    describe(&f),
+                    FIELDS.join(", ")
+                ),
+            ));
+        };
+        if !FIELDS.contains(&field.as_str()) {
+            return Err(self.err(
+                &f,
+                format!(
+                    "unknown field `{}` of `{base}`{}",
+                    excerpt(field),
+                    hint(field, "fields", FIELDS)
+                ),
+            ));
+        }
+        if self.peek().tok == Tok::Dot {
+            let d = self.peek().clone();
+            return Err(self.err(
+                &d,
+                "unexpected `.`: fields have no fields of their own (expected an operator)",
+            ));
+        }
+        Ok((
+            Expr::new(
+                ExprKind::Field(base, field.clone()),
+                self.loc(base_tok),
+            ),
+            1,
+        ))
+    }
+
+    fn call(&mut self, name: String, name_tok: &Token) -> Result<Parsed, ExprError> {
+        let Some(info) = function_info(&name) else {
+            let names: Vec<&str> = FUNCTIONS.iter().map(|f| f.name).collect();
+            return Err(self.err(
+                name_tok,
+                format!(
+                    "unknown function `{}`{}",
+                    excerpt(&name),
+                    hint(&name, "functions", &names)
+                ),
+            ));
+        };
+        let open = self.bump();
+        let mut args = Vec::new();
+        let mut height = 0;
+        if self.peek().tok == Tok::RParen {
+            self.bump();
+        } else {
+            loop {
+                let (a, h) = self.expr(0)?;
+                height = height.max(h);
+                args.push(a);
+                let t = self.bump();
+                match t.tok {
+                    Tok::Comma => continue,
+                    Tok::RParen => break,
+                    _ => {
+                        return Err(self.err(
+                            &t,
+                            format!(
+                                "expected `,` or `)` in the arguments of `{name}` (opened at column {}), found {}",
+                                self.loc(&open).col,
+                                describe(&t)
+                            ),
+                        ))
+                    }
+                }
+            }
+        }
+        let n = args.len();
+        let ok = n >= info.min_args && info.max_args.map_or(true, |m| n <= m);
+        if !ok {
+            let expected = match info.max_args {
+                Some(m) if m == info.min_args => format!("{m}"),
+                Some(m) => format!("{} to {m}", info.min_args),
+                None => format!("at least {}", info.min_args),
+            };
+            let plural = if expected == "1" { "" } else { "s" };
+            return Err(self.err(
+                name_tok,
+                format!("`{name}` takes {expected} argument{plural}, found {n}"),
+            ));
+        }
+        let loc = self.loc(name_tok);
+        let height = height + 1;
+        self.check_height(height, name_tok)?;
+        match name.as_str() {
+            "if" => {
+                if !args[0].is_comparison() {
+                    return Err(ExprError {
+                        loc: args[0].loc,
+                        message: format!(
+                            "the condition of `if` must be a comparison (`a < b`, `a > b`, \
+                             `a <= b` or `a >= b`), found `{}`",
+                            excerpt(&args[0].to_string())
+                        ),
+                    });
+                }
+            }
+            "dot" => {
+                let mut bad: Option<(Loc, &str)> = None;
+                args[0].walk(&mut |e| {
+                    if bad.is_some() {
+                        return;
+                    }
+                    match &e.kind {
+                        ExprKind::Call(n, _) if n == "dot" => {
+                            bad = Some((
+                                e.loc,
+                                "nested `dot()`: second time derivatives are not available",
+                            ))
+                        }
+                        // Positions and attitudes differentiate; velocity
+                        // fields would need accelerations.
+                        ExprKind::Field(_, f)
+                            if !matches!(f.as_str(), "x" | "y" | "z" | "pitch" | "yaw" | "roll") =>
+                        {
+                            bad = Some((
+                                e.loc,
+                                "`dot()` of a velocity field (`vx` ... `wz`) is not available: \
+                                 it would need accelerations; `dot()` takes positions and \
+                                 attitudes (`x` `y` `z` `pitch` `yaw` `roll`)",
+                            ))
+                        }
+                        _ => {}
+                    }
+                });
+                if let Some((loc, msg)) = bad {
+                    return Err(ExprError {
+                        loc,
+                        message: msg.to_string(),
+                    });
+                }
+            }
+            _ => {}
+        }
+        let kind = match name.as_str() {
+            "pow" if args.len() == 2 => {
+                let b = args.pop().expect("two arguments");
+                let a = args.pop().expect("two arguments");
+                ExprKind::Binary(BinOp::Pow, Box::new(a), Box::new(b))
+            }
+            "log" => ExprKind::Call("ln".to_string(), args),
+            _ => ExprKind::Call(name, args),
+        };
+        Ok((Expr::new(kind, loc), height))
+    }
+}
+
+/// Reports the first comparison that is not the condition of an `if`.
+fn check_comparisons(e: &Expr, allowed: bool) -> Result<(), ExprError> {
+    match &e.kind {
+        ExprKind::Binary(op, a, b) => {
+            if op.is_comparison() && !allowed {
+                return Err(ExprError {
+                    loc: e.loc,
+                    message: format!(
+                        "comparison `{}` is only allowed as the condition of \
+                         `if(condition, then, else)`",
+                        op.symbol()
+                    ),
+                });
+            }
+            check_comparisons(a, false)?;
+            check_comparisons(b, false)
+        }
+        ExprKind::Neg(a) => check_comparisons(a, false),
+        ExprKind::Call(name, args) => {
+            for (i, a) in args.iter().enumerate() {
+                check_comparisons(a, name == "if" && i == 0)?;
+            }
+            Ok(())
+        }
+        ExprKind::Num(_) | ExprKind::Ident(_) | ExprKind::Field(..) => Ok(()),
+    }
+}
+
+/// Parses `text`; `loc_of` maps a byte offset in `text` to a location.
+pub(crate) fn parse(text: &str, loc_of: &dyn Fn(usize) -> Loc) -> Result<Expr, ExprError> {
+    let toks = Lexer { text, loc_of }.tokens()?;
+    let mut p = Parser {
+        toks,
+        pos: 0,
+        nesting: 0,
+        loc_of,
+    };
+    let (e, _) = p.expr(0)?;
+    let t = p.peek().clone();
+    match t.tok {
+        Tok::Eof => {}
+        Tok::RParen => {
+            return Err(p.err(&t, "unmatched `)`: expected an operator or end of expression"))
+        }
+        _ => {
+            return Err(p.err(
+                &t,
+                format!("expected an operator or end of expression, found {}", describe(&t)),
+            ))
+        }
+    }
+    check_comparisons(&e, false)?;
+    Ok(e)
+}

@@ -1,0 +1,1128 @@
+//! TOML document -> AST, with the structural checks: known keys, value types,
+//! required keys, vector and matrix sizes, axes, ranges, finite numbers and
+//! identifier rules for declared names. Cross references are checked later
+//! by `validate`.
+
+use std::borrow::Cow;
+
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
+
+use super::ast::*;
+use super::error::{excerpt, list_names, Source, SpecError};
+use super::expr;
+
+type Val<'i> = Spanned<DeValue<'i>>;
+type Key<'i> = Spanned<Cow<'i, str>>;
+type Res<T> = Result<T, SpecError>;
+
+/// Rust keywords (strict, reserved and the weak ones that matter).
+const RUST_KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use",
+    "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final",
+    "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "union",
+    "macro_rules", "raw", "safe",
+];
+
+/// Why `name` cannot be declared, if it cannot.
+pub(crate) fn name_problem(name: &str) -> Option<String> {
+    let mut chars = name.chars();
+    let valid = match chars.next() {
+        Some(c) => (c.is_ascii_alphabetic() || c == '_') && chars.all(|c| c.is_ascii_alphanumeric() || c == '_'),
+        None => false,
+    };
+    if name.is_empty() {
+        return Some("empty name: expected an identifier ([A-Za-z_][A-Za-z0-9_]*)".to_string());
+    }
+    if !valid {
+        return Some(format!(
+            "`{}` is not a valid name: expected an identifier ([A-Za-z_][A-Za-z0-9_]*)",
+            excerpt(name)
+        ));
+    }
+    if name == "_" || name.starts_with("__") {
+        return Some(format!(
+            "`{name}` is reserved: names `_` and names starting with `__` belong to generated code"
+        ));
+    }
+    if name == TIME {
+        return Some("`t` is reserved: it is time".to_string());
+    }
+    if name == PI {
+        return Some("`pi` is reserved: it is the constant 3.14159...".to_string());
+    }
+    if function_info(name).is_some() {
+        return Some(format!("`{name}` is reserved: it is a function name"));
+    }
+    if RUST_KEYWORDS.contains(&name) {
+        return Some(format!(
+            "`{name}` is reserved: it is a Rust keyword and names become Rust identifiers"
+        ));
+    }
+    None
+}
+
+fn type_name(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a float",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a datetime",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+/// A table being read: its entries, an anchor location for "missing key"
+/// errors and a description for messages ("parameter `m`").
+struct Tab<'a, 'i> {
+    table: &'a DeTable<'i>,
+    loc: Loc,
+    what: String,
+}
+
+impl<'a, 'i> Tab<'a, 'i> {
+    fn get(&self, key: &str) -> Option<&'a Val<'i>> {
+        self.table.get(key)
+    }
+
+    fn key(&self, key: &str) -> Option<&'a Key<'i>> {
+        self.table.get_key_value(key).map(|(k, _)| k)
+    }
+}
+
+/// Entries of a table in file order (the map may be sorted by key).
+fn entries<'a, 'i>(t: &'a DeTable<'i>) -> Vec<(&'a Key<'i>, &'a Val<'i>)> {
+    let mut v: Vec<_> = t.iter().collect();
+    v.sort_by_key(|(k, _)| k.span().start);
+    v
+}
+
+pub(crate) struct Reader<'s> {
+    pub src: &'s Source<'s>,
+}
+
+/// What the root of a spec holds, read but not yet cross-checked.
+pub(crate) struct Raw {
+    pub name: Option<Name>,
+    pub description: Option<String>,
+    pub parameters: Vec<Parameter>,
+    pub definitions: Vec<Definition>,
+    pub coordinates: Vec<Coordinate>,
+    pub coordinates_loc: Option<Loc>,
+    pub frames: Vec<Frame>,
+    pub bodies: Vec<Body>,
+    pub gravity: Option<Gravity>,
+    pub springs: Vec<Spring>,
+    pub dampers: Vec<Damper>,
+    pub potentials: Vec<Potential>,
+    pub dissipations: Vec<Dissipation>,
+    pub forces: Vec<Force>,
+    pub events: Vec<Event>,
+    pub phases: Vec<Phase>,
+    pub outputs: Vec<Output>,
+}
+
+const SECTIONS: &[&str] = &[
+    "model",
+    "parameters",
+    "definitions",
+    "coordinates",
+    "frame",
+    "body",
+    "gravity",
+    "spring",
+    "damper",
+    "potential",
+    "dissipation",
+    "force",
+    "phase",
+    "event",
+    "outputs",
+];
+
+impl<'s> Reader<'s> {
+    fn loc(&self, offset: usize) -> Loc {
+        self.src.loc(offset)
+    }
+
+    fn err(&self, loc: Loc, msg: impl Into<String>) -> SpecError {
+        self.src.err(loc, msg)
+    }
+
+    /// Location of the first character of a key (inside quotes if quoted).
+    fn key_loc(&self, k: &Key<'_>) -> Loc {
+        let span = k.span();
+        let raw = self.src.text.get(span.clone()).unwrap_or("");
+        let quoted = raw.starts_with('"') || raw.starts_with('\'');
+        self.loc(span.start + usize::from(quoted))
+    }
+
+    fn val_loc(&self, v: &Val<'_>) -> Loc {
+        self.loc(v.span().start)
+    }
+
+    /// For a string value, the byte offset in the file of its first
+    /// character when the decoded text is exactly the raw text (no escapes).
+    fn string_base(&self, v: &Val<'_>, decoded: &str) -> Option<usize> {
+        let span = v.span();
+        let raw = self.src.text.get(span.clone())?;
+        for q in ["\"\"\"", "'''"] {
+            if raw.len() >= 6 && raw.starts_with(q) && raw.ends_with(q) {
+                let inner = &raw[3..raw.len() - 3];
+                for skip in ["", "\n", "\r\n"] {
+                    if let Some(rest) = inner.strip_prefix(skip) {
+                        if rest == decoded {
+                            return Some(span.start + 3 + skip.len());
+                        }
+                    }
+                }
+                return None;
+            }
+        }
+        for q in ["\"", "'"] {
+            if raw.len() >= 2 && raw.starts_with(q) && raw.ends_with(q) {
+                return (&raw[1..raw.len() - 1] == decoded).then_some(span.start + 1);
+            }
+        }
+        None
+    }
+
+    fn check_keys(&self, tab: &Tab<'_, '_>, allowed: &[&str]) -> Res<()> {
+        for (k, _) in entries(tab.table) {
+            let key: &str = k.get_ref();
+            if !allowed.contains(&key) {
+                let h = match super::error::closest(key, allowed) {
+                    Some(c) => format!("did you mean `{c}`? "),
+                    None => String::new(),
+                };
+                return Err(self.err(
+                    self.key_loc(k),
+                    format!(
+                        "unknown key `{}` in {} ({h}expected one of: {})",
+                        excerpt(key),
+                        tab.what,
+                        list_names(allowed, 20)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn req<'a, 'i>(&self, tab: &Tab<'a, 'i>, key: &str, expected: &str) -> Res<&'a Val<'i>> {
+        tab.get(key).ok_or_else(|| {
+            self.err(
+                tab.loc,
+                format!("{} is missing `{key}` (expected {expected})", tab.what),
+            )
+        })
+    }
+
+    fn as_table<'a, 'i>(&self, v: &'a Val<'i>, loc: Loc, what: String) -> Res<Tab<'a, 'i>> {
+        match v.get_ref() {
+            DeValue::Table(t) => Ok(Tab { table: t, loc, what }),
+            other => Err(self.err(
+                self.val_loc(v),
+                format!("expected a table for {what}, found {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn string(&self, v: &Val<'_>, what: &str) -> Res<String> {
+        match v.get_ref() {
+            DeValue::String(s) => Ok(s.to_string()),
+            other => Err(self.err(
+                self.val_loc(v),
+                format!("expected a string for {what}, found {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn opt_string(&self, tab: &Tab<'_, '_>, key: &str) -> Res<Option<String>> {
+        tab.get(key)
+            .map(|v| self.string(v, &format!("`{key}` of {}", tab.what)))
+            .transpose()
+    }
+
+    fn boolean(&self, v: &Val<'_>, what: &str) -> Res<bool> {
+        match v.get_ref() {
+            DeValue::Boolean(b) => Ok(*b),
+            other => Err(self.err(
+                self.val_loc(v),
+                format!("expected `true` or `false` for {what}, found {}", type_name(other)),
+            )),
+        }
+    }
+
+    /// A reference or declared name written as a string.
+    fn name(&self, v: &Val<'_>, what: &str) -> Res<Name> {
+        match v.get_ref() {
+            DeValue::String(s) => {
+                let loc = self.loc(self.string_base(v, s).unwrap_or(v.span().start));
+                Ok(Name::new(s.to_string(), loc))
+            }
+            other => Err(self.err(
+                self.val_loc(v),
+                format!("expected a name (a string) for {what}, found {}", type_name(other)),
+            )),
+        }
+    }
+
+    /// A declared name: checked against the identifier rules.
+    fn decl_name(&self, name: Name) -> Res<Name> {
+        match name_problem(&name.text) {
+            Some(p) => Err(self.err(name.loc, p)),
+            None => Ok(name),
+        }
+    }
+
+    fn key_name(&self, k: &Key<'_>) -> Name {
+        Name::new(k.get_ref().to_string(), self.key_loc(k))
+    }
+
+    fn number(&self, v: &Val<'_>, what: &str) -> Res<f64> {
+        let loc = self.val_loc(v);
+        let parsed = match v.get_ref() {
+            DeValue::Integer(i) => {
+                if i.radix() == 10 {
+                    i.as_str().replace('_', "").parse::<f64>().ok()
+                } else {
+                    u64::from_str_radix(&i.as_str().replace('_', ""), i.radix())
+                        .ok()
+                        .map(|u| u as f64)
+                }
+            }
+            DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+            other => {
+                return Err(self.err(
+                    loc,
+                    format!("expected a number for {what}, found {}", type_name(other)),
+                ))
+            }
+        };
+        match parsed {
+            Some(x) if x.is_finite() => Ok(x),
+            _ => Err(self.err(
+                loc,
+                format!(
+                    "expected a finite number for {what}, found `{}`",
+                    excerpt(self.src.text.get(v.span()).unwrap_or("?"))
+                ),
+            )),
+        }
+    }
+
+    fn expr(&self, v: &Val<'_>, what: &str) -> Res<Expr> {
+        match v.get_ref() {
+            DeValue::String(s) => {
+                let base = self.string_base(v, s);
+                let start = v.span().start;
+                let loc_of = |off: usize| match base {
+                    Some(b) => self.loc(b + off),
+                    None => self.loc(start),
+                };
+                expr::parse(s, &loc_of).map_err(|e| self.err(e.loc, format!("{} (in {what})", e.message)))
+            }
+            DeValue::Integer(_) | DeValue::Float(_) => {
+                Ok(Expr::num(self.number(v, what)?, self.val_loc(v)))
+            }
+            other => Err(self.err(
+                self.val_loc(v),
+                format!(
+                    "expected an expression for {what} (a string such as \"2*m\", or a number), found {}",
+                    type_name(other)
+                ),
+            )),
+        }
+    }
+
+    fn opt_expr(&self, tab: &Tab<'_, '_>, key: &str, default: f64) -> Res<Expr> {
+        match tab.get(key) {
+            Some(v) => self.expr(v, &format!("`{key}` of {}", tab.what)),
+            None => Ok(Expr::num(default, tab.loc)),
+        }
+    }
+
+    fn array<'a, 'i>(&self, v: &'a Val<'i>, what: &str, expected: &str) -> Res<&'a [Val<'i>]> {
+        match v.get_ref() {
+            DeValue::Array(a) => Ok(&a[..]),
+            other => Err(self.err(
+                self.val_loc(v),
+                format!("expected {expected} for {what}, found {}", type_name(other)),
+            )),
+        }
+    }
+
+    fn vec3(&self, v: &Val<'_>, what: &str) -> Res<Vec3> {
+        let a = self.array(v, what, "an array of 3 expressions")?;
+        if a.len() != 3 {
+            return Err(self.err(
+                self.val_loc(v),
+                format!("expected 3 entries (x, y, z) for {what}, found {}", a.len()),
+            ));
+        }
+        Ok([
+            self.expr(&a[0], &format!("the x entry of {what}"))?,
+            self.expr(&a[1], &format!("the y entry of {what}"))?,
+            self.expr(&a[2], &format!("the z entry of {what}"))?,
+        ])
+    }
+
+    fn opt_vec3(&self, tab: &Tab<'_, '_>, key: &str, default: [f64; 3]) -> Res<Vec3> {
+        match tab.get(key) {
+            Some(v) => self.vec3(v, &format!("`{key}` of {}", tab.what)),
+            None => Ok(default.map(|x| Expr::num(x, tab.loc))),
+        }
+    }
+
+    fn mat3(&self, v: &Val<'_>, what: &str) -> Res<Mat3> {
+        let rows = self.array(v, what, "an array of 3 rows")?;
+        if rows.len() != 3 {
+            return Err(self.err(
+                self.val_loc(v),
+                format!("expected 3 rows for the 3x3 matrix {what}, found {}", rows.len()),
+            ));
+        }
+        let mut out: Vec<[Expr; 3]> = Vec::with_capacity(3);
+        for (i, row) in rows.iter().enumerate() {
+            let rw = format!("row {} of {what}", i + 1);
+            let r = self.array(row, &rw, "an array of 3 expressions")?;
+            if r.len() != 3 {
+                return Err(self.err(
+                    self.val_loc(row),
+                    format!("expected 3 entries in {rw}, found {}", r.len()),
+                ));
+            }
+            out.push([
+                self.expr(&r[0], &format!("entry ({}, 1) of {what}", i + 1))?,
+                self.expr(&r[1], &format!("entry ({}, 2) of {what}", i + 1))?,
+                self.expr(&r[2], &format!("entry ({}, 3) of {what}", i + 1))?,
+            ]);
+        }
+        let mut it = out.into_iter();
+        match (it.next(), it.next(), it.next()) {
+            (Some(a), Some(b), Some(c)) => Ok([a, b, c]),
+            _ => Err(self.err(self.val_loc(v), format!("expected a 3x3 matrix for {what}"))),
+        }
+    }
+
+    fn rotation(&self, tab: &Tab<'_, '_>) -> Res<Rotation> {
+        match (tab.key("rotation"), tab.key("matrix")) {
+            (Some(a), Some(b)) => {
+                let later = if a.span().start > b.span().start { a } else { b };
+                Err(self.err(
+                    self.key_loc(later),
+                    format!(
+                        "`rotation` and `matrix` are exclusive in {}: give one of them",
+                        tab.what
+                    ),
+                ))
+            }
+            (Some(_), None) => {
+                let v = tab.get("rotation").ok_or_else(|| self.err(tab.loc, "rotation"))?;
+                let what = format!("`rotation` of {}", tab.what);
+                let steps = self.array(
+                    v,
+                    &what,
+                    "an array of [axis, angle] pairs such as [[\"y\", \"theta\"]]",
+                )?;
+                let mut out = Vec::new();
+                for (i, step) in steps.iter().enumerate() {
+                    let sw = format!("rotation {} of {}", i + 1, tab.what);
+                    let pair = self.array(
+                        step,
+                        &sw,
+                        "an [axis, angle] pair such as [\"y\", \"theta\"]",
+                    )?;
+                    if pair.len() != 2 {
+                        return Err(self.err(
+                            self.val_loc(step),
+                            format!(
+                                "expected an [axis, angle] pair for {sw}, found {} entries",
+                                pair.len()
+                            ),
+                        ));
+                    }
+                    let axis_name = self.name(&pair[0], &format!("the axis of {sw}"))?;
+                    let axis = match axis_name.text.as_str() {
+                        "x" => Axis::X,
+                        "y" => Axis::Y,
+                        "z" => Axis::Z,
+                        other => {
+                            return Err(self.err(
+                                axis_name.loc,
+                                format!(
+                                    "expected axis `x`, `y` or `z` for {sw}, found `{}`",
+                                    excerpt(other)
+                                ),
+                            ))
+                        }
+                    };
+                    let angle = self.expr(&pair[1], &format!("the angle of {sw}"))?;
+                    out.push(AxisRotation {
+                        axis,
+                        angle,
+                        loc: axis_name.loc,
+                    });
+                }
+                Ok(Rotation::Sequence(out))
+            }
+            (None, Some(_)) => {
+                let v = tab.get("matrix").ok_or_else(|| self.err(tab.loc, "matrix"))?;
+                Ok(Rotation::Matrix(Box::new(
+                    self.mat3(v, &format!("`matrix` of {}", tab.what))?,
+                )))
+            }
+            (None, None) => Ok(Rotation::Sequence(Vec::new())),
+        }
+    }
+
+    fn range(&self, v: &Val<'_>, what: &str) -> Res<Range> {
+        let a = self.array(v, what, "a range [lo, hi]")?;
+        let loc = self.val_loc(v);
+        if a.len() != 2 {
+            return Err(self.err(
+                loc,
+                format!("expected a range [lo, hi] (2 numbers) for {what}, found {} entries", a.len()),
+            ));
+        }
+        let lo = self.number(&a[0], &format!("the lower bound of {what}"))?;
+        let hi = self.number(&a[1], &format!("the upper bound of {what}"))?;
+        if lo >= hi {
+            return Err(self.err(
+                loc,
+                format!("expected lo < hi in {what}, found [{lo}, {hi}]"),
+            ));
+        }
+        Ok(Range { lo, hi, loc })
+    }
+
+    fn names(&self, v: &Val<'_>, what: &str) -> Res<Vec<Name>> {
+        let a = self.array(v, what, "an array of names")?;
+        a.iter()
+            .enumerate()
+            .map(|(i, x)| self.name(x, &format!("entry {} of {what}", i + 1)))
+            .collect()
+    }
+
+    fn small_angle(&self, tab: &Tab<'_, '_>) -> Res<Option<SmallAngle>> {
+        let Some(v) = tab.get("small_angle") else {
+            return Ok(None);
+        };
+        let loc = self.val_loc(v);
+        let t = self.as_table(v, loc, format!("`small_angle` of {}", tab.what))?;
+        self.check_keys(&t, &["coordinates", "order"])?;
+        let cv = self.req(&t, "coordinates", "an array of coordinate names")?;
+        let coordinates = self.names(cv, &format!("`coordinates` of {}", t.what))?;
+        if coordinates.is_empty() {
+            return Err(self.err(
+                self.val_loc(cv),
+                format!("expected at least one coordinate in `coordinates` of {}", t.what),
+            ));
+        }
+        let order = match t.get("order") {
+            None => 1,
+            Some(ov) => {
+                let x = self.number(ov, &format!("`order` of {}", t.what))?;
+                if x < 1.0 || x > 16.0 || x.fract() != 0.0 {
+                    return Err(self.err(
+                        self.val_loc(ov),
+                        format!(
+                            "expected an integer order from 1 to 16 for {}, found {x}",
+                            t.what
+                        ),
+                    ));
+                }
+                x as u32
+            }
+        };
+        Ok(Some(SmallAngle {
+            coordinates,
+            order,
+            loc,
+        }))
+    }
+
+    /// `[section]`: a table of named entries.
+    fn section<'a, 'i>(&self, k: &Key<'i>, v: &'a Val<'i>) -> Res<Vec<(&'a Key<'i>, &'a Val<'i>)>> {
+        match v.get_ref() {
+            DeValue::Table(t) => Ok(entries(t)),
+            other => Err(self.err(
+                self.key_loc(k),
+                format!(
+                    "expected a table `[{}]` of named entries, found {}",
+                    k.get_ref(),
+                    type_name(other)
+                ),
+            )),
+        }
+    }
+
+    /// `[[section]]`: an array of tables.
+    fn table_array<'a, 'i>(&self, k: &Key<'i>, v: &'a Val<'i>) -> Res<Vec<Tab<'a, 'i>>> {
+        let section: &str = k.get_ref();
+        let items = match v.get_ref() {
+            DeValue::Array(a) => &a[..],
+            DeValue::Table(_) => {
+                return Err(self.err(
+                    self.key_loc(k),
+                    format!(
+                        "expected an array of tables `[[{section}]]`, found a single table: \
+                         write `[[{section}]]`"
+                    ),
+                ))
+            }
+            other => {
+                return Err(self.err(
+                    self.key_loc(k),
+                    format!(
+                        "expected an array of tables `[[{section}]]`, found {}",
+                        type_name(other)
+                    ),
+                ))
+            }
+        };
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, it)| {
+                self.as_table(it, self.val_loc(it), format!("`[[{section}]]` number {}", i + 1))
+            })
+            .collect()
+    }
+
+    /// Reads `name` of an array-of-tables item and renames the item after it.
+    fn item_name(&self, tab: &mut Tab<'_, '_>, kind: &str) -> Res<Name> {
+        let v = self.req(tab, "name", "a name such as `name = \"support_1\"`")?;
+        let n = self.decl_name(self.name(v, &format!("`name` of {}", tab.what))?)?;
+        tab.what = format!("{kind} `{}`", n.text);
+        Ok(n)
+    }
+
+    pub fn read(&self, root: &DeTable<'_>) -> Res<Raw> {
+        for (k, _) in entries(root) {
+            let key: &str = k.get_ref();
+            if !SECTIONS.contains(&key) {
+                return Err(self.err(
+                    self.key_loc(k),
+                    format!(
+                        "unknown section `{}` at the top level ({}expected one of: {})",
+                        excerpt(key),
+                        match super::error::closest(key, SECTIONS) {
+                            Some(c) => format!("did you mean `{c}`? "),
+                            None => String::new(),
+                        },
+                        list_names(SECTIONS, 20)
+                    ),
+                ));
+            }
+        }
+        let mut raw = Raw {
+            name: None,
+            description: None,
+            parameters: Vec::new(),
+            definitions: Vec::new(),
+            coordinates: Vec::new(),
+            coordinates_loc: None,
+            frames: Vec::new(),
+            bodies: Vec::new(),
+            gravity: None,
+            springs: Vec::new(),
+            dampers: Vec::new(),
+            potentials: Vec::new(),
+            dissipations: Vec::new(),
+            forces: Vec::new(),
+            events: Vec::new(),
+            phases: Vec::new(),
+            outputs: Vec::new(),
+        };
+        for (k, v) in entries(root) {
+            match k.get_ref().as_ref() {
+                "model" => self.model(k, v, &mut raw)?,
+                "parameters" => {
+                    for (pk, pv) in self.section(k, v)? {
+                        raw.parameters.push(self.parameter(pk, pv)?);
+                    }
+                }
+                "definitions" => {
+                    for (dk, dv) in self.section(k, v)? {
+                        raw.definitions.push(self.definition(dk, dv)?);
+                    }
+                }
+                "coordinates" => {
+                    raw.coordinates_loc = Some(self.key_loc(k));
+                    for (ck, cv) in self.section(k, v)? {
+                        raw.coordinates.push(self.coordinate(ck, cv)?);
+                    }
+                }
+                "outputs" => {
+                    for (ok, ov) in self.section(k, v)? {
+                        raw.outputs.push(self.output(ok, ov)?);
+                    }
+                }
+                "gravity" => {
+                    let t = self.as_table(v, self.key_loc(k), "`[gravity]`".to_string())?;
+                    self.check_keys(&t, &["acceleration", "direction"])?;
+                    let a = self.req(&t, "acceleration", "an expression such as \"g\"")?;
+                    raw.gravity = Some(Gravity {
+                        acceleration: self.expr(a, "`acceleration` of `[gravity]`")?,
+                        direction: self.opt_vec3(&t, "direction", [0.0, 0.0, 1.0])?,
+                        loc: t.loc,
+                    });
+                }
+                "frame" => {
+                    for t in self.table_array(k, v)? {
+                        raw.frames.push(self.frame(t)?);
+                    }
+                }
+                "body" => {
+                    for t in self.table_array(k, v)? {
+                        raw.bodies.push(self.body(t)?);
+                    }
+                }
+                "spring" => {
+                    for mut t in self.table_array(k, v)? {
+                        self.check_keys(&t, &["name", "stiffness", "deflection", "preload"])?;
+                        let name = self.item_name(&mut t, "spring")?;
+                        let s = self.req(&t, "stiffness", "an expression")?;
+                        let d = self.req(&t, "deflection", "an expression")?;
+                        raw.springs.push(Spring {
+                            stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
+                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                            preload: self.opt_expr(&t, "preload", 0.0)?,
+                            name,
+                        });
+                    }
+                }
+                "damper" => {
+                    for mut t in self.table_array(k, v)? {
+                        self.check_keys(&t, &["name", "coefficient", "deflection"])?;
+                        let name = self.item_name(&mut t, "damper")?;
+                        let c = self.req(&t, "coefficient", "an expression")?;
+                        let d = self.req(&t, "deflection", "an expression")?;
+                        raw.dampers.push(Damper {
+                            coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
+                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                            name,
+                        });
+                    }
+                }
+                "potential" | "dissipation" => {
+                    let kind: &str = k.get_ref();
+                    for mut t in self.table_array(k, v)? {
+                        self.check_keys(&t, &["name", "expr"])?;
+                        let name = self.item_name(&mut t, kind)?;
+                        let e = self.req(&t, "expr", "an expression")?;
+                        let expr = self.expr(e, &format!("`expr` of {}", t.what))?;
+                        if kind == "potential" {
+                            raw.potentials.push(Potential { name, expr });
+                        } else {
+                            raw.dissipations.push(Dissipation { name, expr });
+                        }
+                    }
+                }
+                "force" => {
+                    for t in self.table_array(k, v)? {
+                        raw.forces.push(self.force(t)?);
+                    }
+                }
+                "phase" => {
+                    for t in self.table_array(k, v)? {
+                        raw.phases.push(self.phase(t)?);
+                    }
+                }
+                "event" => {
+                    for t in self.table_array(k, v)? {
+                        raw.events.push(self.event(t)?);
+                    }
+                }
+                _ => {}
+            }
+        }
+        Ok(raw)
+    }
+
+    fn model(&self, k: &Key<'_>, v: &Val<'_>, raw: &mut Raw) -> Res<()> {
+        let t = self.as_table(v, self.key_loc(k), "`[model]`".to_string())?;
+        self.check_keys(&t, &["name", "description"])?;
+        if let Some(n) = t.get("name") {
+            raw.name = Some(self.decl_name(self.name(n, "`name` of `[model]`")?)?);
+        }
+        raw.description = self.opt_string(&t, "description")?;
+        Ok(())
+    }
+
+    fn parameter(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Parameter> {
+        let name = self.decl_name(self.key_name(k))?;
+        let what = format!("parameter `{}`", name.text);
+        if matches!(v.get_ref(), DeValue::Integer(_) | DeValue::Float(_)) {
+            return Ok(Parameter {
+                value: self.number(v, &what)?,
+                value_loc: self.val_loc(v),
+                name,
+                unit: None,
+                description: None,
+                range: None,
+            });
+        }
+        let t = match v.get_ref() {
+            DeValue::Table(t) => Tab {
+                table: t,
+                loc: name.loc,
+                what,
+            },
+            other => {
+                return Err(self.err(
+                    self.val_loc(v),
+                    format!(
+                        "expected a number or a table such as {{ value = 1.0, unit = \"kg\" }} for {what}, found {}",
+                        type_name(other)
+                    ),
+                ))
+            }
+        };
+        self.check_keys(&t, &["value", "unit", "description", "range"])?;
+        let val = self.req(&t, "value", "a finite number")?;
+        Ok(Parameter {
+            value: self.number(val, &format!("`value` of {}", t.what))?,
+            value_loc: self.val_loc(val),
+            unit: self.opt_string(&t, "unit")?,
+            description: self.opt_string(&t, "description")?,
+            range: t
+                .get("range")
+                .map(|r| self.range(r, &format!("`range` of {}", t.what)))
+                .transpose()?,
+            name,
+        })
+    }
+
+    fn definition(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Definition> {
+        let name = self.decl_name(self.key_name(k))?;
+        let what = format!("definition `{}`", name.text);
+        let (expr, unit, description) = match v.get_ref() {
+            DeValue::Table(t) => {
+                let t = Tab {
+                    table: t,
+                    loc: name.loc,
+                    what,
+                };
+                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let e = self.req(&t, "expr", "an expression")?;
+                (
+                    self.expr(e, &t.what)?,
+                    self.opt_string(&t, "unit")?,
+                    self.opt_string(&t, "description")?,
+                )
+            }
+            _ => (self.expr(v, &what)?, None, None),
+        };
+        Ok(Definition {
+            name,
+            expr,
+            unit,
+            description,
+            uses_dot: false,
+            uses_fields: false,
+        })
+    }
+
+    fn output(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Output> {
+        let name = self.decl_name(self.key_name(k))?;
+        let what = format!("output `{}`", name.text);
+        let (expr, unit, description) = match v.get_ref() {
+            DeValue::Table(t) => {
+                let t = Tab {
+                    table: t,
+                    loc: name.loc,
+                    what,
+                };
+                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let e = self.req(&t, "expr", "an expression")?;
+                (
+                    self.expr(e, &t.what)?,
+                    self.opt_string(&t, "unit")?,
+                    self.opt_string(&t, "description")?,
+                )
+            }
+            _ => (self.expr(v, &what)?, None, None),
+        };
+        Ok(Output {
+            name,
+            expr,
+            unit,
+            description,
+        })
+    }
+
+    fn coordinate(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Coordinate> {
+        let name = self.decl_name(self.key_name(k))?;
+        let t = self.as_table(v, name.loc, format!("coordinate `{}`", name.text))?;
+        self.check_keys(
+            &t,
+            &["description", "unit", "range", "rate_range", "initial", "rate_initial"],
+        )?;
+        let default = Range {
+            lo: -1.0,
+            hi: 1.0,
+            loc: name.loc,
+        };
+        let range = match t.get("range") {
+            Some(r) => self.range(r, &format!("`range` of {}", t.what))?,
+            None => default,
+        };
+        let rate_range = match t.get("rate_range") {
+            Some(r) => self.range(r, &format!("`rate_range` of {}", t.what))?,
+            None => default,
+        };
+        let num = |key: &str| -> Res<f64> {
+            match t.get(key) {
+                Some(x) => self.number(x, &format!("`{key}` of {}", t.what)),
+                None => Ok(0.0),
+            }
+        };
+        Ok(Coordinate {
+            description: self.opt_string(&t, "description")?,
+            unit: self.opt_string(&t, "unit")?,
+            range,
+            rate_range,
+            initial: num("initial")?,
+            rate_initial: num("rate_initial")?,
+            name,
+        })
+    }
+
+    fn frame(&self, mut t: Tab<'_, '_>) -> Res<Frame> {
+        self.check_keys(
+            &t,
+            &["name", "parent", "origin", "rotation", "matrix", "small_angle"],
+        )?;
+        let name = self.item_name(&mut t, "frame")?;
+        let parent = match t.get("parent") {
+            Some(p) => self.name(p, &format!("`parent` of {}", t.what))?,
+            None => Name::new(GROUND, t.loc),
+        };
+        Ok(Frame {
+            origin: self.opt_vec3(&t, "origin", [0.0; 3])?,
+            rotation: self.rotation(&t)?,
+            small_angle: self.small_angle(&t)?,
+            name,
+            parent,
+        })
+    }
+
+    fn body(&self, mut t: Tab<'_, '_>) -> Res<Body> {
+        self.check_keys(
+            &t,
+            &[
+                "name",
+                "frame",
+                "mass",
+                "inertia",
+                "position",
+                "rotation",
+                "matrix",
+                "small_angle",
+            ],
+        )?;
+        let name = self.item_name(&mut t, "body")?;
+        let frame = match t.get("frame") {
+            Some(p) => self.name(p, &format!("`frame` of {}", t.what))?,
+            None => Name::new(GROUND, t.loc),
+        };
+        let m = self.req(&t, "mass", "an expression such as \"m\"")?;
+        let mass = self.expr(m, &format!("`mass` of {}", t.what))?;
+        let inertia = match t.get("inertia") {
+            None => {
+                let z = || Expr::num(0.0, t.loc);
+                Inertia {
+                    xx: z(),
+                    yy: z(),
+                    zz: z(),
+                    xy: z(),
+                    xz: z(),
+                    yz: z(),
+                }
+            }
+            Some(iv) => {
+                let it = self.as_table(iv, self.val_loc(iv), format!("`inertia` of {}", t.what))?;
+                self.check_keys(&it, &["xx", "yy", "zz", "xy", "xz", "yz"])?;
+                Inertia {
+                    xx: self.opt_expr(&it, "xx", 0.0)?,
+                    yy: self.opt_expr(&it, "yy", 0.0)?,
+                    zz: self.opt_expr(&it, "zz", 0.0)?,
+                    xy: self.opt_expr(&it, "xy", 0.0)?,
+                    xz: self.opt_expr(&it, "xz", 0.0)?,
+                    yz: self.opt_expr(&it, "yz", 0.0)?,
+                }
+            }
+        };
+        Ok(Body {
+            position: self.opt_vec3(&t, "position", [0.0; 3])?,
+            rotation: self.rotation(&t)?,
+            small_angle: self.small_angle(&t)?,
+            name,
+            frame,
+            mass,
+            inertia,
+        })
+    }
+
+    fn force(&self, mut t: Tab<'_, '_>) -> Res<Force> {
+        self.check_keys(
+            &t,
+            &["name", "coordinate", "value", "body", "point", "vector", "frame"],
+        )?;
+        let name = self.item_name(&mut t, "force")?;
+        match (t.key("coordinate"), t.key("body")) {
+            (Some(a), Some(b)) => {
+                let later = if a.span().start > b.span().start { a } else { b };
+                Err(self.err(
+                    self.key_loc(later),
+                    format!(
+                        "{} has both `coordinate` and `body`: a force acts either on one \
+                         coordinate (`coordinate`, `value`) or at a body point (`body`, `vector`, \
+                         optional `point` and `frame`)",
+                        t.what
+                    ),
+                ))
+            }
+            (None, None) => Err(self.err(
+                t.loc,
+                format!(
+                    "{} needs `coordinate = \"...\"` (a generalized force with `value`) or \
+                     `body = \"...\"` (a force at a body point with `vector`)",
+                    t.what
+                ),
+            )),
+            (Some(_), None) => {
+                for key in ["point", "vector", "frame"] {
+                    if let Some(k) = t.key(key) {
+                        return Err(self.err(
+                            self.key_loc(k),
+                            format!(
+                                "`{key}` belongs to point forces (`body = ...`); {} acts on a \
+                                 coordinate and takes only `value`",
+                                t.what
+                            ),
+                        ));
+                    }
+                }
+                let c = self.req(&t, "coordinate", "a coordinate name")?;
+                let coordinate = self.name(c, &format!("`coordinate` of {}", t.what))?;
+                let v = self.req(&t, "value", "an expression")?;
+                let value = self.expr(v, &format!("`value` of {}", t.what))?;
+                Ok(Force {
+                    name,
+                    kind: ForceKind::Coordinate { coordinate, value },
+                })
+            }
+            (None, Some(_)) => {
+                if let Some(k) = t.key("value") {
+                    return Err(self.err(
+                        self.key_loc(k),
+                        format!(
+                            "`value` belongs to coordinate forces (`coordinate = ...`); {} acts \
+                             at a body point and takes `vector` (and optional `point`, `frame`)",
+                            t.what
+                        ),
+                    ));
+                }
+                let b = self.req(&t, "body", "a body name")?;
+                let body = self.name(b, &format!("`body` of {}", t.what))?;
+                let vv = self.req(&t, "vector", "an array of 3 expressions")?;
+                let vector = self.vec3(vv, &format!("`vector` of {}", t.what))?;
+                let point = self.opt_vec3(&t, "point", [0.0; 3])?;
+                let frame = match t.get("frame") {
+                    Some(f) => self.name(f, &format!("`frame` of {}", t.what))?,
+                    None => body.clone(),
+                };
+                Ok(Force {
+                    name,
+                    kind: ForceKind::Point {
+                        body,
+                        point,
+                        vector,
+                        frame,
+                    },
+                })
+            }
+        }
+    }
+
+    fn phase(&self, mut t: Tab<'_, '_>) -> Res<Phase> {
+        self.check_keys(&t, &["name", "description", "frozen", "substitute"])?;
+        let name = self.item_name(&mut t, "phase")?;
+        let frozen = match t.get("frozen") {
+            Some(f) => self.names(f, &format!("`frozen` of {}", t.what))?,
+            None => Vec::new(),
+        };
+        let mut substitute = Vec::new();
+        if let Some(sv) = t.get("substitute") {
+            let st = self.as_table(sv, self.val_loc(sv), format!("`substitute` of {}", t.what))?;
+            for (k, v) in entries(st.table) {
+                let n = self.key_name(k);
+                let expr = self.expr(v, &format!("the substitute for `{}` in {}", n.text, t.what))?;
+                substitute.push(Substitution { name: n, expr });
+            }
+        }
+        Ok(Phase {
+            description: self.opt_string(&t, "description")?,
+            name,
+            frozen,
+            substitute,
+            implicit: false,
+        })
+    }
+
+    fn event(&self, mut t: Tab<'_, '_>) -> Res<Event> {
+        self.check_keys(
+            &t,
+            &["name", "description", "when", "direction", "from", "to", "terminal"],
+        )?;
+        let name = self.item_name(&mut t, "event")?;
+        let w = self.req(&t, "when", "an expression whose zero crossing fires the event")?;
+        let when = self.expr(w, &format!("`when` of {}", t.what))?;
+        let direction = match t.get("direction") {
+            None => Direction::Rising,
+            Some(d) => {
+                let n = self.name(d, &format!("`direction` of {}", t.what))?;
+                match n.text.as_str() {
+                    "rising" => Direction::Rising,
+                    "falling" => Direction::Falling,
+                    "either" => Direction::Either,
+                    other => {
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "expected `rising`, `falling` or `either` for `direction` of {}, found `{}`",
+                                t.what,
+                                excerpt(other)
+                            ),
+                        ))
+                    }
+                }
+            }
+        };
+        let opt_name = |key: &str| -> Res<Option<Name>> {
+            t.get(key)
+                .map(|v| self.name(v, &format!("`{key}` of {}", t.what)))
+                .transpose()
+        };
+        Ok(Event {
+            description: self.opt_string(&t, "description")?,
+            when,
+            direction,
+            from: opt_name("from")?,
+            to: opt_name("to")?,
+            terminal: match t.get("terminal") {
+                Some(b) => self.boolean(b, &format!("`terminal` of {}", t.what))?,
+                None => false,
+            },
+            name,
+        })
+    }
+}

@@ -1,0 +1,1004 @@
+//! Cross-reference checks: namespaces, references, symbol resolution,
+//! definition cycles and order, and where `dot()` and fields may appear.
+
+use std::collections::HashMap;
+
+use super::ast::*;
+use super::error::{excerpt, hint, Source, SpecError};
+use super::reader::Raw;
+
+type Res<T> = Result<T, SpecError>;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Parameter,
+    Definition,
+    Coordinate,
+}
+
+impl Kind {
+    fn noun(self) -> &'static str {
+        match self {
+            Kind::Parameter => "a parameter",
+            Kind::Definition => "a definition",
+            Kind::Coordinate => "a coordinate",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PlaceKind {
+    Frame,
+    Body,
+}
+
+/// What an expression site allows.
+#[derive(Debug, Clone, Copy)]
+enum Allow {
+    /// Positions only: no `dot()`, no fields.
+    Positional,
+    /// `dot()` allowed, no fields.
+    Velocity,
+    /// Everything (outputs, events, definitions).
+    All,
+    /// Substitute for a parameter: positions only.
+    SubstParam,
+    /// Substitute for definition `i`: what that definition uses.
+    SubstDef(usize),
+}
+
+struct Site<'a> {
+    expr: &'a Expr,
+    what: String,
+    allow: Allow,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Flags {
+    /// Location of a `dot()` the definition uses, directly or indirectly.
+    dot: Option<Loc>,
+    /// Location of a field access the definition uses, directly or not.
+    field: Option<Loc>,
+}
+
+struct V<'a> {
+    src: &'a Source<'a>,
+    raw: &'a Raw,
+    symbols: HashMap<&'a str, (Kind, usize, Loc)>,
+    places: HashMap<&'a str, (PlaceKind, usize, Loc)>,
+    symbol_names: Vec<&'a str>,
+    flags: Vec<Flags>,
+}
+
+fn line_of(loc: Loc) -> String {
+    format!("line {}", loc.line)
+}
+
+/// Reports the second of two equal names in `names` (sorted by location).
+fn check_unique<'a>(
+    src: &Source<'_>,
+    names: impl Iterator<Item = (&'a Name, &'static str)>,
+    namespace_note: &str,
+) -> Res<()> {
+    let mut all: Vec<(&Name, &str)> = names.collect();
+    all.sort_by_key(|(n, _)| n.loc);
+    let mut seen: HashMap<&str, (&str, Loc)> = HashMap::new();
+    for (n, what) in all {
+        if let Some((first_what, first)) = seen.get(n.text.as_str()) {
+            return Err(src.err(
+                n.loc,
+                format!(
+                    "duplicate name `{}`: already declared as {first_what} at {}{namespace_note}",
+                    n.text,
+                    line_of(*first)
+                ),
+            ));
+        }
+        seen.insert(&n.text, (what, n.loc));
+    }
+    Ok(())
+}
+
+pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
+    // Namespaces.
+    check_unique(
+        src,
+        raw.parameters
+            .iter()
+            .map(|p| (&p.name, "a parameter"))
+            .chain(raw.definitions.iter().map(|d| (&d.name, "a definition")))
+            .chain(raw.coordinates.iter().map(|c| (&c.name, "a coordinate"))),
+        " (parameters, definitions and coordinates share one namespace)",
+    )?;
+    for n in raw
+        .frames
+        .iter()
+        .map(|f| &f.name)
+        .chain(raw.bodies.iter().map(|b| &b.name))
+    {
+        if n.text == GROUND {
+            return Err(src.err(
+                n.loc,
+                "`ground` is reserved: it is the implicit fixed frame and cannot be declared",
+            ));
+        }
+    }
+    check_unique(
+        src,
+        raw.frames
+            .iter()
+            .map(|f| (&f.name, "a frame"))
+            .chain(raw.bodies.iter().map(|b| (&b.name, "a body"))),
+        " (frames and bodies share one namespace)",
+    )?;
+    let sections: [(&str, Vec<&Name>); 8] = [
+        ("a spring", raw.springs.iter().map(|x| &x.name).collect()),
+        ("a damper", raw.dampers.iter().map(|x| &x.name).collect()),
+        ("a potential", raw.potentials.iter().map(|x| &x.name).collect()),
+        ("a dissipation", raw.dissipations.iter().map(|x| &x.name).collect()),
+        ("a force", raw.forces.iter().map(|x| &x.name).collect()),
+        ("an event", raw.events.iter().map(|x| &x.name).collect()),
+        ("a phase", raw.phases.iter().map(|x| &x.name).collect()),
+        ("an output", raw.outputs.iter().map(|x| &x.name).collect()),
+    ];
+    for (what, names) in &sections {
+        check_unique(src, names.iter().map(|n| (*n, *what)), "")?;
+    }
+
+    let mut symbols = HashMap::new();
+    let mut symbol_names = Vec::new();
+    for (i, p) in raw.parameters.iter().enumerate() {
+        symbols.insert(p.name.text.as_str(), (Kind::Parameter, i, p.name.loc));
+        symbol_names.push(p.name.text.as_str());
+    }
+    for (i, d) in raw.definitions.iter().enumerate() {
+        symbols.insert(d.name.text.as_str(), (Kind::Definition, i, d.name.loc));
+        symbol_names.push(d.name.text.as_str());
+    }
+    for (i, c) in raw.coordinates.iter().enumerate() {
+        symbols.insert(c.name.text.as_str(), (Kind::Coordinate, i, c.name.loc));
+        symbol_names.push(c.name.text.as_str());
+    }
+    let mut places = HashMap::new();
+    for (i, f) in raw.frames.iter().enumerate() {
+        places.insert(f.name.text.as_str(), (PlaceKind::Frame, i, f.name.loc));
+    }
+    for (i, b) in raw.bodies.iter().enumerate() {
+        places.insert(b.name.text.as_str(), (PlaceKind::Body, i, b.name.loc));
+    }
+    let mut v = V {
+        src,
+        raw: &raw,
+        symbols,
+        places,
+        symbol_names,
+        flags: vec![Flags::default(); raw.definitions.len()],
+    };
+    v.references()?;
+    let sites = v.sites();
+    for s in &sites {
+        v.resolve(s.expr, &s.what)?;
+    }
+    let order = v.definitions()?;
+    for s in &sites {
+        v.context(s.expr, s, false)?;
+    }
+    v.phase_cycles()?;
+    if raw.coordinates.is_empty() {
+        return Err(src.err(
+            raw.coordinates_loc.unwrap_or(Loc::START),
+            "a model needs at least one generalized coordinate: found none, expected a \
+             `[coordinates]` entry such as `theta = { range = [-1.5, 1.5] }`",
+        ));
+    }
+    let flags = v.flags;
+
+    let Raw {
+        name: _,
+        description,
+        parameters,
+        mut definitions,
+        coordinates,
+        coordinates_loc: _,
+        frames,
+        bodies,
+        gravity,
+        springs,
+        dampers,
+        potentials,
+        dissipations,
+        forces,
+        events,
+        mut phases,
+        outputs,
+    } = raw;
+    for (d, f) in definitions.iter_mut().zip(&flags) {
+        d.uses_dot = f.dot.is_some();
+        d.uses_fields = f.field.is_some();
+    }
+    if phases.is_empty() {
+        phases.push(Phase {
+            name: Name::new(MAIN_PHASE, Loc::START),
+            description: None,
+            frozen: Vec::new(),
+            substitute: Vec::new(),
+            implicit: true,
+        });
+    }
+    Ok(Spec {
+        file: src.file.to_string(),
+        name,
+        description,
+        parameters,
+        definitions,
+        definition_order: order,
+        coordinates,
+        frames,
+        bodies,
+        gravity,
+        springs,
+        dampers,
+        potentials,
+        dissipations,
+        forces,
+        events,
+        phases,
+        outputs,
+    })
+}
+
+impl<'a> V<'a> {
+    fn err(&self, loc: Loc, msg: impl Into<String>) -> SpecError {
+        self.src.err(loc, msg)
+    }
+
+    fn coordinate_names(&self) -> Vec<&'a str> {
+        self.raw.coordinates.iter().map(|c| c.name.text.as_str()).collect()
+    }
+
+    fn phase_names(&self) -> Vec<&'a str> {
+        if self.raw.phases.is_empty() {
+            vec![MAIN_PHASE]
+        } else {
+            self.raw.phases.iter().map(|c| c.name.text.as_str()).collect()
+        }
+    }
+
+    /// `n` must be a coordinate.
+    fn coordinate_ref(&self, n: &Name, what: &str) -> Res<()> {
+        match self.symbols.get(n.text.as_str()) {
+            Some((Kind::Coordinate, _, _)) => Ok(()),
+            Some((k, _, l)) => Err(self.err(
+                n.loc,
+                format!(
+                    "`{}` in {what} is {} (declared at {}): expected a coordinate",
+                    n.text,
+                    k.noun(),
+                    line_of(*l)
+                ),
+            )),
+            None => Err(self.err(
+                n.loc,
+                format!(
+                    "unknown coordinate `{}` in {what}{}",
+                    excerpt(&n.text),
+                    hint(&n.text, "coordinates", &self.coordinate_names())
+                ),
+            )),
+        }
+    }
+
+    fn place_names(&self, frames: bool, bodies: bool, ground: bool) -> Vec<&'a str> {
+        let mut out = Vec::new();
+        if ground {
+            out.push(GROUND);
+        }
+        if frames {
+            out.extend(self.raw.frames.iter().map(|f| f.name.text.as_str()));
+        }
+        if bodies {
+            out.extend(self.raw.bodies.iter().map(|f| f.name.text.as_str()));
+        }
+        out
+    }
+
+    fn distinct(&self, names: &[Name], what: &str) -> Res<()> {
+        for (i, n) in names.iter().enumerate() {
+            if let Some(first) = names[..i].iter().find(|m| m.text == n.text) {
+                return Err(self.err(
+                    n.loc,
+                    format!(
+                        "`{}` appears twice in {what} (first at {}:{})",
+                        n.text, first.loc.line, first.loc.col
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn small_angle(&self, s: &Option<SmallAngle>, owner: &str) -> Res<()> {
+        if let Some(s) = s {
+            let what = format!("`small_angle` of {owner}");
+            for c in &s.coordinates {
+                self.coordinate_ref(c, &what)?;
+            }
+            self.distinct(&s.coordinates, &what)?;
+        }
+        Ok(())
+    }
+
+    fn references(&self) -> Res<()> {
+        let raw = self.raw;
+        for (i, f) in raw.frames.iter().enumerate() {
+            let p = &f.parent;
+            let what = format!("frame `{}`", f.name.text);
+            if p.text != GROUND {
+                match self.places.get(p.text.as_str()) {
+                    Some((PlaceKind::Frame, j, l)) => {
+                        if *j == i {
+                            return Err(self.err(
+                                p.loc,
+                                format!("{what} cannot be its own parent: expected `ground` or a frame declared earlier"),
+                            ));
+                        }
+                        if *j > i {
+                            return Err(self.err(
+                                p.loc,
+                                format!(
+                                    "parent `{}` of {what} is declared later (at {}): expected \
+                                     `ground` or a frame declared earlier",
+                                    p.text,
+                                    line_of(*l)
+                                ),
+                            ));
+                        }
+                    }
+                    Some((PlaceKind::Body, _, l)) => {
+                        return Err(self.err(
+                            p.loc,
+                            format!(
+                                "parent `{}` of {what} is a body (declared at {}): expected \
+                                 `ground` or a frame declared earlier",
+                                p.text,
+                                line_of(*l)
+                            ),
+                        ))
+                    }
+                    None => {
+                        let earlier: Vec<&str> = std::iter::once(GROUND)
+                            .chain(raw.frames[..i].iter().map(|f| f.name.text.as_str()))
+                            .collect();
+                        return Err(self.err(
+                            p.loc,
+                            format!(
+                                "unknown parent frame `{}` of {what}{}",
+                                excerpt(&p.text),
+                                hint(&p.text, "frames", &earlier)
+                            ),
+                        ));
+                    }
+                }
+            }
+            self.small_angle(&f.small_angle, &what)?;
+        }
+        for b in &raw.bodies {
+            let what = format!("body `{}`", b.name.text);
+            let f = &b.frame;
+            if f.text != GROUND {
+                match self.places.get(f.text.as_str()) {
+                    Some((PlaceKind::Frame, _, _)) => {}
+                    Some((PlaceKind::Body, _, l)) => {
+                        return Err(self.err(
+                            f.loc,
+                            format!(
+                                "`frame` of {what} is `{}`, a body (declared at {}): expected \
+                                 `ground` or a frame",
+                                f.text,
+                                line_of(*l)
+                            ),
+                        ))
+                    }
+                    None => {
+                        return Err(self.err(
+                            f.loc,
+                            format!(
+                                "unknown frame `{}` for {what}{}",
+                                excerpt(&f.text),
+                                hint(&f.text, "frames", &self.place_names(true, false, true))
+                            ),
+                        ))
+                    }
+                }
+            }
+            self.small_angle(&b.small_angle, &what)?;
+        }
+        for force in &raw.forces {
+            let what = format!("force `{}`", force.name.text);
+            match &force.kind {
+                ForceKind::Coordinate { coordinate, .. } => {
+                    self.coordinate_ref(coordinate, &what)?;
+                }
+                ForceKind::Point { body, frame, .. } => {
+                    match self.places.get(body.text.as_str()) {
+                        Some((PlaceKind::Body, _, _)) => {}
+                        Some((PlaceKind::Frame, _, _)) => {
+                            return Err(self.err(
+                                body.loc,
+                                format!(
+                                    "`body` of {what} is `{}`, a frame: a point force acts on a body",
+                                    body.text
+                                ),
+                            ))
+                        }
+                        None => {
+                            return Err(self.err(
+                                body.loc,
+                                format!(
+                                    "unknown body `{}` in {what}{}",
+                                    excerpt(&body.text),
+                                    hint(&body.text, "bodies", &self.place_names(false, true, false))
+                                ),
+                            ))
+                        }
+                    }
+                    if frame.text != GROUND && !self.places.contains_key(frame.text.as_str()) {
+                        return Err(self.err(
+                            frame.loc,
+                            format!(
+                                "unknown frame `{}` for the vector of {what}: expected `ground`, \
+                                 a frame or a body{}",
+                                excerpt(&frame.text),
+                                hint(&frame.text, "frames and bodies", &self.place_names(true, true, true))
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        for p in &raw.phases {
+            let what = format!("`frozen` of phase `{}`", p.name.text);
+            for c in &p.frozen {
+                self.coordinate_ref(c, &what)?;
+            }
+            self.distinct(&p.frozen, &what)?;
+            for s in &p.substitute {
+                let n = &s.name;
+                match self.symbols.get(n.text.as_str()) {
+                    Some((Kind::Parameter | Kind::Definition, _, _)) => {}
+                    Some((Kind::Coordinate, _, _)) => {
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "`{}` is a coordinate and cannot be substituted in phase `{}`: \
+                                 expected a parameter or a definition (list the coordinate in \
+                                 `frozen` to hold it fixed)",
+                                n.text, p.name.text
+                            ),
+                        ))
+                    }
+                    None => {
+                        let names: Vec<&str> = raw
+                            .parameters
+                            .iter()
+                            .map(|x| x.name.text.as_str())
+                            .chain(raw.definitions.iter().map(|x| x.name.text.as_str()))
+                            .collect();
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "unknown parameter or definition `{}` in `substitute` of phase `{}`{}",
+                                excerpt(&n.text),
+                                p.name.text,
+                                hint(&n.text, "parameters and definitions", &names)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        for e in &raw.events {
+            for (key, n) in [("from", &e.from), ("to", &e.to)] {
+                if let Some(n) = n {
+                    let phases = self.phase_names();
+                    if !phases.contains(&n.text.as_str()) {
+                        let note = if raw.phases.is_empty() {
+                            " (a spec without `[[phase]]` has the single phase `main`)"
+                        } else {
+                            ""
+                        };
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "unknown phase `{}` in `{key}` of event `{}`{}{note}",
+                                excerpt(&n.text),
+                                e.name.text,
+                                hint(&n.text, "phases", &phases)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Every expression with its context, in file order.
+    fn sites(&self) -> Vec<Site<'a>> {
+        let raw = self.raw;
+        let mut out: Vec<Site<'a>> = Vec::new();
+        let mut add = |expr: &'a Expr, what: String, allow: Allow| {
+            out.push(Site { expr, what, allow })
+        };
+        use Allow::*;
+        for d in &raw.definitions {
+            add(&d.expr, format!("definition `{}`", d.name.text), All);
+        }
+        let rotation = |add: &mut dyn FnMut(&'a Expr, String, Allow), r: &'a Rotation, owner: &str| match r {
+            Rotation::Sequence(v) => {
+                for (i, s) in v.iter().enumerate() {
+                    add(&s.angle, format!("rotation {} of {owner}", i + 1), Positional);
+                }
+            }
+            Rotation::Matrix(m) => {
+                for (i, row) in m.iter().enumerate() {
+                    for (j, e) in row.iter().enumerate() {
+                        add(e, format!("entry ({}, {}) of the matrix of {owner}", i + 1, j + 1), Positional);
+                    }
+                }
+            }
+        };
+        for f in &raw.frames {
+            let owner = format!("frame `{}`", f.name.text);
+            for e in &f.origin {
+                add(e, format!("the origin of {owner}"), Positional);
+            }
+            rotation(&mut add, &f.rotation, &owner);
+        }
+        for b in &raw.bodies {
+            let owner = format!("body `{}`", b.name.text);
+            add(&b.mass, format!("the mass of {owner}"), Positional);
+            for (k, e) in [
+                ("xx", &b.inertia.xx),
+                ("yy", &b.inertia.yy),
+                ("zz", &b.inertia.zz),
+                ("xy", &b.inertia.xy),
+                ("xz", &b.inertia.xz),
+                ("yz", &b.inertia.yz),
+            ] {
+                add(e, format!("the inertia `{k}` of {owner}"), Positional);
+            }
+            for e in &b.position {
+                add(e, format!("the position of {owner}"), Positional);
+            }
+            rotation(&mut add, &b.rotation, &owner);
+        }
+        if let Some(g) = &raw.gravity {
+            add(&g.acceleration, "the gravity acceleration".to_string(), Positional);
+            for e in &g.direction {
+                add(e, "the gravity direction".to_string(), Positional);
+            }
+        }
+        for s in &raw.springs {
+            let o = format!("spring `{}`", s.name.text);
+            add(&s.stiffness, format!("the stiffness of {o}"), Positional);
+            add(&s.deflection, format!("the deflection of {o}"), Positional);
+            add(&s.preload, format!("the preload of {o}"), Positional);
+        }
+        for d in &raw.dampers {
+            let o = format!("damper `{}`", d.name.text);
+            add(&d.coefficient, format!("the coefficient of {o}"), Velocity);
+            add(
+                &d.deflection,
+                format!("the deflection of {o} (the damper differentiates it itself)"),
+                Positional,
+            );
+        }
+        for p in &raw.potentials {
+            add(&p.expr, format!("potential `{}`", p.name.text), Positional);
+        }
+        for d in &raw.dissipations {
+            add(&d.expr, format!("dissipation `{}`", d.name.text), Velocity);
+        }
+        for f in &raw.forces {
+            let o = format!("force `{}`", f.name.text);
+            match &f.kind {
+                ForceKind::Coordinate { value, .. } => add(value, format!("the value of {o}"), Velocity),
+                ForceKind::Point { point, vector, .. } => {
+                    for e in point {
+                        add(e, format!("the point of {o}"), Positional);
+                    }
+                    for e in vector {
+                        add(e, format!("the vector of {o}"), Velocity);
+                    }
+                }
+            }
+        }
+        for p in &raw.phases {
+            for s in &p.substitute {
+                let allow = match self.symbols.get(s.name.text.as_str()) {
+                    Some((Kind::Definition, i, _)) => SubstDef(*i),
+                    _ => SubstParam,
+                };
+                add(
+                    &s.expr,
+                    format!("the substitute for `{}` in phase `{}`", s.name.text, p.name.text),
+                    allow,
+                );
+            }
+        }
+        for e in &raw.events {
+            add(&e.when, format!("`when` of event `{}`", e.name.text), All);
+        }
+        for o in &raw.outputs {
+            add(&o.expr, format!("output `{}`", o.name.text), All);
+        }
+        out.sort_by_key(|s| s.expr.loc);
+        out
+    }
+
+    /// Every symbol and field base resolves.
+    fn resolve(&self, e: &Expr, what: &str) -> Res<()> {
+        let mut result = Ok(());
+        e.walk(&mut |n| {
+            if result.is_err() {
+                return;
+            }
+            match &n.kind {
+                ExprKind::Ident(s) => {
+                    if s == TIME || s == PI || self.symbols.contains_key(s.as_str()) {
+                        return;
+                    }
+                    let msg = match self.places.get(s.as_str()) {
+                        Some((k, _, _)) => format!(
+                            "`{s}` in {what} is a {}, not a value: use one of its fields such as \
+                             `{s}.x` (only in outputs and events)",
+                            if *k == PlaceKind::Body { "body" } else { "frame" }
+                        ),
+                        None if s == GROUND => format!(
+                            "`ground` in {what} is the fixed frame, not a value"
+                        ),
+                        None => format!(
+                            "unknown symbol `{}` in {what}{}",
+                            excerpt(s),
+                            hint(s, "parameters, definitions and coordinates", &self.symbol_names)
+                        ),
+                    };
+                    result = Err(self.err(n.loc, msg));
+                }
+                ExprKind::Field(base, _) => {
+                    if self.places.contains_key(base.as_str()) {
+                        return;
+                    }
+                    let msg = if base == GROUND {
+                        format!("`ground` has no fields (in {what}): it is the fixed reference frame")
+                    } else {
+                        let extra = if self.symbols.contains_key(base.as_str()) {
+                            format!(" (`{base}` is a parameter, definition or coordinate, which have no fields)")
+                        } else {
+                            hint(base, "bodies and frames", &self.place_names(true, true, false))
+                        };
+                        format!(
+                            "unknown body or frame `{}` in field access in {what}{extra}",
+                            excerpt(base)
+                        )
+                    };
+                    result = Err(self.err(n.loc, msg));
+                }
+                _ => {}
+            }
+        });
+        result
+    }
+
+    /// Cycles, dependency order and the transitive `dot()`/field flags.
+    fn definitions(&mut self) -> Res<Vec<usize>> {
+        let defs = &self.raw.definitions;
+        let deps: Vec<Vec<(usize, Loc)>> = defs
+            .iter()
+            .map(|d| self.definition_refs(&d.expr))
+            .collect();
+        let plain: Vec<Vec<usize>> = deps.iter().map(|d| d.iter().map(|x| x.0).collect()).collect();
+        let order = match order_or_cycle(&plain) {
+            Ok(o) => o,
+            Err(cycle) => {
+                let anchor = cycle
+                    .iter()
+                    .copied()
+                    .min_by_key(|&i| defs[i].name.loc)
+                    .unwrap_or(0);
+                let names = cycle_names(&cycle, anchor, |i| defs[i].name.text.clone());
+                let msg = if cycle.len() == 1 {
+                    format!("definition `{}` refers to itself", defs[anchor].name.text)
+                } else {
+                    format!("cycle in definitions: {names}")
+                };
+                return Err(self.err(defs[anchor].name.loc, msg));
+            }
+        };
+        for &i in &order {
+            let mut f = Flags::default();
+            defs[i].expr.walk(&mut |n| match &n.kind {
+                ExprKind::Call(c, _) if c == "dot" => {
+                    f.dot.get_or_insert(n.loc);
+                }
+                ExprKind::Field(..) => {
+                    f.field.get_or_insert(n.loc);
+                }
+                _ => {}
+            });
+            for &(j, _) in &deps[i] {
+                if f.dot.is_none() {
+                    f.dot = self.flags[j].dot;
+                }
+                if f.field.is_none() {
+                    f.field = self.flags[j].field;
+                }
+            }
+            self.flags[i] = f;
+        }
+        Ok(order)
+    }
+
+    /// Definitions an expression refers to, with the location of each use.
+    fn definition_refs(&self, e: &Expr) -> Vec<(usize, Loc)> {
+        let mut out: Vec<(usize, Loc)> = Vec::new();
+        e.walk(&mut |n| {
+            if let ExprKind::Ident(s) = &n.kind {
+                if let Some((Kind::Definition, j, _)) = self.symbols.get(s.as_str()) {
+                    if !out.iter().any(|(k, _)| k == j) {
+                        out.push((*j, n.loc));
+                    }
+                }
+            }
+        });
+        out
+    }
+
+    /// Where `dot()` and fields may appear, including through definitions.
+    fn context(&self, e: &Expr, site: &Site<'_>, in_dot: bool) -> Res<()> {
+        let (dot_ok, field_ok, reason) = match site.allow {
+            Allow::Positional => (
+                false,
+                false,
+                "it must depend only on positions (coordinates, parameters and t)",
+            ),
+            Allow::Velocity => (true, false, ""),
+            Allow::All => (true, true, ""),
+            Allow::SubstParam => (
+                false,
+                false,
+                "a parameter can only be replaced by an expression of positions (coordinates, \
+                 parameters and t)",
+            ),
+            Allow::SubstDef(i) => (
+                self.flags[i].dot.is_some(),
+                self.flags[i].field.is_some(),
+                "the definition it replaces does not use it",
+            ),
+        };
+        let what = &site.what;
+        let field_note = "fields are only available in outputs, events and the definitions they use";
+        match &e.kind {
+            ExprKind::Call(name, args) if name == "dot" => {
+                if !dot_ok {
+                    return Err(self.err(
+                        e.loc,
+                        format!("`dot()` is not allowed in {what}: {reason}"),
+                    ));
+                }
+                for a in args {
+                    self.context(a, site, true)?;
+                }
+                Ok(())
+            }
+            ExprKind::Field(b, f) => {
+                if !field_ok {
+                    let why = if matches!(site.allow, Allow::SubstDef(_)) { reason } else { field_note };
+                    return Err(self.err(
+                        e.loc,
+                        format!("field access `{b}.{f}` is not allowed in {what}: {why}"),
+                    ));
+                }
+                Ok(())
+            }
+            ExprKind::Ident(s) => {
+                let Some((Kind::Definition, i, dloc)) = self.symbols.get(s.as_str()) else {
+                    return Ok(());
+                };
+                let f = self.flags[*i];
+                if let Some(l) = f.dot {
+                    if in_dot {
+                        return Err(self.err(
+                            e.loc,
+                            format!(
+                                "`dot()` of `{s}`, which already uses `dot()` (at {l}): second \
+                                 time derivatives are not available (in {what})"
+                            ),
+                        ));
+                    }
+                    if !dot_ok {
+                        return Err(self.err(
+                            e.loc,
+                            format!(
+                                "`{s}` (definition at {}) uses `dot()` (at {l}), which is not \
+                                 allowed in {what}: {reason}",
+                                line_of(*dloc)
+                            ),
+                        ));
+                    }
+                }
+                if let Some(l) = f.field {
+                    if in_dot {
+                        return Err(self.err(
+                            e.loc,
+                            format!(
+                                "`dot()` of `{s}`, which uses a field access (at {l}): not \
+                                 available (in {what})"
+                            ),
+                        ));
+                    }
+                    if !field_ok {
+                        let why = if matches!(site.allow, Allow::SubstDef(_)) { reason } else { field_note };
+                        return Err(self.err(
+                            e.loc,
+                            format!(
+                                "`{s}` (definition at {}) uses a field access (at {l}), which is \
+                                 not allowed in {what}: {why}",
+                                line_of(*dloc)
+                            ),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+            _ => {
+                for c in e.children() {
+                    self.context(c, site, in_dot)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// With a phase's substitutions in place, definitions (and substituted
+    /// parameters) must still be free of cycles.
+    fn phase_cycles(&self) -> Res<()> {
+        let raw = self.raw;
+        let nd = raw.definitions.len();
+        for p in &raw.phases {
+            if p.substitute.is_empty() {
+                continue;
+            }
+            // Nodes: definitions 0..nd, then substituted parameters.
+            let mut param_nodes: Vec<(usize, &Substitution)> = Vec::new();
+            for s in &p.substitute {
+                if let Some((Kind::Parameter, i, _)) = self.symbols.get(s.name.text.as_str()) {
+                    param_nodes.push((*i, s));
+                }
+            }
+            let node_of = |name: &str| -> Option<usize> {
+                match self.symbols.get(name) {
+                    Some((Kind::Definition, j, _)) => Some(*j),
+                    Some((Kind::Parameter, j, _)) => param_nodes
+                        .iter()
+                        .position(|(k, _)| k == j)
+                        .map(|x| nd + x),
+                    _ => None,
+                }
+            };
+            let refs = |e: &Expr| -> Vec<(usize, Loc)> {
+                let mut out: Vec<(usize, Loc)> = Vec::new();
+                e.walk(&mut |n| {
+                    if let ExprKind::Ident(s) = &n.kind {
+                        if let Some(j) = node_of(s) {
+                            if !out.iter().any(|(k, _)| *k == j) {
+                                out.push((j, n.loc));
+                            }
+                        }
+                    }
+                });
+                out
+            };
+            let mut deps: Vec<Vec<(usize, Loc)>> = raw
+                .definitions
+                .iter()
+                .map(|d| refs(p.substitution(&d.name.text).unwrap_or(&d.expr)))
+                .collect();
+            for (_, s) in &param_nodes {
+                deps.push(refs(&s.expr));
+            }
+            let text = |i: usize| -> String {
+                if i < nd {
+                    raw.definitions[i].name.text.clone()
+                } else {
+                    param_nodes[i - nd].1.name.text.clone()
+                }
+            };
+            let plain: Vec<Vec<usize>> =
+                deps.iter().map(|d| d.iter().map(|x| x.0).collect()).collect();
+            if let Err(cycle) = order_or_cycle(&plain) {
+                // Anchor at the first substitution on the cycle (there is one:
+                // without substitutions the definitions are acyclic).
+                let (anchor, loc) = cycle
+                    .iter()
+                    .filter_map(|&i| {
+                        let t = text(i);
+                        p.substitute
+                            .iter()
+                            .find(|s| s.name.text == t)
+                            .map(|s| (i, s.name.loc))
+                    })
+                    .min_by_key(|x| x.1)
+                    .unwrap_or((cycle[0], p.name.loc));
+                let msg = if cycle.len() == 1 {
+                    format!(
+                        "the substitute for `{}` in phase `{}` refers to `{}` itself",
+                        text(anchor),
+                        p.name.text,
+                        text(anchor)
+                    )
+                } else {
+                    format!(
+                        "the substitutions of phase `{}` make a cycle: {}",
+                        p.name.text,
+                        cycle_names(&cycle, anchor, text)
+                    )
+                };
+                return Err(self.err(loc, msg));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Dependencies-first order of the nodes `0..deps.len()` (visiting roots and
+/// dependencies in index order), or the nodes of a cycle.
+fn order_or_cycle(deps: &[Vec<usize>]) -> Result<Vec<usize>, Vec<usize>> {
+    let n = deps.len();
+    // 0 = new, 1 = on the stack, 2 = done
+    let mut state = vec![0u8; n];
+    let mut order = Vec::with_capacity(n);
+    for root in 0..n {
+        if state[root] != 0 {
+            continue;
+        }
+        let mut stack: Vec<(usize, usize)> = vec![(root, 0)];
+        state[root] = 1;
+        while let Some(top) = stack.last_mut() {
+            let (node, next) = *top;
+            if next < deps[node].len() {
+                top.1 += 1;
+                let child = deps[node][next];
+                match state[child] {
+                    0 => {
+                        state[child] = 1;
+                        stack.push((child, 0));
+                    }
+                    1 => {
+                        let pos = stack.iter().position(|(k, _)| *k == child).unwrap_or(0);
+                        return Err(stack[pos..].iter().map(|(k, _)| *k).collect());
+                    }
+                    _ => {}
+                }
+            } else {
+                state[node] = 2;
+                order.push(node);
+                stack.pop();
+            }
+        }
+    }
+    Ok(order)
+}
+
+/// `a -> b -> c -> a`, starting at `anchor`.
+fn cycle_names(cycle: &[usize], anchor: usize, name: impl Fn(usize) -> String) -> String {
+    let start = cycle.iter().position(|&i| i == anchor).unwrap_or(0);
+    let mut parts: Vec<String> = cycle[start..]
+        .iter()
+        .chain(&cycle[..start])
+        .map(|&i| name(i))
+        .collect();
+    parts.push(name(anchor));
+    parts.join(" -> ")
+}

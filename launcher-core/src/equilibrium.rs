@@ -1,0 +1,215 @@
+//! Static equilibrium: `dV/dq = 0` by Newton's method.
+//!
+//! Starting from a guess, Newton's method on the potential gradient `g(q)`
+//! ([`Model::potential_gradient`]) with the Hessian `H(q)`
+//! ([`Model::potential_hessian`]) solves `H dq = -g` (Cholesky, falling back
+//! to LU, see [`crate::solve`]) and takes `q + alpha dq` with the largest
+//! `alpha` in `1, 1/2, 1/4, ...` that decreases the Euclidean norm of the
+//! gradient (Armijo condition on `|g|^2 / 2`).
+//!
+//! Coordinates frozen in the model's current phase stay where the guess put
+//! them: their gradient entry and Newton step are forced to zero and their
+//! Hessian rows and columns to the identity (the contract already says so;
+//! the solver does not rely on it).
+//!
+//! # What is measured
+//!
+//! The residual is the **max-norm of the potential gradient** over the free
+//! coordinates, in the units of the generalized forces (N, N m). The
+//! iteration stops when it is at most `tol + rtol * r0`, with `r0` the
+//! residual at the guess: `tol` (default `1e-9`) is absolute, `rtol`
+//! (default 0) lets a large model ask for a reduction relative to its
+//! initial out-of-balance forces instead.
+//!
+//! Newton's method finds the stationary point near the guess, which can be
+//! a saddle or a maximum of `V` (an inverted pendulum) if the guess is there.
+
+use crate::model::{frozen_coordinates, Model};
+use crate::solve::solve_linear;
+
+/// Options of [`equilibrium`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EquilibriumOptions {
+    /// Absolute tolerance on the max-norm of the gradient; default `1e-9`.
+    pub tol: f64,
+    /// Tolerance relative to the residual at the guess; default 0.
+    pub rtol: f64,
+    /// Maximum Newton iterations; default 100.
+    pub max_iterations: usize,
+    /// Maximum halvings of the step in the line search; default 40.
+    pub max_halvings: usize,
+}
+
+impl Default for EquilibriumOptions {
+    fn default() -> Self {
+        Self {
+            tol: 1e-9,
+            rtol: 0.0,
+            max_iterations: 100,
+            max_halvings: 40,
+        }
+    }
+}
+
+/// A static equilibrium found by [`equilibrium`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Equilibrium<const N: usize> {
+    /// The equilibrium coordinates.
+    pub q: [f64; N],
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Max-norm of the potential gradient at `q`.
+    pub residual: f64,
+}
+
+/// Why [`equilibrium`] failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EquilibriumError<const N: usize> {
+    /// Out of iterations, or the line search could not decrease the residual.
+    #[error("equilibrium not found after {iterations} iterations: residual {residual:e} (q = {q:?})")]
+    NotConverged {
+        /// Iterations taken.
+        iterations: usize,
+        /// Max-norm of the gradient at the best point.
+        residual: f64,
+        /// The best point.
+        q: [f64; N],
+    },
+    /// The Hessian could not be factored (no isolated equilibrium, e.g. a
+    /// coordinate without stiffness).
+    #[error("singular potential Hessian after {iterations} iterations: residual {residual:e} (q = {q:?})")]
+    SingularHessian {
+        /// Iterations taken.
+        iterations: usize,
+        /// Max-norm of the gradient there.
+        residual: f64,
+        /// Where it happened.
+        q: [f64; N],
+    },
+    /// The guess, or the gradient at the guess, is not finite.
+    #[error("non-finite guess or gradient at the guess (q = {q:?})")]
+    NonFinite {
+        /// The guess.
+        q: [f64; N],
+    },
+    /// A tolerance that is negative or not finite.
+    #[error("invalid tolerances tol = {tol}, rtol = {rtol}")]
+    InvalidTolerance {
+        /// Absolute tolerance given.
+        tol: f64,
+        /// Relative tolerance given.
+        rtol: f64,
+    },
+}
+
+fn gradient<const N: usize, M: Model<N> + ?Sized>(model: &M, t: f64, q: &[f64; N]) -> [f64; N] {
+    let mut g = [0.0; N];
+    model.potential_gradient(t, q, &mut g);
+    for &i in frozen_coordinates(model) {
+        if i < N {
+            g[i] = 0.0;
+        }
+    }
+    g
+}
+
+fn max_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| if x.abs() > m { x.abs() } else { m })
+}
+
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Finds `q` with `dV/dq(t, q) = 0` near `q_guess`, in the model's current
+/// phase, keeping frozen coordinates at their guessed values.
+///
+/// See the module docs for what the residual measures and when it stops.
+pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    t: f64,
+    q_guess: &[f64; N],
+    options: &EquilibriumOptions,
+) -> Result<Equilibrium<N>, EquilibriumError<N>> {
+    let (tol, rtol) = (options.tol, options.rtol);
+    if !(tol.is_finite() && rtol.is_finite() && tol >= 0.0 && rtol >= 0.0) {
+        return Err(EquilibriumError::InvalidTolerance { tol, rtol });
+    }
+    let frozen = frozen_coordinates(model);
+    let mut q = *q_guess;
+    let mut g = gradient(model, t, &q);
+    if !q.iter().chain(g.iter()).all(|v| v.is_finite()) {
+        return Err(EquilibriumError::NonFinite { q });
+    }
+    let mut r = max_norm(&g);
+    let target = tol + rtol * r;
+    for it in 0..options.max_iterations {
+        if r <= target {
+            return Ok(Equilibrium {
+                q,
+                iterations: it,
+                residual: r,
+            });
+        }
+        let mut h = [[0.0; N]; N];
+        model.potential_hessian(t, &q, &mut h);
+        for &i in frozen {
+            if i < N {
+                for j in 0..N {
+                    h[i][j] = 0.0;
+                    h[j][i] = 0.0;
+                }
+                h[i][i] = 1.0;
+            }
+        }
+        let minus_g: [f64; N] = std::array::from_fn(|i| -g[i]);
+        let Some((mut dq, _)) = solve_linear(&h, &minus_g) else {
+            return Err(EquilibriumError::SingularHessian {
+                iterations: it,
+                residual: r,
+                q,
+            });
+        };
+        for &i in frozen {
+            if i < N {
+                dq[i] = 0.0;
+            }
+        }
+        let n0 = norm2(&g);
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..=options.max_halvings {
+            let q_try: [f64; N] = std::array::from_fn(|i| q[i] + alpha * dq[i]);
+            let g_try = gradient(model, t, &q_try);
+            let n_try = norm2(&g_try);
+            if n_try.is_finite() && n_try <= (1.0 - 1e-4 * alpha) * n0 {
+                accepted = Some((q_try, g_try));
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let Some((q_new, g_new)) = accepted else {
+            return Err(EquilibriumError::NotConverged {
+                iterations: it,
+                residual: r,
+                q,
+            });
+        };
+        q = q_new;
+        g = g_new;
+        r = max_norm(&g);
+    }
+    if r <= target {
+        Ok(Equilibrium {
+            q,
+            iterations: options.max_iterations,
+            residual: r,
+        })
+    } else {
+        Err(EquilibriumError::NotConverged {
+            iterations: options.max_iterations,
+            residual: r,
+            q,
+        })
+    }
+}

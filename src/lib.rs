@@ -1,0 +1,20 @@
+//! Launch dynamics of a rocket launcher on a vehicle.
+//!
+//! The models in [`models`] are generated at build time from the specs in
+//! `model-spec/` by the `codegen` crate; the runtime that integrates them is
+//! `launcher-core`, re-exported as [`core`].
+
+pub use launcher_core as core;
+
+/// The generated models, one module per spec in `model-spec/`.
+#[allow(
+    clippy::all,
+    clippy::pedantic,
+    non_snake_case,
+    unused_variables,
+    unused_parens,
+    missing_docs
+)]
+pub mod models {
+    include!(concat!(env!("OUT_DIR"), "/models.rs"));
+}
