@@ -65,16 +65,30 @@ fn dopri5_global_error_follows_tolerance() {
     let mut prev: Option<(f64, usize)> = None;
     for rtol in [1e-5, 1e-7, 1e-9, 1e-11] {
         let (err, steps) = dopri_error(&osc, rtol, t_end);
-        assert!(err < 200.0 * rtol, "rtol {rtol:e}: error {err:e}");
+        assert!(err < 20.0 * rtol, "rtol {rtol:e}: error {err:e}");
         if let Some((e_prev, s_prev)) = prev {
-            // 100 times tighter: error at least 20 times smaller, and the
+            // 100 times tighter: error at least 50 times smaller, and the
             // step count grows like 100^(1/5) ~ 2.5.
-            assert!(e_prev / err > 20.0, "rtol {rtol:e}: {e_prev:e} -> {err:e}");
+            assert!(e_prev / err > 50.0, "rtol {rtol:e}: {e_prev:e} -> {err:e}");
             let growth = steps as f64 / s_prev as f64;
             assert!((1.8..3.5).contains(&growth), "step growth {growth}");
         }
         prev = Some((err, steps));
     }
+}
+
+#[test]
+fn dopri5_counts_six_evaluations_per_attempt() {
+    let osc = Oscillator::new(1.0, 4.0, 0.0);
+    let opts = Dopri5Options::with_tolerances(1e-6, 1e-6);
+    let mut st = Dopri5::new(osc, 0.0, State::new([1.0], [0.0]), 10.0, opts).unwrap();
+    st.set_events_enabled(false);
+    run_to_end(&mut st);
+    let s = st.stats();
+    // Initial derivative, one more for the initial step, then six per
+    // attempt thanks to FSAL.
+    assert_eq!(s.rhs_evaluations, 2 + 6 * (s.steps + s.rejected_steps));
+    assert!(s.steps > 10);
 }
 
 #[test]
@@ -169,7 +183,7 @@ fn energy_is_conserved_for_nonlinear_models() {
         .zip(&rec.qd)
         .map(|(q, qd)| (sp.energy(q, qd) - e0).abs() / e0.abs())
         .fold(0.0, f64::max);
-    assert!(drift < 1e-8, "spring pendulum energy drift {drift:e}");
+    assert!(drift < 1e-9, "spring pendulum energy drift {drift:e}");
     let theta = rec.summary(None).coordinates[1].unwrap();
     assert!(theta.max > 0.9 && theta.min < -0.9, "{theta:?}");
 
@@ -183,7 +197,7 @@ fn energy_is_conserved_for_nonlinear_models() {
     let drift = (0..rec.len())
         .map(|r| (rec.output_row(r)[0] - e0).abs() / e0.abs())
         .fold(0.0, f64::max);
-    assert!(drift < 1e-9, "cart pendulum energy drift {drift:e}");
+    assert!(drift < 1e-10, "cart pendulum energy drift {drift:e}");
     let x = rec.summary(None).coordinates[0].unwrap();
     assert!(x.max - x.min > 0.1, "{x:?}");
 }

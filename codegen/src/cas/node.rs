@@ -280,25 +280,91 @@ impl Cas {
         self.product(&[c, a])
     }
 
-    /// Splits a term into a constant coefficient and the rest.
+    /// Splits a term into a constant coefficient and the rest. A canonical
+    /// product holds at most one constant, wherever its id sorts it.
     fn split_coeff(&mut self, t: Id) -> (f64, Id) {
         match &self.nodes[t.index()] {
             Node::Const(b) => (f64::from_bits(*b), self.one()),
             Node::Mul(fs) => {
                 let fs = fs.clone();
-                if let Some(c) = self.as_const(fs[0]) {
-                    let rest: Vec<Id> = fs[1..].to_vec();
-                    let r = if rest.len() == 1 {
-                        rest[0]
-                    } else {
-                        self.intern(Node::Mul(rest.into_boxed_slice()))
-                    };
-                    (c, r)
+                let Some(k) = fs.iter().position(|&f| self.as_const(f).is_some()) else {
+                    return (1.0, t);
+                };
+                let c = self.as_const(fs[k]).unwrap_or(1.0);
+                let rest: Vec<Id> = fs
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != k)
+                    .map(|(_, &f)| f)
+                    .collect();
+                let r = if rest.len() == 1 {
+                    rest[0]
                 } else {
-                    (1.0, t)
-                }
+                    self.intern(Node::Mul(rest.into_boxed_slice()))
+                };
+                (c, r)
             }
             _ => (1.0, t),
+        }
+    }
+
+    /// If `rest` is `F * cos(a)^2` (F possibly empty), returns `(F, sin
+    /// partner F * sin(a)^2)`.
+    fn cos2_split(&mut self, rest: Id) -> Option<(Id, Id)> {
+        let is_cos2 = |cas: &Cas, f: Id| -> Option<Id> {
+            match cas.nodes[f.index()] {
+                Node::Pow(b, e) if cas.is_const(e, 2.0) => match cas.nodes[b.index()] {
+                    Node::Func(Func::Cos, a) => Some(a),
+                    _ => None,
+                },
+                _ => None,
+            }
+        };
+        let factors: Vec<Id> = match &self.nodes[rest.index()] {
+            Node::Mul(fs) => fs.to_vec(),
+            _ => vec![rest],
+        };
+        let (k, a) = factors
+            .iter()
+            .enumerate()
+            .find_map(|(k, &f)| is_cos2(self, f).map(|a| (k, a)))?;
+        let others: Vec<Id> = factors
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != k)
+            .map(|(_, &f)| f)
+            .collect();
+        let f = self.product(&others);
+        let s = self.sin(a);
+        let s2 = self.powi(s, 2);
+        let partner = self.product(&[f, s2]);
+        Some((f, partner))
+    }
+
+    /// Applies `c F cos(a)^2 + c F sin(a)^2 = c F` to collected terms until
+    /// no pair is left.
+    fn pythagoras(&mut self, collected: &mut BTreeMap<Id, f64>) {
+        loop {
+            let mut hit = None;
+            let keys: Vec<(Id, f64)> = collected.iter().map(|(&k, &v)| (k, v)).collect();
+            for (rest, c) in keys {
+                if c == 0.0 {
+                    continue;
+                }
+                if let Some((f, partner)) = self.cos2_split(rest) {
+                    if collected.get(&partner) == Some(&c) {
+                        hit = Some((rest, partner, f, c));
+                        break;
+                    }
+                }
+            }
+            let Some((rest, partner, f, c)) = hit else {
+                return;
+            };
+            collected.remove(&rest);
+            collected.remove(&partner);
+            let (fc, fr) = self.split_coeff(f);
+            *collected.entry(fr).or_insert(0.0) += c * fc;
         }
     }
 
@@ -319,6 +385,9 @@ impl Cas {
                     *collected.entry(rest).or_insert(0.0) += c;
                 }
             }
+        }
+        if collected.len() >= 2 {
+            self.pythagoras(&mut collected);
         }
         let mut out: Vec<Id> = Vec::with_capacity(collected.len() + 1);
         for (rest, c) in collected {
