@@ -8,3 +8,4 @@ pub mod emit;
 pub mod mechanics;
 pub mod spec;
 pub mod lower;
+pub mod report;

@@ -74,8 +74,15 @@ fn spring_mass_damper_loads() {
 #[test]
 fn double_pendulum_loads() {
     let s = load("double_pendulum.toml");
-    assert_eq!(names(&s.coordinates, |c| &c.name.text), ["theta1", "theta2"]);
-    let chain: Vec<&str> = s.frame_chain("arm2").iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(
+        names(&s.coordinates, |c| &c.name.text),
+        ["theta1", "theta2"]
+    );
+    let chain: Vec<&str> = s
+        .frame_chain("arm2")
+        .iter()
+        .map(|f| f.name.as_str())
+        .collect();
     assert_eq!(chain, ["arm1", "arm2"]);
     assert_eq!(s.bodies.len(), 2);
 }
@@ -104,7 +111,11 @@ fn every_spec_in_the_folder_loads() {
             n += 1;
         }
     }
-    assert!(n >= 4, "expected the four textbook specs in {}", dir.display());
+    assert!(
+        n >= 4,
+        "expected the four textbook specs in {}",
+        dir.display()
+    );
 }
 
 #[test]

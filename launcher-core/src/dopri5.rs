@@ -210,7 +210,13 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         let dense = Dense5 {
             t0,
             h: 0.0,
-            r: [core.y, State::zeros(), State::zeros(), State::zeros(), State::zeros()],
+            r: [
+                core.y,
+                State::zeros(),
+                State::zeros(),
+                State::zeros(),
+                State::zeros(),
+            ],
         };
         let mut s = Self {
             core,
@@ -404,9 +410,7 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
                     r: [y, ydiff, bspl, r4, r5],
                 };
                 let dense = &self.dense;
-                return Ok(self
-                    .core
-                    .finish_step(t_new, y_new, k7, |s| dense.eval(s)));
+                return Ok(self.core.finish_step(t_new, y_new, k7, |s| dense.eval(s)));
             }
             c.stats.rejected_steps += 1;
             self.rejected = true;

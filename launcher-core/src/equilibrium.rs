@@ -2,10 +2,23 @@
 //!
 //! Starting from a guess, Newton's method on the potential gradient `g(q)`
 //! ([`Model::potential_gradient`]) with the Hessian `H(q)`
-//! ([`Model::potential_hessian`]) solves `H dq = -g` (Cholesky, falling back
-//! to LU, see [`crate::solve`]) and takes `q + alpha dq` with the largest
-//! `alpha` in `1, 1/2, 1/4, ...` that decreases the Euclidean norm of the
-//! gradient (Armijo condition on `|g|^2 / 2`).
+//! ([`Model::potential_hessian`]) solves `H dq = -g` and takes
+//! `q + alpha dq` with the largest `alpha` in `1, 1/2, 1/4, ...` that passes
+//! the line search. Two strategies:
+//!
+//! * **Stable equilibrium** (default, `allow_unstable = false`): a minimum
+//!   of `V`. Where `H` is not positive definite it is shifted,
+//!   `H + mu I`, until Cholesky succeeds, so `dq` always points downhill;
+//!   the line search asks for a sufficient decrease of `V` (Armijo). Once
+//!   the decrease that a step can bring is below the rounding of `V`
+//!   (`|g . dq| <= 1e3 eps |V|`) the line search switches to the residual
+//!   below, so the last iterations still converge quadratically. From a
+//!   guess anywhere in the valley this finds the bottom, never the inverted
+//!   pendulum.
+//! * **Any stationary point** (`allow_unstable = true`): the plain Newton
+//!   step (Cholesky, falling back to LU, see [`crate::solve`]) with a line
+//!   search that decreases the Euclidean norm of the gradient. It converges
+//!   to the stationary point near the guess, a saddle or maximum included.
 //!
 //! Coordinates frozen in the model's current phase stay where the guess put
 //! them: their gradient entry and Newton step are forced to zero and their
@@ -20,12 +33,9 @@
 //! residual at the guess: `tol` (default `1e-9`) is absolute, `rtol`
 //! (default 0) lets a large model ask for a reduction relative to its
 //! initial out-of-balance forces instead.
-//!
-//! Newton's method finds the stationary point near the guess, which can be
-//! a saddle or a maximum of `V` (an inverted pendulum) if the guess is there.
 
 use crate::model::{frozen_coordinates, Model};
-use crate::solve::solve_linear;
+use crate::solve::{solve_cholesky, solve_linear};
 
 /// Options of [`equilibrium`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +48,9 @@ pub struct EquilibriumOptions {
     pub max_iterations: usize,
     /// Maximum halvings of the step in the line search; default 40.
     pub max_halvings: usize,
+    /// Accept any stationary point of `V` (saddles, maxima) instead of
+    /// looking for a minimum; default false.
+    pub allow_unstable: bool,
 }
 
 impl Default for EquilibriumOptions {
@@ -47,6 +60,7 @@ impl Default for EquilibriumOptions {
             rtol: 0.0,
             max_iterations: 100,
             max_halvings: 40,
+            allow_unstable: false,
         }
     }
 }
@@ -66,7 +80,9 @@ pub struct Equilibrium<const N: usize> {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EquilibriumError<const N: usize> {
     /// Out of iterations, or the line search could not decrease the residual.
-    #[error("equilibrium not found after {iterations} iterations: residual {residual:e} (q = {q:?})")]
+    #[error(
+        "equilibrium not found after {iterations} iterations: residual {residual:e} (q = {q:?})"
+    )]
     NotConverged {
         /// Iterations taken.
         iterations: usize,
@@ -114,17 +130,64 @@ fn gradient<const N: usize, M: Model<N> + ?Sized>(model: &M, t: f64, q: &[f64; N
 }
 
 fn max_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| if x.abs() > m { x.abs() } else { m })
+    v.iter()
+        .fold(0.0, |m, x| if x.abs() > m { x.abs() } else { m })
 }
 
 fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
+/// The Hessian at `q` with identity rows and columns for `frozen`.
+fn hessian<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64; N],
+    frozen: &[usize],
+) -> [[f64; N]; N] {
+    let mut h = [[0.0; N]; N];
+    model.potential_hessian(t, q, &mut h);
+    for &i in frozen {
+        if i < N {
+            for j in 0..N {
+                h[i][j] = 0.0;
+                h[j][i] = 0.0;
+            }
+            h[i][i] = 1.0;
+        }
+    }
+    h
+}
+
+/// Solves `(H + mu I) dq = -g` with the smallest `mu` in `0, s 1e-8,
+/// s 1e-7, ...` (`s` the largest diagonal magnitude) for which Cholesky
+/// succeeds: a descent direction for `V`.
+fn descent_step<const N: usize>(h: &[[f64; N]; N], minus_g: &[f64; N]) -> Option<[f64; N]> {
+    if let Some(x) = solve_cholesky(h, minus_g) {
+        return Some(x);
+    }
+    let scale = (0..N)
+        .fold(0.0_f64, |m, i| m.max(h[i][i].abs()))
+        .max(1e-300);
+    let mut mu = scale * 1e-8;
+    for _ in 0..40 {
+        let mut hs = *h;
+        for i in 0..N {
+            hs[i][i] += mu;
+        }
+        if let Some(x) = solve_cholesky(&hs, minus_g) {
+            return Some(x);
+        }
+        mu *= 10.0;
+    }
+    None
+}
+
 /// Finds `q` with `dV/dq(t, q) = 0` near `q_guess`, in the model's current
 /// phase, keeping frozen coordinates at their guessed values.
 ///
-/// See the module docs for what the residual measures and when it stops.
+/// See the module docs for the two strategies, what the residual measures
+/// and when it stops.
 pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
     model: &M,
     t: f64,
@@ -151,19 +214,14 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
                 residual: r,
             });
         }
-        let mut h = [[0.0; N]; N];
-        model.potential_hessian(t, &q, &mut h);
-        for &i in frozen {
-            if i < N {
-                for j in 0..N {
-                    h[i][j] = 0.0;
-                    h[j][i] = 0.0;
-                }
-                h[i][i] = 1.0;
-            }
-        }
+        let h = hessian(model, t, &q, frozen);
         let minus_g: [f64; N] = std::array::from_fn(|i| -g[i]);
-        let Some((mut dq, _)) = solve_linear(&h, &minus_g) else {
+        let step = if options.allow_unstable {
+            solve_linear(&h, &minus_g).map(|(x, _)| x)
+        } else {
+            descent_step(&h, &minus_g)
+        };
+        let Some(mut dq) = step else {
             return Err(EquilibriumError::SingularHessian {
                 iterations: it,
                 residual: r,
@@ -175,14 +233,25 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
                 dq[i] = 0.0;
             }
         }
+        // Merit: V while it can resolve the decrease, else |g|.
+        let slope: f64 = (0..N).map(|i| g[i] * dq[i]).sum();
+        let v0 = model.potential_energy(t, &q);
+        let use_energy =
+            !options.allow_unstable && v0.is_finite() && -slope > 1e3 * f64::EPSILON * v0.abs();
         let n0 = norm2(&g);
         let mut alpha = 1.0;
         let mut accepted = None;
         for _ in 0..=options.max_halvings {
             let q_try: [f64; N] = std::array::from_fn(|i| q[i] + alpha * dq[i]);
             let g_try = gradient(model, t, &q_try);
-            let n_try = norm2(&g_try);
-            if n_try.is_finite() && n_try <= (1.0 - 1e-4 * alpha) * n0 {
+            let ok = if use_energy {
+                let v = model.potential_energy(t, &q_try);
+                v.is_finite() && v <= v0 + 1e-4 * alpha * slope
+            } else {
+                let n_try = norm2(&g_try);
+                n_try.is_finite() && n_try <= (1.0 - 1e-4 * alpha) * n0
+            };
+            if ok && g_try.iter().all(|v| v.is_finite()) {
                 accepted = Some((q_try, g_try));
                 break;
             }

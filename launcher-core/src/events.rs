@@ -269,7 +269,9 @@ impl EventLocator {
         self.fired.push(index);
         for i in 0..self.g_cur.len() {
             let ev = &infos[i];
-            if i != index && is_watched(ev, phase) && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
+            if i != index
+                && is_watched(ev, phase)
+                && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
             {
                 self.fired.push(i);
             }

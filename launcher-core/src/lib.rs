@@ -12,6 +12,96 @@
 //! * [`equilibrium`](mod@equilibrium): static equilibrium by Newton's method.
 //! * [`linearize`](mod@linearize): mass and stiffness at rest, natural
 //!   frequencies.
+//!
+//! # Example
+//!
+//! A mass on a spring under gravity, `m x'' = -k x - m g`, written the way
+//! the code generator writes models; then its rest position, its natural
+//! frequency and a run from rest with a release velocity.
+//!
+//! ```
+//! use launcher_core::*;
+//!
+//! struct Hanging { m: f64, k: f64, g: f64 }
+//!
+//! static INFO: ModelInfo = ModelInfo {
+//!     name: "hanging",
+//!     description: "mass on a spring",
+//!     params: &[],
+//!     coordinates: &[CoordInfo {
+//!         name: "x", unit: "m", description: "height",
+//!         range: (-1.0, 1.0), rate_range: (-1.0, 1.0),
+//!     }],
+//!     outputs: &[OutputInfo { name: "spring_force", unit: "N", description: "" }],
+//!     events: &[EventInfo {
+//!         name: "top", description: "rate crosses zero downwards",
+//!         direction: Direction::Falling, from_phase: None, to_phase: None,
+//!         terminal: true,
+//!     }],
+//!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
+//! };
+//!
+//! impl Model<1> for Hanging {
+//!     fn info(&self) -> &'static ModelInfo { &INFO }
+//!     fn param(&self, _: &str) -> Option<f64> { None }
+//!     fn set_param(&mut self, name: &str, _: f64) -> Result<(), UnknownParameter> {
+//!         Err(UnknownParameter { name: name.into(), known: String::new() })
+//!     }
+//!     fn phase(&self) -> usize { 0 }
+//!     fn set_phase(&mut self, _: usize) {}
+//!     fn mass_matrix(&self, _: f64, _: &[f64; 1], a: &mut [[f64; 1]; 1]) { a[0][0] = self.m }
+//!     fn rhs(&self, _: f64, q: &[f64; 1], _: &[f64; 1], s: &mut [f64; 1]) {
+//!         s[0] = -self.k * q[0] - self.m * self.g
+//!     }
+//!     fn mass_matrix_rhs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1],
+//!                        a: &mut [[f64; 1]; 1], s: &mut [f64; 1]) {
+//!         self.mass_matrix(t, q, a);
+//!         self.rhs(t, q, qd, s)
+//!     }
+//!     fn potential_gradient(&self, _: f64, q: &[f64; 1], g: &mut [f64; 1]) {
+//!         g[0] = self.k * q[0] + self.m * self.g
+//!     }
+//!     fn potential_hessian(&self, _: f64, _: &[f64; 1], h: &mut [[f64; 1]; 1]) { h[0][0] = self.k }
+//!     fn rhs_jacobian_q(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
+//!         j[0][0] = -self.k
+//!     }
+//!     fn rhs_jacobian_qd(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
+//!         j[0][0] = 0.0
+//!     }
+//!     fn kinetic_energy(&self, _: f64, _: &[f64; 1], qd: &[f64; 1]) -> f64 { 0.5 * self.m * qd[0] * qd[0] }
+//!     fn potential_energy(&self, _: f64, q: &[f64; 1]) -> f64 {
+//!         0.5 * self.k * q[0] * q[0] + self.m * self.g * q[0]
+//!     }
+//!     fn dissipation(&self, _: f64, _: &[f64; 1], _: &[f64; 1]) -> f64 { 0.0 }
+//!     fn generalized_forces(&self, _: f64, _: &[f64; 1], _: &[f64; 1], f: &mut [f64; 1]) { f[0] = 0.0 }
+//!     fn outputs(&self, _: f64, q: &[f64; 1], _: &[f64; 1], out: &mut [f64]) { out[0] = -self.k * q[0] }
+//!     fn events(&self, _: f64, _: &[f64; 1], qd: &[f64; 1], out: &mut [f64]) { out[0] = qd[0] }
+//! }
+//!
+//! let mut model = Hanging { m: 2.0, k: 800.0, g: 9.81 };
+//!
+//! // Static equilibrium: x = -m g / k.
+//! let rest = equilibrium(&model, 0.0, &[0.0], &EquilibriumOptions::default()).unwrap();
+//! assert!((rest.q[0] + 2.0 * 9.81 / 800.0).abs() < 1e-12);
+//!
+//! // Natural frequency: sqrt(k / m) / (2 pi) = 20 / (2 pi) Hz.
+//! let f = natural_frequencies(&model, 0.0, &rest.q).unwrap();
+//! assert!((f[0] - 20.0 / (2.0 * std::f64::consts::PI)).abs() < 1e-12);
+//!
+//! // Thrown up from rest at 1 m/s: it stops at the top after a quarter
+//! // period, pi / (2 w) = pi / 40 s (the terminal event `top`).
+//! let options = SimOptions::new(
+//!     Integrator::Dopri5 { rtol: 1e-10, atol: 1e-12, h_init: None, h_max: f64::INFINITY },
+//!     1.0,
+//! )
+//! .with_output(OutputGrid::Uniform { dt: 1e-3 });
+//! let record = simulate(&mut model, 0.0, rest.q, [1.0], &options).unwrap();
+//! assert_eq!(record.stop, StopReason::TerminalEvent(0));
+//! assert!((record.events[0].t - std::f64::consts::PI / 40.0).abs() < 1e-10);
+//! // Peak displacement from rest: amplitude v0 / w = 0.05 m.
+//! let summary = record.summary(Some(&rest.q));
+//! assert!((summary.coordinates[0].unwrap().max - 0.05).abs() < 1e-9);
+//! ```
 
 #![warn(missing_docs)]
 
@@ -29,11 +119,9 @@ pub mod solve;
 pub use dopri5::{Dopri5, Dopri5Options};
 pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
 pub use events::EventLocator;
-pub use linearize::{linearize, natural_frequencies, LinearizeError, Linearization, Modes};
+pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
-pub use ode::{
-    derivative, OutOfRange, Quantity, SimError, State, Stats, StepOutcome, Stepper,
-};
+pub use ode::{derivative, OutOfRange, Quantity, SimError, State, Stats, StepOutcome, Stepper};
 pub use record::{Extremes, FiredEvent, Record, StopReason, Summary};
 pub use rk4::Rk4;
 pub use simulate::{simulate, Integrator, OutputGrid, SimOptions};

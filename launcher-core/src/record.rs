@@ -114,7 +114,7 @@ pub struct Summary {
     pub outputs: Vec<Option<Extremes>>,
 }
 
-/// Everything recorded by [`crate::simulate`].
+/// Everything recorded by [`crate::simulate()`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record<const N: usize> {
     /// Static description of the model that ran.

@@ -39,19 +39,20 @@ impl<const N: usize> Hermite<N> {
         }
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
-        let h00 = (1.0 + 2.0 * s) * s1 * s1;
-        let h10 = s * s1 * s1 * self.h;
+        // Written as y0 + h01 (y1 - y0) + ... (h00 = 1 - h01) so that a
+        // constant (a frozen coordinate) is reproduced exactly.
         let h01 = s * s * (3.0 - 2.0 * s);
+        let h10 = s * s1 * s1 * self.h;
         let h11 = -s * s * s1 * self.h;
         let mut out = State::zeros();
         for i in 0..N {
-            out.q[i] = h00 * self.y0.q[i]
+            out.q[i] = self.y0.q[i]
+                + h01 * (self.y1.q[i] - self.y0.q[i])
                 + h10 * self.f0.q[i]
-                + h01 * self.y1.q[i]
                 + h11 * self.f1.q[i];
-            out.qd[i] = h00 * self.y0.qd[i]
+            out.qd[i] = self.y0.qd[i]
+                + h01 * (self.y1.qd[i] - self.y0.qd[i])
                 + h10 * self.f0.qd[i]
-                + h01 * self.y1.qd[i]
                 + h11 * self.f1.qd[i];
         }
         out

@@ -188,11 +188,7 @@ pub(crate) fn coordinate_name<const N: usize, M: Model<N> + ?Sized>(
     model: &M,
     index: usize,
 ) -> &'static str {
-    model
-        .info()
-        .coordinates
-        .get(index)
-        .map_or("?", |c| c.name)
+    model.info().coordinates.get(index).map_or("?", |c| c.name)
 }
 
 #[cfg(test)]

@@ -1,1 +1,157 @@
-fn main() {}
+//! `step()` of both steppers, with events firing and phases switching,
+//! allocates nothing after construction.
+//!
+//! A counting global allocator (stats_alloc: atomic counters around the
+//! system allocator) is installed for this test binary; it runs without the
+//! libtest harness so that no other thread allocates while it counts.
+
+mod support;
+
+use std::alloc::System;
+
+use launcher_core::{
+    solve_linear, Dopri5, Dopri5Options, Model, Rk4, SolveMethod, State, StepOutcome, Stepper,
+};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use support::{Block, Oscillator, SpringPendulum};
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Steps `st` to the end; returns (allocations, steps, events).
+fn count_steps<const N: usize, S: Stepper<N>>(
+    st: &mut S,
+    explicit_apply: bool,
+) -> (usize, usize, usize) {
+    let region = Region::new(GLOBAL);
+    let mut steps = 0;
+    let mut events = 0;
+    loop {
+        match st.step() {
+            Ok(StepOutcome::Step) => steps += 1,
+            Ok(StepOutcome::Event { terminal, .. }) => {
+                steps += 1;
+                events += 1;
+                if terminal {
+                    break;
+                }
+                if explicit_apply {
+                    st.apply_pending_event().expect("transition failed");
+                }
+                // Interpolation is part of stepping too.
+                let (a, b) = st.last_step();
+                let _ = st.interpolate(0.5 * (a + b));
+            }
+            Ok(StepOutcome::Finished) => break,
+            Err(_) => panic!("step failed"),
+        }
+    }
+    let change = region.change();
+    (change.allocations + change.reallocations, steps, events)
+}
+
+fn sanity_check_the_counter() {
+    let region = Region::new(GLOBAL);
+    let v: Vec<u64> = std::hint::black_box(vec![1, 2, 3]);
+    drop(v);
+    assert!(
+        region.change().allocations >= 1,
+        "the counter does not count"
+    );
+}
+
+fn rk4_with_events(explicit_apply: bool) {
+    let mut block = Block::new();
+    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
+    let mut st = Rk4::new(&mut block, 0.0, y0, 20.0, 1e-3).unwrap();
+    let (allocs, steps, events) = count_steps(&mut st, explicit_apply);
+    assert_eq!(allocs, 0, "RK4 allocated over {steps} steps");
+    assert!(
+        steps >= 20_000 && events > 10,
+        "{steps} steps, {events} events"
+    );
+    assert_eq!(st.model().phase(), 1);
+}
+
+fn dopri5_with_events(explicit_apply: bool) {
+    let mut block = Block::new();
+    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
+    let opts = Dopri5Options::with_tolerances(1e-10, 1e-12);
+    let mut st = Dopri5::new(&mut block, 0.0, y0, 50.0, opts).unwrap();
+    let (allocs, steps, events) = count_steps(&mut st, explicit_apply);
+    assert_eq!(allocs, 0, "DOPRI5 allocated over {steps} steps");
+    assert!(
+        steps > 1000 && events > 30,
+        "{steps} steps, {events} events"
+    );
+    assert!(st.stats().rejected_steps > 0, "rejections were exercised");
+}
+
+fn dopri5_terminal_and_coupled() {
+    // A terminal event, and a 2-DOF model with a configuration-dependent
+    // mass matrix and no events.
+    let mut osc = Oscillator::new(1.0, 4.0, 0.0);
+    osc.info = &support::OSC_TERMINAL_INFO;
+    let mut st = Dopri5::new(
+        osc,
+        0.0,
+        State::new([1.0], [0.0]),
+        10.0,
+        Dopri5Options::with_tolerances(1e-12, 1e-14),
+    )
+    .unwrap();
+    let (allocs, _, events) = count_steps(&mut st, false);
+    assert_eq!((allocs, events), (0, 1));
+    let sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+    let mut st = Dopri5::new(
+        sp,
+        0.0,
+        State::new([1.3, 1.0], [0.0, 0.5]),
+        20.0,
+        Dopri5Options::with_tolerances(1e-10, 1e-12),
+    )
+    .unwrap();
+    let (allocs, steps, _) = count_steps(&mut st, false);
+    assert_eq!(allocs, 0);
+    assert!(steps > 1000);
+}
+
+fn both_decompositions() {
+    // Cholesky, the LU fallback (indefinite), and a singular matrix.
+    let spd = [[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]];
+    let indefinite = [[0.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, -1.0]];
+    let singular = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let b = [1.0, 2.0, 3.0];
+    let region = Region::new(GLOBAL);
+    let r1 = std::hint::black_box(solve_linear(&spd, &b));
+    let r2 = std::hint::black_box(solve_linear(&indefinite, &b));
+    let r3 = std::hint::black_box(solve_linear(&singular, &b));
+    let change = region.change();
+    assert_eq!(r1.map(|r| r.1), Some(SolveMethod::Cholesky));
+    assert_eq!(r2.map(|r| r.1), Some(SolveMethod::Lu));
+    assert!(r3.is_none());
+    assert_eq!(change.allocations + change.reallocations, 0);
+}
+
+fn main() {
+    let tests: [(&str, fn()); 7] = [
+        ("both_decompositions", both_decompositions),
+        ("sanity_check_the_counter", sanity_check_the_counter),
+        ("rk4_with_events_applied_by_step", || rk4_with_events(false)),
+        ("rk4_with_events_applied_explicitly", || {
+            rk4_with_events(true)
+        }),
+        ("dopri5_with_events_applied_by_step", || {
+            dopri5_with_events(false)
+        }),
+        ("dopri5_with_events_applied_explicitly", || {
+            dopri5_with_events(true)
+        }),
+        ("dopri5_terminal_and_coupled", dopri5_terminal_and_coupled),
+    ];
+    for (name, test) in tests {
+        test();
+        println!("test {name} ... ok");
+    }
+    println!("alloc: {} passed, 0 failed", tests.len());
+}

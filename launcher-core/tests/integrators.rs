@@ -29,8 +29,14 @@ fn rk4_converges_with_order_four() {
     let e2 = rk4_error(t_end / 80.0, t_end);
     let e3 = rk4_error(t_end / 160.0, t_end);
     let (r1, r2) = (e1 / e2, e2 / e3);
-    assert!((14.0..18.5).contains(&r1), "ratio {r1} (errors {e1:e}, {e2:e})");
-    assert!((14.0..18.5).contains(&r2), "ratio {r2} (errors {e2:e}, {e3:e})");
+    assert!(
+        (14.0..18.5).contains(&r1),
+        "ratio {r1} (errors {e1:e}, {e2:e})"
+    );
+    assert!(
+        (14.0..18.5).contains(&r2),
+        "ratio {r2} (errors {e2:e}, {e3:e})"
+    );
     assert!(e3 < 1e-7, "{e3:e}");
 }
 
@@ -55,7 +61,10 @@ fn dopri_error(osc: &Oscillator, rtol: f64, t_end: f64) -> (f64, usize) {
     assert_eq!(st.t(), t_end);
     let (x, v) = osc.exact(x0, v0, t_end);
     let y = st.state();
-    ((y.q[0] - x).abs().max((y.qd[0] - v).abs()), st.stats().steps)
+    (
+        (y.q[0] - x).abs().max((y.qd[0] - v).abs()),
+        st.stats().steps,
+    )
 }
 
 #[test]
@@ -156,7 +165,10 @@ fn dopri5_dense_output_is_accurate_inside_steps() {
     // Steps are long (many oscillation radians), so this is no accident.
     assert!(longest * 3.0 > 0.1, "longest step {longest}");
     assert!(worst_inside < 100.0 * rtol, "inside {worst_inside:e}");
-    assert!(worst_inside < 10.0 * worst_end.max(rtol), "{worst_inside:e} vs {worst_end:e}");
+    assert!(
+        worst_inside < 10.0 * worst_end.max(rtol),
+        "{worst_inside:e} vs {worst_end:e}"
+    );
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Printers: plain infix (parseable by SymPy's `sympify`, with `^` for
 //! powers and standard function names) and LaTeX.
 
+use std::collections::BTreeMap;
+
 use super::node::{Cas, Func, Id, Node, SymKind};
 
 /// Binding strength of the printed form of a node.
@@ -45,10 +47,25 @@ fn split_fraction(cas: &Cas, fs: &[Id]) -> (f64, Vec<(Id, f64, Option<Id>)>, Vec
 impl Cas {
     /// Plain infix form of `id`, e.g. `-m*g*l*sin(theta)`.
     pub fn to_infix(&self, id: Id) -> String {
-        self.infix(id).0
+        self.infix(id, &BTreeMap::new()).0
     }
 
-    fn infix(&self, id: Id) -> (String, Prec) {
+    /// Plain infix form of `id` where the nodes in `bound` print as their
+    /// names (for output with common subexpressions shared as `x12 = ...`).
+    pub fn to_infix_with(&self, id: Id, bound: &BTreeMap<Id, String>) -> String {
+        self.infix_top(id, bound)
+    }
+
+    fn infix_top(&self, id: Id, bound: &BTreeMap<Id, String>) -> String {
+        let mut inner = bound.clone();
+        inner.remove(&id);
+        self.infix(id, &inner).0
+    }
+
+    fn infix(&self, id: Id, bound: &BTreeMap<Id, String>) -> (String, Prec) {
+        if let Some(name) = bound.get(&id) {
+            return (name.clone(), Prec::Atom);
+        }
         match self.node(id) {
             Node::Const(b) => {
                 let v = f64::from_bits(*b);
@@ -63,13 +80,13 @@ impl Cas {
                 let mut out = String::new();
                 // Positive terms first reads better: `a - b` not `-b + a`.
                 let mut order: Vec<Id> = ts.to_vec();
-                order.sort_by_key(|&t| self.leading_negative(t));
+                order.sort_by_key(|&t| self.leading_negative_in(t, bound));
                 for (k, &t) in order.iter().enumerate() {
-                    let neg = self.leading_negative(t);
+                    let neg = self.leading_negative_in(t, bound);
                     let body = if neg {
-                        self.negated_string(t)
+                        self.negated_string(t, bound)
                     } else {
-                        self.paren(t, Prec::Sum)
+                        self.paren(t, Prec::Sum, bound)
                     };
                     if k == 0 {
                         if neg {
@@ -91,7 +108,7 @@ impl Cas {
                     parts.push(format_number(c));
                 }
                 for (f, _, _) in &num {
-                    parts.push(self.paren(*f, Prec::Product));
+                    parts.push(self.paren(*f, Prec::Product, bound));
                 }
                 let mut s = parts.join("*");
                 if !den.is_empty() {
@@ -99,9 +116,9 @@ impl Cas {
                         .iter()
                         .map(|&(b, e)| {
                             if e == 1.0 {
-                                self.paren(b, Prec::Power)
+                                self.paren(b, Prec::Power, bound)
                             } else {
-                                format!("{}^{}", self.paren(b, Prec::Atom), format_number(e))
+                                format!("{}^{}", self.paren(b, Prec::Atom, bound), format_number(e))
                             }
                         })
                         .collect();
@@ -121,41 +138,41 @@ impl Cas {
             Node::Pow(b, e) => {
                 if let Some(ev) = self.as_const(*e) {
                     if ev == 0.5 {
-                        return (format!("sqrt({})", self.to_infix(*b)), Prec::Atom);
+                        return (format!("sqrt({})", self.infix(*b, bound).0), Prec::Atom);
                     }
                     if ev < 0.0 {
                         let base = if ev == -1.0 {
-                            self.paren(*b, Prec::Power)
+                            self.paren(*b, Prec::Power, bound)
                         } else {
-                            format!("{}^{}", self.paren(*b, Prec::Atom), format_number(-ev))
+                            format!("{}^{}", self.paren(*b, Prec::Atom, bound), format_number(-ev))
                         };
                         return (format!("1/{base}"), Prec::Product);
                     }
                 }
                 (
-                    format!("{}^{}", self.paren(*b, Prec::Atom), self.paren(*e, Prec::Atom)),
+                    format!("{}^{}", self.paren(*b, Prec::Atom, bound), self.paren(*e, Prec::Atom, bound)),
                     Prec::Power,
                 )
             }
-            Node::Func(f, a) => (format!("{}({})", f.name(), self.to_infix(*a)), Prec::Atom),
+            Node::Func(f, a) => (format!("{}({})", f.name(), self.infix(*a, bound).0), Prec::Atom),
             Node::Atan2(y, x) => (
-                format!("atan2({}, {})", self.to_infix(*y), self.to_infix(*x)),
+                format!("atan2({}, {})", self.infix(*y, bound).0, self.infix(*x, bound).0),
                 Prec::Atom,
             ),
             Node::Min(a, b) => (
-                format!("min({}, {})", self.to_infix(*a), self.to_infix(*b)),
+                format!("min({}, {})", self.infix(*a, bound).0, self.infix(*b, bound).0),
                 Prec::Atom,
             ),
             Node::Max(a, b) => (
-                format!("max({}, {})", self.to_infix(*a), self.to_infix(*b)),
+                format!("max({}, {})", self.infix(*a, bound).0, self.infix(*b, bound).0),
                 Prec::Atom,
             ),
             Node::IfPos(c, a, b) => (
                 format!(
                     "Piecewise(({}, {} > 0), ({}, True))",
-                    self.to_infix(*a),
-                    self.to_infix(*c),
-                    self.to_infix(*b)
+                    self.infix(*a, bound).0,
+                    self.infix(*c, bound).0,
+                    self.infix(*b, bound).0
                 ),
                 Prec::Atom,
             ),
@@ -164,6 +181,13 @@ impl Cas {
 
     /// Whether the printed form of a term starts with a minus sign.
     fn leading_negative(&self, id: Id) -> bool {
+        self.leading_negative_in(id, &BTreeMap::new())
+    }
+
+    fn leading_negative_in(&self, id: Id, bound: &BTreeMap<Id, String>) -> bool {
+        if bound.contains_key(&id) {
+            return false;
+        }
         match self.node(id) {
             Node::Const(b) => f64::from_bits(*b) < 0.0,
             Node::Mul(fs) => fs.iter().any(|&f| self.as_const(f).is_some_and(|c| c < 0.0)),
@@ -172,13 +196,13 @@ impl Cas {
     }
 
     /// The printed form of `-id` for a term that starts with a minus sign.
-    fn negated_string(&self, id: Id) -> String {
-        let (s, _) = self.infix(id);
+    fn negated_string(&self, id: Id, bound: &BTreeMap<Id, String>) -> String {
+        let (s, _) = self.infix(id, bound);
         s.strip_prefix('-').unwrap_or(&s).to_string()
     }
 
-    fn paren(&self, id: Id, min: Prec) -> String {
-        let (s, p) = self.infix(id);
+    fn paren(&self, id: Id, min: Prec, bound: &BTreeMap<Id, String>) -> String {
+        let (s, p) = self.infix(id, bound);
         if p < min || (min == Prec::Power && p == Prec::Power) {
             format!("({s})")
         } else {

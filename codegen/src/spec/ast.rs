@@ -656,6 +656,7 @@ pub struct Force {
 
 /// The two kinds of force.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum ForceKind {
     /// A generalized force on one coordinate.
     Coordinate {

@@ -97,7 +97,9 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     for i in 1..=n {
         for j in 1..=m {
             let cost = usize::from(a[i - 1] != b[j - 1]);
-            let mut v = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
             if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
                 v = v.min(d[i - 2][j - 2] + 1);
             }
@@ -124,11 +126,13 @@ pub(crate) fn closest<'c>(word: &str, candidates: &[&'c str]) -> Option<&'c str>
             continue;
         }
         let d = if c.eq_ignore_ascii_case(word)
-            || singular.as_deref().is_some_and(|s| s.eq_ignore_ascii_case(c))
+            || singular
+                .as_deref()
+                .is_some_and(|s| s.eq_ignore_ascii_case(c))
         {
             0
         } else {
-            let len = word.chars().count().min(c.chars().count());
+            let len = word.chars().count();
             let limit = if len < 2 { 0 } else { (len / 3).max(1) };
             let d = edit_distance(word, c);
             if d > limit {

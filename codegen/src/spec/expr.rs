@@ -333,12 +333,10 @@ impl Parser<'_> {
                 Tok::Slash => (BinOp::Div, 5, 6),
                 Tok::Pow => (BinOp::Pow, 9, 8),
                 Tok::RParen | Tok::Comma | Tok::Eof => break,
-                Tok::Dot => {
-                    return Err(self.err(
-                        &t,
-                        "unexpected `.`: expected an operator (field access is written `body.field`)",
-                    ))
-                }
+                Tok::Dot => return Err(self.err(
+                    &t,
+                    "unexpected `.`: expected an operator (field access is written `body.field`)",
+                )),
                 Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
                     return Err(self.err(
                         &t,
@@ -386,7 +384,9 @@ impl Parser<'_> {
                         if function_info(&name).is_some() {
                             return Err(self.err(
                                 &t,
-                                format!("function `{name}` used without arguments: write `{name}(...)`"),
+                                format!(
+                                    "function `{name}` used without arguments: write `{name}(...)`"
+                                ),
                             ));
                         }
                         Ok((Expr::ident(name, self.loc(&t)), 1))
@@ -459,10 +459,7 @@ impl Parser<'_> {
             ));
         }
         Ok((
-            Expr::new(
-                ExprKind::Field(base, field.clone()),
-                self.loc(base_tok),
-            ),
+            Expr::new(ExprKind::Field(base, field.clone()), self.loc(base_tok)),
             1,
         ))
     }
@@ -524,17 +521,15 @@ impl Parser<'_> {
         let height = height + 1;
         self.check_height(height, name_tok)?;
         match name.as_str() {
-            "if" => {
-                if !args[0].is_comparison() {
-                    return Err(ExprError {
-                        loc: args[0].loc,
-                        message: format!(
-                            "the condition of `if` must be a comparison (`a < b`, `a > b`, \
-                             `a <= b` or `a >= b`), found `{}`",
-                            excerpt(&args[0].to_string())
-                        ),
-                    });
-                }
+            "if" if !args[0].is_comparison() => {
+                return Err(ExprError {
+                    loc: args[0].loc,
+                    message: format!(
+                        "the condition of `if` must be a comparison (`a < b`, `a > b`, \
+                         `a <= b` or `a >= b`), found `{}`",
+                        excerpt(&args[0].to_string())
+                    ),
+                });
             }
             "dot" => {
                 let mut bad: Option<(Loc, &str)> = None;
@@ -552,7 +547,10 @@ impl Parser<'_> {
                         // Positions and attitudes differentiate; velocity
                         // fields would need accelerations.
                         ExprKind::Field(_, f)
-                            if !matches!(f.as_str(), "x" | "y" | "z" | "pitch" | "yaw" | "roll") =>
+                            if !matches!(
+                                f.as_str(),
+                                "x" | "y" | "z" | "pitch" | "yaw" | "roll"
+                            ) =>
                         {
                             bad = Some((
                                 e.loc,
@@ -628,12 +626,18 @@ pub(crate) fn parse(text: &str, loc_of: &dyn Fn(usize) -> Loc) -> Result<Expr, E
     match t.tok {
         Tok::Eof => {}
         Tok::RParen => {
-            return Err(p.err(&t, "unmatched `)`: expected an operator or end of expression"))
+            return Err(p.err(
+                &t,
+                "unmatched `)`: expected an operator or end of expression",
+            ))
         }
         _ => {
             return Err(p.err(
                 &t,
-                format!("expected an operator or end of expression, found {}", describe(&t)),
+                format!(
+                    "expected an operator or end of expression, found {}",
+                    describe(&t)
+                ),
             ))
         }
     }

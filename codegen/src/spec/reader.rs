@@ -18,19 +18,72 @@ type Res<T> = Result<T, SpecError>;
 
 /// Rust keywords (strict, reserved and the weak ones that matter).
 const RUST_KEYWORDS: &[&str] = &[
-    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
-    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
-    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use",
-    "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final",
-    "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "union",
-    "macro_rules", "raw", "safe",
+    "as",
+    "break",
+    "const",
+    "continue",
+    "crate",
+    "else",
+    "enum",
+    "extern",
+    "false",
+    "fn",
+    "for",
+    "if",
+    "impl",
+    "in",
+    "let",
+    "loop",
+    "match",
+    "mod",
+    "move",
+    "mut",
+    "pub",
+    "ref",
+    "return",
+    "self",
+    "Self",
+    "static",
+    "struct",
+    "super",
+    "trait",
+    "true",
+    "type",
+    "unsafe",
+    "use",
+    "where",
+    "while",
+    "async",
+    "await",
+    "dyn",
+    "abstract",
+    "become",
+    "box",
+    "do",
+    "final",
+    "macro",
+    "override",
+    "priv",
+    "typeof",
+    "unsized",
+    "virtual",
+    "yield",
+    "try",
+    "gen",
+    "union",
+    "macro_rules",
+    "raw",
+    "safe",
 ];
 
 /// Why `name` cannot be declared, if it cannot.
 pub(crate) fn name_problem(name: &str) -> Option<String> {
     let mut chars = name.chars();
     let valid = match chars.next() {
-        Some(c) => (c.is_ascii_alphabetic() || c == '_') && chars.all(|c| c.is_ascii_alphanumeric() || c == '_'),
+        Some(c) => {
+            (c.is_ascii_alphabetic() || c == '_')
+                && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        }
         None => false,
     };
     if name.is_empty() {
@@ -224,7 +277,11 @@ impl<'s> Reader<'s> {
 
     fn as_table<'a, 'i>(&self, v: &'a Val<'i>, loc: Loc, what: String) -> Res<Tab<'a, 'i>> {
         match v.get_ref() {
-            DeValue::Table(t) => Ok(Tab { table: t, loc, what }),
+            DeValue::Table(t) => Ok(Tab {
+                table: t,
+                loc,
+                what,
+            }),
             other => Err(self.err(
                 self.val_loc(v),
                 format!("expected a table for {what}, found {}", type_name(other)),
@@ -253,7 +310,10 @@ impl<'s> Reader<'s> {
             DeValue::Boolean(b) => Ok(*b),
             other => Err(self.err(
                 self.val_loc(v),
-                format!("expected `true` or `false` for {what}, found {}", type_name(other)),
+                format!(
+                    "expected `true` or `false` for {what}, found {}",
+                    type_name(other)
+                ),
             )),
         }
     }
@@ -267,7 +327,10 @@ impl<'s> Reader<'s> {
             }
             other => Err(self.err(
                 self.val_loc(v),
-                format!("expected a name (a string) for {what}, found {}", type_name(other)),
+                format!(
+                    "expected a name (a string) for {what}, found {}",
+                    type_name(other)
+                ),
             )),
         }
     }
@@ -384,7 +447,10 @@ impl<'s> Reader<'s> {
         if rows.len() != 3 {
             return Err(self.err(
                 self.val_loc(v),
-                format!("expected 3 rows for the 3x3 matrix {what}, found {}", rows.len()),
+                format!(
+                    "expected 3 rows for the 3x3 matrix {what}, found {}",
+                    rows.len()
+                ),
             ));
         }
         let mut out: Vec<[Expr; 3]> = Vec::with_capacity(3);
@@ -413,7 +479,11 @@ impl<'s> Reader<'s> {
     fn rotation(&self, tab: &Tab<'_, '_>) -> Res<Rotation> {
         match (tab.key("rotation"), tab.key("matrix")) {
             (Some(a), Some(b)) => {
-                let later = if a.span().start > b.span().start { a } else { b };
+                let later = if a.span().start > b.span().start {
+                    a
+                } else {
+                    b
+                };
                 Err(self.err(
                     self.key_loc(later),
                     format!(
@@ -423,7 +493,9 @@ impl<'s> Reader<'s> {
                 ))
             }
             (Some(_), None) => {
-                let v = tab.get("rotation").ok_or_else(|| self.err(tab.loc, "rotation"))?;
+                let v = tab
+                    .get("rotation")
+                    .ok_or_else(|| self.err(tab.loc, "rotation"))?;
                 let what = format!("`rotation` of {}", tab.what);
                 let steps = self.array(
                     v,
@@ -472,7 +544,9 @@ impl<'s> Reader<'s> {
                 Ok(Rotation::Sequence(out))
             }
             (None, Some(_)) => {
-                let v = tab.get("matrix").ok_or_else(|| self.err(tab.loc, "matrix"))?;
+                let v = tab
+                    .get("matrix")
+                    .ok_or_else(|| self.err(tab.loc, "matrix"))?;
                 Ok(Rotation::Matrix(Box::new(
                     self.mat3(v, &format!("`matrix` of {}", tab.what))?,
                 )))
@@ -487,7 +561,10 @@ impl<'s> Reader<'s> {
         if a.len() != 2 {
             return Err(self.err(
                 loc,
-                format!("expected a range [lo, hi] (2 numbers) for {what}, found {} entries", a.len()),
+                format!(
+                    "expected a range [lo, hi] (2 numbers) for {what}, found {} entries",
+                    a.len()
+                ),
             ));
         }
         let lo = self.number(&a[0], &format!("the lower bound of {what}"))?;
@@ -521,14 +598,17 @@ impl<'s> Reader<'s> {
         if coordinates.is_empty() {
             return Err(self.err(
                 self.val_loc(cv),
-                format!("expected at least one coordinate in `coordinates` of {}", t.what),
+                format!(
+                    "expected at least one coordinate in `coordinates` of {}",
+                    t.what
+                ),
             ));
         }
         let order = match t.get("order") {
             None => 1,
             Some(ov) => {
                 let x = self.number(ov, &format!("`order` of {}", t.what))?;
-                if x < 1.0 || x > 16.0 || x.fract() != 0.0 {
+                if !(1.0..=16.0).contains(&x) || x.fract() != 0.0 {
                     return Err(self.err(
                         self.val_loc(ov),
                         format!(
@@ -590,7 +670,11 @@ impl<'s> Reader<'s> {
             .iter()
             .enumerate()
             .map(|(i, it)| {
-                self.as_table(it, self.val_loc(it), format!("`[[{section}]]` number {}", i + 1))
+                self.as_table(
+                    it,
+                    self.val_loc(it),
+                    format!("`[[{section}]]` number {}", i + 1),
+                )
             })
             .collect()
     }
@@ -863,7 +947,14 @@ impl<'s> Reader<'s> {
         let t = self.as_table(v, name.loc, format!("coordinate `{}`", name.text))?;
         self.check_keys(
             &t,
-            &["description", "unit", "range", "rate_range", "initial", "rate_initial"],
+            &[
+                "description",
+                "unit",
+                "range",
+                "rate_range",
+                "initial",
+                "rate_initial",
+            ],
         )?;
         let default = Range {
             lo: -1.0,
@@ -898,7 +989,14 @@ impl<'s> Reader<'s> {
     fn frame(&self, mut t: Tab<'_, '_>) -> Res<Frame> {
         self.check_keys(
             &t,
-            &["name", "parent", "origin", "rotation", "matrix", "small_angle"],
+            &[
+                "name",
+                "parent",
+                "origin",
+                "rotation",
+                "matrix",
+                "small_angle",
+            ],
         )?;
         let name = self.item_name(&mut t, "frame")?;
         let parent = match t.get("parent") {
@@ -974,12 +1072,24 @@ impl<'s> Reader<'s> {
     fn force(&self, mut t: Tab<'_, '_>) -> Res<Force> {
         self.check_keys(
             &t,
-            &["name", "coordinate", "value", "body", "point", "vector", "frame"],
+            &[
+                "name",
+                "coordinate",
+                "value",
+                "body",
+                "point",
+                "vector",
+                "frame",
+            ],
         )?;
         let name = self.item_name(&mut t, "force")?;
         match (t.key("coordinate"), t.key("body")) {
             (Some(a), Some(b)) => {
-                let later = if a.span().start > b.span().start { a } else { b };
+                let later = if a.span().start > b.span().start {
+                    a
+                } else {
+                    b
+                };
                 Err(self.err(
                     self.key_loc(later),
                     format!(
@@ -1065,7 +1175,8 @@ impl<'s> Reader<'s> {
             let st = self.as_table(sv, self.val_loc(sv), format!("`substitute` of {}", t.what))?;
             for (k, v) in entries(st.table) {
                 let n = self.key_name(k);
-                let expr = self.expr(v, &format!("the substitute for `{}` in {}", n.text, t.what))?;
+                let expr =
+                    self.expr(v, &format!("the substitute for `{}` in {}", n.text, t.what))?;
                 substitute.push(Substitution { name: n, expr });
             }
         }
@@ -1081,10 +1192,22 @@ impl<'s> Reader<'s> {
     fn event(&self, mut t: Tab<'_, '_>) -> Res<Event> {
         self.check_keys(
             &t,
-            &["name", "description", "when", "direction", "from", "to", "terminal"],
+            &[
+                "name",
+                "description",
+                "when",
+                "direction",
+                "from",
+                "to",
+                "terminal",
+            ],
         )?;
         let name = self.item_name(&mut t, "event")?;
-        let w = self.req(&t, "when", "an expression whose zero crossing fires the event")?;
+        let w = self.req(
+            &t,
+            "when",
+            "an expression whose zero crossing fires the event",
+        )?;
         let when = self.expr(w, &format!("`when` of {}", t.what))?;
         let direction = match t.get("direction") {
             None => Direction::Rising,

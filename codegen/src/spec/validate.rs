@@ -59,6 +59,14 @@ struct Flags {
     dot: Option<Loc>,
     /// Location of a field access the definition uses, directly or not.
     field: Option<Loc>,
+    /// Location of a velocity field (`vx` ... `wz`) it uses, directly or not:
+    /// those cannot be differentiated by `dot()`.
+    vel_field: Option<Loc>,
+}
+
+/// Whether `field` is a velocity (which `dot()` cannot differentiate).
+fn is_velocity_field(field: &str) -> bool {
+    !matches!(field, "x" | "y" | "z" | "pitch" | "yaw" | "roll")
 }
 
 struct V<'a> {
@@ -134,8 +142,14 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
     let sections: [(&str, Vec<&Name>); 8] = [
         ("a spring", raw.springs.iter().map(|x| &x.name).collect()),
         ("a damper", raw.dampers.iter().map(|x| &x.name).collect()),
-        ("a potential", raw.potentials.iter().map(|x| &x.name).collect()),
-        ("a dissipation", raw.dissipations.iter().map(|x| &x.name).collect()),
+        (
+            "a potential",
+            raw.potentials.iter().map(|x| &x.name).collect(),
+        ),
+        (
+            "a dissipation",
+            raw.dissipations.iter().map(|x| &x.name).collect(),
+        ),
         ("a force", raw.forces.iter().map(|x| &x.name).collect()),
         ("an event", raw.events.iter().map(|x| &x.name).collect()),
         ("a phase", raw.phases.iter().map(|x| &x.name).collect()),
@@ -253,14 +267,22 @@ impl<'a> V<'a> {
     }
 
     fn coordinate_names(&self) -> Vec<&'a str> {
-        self.raw.coordinates.iter().map(|c| c.name.text.as_str()).collect()
+        self.raw
+            .coordinates
+            .iter()
+            .map(|c| c.name.text.as_str())
+            .collect()
     }
 
     fn phase_names(&self) -> Vec<&'a str> {
         if self.raw.phases.is_empty() {
             vec![MAIN_PHASE]
         } else {
-            self.raw.phases.iter().map(|c| c.name.text.as_str()).collect()
+            self.raw
+                .phases
+                .iter()
+                .map(|c| c.name.text.as_str())
+                .collect()
         }
     }
 
@@ -426,9 +448,9 @@ impl<'a> V<'a> {
                             return Err(self.err(
                                 body.loc,
                                 format!(
-                                    "`body` of {what} is `{}`, a frame: a point force acts on a body",
-                                    body.text
-                                ),
+                                "`body` of {what} is `{}`, a frame: a point force acts on a body",
+                                body.text
+                            ),
                             ))
                         }
                         None => {
@@ -437,7 +459,11 @@ impl<'a> V<'a> {
                                 format!(
                                     "unknown body `{}` in {what}{}",
                                     excerpt(&body.text),
-                                    hint(&body.text, "bodies", &self.place_names(false, true, false))
+                                    hint(
+                                        &body.text,
+                                        "bodies",
+                                        &self.place_names(false, true, false)
+                                    )
                                 ),
                             ))
                         }
@@ -449,7 +475,11 @@ impl<'a> V<'a> {
                                 "unknown frame `{}` for the vector of {what}: expected `ground`, \
                                  a frame or a body{}",
                                 excerpt(&frame.text),
-                                hint(&frame.text, "frames and bodies", &self.place_names(true, true, true))
+                                hint(
+                                    &frame.text,
+                                    "frames and bodies",
+                                    &self.place_names(true, true, true)
+                                )
                             ),
                         ));
                     }
@@ -527,27 +557,35 @@ impl<'a> V<'a> {
     fn sites(&self) -> Vec<Site<'a>> {
         let raw = self.raw;
         let mut out: Vec<Site<'a>> = Vec::new();
-        let mut add = |expr: &'a Expr, what: String, allow: Allow| {
-            out.push(Site { expr, what, allow })
-        };
+        let mut add =
+            |expr: &'a Expr, what: String, allow: Allow| out.push(Site { expr, what, allow });
         use Allow::*;
         for d in &raw.definitions {
             add(&d.expr, format!("definition `{}`", d.name.text), All);
         }
-        let rotation = |add: &mut dyn FnMut(&'a Expr, String, Allow), r: &'a Rotation, owner: &str| match r {
-            Rotation::Sequence(v) => {
-                for (i, s) in v.iter().enumerate() {
-                    add(&s.angle, format!("rotation {} of {owner}", i + 1), Positional);
-                }
-            }
-            Rotation::Matrix(m) => {
-                for (i, row) in m.iter().enumerate() {
-                    for (j, e) in row.iter().enumerate() {
-                        add(e, format!("entry ({}, {}) of the matrix of {owner}", i + 1, j + 1), Positional);
+        let rotation =
+            |add: &mut dyn FnMut(&'a Expr, String, Allow), r: &'a Rotation, owner: &str| match r {
+                Rotation::Sequence(v) => {
+                    for (i, s) in v.iter().enumerate() {
+                        add(
+                            &s.angle,
+                            format!("rotation {} of {owner}", i + 1),
+                            Positional,
+                        );
                     }
                 }
-            }
-        };
+                Rotation::Matrix(m) => {
+                    for (i, row) in m.iter().enumerate() {
+                        for (j, e) in row.iter().enumerate() {
+                            add(
+                                e,
+                                format!("entry ({}, {}) of the matrix of {owner}", i + 1, j + 1),
+                                Positional,
+                            );
+                        }
+                    }
+                }
+            };
         for f in &raw.frames {
             let owner = format!("frame `{}`", f.name.text);
             for e in &f.origin {
@@ -574,7 +612,11 @@ impl<'a> V<'a> {
             rotation(&mut add, &b.rotation, &owner);
         }
         if let Some(g) = &raw.gravity {
-            add(&g.acceleration, "the gravity acceleration".to_string(), Positional);
+            add(
+                &g.acceleration,
+                "the gravity acceleration".to_string(),
+                Positional,
+            );
             for e in &g.direction {
                 add(e, "the gravity direction".to_string(), Positional);
             }
@@ -603,7 +645,9 @@ impl<'a> V<'a> {
         for f in &raw.forces {
             let o = format!("force `{}`", f.name.text);
             match &f.kind {
-                ForceKind::Coordinate { value, .. } => add(value, format!("the value of {o}"), Velocity),
+                ForceKind::Coordinate { value, .. } => {
+                    add(value, format!("the value of {o}"), Velocity)
+                }
                 ForceKind::Point { point, vector, .. } => {
                     for e in point {
                         add(e, format!("the point of {o}"), Positional);
@@ -622,7 +666,10 @@ impl<'a> V<'a> {
                 };
                 add(
                     &s.expr,
-                    format!("the substitute for `{}` in phase `{}`", s.name.text, p.name.text),
+                    format!(
+                        "the substitute for `{}` in phase `{}`",
+                        s.name.text, p.name.text
+                    ),
                     allow,
                 );
             }
@@ -694,11 +741,12 @@ impl<'a> V<'a> {
     /// Cycles, dependency order and the transitive `dot()`/field flags.
     fn definitions(&mut self) -> Res<Vec<usize>> {
         let defs = &self.raw.definitions;
-        let deps: Vec<Vec<(usize, Loc)>> = defs
+        let deps: Vec<Vec<(usize, Loc)>> =
+            defs.iter().map(|d| self.definition_refs(&d.expr)).collect();
+        let plain: Vec<Vec<usize>> = deps
             .iter()
-            .map(|d| self.definition_refs(&d.expr))
+            .map(|d| d.iter().map(|x| x.0).collect())
             .collect();
-        let plain: Vec<Vec<usize>> = deps.iter().map(|d| d.iter().map(|x| x.0).collect()).collect();
         let order = match order_or_cycle(&plain) {
             Ok(o) => o,
             Err(cycle) => {
@@ -722,18 +770,19 @@ impl<'a> V<'a> {
                 ExprKind::Call(c, _) if c == "dot" => {
                     f.dot.get_or_insert(n.loc);
                 }
-                ExprKind::Field(..) => {
+                ExprKind::Field(_, name) => {
                     f.field.get_or_insert(n.loc);
+                    if is_velocity_field(name) {
+                        f.vel_field.get_or_insert(n.loc);
+                    }
                 }
                 _ => {}
             });
             for &(j, _) in &deps[i] {
-                if f.dot.is_none() {
-                    f.dot = self.flags[j].dot;
-                }
-                if f.field.is_none() {
-                    f.field = self.flags[j].field;
-                }
+                let d = self.flags[j];
+                f.dot = f.dot.or(d.dot);
+                f.field = f.field.or(d.field);
+                f.vel_field = f.vel_field.or(d.vel_field);
             }
             self.flags[i] = f;
         }
@@ -778,14 +827,14 @@ impl<'a> V<'a> {
             ),
         };
         let what = &site.what;
-        let field_note = "fields are only available in outputs, events and the definitions they use";
+        let field_note =
+            "fields are only available in outputs, events and the definitions they use";
         match &e.kind {
             ExprKind::Call(name, args) if name == "dot" => {
                 if !dot_ok {
-                    return Err(self.err(
-                        e.loc,
-                        format!("`dot()` is not allowed in {what}: {reason}"),
-                    ));
+                    return Err(
+                        self.err(e.loc, format!("`dot()` is not allowed in {what}: {reason}"))
+                    );
                 }
                 for a in args {
                     self.context(a, site, true)?;
@@ -794,7 +843,11 @@ impl<'a> V<'a> {
             }
             ExprKind::Field(b, f) => {
                 if !field_ok {
-                    let why = if matches!(site.allow, Allow::SubstDef(_)) { reason } else { field_note };
+                    let why = if matches!(site.allow, Allow::SubstDef(_)) {
+                        reason
+                    } else {
+                        field_note
+                    };
                     return Err(self.err(
                         e.loc,
                         format!("field access `{b}.{f}` is not allowed in {what}: {why}"),
@@ -828,18 +881,22 @@ impl<'a> V<'a> {
                         ));
                     }
                 }
+                if let (Some(l), true) = (f.vel_field, in_dot) {
+                    return Err(self.err(
+                        e.loc,
+                        format!(
+                            "`dot()` of `{s}`, which uses a velocity field (at {l}): it would \
+                             need accelerations (in {what})"
+                        ),
+                    ));
+                }
                 if let Some(l) = f.field {
-                    if in_dot {
-                        return Err(self.err(
-                            e.loc,
-                            format!(
-                                "`dot()` of `{s}`, which uses a field access (at {l}): not \
-                                 available (in {what})"
-                            ),
-                        ));
-                    }
                     if !field_ok {
-                        let why = if matches!(site.allow, Allow::SubstDef(_)) { reason } else { field_note };
+                        let why = if matches!(site.allow, Allow::SubstDef(_)) {
+                            reason
+                        } else {
+                            field_note
+                        };
                         return Err(self.err(
                             e.loc,
                             format!(
@@ -880,10 +937,9 @@ impl<'a> V<'a> {
             let node_of = |name: &str| -> Option<usize> {
                 match self.symbols.get(name) {
                     Some((Kind::Definition, j, _)) => Some(*j),
-                    Some((Kind::Parameter, j, _)) => param_nodes
-                        .iter()
-                        .position(|(k, _)| k == j)
-                        .map(|x| nd + x),
+                    Some((Kind::Parameter, j, _)) => {
+                        param_nodes.iter().position(|(k, _)| k == j).map(|x| nd + x)
+                    }
                     _ => None,
                 }
             };
@@ -915,8 +971,10 @@ impl<'a> V<'a> {
                     param_nodes[i - nd].1.name.text.clone()
                 }
             };
-            let plain: Vec<Vec<usize>> =
-                deps.iter().map(|d| d.iter().map(|x| x.0).collect()).collect();
+            let plain: Vec<Vec<usize>> = deps
+                .iter()
+                .map(|d| d.iter().map(|x| x.0).collect())
+                .collect();
             if let Err(cycle) = order_or_cycle(&plain) {
                 // Anchor at the first substitution on the cycle (there is one:
                 // without substitutions the definitions are acyclic).

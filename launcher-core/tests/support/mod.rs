@@ -118,6 +118,21 @@ pub static OSC_TERMINAL_INFO: ModelInfo = ModelInfo {
     phases: MAIN,
 };
 
+/// Oscillator with two events on the same zero: `down` (falling, goes on)
+/// and `zero` (either way, terminal).
+pub static OSC_TWO_INFO: ModelInfo = ModelInfo {
+    name: "oscillator_two_events",
+    description: "two events at the same time",
+    params: OSC_INFO.params,
+    coordinates: OSC_INFO.coordinates,
+    outputs: OSC_INFO.outputs,
+    events: &[
+        event("down", Direction::Falling, None, None, false),
+        event("zero", Direction::Either, None, None, true),
+    ],
+    phases: MAIN,
+};
+
 /// Mass-spring-damper; with `nan_after` its right-hand side is NaN after
 /// that time.
 #[derive(Debug, Clone)]
@@ -237,7 +252,8 @@ impl Model<1> for Oscillator {
         out[1] = self.kinetic_energy(t, q, qd) + self.potential_energy(t, q);
     }
     fn events(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], out: &mut [f64]) {
-        out[0] = q[0];
+        // Every event of every oscillator variant watches x.
+        out.fill(q[0]);
     }
 }
 
@@ -532,7 +548,10 @@ impl Model<2> for CartPendulum {
         ];
     }
     fn rhs_jacobian_qd(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0, 2.0 * self.m * self.l * qd[1] * q[1].sin()], [0.0, 0.0]];
+        *j = [
+            [0.0, 2.0 * self.m * self.l * qd[1] * q[1].sin()],
+            [0.0, 0.0],
+        ];
     }
     fn kinetic_energy(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2]) -> f64 {
         0.5 * (self.mc + self.m) * qd[0] * qd[0]
@@ -792,7 +811,11 @@ impl Model<1> for Ball {
         self.rhs(t, q, qd, s);
     }
     fn potential_gradient(&self, _t: f64, _q: &[f64; 1], g: &mut [f64; 1]) {
-        g[0] = if self.phase == 0 { 0.0 } else { self.m * self.g };
+        g[0] = if self.phase == 0 {
+            0.0
+        } else {
+            self.m * self.g
+        };
     }
     fn potential_hessian(&self, _t: f64, _q: &[f64; 1], h: &mut [[f64; 1]; 1]) {
         h[0][0] = if self.phase == 0 { 1.0 } else { 0.0 };
