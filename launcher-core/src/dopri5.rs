@@ -16,6 +16,9 @@
 //! * Dense output: the standard 4th-order continuous extension
 //!   (`CONTD5`), valid anywhere inside the last step.
 //! * Step-size underflow when `0.1 |h| <= eps max(|t|, |t_end|)`.
+//! * An evaluation that meets a NaN or infinity, or a singular mass matrix,
+//!   even in a trial stage, stops the integration at once with that error
+//!   (carrying the stage's time and state); the step is not retried smaller.
 
 use crate::model::Model;
 use crate::ode::{Core, OutOfRange, SimError, State, Stats, StepOutcome, Stepper};

@@ -27,7 +27,7 @@ pub(crate) fn format_number(v: f64) -> String {
 /// Splits a product into factors with a positive exponent (numerator) and
 /// with a negative one (denominator, returned with the sign flipped), plus
 /// the constant coefficient.
-fn split_fraction(cas: &Cas, fs: &[Id]) -> (f64, Vec<(Id, f64, Option<Id>)>, Vec<(Id, f64)>) {
+fn split_fraction(cas: &Cas, fs: &[Id]) -> (f64, Vec<Id>, Vec<(Id, f64)>) {
     let mut coeff = 1.0;
     let mut num = Vec::new();
     let mut den = Vec::new();
@@ -36,9 +36,9 @@ fn split_fraction(cas: &Cas, fs: &[Id]) -> (f64, Vec<(Id, f64, Option<Id>)>, Vec
             Node::Const(b) => coeff *= f64::from_bits(*b),
             Node::Pow(b, e) => match cas.as_const(*e) {
                 Some(ev) if ev < 0.0 => den.push((*b, -ev)),
-                _ => num.push((f, 1.0, None)),
+                _ => num.push(f),
             },
-            _ => num.push((f, 1.0, None)),
+            _ => num.push(f),
         }
     }
     (coeff, num, den)
@@ -107,7 +107,7 @@ impl Cas {
                 if c != 1.0 || num.is_empty() {
                     parts.push(format_number(c));
                 }
-                for (f, _, _) in &num {
+                for f in &num {
                     parts.push(self.paren(*f, Prec::Product, bound));
                 }
                 let mut s = parts.join("*");
@@ -280,7 +280,7 @@ impl Cas {
                 if c != 1.0 || num.is_empty() {
                     parts.push(format_number(c));
                 }
-                for (f, _, _) in &num {
+                for f in &num {
                     parts.push(self.latex_paren(*f, Prec::Product));
                 }
                 let n = parts.join(" ");
