@@ -56,8 +56,9 @@ impl std::fmt::Display for OpCounts {
     }
 }
 
-/// Operations of one node, its children taken as given.
-fn node_ops(cas: &Cas, id: Id) -> OpCounts {
+/// Operations of one node, its children taken as given; factors in
+/// `hoisted` are precomputed values (a reciprocal there is a multiplication).
+fn node_ops(cas: &Cas, id: Id, hoisted: &BTreeMap<Id, usize>) -> OpCounts {
     let mut o = OpCounts::default();
     match cas.node(id) {
         Node::Const(_) | Node::Sym(_) => {}
@@ -66,6 +67,10 @@ fn node_ops(cas: &Cas, id: Id) -> OpCounts {
             let mut num = 0usize;
             let mut den = 0usize;
             for &f in fs.iter() {
+                if hoisted.contains_key(&f) {
+                    num += 1;
+                    continue;
+                }
                 match cas.node(f) {
                     Node::Const(b) if f64::from_bits(*b) == -1.0 => {}
                     Node::Pow(_, e) if cas.as_const(*e).is_some_and(|e| e < 0.0) => den += 1,
@@ -109,7 +114,7 @@ struct Body {
 struct Emitter<'a> {
     cas: &'a Cas,
     /// Bound name of a node, once its `let` is emitted.
-    bound: BTreeMap<Id, proc_macro2::Ident>,
+    bound: BTreeMap<Id, TokenStream>,
 }
 
 /// Binding strength of emitted expressions.
@@ -156,7 +161,7 @@ impl Emitter<'_> {
 
     fn expr_p(&self, id: Id) -> (TokenStream, P) {
         if let Some(name) = self.bound.get(&id) {
-            return (quote!(#name), P::Atom);
+            return (name.clone(), P::Atom);
         }
         let cas = self.cas;
         match cas.node(id) {
@@ -294,6 +299,10 @@ impl Emitter<'_> {
                 let mut num: Vec<TokenStream> = Vec::new();
                 let mut den: Vec<TokenStream> = Vec::new();
                 for &f in fs.iter() {
+                    if self.bound.contains_key(&f) {
+                        num.push(self.expr(f, P::Unary));
+                        continue;
+                    }
                     match cas.node(f) {
                         Node::Const(b) if f64::from_bits(*b) == -1.0 => coeff_neg = true,
                         Node::Const(b) if f64::from_bits(*b) < 0.0 => {
@@ -334,11 +343,32 @@ impl Emitter<'_> {
     }
 }
 
-/// Builds the body of a function computing `roots`.
-fn body(cas: &Cas, roots: &[Id]) -> Body {
-    let order = cas.reachable(roots);
+/// Nodes reachable from `roots` without descending into `stop`, in
+/// increasing id order (children first).
+fn reachable_until(cas: &Cas, roots: &[Id], stop: &BTreeMap<Id, usize>) -> Vec<Id> {
+    let mut seen: std::collections::BTreeSet<Id> = std::collections::BTreeSet::new();
+    let mut stack: Vec<Id> = roots.to_vec();
+    while let Some(n) = stack.pop() {
+        if !seen.insert(n) {
+            continue;
+        }
+        if stop.contains_key(&n) {
+            continue;
+        }
+        stack.extend(cas.children(n));
+    }
+    seen.into_iter().collect()
+}
+
+/// Builds the body of a function computing `roots`; nodes in `hoisted` are
+/// read from the model's precomputed parameter values (`c[k]`) instead.
+fn body(cas: &Cas, roots: &[Id], hoisted: &BTreeMap<Id, usize>) -> Body {
+    let order = reachable_until(cas, roots, hoisted);
     let mut uses: BTreeMap<Id, u32> = BTreeMap::new();
     for &id in &order {
+        if hoisted.contains_key(&id) {
+            continue;
+        }
         for c in cas.children(id) {
             *uses.entry(c).or_insert(0) += 1;
         }
@@ -346,28 +376,40 @@ fn body(cas: &Cas, roots: &[Id]) -> Body {
     for &r in roots {
         *uses.entry(r).or_insert(0) += 1;
     }
-    // Tree occurrences (how often each node would be computed without CSE).
+    // Tree occurrences (how often each node would be computed without CSE
+    // and without hoisting): a walk over the whole DAG below the roots.
+    let full = cas.reachable(roots);
     let mut occ: BTreeMap<Id, f64> = BTreeMap::new();
     for &r in roots {
         *occ.entry(r).or_insert(0.0) += 1.0;
     }
     let mut before = OpCounts::default();
-    let mut after = OpCounts::default();
-    for &id in order.iter().rev() {
+    for &id in full.iter().rev() {
         let k = occ.get(&id).copied().unwrap_or(0.0);
-        let ops = node_ops(cas, id);
-        before.add_scaled(&ops, k);
-        after.add_scaled(&ops, 1.0);
+        before.add_scaled(&node_ops(cas, id, &BTreeMap::new()), k);
         for c in cas.children(id) {
             *occ.entry(c).or_insert(0.0) += k;
+        }
+    }
+    let mut after = OpCounts::default();
+    for &id in &order {
+        if !hoisted.contains_key(&id) {
+            after.add_scaled(&node_ops(cas, id, hoisted), 1.0);
         }
     }
     let mut em = Emitter {
         cas,
         bound: BTreeMap::new(),
     };
+    for (&id, &k) in hoisted {
+        let k = Literal::usize_unsuffixed(k);
+        em.bound.insert(id, quote!(c[#k]));
+    }
     let mut lets = Vec::new();
     for &id in &order {
+        if hoisted.contains_key(&id) {
+            continue;
+        }
         let leaf = matches!(cas.node(id), Node::Const(_) | Node::Sym(_));
         let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2 && fs.iter().any(|&f| cas.is_const(f, -1.0)) && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
         if leaf || negation || uses.get(&id).copied().unwrap_or(0) < 2 {
@@ -376,7 +418,7 @@ fn body(cas: &Cas, roots: &[Id]) -> Body {
         let name = format_ident!("x{}", id.0);
         let e = em.expr(id, P::Sum);
         lets.push(quote!(let #name = #e;));
-        em.bound.insert(id, name);
+        em.bound.insert(id, quote!(#name));
     }
     let roots = roots.iter().map(|&r| em.expr(r, P::Sum)).collect();
     Body {
@@ -385,6 +427,45 @@ fn body(cas: &Cas, roots: &[Id]) -> Body {
         before,
         after,
     }
+}
+
+/// The maximal subexpressions of `roots` that depend on parameters only
+/// (and are not a bare parameter or constant): they are computed once per
+/// parameter set, not at every evaluation. Numbered in id order.
+fn parameter_only(cas: &Cas, roots: &[Id]) -> BTreeMap<Id, usize> {
+    let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
+    // Bottom-up flag over the arena prefix: ids are a topological order.
+    let mut param_only = vec![false; max];
+    for i in 0..max {
+        let id = Id(i as u32);
+        param_only[i] = match cas.node(id) {
+            Node::Const(_) => true,
+            Node::Sym(s) => cas.sym_kind(*s) == SymKind::Param,
+            _ => cas.children(id).iter().all(|c| param_only[c.index()]),
+        };
+    }
+    let mut found: std::collections::BTreeSet<Id> = std::collections::BTreeSet::new();
+    let mut seen = vec![false; max];
+    let mut stack: Vec<Id> = roots.to_vec();
+    while let Some(n) = stack.pop() {
+        if std::mem::replace(&mut seen[n.index()], true) {
+            continue;
+        }
+        let leaf = matches!(cas.node(n), Node::Const(_) | Node::Sym(_));
+        if leaf {
+            continue;
+        }
+        if param_only[n.index()] {
+            found.insert(n);
+            continue;
+        }
+        stack.extend(cas.children(n));
+    }
+    found
+        .into_iter()
+        .enumerate()
+        .map(|(k, id)| (id, k))
+        .collect()
 }
 
 /// Metadata of a parameter, for emission.
@@ -549,7 +630,11 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
     let mut stats = Stats::default();
 
     // Params.
-    let fields: Vec<_> = m.params.iter().map(|p| format_ident!("{}", p.name)).collect();
+    let fields: Vec<_> = m
+        .params
+        .iter()
+        .map(|p| format_ident!("{}", p.name))
+        .collect();
     let docs: Vec<String> = m
         .params
         .iter()
@@ -567,7 +652,12 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         .params
         .iter()
         .map(|p| {
-            let (nm, u, d, v) = (lit(&p.name), lit(&p.unit), lit(&p.description), f(p.default));
+            let (nm, u, d, v) = (
+                lit(&p.name),
+                lit(&p.unit),
+                lit(&p.description),
+                f(p.default),
+            );
             quote!(::launcher_core::ParamInfo { name: #nm, default: #v, unit: #u, description: #d })
         })
         .collect();
@@ -622,6 +712,49 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
     let initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.initial)).collect();
     let rate_initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.rate_initial)).collect();
 
+    // Subexpressions of parameters only, over every function of every phase.
+    let mut all_roots: Vec<Id> = Vec::new();
+    for ph in &m.phases {
+        let eq = &ph.eq;
+        for mat in [
+            &eq.mass,
+            &eq.potential_hessian,
+            &eq.rhs_jacobian_q,
+            &eq.rhs_jacobian_qd,
+        ] {
+            all_roots.extend(mat.iter().flatten().copied());
+        }
+        for v in [
+            &eq.rhs,
+            &eq.potential_gradient,
+            &eq.forces,
+            &ph.outputs,
+            &ph.events,
+        ] {
+            all_roots.extend(v.iter().copied());
+        }
+        all_roots.extend([eq.kinetic, eq.potential, eq.dissipation]);
+    }
+    let hoisted = parameter_only(cas, &all_roots);
+    let n_pre = Literal::usize_unsuffixed(hoisted.len());
+    let pre_fn = {
+        let roots: Vec<Id> = hoisted.keys().copied().collect();
+        let b = body(cas, &roots, &BTreeMap::new());
+        stats
+            .functions
+            .push(("-".to_string(), "precompute".to_string(), b.before, b.after));
+        let lets = &b.lets;
+        let vals = &b.roots;
+        quote! {
+            /// Subexpressions of the parameters alone, computed once per
+            /// parameter set instead of at every evaluation.
+            pub fn precompute(p: &Params) -> [f64; #n_pre] {
+                #(#lets)*
+                [#(#vals),*]
+            }
+        }
+    };
+
     // Phase modules.
     let mut phase_mods = Vec::new();
     for (k, ph) in m.phases.iter().enumerate() {
@@ -635,16 +768,24 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         };
         // Matrix-valued functions write the whole matrix.
         let mat_roots = |mat: &Vec<Vec<Id>>| -> Vec<Id> { mat.iter().flatten().copied().collect() };
-        let mat_stores = |target: &proc_macro2::Ident, b: &Body, offset: usize| -> Vec<TokenStream> {
-            (0..n * n)
-                .map(|idx| {
-                    let (i, j) = (Literal::usize_unsuffixed(idx / n), Literal::usize_unsuffixed(idx % n));
-                    let e = &b.roots[offset + idx];
-                    quote!(#target[#i][#j] = #e;)
-                })
-                .collect()
-        };
-        let vec_stores = |target: &proc_macro2::Ident, b: &Body, offset: usize, len: usize| -> Vec<TokenStream> {
+        let mat_stores =
+            |target: &proc_macro2::Ident, b: &Body, offset: usize| -> Vec<TokenStream> {
+                (0..n * n)
+                    .map(|idx| {
+                        let (i, j) = (
+                            Literal::usize_unsuffixed(idx / n),
+                            Literal::usize_unsuffixed(idx % n),
+                        );
+                        let e = &b.roots[offset + idx];
+                        quote!(#target[#i][#j] = #e;)
+                    })
+                    .collect()
+            };
+        let vec_stores = |target: &proc_macro2::Ident,
+                          b: &Body,
+                          offset: usize,
+                          len: usize|
+         -> Vec<TokenStream> {
             (0..len)
                 .map(|i| {
                     let e = &b.roots[offset + i];
@@ -656,26 +797,26 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         let a_id = format_ident!("a");
         let s_id = format_ident!("s");
         {
-            let b = body(cas, &mat_roots(&eq.mass));
+            let b = body(cas, &mat_roots(&eq.mass), &hoisted);
             rec("mass_matrix", &b);
             let lets = &b.lets;
             let st = mat_stores(&a_id, &b, 0);
             fns.push(quote! {
                 #[inline]
-                pub fn mass_matrix(p: &Params, t: f64, q: &[f64; #nl], a: &mut [[f64; #nl]; #nl]) {
+                pub fn mass_matrix(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], a: &mut [[f64; #nl]; #nl]) {
                     #(#lets)*
                     #(#st)*
                 }
             });
         }
         {
-            let b = body(cas, &eq.rhs);
+            let b = body(cas, &eq.rhs, &hoisted);
             rec("rhs", &b);
             let lets = &b.lets;
             let st = vec_stores(&s_id, &b, 0, n);
             fns.push(quote! {
                 #[inline]
-                pub fn rhs(p: &Params, t: f64, q: &[f64; #nl], qd: &[f64; #nl], s: &mut [f64; #nl]) {
+                pub fn rhs(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], s: &mut [f64; #nl]) {
                     #(#lets)*
                     #(#st)*
                 }
@@ -684,14 +825,14 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         {
             let mut roots = mat_roots(&eq.mass);
             roots.extend(eq.rhs.iter().copied());
-            let b = body(cas, &roots);
+            let b = body(cas, &roots, &hoisted);
             rec("mass_matrix_rhs", &b);
             let lets = &b.lets;
             let st1 = mat_stores(&a_id, &b, 0);
             let st2 = vec_stores(&s_id, &b, n * n, n);
             fns.push(quote! {
                 #[inline]
-                pub fn mass_matrix_rhs(p: &Params, t: f64, q: &[f64; #nl], qd: &[f64; #nl], a: &mut [[f64; #nl]; #nl], s: &mut [f64; #nl]) {
+                pub fn mass_matrix_rhs(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], a: &mut [[f64; #nl]; #nl], s: &mut [f64; #nl]) {
                     #(#lets)*
                     #(#st1)*
                     #(#st2)*
@@ -700,12 +841,12 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         }
         {
             let g_id = format_ident!("g");
-            let b = body(cas, &eq.potential_gradient);
+            let b = body(cas, &eq.potential_gradient, &hoisted);
             rec("potential_gradient", &b);
             let lets = &b.lets;
             let st = vec_stores(&g_id, &b, 0, n);
             fns.push(quote! {
-                pub fn potential_gradient(p: &Params, t: f64, q: &[f64; #nl], g: &mut [f64; #nl]) {
+                pub fn potential_gradient(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], g: &mut [f64; #nl]) {
                     #(#lets)*
                     #(#st)*
                 }
@@ -717,7 +858,7 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
             ("rhs_jacobian_qd", &eq.rhs_jacobian_qd, true),
         ] {
             let j_id = format_ident!("j");
-            let b = body(cas, &mat_roots(mat));
+            let b = body(cas, &mat_roots(mat), &hoisted);
             rec(fname, &b);
             let lets = &b.lets;
             let st = mat_stores(&j_id, &b, 0);
@@ -728,7 +869,7 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
                 quote!()
             };
             fns.push(quote! {
-                pub fn #fi(p: &Params, t: f64, q: &[f64; #nl], #qd_arg j: &mut [[f64; #nl]; #nl]) {
+                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #qd_arg j: &mut [[f64; #nl]; #nl]) {
                     #(#lets)*
                     #(#st)*
                 }
@@ -739,7 +880,7 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
             ("potential_energy", eq.potential, false),
             ("dissipation", eq.dissipation, true),
         ] {
-            let b = body(cas, &[root]);
+            let b = body(cas, &[root], &hoisted);
             rec(fname, &b);
             let lets = &b.lets;
             let e = &b.roots[0];
@@ -750,7 +891,7 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
                 quote!()
             };
             fns.push(quote! {
-                pub fn #fi(p: &Params, t: f64, q: &[f64; #nl], #qd_arg) -> f64 {
+                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #qd_arg) -> f64 {
                     #(#lets)*
                     #e
                 }
@@ -758,12 +899,12 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         }
         {
             let f_id = format_ident!("f");
-            let b = body(cas, &eq.forces);
+            let b = body(cas, &eq.forces, &hoisted);
             rec("generalized_forces", &b);
             let lets = &b.lets;
             let st = vec_stores(&f_id, &b, 0, n);
             fns.push(quote! {
-                pub fn generalized_forces(p: &Params, t: f64, q: &[f64; #nl], qd: &[f64; #nl], f: &mut [f64; #nl]) {
+                pub fn generalized_forces(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], f: &mut [f64; #nl]) {
                     #(#lets)*
                     #(#st)*
                 }
@@ -771,14 +912,14 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         }
         for (fname, roots) in [("outputs", &ph.outputs), ("events", &ph.events)] {
             let o_id = format_ident!("out");
-            let b = body(cas, roots);
+            let b = body(cas, roots, &hoisted);
             rec(fname, &b);
             let lets = &b.lets;
             let st = vec_stores(&o_id, &b, 0, roots.len());
             let fi = format_ident!("{}", fname);
             let len = Literal::usize_unsuffixed(roots.len());
             fns.push(quote! {
-                pub fn #fi(p: &Params, t: f64, q: &[f64; #nl], qd: &[f64; #nl], out: &mut [f64]) {
+                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], out: &mut [f64]) {
                     let Some(out) = out.first_chunk_mut::<#len>() else { return };
                     #(#lets)*
                     #(#st)*
@@ -807,21 +948,48 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         });
         quote!(match self.phase { #(#arms,)* })
     };
-    let d_mass = dispatch(quote!(mass_matrix(&self.params, t, q, a)));
-    let d_rhs = dispatch(quote!(rhs(&self.params, t, q, qd, s)));
-    let d_as = dispatch(quote!(mass_matrix_rhs(&self.params, t, q, qd, a, s)));
-    let d_grad = dispatch(quote!(potential_gradient(&self.params, t, q, g)));
-    let d_hess = dispatch(quote!(potential_hessian(&self.params, t, q, h)));
-    let d_jq = dispatch(quote!(rhs_jacobian_q(&self.params, t, q, qd, j)));
-    let d_jqd = dispatch(quote!(rhs_jacobian_qd(&self.params, t, q, qd, j)));
-    let d_t = dispatch(quote!(kinetic_energy(&self.params, t, q, qd)));
-    let d_v = dispatch(quote!(potential_energy(&self.params, t, q)));
-    let d_r = dispatch(quote!(dissipation(&self.params, t, q, qd)));
-    let d_f = dispatch(quote!(generalized_forces(&self.params, t, q, qd, f)));
-    let d_o = dispatch(quote!(outputs(&self.params, t, q, qd, out)));
-    let d_e = dispatch(quote!(events(&self.params, t, q, qd, out)));
+    let d_mass = dispatch(quote!(mass_matrix(&self.params, &self.pre, t, q, a)));
+    let d_rhs = dispatch(quote!(rhs(&self.params, &self.pre, t, q, qd, s)));
+    let d_as = dispatch(quote!(mass_matrix_rhs(
+        &self.params,
+        &self.pre,
+        t,
+        q,
+        qd,
+        a,
+        s
+    )));
+    let d_grad = dispatch(quote!(potential_gradient(&self.params, &self.pre, t, q, g)));
+    let d_hess = dispatch(quote!(potential_hessian(&self.params, &self.pre, t, q, h)));
+    let d_jq = dispatch(quote!(rhs_jacobian_q(&self.params, &self.pre, t, q, qd, j)));
+    let d_jqd = dispatch(quote!(rhs_jacobian_qd(
+        &self.params,
+        &self.pre,
+        t,
+        q,
+        qd,
+        j
+    )));
+    let d_t = dispatch(quote!(kinetic_energy(&self.params, &self.pre, t, q, qd)));
+    let d_v = dispatch(quote!(potential_energy(&self.params, &self.pre, t, q)));
+    let d_r = dispatch(quote!(dissipation(&self.params, &self.pre, t, q, qd)));
+    let d_f = dispatch(quote!(generalized_forces(
+        &self.params,
+        &self.pre,
+        t,
+        q,
+        qd,
+        f
+    )));
+    let d_o = dispatch(quote!(outputs(&self.params, &self.pre, t, q, qd, out)));
+    let d_e = dispatch(quote!(events(&self.params, &self.pre, t, q, qd, out)));
     let (mname, mdesc) = (lit(&m.name), lit(&m.description));
-    let known = lit(&m.params.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "));
+    let known = lit(&m
+        .params
+        .iter()
+        .map(|p| p.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", "));
     let nparams = Literal::usize_unsuffixed(m.params.len());
 
     let code = quote! {
@@ -887,19 +1055,46 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         /// Initial rates, from the spec.
         pub const INITIAL_QD: [f64; #nl] = [#(#rate_initial),*];
 
-        /// The model: parameters and the current phase.
-        #[derive(Debug, Clone, Default, PartialEq)]
+        #pre_fn
+
+        /// The model: parameters, the values precomputed from them, and the
+        /// current phase. The parameters are private so that the
+        /// precomputed values can never be stale: change them with
+        /// `set_param` or `set_params`.
+        #[derive(Debug, Clone, PartialEq)]
         pub struct Model {
-            /// Parameter values.
-            pub params: Params,
+            params: Params,
+            pre: [f64; #n_pre],
             /// Index of the current phase in `INFO.phases`.
             pub phase: usize,
+        }
+
+        impl Default for Model {
+            fn default() -> Self {
+                Self::with_params(Params::default())
+            }
         }
 
         impl Model {
             /// The model with default parameters, in its first phase.
             pub fn new() -> Self {
                 Self::default()
+            }
+
+            /// The model with the given parameters, in its first phase.
+            pub fn with_params(params: Params) -> Self {
+                Self { pre: precompute(&params), params, phase: 0 }
+            }
+
+            /// The current parameters.
+            pub fn params(&self) -> &Params {
+                &self.params
+            }
+
+            /// Replaces all parameters.
+            pub fn set_params(&mut self, params: Params) {
+                self.pre = precompute(&params);
+                self.params = params;
             }
         }
 
@@ -909,7 +1104,9 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
             fn info(&self) -> &'static ::launcher_core::ModelInfo { &INFO }
             fn param(&self, name: &str) -> Option<f64> { self.params.get(name) }
             fn set_param(&mut self, name: &str, value: f64) -> Result<(), ::launcher_core::UnknownParameter> {
-                self.params.set(name, value)
+                self.params.set(name, value)?;
+                self.pre = precompute(&self.params);
+                Ok(())
             }
             fn phase(&self) -> usize { self.phase }
             fn set_phase(&mut self, phase: usize) { self.phase = phase; }
@@ -941,10 +1138,23 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
         }
     };
     let mut out = String::new();
-    let _ = writeln!(out, "// @generated by codegen from {}. Do not edit.", m.source);
+    let _ = writeln!(
+        out,
+        "// @generated by codegen from {}. Do not edit.",
+        m.source
+    );
     let _ = writeln!(out, "//");
-    let _ = writeln!(out, "// Model `{}`: {} coordinates, {} phases.", m.name, n, m.phases.len());
-    let _ = writeln!(out, "// Operation counts per function (without CSE / with CSE):");
+    let _ = writeln!(
+        out,
+        "// Model `{}`: {} coordinates, {} phases.",
+        m.name,
+        n,
+        m.phases.len()
+    );
+    let _ = writeln!(
+        out,
+        "// Operation counts per function (without CSE / with CSE):"
+    );
     for line in stats.table().lines() {
         let _ = writeln!(out, "//   {line}");
     }

@@ -5,7 +5,7 @@
 
 pub mod cas;
 pub mod emit;
-pub mod mechanics;
-pub mod spec;
 pub mod lower;
+pub mod mechanics;
 pub mod report;
+pub mod spec;

@@ -4,13 +4,15 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::cas::{Cas, Func, Id, Sym, SymKind};
-use crate::emit::{CoordMeta, EventDirection, EventMeta, GenModel, OutputMeta, ParamMeta, PhaseGen};
+use crate::emit::{
+    CoordMeta, EventDirection, EventMeta, GenModel, OutputMeta, ParamMeta, PhaseGen,
+};
 use crate::mechanics::{
     self, Axis, BodyDef, FrameDef, Kinematics, Mat3, PointForce, Rotation, State, System, Vec3,
     VectorFrame,
 };
-use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
 use crate::spec::SpecError;
+use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
 
 /// A model lowered into one CAS arena.
 #[derive(Debug, Clone)]
@@ -89,7 +91,11 @@ impl<'s> Lowerer<'s> {
                 return Ok(id);
             }
             if !cx.active.insert(name.to_string()) {
-                return Err(err(self.spec, loc, format!("`{name}` is defined in terms of itself")));
+                return Err(err(
+                    self.spec,
+                    loc,
+                    format!("`{name}` is defined in terms of itself"),
+                ));
             }
             let sub = sub.clone();
             let id = self.expr(cx, &sub)?;
@@ -113,7 +119,11 @@ impl<'s> Lowerer<'s> {
                     return Ok(id);
                 }
                 if !cx.active.insert(name.to_string()) {
-                    return Err(err(self.spec, loc, format!("`{name}` is defined in terms of itself")));
+                    return Err(err(
+                        self.spec,
+                        loc,
+                        format!("`{name}` is defined in terms of itself"),
+                    ));
                 }
                 let e = d.expr.clone();
                 let id = self.expr(cx, &e)?;
@@ -266,7 +276,11 @@ impl<'s> Lowerer<'s> {
         } else if let Some(k) = self.spec.frames.iter().position(|b| b.name.text == place) {
             kin.frames[k].clone()
         } else {
-            return Err(err(self.spec, loc, format!("unknown body or frame `{place}`")));
+            return Err(err(
+                self.spec,
+                loc,
+                format!("unknown body or frame `{place}`"),
+            ));
         };
         let cas = &mut self.cas;
         let st = &self.state;
@@ -491,7 +505,11 @@ impl<'s> Lowerer<'s> {
             match &f.kind {
                 ast::ForceKind::Coordinate { coordinate, value } => {
                     let i = spec.coordinate_index(&coordinate.text).ok_or_else(|| {
-                        err(spec, coordinate.loc, format!("unknown coordinate `{coordinate}`"))
+                        err(
+                            spec,
+                            coordinate.loc,
+                            format!("unknown coordinate `{coordinate}`"),
+                        )
                     })?;
                     let v = self.expr(&mut cx, value)?;
                     sys.coordinate_forces.push((i, v));
@@ -502,9 +520,11 @@ impl<'s> Lowerer<'s> {
                     vector,
                     frame,
                 } => {
-                    let bi = spec.bodies.iter().position(|b| b.name.text == body.text).ok_or_else(
-                        || err(spec, body.loc, format!("unknown body `{body}`")),
-                    )?;
+                    let bi = spec
+                        .bodies
+                        .iter()
+                        .position(|b| b.name.text == body.text)
+                        .ok_or_else(|| err(spec, body.loc, format!("unknown body `{body}`")))?;
                     let point = self.vec3(&mut cx, point)?;
                     let vector = self.vec3(&mut cx, vector)?;
                     let vf = if frame.text == ast::GROUND {
@@ -516,7 +536,11 @@ impl<'s> Lowerer<'s> {
                     {
                         VectorFrame::Body(k)
                     } else {
-                        return Err(err(spec, frame.loc, format!("unknown frame or body `{frame}`")));
+                        return Err(err(
+                            spec,
+                            frame.loc,
+                            format!("unknown frame or body `{frame}`"),
+                        ));
                     };
                     sys.point_forces.push(PointForce {
                         body: bi,

@@ -177,6 +177,8 @@ pub struct Equations {
     pub rhs_jacobian_q: Vec<Vec<Id>>,
     /// `dS/dq'`.
     pub rhs_jacobian_qd: Vec<Vec<Id>>,
+    /// How the kinetic terms were formed.
+    pub formulation: Formulation,
 }
 
 fn identity(cas: &mut Cas) -> Mat3 {
@@ -225,7 +227,11 @@ pub fn dot(cas: &mut Cas, a: &Vec3, b: &Vec3) -> Id {
 
 /// Vector sum.
 pub fn vec_add(cas: &mut Cas, a: &Vec3, b: &Vec3) -> Vec3 {
-    [cas.add(a[0], b[0]), cas.add(a[1], b[1]), cas.add(a[2], b[2])]
+    [
+        cas.add(a[0], b[0]),
+        cas.add(a[1], b[1]),
+        cas.add(a[2], b[2]),
+    ]
 }
 
 /// Elementary rotation matrix about `axis`.
@@ -323,13 +329,27 @@ pub fn kinematics(cas: &mut Cas, st: &State, sys: &System) -> Result<Kinematics,
     let mut frames: Vec<Pose> = Vec::with_capacity(sys.frames.len());
     for (k, f) in sys.frames.iter().enumerate() {
         let parent = f.parent.map_or(&ground, |p| &frames[p]).clone();
-        let pose = child_pose(cas, st, &parent, &f.origin, &f.rotation, &format!("frame {k}"))?;
+        let pose = child_pose(
+            cas,
+            st,
+            &parent,
+            &f.origin,
+            &f.rotation,
+            &format!("frame {k}"),
+        )?;
         frames.push(pose);
     }
     let mut bodies = Vec::with_capacity(sys.bodies.len());
     for (k, b) in sys.bodies.iter().enumerate() {
         let parent = b.frame.map_or(&ground, |p| &frames[p]).clone();
-        let pose = child_pose(cas, st, &parent, &b.position, &b.rotation, &format!("body {k}"))?;
+        let pose = child_pose(
+            cas,
+            st,
+            &parent,
+            &b.position,
+            &b.rotation,
+            &format!("body {k}"),
+        )?;
         bodies.push(pose);
     }
     Ok(Kinematics { frames, bodies })
@@ -366,12 +386,163 @@ pub fn velocity(cas: &mut Cas, st: &State, p: &Vec3, what: &str) -> Result<Vec3,
     ])
 }
 
-/// Forms T, V, R and Q and derives Lagrange's equations.
+/// How the terms of Lagrange's equations that come from the kinetic energy
+/// are formed. Both give the same equations; they differ in the size of the
+/// expressions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// Differentiate T twice: `A = d2T/dq'dq'`, and
+    /// `dT/dq - (d/dt dT/dq')|q''=0` term by term. The reference; valid for
+    /// any T.
+    Lagrange,
+    /// The same equations written with the bodies' velocity Jacobians
+    /// `J_i = dv/dq'_i`, `W_i = dw/dq'_i`:
+    /// `A_ij = sum m J_i.J_j + W_i.I W_j` and
+    /// `dT/dq_i - (d/dt dT/dq'_i)|q''=0 = -sum m J_i.a0 + W_i.(I alpha0 + w x I w)`,
+    /// with `a0`, `alpha0` the accelerations at `q'' = 0`. This follows from
+    /// `T = sum 1/2 m v.v + 1/2 w.I w` when masses and inertias are constant
+    /// and every rotation is an exact product of elementary rotations (so
+    /// `dW_i/dt - dw/dq_i = W_i x w` holds); it avoids the large terms of the
+    /// double differentiation that cancel only numerically.
+    Jacobian,
+}
+
+impl Formulation {
+    /// The cheaper formulation that is exact for `sys`.
+    pub fn for_system(cas: &Cas, st: &State, sys: &System) -> Formulation {
+        let exact = |r: &Rotation| matches!(r, Rotation::Sequence(_));
+        let varying = |id: Id| {
+            let free = cas.free_symbols(id);
+            st.coords
+                .iter()
+                .chain(&st.rates)
+                .chain([&st.time])
+                .any(|s| free.contains(s))
+        };
+        let rigid = sys
+            .bodies
+            .iter()
+            .all(|b| !varying(b.mass) && b.inertia.iter().flatten().all(|&i| !varying(i)));
+        if rigid
+            && sys.frames.iter().all(|f| exact(&f.rotation))
+            && sys.bodies.iter().all(|b| exact(&b.rotation))
+        {
+            Formulation::Jacobian
+        } else {
+            Formulation::Lagrange
+        }
+    }
+}
+
+/// Cross product.
+pub fn cross(cas: &mut Cas, a: &Vec3, b: &Vec3) -> Vec3 {
+    let t = |cas: &mut Cas, i: usize, j: usize| {
+        let x = cas.mul(a[i], b[j]);
+        let y = cas.mul(a[j], b[i]);
+        cas.sub(x, y)
+    };
+    [t(cas, 1, 2), t(cas, 2, 0), t(cas, 0, 1)]
+}
+
+/// The kinetic terms of Lagrange's equations by velocity Jacobians (see
+/// [`Formulation::Jacobian`]): the mass matrix and
+/// `dT/dq - (d/dt dT/dq')|q''=0` for the coordinates not frozen.
+fn kinetic_terms_jacobian(
+    cas: &mut Cas,
+    st: &State,
+    sys: &System,
+    kin: &Kinematics,
+) -> Result<(Vec<Vec<Id>>, Vec<Id>), MechanicsError> {
+    let n = st.coords.len();
+    let zero = cas.zero();
+    let free: Vec<usize> = (0..n).filter(|i| !sys.frozen.contains(i)).collect();
+    // Frozen coordinates never move: their rates are zero throughout.
+    let frozen_rates: std::collections::BTreeMap<Sym, Id> =
+        sys.frozen.iter().map(|&j| (st.rates[j], zero)).collect();
+    let mut mass = vec![vec![zero; n]; n];
+    let mut gen = vec![zero; n];
+    let mut mass_terms: Vec<Vec<Vec<Id>>> = vec![vec![Vec::new(); n]; n];
+    let mut gen_terms: Vec<Vec<Id>> = vec![Vec::new(); n];
+    // `d/dt` at q'' = 0 of an expression in q, q', t.
+    let accel = |cas: &mut Cas, e: Id| {
+        let mut terms = Vec::new();
+        for (&q, &qd) in st.coords.iter().zip(&st.rates) {
+            let d = cas.diff(e, q);
+            let r = cas.sym(qd);
+            terms.push(cas.mul(d, r));
+        }
+        terms.push(cas.diff(e, st.time));
+        cas.sum(&terms)
+    };
+    for (k, b) in sys.bodies.iter().enumerate() {
+        let pose = &kin.bodies[k];
+        let v = velocity(cas, st, &pose.pos, &format!("body {k}"))?;
+        let v = v.map(|c| cas.subs(c, &frozen_rates));
+        let w = pose.omega_body.map(|c| cas.subs(c, &frozen_rates));
+        let jv: Vec<Vec3> = free
+            .iter()
+            .map(|&i| v.map(|c| cas.diff(c, st.rates[i])))
+            .collect();
+        let jw: Vec<Vec3> = free
+            .iter()
+            .map(|&i| w.map(|c| cas.diff(c, st.rates[i])))
+            .collect();
+        let a0 = v.map(|c| accel(cas, c));
+        let al0 = w.map(|c| accel(cas, c));
+        let iw = mat_vec(cas, &b.inertia, &w);
+        let gyro = cross(cas, &w, &iw);
+        let ial = mat_vec(cas, &b.inertia, &al0);
+        let rot = vec_add(cas, &ial, &gyro);
+        let ma0 = a0.map(|c| cas.mul(b.mass, c));
+        for (x, &i) in free.iter().enumerate() {
+            let t1 = dot(cas, &jv[x], &ma0);
+            let t2 = dot(cas, &jw[x], &rot);
+            gen_terms[i].push(cas.neg(t1));
+            gen_terms[i].push(cas.neg(t2));
+            let ijw = mat_vec(cas, &b.inertia, &jw[x]);
+            for (y, &j) in free.iter().enumerate().skip(x) {
+                let tv = dot(cas, &jv[x], &jv[y]);
+                let mtv = cas.mul(b.mass, tv);
+                let tw = dot(cas, &jw[y], &ijw);
+                mass_terms[i][j].push(mtv);
+                mass_terms[i][j].push(tw);
+            }
+        }
+    }
+    for &i in &free {
+        gen[i] = cas.sum(&gen_terms[i]);
+        for &j in &free {
+            if j >= i {
+                let a = cas.sum(&mass_terms[i][j]);
+                mass[i][j] = a;
+                mass[j][i] = a;
+            }
+        }
+    }
+    Ok((mass, gen))
+}
+
+/// Forms T, V, R and Q and derives Lagrange's equations with the cheaper
+/// exact formulation ([`Formulation::for_system`]).
 pub fn derive(
     cas: &mut Cas,
     st: &State,
     sys: &System,
     kin: &Kinematics,
+) -> Result<Equations, MechanicsError> {
+    let f = Formulation::for_system(cas, st, sys);
+    derive_with(cas, st, sys, kin, f)
+}
+
+/// Forms T, V, R and Q and derives Lagrange's equations with the given
+/// formulation. [`Formulation::Jacobian`] on a system it does not hold for
+/// gives wrong equations: use [`derive`] unless comparing the two.
+pub fn derive_with(
+    cas: &mut Cas,
+    st: &State,
+    sys: &System,
+    kin: &Kinematics,
+    formulation: Formulation,
 ) -> Result<Equations, MechanicsError> {
     let n = st.coords.len();
     // Kinetic energy: 1/2 m v.v + 1/2 w.J w for every body.
@@ -431,6 +602,10 @@ pub fn derive(
         .collect();
 
     // Lagrange's equations.
+    let jacobian = match formulation {
+        Formulation::Jacobian => Some(kinetic_terms_jacobian(cas, st, sys, kin)?),
+        Formulation::Lagrange => None,
+    };
     let mut mass = vec![vec![zero; n]; n];
     let mut rhs = vec![zero; n];
     let mut grad = vec![zero; n];
@@ -439,33 +614,42 @@ pub fn derive(
             mass[i][i] = one;
             continue;
         }
-        let p_i = cas.diff(kinetic, st.rates[i]);
-        for j in i..n {
-            if sys.frozen.contains(&j) {
-                continue;
-            }
-            let a = cas.diff(p_i, st.rates[j]);
-            mass[i][j] = a;
-            mass[j][i] = a;
-        }
         let dr = cas.diff(dissipation, st.rates[i]);
         let dv = cas.diff(potential, st.coords[i]);
         grad[i] = dv;
-        let dtq = cas.diff(kinetic, st.coords[i]);
-        let mut terms = vec![forces[i], dtq];
+        let mut terms = vec![forces[i]];
         terms.push(cas.neg(dr));
         terms.push(cas.neg(dv));
-        for j in 0..n {
-            if sys.frozen.contains(&j) {
-                continue;
+        if let Some((a, g)) = &jacobian {
+            for j in 0..n {
+                if !sys.frozen.contains(&j) {
+                    mass[i][j] = a[i][j];
+                }
             }
-            let d = cas.diff(p_i, st.coords[j]);
-            let r = cas.sym(st.rates[j]);
-            let t = cas.mul(d, r);
-            terms.push(cas.neg(t));
+            terms.push(g[i]);
+        } else {
+            let p_i = cas.diff(kinetic, st.rates[i]);
+            for j in i..n {
+                if sys.frozen.contains(&j) {
+                    continue;
+                }
+                let a = cas.diff(p_i, st.rates[j]);
+                mass[i][j] = a;
+                mass[j][i] = a;
+            }
+            terms.push(cas.diff(kinetic, st.coords[i]));
+            for j in 0..n {
+                if sys.frozen.contains(&j) {
+                    continue;
+                }
+                let d = cas.diff(p_i, st.coords[j]);
+                let r = cas.sym(st.rates[j]);
+                let t = cas.mul(d, r);
+                terms.push(cas.neg(t));
+            }
+            let dpt = cas.diff(p_i, st.time);
+            terms.push(cas.neg(dpt));
         }
-        let dpt = cas.diff(p_i, st.time);
-        terms.push(cas.neg(dpt));
         rhs[i] = cas.sum(&terms);
     }
     let jac = |cas: &mut Cas, f: &[Id], by: &[Sym], frozen_identity: bool| {
@@ -499,5 +683,6 @@ pub fn derive(
         potential_hessian,
         rhs_jacobian_q,
         rhs_jacobian_qd,
+        formulation,
     })
 }

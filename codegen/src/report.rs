@@ -60,7 +60,11 @@ pub fn equations(low: &Lowered, format: Format, cse: bool) -> String {
         Format::Infix => "#",
         Format::Latex => "%",
     };
-    let _ = writeln!(out, "{comment} model `{}`: {}", low.model.name, low.model.description);
+    let _ = writeln!(
+        out,
+        "{comment} model `{}`: {}",
+        low.model.name, low.model.description
+    );
     let _ = writeln!(
         out,
         "{comment} coordinates q = ({}); rates are written <name>_dot; time is t",

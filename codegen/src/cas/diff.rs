@@ -152,7 +152,10 @@ impl Cas {
         time: Sym,
     ) -> Option<Id> {
         let free = self.free_symbols(id);
-        if free.iter().any(|s| matches!(self.sym_kind(*s), SymKind::Rate(_))) {
+        if free
+            .iter()
+            .any(|s| matches!(self.sym_kind(*s), SymKind::Rate(_)))
+        {
             return None;
         }
         let mut terms = Vec::new();

@@ -144,27 +144,50 @@ impl Cas {
                         let base = if ev == -1.0 {
                             self.paren(*b, Prec::Power, bound)
                         } else {
-                            format!("{}^{}", self.paren(*b, Prec::Atom, bound), format_number(-ev))
+                            format!(
+                                "{}^{}",
+                                self.paren(*b, Prec::Atom, bound),
+                                format_number(-ev)
+                            )
                         };
                         return (format!("1/{base}"), Prec::Product);
                     }
                 }
                 (
-                    format!("{}^{}", self.paren(*b, Prec::Atom, bound), self.paren(*e, Prec::Atom, bound)),
+                    format!(
+                        "{}^{}",
+                        self.paren(*b, Prec::Atom, bound),
+                        self.paren(*e, Prec::Atom, bound)
+                    ),
                     Prec::Power,
                 )
             }
-            Node::Func(f, a) => (format!("{}({})", f.name(), self.infix(*a, bound).0), Prec::Atom),
+            Node::Func(f, a) => (
+                format!("{}({})", f.name(), self.infix(*a, bound).0),
+                Prec::Atom,
+            ),
             Node::Atan2(y, x) => (
-                format!("atan2({}, {})", self.infix(*y, bound).0, self.infix(*x, bound).0),
+                format!(
+                    "atan2({}, {})",
+                    self.infix(*y, bound).0,
+                    self.infix(*x, bound).0
+                ),
                 Prec::Atom,
             ),
             Node::Min(a, b) => (
-                format!("min({}, {})", self.infix(*a, bound).0, self.infix(*b, bound).0),
+                format!(
+                    "min({}, {})",
+                    self.infix(*a, bound).0,
+                    self.infix(*b, bound).0
+                ),
                 Prec::Atom,
             ),
             Node::Max(a, b) => (
-                format!("max({}, {})", self.infix(*a, bound).0, self.infix(*b, bound).0),
+                format!(
+                    "max({}, {})",
+                    self.infix(*a, bound).0,
+                    self.infix(*b, bound).0
+                ),
                 Prec::Atom,
             ),
             Node::IfPos(c, a, b) => (
@@ -190,7 +213,9 @@ impl Cas {
         }
         match self.node(id) {
             Node::Const(b) => f64::from_bits(*b) < 0.0,
-            Node::Mul(fs) => fs.iter().any(|&f| self.as_const(f).is_some_and(|c| c < 0.0)),
+            Node::Mul(fs) => fs
+                .iter()
+                .any(|&f| self.as_const(f).is_some_and(|c| c < 0.0)),
             _ => false,
         }
     }
@@ -222,7 +247,9 @@ impl Cas {
         };
         let mut parts = base.splitn(2, '_');
         let head = parts.next().unwrap_or("");
-        let head = greek(head).map(str::to_string).unwrap_or_else(|| head.to_string());
+        let head = greek(head)
+            .map(str::to_string)
+            .unwrap_or_else(|| head.to_string());
         let head = if dotted {
             format!("\\dot{{{head}}}")
         } else {
@@ -230,7 +257,9 @@ impl Cas {
         };
         match parts.next() {
             Some(sub) if !sub.is_empty() => {
-                let sub = greek(sub).map(str::to_string).unwrap_or_else(|| sub.replace('_', "\\_"));
+                let sub = greek(sub)
+                    .map(str::to_string)
+                    .unwrap_or_else(|| sub.replace('_', "\\_"));
                 format!("{head}_{{{sub}}}")
             }
             _ => head,
@@ -293,7 +322,11 @@ impl Cas {
                             if e == 1.0 {
                                 self.latex_paren(b, Prec::Product)
                             } else {
-                                format!("{}^{{{}}}", self.latex_paren(b, Prec::Atom), format_number(e))
+                                format!(
+                                    "{}^{{{}}}",
+                                    self.latex_paren(b, Prec::Atom),
+                                    format_number(e)
+                                )
                             }
                         })
                         .collect();
@@ -314,13 +347,21 @@ impl Cas {
                         let d = if ev == -1.0 {
                             self.to_latex(*b)
                         } else {
-                            format!("{}^{{{}}}", self.latex_paren(*b, Prec::Atom), format_number(-ev))
+                            format!(
+                                "{}^{{{}}}",
+                                self.latex_paren(*b, Prec::Atom),
+                                format_number(-ev)
+                            )
                         };
                         return (format!("\\frac{{1}}{{{d}}}"), Prec::Atom);
                     }
                 }
                 (
-                    format!("{}^{{{}}}", self.latex_paren(*b, Prec::Atom), self.to_latex(*e)),
+                    format!(
+                        "{}^{{{}}}",
+                        self.latex_paren(*b, Prec::Atom),
+                        self.to_latex(*e)
+                    ),
                     Prec::Power,
                 )
             }
@@ -339,7 +380,10 @@ impl Cas {
                     }
                     Func::Sign => "\\operatorname{sign}",
                 };
-                (format!("{name}\\left({}\\right)", self.to_latex(*a)), Prec::Atom)
+                (
+                    format!("{name}\\left({}\\right)", self.to_latex(*a)),
+                    Prec::Atom,
+                )
             }
             Node::Atan2(y, x) => (
                 format!(
@@ -350,11 +394,19 @@ impl Cas {
                 Prec::Atom,
             ),
             Node::Min(a, b) => (
-                format!("\\min\\left({}, {}\\right)", self.to_latex(*a), self.to_latex(*b)),
+                format!(
+                    "\\min\\left({}, {}\\right)",
+                    self.to_latex(*a),
+                    self.to_latex(*b)
+                ),
                 Prec::Atom,
             ),
             Node::Max(a, b) => (
-                format!("\\max\\left({}, {}\\right)", self.to_latex(*a), self.to_latex(*b)),
+                format!(
+                    "\\max\\left({}, {}\\right)",
+                    self.to_latex(*a),
+                    self.to_latex(*b)
+                ),
                 Prec::Atom,
             ),
             Node::IfPos(c, a, b) => (

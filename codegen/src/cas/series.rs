@@ -18,7 +18,9 @@ pub enum SeriesError {
     NotSmooth(&'static str),
     /// A negative or fractional power of an expression that vanishes when the
     /// small symbols are zero.
-    #[error("a negative or fractional power of an expression that vanishes at zero cannot be expanded")]
+    #[error(
+        "a negative or fractional power of an expression that vanishes at zero cannot be expanded"
+    )]
     Singular,
 }
 
@@ -82,7 +84,10 @@ impl Cas {
                 acc
             }
             Node::Mul(fs) => {
-                let mut acc = { let one = self.one(); constant(self, one) };
+                let mut acc = {
+                    let one = self.one();
+                    constant(self, one)
+                };
                 for f in fs.iter() {
                     let sf = self.series(*f, small, n, memo)?;
                     acc = self.series_mul(&acc, &sf, n);
@@ -100,7 +105,10 @@ impl Cas {
                 let sb = self.series(b, small, n, memo)?;
                 match self.as_const(e) {
                     Some(p) if p.fract() == 0.0 && p >= 0.0 => {
-                        let mut acc = { let one = self.one(); constant(self, one) };
+                        let mut acc = {
+                            let one = self.one();
+                            constant(self, one)
+                        };
                         for _ in 0..(p as usize) {
                             acc = self.series_mul(&acc, &sb, n);
                         }
@@ -119,7 +127,10 @@ impl Cas {
                             d[k] = self.mul(d[k], inv);
                         }
                         let mut acc = vec![zero; n + 1];
-                        let mut dm = { let one = self.one(); constant(self, one) };
+                        let mut dm = {
+                            let one = self.one();
+                            constant(self, one)
+                        };
                         let mut binom = self.one();
                         for m in 0..=n {
                             for k in 0..=n {
@@ -149,7 +160,10 @@ impl Cas {
                 let zs = self.sym(z);
                 let mut g = self.func(f, zs);
                 let mut acc = vec![zero; n + 1];
-                let mut dm = { let one = self.one(); constant(self, one) };
+                let mut dm = {
+                    let one = self.one();
+                    constant(self, one)
+                };
                 let mut fact = 1.0;
                 for m in 0..=n {
                     let mut map = std::collections::BTreeMap::new();
