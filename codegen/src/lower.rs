@@ -34,6 +34,7 @@ struct Lowerer<'s> {
     cas: Cas,
     state: State,
     params: BTreeMap<String, Sym>,
+    formulation: Option<mechanics::Formulation>,
 }
 
 /// Per-phase lowering context.
@@ -553,7 +554,11 @@ impl<'s> Lowerer<'s> {
         }
         let mech = |e: mechanics::MechanicsError| err(spec, phase.name.loc, e.to_string());
         let kin = mechanics::kinematics(&mut self.cas, &self.state, &sys).map_err(mech)?;
-        let eq = mechanics::derive(&mut self.cas, &self.state, &sys, &kin).map_err(mech)?;
+        let formulation = self
+            .formulation
+            .unwrap_or_else(|| mechanics::Formulation::for_system(&self.cas, &self.state, &sys));
+        let eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
+            .map_err(mech)?;
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
         cx.kin = Some(kin.clone());
         let mut outputs = Vec::with_capacity(spec.outputs.len());
@@ -618,6 +623,18 @@ fn check_mass_matrix(
 
 /// Lowers a validated spec: every phase's equations, outputs and events.
 pub fn lower(spec: &Spec, source: &str) -> Result<Lowered, SpecError> {
+    lower_with(spec, source, None)
+}
+
+/// Like [`lower`], with the formulation of the kinetic terms forced
+/// (`None`: the cheaper exact one). Forcing
+/// [`mechanics::Formulation::Jacobian`] where it does not hold gives wrong
+/// equations; this exists to compare the two.
+pub fn lower_with(
+    spec: &Spec,
+    source: &str,
+    formulation: Option<mechanics::Formulation>,
+) -> Result<Lowered, SpecError> {
     let mut cas = Cas::new();
     let mut params = BTreeMap::new();
     let mut param_syms = Vec::new();
@@ -648,6 +665,7 @@ pub fn lower(spec: &Spec, source: &str) -> Result<Lowered, SpecError> {
             time,
         },
         params,
+        formulation,
     };
     let mut phases = Vec::with_capacity(spec.phases.len());
     let mut kins = Vec::with_capacity(spec.phases.len());
