@@ -16,9 +16,25 @@
 //! * Dense output: the standard 4th-order continuous extension
 //!   (`CONTD5`), valid anywhere inside the last step.
 //! * Step-size underflow when `0.1 |h| <= eps max(|t|, |t_end|)`.
-//! * An evaluation that meets a NaN or infinity, or a singular mass matrix,
-//!   even in a trial stage, stops the integration at once with that error
-//!   (carrying the stage's time and state); the step is not retried smaller.
+//! * After an event transition the method restarts as on a new initial
+//!   value problem: the controller's history is dropped and the next step is
+//!   chosen afresh by `HINIT`, from the state and the derivative in the new
+//!   phase (but not below a hundred times the step-size underflow limit).
+//!   The step size proposed before the event belongs to the step that
+//!   the event truncated (which may be much longer than the part of it that
+//!   was kept, and was sized for the old phase's dynamics); reusing it would
+//!   throw the first step of the new phase far out, up to the end time.
+//! * An evaluation that meets a NaN or an infinity, or a singular mass
+//!   matrix, in a trial stage (stages 2 to 7 of an attempt, the last one
+//!   being the candidate new state) is a rejected step: the step is divided
+//!   by 4 and retried, and may not grow in the next accepted step. Too large
+//!   a trial step can throw its stages out of the region where the model is
+//!   defined even though the solution never goes there. The run ends with
+//!   that evaluation error (carrying the failing stage's time and state)
+//!   only when the retries make the step size underflow, that is when the
+//!   solution itself reaches the failure; evaluations at an accepted state
+//!   (the initial state, the state after a transition) that fail end the run
+//!   at once. `HINIT`'s probe evaluation is retried closer in the same way.
 
 use crate::model::Model;
 use crate::ode::{Core, OutOfRange, SimError, State, Stats, StepOutcome, Stepper};
@@ -67,7 +83,9 @@ pub struct Dopri5Options {
     pub rtol: f64,
     /// Absolute tolerance.
     pub atol: f64,
-    /// Initial step; `None` for Hairer's automatic choice.
+    /// Initial step; `None` for Hairer's automatic choice. Only the first
+    /// step of the run: after an event transition the step is always chosen
+    /// automatically, in the new phase.
     pub h_init: Option<f64>,
     /// Maximum step (`f64::INFINITY` for none).
     pub h_max: f64,
@@ -197,7 +215,8 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
     ///
     /// The rates of the coordinates frozen in the model's current phase are
     /// set to zero. Evaluates the derivative and event functions at `t0`,
-    /// and, without `h_init`, one more derivative for the initial step.
+    /// and, without `h_init`, one more derivative for the initial step (the
+    /// same two evaluations are made after every event transition).
     /// Errors: [`SimError::EndBeforeStart`], [`SimError::InvalidTolerance`],
     /// [`SimError::InvalidStepSize`], [`SimError::InvalidOption`], or an
     /// evaluation error.
@@ -258,7 +277,20 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
             (dny / dnf).sqrt() * 0.01
         };
         h = h.min(hmax);
-        let f1 = c.eval(t + h, &y.plus(h, &f0))?;
+        // The explicit-Euler probe is a trial state too: if the model is not
+        // defined there, probe closer (a quarter of the way each time).
+        let h_min_scale = t.abs().max(c.t_end.abs());
+        let f1 = loop {
+            match c.eval(t + h, &y.plus(h, &f0)) {
+                Ok(f1) => break f1,
+                Err(e) => {
+                    h *= 0.25;
+                    if 0.1 * h <= f64::EPSILON * h_min_scale {
+                        return Err(e);
+                    }
+                }
+            }
+        };
         let mut der2 = 0.0;
         for i in 0..2 * N {
             let sk = atol + rtol * y.get(i).abs();
@@ -301,14 +333,85 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
     pub fn into_model(self) -> M {
         self.core.model
     }
+
+    /// Applies the pending transition, if any, and restarts the method at
+    /// the event: the controller's history is dropped and the next step is
+    /// chosen afresh (`HINIT`) from the state and derivative in the new phase.
+    fn transition(&mut self) -> Result<(), SimError<N>> {
+        if !self.core.pending {
+            return Ok(());
+        }
+        self.core.apply_pending()?;
+        self.err_old = 1e-4;
+        self.rejected = false;
+        let c = &self.core;
+        let scale = c.t.abs().max(c.t_end.abs());
+        let span = c.t_end - c.t;
+        if span > 4.0 * f64::EPSILON * scale {
+            // HINIT's `0.01 |y| / |f|` can fall below the resolution of `t`
+            // for a state of rounding noise (a coordinate at rest at zero)
+            // with a large derivative; start a hundred times above the
+            // underflow limit instead, the controller grows from there.
+            let floor = (1e3 * f64::EPSILON * scale).min(span);
+            self.h = self.initial_step()?.max(floor);
+        }
+        Ok(())
+    }
+
+    /// Stages 2 to 7 of the attempt `[t, t + h]` from `(y, k1)`, ending at
+    /// `t_new` (`t + h`, or `t_end` exactly for the last step). Returns the
+    /// stages `k2..k7` and the candidate state, or the first evaluation
+    /// error.
+    fn attempt(
+        c: &mut Core<M, N>,
+        t: f64,
+        h: f64,
+        t_new: f64,
+        y: &State<N>,
+        k1: &State<N>,
+    ) -> Result<([State<N>; 6], State<N>), SimError<N>> {
+        let mut ys = *y;
+        ys.axpy(h * A21, k1);
+        let k2 = c.eval(t + C2 * h, &ys)?;
+        let mut ys = *y;
+        ys.axpy(h * A31, k1);
+        ys.axpy(h * A32, &k2);
+        let k3 = c.eval(t + C3 * h, &ys)?;
+        let mut ys = *y;
+        ys.axpy(h * A41, k1);
+        ys.axpy(h * A42, &k2);
+        ys.axpy(h * A43, &k3);
+        let k4 = c.eval(t + C4 * h, &ys)?;
+        let mut ys = *y;
+        ys.axpy(h * A51, k1);
+        ys.axpy(h * A52, &k2);
+        ys.axpy(h * A53, &k3);
+        ys.axpy(h * A54, &k4);
+        let k5 = c.eval(t + C5 * h, &ys)?;
+        let mut ys = *y;
+        ys.axpy(h * A61, k1);
+        ys.axpy(h * A62, &k2);
+        ys.axpy(h * A63, &k3);
+        ys.axpy(h * A64, &k4);
+        ys.axpy(h * A65, &k5);
+        let k6 = c.eval(t + h, &ys)?;
+        let mut y_new = *y;
+        y_new.axpy(h * A71, k1);
+        y_new.axpy(h * A73, &k3);
+        y_new.axpy(h * A74, &k4);
+        y_new.axpy(h * A75, &k5);
+        y_new.axpy(h * A76, &k6);
+        let k7 = c.eval(t_new, &y_new)?;
+        Ok(([k2, k3, k4, k5, k6, k7], y_new))
+    }
 }
 
 impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
     type Model = M;
 
     fn step(&mut self) -> Result<StepOutcome, SimError<N>> {
-        if self.core.pending {
-            self.err_old = 1e-4;
+        if !self.core.done {
+            self.transition()?;
         }
         if let Some(outcome) = self.core.begin_step()? {
             return Ok(outcome);
@@ -320,48 +423,33 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         let y = c.y;
         let k1 = c.dy;
         let h_min_scale = t.abs().max(c.t_end.abs());
+        // The evaluation error of the last failed attempt of this step.
+        let mut failure: Option<SimError<N>> = None;
         loop {
             let mut h = self.h.min(o.h_max);
             if 0.1 * h.abs() <= f64::EPSILON * h_min_scale || h.is_nan() || h <= 0.0 {
-                return Err(SimError::StepSizeUnderflow { t, h });
+                // Retrying smaller no longer helps: if the attempts failed in
+                // an evaluation, the solution itself has reached the failure,
+                // and that error says where.
+                return Err(failure.unwrap_or(SimError::StepSizeUnderflow { t, h }));
             }
             let mut t_new = t + h;
             if t + 1.01 * h >= c.t_end {
                 h = c.t_end - t;
                 t_new = c.t_end;
             }
-            let mut ys = y;
-            ys.axpy(h * A21, &k1);
-            let k2 = c.eval(t + C2 * h, &ys)?;
-            let mut ys = y;
-            ys.axpy(h * A31, &k1);
-            ys.axpy(h * A32, &k2);
-            let k3 = c.eval(t + C3 * h, &ys)?;
-            let mut ys = y;
-            ys.axpy(h * A41, &k1);
-            ys.axpy(h * A42, &k2);
-            ys.axpy(h * A43, &k3);
-            let k4 = c.eval(t + C4 * h, &ys)?;
-            let mut ys = y;
-            ys.axpy(h * A51, &k1);
-            ys.axpy(h * A52, &k2);
-            ys.axpy(h * A53, &k3);
-            ys.axpy(h * A54, &k4);
-            let k5 = c.eval(t + C5 * h, &ys)?;
-            let mut ys = y;
-            ys.axpy(h * A61, &k1);
-            ys.axpy(h * A62, &k2);
-            ys.axpy(h * A63, &k3);
-            ys.axpy(h * A64, &k4);
-            ys.axpy(h * A65, &k5);
-            let k6 = c.eval(t + h, &ys)?;
-            let mut y_new = y;
-            y_new.axpy(h * A71, &k1);
-            y_new.axpy(h * A73, &k3);
-            y_new.axpy(h * A74, &k4);
-            y_new.axpy(h * A75, &k5);
-            y_new.axpy(h * A76, &k6);
-            let k7 = c.eval(t_new, &y_new)?;
+            let ([_, k3, k4, k5, k6, k7], y_new) = match Self::attempt(c, t, h, t_new, &y, &k1) {
+                Ok(stages) => stages,
+                Err(e) => {
+                    // A trial stage outside the model's domain: too long a
+                    // step, not a failure of the solution.
+                    c.stats.rejected_steps += 1;
+                    self.rejected = true;
+                    self.h = 0.25 * h;
+                    failure = Some(e);
+                    continue;
+                }
+            };
             let mut sum = 0.0;
             for i in 0..2 * N {
                 let e = h
@@ -458,11 +546,9 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
     }
 
     fn apply_pending_event(&mut self) -> Result<(), SimError<N>> {
-        self.core.apply_pending()?;
-        // The dynamics may jump at a transition: forget the controller's
-        // history, as after a rejection.
-        self.err_old = 1e-4;
-        Ok(())
+        // The dynamics may jump at a transition, and the step size in hand
+        // was proposed for the step that the event truncated: restart.
+        self.transition()
     }
 
     fn is_done(&self) -> bool {

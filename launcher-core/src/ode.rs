@@ -208,7 +208,8 @@ pub struct OutOfRange {
 pub struct Stats {
     /// Accepted steps (a step truncated at an event counts as one).
     pub steps: usize,
-    /// Rejected step attempts (adaptive methods only).
+    /// Rejected step attempts (adaptive methods only): by the error
+    /// estimate, or because an evaluation in a trial stage failed.
     pub rejected_steps: usize,
     /// Evaluations of `A` and `S` (each one solve for `q''`).
     pub rhs_evaluations: usize,

@@ -10,6 +10,14 @@
 //!
 //! The last step is shortened to land on the end time exactly; a step that
 //! would leave less than `1e-6 h` before the end is stretched to it.
+//!
+//! The step is the caller's and there is no error estimate to reject a step
+//! with, so an evaluation that meets a NaN or an infinity, or a singular
+//! mass matrix, in any stage ends the run at once with that error (carrying
+//! the stage's time and state). Unlike [`crate::Dopri5`], which takes such a
+//! trial stage as a rejected step and retries smaller, RK4 does not change
+//! the step it was given: if a stage leaves the region where the model is
+//! defined, the step is too large for the model.
 
 use crate::model::Model;
 use crate::ode::{Core, OutOfRange, SimError, State, Stats, StepOutcome, Stepper};
