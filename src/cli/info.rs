@@ -1,0 +1,159 @@
+//! `launcher equations`, `launcher models` and `launcher params`.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result};
+use codegen::report::Format as ReportFormat;
+use launcher::core::{Direction, Model, ModelInfo};
+
+use super::args::{EquationsArgs, Format, ParamsArgs};
+use super::find_spec;
+
+/// The derived equations of an embedded model or a spec file.
+pub fn equations(args: &EquationsArgs) -> Result<String> {
+    let (spec, label) = match &args.spec {
+        Some(path) => (codegen::spec::load(path)?, path.display().to_string()),
+        None => {
+            let name = args.model.as_deref().unwrap_or("launcher");
+            let (_, label, source) = find_spec(name)?;
+            (codegen::spec::parse(source, label)?, label.to_string())
+        }
+    };
+    let lowered = codegen::lower::lower(&spec, &label)?;
+    let (format, comment) = match args.format {
+        Format::Infix => (ReportFormat::Infix, "#"),
+        Format::Latex => (ReportFormat::Latex, "%"),
+    };
+    let mut out = codegen::report::equations(&lowered, format, !args.no_cse);
+    if args.stats {
+        let (_, stats) = codegen::emit::emit_model(&lowered.cas, &lowered.model);
+        let _ = writeln!(
+            out,
+            "\n{comment} operation counts of the generated functions"
+        );
+        for line in stats.table().lines() {
+            let _ = writeln!(out, "{comment} {line}");
+        }
+    }
+    Ok(out)
+}
+
+fn info_of(name: &str) -> Result<&'static ModelInfo> {
+    find_spec(name)?;
+    launcher::with_model!(name, |m| m.info())
+        .with_context(|| format!("model `{name}` is not compiled into this program"))
+}
+
+fn direction(d: Direction) -> &'static str {
+    match d {
+        Direction::Rising => "rising",
+        Direction::Falling => "falling",
+        Direction::Either => "either way",
+    }
+}
+
+fn unit(u: &str) -> String {
+    if u.is_empty() {
+        String::new()
+    } else {
+        format!(" [{u}]")
+    }
+}
+
+/// Describes one model.
+fn describe(info: &ModelInfo, out: &mut String) {
+    let _ = writeln!(out, "{}: {}", info.name, info.description);
+    let _ = writeln!(out, "  coordinates:");
+    for c in info.coordinates {
+        let _ = writeln!(out, "    {}{}: {}", c.name, unit(c.unit), c.description);
+    }
+    let _ = writeln!(out, "  phases:");
+    for p in info.phases {
+        let frozen: Vec<&str> = p
+            .frozen
+            .iter()
+            .filter_map(|&i| info.coordinates.get(i).map(|c| c.name))
+            .collect();
+        let frozen = if frozen.is_empty() {
+            String::new()
+        } else {
+            format!(" (frozen: {})", frozen.join(", "))
+        };
+        let desc = if p.description.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", p.description)
+        };
+        let _ = writeln!(out, "    {}{frozen}{desc}", p.name);
+    }
+    let _ = writeln!(out, "  events:");
+    if info.events.is_empty() {
+        let _ = writeln!(out, "    (none)");
+    }
+    let phase = |p: Option<usize>, none: &str| {
+        p.and_then(|i| info.phases.get(i))
+            .map_or(none.to_string(), |p| p.name.to_string())
+    };
+    for e in info.events {
+        let _ = writeln!(
+            out,
+            "    {}: {} -> {}, crossing {}{}: {}",
+            e.name,
+            phase(e.from_phase, "any phase"),
+            phase(e.to_phase, "same phase"),
+            direction(e.direction),
+            if e.terminal { ", terminal" } else { "" },
+            e.description
+        );
+    }
+    let _ = writeln!(out, "  outputs:");
+    for o in info.outputs {
+        let desc = if o.description.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", o.description)
+        };
+        let _ = writeln!(out, "    {}{}{desc}", o.name, unit(o.unit));
+    }
+}
+
+/// Every model, described.
+pub fn models() -> Result<String> {
+    let mut out = String::new();
+    for (k, name) in launcher::models::NAMES.iter().enumerate() {
+        if k > 0 {
+            out.push('\n');
+        }
+        describe(info_of(name)?, &mut out);
+    }
+    Ok(out)
+}
+
+/// The parameters of a model.
+pub fn params(args: &ParamsArgs) -> Result<String> {
+    let info = info_of(&args.model)?;
+    let mut out = format!("parameters of `{}` ({}):\n", info.name, info.description);
+    let w = info
+        .params
+        .iter()
+        .map(|p| p.name.len())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    let _ = writeln!(
+        out,
+        "  {:<w$}  {:>18}  {:<10}  description",
+        "name", "default", "unit"
+    );
+    for p in info.params {
+        let _ = writeln!(
+            out,
+            "  {:<w$}  {:>18}  {:<10}  {}",
+            p.name,
+            p.default.to_string(),
+            p.unit,
+            p.description
+        );
+    }
+    Ok(out)
+}

@@ -1,0 +1,41 @@
+//! The modules of the `launcher` program.
+
+pub mod args;
+pub mod driver;
+pub mod info;
+pub mod outdir;
+pub mod output;
+pub mod params;
+pub mod plot;
+pub mod results;
+pub mod scenario;
+pub mod simulate;
+pub mod table;
+
+use anyhow::{bail, Result};
+
+/// The embedded spec of the model `name`: (name, path, source); an error
+/// naming the known models otherwise.
+pub fn find_spec(name: &str) -> Result<(&'static str, &'static str, &'static str)> {
+    if let Some(s) = launcher::models::SPECS.iter().find(|s| s.0 == name) {
+        return Ok(*s);
+    }
+    let names = launcher::models::NAMES;
+    bail!(
+        "unknown model `{name}`{}; known models: {}",
+        params::did_you_mean(name, &names),
+        names.join(", ")
+    )
+}
+
+/// Runs a parsed command line; returns the text to print on stdout.
+pub fn run(cli: args::Cli) -> Result<String> {
+    use args::Command;
+    match cli.command {
+        None => simulate::simulate(&cli.simulate),
+        Some(Command::Simulate(a)) => simulate::simulate(&a),
+        Some(Command::Equations(a)) => info::equations(&a),
+        Some(Command::Models) => info::models(),
+        Some(Command::Params(a)) => info::params(&a),
+    }
+}

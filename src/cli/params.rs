@@ -1,0 +1,198 @@
+//! Parameter values from a TOML file and from `--set`, checked against the
+//! model's parameter names before anything runs.
+
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context, Result};
+use launcher::core::ModelInfo;
+use toml::de::{DeTable, DeValue};
+
+use super::args::Assignment;
+
+/// One parameter value and where it came from (for messages).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    /// Parameter name.
+    pub name: String,
+    /// Value (finite).
+    pub value: f64,
+}
+
+/// Reads a flat TOML table `name = number` and checks every name against
+/// `info`; errors are `file:line:col: message`.
+pub fn read_params_file(path: &Path, info: &ModelInfo) -> Result<Vec<Setting>> {
+    let file = path.display().to_string();
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("--params: cannot read `{file}`"))?;
+    parse_params(&text, &file, info)
+}
+
+/// Parses the text of a parameter file named `file` (see [`read_params_file`]).
+pub fn parse_params(text: &str, file: &str, info: &ModelInfo) -> Result<Vec<Setting>> {
+    let at = |offset: usize| {
+        let (line, col) = line_col(text, offset);
+        format!("{file}:{line}:{col}")
+    };
+    let root = DeTable::parse(text).map_err(|e| {
+        let msg = e.message().trim().replace('\n', " ");
+        anyhow!(
+            "{}: TOML syntax error: {msg}",
+            at(e.span().map_or(0, |s| s.start))
+        )
+    })?;
+    let mut entries: Vec<_> = root.get_ref().iter().collect();
+    entries.sort_by_key(|(k, _)| k.span().start);
+    let mut out = Vec::with_capacity(entries.len());
+    for (key, value) in entries {
+        let name = key.get_ref().to_string();
+        let key_at = at(key.span().start);
+        check_name(&name, info).map_err(|e| anyhow!("{key_at}: {e}"))?;
+        let value_at = at(value.span().start);
+        let number = match value.get_ref() {
+            DeValue::Integer(i) => {
+                let digits = i.as_str().replace('_', "");
+                if i.radix() == 10 {
+                    digits.parse::<f64>().ok()
+                } else {
+                    u64::from_str_radix(&digits, i.radix())
+                        .ok()
+                        .map(|u| u as f64)
+                }
+            }
+            DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+            other => bail!(
+                "{value_at}: parameter `{name}` must be a number, found {}",
+                type_name(other)
+            ),
+        };
+        match number {
+            Some(v) if v.is_finite() => out.push(Setting { name, value: v }),
+            _ => bail!("{value_at}: parameter `{name}` must be a finite number"),
+        }
+    }
+    Ok(out)
+}
+
+/// Checks the `--set` names against `info`.
+pub fn check_assignments(sets: &[Assignment], info: &ModelInfo) -> Result<Vec<Setting>> {
+    sets.iter()
+        .map(|a| {
+            check_name(&a.name, info).map_err(|e| anyhow!("--set {}={}: {e}", a.name, a.value))?;
+            Ok(Setting {
+                name: a.name.clone(),
+                value: a.value,
+            })
+        })
+        .collect()
+}
+
+/// `Ok` if `name` is a parameter of the model, else a message with the
+/// closest name and the list of known ones.
+pub fn check_name(name: &str, info: &ModelInfo) -> std::result::Result<(), String> {
+    if info.params.iter().any(|p| p.name == name) {
+        return Ok(());
+    }
+    let names: Vec<&str> = info.params.iter().map(|p| p.name).collect();
+    Err(format!(
+        "unknown parameter `{name}` of model `{}`{}; known parameters: {}",
+        info.name,
+        did_you_mean(name, &names),
+        names.join(", ")
+    ))
+}
+
+/// ` (did you mean `x`?)` for the closest of `candidates`, or nothing when
+/// none is close.
+pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
+    let lower = name.to_lowercase();
+    // Closest first; among equally close names, those that extend `name`.
+    let best = candidates
+        .iter()
+        .map(|c| {
+            let cl = c.to_lowercase();
+            ((edit_distance(&lower, &cl), !cl.starts_with(&lower)), *c)
+        })
+        .min_by_key(|&(key, _)| key);
+    match best {
+        Some(((d, _), c)) if d <= 2.max(name.chars().count() / 3) => {
+            format!(" (did you mean `{c}`?)")
+        }
+        _ => String::new(),
+    }
+}
+
+/// Levenshtein distance in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// 1-based line and column (in characters) of byte `offset` in `text`.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while offset > 0 && !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, text[start..offset].chars().count() + 1)
+}
+
+fn type_name(v: &DeValue<'_>) -> &'static str {
+    match v {
+        DeValue::String(_) => "a string",
+        DeValue::Integer(_) => "an integer",
+        DeValue::Float(_) => "a float",
+        DeValue::Boolean(_) => "a boolean",
+        DeValue::Datetime(_) => "a datetime",
+        DeValue::Array(_) => "an array",
+        DeValue::Table(_) => "a table",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info() -> &'static ModelInfo {
+        &launcher::models::pendulum::INFO
+    }
+
+    #[test]
+    fn file_values_and_errors() {
+        let s = parse_params("m = 2\nl = 1.5\n", "p.toml", info()).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[0].name.as_str(), s[0].value), ("m", 2.0));
+        let e = parse_params("m = 2\nl = \"x\"\n", "p.toml", info()).unwrap_err();
+        assert!(e
+            .to_string()
+            .starts_with("p.toml:2:5: parameter `l` must be a number"));
+        let e = parse_params("mm = 2\n", "p.toml", info()).unwrap_err();
+        assert!(e.to_string().contains("did you mean `m`?"), "{e}");
+        let e = parse_params("m = \n", "p.toml", info()).unwrap_err();
+        assert!(e.to_string().starts_with("p.toml:1:"), "{e}");
+        let e = parse_params("m = inf\n", "p.toml", info()).unwrap_err();
+        assert!(e.to_string().contains("finite"), "{e}");
+    }
+
+    #[test]
+    fn distances() {
+        assert_eq!(edit_distance("c_1", "c_11"), 1);
+        assert_eq!(edit_distance("", "ab"), 2);
+        assert_eq!(did_you_mean("zzzzzz", &["m", "l"]), "");
+        assert_eq!(
+            did_you_mean("c_1", &["m_1", "c_11", "c_12"]),
+            " (did you mean `c_11`?)"
+        );
+    }
+}

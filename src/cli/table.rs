@@ -1,0 +1,187 @@
+//! The short table that `simulate` prints: the run, the rest state, the
+//! events, the exit, peak displacements from rest and the rocket's initial
+//! disturbances.
+
+use std::fmt::Write as _;
+
+use super::driver::Method;
+use super::results::{exit, peaks, Peak};
+use super::scenario::Run;
+
+/// Coordinates whose peaks the launcher table shows (a model with all of
+/// them gets the launcher's table; others get every coordinate and output).
+const LAUNCHER_COORDINATES: [&str; 4] = ["z_C", "phi", "theta", "u"];
+/// Prefix of the support-load outputs.
+const LOAD_PREFIX: &str = "load_";
+
+/// A number with about five significant digits, scientific when very small
+/// or large.
+pub fn num(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    let a = v.abs();
+    if (1e-3..1e6).contains(&a) {
+        let dec = (4 - a.log10().floor() as i32).clamp(0, 7) as usize;
+        format!("{v:.dec$}")
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
+fn method_text(method: Method) -> String {
+    match method {
+        Method::Rk4 { h } => format!("RK4 (step {h:e} s)"),
+        Method::Dopri5 { rtol, atol } => format!("DOPRI5 (rtol {rtol:e}, atol {atol:e})"),
+    }
+}
+
+fn peak_line(out: &mut String, label: &str, p: &Peak) {
+    let _ = writeln!(
+        out,
+        "  {label:<34} {:>13} {:<8} {:>10}",
+        num(p.peak_abs),
+        p.unit,
+        num(p.t_peak)
+    );
+}
+
+/// The table for `run`, integrated with `method`.
+pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
+    let info = run.info;
+    let r = &run.rec.record;
+    let mut out = String::new();
+    let s = &r.stats;
+    let _ = writeln!(
+        out,
+        "model `{}`: {}, t = 0 .. {} s ({})",
+        info.name,
+        method_text(method),
+        num(run.t_end),
+        run.end_rule
+    );
+    let _ = writeln!(
+        out,
+        "  {} steps, {} rejected, {} rhs evaluations, {:.2} ms wall time, {} rows",
+        s.steps,
+        s.rejected_steps,
+        s.rhs_evaluations,
+        run.wall.as_secs_f64() * 1e3,
+        r.len()
+    );
+    let rest: Vec<String> = info
+        .coordinates
+        .iter()
+        .zip(&run.rest.q)
+        .map(|(c, v)| {
+            format!("{} = {} {}", c.name, num(*v), c.unit)
+                .trim_end()
+                .to_string()
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "rest (phase `{}`): {}",
+        info.phases.first().map_or("main", |p| p.name),
+        rest.join(", ")
+    );
+    match &run.frequencies_hz {
+        Ok(f) => {
+            let f: Vec<String> = f.iter().map(|v| num(*v)).collect();
+            let _ = writeln!(out, "natural frequencies at rest [Hz]: {}", f.join(", "));
+        }
+        Err(e) => {
+            let _ = writeln!(out, "natural frequencies at rest: not available ({e})");
+        }
+    }
+    if !run.rec.events.is_empty() {
+        let _ = writeln!(out, "\nevents");
+        for e in &run.rec.events {
+            let f = &e.fired;
+            let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
+            let _ = writeln!(
+                out,
+                "  {:<14} t = {:>10.6} s   {} -> {}",
+                f.name,
+                f.t,
+                phase(f.phase_before),
+                phase(f.phase_after)
+            );
+        }
+    }
+    let exit = exit(run);
+    if let Some(x) = &exit {
+        let _ = writeln!(out, "\nexit (event `{}`) at t = {:.6} s", x.event, x.t);
+        for q in &x.speeds {
+            let _ = writeln!(out, "  {:<42} {:>13} {}", q.meaning, num(q.value), q.unit);
+        }
+    }
+    let p = peaks(run);
+    let mut lines = String::new();
+    let launcher: Option<Vec<usize>> = LAUNCHER_COORDINATES
+        .iter()
+        .map(|name| info.coordinate_index(name))
+        .collect();
+    if let Some(idx) = launcher {
+        for i in idx {
+            peak_line(
+                &mut lines,
+                &p.coordinates_from_rest[i].name,
+                &p.coordinates_from_rest[i],
+            );
+        }
+        for q in p
+            .outputs_from_rest
+            .iter()
+            .filter(|q| q.name.starts_with(LOAD_PREFIX))
+        {
+            peak_line(&mut lines, &format!("{} (dynamic change)", q.name), q);
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\npeaks from rest                      {:>13} {:<8} {:>10}",
+        "max |value|", "unit", "at t [s]"
+    );
+    if lines.is_empty() {
+        for c in &p.coordinates_from_rest {
+            peak_line(&mut out, &c.name, c);
+        }
+        for o in &p.outputs {
+            peak_line(&mut out, &format!("{} (output)", o.name), o);
+        }
+    } else {
+        out.push_str(&lines);
+    }
+    if let Some(x) = exit.filter(|x| !x.disturbances.is_empty()) {
+        let _ = writeln!(out, "\ninitial disturbances of the rocket at exit");
+        for q in &x.disturbances {
+            let _ = writeln!(
+                out,
+                "  {:<18} {:>13} {:<6} {}",
+                q.name,
+                num(q.value),
+                q.unit,
+                q.meaning
+            );
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::num;
+
+    #[test]
+    fn numbers() {
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(1.23456789), "1.2346");
+        assert_eq!(num(123.456789), "123.46");
+        assert_eq!(num(0.0091234), "0.0091234");
+        assert_eq!(num(1.5e-5), "1.5000e-5");
+    }
+}
