@@ -15,6 +15,9 @@ pub use launcher_core as core;
     unused_parens,
     missing_docs
 )]
+#[macro_use]
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
+
+pub mod verify;

@@ -1108,6 +1108,7 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
                 self.pre = precompute(&self.params);
                 Ok(())
             }
+            fn initial_state(&self) -> ([f64; #nl], [f64; #nl]) { (INITIAL_Q, INITIAL_QD) }
             fn phase(&self) -> usize { self.phase }
             fn set_phase(&mut self, phase: usize) { self.phase = phase; }
             #[inline]

@@ -200,6 +200,11 @@ pub trait Model<const N: usize> {
     fn generalized_forces(&self, t: f64, q: &[f64; N], qd: &[f64; N], f: &mut [f64; N]);
     /// Named outputs; `out.len()` must be `info().outputs.len()`.
     fn outputs(&self, t: f64, q: &[f64; N], qd: &[f64; N], out: &mut [f64]);
+    /// The spec's initial guess of the coordinates and its initial rates
+    /// (zero unless the spec says otherwise).
+    fn initial_state(&self) -> ([f64; N], [f64; N]) {
+        ([0.0; N], [0.0; N])
+    }
     /// Event functions; `out.len()` must be `info().events.len()`.
     fn events(&self, t: f64, q: &[f64; N], qd: &[f64; N], out: &mut [f64]);
 }

@@ -96,7 +96,13 @@ pub fn assert_mat_close<const N: usize>(
 ) {
     for i in 0..N {
         for j in 0..N {
-            assert_close(&format!("{what}[{i}][{j}]"), got[i][j], want[i][j], tol, scale);
+            assert_close(
+                &format!("{what}[{i}][{j}]"),
+                got[i][j],
+                want[i][j],
+                tol,
+                scale,
+            );
         }
     }
 }

@@ -394,6 +394,11 @@ impl Cas {
             if c == 0.0 {
                 continue;
             }
+            // `sin^2 + cos^2` with no other factor leaves a constant.
+            if let Some(v) = self.as_const(rest) {
+                constant += c * v;
+                continue;
+            }
             if c == 1.0 {
                 out.push(rest);
             } else {

@@ -1,0 +1,1046 @@
+//! Model verification: checks a model's generated functions against its own
+//! derivation, and the derivation against physics, at random states.
+//!
+//! A designer runs this after editing a spec. [`verify_model`] checks a
+//! compiled model (its generated code and the spec it was generated from);
+//! [`verify_spec`] checks a spec that has not been compiled, with the CAS
+//! interpreter alone; [`verify_builtin`] checks one of the models in
+//! [`crate::models`].
+//!
+//! # Samples
+//!
+//! In every phase, [`VerifyOptions::samples`] random states are drawn from a
+//! seeded generator (the same seed gives the same states): each coordinate
+//! uniformly in its `range`, each rate in its `rate_range`, the rates of the
+//! coordinates frozen in the phase set to zero, the time in `[0, 1]`. The
+//! parameters stay at their defaults, unless [`VerifyOptions::param_ranges`]
+//! names some (see [`param_ranges`] for the ranges declared in a spec): those
+//! are drawn uniformly in their range at every sample. The model's parameters
+//! and phase are restored afterwards.
+//!
+//! # Checks
+//!
+//! Each check runs per phase and reports the sample at which it failed worst.
+//!
+//! - [`MASS_MATRIX_SYMMETRIC`]: `|A_ij - A_ji| <= 1e-12 max(|A_ij|, sqrt(|A_ii A_jj|))`.
+//! - [`MASS_MATRIX_POSITIVE_DEFINITE`]: the Cholesky decomposition of `A`
+//!   exists; on failure the detail gives the smallest eigenvalue, its
+//!   eigenvector and the largest eigenvalue.
+//! - [`GENERATED_EQUALS_INTERPRETER`] (compiled models only): every generated
+//!   function equals the CAS interpreter on the same expressions. The
+//!   generated code evaluates the same DAG in a different way (`a / (b c)`
+//!   for `a b^-1 c^-1`, sums in another association), so the two differ by
+//!   rounding, bounded to first order by `eps M` where `M` is the
+//!   *magnitude* of the expression: the sum over its nodes of `|value|` times
+//!   the absolute partial derivative of the root with respect to the node
+//!   (computed bottom-up: a sum adds its terms' magnitudes, a product's
+//!   factor magnitude is weighted by the other factors, `f(x)` weights `x`'s
+//!   by `|f'(x)|`). `M >= |value|`, and `M` is large where terms cancel or a
+//!   nearly cancelled sum is divided by. The tolerance is
+//!   `1e-12 M` (about 4500 times the first-order error bound of one
+//!   evaluation): relative `1e-12` of the value, with a floor tied to the
+//!   magnitude of the terms. Two NaNs are equal.
+//! - [`JACOBIANS_MATCH_DIFFERENCES`]: `dS/dq` and `dS/dq'` against central
+//!   differences of `S`, `dV/dq` against central differences of `V`, and
+//!   the Hessian against central differences of `dV/dq`; the columns of
+//!   frozen coordinates are skipped. The step in a variable is
+//!   `1e-6 max(w, |x|)` with `w` the width of its sampling range, so the
+//!   truncation error is about `1e-12` relative and the rounding error about
+//!   `eps / 1e-6`, both far below the tolerance `1e-6 (|J_ik| + s_i / w_k)`,
+//!   where `s_i = |f_i| + sum_k |J_ik| w_k` is the size of `f_i` and of its
+//!   variation over the sampling box (an entry is compared to the size of its
+//!   row, not to itself: an entry that is zero must be zero to `1e-6` of the
+//!   row).
+//! - [`ENERGY_BALANCE`]: where neither `T` nor `V` depends on `t` explicitly
+//!   (`T` is then a quadratic form in `q'`), Lagrange's equations imply
+//!   `d(T+V)/dt = Q.q' - q'.dR/dq'`. With `q''` solved from `A q'' = S` and
+//!   `d(T+V)/dt = sum_i (dE/dq_i q'_i + dE/dq'_i q''_i)` (derivatives by the
+//!   CAS, values by the interpreter), both sides must agree to `1e-9` of the
+//!   largest term (the solve contributes `sum_i |q'_i| (|A| |q''|)_i` to the
+//!   scale: the residual of a backward-stable solve is relative to it).
+//!   Skipped, with a note, when `T` or `V` depends on `t`.
+//! - [`DISSIPATION_NONNEGATIVE`]: the dissipated power `q'.dR/dq' >=
+//!   -1e-9 sum_i |q'_i dR/dq'_i|`. A damper with the wrong sign violates it
+//!   (the free motion then gains energy).
+//!
+//! For a compiled model the first, second and fourth checks use the
+//! generated functions; for a spec alone they use the interpreter (the
+//! fourth then checks the CAS's derivatives). The energy and dissipation
+//! checks always use the interpreter with derivatives taken by the CAS: the
+//! third check ties the generated code to the same expressions.
+
+use std::fmt;
+
+use codegen::cas::{Cas, Func, Id, Node, Sym};
+use codegen::lower::Lowered;
+use codegen::spec::Spec;
+use launcher_core::Model;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+/// Name of the mass matrix symmetry check.
+pub const MASS_MATRIX_SYMMETRIC: &str = "mass_matrix_symmetric";
+/// Name of the mass matrix positive definiteness check.
+pub const MASS_MATRIX_POSITIVE_DEFINITE: &str = "mass_matrix_positive_definite";
+/// Name of the check of the generated code against the interpreter.
+pub const GENERATED_EQUALS_INTERPRETER: &str = "generated_equals_interpreter";
+/// Name of the check of the Jacobians against central differences.
+pub const JACOBIANS_MATCH_DIFFERENCES: &str = "jacobians_match_differences";
+/// Name of the energy balance check.
+pub const ENERGY_BALANCE: &str = "energy_balance";
+/// Name of the check that dissipation never feeds energy in.
+pub const DISSIPATION_NONNEGATIVE: &str = "dissipation_nonnegative";
+/// Name of the check, before all others, that a compiled model was
+/// generated from the spec it is verified against.
+pub const MODEL_MATCHES_SPEC: &str = "model_matches_spec";
+
+/// The six checks, in the order a report lists them within a phase.
+pub const CHECKS: [&str; 6] = [
+    MASS_MATRIX_SYMMETRIC,
+    MASS_MATRIX_POSITIVE_DEFINITE,
+    GENERATED_EQUALS_INTERPRETER,
+    JACOBIANS_MATCH_DIFFERENCES,
+    ENERGY_BALANCE,
+    DISSIPATION_NONNEGATIVE,
+];
+
+/// Sampling and tolerances of a verification (see the [module
+/// documentation](self) for what each tolerance bounds).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifyOptions {
+    /// Random states per phase.
+    pub samples: usize,
+    /// Seed of the random states.
+    pub seed: u64,
+    /// Parameters drawn uniformly in `[lo, hi]` at every sample, as
+    /// `(name, lo, hi)`; the others stay at their defaults. Unknown names
+    /// are ignored. Empty by default.
+    pub param_ranges: Vec<(String, f64, f64)>,
+    /// Relative tolerance of [`MASS_MATRIX_SYMMETRIC`].
+    pub symmetry_tol: f64,
+    /// Tolerance of [`GENERATED_EQUALS_INTERPRETER`], relative to the
+    /// magnitude of an expression.
+    pub interpreter_tol: f64,
+    /// Step of the central differences, relative to a variable's range.
+    pub difference_step: f64,
+    /// Relative tolerance of [`JACOBIANS_MATCH_DIFFERENCES`].
+    pub difference_tol: f64,
+    /// Relative tolerance of [`ENERGY_BALANCE`].
+    pub energy_tol: f64,
+    /// Relative tolerance of [`DISSIPATION_NONNEGATIVE`].
+    pub dissipation_tol: f64,
+}
+
+impl Default for VerifyOptions {
+    fn default() -> Self {
+        VerifyOptions {
+            samples: 200,
+            seed: 0x5eed_1a0c,
+            param_ranges: Vec::new(),
+            symmetry_tol: 1e-12,
+            interpreter_tol: 1e-12,
+            difference_step: 1e-6,
+            difference_tol: 1e-6,
+            energy_tol: 1e-9,
+            dissipation_tol: 1e-9,
+        }
+    }
+}
+
+impl VerifyOptions {
+    /// These options with every parameter that declares a `range` in `spec`
+    /// sampled in it.
+    pub fn sampling_params_of(mut self, spec: &Spec) -> Self {
+        self.param_ranges = param_ranges(spec);
+        self
+    }
+}
+
+/// The parameters of `spec` that declare a `range`, as `(name, lo, hi)`.
+pub fn param_ranges(spec: &Spec) -> Vec<(String, f64, f64)> {
+    let ranged = spec
+        .parameters
+        .iter()
+        .filter_map(|p| Some((p, p.range.as_ref()?)));
+    ranged
+        .map(|(p, r)| (p.name.text.clone(), r.lo, r.hi))
+        .collect()
+}
+
+/// The sample at which a check failed worst.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Coordinates.
+    pub q: Vec<f64>,
+    /// Rates.
+    pub qd: Vec<f64>,
+    /// Time.
+    pub t: f64,
+    /// Values of the sampled parameters (empty when none is sampled).
+    pub params: Vec<(String, f64)>,
+    /// What was compared: expected, found, difference, tolerance (and for
+    /// the mass matrix its smallest eigenvalue).
+    pub detail: String,
+}
+
+/// The outcome of one check in one phase.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckResult {
+    /// Name of the check (one of [`CHECKS`] or [`MODEL_MATCHES_SPEC`]).
+    pub name: &'static str,
+    /// Phase in which it ran.
+    pub phase: String,
+    /// Whether every sample passed (a skipped check passes).
+    pub passed: bool,
+    /// Whether the check did not apply (`note` says why).
+    pub skipped: bool,
+    /// Samples evaluated.
+    pub samples: usize,
+    /// Samples that failed.
+    pub failed: usize,
+    /// Largest ratio of a difference to its tolerance over the samples
+    /// (above 1 for a failure; 0 for the positive definiteness check when it
+    /// passes).
+    pub margin: f64,
+    /// Why the check was skipped.
+    pub note: Option<String>,
+    /// The worst failing sample, if any failed.
+    pub worst: Option<Failure>,
+}
+
+/// The outcome of a verification.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// Model name.
+    pub model: String,
+    /// Coordinate names (to print states).
+    pub coordinates: Vec<String>,
+    /// Every check in every phase.
+    pub checks: Vec<CheckResult>,
+}
+
+impl Report {
+    /// Whether every check passed.
+    pub fn passed(&self) -> bool {
+        self.checks.iter().all(|c| c.passed)
+    }
+
+    /// The checks that failed.
+    pub fn failures(&self) -> impl Iterator<Item = &CheckResult> {
+        self.checks.iter().filter(|c| !c.passed)
+    }
+}
+
+/// One line per check (`PASS`, `FAIL` or `SKIP`, the check, the phase, the
+/// samples), and under a failure the state it failed worst at and the
+/// numbers compared.
+impl fmt::Display for Report {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let failed = self.failures().count();
+        let verdict = match failed {
+            0 => "passed".to_string(),
+            k => format!("{k} FAILED"),
+        };
+        writeln!(f, "{}: {} checks, {verdict}", self.model, self.checks.len())?;
+        let state = |v: &[f64]| {
+            let named = self.coordinates.iter().zip(v);
+            let named: Vec<String> = named.map(|(n, x)| format!("{n} = {x:.6e}")).collect();
+            format!("[{}]", named.join(", "))
+        };
+        for c in &self.checks {
+            let tag = ["FAIL", "PASS", "SKIP", "SKIP"]
+                [usize::from(c.passed) + 2 * usize::from(c.skipped)];
+            write!(f, "{tag} {} [phase {}]: ", c.name, c.phase)?;
+            match (&c.note, c.failed) {
+                (Some(note), _) => write!(f, "{note}")?,
+                (None, 0) if c.margin > 0.0 => write!(
+                    f,
+                    "{} samples, worst {:.2e} of tolerance",
+                    c.samples, c.margin
+                )?,
+                (None, 0) => write!(f, "{} samples", c.samples)?,
+                (None, k) => write!(f, "{k} of {} samples failed", c.samples)?,
+            }
+            writeln!(f)?;
+            if let Some(w) = &c.worst {
+                writeln!(f, "    worst at t = {:.6e}", w.t)?;
+                writeln!(f, "    q  = {}", state(&w.q))?;
+                writeln!(f, "    q' = {}", state(&w.qd))?;
+                if !w.params.is_empty() {
+                    let p: Vec<String> = w
+                        .params
+                        .iter()
+                        .map(|(n, v)| format!("{n} = {v:.6e}"))
+                        .collect();
+                    writeln!(f, "    parameters: {}", p.join(", "))?;
+                }
+                for line in w.detail.lines() {
+                    writeln!(f, "    {line}")?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks the generated functions of `model` against `lowered`, the spec it
+/// was generated from: all six [`CHECKS`] in every phase (see the [module
+/// documentation](self)). A model that was not generated from `lowered`
+/// (other coordinates, phases, parameters, outputs or events) gives a report
+/// with the single failed check [`MODEL_MATCHES_SPEC`]. The model's
+/// parameters and phase are restored.
+pub fn verify_model<const N: usize, M: Model<N>>(
+    model: &mut M,
+    lowered: &Lowered,
+    opts: &VerifyOptions,
+) -> Report {
+    let (info, gm) = (model.info(), &lowered.model);
+    let ours = [
+        names(info.coordinates.iter().map(|c| c.name)),
+        names(info.phases.iter().map(|c| c.name)),
+        names(info.params.iter().map(|c| c.name)),
+        names(info.outputs.iter().map(|c| c.name)),
+        names(info.events.iter().map(|c| c.name)),
+    ];
+    let theirs = [
+        names(gm.coords.iter().map(|c| c.name.as_str())),
+        names(gm.phases.iter().map(|c| c.name.as_str())),
+        names(gm.params.iter().map(|c| c.name.as_str())),
+        names(gm.outputs.iter().map(|c| c.name.as_str())),
+        names(gm.events.iter().map(|c| c.name.as_str())),
+    ];
+    if ours != theirs {
+        let what = ["coordinates", "phases", "parameters", "outputs", "events"];
+        let differ = (0..5).filter(|&k| ours[k] != theirs[k]);
+        let lines: Vec<String> = differ
+            .map(|k| format!("{}: model [{}], spec [{}]", what[k], ours[k], theirs[k]))
+            .collect();
+        let mut w = Worst::default();
+        w.see(f64::INFINITY, || {
+            format!(
+                "model `{}` was not generated from spec `{}`:\n{}",
+                info.name,
+                gm.name,
+                lines.join("\n")
+            )
+        });
+        let mut c = CheckResult::new(MODEL_MATCHES_SPEC, "-", None);
+        c.add(&Sample::default(), w);
+        return Report {
+            model: gm.name.clone(),
+            coordinates: vec![],
+            checks: vec![c],
+        };
+    }
+    let saved: Vec<(&str, f64)> = info
+        .params
+        .iter()
+        .filter_map(|p| Some((p.name, model.param(p.name)?)))
+        .collect();
+    let phase = model.phase();
+    let report = run(lowered, opts, Some(&mut Gen::<M, N>(model)));
+    for (name, value) in saved {
+        let _ = model.set_param(name, value);
+    }
+    model.set_phase(phase);
+    report
+}
+
+fn names<'a>(it: impl Iterator<Item = &'a str>) -> String {
+    it.collect::<Vec<_>>().join(", ")
+}
+
+/// Checks a spec with the CAS interpreter alone (no generated code): every
+/// check but [`GENERATED_EQUALS_INTERPRETER`], in every phase.
+pub fn verify_spec(lowered: &Lowered, opts: &VerifyOptions) -> Report {
+    run(lowered, opts, None)
+}
+
+/// Verifies the built-in model called `name` (one of
+/// [`crate::models::NAMES`]) against the spec embedded in
+/// [`crate::models::SPECS`]; `None` for an unknown name.
+pub fn verify_builtin(name: &str, opts: &VerifyOptions) -> Option<Report> {
+    let (_, path, source) = crate::models::SPECS.iter().find(|(n, ..)| *n == name)?;
+    // The build script generated the model from this very text.
+    let spec = codegen::spec::parse(source, path).unwrap_or_else(|e| panic!("{e}"));
+    let lowered = codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"));
+    // `with_model!` comes from code that `include!` brings in, so inside
+    // this crate it can only be named textually (`#[macro_use]` on `models`).
+    with_model!(name, |m| verify_model(&mut m, &lowered, opts))
+}
+
+/// One random state with its parameter values.
+#[derive(Default)]
+struct Sample {
+    t: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    /// Every parameter, in spec order.
+    p: Vec<f64>,
+    /// The sampled parameters, by name.
+    shown: Vec<(String, f64)>,
+}
+
+/// The functions of a model: generated (behind a trait object, so that
+/// the verifier is compiled once, not once per model), or the
+/// interpreter's. `values` flattens them as [`Offsets`] says.
+trait Funcs {
+    fn values(&self, s: &Sample) -> Vec<f64>;
+    fn rhs(&self, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64>;
+    fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64>;
+    fn potential(&self, s: &Sample, q: &[f64]) -> f64;
+    fn set_phase(&mut self, _phase: usize) {}
+    fn set_param(&mut self, _name: &str, _value: f64) {}
+}
+
+struct Gen<'m, M, const N: usize>(&'m mut M);
+
+fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
+    std::array::from_fn(|i| v[i])
+}
+
+impl<M: Model<N>, const N: usize> Funcs for Gen<'_, M, N> {
+    fn values(&self, s: &Sample) -> Vec<f64> {
+        let (m, t, q, qd) = (&*self.0, s.t, &arr::<N>(&s.q), &arr::<N>(&s.qd));
+        let mut v = Vec::new();
+        let mat = |f: &dyn Fn(&mut [[f64; N]; N])| {
+            let mut a = [[f64::NAN; N]; N];
+            f(&mut a);
+            a.concat()
+        };
+        v.extend(mat(&|a| m.mass_matrix(t, q, a)));
+        v.extend(self.rhs(s, &s.q, &s.qd));
+        v.extend(self.grad(s, &s.q));
+        v.extend(mat(&|a| m.potential_hessian(t, q, a)));
+        v.extend(mat(&|a| m.rhs_jacobian_q(t, q, qd, a)));
+        v.extend(mat(&|a| m.rhs_jacobian_qd(t, q, qd, a)));
+        v.extend([
+            m.kinetic_energy(t, q, qd),
+            m.potential_energy(t, q),
+            m.dissipation(t, q, qd),
+        ]);
+        let mut f = [f64::NAN; N];
+        m.generalized_forces(t, q, qd, &mut f);
+        let (mut out, mut ev) = (
+            vec![f64::NAN; m.info().outputs.len()],
+            vec![f64::NAN; m.info().events.len()],
+        );
+        m.outputs(t, q, qd, &mut out);
+        m.events(t, q, qd, &mut ev);
+        let (mut a, mut b) = ([[f64::NAN; N]; N], [f64::NAN; N]);
+        m.mass_matrix_rhs(t, q, qd, &mut a, &mut b);
+        v.extend(
+            f.into_iter()
+                .chain(out)
+                .chain(ev)
+                .chain(a.concat())
+                .chain(b),
+        );
+        v
+    }
+    fn rhs(&self, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let mut out = [f64::NAN; N];
+        self.0.rhs(s.t, &arr(q), &arr(qd), &mut out);
+        out.to_vec()
+    }
+    fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64> {
+        let mut out = [f64::NAN; N];
+        self.0.potential_gradient(s.t, &arr(q), &mut out);
+        out.to_vec()
+    }
+    fn potential(&self, s: &Sample, q: &[f64]) -> f64 {
+        self.0.potential_energy(s.t, &arr(q))
+    }
+    fn set_phase(&mut self, phase: usize) {
+        self.0.set_phase(phase);
+    }
+    fn set_param(&mut self, name: &str, value: f64) {
+        let _ = self.0.set_param(name, value);
+    }
+}
+
+/// Where each function starts in a flattened vector of values (row-major
+/// matrices): the generated functions in [`Gen::values`] order up to
+/// `generated`, then (interpreter only) `dT/dq`, `dT/dq'`, `dR/dq'`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Offsets {
+    n: usize,
+    a: usize,
+    s: usize,
+    grad: usize,
+    hess: usize,
+    jq: usize,
+    jqd: usize,
+    /// `T`, `V`, `R`.
+    energies: usize,
+    forces: usize,
+    generated: usize,
+    tq: usize,
+    tqd: usize,
+    rqd: usize,
+}
+
+/// The interpreter's roots of one phase.
+struct PhaseRoots {
+    /// Every root, flattened as `at` says.
+    all: Vec<Id>,
+    /// What each generated entry is (`rhs[2]`, `output tip`).
+    labels: Vec<String>,
+    at: Offsets,
+    /// Why the energy balance does not apply, if it does not.
+    time_dependent: Option<String>,
+}
+
+fn phase_roots(cas: &mut Cas, lw: &Lowered, phase: usize) -> PhaseRoots {
+    let (ph, st, n) = (&lw.model.phases[phase], &lw.state, lw.state.coords.len());
+    let (eq, gm) = (&ph.eq, &lw.model);
+    let (mut all, mut labels) = (Vec::new(), Vec::new());
+    let mut put = |ids: &[Id], label: &dyn Fn(usize) -> String| {
+        labels.extend((0..ids.len()).map(label));
+        all.extend(ids);
+        all.len() - ids.len()
+    };
+    let mat = |name: &'static str| move |k: usize| format!("{name}[{}][{}]", k / n, k % n);
+    let vec = |name: &'static str| move |k: usize| format!("{name}[{k}]");
+    let mut at = Offsets {
+        n,
+        a: put(&eq.mass.concat(), &mat("mass_matrix")),
+        s: put(&eq.rhs, &vec("rhs")),
+        grad: put(&eq.potential_gradient, &vec("potential_gradient")),
+        hess: put(&eq.potential_hessian.concat(), &mat("potential_hessian")),
+        jq: put(&eq.rhs_jacobian_q.concat(), &mat("rhs_jacobian_q")),
+        jqd: put(&eq.rhs_jacobian_qd.concat(), &mat("rhs_jacobian_qd")),
+        ..Offsets::default()
+    };
+    let e = ["kinetic_energy", "potential_energy", "dissipation"];
+    at.energies = put(&[eq.kinetic, eq.potential, eq.dissipation], &|k| {
+        e[k].into()
+    });
+    at.forces = put(&eq.forces, &vec("generalized_forces"));
+    put(&ph.outputs, &|k| format!("output {}", gm.outputs[k].name));
+    put(&ph.events, &|k| format!("event {}", gm.events[k].name));
+    put(&eq.mass.concat(), &mat("mass_matrix_rhs: a"));
+    put(&eq.rhs, &vec("mass_matrix_rhs: s"));
+    at.generated = all.len();
+    let mut derivs = |e: Id, by: &[Sym]| {
+        all.extend(by.iter().map(|&s| cas.diff(e, s)));
+        all.len() - by.len()
+    };
+    (at.tq, at.tqd) = (
+        derivs(eq.kinetic, &st.coords),
+        derivs(eq.kinetic, &st.rates),
+    );
+    at.rqd = derivs(eq.dissipation, &st.rates);
+    let explicit: Vec<&str> = [("T", eq.kinetic), ("V", eq.potential)]
+        .into_iter()
+        .filter(|(_, e)| cas.free_symbols(*e).contains(&st.time))
+        .map(|(n, _)| n)
+        .collect();
+    let verb = ["depend", "depends"][usize::from(explicit.len() == 1)];
+    let what = explicit.join(" and ");
+    let time_dependent = (!what.is_empty())
+        .then(|| format!("skipped: {what} {verb} on t explicitly, T + V is not conserved"));
+    PhaseRoots {
+        all,
+        labels,
+        at,
+        time_dependent,
+    }
+}
+
+/// The CAS interpreter over a lowered spec, in one phase.
+struct Interp<'a> {
+    cas: &'a Cas,
+    lw: &'a Lowered,
+    roots: &'a PhaseRoots,
+    /// One past the largest symbol index of the state and parameters.
+    slots: usize,
+}
+
+impl Interp<'_> {
+    fn eval(&self, roots: &[Id], s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let st = &self.lw.state;
+        let mut env = vec![f64::NAN; self.slots];
+        for (syms, vals) in [(&st.coords, q), (&st.rates, qd), (&self.lw.params, &s.p)] {
+            for (sym, x) in syms.iter().zip(vals) {
+                env[sym.0 as usize] = *x;
+            }
+        }
+        env[st.time.0 as usize] = s.t;
+        let env = |sym: Sym| env.get(sym.0 as usize).copied().unwrap_or(f64::NAN);
+        self.cas.eval_many(roots, &env)
+    }
+
+    /// The values of every root (by the interpreter) and their magnitudes
+    /// (see the module documentation).
+    fn eval_with_magnitude(&self, s: &Sample) -> (Vec<f64>, Vec<f64>) {
+        let (cas, roots) = (self.cas, &self.roots.all);
+        let order = cas.reachable(roots);
+        let len = order.last().map_or(0, |id| id.index() + 1);
+        let (mut val, mut mag) = (vec![0.0; len], vec![0.0; len]);
+        for (id, v) in order.iter().zip(self.eval(&order, s, &s.q, &s.qd)) {
+            val[id.index()] = v;
+        }
+        for &id in &order {
+            let (v, x, m) = (
+                val[id.index()],
+                |c: &Id| val[c.index()],
+                |c: &Id| mag[c.index()],
+            );
+            // The magnitudes of the children, weighted by |d node / d child|.
+            let propagated = match cas.node(id) {
+                Node::Const(_) | Node::Sym(_) => 0.0,
+                Node::Add(ts) => ts.iter().map(m).sum(),
+                Node::Mul(fs) => (0..fs.len())
+                    .map(|k| {
+                        let others = fs.iter().enumerate().filter(|(j, _)| *j != k);
+                        m(&fs[k]) * others.map(|(_, f)| x(f).abs()).product::<f64>()
+                    })
+                    .sum(),
+                Node::Pow(b, e) => {
+                    let (bv, ev) = (x(b), x(e));
+                    let db = match bv {
+                        0.0 if ev < 1.0 => f64::INFINITY,
+                        0.0 => f64::from(ev == 1.0),
+                        _ => (ev * v / bv).abs(),
+                    };
+                    let de = if m(e) == 0.0 {
+                        0.0
+                    } else {
+                        (v * bv.abs().ln()).abs() * m(e)
+                    };
+                    db * m(b) + de
+                }
+                Node::Func(f, a) => {
+                    let a0 = x(a);
+                    let d = match f {
+                        Func::Sin => a0.cos().abs(),
+                        Func::Cos => a0.sin().abs(),
+                        Func::Tan => 1.0 + v * v,
+                        Func::Asin | Func::Acos => 1.0 / (1.0 - a0 * a0).sqrt(),
+                        Func::Atan => 1.0 / (1.0 + a0 * a0),
+                        Func::Exp => v.abs(),
+                        Func::Ln => 1.0 / a0.abs(),
+                        Func::Abs => 1.0,
+                        Func::Sign => 0.0,
+                    };
+                    d * m(a)
+                }
+                Node::Atan2(y, xx) => {
+                    let (yv, xv) = (x(y), x(xx));
+                    (xv.abs() * m(y) + yv.abs() * m(xx)) / (xv * xv + yv * yv)
+                }
+                Node::Min(a, b) | Node::Max(a, b) => m(a).max(m(b)),
+                // A condition within rounding of zero may take either branch.
+                Node::IfPos(c, a, b) if x(c).abs() <= 1e-12 * m(c) => {
+                    m(a) + m(b) + (x(a) - x(b)).abs()
+                }
+                Node::IfPos(c, a, b) => m(if x(c) > 0.0 { a } else { b }),
+            };
+            let total = v.abs() + propagated;
+            mag[id.index()] = if total.is_nan() { f64::INFINITY } else { total };
+        }
+        let pick = |w: &[f64]| roots.iter().map(|r| w[r.index()]).collect();
+        (pick(&val), pick(&mag))
+    }
+}
+
+impl Funcs for Interp<'_> {
+    fn values(&self, s: &Sample) -> Vec<f64> {
+        self.eval(&self.roots.all, s, &s.q, &s.qd)
+    }
+    fn rhs(&self, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let at = self.roots.at;
+        self.eval(&self.roots.all[at.s..at.s + at.n], s, q, qd)
+    }
+    fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64> {
+        let at = self.roots.at;
+        self.eval(&self.roots.all[at.grad..at.grad + at.n], s, q, &s.qd)
+    }
+    fn potential(&self, s: &Sample, q: &[f64]) -> f64 {
+        self.eval(&[self.roots.all[self.roots.at.energies + 1]], s, q, &s.qd)[0]
+    }
+}
+
+/// xorshift64* seeded through splitmix64: small and reproducible.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64) -> Self {
+        let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        Rng((z ^ (z >> 31)).max(1))
+    }
+    fn uniform(&mut self, (lo, hi): (f64, f64)) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let bits = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
+        lo + (hi - lo) * (bits as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// The worst entry of one sample: its ratio of difference to tolerance and,
+/// when that is a failure, what was compared.
+#[derive(Default)]
+struct Worst {
+    ratio: f64,
+    detail: Option<String>,
+}
+
+impl Worst {
+    fn see(&mut self, ratio: f64, detail: impl FnOnce() -> String) {
+        let r = if ratio.is_nan() { f64::INFINITY } else { ratio };
+        if r > self.ratio {
+            self.ratio = r;
+            self.detail = (r > 1.0).then(detail);
+        }
+    }
+
+    /// Compares `found` with `expected`: `what` names the entry and the two
+    /// sources; two NaNs are equal.
+    fn compare(&mut self, what: &dyn Fn() -> String, found: f64, expected: f64, tol: f64) {
+        if found == expected || (found.is_nan() && expected.is_nan()) {
+            return;
+        }
+        let diff = (found - expected).abs();
+        self.see(diff / tol, || {
+            format!(
+                "{}: {expected:e} vs {found:e}, difference {diff:e}, tolerance {tol:e}",
+                what()
+            )
+        });
+    }
+}
+
+impl CheckResult {
+    fn new(name: &'static str, phase: &str, skipped: Option<String>) -> Self {
+        CheckResult {
+            name,
+            phase: phase.to_string(),
+            passed: true,
+            skipped: skipped.is_some(),
+            samples: 0,
+            failed: 0,
+            margin: 0.0,
+            note: skipped,
+            worst: None,
+        }
+    }
+
+    /// Accounts for one sample.
+    fn add(&mut self, s: &Sample, w: Worst) {
+        self.samples += 1;
+        self.failed += usize::from(w.ratio > 1.0);
+        if w.ratio > self.margin {
+            self.margin = w.ratio;
+            if let Some(detail) = w.detail {
+                let params = s.shown.clone();
+                let (q, qd, t) = (s.q.clone(), s.qd.clone(), s.t);
+                self.worst = Some(Failure {
+                    q,
+                    qd,
+                    t,
+                    params,
+                    detail,
+                });
+                self.passed = false;
+            }
+        }
+    }
+}
+
+fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> Report {
+    let (gm, st, n) = (&lw.model, &lw.state, lw.state.coords.len());
+    let mut cas = lw.cas.clone();
+    let roots: Vec<PhaseRoots> = (0..gm.phases.len())
+        .map(|p| phase_roots(&mut cas, lw, p))
+        .collect();
+    let syms = st
+        .coords
+        .iter()
+        .chain(&st.rates)
+        .chain(&lw.params)
+        .chain([&st.time]);
+    let slots = syms.map(|s| s.0 as usize + 1).max().unwrap_or(0);
+    let position = |name: &String| gm.params.iter().position(|p| &p.name == name);
+    let sampled: Vec<(usize, f64, f64)> = (opts.param_ranges.iter())
+        .filter_map(|(name, lo, hi)| Some((position(name)?, *lo, *hi)))
+        .collect();
+    let widths = |r: fn(&codegen::emit::CoordMeta) -> (f64, f64)| -> Vec<f64> {
+        gm.coords.iter().map(|c| r(c).1 - r(c).0).collect()
+    };
+    let (wq, wqd) = (widths(|c| c.range), widths(|c| c.rate_range));
+    let mut checks = Vec::new();
+    for (pi, (phase, pr)) in gm.phases.iter().zip(&roots).enumerate() {
+        if let Some(g) = gen.as_deref_mut() {
+            g.set_phase(pi);
+        }
+        let interp = Interp {
+            cas: &cas,
+            lw,
+            roots: pr,
+            slots,
+        };
+        let at = pr.at;
+        let free: Vec<usize> = (0..n).filter(|i| !phase.frozen.contains(i)).collect();
+        let mut res = CHECKS.map(|c| CheckResult::new(c, &phase.name, None));
+        res[4].note.clone_from(&pr.time_dependent);
+        res[4].skipped = pr.time_dependent.is_some();
+        let mut rng = Rng::new(opts.seed ^ (pi as u64).wrapping_mul(0xA076_1D64_78BD_642F));
+        for _ in 0..opts.samples {
+            let mut p: Vec<f64> = gm.params.iter().map(|p| p.default).collect();
+            let mut shown = Vec::new();
+            for &(k, lo, hi) in &sampled {
+                p[k] = rng.uniform((lo, hi));
+                shown.push((gm.params[k].name.clone(), p[k]));
+                if let Some(g) = gen.as_deref_mut() {
+                    g.set_param(&gm.params[k].name, p[k]);
+                }
+            }
+            let q = gm.coords.iter().map(|c| rng.uniform(c.range)).collect();
+            let mut qd: Vec<f64> = gm
+                .coords
+                .iter()
+                .map(|c| rng.uniform(c.rate_range))
+                .collect();
+            for &f in &phase.frozen {
+                qd[f] = 0.0;
+            }
+            let s = Sample {
+                t: rng.uniform((0.0, 1.0)),
+                q,
+                qd,
+                p,
+                shown,
+            };
+            let g = gen.as_deref();
+            let funcs = g.unwrap_or(&interp);
+            let (iv, mag) = match g {
+                Some(_) => interp.eval_with_magnitude(&s),
+                None => (interp.values(&s), vec![]),
+            };
+            let gv = g.map(|g| g.values(&s));
+            let pv = gv.as_deref().unwrap_or(&iv);
+            let a = DMatrix::from_fn(n, n, |i, j| pv[at.a + i * n + j]);
+            res[0].add(&s, symmetry(&a, opts));
+            res[1].add(&s, positive_definite(&a, lw));
+            if let Some(gv) = &gv {
+                let mut w = Worst::default();
+                for (k, label) in pr.labels.iter().enumerate() {
+                    let what = || {
+                        format!("{label} (interpreter vs generated; magnitude {:e}; a stale build, or a code generator bug?)", mag[k])
+                    };
+                    w.compare(&what, gv[k], iv[k], opts.interpreter_tol * mag[k]);
+                }
+                res[2].add(&s, w);
+            }
+            res[3].add(
+                &s,
+                differences(funcs, &s, pv, at, &free, (&wq, &wqd), lw, opts),
+            );
+            if pr.time_dependent.is_none() {
+                res[4].add(&s, energy(&iv, &s, at, opts));
+            }
+            res[5].add(&s, dissipation(&iv, &s, at, opts));
+        }
+        checks.extend(
+            res.into_iter()
+                .filter(|c| c.name != GENERATED_EQUALS_INTERPRETER || gen.is_some()),
+        );
+    }
+    let coordinates = gm.coords.iter().map(|c| c.name.clone()).collect();
+    Report {
+        model: gm.name.clone(),
+        coordinates,
+        checks,
+    }
+}
+
+fn symmetry(a: &DMatrix<f64>, opts: &VerifyOptions) -> Worst {
+    let mut w = Worst::default();
+    for i in 0..a.nrows() {
+        for j in i + 1..a.ncols() {
+            let scale = a[(i, j)].abs().max((a[(i, i)] * a[(j, j)]).abs().sqrt());
+            let what = || format!("A[{i}][{j}] vs A[{j}][{i}]");
+            w.compare(&what, a[(j, i)], a[(i, j)], opts.symmetry_tol * scale);
+        }
+    }
+    w
+}
+
+fn positive_definite(a: &DMatrix<f64>, lw: &Lowered) -> Worst {
+    let mut w = Worst::default();
+    if !a.iter().all(|x| x.is_finite()) {
+        w.see(f64::INFINITY, || {
+            format!("the mass matrix is not finite: A = {a:e}")
+        });
+    } else if a.clone().cholesky().is_none() {
+        let eig = SymmetricEigen::new((a + a.transpose()) * 0.5);
+        let (k, lo) = eig.eigenvalues.argmin();
+        let hi = eig.eigenvalues.amax();
+        let v = eig.eigenvectors.column(k);
+        let vector = lw.model.coords.iter().zip(v.iter());
+        let vector: Vec<String> = vector.map(|(c, x)| format!("{} {x:.4}", c.name)).collect();
+        let diag: Vec<String> = a.diagonal().iter().map(|x| format!("{x:e}")).collect();
+        w.see(1.0 + lo.abs() / hi.max(f64::MIN_POSITIVE), || {
+            format!(
+                "Cholesky of A failed: smallest eigenvalue {lo:e} (eigenvector [{}]), largest |eigenvalue| {hi:e}\ndiagonal of A: [{}]",
+                vector.join(", "),
+                diag.join(", ")
+            )
+        });
+    }
+    w
+}
+
+/// Compares the Jacobians with central differences in the variables
+/// `free` (see the module documentation).
+fn differences(
+    funcs: &dyn Funcs,
+    s: &Sample,
+    pv: &[f64],
+    at: Offsets,
+    free: &[usize],
+    (wq, wqd): (&[f64], &[f64]),
+    lw: &Lowered,
+    opts: &VerifyOptions,
+) -> Worst {
+    let n = at.n;
+    let mut w = Worst::default();
+    let coord = |k: usize| lw.model.coords[k].name.clone();
+    let rate = |k: usize| format!("{}'", lw.model.coords[k].name);
+    let m = |base: usize| move |i: usize, k: usize| pv[base + i * n + k];
+    // The size of f_i and of its variation over the sampling box.
+    let size = |f: f64, mats: &[(usize, &[f64])]| {
+        let var = mats
+            .iter()
+            .flat_map(|&(b, wd)| (0..n).map(move |k| pv[b + k].abs() * wd[k]));
+        f.abs() + var.sum::<f64>()
+    };
+    let s_rows: Vec<f64> = (0..n)
+        .map(|i| size(pv[at.s + i], &[(at.jq + i * n, wq), (at.jqd + i * n, wqd)]))
+        .collect();
+    let g_rows: Vec<f64> = (0..n)
+        .map(|i| size(pv[at.grad + i], &[(at.hess + i * n, wq)]))
+        .collect();
+    let v_row = [size(pv[at.energies + 1], &[(at.grad, wq)])];
+    let by_q = |q: &[f64]| funcs.rhs(s, q, &s.qd);
+    let by_qd = |qd: &[f64]| funcs.rhs(s, &s.q, qd);
+    let grad = |q: &[f64]| funcs.grad(s, q);
+    let pot = |q: &[f64]| vec![funcs.potential(s, q)];
+    let g = |_: usize, k: usize| pv[at.grad + k];
+    type Case<'c> = (
+        &'c str,
+        &'c dyn Fn(usize) -> String,
+        &'c dyn Fn(&[f64]) -> Vec<f64>,
+        &'c dyn Fn(usize, usize) -> f64,
+        [&'c [f64]; 3],
+    );
+    let cases: [Case; 4] = [
+        (
+            "rhs_jacobian_q",
+            &coord,
+            &by_q,
+            &m(at.jq),
+            [&s.q, wq, &s_rows],
+        ),
+        (
+            "rhs_jacobian_qd",
+            &rate,
+            &by_qd,
+            &m(at.jqd),
+            [&s.qd, wqd, &s_rows],
+        ),
+        (
+            "potential_hessian",
+            &coord,
+            &grad,
+            &m(at.hess),
+            [&s.q, wq, &g_rows],
+        ),
+        ("potential_gradient", &coord, &pot, &g, [&s.q, wq, &v_row]),
+    ];
+    for (what, var, f, jac, [x, widths, rows]) in cases {
+        for &k in free {
+            let h = opts.difference_step * widths[k].max(x[k].abs());
+            let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+            xp[k] += h;
+            xm[k] -= h;
+            let (fp, fm) = (f(&xp), f(&xm));
+            for (i, row) in rows.iter().enumerate() {
+                let (got, diff) = (jac(i, k), (fp[i] - fm[i]) / (2.0 * h));
+                let tol = opts.difference_tol * (got.abs() + row / widths[k]);
+                let entry = if what == "potential_gradient" {
+                    format!("[{k}]")
+                } else {
+                    format!("[{i}][{k}]")
+                };
+                let name = || {
+                    let v = var(k);
+                    format!(
+                        "{what}{entry} (d/d{v}; central difference with step {h:e} vs derivative)"
+                    )
+                };
+                w.compare(&name, got, diff, tol);
+            }
+        }
+    }
+    w
+}
+
+fn energy(iv: &[f64], s: &Sample, at: Offsets, opts: &VerifyOptions) -> Worst {
+    let n = at.n;
+    let mut w = Worst::default();
+    let a = DMatrix::from_fn(n, n, |i, j| iv[at.a + i * n + j]);
+    let b = DVector::from_fn(n, |i, _| iv[at.s + i]);
+    let qdd = match a.clone().cholesky() {
+        Some(c) => Some(c.solve(&b)),
+        None => a.clone().lu().solve(&b),
+    };
+    let Some(qdd) = qdd.filter(|x| x.iter().all(|v| v.is_finite())) else {
+        w.see(f64::INFINITY, || {
+            "A q'' = S has no finite solution".to_string()
+        });
+        return w;
+    };
+    let (mut de, mut power, mut largest, mut solve) = (0.0, 0.0, 0f64, 0.0);
+    for i in 0..n {
+        let qd = s.qd[i];
+        let (tq, vq, tqd) = (
+            iv[at.tq + i] * qd,
+            iv[at.grad + i] * qd,
+            iv[at.tqd + i] * qdd[i],
+        );
+        let (fq, rq) = (iv[at.forces + i] * qd, -qd * iv[at.rqd + i]);
+        de += tq + vq + tqd;
+        power += fq + rq;
+        largest = [tq, vq, tqd, fq, rq]
+            .iter()
+            .fold(largest, |m, t| m.max(t.abs()));
+        solve += qd.abs() * (0..n).map(|j| (a[(i, j)] * qdd[j]).abs()).sum::<f64>();
+    }
+    let scale = largest.max(solve);
+    let what = || {
+        format!(
+            "Q.q' - q'.dR/dq' vs d(T+V)/dt (largest term {scale:e}; q'' = {:?})",
+            qdd.as_slice()
+        )
+    };
+    w.compare(&what, de, power, opts.energy_tol * scale);
+    w
+}
+
+fn dissipation(iv: &[f64], s: &Sample, at: Offsets, opts: &VerifyOptions) -> Worst {
+    let mut w = Worst::default();
+    let terms: Vec<f64> = (0..at.n).map(|i| s.qd[i] * iv[at.rqd + i]).collect();
+    let power: f64 = terms.iter().sum();
+    let tol = opts.dissipation_tol * terms.iter().map(|t| t.abs()).sum::<f64>();
+    if power < 0.0 {
+        w.see(-power / tol, || {
+            let r = iv[at.energies + 2];
+            format!("dissipated power q'.dR/dq' = {power:e} < -{tol:e}: the dissipation R = {r:e} feeds energy into the motion (a damper or dissipation term with the wrong sign?)")
+        });
+    }
+    w
+}

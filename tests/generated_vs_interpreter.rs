@@ -1,0 +1,361 @@
+//! Every shipped spec, lowered at test time with `codegen::spec::load` and
+//! `codegen::lower::lower`, evaluated by the CAS interpreter
+//! (`Cas::eval_many`), against the generated Rust of the same spec
+//! (`launcher::models::*`), in every phase, at random states, times and
+//! parameter values.
+//!
+//! The generated code evaluates the same DAG as the interpreter but not in
+//! the same way: `a / (b * c)` instead of `a * b^-1 * c^-1`, `1.0 / x.powi(2)`
+//! instead of `x.powi(-2)`, sums in a different association. Each of these
+//! differs by a few ulp of the magnitude of the terms, so the tolerance is
+//! 1e-12 of `max(|value|, magnitude)`, where the magnitude of an expression
+//! is its value with every sum replaced by the sum of the magnitudes of its
+//! terms and every product by the product of the magnitudes of its factors
+//! (a bound of the size of the intermediate results a rounding error can be
+//! relative to; without it, entries that cancel to nearly zero, such as the
+//! launcher's `S_zC` at rest, would need an absolute tolerance).
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use codegen::cas::{Cas, Id, Node, Sym, SymKind};
+use codegen::lower::Lowered;
+use common::*;
+use launcher::core::Model;
+use launcher::models;
+
+/// Samples per phase and parameter set.
+const SAMPLES: usize = 40;
+/// Parameter sets per model (the first is the defaults).
+const PARAM_SETS: usize = 4;
+
+/// The specs this test knows, by model name.
+const COVERED: [&str; 5] = [
+    "cart_pole",
+    "double_pendulum",
+    "launcher",
+    "pendulum",
+    "spring_mass_damper",
+];
+
+fn spec_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("model-spec")
+}
+
+fn spec_files() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(spec_dir())
+        .expect("model-spec/ is readable")
+        .map(|e| e.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn lower_file(path: &Path) -> Lowered {
+    let spec = codegen::spec::load(path).unwrap_or_else(|e| panic!("{e}"));
+    let label = format!("model-spec/{}", path.file_name().unwrap().to_string_lossy());
+    codegen::lower::lower(&spec, &label).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn lower_model(name: &str) -> Lowered {
+    let path = spec_dir().join(format!("{name}.toml"));
+    let lw = lower_file(&path);
+    assert_eq!(lw.model.name, name, "{}: model name", path.display());
+    lw
+}
+
+/// Every spec in `model-spec/` is one of the models compared below: a new
+/// spec must be added to this test (and its generated module to a test
+/// function), a removed one removed.
+#[test]
+fn every_shipped_spec_is_covered() {
+    let mut names: Vec<String> = Vec::new();
+    for path in spec_files() {
+        let spec = codegen::spec::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let name = spec.name.text.clone();
+        assert!(
+            COVERED.contains(&name.as_str()),
+            "{} defines model `{name}`, which tests/generated_vs_interpreter.rs does not cover: \
+             add a test comparing it with launcher::models::{name}",
+            path.display()
+        );
+        names.push(name);
+    }
+    names.sort();
+    assert_eq!(names, COVERED, "the shipped specs are not the covered ones");
+}
+
+/// Value and magnitude of every node reachable from `roots` (see the module
+/// documentation).
+fn eval_with_magnitude(cas: &Cas, roots: &[Id], env: &dyn Fn(Sym) -> f64) -> (Vec<f64>, Vec<f64>) {
+    let order = cas.reachable(roots);
+    let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
+    let mut mag = vec![0.0f64; max];
+    // The interpreter's own values, node by node (each node evaluated as a
+    // root of its own would be quadratic; `eval_many` over all reachable
+    // nodes at once is linear).
+    let val = cas.eval_many(&order, &env);
+    let mut value = vec![0.0f64; max];
+    for (id, v) in order.iter().zip(&val) {
+        value[id.index()] = *v;
+    }
+    for &id in &order {
+        let i = id.index();
+        mag[i] = match cas.node(id) {
+            Node::Add(ts) => ts.iter().map(|t| mag[t.index()]).sum(),
+            Node::Mul(fs) => fs.iter().map(|f| mag[f.index()]).product(),
+            _ => value[i].abs(),
+        };
+    }
+    (
+        roots.iter().map(|r| value[r.index()]).collect(),
+        roots.iter().map(|r| mag[r.index()]).collect(),
+    )
+}
+
+/// Labelled roots of one phase, in the order the generated values are
+/// flattened by [`generated`].
+fn phase_roots(lw: &Lowered, phase: usize) -> (Vec<String>, Vec<Id>) {
+    let ph = &lw.model.phases[phase];
+    let eq = &ph.eq;
+    let n = eq.rhs.len();
+    let mut names = Vec::new();
+    let mut ids = Vec::new();
+    let mut push = |name: String, id: Id| {
+        names.push(name);
+        ids.push(id);
+    };
+    for i in 0..n {
+        for j in 0..n {
+            push(format!("mass_matrix[{i}][{j}]"), eq.mass[i][j]);
+        }
+    }
+    for i in 0..n {
+        push(format!("rhs[{i}]"), eq.rhs[i]);
+    }
+    for i in 0..n {
+        push(format!("potential_gradient[{i}]"), eq.potential_gradient[i]);
+    }
+    for (what, m) in [
+        ("potential_hessian", &eq.potential_hessian),
+        ("rhs_jacobian_q", &eq.rhs_jacobian_q),
+        ("rhs_jacobian_qd", &eq.rhs_jacobian_qd),
+    ] {
+        for i in 0..n {
+            for j in 0..n {
+                push(format!("{what}[{i}][{j}]"), m[i][j]);
+            }
+        }
+    }
+    push("kinetic_energy".into(), eq.kinetic);
+    push("potential_energy".into(), eq.potential);
+    push("dissipation".into(), eq.dissipation);
+    for i in 0..n {
+        push(format!("generalized_forces[{i}]"), eq.forces[i]);
+    }
+    for (k, &o) in ph.outputs.iter().enumerate() {
+        push(format!("outputs[{k}] ({})", lw.model.outputs[k].name), o);
+    }
+    for (k, &e) in ph.events.iter().enumerate() {
+        push(format!("events[{k}] ({})", lw.model.events[k].name), e);
+    }
+    (names, ids)
+}
+
+/// Every generated function at one state, flattened like [`phase_roots`].
+fn generated<const N: usize, M: Model<N>>(m: &M, t: f64, q: &[f64; N], qd: &[f64; N]) -> Vec<f64> {
+    let ev = evaluate(m, t, q, qd);
+    let mut v = Vec::new();
+    v.extend(ev.a.iter().flatten());
+    v.extend(ev.s);
+    v.extend(ev.grad);
+    v.extend(ev.hess.iter().flatten());
+    v.extend(ev.jq.iter().flatten());
+    v.extend(ev.jqd.iter().flatten());
+    v.push(ev.t);
+    v.push(ev.v);
+    v.push(ev.r);
+    v.extend(ev.q_forces);
+    let info = m.info();
+    let mut out = vec![f64::NAN; info.outputs.len()];
+    m.outputs(t, q, qd, &mut out);
+    v.extend(out);
+    let mut evs = vec![f64::NAN; info.events.len()];
+    m.events(t, q, qd, &mut evs);
+    v.extend(evs);
+    v
+}
+
+/// The generated model's static description is the lowered spec's.
+fn check_info<const N: usize, M: Model<N>>(lw: &Lowered, m: &M) {
+    let info = m.info();
+    let gm = &lw.model;
+    assert_eq!(info.name, gm.name);
+    let names = |v: Vec<&str>| v.into_iter().map(str::to_string).collect::<Vec<_>>();
+    assert_eq!(
+        names(info.params.iter().map(|p| p.name).collect()),
+        names(gm.params.iter().map(|p| p.name.as_str()).collect())
+    );
+    for (a, b) in info.params.iter().zip(&gm.params) {
+        assert_eq!(a.default, b.default, "{}: default of {}", gm.name, a.name);
+        assert_eq!(
+            m.param(a.name),
+            Some(a.default),
+            "{}: Model::new() value of {}",
+            gm.name,
+            a.name
+        );
+    }
+    assert_eq!(info.coordinates.len(), gm.coords.len());
+    for (a, b) in info.coordinates.iter().zip(&gm.coords) {
+        assert_eq!(
+            (a.name, a.range, a.rate_range),
+            (b.name.as_str(), b.range, b.rate_range)
+        );
+    }
+    assert_eq!(info.phases.len(), gm.phases.len());
+    for (a, b) in info.phases.iter().zip(&gm.phases) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(
+            a.frozen,
+            b.frozen.as_slice(),
+            "{}: frozen in phase {}",
+            gm.name,
+            a.name
+        );
+    }
+    assert_eq!(
+        names(info.outputs.iter().map(|o| o.name).collect()),
+        names(gm.outputs.iter().map(|o| o.name.as_str()).collect())
+    );
+    assert_eq!(
+        names(info.events.iter().map(|o| o.name).collect()),
+        names(gm.events.iter().map(|o| o.name.as_str()).collect())
+    );
+    assert_eq!(lw.params.len(), gm.params.len());
+}
+
+/// Compares the interpreter with the generated model `m` in every phase.
+fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) {
+    check_info(lw, &m);
+    let cas = &lw.cas;
+    let name = lw.model.name.clone();
+    let param_index: HashMap<Sym, usize> =
+        lw.params.iter().enumerate().map(|(i, &s)| (s, i)).collect();
+    let mut rng = Rng::new(seed);
+    let mut compared = 0usize;
+    for set in 0..PARAM_SETS {
+        // Parameters: the defaults, then each scaled by a factor in
+        // [0.8, 1.2] (zero defaults drawn in [0, 1]).
+        let values: Vec<f64> = lw
+            .model
+            .params
+            .iter()
+            .map(|p| {
+                if set == 0 {
+                    p.default
+                } else if p.default == 0.0 {
+                    rng.unit()
+                } else {
+                    p.default * rng.uniform(0.8, 1.2)
+                }
+            })
+            .collect();
+        for (p, &v) in lw.model.params.iter().zip(&values) {
+            m.set_param(&p.name, v).unwrap();
+        }
+        for phase in 0..lw.model.phases.len() {
+            m.set_phase(phase);
+            let (labels, roots) = phase_roots(lw, phase);
+            for sample in 0..SAMPLES {
+                let (q, qd) = random_state(&m, &mut rng);
+                // Half the samples early (the launcher's thrust builds up
+                // until 0.04 s), half over a longer span.
+                let t = if sample % 2 == 0 {
+                    rng.uniform(0.0, 0.08)
+                } else {
+                    rng.uniform(0.0, 10.0)
+                };
+                let env = |s: Sym| -> f64 {
+                    match cas.sym_kind(s) {
+                        SymKind::Param => values[param_index[&s]],
+                        SymKind::Coord(i) => q[i],
+                        SymKind::Rate(i) => qd[i],
+                        SymKind::Time => t,
+                        SymKind::Temp => panic!(
+                            "{name}: placeholder symbol `{}` in an equation",
+                            cas.sym_name(s)
+                        ),
+                    }
+                };
+                let (want, mag) = eval_with_magnitude(cas, &roots, &env);
+                let got = generated(&m, t, &q, &qd);
+                assert_eq!(got.len(), want.len(), "{name}: number of values");
+                for k in 0..want.len() {
+                    let (g, w) = (got[k], want[k]);
+                    let scale = w.abs().max(g.abs()).max(mag[k]).max(1e-300);
+                    assert!(
+                        g.is_finite() == w.is_finite()
+                            && (g == w || (g - w).abs() <= 1e-12 * scale),
+                        "{name}, phase {phase}, {}: generated {g:e}, interpreter {w:e} \
+                         (difference {:e}, magnitude {:e}) at t = {t}, q = {q:?}, qd = {qd:?}, \
+                         params = {values:?}",
+                        labels[k],
+                        (g - w).abs(),
+                        mag[k]
+                    );
+                    compared += 1;
+                }
+            }
+        }
+    }
+    assert!(compared > 0);
+}
+
+#[test]
+fn pendulum_generated_equals_interpreter() {
+    compare(
+        &lower_model("pendulum"),
+        models::pendulum::Model::new(),
+        101,
+    );
+}
+
+#[test]
+fn spring_mass_damper_generated_equals_interpreter() {
+    compare(
+        &lower_model("spring_mass_damper"),
+        models::spring_mass_damper::Model::new(),
+        102,
+    );
+}
+
+#[test]
+fn double_pendulum_generated_equals_interpreter() {
+    compare(
+        &lower_model("double_pendulum"),
+        models::double_pendulum::Model::new(),
+        103,
+    );
+}
+
+#[test]
+fn cart_pole_generated_equals_interpreter() {
+    compare(
+        &lower_model("cart_pole"),
+        models::cart_pole::Model::new(),
+        104,
+    );
+}
+
+#[test]
+fn launcher_generated_equals_interpreter() {
+    compare(
+        &lower_model("launcher"),
+        models::launcher::Model::new(),
+        105,
+    );
+}

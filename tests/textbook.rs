@@ -1,0 +1,407 @@
+//! The generated textbook models against their textbook equations of motion,
+//! written out by hand below from the header comment of each spec (angle
+//! conventions included), at random states and random parameter values.
+//!
+//! For every model and sample: `A`, `S`, `T`, `V`, `R`, `Q`, `dV/dq`,
+//! `d2V/dq2`, `dS/dq`, `dS/dq'` and the outputs equal the hand-written forms
+//! to 1e-12 of the magnitude of the terms; the generated gradient, Hessian and
+//! Jacobians also equal finite differences of the generated `V`, `dV/dq` and
+//! `S` (a self-consistency check that does not rely on the hand derivation).
+
+mod common;
+
+use common::*;
+use launcher::core::Model;
+use launcher::models::{cart_pole, double_pendulum, pendulum, spring_mass_damper};
+
+/// Samples per model.
+const SAMPLES: usize = 300;
+
+/// Finite differences: central differences with one Richardson step at a
+/// step of 1e-3 have a truncation error of order h^4 |f^(5)| ~ 1e-12 and a
+/// rounding error of order eps |f| / h ~ 1e-13 |f| for these smooth,
+/// order-one functions, so 1e-8 of the magnitude leaves a wide margin while a
+/// wrong entry (an error of order one) still fails.
+const FD_TOL: f64 = 1e-8;
+const FD_STEP: f64 = 1e-3;
+
+/// The textbook quantities of one model at one state.
+struct Textbook<const N: usize> {
+    a: [[f64; N]; N],
+    s: [f64; N],
+    t: f64,
+    v: f64,
+    r: f64,
+    q_forces: [f64; N],
+    grad: [f64; N],
+    hess: [[f64; N]; N],
+    jq: [[f64; N]; N],
+    jqd: [[f64; N]; N],
+    outputs: Vec<f64>,
+    events: Vec<f64>,
+    /// Magnitude of the largest terms of the equations (the generated code
+    /// keeps terms that cancel, e.g. `m l sin(theta) theta' x'` in the
+    /// cart-pole's `S_theta`): tolerances are relative to it.
+    scale: f64,
+}
+
+/// Sets random values for the named parameters through `set_param` and
+/// returns them, checking that `param` reads each one back.
+fn random_params<const N: usize, M: Model<N>>(
+    model: &mut M,
+    rng: &mut Rng,
+    ranges: &[(&str, f64, f64)],
+) -> Vec<f64> {
+    let info = model.info();
+    assert_eq!(
+        info.params.len(),
+        ranges.len(),
+        "{}: the test must give a range for every parameter",
+        info.name
+    );
+    let mut values = Vec::new();
+    for &(name, lo, hi) in ranges {
+        let v = rng.uniform(lo, hi);
+        model
+            .set_param(name, v)
+            .unwrap_or_else(|e| panic!("{}: set_param({name}): {e}", info.name));
+        values.push(v);
+    }
+    for (&(name, _, _), &v) in ranges.iter().zip(&values) {
+        assert_eq!(model.param(name), Some(v), "{}: param({name})", info.name);
+    }
+    values
+}
+
+/// Compares every generated function of `model` with the textbook forms.
+fn check<const N: usize, M: Model<N>>(
+    model: &M,
+    t: f64,
+    q: &[f64; N],
+    qd: &[f64; N],
+    tb: &Textbook<N>,
+) {
+    let name = model.info().name;
+    let ctx = |what: &str| format!("{name} {what} at t = {t}, q = {q:?}, qd = {qd:?}");
+    let ev = evaluate(model, t, q, qd);
+    let sc = tb.scale;
+    assert_mat_close(&ctx("A"), &ev.a, &tb.a, TIGHT, sc);
+    assert_vec_close(&ctx("S"), &ev.s, &tb.s, TIGHT, sc);
+    assert_close(&ctx("T"), ev.t, tb.t, TIGHT, sc);
+    assert_close(&ctx("V"), ev.v, tb.v, TIGHT, sc);
+    assert_close(&ctx("R"), ev.r, tb.r, TIGHT, sc);
+    assert_vec_close(&ctx("Q"), &ev.q_forces, &tb.q_forces, TIGHT, sc);
+    assert_vec_close(&ctx("dV/dq"), &ev.grad, &tb.grad, TIGHT, sc);
+    assert_mat_close(&ctx("d2V/dq2"), &ev.hess, &tb.hess, TIGHT, sc);
+    assert_mat_close(&ctx("dS/dq"), &ev.jq, &tb.jq, TIGHT, sc);
+    assert_mat_close(&ctx("dS/dqd"), &ev.jqd, &tb.jqd, TIGHT, sc);
+
+    let info = model.info();
+    let mut out = vec![f64::NAN; info.outputs.len()];
+    model.outputs(t, q, qd, &mut out);
+    assert_vec_close(&ctx("outputs"), &out, &tb.outputs, TIGHT, sc);
+    let mut evs = vec![f64::NAN; info.events.len()];
+    model.events(t, q, qd, &mut evs);
+    assert_vec_close(&ctx("events"), &evs, &tb.events, TIGHT, sc);
+
+    // Finite differences of the generated functions themselves.
+    let v_of = |x: &[f64; N]| [model.potential_energy(t, x)];
+    for k in 0..N {
+        let d = richardson(&v_of, q, k, FD_STEP * q[k].abs().max(1.0));
+        assert_close(
+            &ctx(&format!("dV/dq[{k}] vs FD of V")),
+            ev.grad[k],
+            d[0],
+            FD_TOL,
+            sc,
+        );
+    }
+    let grad_of = |x: &[f64; N]| {
+        let mut g = [0.0; N];
+        model.potential_gradient(t, x, &mut g);
+        g
+    };
+    let h = fd_jacobian(&grad_of, q, FD_STEP);
+    assert_mat_close(&ctx("d2V/dq2 vs FD of dV/dq"), &ev.hess, &h, FD_TOL, sc);
+    let s_of_q = |x: &[f64; N]| {
+        let mut s = [0.0; N];
+        model.rhs(t, x, qd, &mut s);
+        s
+    };
+    let jq = fd_jacobian(&s_of_q, q, FD_STEP);
+    assert_mat_close(&ctx("dS/dq vs FD of S"), &ev.jq, &jq, FD_TOL, sc);
+    let s_of_qd = |x: &[f64; N]| {
+        let mut s = [0.0; N];
+        model.rhs(t, q, x, &mut s);
+        s
+    };
+    let jqd = fd_jacobian(&s_of_qd, qd, FD_STEP);
+    assert_mat_close(&ctx("dS/dqd vs FD of S"), &ev.jqd, &jqd, FD_TOL, sc);
+}
+
+/// Simple pendulum, theta from the downward vertical, z down:
+/// `m l^2 theta'' = -c theta' - m g l sin(theta)`.
+#[test]
+fn pendulum_matches_textbook() {
+    let mut rng = Rng::new(1);
+    let mut model = pendulum::Model::new();
+    for _ in 0..SAMPLES {
+        let p = random_params(
+            &mut model,
+            &mut rng,
+            &[
+                ("m", 0.5, 2.0),
+                ("l", 0.5, 2.0),
+                ("g", 1.0, 20.0),
+                ("c", 0.0, 2.0),
+            ],
+        );
+        let (m, l, g, c) = (p[0], p[1], p[2], p[3]);
+        let (q, qd) = random_state(&model, &mut rng);
+        let t = rng.uniform(0.0, 10.0);
+        let (th, w) = (q[0], qd[0]);
+        let tb = Textbook::<1> {
+            a: [[m * l * l]],
+            s: [-c * w - m * g * l * th.sin()],
+            t: 0.5 * m * l * l * w * w,
+            v: -m * g * l * th.cos(),
+            r: 0.5 * c * w * w,
+            q_forces: [0.0],
+            grad: [m * g * l * th.sin()],
+            hess: [[m * g * l * th.cos()]],
+            jq: [[-m * g * l * th.cos()]],
+            jqd: [[-c]],
+            outputs: vec![
+                l * th.sin(),
+                l * th.cos(),
+                0.5 * m * l * l * w * w - m * g * l * th.cos(),
+            ],
+            events: vec![],
+            scale: m * l * l * w * w + m * g * l + c * w.abs(),
+        };
+        check(&model, t, &q, &qd, &tb);
+    }
+}
+
+/// Driven, damped oscillator: `m x'' = F0 cos(w t) - c x' - k x`.
+#[test]
+fn spring_mass_damper_matches_textbook() {
+    let mut rng = Rng::new(2);
+    let mut model = spring_mass_damper::Model::new();
+    for _ in 0..SAMPLES {
+        let p = random_params(
+            &mut model,
+            &mut rng,
+            &[
+                ("m", 0.5, 2.0),
+                ("k", 5.0, 20.0),
+                ("c", 0.0, 2.0),
+                ("F0", -3.0, 3.0),
+                ("w", 0.1, 5.0),
+            ],
+        );
+        let (m, k, c, f0, w) = (p[0], p[1], p[2], p[3], p[4]);
+        let (q, qd) = random_state(&model, &mut rng);
+        let t = rng.uniform(0.0, 10.0);
+        let (x, v) = (q[0], qd[0]);
+        let drive = f0 * (w * t).cos();
+        let tb = Textbook::<1> {
+            a: [[m]],
+            s: [drive - c * v - k * x],
+            t: 0.5 * m * v * v,
+            v: 0.5 * k * x * x,
+            r: 0.5 * c * v * v,
+            q_forces: [drive],
+            grad: [k * x],
+            hess: [[k]],
+            jq: [[-k]],
+            jqd: [[-c]],
+            outputs: vec![x, v, -k * x],
+            events: vec![],
+            scale: f0.abs() + c * v.abs() + k * x.abs(),
+        };
+        check(&model, t, &q, &qd, &tb);
+    }
+}
+
+/// Double pendulum, absolute angles from the downward vertical, z down. With
+/// `d = theta1 - theta2`:
+///
+/// ```text
+/// A = [[(m1 + m2) l1^2, m2 l1 l2 cos d], [m2 l1 l2 cos d, m2 l2^2]]
+/// S = [-m2 l1 l2 sin(d) w2^2 - (m1 + m2) g l1 sin theta1,
+///       m2 l1 l2 sin(d) w1^2 - m2 g l2 sin theta2]
+/// ```
+#[test]
+fn double_pendulum_matches_textbook() {
+    let mut rng = Rng::new(3);
+    let mut model = double_pendulum::Model::new();
+    for _ in 0..SAMPLES {
+        let p = random_params(
+            &mut model,
+            &mut rng,
+            &[
+                ("m1", 0.5, 2.0),
+                ("m2", 0.5, 2.0),
+                ("l1", 0.5, 2.0),
+                ("l2", 0.5, 2.0),
+                ("g", 1.0, 20.0),
+            ],
+        );
+        let (m1, m2, l1, l2, g) = (p[0], p[1], p[2], p[3], p[4]);
+        let (q, qd) = random_state(&model, &mut rng);
+        let t = rng.uniform(0.0, 10.0);
+        let (t1, t2, w1, w2) = (q[0], q[1], qd[0], qd[1]);
+        let d = t1 - t2;
+        let k = m2 * l1 * l2;
+        let (cd, sd) = (d.cos(), d.sin());
+        let tb = Textbook::<2> {
+            a: [[(m1 + m2) * l1 * l1, k * cd], [k * cd, m2 * l2 * l2]],
+            s: [
+                -k * sd * w2 * w2 - (m1 + m2) * g * l1 * t1.sin(),
+                k * sd * w1 * w1 - m2 * g * l2 * t2.sin(),
+            ],
+            t: 0.5 * (m1 + m2) * l1 * l1 * w1 * w1
+                + 0.5 * m2 * l2 * l2 * w2 * w2
+                + k * w1 * w2 * cd,
+            v: -(m1 + m2) * g * l1 * t1.cos() - m2 * g * l2 * t2.cos(),
+            r: 0.0,
+            q_forces: [0.0, 0.0],
+            grad: [(m1 + m2) * g * l1 * t1.sin(), m2 * g * l2 * t2.sin()],
+            hess: [
+                [(m1 + m2) * g * l1 * t1.cos(), 0.0],
+                [0.0, m2 * g * l2 * t2.cos()],
+            ],
+            jq: [
+                [
+                    -k * cd * w2 * w2 - (m1 + m2) * g * l1 * t1.cos(),
+                    k * cd * w2 * w2,
+                ],
+                [k * cd * w1 * w1, -k * cd * w1 * w1 - m2 * g * l2 * t2.cos()],
+            ],
+            jqd: [[0.0, -2.0 * k * sd * w2], [2.0 * k * sd * w1, 0.0]],
+            outputs: vec![
+                l1 * t1.sin() + l2 * t2.sin(),
+                l1 * t1.cos() + l2 * t2.cos(),
+                w2,
+            ],
+            events: vec![],
+            scale: (m1 + m2) * (l1 + l2).powi(2) * (w1.abs() + w2.abs()).powi(2)
+                + (m1 + m2) * g * (l1 + l2),
+        };
+        check(&model, t, &q, &qd, &tb);
+    }
+}
+
+/// Cart-pole, theta from the upward vertical positive towards +x, z down,
+/// uniform pole of length `2 l` (`I = m l^2 / 3` about its centre):
+///
+/// ```text
+/// A = [[M + m, m l cos theta], [m l cos theta, 4/3 m l^2]]
+/// S = [F + m l sin(theta) theta'^2, m g l sin theta]
+/// ```
+#[test]
+fn cart_pole_matches_textbook() {
+    let mut rng = Rng::new(4);
+    let mut model = cart_pole::Model::new();
+    for _ in 0..SAMPLES {
+        // `M` and `m` differ only in case: set both, check each lands in
+        // its own field.
+        let p = random_params(
+            &mut model,
+            &mut rng,
+            &[
+                ("M", 0.5, 2.0),
+                ("m", 0.05, 0.5),
+                ("l_half", 0.25, 1.0),
+                ("g", 1.0, 20.0),
+                ("F", -5.0, 5.0),
+            ],
+        );
+        let (mc, m, l, g, f) = (p[0], p[1], p[2], p[3], p[4]);
+        assert_eq!((model.params().M, model.params().m), (mc, m));
+        let (q, qd) = random_state(&model, &mut rng);
+        let t = rng.uniform(0.0, 10.0);
+        let (th, v, w) = (q[1], qd[0], qd[1]);
+        let (c, s) = (th.cos(), th.sin());
+        let tb = Textbook::<2> {
+            a: [[mc + m, m * l * c], [m * l * c, 4.0 / 3.0 * m * l * l]],
+            s: [f + m * l * s * w * w, m * g * l * s],
+            t: 0.5 * (mc + m) * v * v + m * l * c * v * w + 2.0 / 3.0 * m * l * l * w * w,
+            v: m * g * l * c,
+            r: 0.0,
+            q_forces: [f, 0.0],
+            grad: [0.0, -m * g * l * s],
+            hess: [[0.0, 0.0], [0.0, -m * g * l * c]],
+            jq: [[0.0, m * l * c * w * w], [0.0, m * g * l * c]],
+            jqd: [[0.0, 2.0 * m * l * s * w], [0.0, 0.0]],
+            outputs: vec![2.0 * l * c, -w, v],
+            events: vec![th.abs() - 0.8],
+            scale: f.abs() + (mc + m) * (v.abs() + l * w.abs()).powi(2) + m * g * l,
+        };
+        check(&model, t, &q, &qd, &tb);
+    }
+}
+
+/// `set_param` rejects a name the model does not have, says which names it
+/// has, and leaves the parameters untouched; `param` returns `None` for it.
+#[test]
+fn set_param_rejects_unknown_names() {
+    fn reject<const N: usize, M: Model<N> + Clone + PartialEq + std::fmt::Debug>(mut model: M) {
+        let info = model.info();
+        let before = model.clone();
+        for bad in ["nonexistent", "", "M ", "theta", "G", "m_rr"] {
+            if info.params.iter().any(|p| p.name == bad) {
+                continue;
+            }
+            let err = model
+                .set_param(bad, 1.25)
+                .expect_err(&format!("{}: set_param({bad:?}) must fail", info.name));
+            assert_eq!(err.name, bad);
+            let known: Vec<&str> = err.known.split(", ").collect();
+            let names: Vec<&str> = info.params.iter().map(|p| p.name).collect();
+            assert_eq!(
+                known, names,
+                "{}: the error lists the parameters",
+                info.name
+            );
+            assert_eq!(model.param(bad), None);
+            assert_eq!(
+                model, before,
+                "{}: a rejected set_param changed the model",
+                info.name
+            );
+        }
+        // Every known name is accepted and read back.
+        for p in info.params {
+            model.set_param(p.name, p.default + 0.5).unwrap();
+            assert_eq!(model.param(p.name), Some(p.default + 0.5));
+        }
+        assert_ne!(model, before);
+    }
+    reject(pendulum::Model::new());
+    reject(spring_mass_damper::Model::new());
+    reject(double_pendulum::Model::new());
+    reject(cart_pole::Model::new());
+    // Case matters: cart_pole has both `M` and `m`.
+    let mut cp = cart_pole::Model::new();
+    cp.set_param("M", 3.0).unwrap();
+    assert_eq!((cp.params().M, cp.params().m), (3.0, 0.1));
+}
+
+/// The defaults of `Params` and `INFO` are the spec's values.
+#[test]
+fn defaults_are_the_spec_values() {
+    let p = pendulum::Params::default();
+    assert_eq!((p.m, p.l, p.g, p.c), (1.0, 1.0, 9.81, 0.0));
+    let p = spring_mass_damper::Params::default();
+    assert_eq!((p.m, p.k, p.c, p.F0, p.w), (1.0, 10.0, 0.5, 1.0, 2.0));
+    let p = double_pendulum::Params::default();
+    assert_eq!((p.m1, p.m2, p.l1, p.l2, p.g), (1.0, 1.0, 1.0, 1.0, 9.81));
+    let p = cart_pole::Params::default();
+    assert_eq!((p.M, p.m, p.l_half, p.g, p.F), (1.0, 0.1, 0.5, 9.81, 0.0));
+    let m = cart_pole::Model::new();
+    for info in m.info().params {
+        assert_eq!(m.param(info.name), Some(info.default));
+    }
+}

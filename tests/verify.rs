@@ -1,0 +1,311 @@
+//! `launcher::verify`: every shipped model passes, and seeded defects in
+//! small specs under `tests/specs/` are caught by the right check.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use codegen::lower::Lowered;
+use launcher::models;
+use launcher::verify::{self, Report, VerifyOptions};
+
+fn spec_files(dir: &str) -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("directory entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn lower_test_spec(file: &str) -> Lowered {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/specs")
+        .join(file);
+    let spec = codegen::spec::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    codegen::lower::lower(&spec, &format!("tests/specs/{file}")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn check<'r>(report: &'r Report, name: &str) -> Vec<&'r verify::CheckResult> {
+    let v: Vec<_> = report.checks.iter().filter(|c| c.name == name).collect();
+    assert!(!v.is_empty(), "no check `{name}` in\n{report}");
+    v
+}
+
+/// The names of the built-in models are those of the specs in `model-spec/`.
+#[test]
+fn builtin_models_cover_every_shipped_spec() {
+    let mut from_files: Vec<String> = spec_files("model-spec")
+        .iter()
+        .map(|p| {
+            codegen::spec::load(p)
+                .unwrap_or_else(|e| panic!("{e}"))
+                .name
+                .text
+        })
+        .collect();
+    from_files.sort();
+    let mut names: Vec<String> = models::NAMES.iter().map(|s| s.to_string()).collect();
+    names.sort();
+    assert_eq!(names, from_files);
+    let specs: Vec<&str> = models::SPECS.iter().map(|s| s.0).collect();
+    assert_eq!(specs, models::NAMES);
+}
+
+/// Every shipped model passes every check with the default options.
+#[test]
+fn every_builtin_model_passes() {
+    let opts = VerifyOptions::default();
+    for name in models::NAMES {
+        let start = Instant::now();
+        let report = verify::verify_builtin(name, &opts).expect("a built-in model");
+        eprintln!("{report}({name}: {:.2?})", start.elapsed());
+        assert!(report.passed(), "{report}");
+        assert_eq!(report.model, name);
+        for c in &report.checks {
+            assert!(c.skipped || c.samples == opts.samples, "{c:?}");
+        }
+        let all = [
+            verify::MASS_MATRIX_SYMMETRIC,
+            verify::MASS_MATRIX_POSITIVE_DEFINITE,
+            verify::GENERATED_EQUALS_INTERPRETER,
+            verify::JACOBIANS_MATCH_DIFFERENCES,
+            verify::ENERGY_BALANCE,
+            verify::DISSIPATION_NONNEGATIVE,
+        ];
+        for what in all {
+            check(&report, what);
+        }
+    }
+    assert!(verify::verify_builtin("no_such_model", &opts).is_none());
+}
+
+/// The shipped models also pass with the parameters that declare a range
+/// sampled in it.
+#[test]
+fn every_builtin_model_passes_with_sampled_parameters() {
+    for (name, path, source) in models::SPECS {
+        let spec = codegen::spec::parse(source, path).unwrap_or_else(|e| panic!("{e}"));
+        let opts = VerifyOptions {
+            samples: 50,
+            seed: 7,
+            ..VerifyOptions::default()
+        }
+        .sampling_params_of(&spec);
+        let report = verify::verify_builtin(name, &opts).expect("a built-in model");
+        assert!(report.passed(), "{report}");
+    }
+}
+
+/// A model checked against another model's spec is reported, not verified.
+#[test]
+fn a_model_against_the_wrong_spec_fails() {
+    let lowered = lower_test_spec("wrong_sign_damper.toml");
+    let mut m = models::pendulum::Model::new();
+    let report = verify::verify_model(&mut m, &lowered, &VerifyOptions::default());
+    assert!(!report.passed());
+    assert_eq!(report.checks[0].name, verify::MODEL_MATCHES_SPEC);
+    assert!(
+        report.to_string().contains(verify::MODEL_MATCHES_SPEC),
+        "{report}"
+    );
+}
+
+/// (a) A damper written with the wrong sign fails `dissipation_nonnegative`
+/// at some state, and only that check.
+#[test]
+fn wrong_sign_damper_fails_dissipation_nonnegative() {
+    let lowered = lower_test_spec("wrong_sign_damper.toml");
+    let report = verify::verify_spec(&lowered, &VerifyOptions::default());
+    eprintln!("{report}");
+    assert!(!report.passed());
+    let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+    assert_eq!(failed, [verify::DISSIPATION_NONNEGATIVE], "{report}");
+    let c = check(&report, verify::DISSIPATION_NONNEGATIVE)[0];
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert_eq!((w.q.len(), w.qd.len()), (1, 1));
+    assert!(w.qd[0] != 0.0);
+    assert!(w.detail.contains("dissipated power"), "{}", w.detail);
+    let text = report.to_string();
+    assert!(
+        text.contains(&format!("FAIL {}", verify::DISSIPATION_NONNEGATIVE)),
+        "{text}"
+    );
+    assert!(text.contains("q' = [x = "), "{text}");
+    // The energy balance holds whatever the sign: it is an identity of
+    // Lagrange's equations.
+    assert!(check(&report, verify::ENERGY_BALANCE)[0].passed);
+    // Sampling the damping coefficient in its (positive) range does not
+    // hide the defect, and the failing state names the parameter.
+    let spec = codegen::spec::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/wrong_sign_damper.toml"),
+    )
+    .unwrap();
+    let opts = VerifyOptions::default().sampling_params_of(&spec);
+    let report = verify::verify_spec(&lowered, &opts);
+    let c = check(&report, verify::DISSIPATION_NONNEGATIVE)[0];
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert_eq!(w.params.len(), 1);
+    assert_eq!(w.params[0].0, "c");
+    assert!(report.to_string().contains("parameters: c = "), "{report}");
+}
+
+/// (b) A negative bob mass makes the mass matrix indefinite: the report
+/// gives the smallest (negative) eigenvalue.
+#[test]
+fn negative_mass_fails_positive_definite() {
+    let lowered = lower_test_spec("negative_mass.toml");
+    let report = verify::verify_spec(&lowered, &VerifyOptions::default());
+    eprintln!("{report}");
+    let c = check(&report, verify::MASS_MATRIX_POSITIVE_DEFINITE)[0];
+    assert!(!c.passed);
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert!(w.detail.contains("smallest eigenvalue -"), "{}", w.detail);
+    assert!(check(&report, verify::MASS_MATRIX_SYMMETRIC)[0].passed);
+    let text = report.to_string();
+    assert!(
+        text.contains(&format!("FAIL {}", verify::MASS_MATRIX_POSITIVE_DEFINITE)),
+        "{text}"
+    );
+    assert!(text.contains("smallest eigenvalue"), "{text}");
+}
+
+/// (c) A correct spec passes every physics check, with the parameters at
+/// their defaults and sampled.
+#[test]
+fn correct_spec_passes() {
+    let lowered = lower_test_spec("damped_cart_pendulum.toml");
+    let report = verify::verify_spec(&lowered, &VerifyOptions::default());
+    eprintln!("{report}");
+    assert!(report.passed(), "{report}");
+    assert_eq!(report.checks.len(), 5, "{report}");
+    assert!(
+        report.checks.iter().all(|c| !c.skipped && c.samples == 200),
+        "{report}"
+    );
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/damped_cart_pendulum.toml");
+    let spec = codegen::spec::load(&path).unwrap();
+    let report = verify::verify_spec(
+        &lowered,
+        &VerifyOptions::default().sampling_params_of(&spec),
+    );
+    assert!(report.passed(), "{report}");
+}
+
+/// A kinetic energy that depends on t explicitly skips the energy balance,
+/// with a note, and passes the rest.
+#[test]
+fn explicit_time_dependence_skips_energy_balance() {
+    let lowered = lower_test_spec("driven_pivot.toml");
+    let report = verify::verify_spec(&lowered, &VerifyOptions::default());
+    assert!(report.passed(), "{report}");
+    let c = check(&report, verify::ENERGY_BALANCE)[0];
+    assert!(c.skipped && c.samples == 0, "{c:?}");
+    assert!(
+        c.note
+            .as_deref()
+            .is_some_and(|n| n.contains("on t explicitly")),
+        "{c:?}"
+    );
+    assert!(
+        report
+            .to_string()
+            .contains(&format!("SKIP {}", verify::ENERGY_BALANCE)),
+        "{report}"
+    );
+}
+
+/// A model checked against a spec edited after the build (a stale build)
+/// fails `generated_equals_interpreter`, and only that check.
+#[test]
+fn stale_build_fails_generated_equals_interpreter() {
+    let (_, path, source) = models::SPECS
+        .iter()
+        .find(|s| s.0 == "spring_mass_damper")
+        .unwrap();
+    let edited = source.replacen("k = { value = 10.0", "k = { value = 10.5", 1);
+    assert_ne!(&edited, source);
+    let spec = codegen::spec::parse(&edited, path).unwrap_or_else(|e| panic!("{e}"));
+    let lowered = codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"));
+    let mut m = models::spring_mass_damper::Model::new();
+    let report = verify::verify_model(&mut m, &lowered, &VerifyOptions::default());
+    let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+    assert_eq!(failed, [verify::GENERATED_EQUALS_INTERPRETER], "{report}");
+    let text = report.to_string();
+    assert!(text.contains("interpreter vs generated"), "{text}");
+}
+
+/// Each check catches a defect planted in the derived expressions of a
+/// correct spec.
+#[test]
+fn planted_defects_fail_their_checks() {
+    let base = lower_test_spec("damped_cart_pendulum.toml");
+    let opts = VerifyOptions {
+        samples: 20,
+        ..VerifyOptions::default()
+    };
+    let plant = |f: &dyn Fn(&mut Lowered)| {
+        let mut lw = base.clone();
+        f(&mut lw);
+        let report = verify::verify_spec(&lw, &opts);
+        let mut failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+        failed.sort();
+        (
+            failed.into_iter().map(String::from).collect::<Vec<_>>(),
+            report,
+        )
+    };
+    // A_01 != A_10.
+    let (failed, report) = plant(&|lw| {
+        let eq = &mut lw.model.phases[0].eq;
+        eq.mass[0][1] = lw.cas.scale(1.001, eq.mass[0][1]);
+    });
+    assert_eq!(failed, [verify::MASS_MATRIX_SYMMETRIC], "{report}");
+    // A wrong entry of dS/dq'.
+    let (failed, report) = plant(&|lw| {
+        let eq = &mut lw.model.phases[0].eq;
+        eq.rhs_jacobian_qd[1][1] = lw.cas.scale(1.01, eq.rhs_jacobian_qd[1][1]);
+    });
+    assert_eq!(failed, [verify::JACOBIANS_MATCH_DIFFERENCES], "{report}");
+    assert!(
+        report.to_string().contains("rhs_jacobian_qd[1][1]"),
+        "{report}"
+    );
+    // A wrong gradient of V: both its differences and the energy balance.
+    let (failed, report) = plant(&|lw| {
+        let eq = &mut lw.model.phases[0].eq;
+        eq.potential_gradient[1] = lw.cas.scale(1.01, eq.potential_gradient[1]);
+    });
+    assert_eq!(
+        failed,
+        [verify::ENERGY_BALANCE, verify::JACOBIANS_MATCH_DIFFERENCES],
+        "{report}"
+    );
+    // A force missing from S: the energy balance.
+    let (failed, report) = plant(&|lw| {
+        let eq = &mut lw.model.phases[0].eq;
+        let f = lw.cas.neg(eq.forces[0]);
+        eq.rhs[0] = lw.cas.add(eq.rhs[0], f);
+    });
+    assert!(
+        failed.contains(&verify::ENERGY_BALANCE.to_string()),
+        "{report}"
+    );
+}
+
+/// Every spec under `tests/specs/` is used by a test above.
+#[test]
+fn every_test_spec_is_used() {
+    let used = [
+        "damped_cart_pendulum.toml",
+        "driven_pivot.toml",
+        "negative_mass.toml",
+        "wrong_sign_damper.toml",
+    ];
+    let files: Vec<String> = spec_files("tests/specs")
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(files, used);
+}
