@@ -465,3 +465,36 @@ fn models_and_params() {
     assert!(line.contains("15000") && line.contains("N s/m"), "{line}");
     assert_eq!(s.list("."), Vec::<String>::new(), "listing wrote files");
 }
+
+#[test]
+fn verify_passes_a_builtin_model_and_fails_a_seeded_defect() {
+    let dir = Scratch::new("verify");
+    let ok = launcher(
+        &dir.0,
+        &["verify", "--model", "pendulum", "--samples", "50"],
+    );
+    assert_ok(&ok);
+    assert!(stdout(&ok).contains("all checks passed"), "{}", stdout(&ok));
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/wrong_sign_damper.toml");
+    let bad = launcher(
+        &dir.0,
+        &[
+            "verify",
+            "--spec",
+            spec.to_str().unwrap(),
+            "--samples",
+            "50",
+        ],
+    );
+    assert!(!bad.status.success(), "a wrong-sign damper must fail");
+    assert!(
+        stdout(&bad).contains("FAIL dissipation_nonnegative"),
+        "{}",
+        stdout(&bad)
+    );
+    assert!(
+        stderr(&bad).contains("verification failed"),
+        "{}",
+        stderr(&bad)
+    );
+}

@@ -35,6 +35,32 @@ pub enum Command {
     Models,
     /// List the parameters of a model with defaults, units and descriptions.
     Params(ParamsArgs),
+    /// Check a model against its own derivation at random states: A
+    /// symmetric and positive definite, generated code equal to the CAS
+    /// interpreter, Jacobians equal to differences, the energy balance, and
+    /// non-negative dissipation. Exits non-zero when a check fails.
+    Verify(VerifyArgs),
+}
+
+/// Options of `verify`.
+#[derive(Debug, Clone, Args)]
+pub struct VerifyArgs {
+    /// Built-in model to verify (default: every built-in model).
+    #[arg(long, conflicts_with = "spec")]
+    pub model: Option<String>,
+    /// A spec file to verify with the interpreter alone (no generated code:
+    /// the physics checks only).
+    #[arg(long, value_name = "FILE.toml")]
+    pub spec: Option<PathBuf>,
+    /// Random states per phase.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+    pub samples: u64,
+    /// Seed of the random states.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also sample the parameters that declare a `range` in the spec.
+    #[arg(long)]
+    pub sample_params: bool,
 }
 
 /// Integration method.

@@ -1,4 +1,4 @@
-//! `launcher equations`, `launcher models` and `launcher params`.
+//! `launcher equations`, `launcher models`, `launcher params` and `launcher verify`.
 
 use std::fmt::Write as _;
 
@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use codegen::report::Format as ReportFormat;
 use launcher::core::{Direction, Model, ModelInfo};
 
-use super::args::{EquationsArgs, Format, ParamsArgs};
+use super::args::{EquationsArgs, Format, ParamsArgs, VerifyArgs};
 use super::find_spec;
 
 /// The derived equations of an embedded model or a spec file.
@@ -36,6 +36,59 @@ pub fn equations(args: &EquationsArgs) -> Result<String> {
         }
     }
     Ok(out)
+}
+
+/// `launcher verify`: the built-in checks of one model, every built-in
+/// model, or a spec file (physics checks only). Fails when a check fails.
+pub fn verify(args: &VerifyArgs) -> Result<String> {
+    use launcher::verify::{verify_builtin, verify_spec, VerifyOptions};
+    let base = VerifyOptions {
+        samples: args.samples as usize,
+        seed: args.seed,
+        ..VerifyOptions::default()
+    };
+    let mut out = String::new();
+    let mut failed = Vec::new();
+    let mut record = |out: &mut String, report: launcher::verify::Report| {
+        let _ = writeln!(out, "{report}");
+        if !report.passed() {
+            failed.push(report.model.clone());
+        }
+    };
+    if let Some(path) = &args.spec {
+        let spec = codegen::spec::load(path)?;
+        let lowered = codegen::lower::lower(&spec, &path.display().to_string())?;
+        let opts = if args.sample_params {
+            base.sampling_params_of(&spec)
+        } else {
+            base
+        };
+        record(&mut out, verify_spec(&lowered, &opts));
+    } else {
+        let names: Vec<&str> = match &args.model {
+            Some(name) => vec![find_spec(name)?.0],
+            None => launcher::models::NAMES.to_vec(),
+        };
+        for name in names {
+            let (_, label, source) = find_spec(name)?;
+            let opts = if args.sample_params {
+                base.clone()
+                    .sampling_params_of(&codegen::spec::parse(source, label)?)
+            } else {
+                base.clone()
+            };
+            let report = verify_builtin(name, &opts)
+                .ok_or_else(|| anyhow::anyhow!("unknown model `{name}`"))?;
+            record(&mut out, report);
+        }
+    }
+    if failed.is_empty() {
+        let _ = writeln!(out, "all checks passed");
+        Ok(out)
+    } else {
+        print!("{out}");
+        anyhow::bail!("verification failed for: {}", failed.join(", "))
+    }
 }
 
 fn info_of(name: &str) -> Result<&'static ModelInfo> {

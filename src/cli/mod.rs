@@ -37,5 +37,6 @@ pub fn run(cli: args::Cli) -> Result<String> {
         Some(Command::Equations(a)) => info::equations(&a),
         Some(Command::Models) => info::models(),
         Some(Command::Params(a)) => info::params(&a),
+        Some(Command::Verify(a)) => info::verify(&a),
     }
 }
