@@ -11,7 +11,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 /// Launch dynamics of a rocket launcher on a vehicle (and the other models
 /// in `model-spec/`): simulate, list the derived equations, the models and
-/// their parameters. Without a subcommand, runs `simulate`.
+/// their parameters, verify a model. Without a subcommand, runs `simulate`.
 #[derive(Debug, Parser)]
 #[command(name = "launcher", version, args_conflicts_with_subcommands = true)]
 pub struct Cli {
