@@ -155,8 +155,13 @@ fn wrong_sign_damper_fails_dissipation_nonnegative() {
 /// gives the smallest (negative) eigenvalue.
 #[test]
 fn negative_mass_fails_positive_definite() {
+    // A negative default mass fails already when the spec is lowered (and
+    // so the build); a negative mass set at run time is what verify catches.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/negative_mass.toml");
+    let spec = codegen::spec::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let lowered = lower_test_spec("negative_mass.toml");
-    let report = verify::verify_spec(&lowered, &VerifyOptions::default());
+    let opts = VerifyOptions::default().sampling_params_of(&spec);
+    let report = verify::verify_spec(&lowered, &opts);
     eprintln!("{report}");
     let c = check(&report, verify::MASS_MATRIX_POSITIVE_DEFINITE)[0];
     assert!(!c.passed);

@@ -410,6 +410,70 @@ impl<'s> Lowerer<'s> {
         Ok((Rotation::Matrix(out), p))
     }
 
+    /// The mass matrix must be positive definite at the spec's initial
+    /// state with the default parameters: a negative mass or inertia, or a
+    /// kinetic energy that does not cover every coordinate, fails the build
+    /// here instead of the run.
+    fn check_mass_matrix_at_start(
+        &self,
+        eq: &mechanics::Equations,
+        phase: &ast::Phase,
+    ) -> Result<(), SpecError> {
+        let spec = self.spec;
+        let mut values: BTreeMap<Sym, f64> = BTreeMap::new();
+        for p in &spec.parameters {
+            values.insert(self.params[&p.name.text], p.value);
+        }
+        for (i, c) in spec.coordinates.iter().enumerate() {
+            values.insert(self.state.coords[i], c.initial);
+            values.insert(self.state.rates[i], 0.0);
+        }
+        values.insert(self.state.time, 0.0);
+        let env = |s: Sym| values.get(&s).copied().unwrap_or(0.0);
+        let n = spec.coordinates.len();
+        let roots: Vec<Id> = eq.mass.iter().flatten().copied().collect();
+        let a = self.cas.eval_many(&roots, &env);
+        // Cholesky; the first non-positive pivot names the coordinate.
+        let mut l = vec![0.0; n * n];
+        for j in 0..n {
+            let mut d = a[j * n + j];
+            for k in 0..j {
+                d -= l[j * n + k] * l[j * n + k];
+            }
+            if !(d > 0.0) || !d.is_finite() {
+                let c = &spec.coordinates[j];
+                let in_phase = if phase.implicit {
+                    String::new()
+                } else {
+                    format!(" in phase `{}`", phase.name.text)
+                };
+                let what = if d == 0.0 {
+                    "singular"
+                } else {
+                    "not positive definite"
+                };
+                return Err(err(
+                    spec,
+                    c.name.loc,
+                    format!(
+                        "the mass matrix is {what}{in_phase} at the initial state with the default parameters (pivot {d:e} at coordinate `{}`): check the masses and inertias of the bodies that move with it",
+                        c.name.text
+                    ),
+                ));
+            }
+            let djj = d.sqrt();
+            l[j * n + j] = djj;
+            for i in j + 1..n {
+                let mut v = a[i * n + j];
+                for k in 0..j {
+                    v -= l[i * n + k] * l[j * n + k];
+                }
+                l[i * n + j] = v / djj;
+            }
+        }
+        Ok(())
+    }
+
     fn place_frame(&self, name: &str) -> Option<usize> {
         self.spec.frames.iter().position(|f| f.name.text == name)
     }
@@ -560,6 +624,7 @@ impl<'s> Lowerer<'s> {
         let eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
             .map_err(mech)?;
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
+        self.check_mass_matrix_at_start(&eq, phase)?;
         cx.kin = Some(kin.clone());
         let mut outputs = Vec::with_capacity(spec.outputs.len());
         for o in &spec.outputs {
