@@ -440,7 +440,7 @@ impl<'s> Lowerer<'s> {
             for k in 0..j {
                 d -= l[j * n + k] * l[j * n + k];
             }
-            if !(d > 0.0) || !d.is_finite() {
+            if d.is_nan() || d <= 0.0 || !d.is_finite() {
                 let c = &spec.coordinates[j];
                 let in_phase = if phase.implicit {
                     String::new()

@@ -34,9 +34,7 @@ position = ["0", "0", "l"]
 
 #[test]
 fn a_negative_mass_is_rejected_with_the_coordinate() {
-    let e = lower(&CART.replace("MASS", "-0.5"))
-        .err()
-        .expect("rejected");
+    let e = lower(&CART.replace("MASS", "-0.5")).expect_err("rejected");
     let msg = e.to_string();
     assert!(msg.contains("not positive definite"), "{msg}");
     assert!(msg.contains("`theta`"), "{msg}");
@@ -45,7 +43,7 @@ fn a_negative_mass_is_rejected_with_the_coordinate() {
 
 #[test]
 fn a_coordinate_without_inertia_is_rejected() {
-    let e = lower(&CART.replace("MASS", "0.0")).err().expect("rejected");
+    let e = lower(&CART.replace("MASS", "0.0")).expect_err("rejected");
     let msg = e.to_string();
     assert!(msg.contains("singular"), "{msg}");
     assert!(msg.contains("`theta`"), "{msg}");

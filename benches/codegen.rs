@@ -1,0 +1,98 @@
+//! The code generator in-process, for the launcher and each textbook spec.
+//!
+//! Per spec (`codegen/<model>/...`):
+//! * `generate`: `codegen::lower::generate` = read the file + parse +
+//!   lower (derivation of Lagrange's equations) + emit, what `build.rs` does
+//!   per spec;
+//! * `parse`: `codegen::spec::parse` of the text (TOML + validation);
+//! * `lower`: `codegen::lower::lower` of the parsed spec (the derivation);
+//! * `emit`: `codegen::emit::emit_model` (CSE, operation counts, `quote`,
+//!   `syn::parse2`, `prettyplease::unparse`).
+//!
+//! `emit_model` is one function, so the share of `syn` and `prettyplease`
+//! in it is estimated from the outside by redoing those steps on its output:
+//! * `out_lex`: the generated text to a `proc_macro2::TokenStream` (not part
+//!   of `emit_model`, which builds tokens with `quote`; shown to subtract);
+//! * `out_syn_parse2`: tokens to a `syn::File` (as `emit_model` does);
+//! * `out_prettyplease`: `prettyplease::unparse` of that file (as
+//!   `emit_model` does).
+//!
+//! `cargo bench --bench codegen`
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+
+const SPECS: [&str; 5] = [
+    "launcher",
+    "pendulum",
+    "spring_mass_damper",
+    "double_pendulum",
+    "cart_pole",
+];
+
+fn bench(c: &mut Criterion) {
+    for name in SPECS {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("model-spec")
+            .join(format!("{name}.toml"));
+        let label = format!("model-spec/{name}.toml");
+        let text = std::fs::read_to_string(&path).expect("spec");
+        let spec = codegen::spec::parse(&text, &label).expect("parse");
+        let lowered = codegen::lower::lower(&spec, &label).expect("lower");
+        let (code, stats) = codegen::emit::emit_model(&lowered.cas, &lowered.model);
+        let as_fn = stats
+            .functions
+            .iter()
+            .filter(|f| f.1 == "mass_matrix_rhs")
+            .map(|f| format!("{}: {} -> {}", f.0, f.2.total(), f.3.total()))
+            .collect::<Vec<_>>()
+            .join(", ");
+        eprintln!(
+            "{name}: {} bytes of code, {} CAS nodes, A+S ops (no CSE -> CSE) {as_fn}",
+            code.len(),
+            lowered.cas.len()
+        );
+        let tokens: proc_macro2::TokenStream = code.parse().expect("lex");
+        let file: syn::File = syn::parse2(tokens.clone()).expect("syn");
+
+        let mut g = c.benchmark_group(format!("codegen/{name}"));
+        g.warm_up_time(Duration::from_secs(1));
+        g.measurement_time(Duration::from_secs(3));
+        if name == "launcher" {
+            g.sample_size(50);
+        }
+        g.bench_function("generate", |b| {
+            b.iter(|| black_box(codegen::lower::generate(black_box(&path), &label).unwrap()))
+        });
+        g.bench_function("parse", |b| {
+            b.iter(|| black_box(codegen::spec::parse(black_box(&text), &label).unwrap()))
+        });
+        g.bench_function("lower", |b| {
+            b.iter(|| black_box(codegen::lower::lower(black_box(&spec), &label).unwrap()))
+        });
+        g.bench_function("emit", |b| {
+            b.iter(|| {
+                black_box(codegen::emit::emit_model(
+                    black_box(&lowered.cas),
+                    &lowered.model,
+                ))
+            })
+        });
+        g.bench_function("out_lex", |b| {
+            b.iter(|| black_box(black_box(code.as_str()).parse::<proc_macro2::TokenStream>()))
+        });
+        g.bench_function("out_syn_parse2", |b| {
+            b.iter(|| black_box(syn::parse2::<syn::File>(black_box(tokens.clone())).unwrap()))
+        });
+        g.bench_function("out_prettyplease", |b| {
+            b.iter(|| black_box(prettyplease::unparse(black_box(&file))))
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,118 @@
+//! Whole launches of the launcher model.
+//!
+//! * `launch/<integrator>`: one default launch (equilibrium, then
+//!   `simulate` through `release` and `exit` to 1 s after `exit`, output
+//!   rows every 1 ms) with Dopri5 at rtol 1e-9 / atol 1e-12 and 1e-6 / 1e-9,
+//!   and RK4 at h = 1e-4 and 1e-5 s. The steps and right-hand-side
+//!   evaluations of each are printed once before it is timed.
+//! * `sweep/1000_launches_rayon`: 1,000 launches on all cores with rayon,
+//!   one per parameter set on a 40 x 25 grid of `b_cil` (cylinder damping)
+//!   and `m_r` (rocket mass), Dopri5 at the default tolerances; each launch
+//!   keeps the peak tip deflection and the exit time. The end time of every
+//!   launch is the nominal `t_exit + 1 s` (no pilot run per parameter set;
+//!   the free time left after `exit` is printed, range over the grid).
+//!
+//! `cargo bench --bench launch`
+
+mod common;
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use common::{default_integrator, exit_in, exit_time, integrators, launch, FREE_TIME};
+use criterion::{criterion_group, criterion_main, Criterion};
+use launcher::core::Model;
+use launcher::models::launcher as lm;
+use rayon::prelude::*;
+
+fn single(c: &mut Criterion) {
+    let mut g = c.benchmark_group("launch");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(10));
+    for (label, integ) in integrators() {
+        let mut m = lm::Model::new();
+        let t_exit = exit_time(&mut m, integ);
+        let t_end = t_exit + FREE_TIME;
+        let t0 = Instant::now();
+        let r = launch(&mut m, integ, t_end);
+        let wall = t0.elapsed();
+        eprintln!(
+            "{label}: t_exit = {t_exit:.6} s, t_end = {t_end:.6} s, steps = {}, rejected = {}, \
+             rhs evaluations = {}, event evaluations = {}, rows = {}, one run {:.3} ms",
+            r.stats.steps,
+            r.stats.rejected_steps,
+            r.stats.rhs_evaluations,
+            r.stats.event_evaluations,
+            r.len(),
+            wall.as_secs_f64() * 1e3
+        );
+        g.bench_function(label, |b| {
+            b.iter(|| black_box(launch(&mut m, integ, black_box(t_end))))
+        });
+    }
+    g.finish();
+}
+
+/// The parameter grid of the sweep: `b_cil` x `m_r`.
+fn grid() -> Vec<(f64, f64)> {
+    let (nb, nm) = (40, 25);
+    let mut v = Vec::with_capacity(nb * nm);
+    for i in 0..nb {
+        for j in 0..nm {
+            let b_cil = 0.5e5 + 2.5e5 * i as f64 / (nb - 1) as f64;
+            let m_r = 40.0 + 40.0 * j as f64 / (nm - 1) as f64;
+            v.push((b_cil, m_r));
+        }
+    }
+    v
+}
+
+/// One launch of the sweep: (peak |u - u_rest|, exit time).
+fn sweep_launch(b_cil: f64, m_r: f64, t_end: f64) -> (f64, f64) {
+    let mut m = lm::Model::new();
+    m.set_param("b_cil", b_cil).unwrap();
+    m.set_param("m_r", m_r).unwrap();
+    let r = launch(&mut m, default_integrator(), t_end);
+    let u = 4;
+    let u0 = r.q[0][u];
+    let peak = r.q.iter().map(|q| (q[u] - u0).abs()).fold(0.0, f64::max);
+    (peak, exit_in(&r).unwrap_or(f64::NAN))
+}
+
+fn sweep(c: &mut Criterion) {
+    let params = grid();
+    let t_end = exit_time(&mut lm::Model::new(), default_integrator()) + FREE_TIME;
+    let t0 = Instant::now();
+    let res: Vec<(f64, f64)> = params
+        .par_iter()
+        .map(|&(b, mr)| sweep_launch(b, mr, t_end))
+        .collect();
+    let wall = t0.elapsed().as_secs_f64();
+    let (lo, hi) = res
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(t_end - r.1), b.max(t_end - r.1))
+        });
+    eprintln!(
+        "sweep: {} launches on {} threads in {wall:.3} s = {:.0} launches/s; free time after exit {lo:.4} .. {hi:.4} s",
+        params.len(),
+        rayon::current_num_threads(),
+        params.len() as f64 / wall
+    );
+    let mut g = c.benchmark_group("sweep");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(30));
+    g.bench_function("1000_launches_rayon", |b| {
+        b.iter(|| {
+            let v: Vec<(f64, f64)> = params
+                .par_iter()
+                .map(|&(bc, mr)| sweep_launch(bc, mr, t_end))
+                .collect();
+            black_box(v)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, single, sweep);
+criterion_main!(benches);

@@ -1,0 +1,92 @@
+//! One evaluation of the generated launcher functions in the phase `ramp`
+//! at a realistic state (the middle of the rocket's travel in a default
+//! launch): `A + S` (`mass_matrix_rhs`), `dV/dq` (`potential_gradient`) and
+//! the two Jacobians of `S` (`rhs_jacobian_q` + `rhs_jacobian_qd`).
+//!
+//! `cargo bench --bench model_eval`
+
+mod common;
+
+use std::hint::black_box;
+
+use common::{mid_ramp_state, N, PHASE_RAMP};
+use criterion::{criterion_group, criterion_main, Criterion};
+use launcher::core::Model;
+use launcher::models::launcher as lm;
+
+fn bench(c: &mut Criterion) {
+    let (t, q, qd) = mid_ramp_state();
+    eprintln!("state (phase ramp): t = {t:.4} s, q = {q:?}, qd = {qd:?}");
+    let mut m = lm::Model::new();
+    m.set_phase(PHASE_RAMP);
+    let mut g = c.benchmark_group("launcher_ramp");
+    g.bench_function("mass_matrix_rhs", |b| {
+        let mut a = [[0.0; N]; N];
+        let mut s = [0.0; N];
+        b.iter(|| {
+            m.mass_matrix_rhs(black_box(t), black_box(&q), black_box(&qd), &mut a, &mut s);
+            black_box((&a, &s));
+        })
+    });
+    g.bench_function("mass_matrix", |b| {
+        let mut a = [[0.0; N]; N];
+        b.iter(|| {
+            m.mass_matrix(black_box(t), black_box(&q), &mut a);
+            black_box(&a);
+        })
+    });
+    g.bench_function("potential_gradient", |b| {
+        let mut gr = [0.0; N];
+        b.iter(|| {
+            m.potential_gradient(black_box(t), black_box(&q), &mut gr);
+            black_box(&gr);
+        })
+    });
+    g.bench_function("rhs_jacobians_q_qd", |b| {
+        let mut jq = [[0.0; N]; N];
+        let mut jqd = [[0.0; N]; N];
+        b.iter(|| {
+            m.rhs_jacobian_q(black_box(t), black_box(&q), black_box(&qd), &mut jq);
+            m.rhs_jacobian_qd(black_box(t), black_box(&q), black_box(&qd), &mut jqd);
+            black_box((&jq, &jqd));
+        })
+    });
+    // What an integrator pays per right-hand-side evaluation: A + S, then
+    // the solve of A q'' = S (Cholesky, LU fallback).
+    g.bench_function("derivative_incl_solve", |b| {
+        let y = launcher::core::State::new(q, qd);
+        b.iter(|| black_box(launcher::core::derivative(&m, black_box(t), black_box(&y)).unwrap()))
+    });
+    // The solve alone, on A and S at that state, to split the figure above.
+    let (mut a, mut s) = ([[0.0; N]; N], [0.0; N]);
+    m.mass_matrix_rhs(t, &q, &qd, &mut a, &mut s);
+    g.bench_function("solve_linear_cholesky", |b| {
+        b.iter(|| black_box(launcher::core::solve_linear(black_box(&a), black_box(&s))))
+    });
+    g.bench_function("solve_lu", |b| {
+        b.iter(|| {
+            black_box(launcher::core::solve::solve_lu(
+                black_box(&a),
+                black_box(&s),
+            ))
+        })
+    });
+    // The elementary-function floor of A + S: its 8 calls are the sine and
+    // cosine of 4 angles (roll, pitch, and the slopes of the ramp's centre
+    // and of the rocket, which depend on u and xi).
+    let angles = [q[1], q[2], -0.4 * q[4], -0.5 * q[4] * (1.0 + q[3])];
+    g.bench_function("libm_4_sin_4_cos", |b| {
+        b.iter(|| {
+            let x = black_box(angles);
+            let mut acc = 0.0;
+            for v in x {
+                acc += v.sin() + v.cos();
+            }
+            black_box(acc)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

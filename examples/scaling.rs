@@ -1,0 +1,857 @@
+//! Cost of the code generator and of the generated code as the model grows:
+//! an n-link planar pendulum chain on a cart, n = 1 .. 20.
+//!
+//! The model (spec text from [`chain_spec`], in the language of
+//! `model-spec/README.md`): a cart of mass `M` on the ground x axis
+//! (coordinate `x`) with a viscous damper `b` (so the dissipation terms are
+//! exercised), and hanging from it a chain of n uniform rods (mass `m_k`,
+//! length `l_k`, centre at mid-length, inertia `m_k l_k^2 / 12` about the
+//! centre), gravity `g` along +z (ground z points down), all in the x-z
+//! plane. Coordinates: `x`, then the joint angles `th_1 .. th_n`.
+//!
+//! Frames (`--frames`, default `relative`):
+//! * `relative`: frames chained. Frame `link_k` has parent `link_{k-1}`
+//!   (`cart` for k = 1), its origin at the end of the previous rod,
+//!   `[0, 0, l_{k-1}]`, and the rotation `R_y(th_k)`: `th_k` is the angle
+//!   of rod k relative to rod k-1 (`th_1` from the downward vertical). The
+//!   CAS composes the n rotations.
+//! * `absolute`: frames chained as above, but the rotation of `link_k` is
+//!   `R_y(th_k - th_{k-1})`, so `th_k` is the absolute angle of rod k from
+//!   the vertical (as `model-spec/double_pendulum.toml` does).
+//! * `ground`: every link frame hangs from `ground`, its origin written out
+//!   as `[x + sum l_j sin th_j, 0, sum l_j cos th_j]`, rotation `R_y(th_k)`
+//!   with absolute angles: the cheapest formulation, no composed rotations.
+//!
+//! For each n: the spec text is parsed and lowered (the derivation of
+//! Lagrange's equations) and emitted, several times (median); the operation
+//! counts of `mass_matrix_rhs` (A and S) before and after CSE and the size
+//! of the generated module are recorded; then the module is written into a
+//! small cargo package under `--work-dir` (default `target/scaling`,
+//! git-ignored) that depends on `launcher-core` by path: a library holding
+//! the model and a binary that times `mass_matrix_rhs` in a loop. All
+//! packages share one target directory and the repository's `Cargo.lock`;
+//! the dependencies are built once first, so the timed `cargo build
+//! --release` of a package compiles only the generated crate (library:
+//! every public function of the model; binary: the `#[inline]` functions it
+//! calls, `mass_matrix_rhs` among them).
+//!
+//! Output: a table on stdout, a CSV (`--csv`), a log-log SVG plot
+//! (`--svg`), and least-squares exponents of the op counts and derive time
+//! against n on log-log axes for n >= 4.
+//!
+//! ```text
+//! cargo run --release --example scaling                      # n = 1 .. 20
+//! cargo run --release --example scaling -- --max-n 8         # a subset
+//! cargo run --release --example scaling -- --no-compile      # codegen only
+//! cargo run --release --example scaling -- --print-spec 3    # the spec for n = 3
+//! ```
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Parser, ValueEnum};
+use plotters::prelude::*;
+
+/// How the link frames are declared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Frames {
+    /// Chained frames, relative joint angles.
+    Relative,
+    /// Chained frames, absolute angles (rotation by the difference).
+    Absolute,
+    /// Every link frame on the ground, origins written out, absolute angles.
+    Ground,
+}
+
+#[derive(Debug, Parser)]
+#[command(about = "Cost of codegen and generated code for an n-link pendulum chain on a cart")]
+struct Args {
+    /// Smallest number of links.
+    #[arg(long, default_value_t = 1)]
+    min_n: usize,
+    /// Largest number of links.
+    #[arg(long, default_value_t = 20)]
+    max_n: usize,
+    /// How the link frames are declared.
+    #[arg(long, value_enum, default_value_t = Frames::Relative)]
+    frames: Frames,
+    /// Print the spec for this n and exit.
+    #[arg(long, value_name = "N")]
+    print_spec: Option<usize>,
+    /// Skip the compile and evaluation of the generated code.
+    #[arg(long)]
+    no_compile: bool,
+    /// Compile and evaluate only up to this n (codegen is measured for all).
+    #[arg(long, value_name = "N")]
+    compile_max_n: Option<usize>,
+    /// Give up on a compile after this many seconds (and on larger n).
+    #[arg(long, value_name = "S", default_value_t = 600.0)]
+    compile_timeout: f64,
+    /// Time budget of the repetitions of derive and emit per n [s]
+    /// (at least 3, at most 15 repetitions each).
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    rep_budget: f64,
+    /// Folder of the generated packages and their shared target directory.
+    #[arg(long, value_name = "DIR", default_value = "target/scaling")]
+    work_dir: PathBuf,
+    /// CSV of the table.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "target/scaling/scaling.csv"
+    )]
+    csv: PathBuf,
+    /// Log-log plot (SVG).
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "target/scaling/scaling.svg"
+    )]
+    svg: PathBuf,
+}
+
+/// The spec of an n-link chain on a cart (see the module docs).
+fn chain_spec(n: usize, frames: Frames) -> String {
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(
+        w,
+        "# Generated by examples/scaling.rs: a cart with a damper carrying a chain of {n} \
+         uniform rods\n# in the x-z plane (z down), frames `{frames:?}` (see the example's docs).\n"
+    );
+    let _ = writeln!(w, "[model]\nname = \"chain{n}\"");
+    let _ = writeln!(
+        w,
+        "description = \"{n}-link pendulum chain (uniform rods) on a damped cart\"\n"
+    );
+    let _ = writeln!(w, "[parameters]");
+    let _ = writeln!(
+        w,
+        "M = {{ value = 2.0, unit = \"kg\", description = \"cart mass\" }}"
+    );
+    let _ = writeln!(
+        w,
+        "b = {{ value = 0.5, unit = \"N s/m\", description = \"viscous damping of the cart\" }}"
+    );
+    let _ = writeln!(
+        w,
+        "g = {{ value = 9.81, unit = \"m/s^2\", description = \"gravity\" }}"
+    );
+    for k in 1..=n {
+        let m = 1.0 / (1.0 + 0.1 * k as f64);
+        let l = 0.5 + 0.05 * k as f64;
+        let _ = writeln!(
+            w,
+            "m_{k} = {{ value = {m:.4}, unit = \"kg\", description = \"mass of rod {k}\" }}"
+        );
+        let _ = writeln!(
+            w,
+            "l_{k} = {{ value = {l:.4}, unit = \"m\", description = \"length of rod {k}\" }}"
+        );
+    }
+    let _ = writeln!(w, "\n[coordinates]");
+    let _ = writeln!(
+        w,
+        "x = {{ description = \"cart position\", unit = \"m\", range = [-1.0, 1.0] }}"
+    );
+    let what = match frames {
+        Frames::Relative => "relative to the previous rod (rod 1: from the downward vertical)",
+        Frames::Absolute | Frames::Ground => "from the downward vertical",
+    };
+    for k in 1..=n {
+        let _ = writeln!(
+            w,
+            "th_{k} = {{ description = \"angle of rod {k} {what}\", unit = \"rad\", \
+             range = [-1.0, 1.0], rate_range = [-2.0, 2.0], initial = {:.3} }}",
+            0.1 / k as f64
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\n[[frame]]\nname = \"cart\"\norigin = [\"x\", \"0\", \"0\"]"
+    );
+    for k in 1..=n {
+        let _ = writeln!(w, "\n[[frame]]\nname = \"link_{k}\"");
+        match frames {
+            Frames::Relative | Frames::Absolute => {
+                if k == 1 {
+                    let _ = writeln!(w, "parent = \"cart\"");
+                    let _ = writeln!(w, "rotation = [[\"y\", \"th_1\"]]");
+                } else {
+                    let _ = writeln!(w, "parent = \"link_{}\"", k - 1);
+                    let _ = writeln!(w, "origin = [\"0\", \"0\", \"l_{}\"]", k - 1);
+                    if frames == Frames::Relative {
+                        let _ = writeln!(w, "rotation = [[\"y\", \"th_{k}\"]]");
+                    } else {
+                        let _ = writeln!(w, "rotation = [[\"y\", \"th_{k} - th_{}\"]]", k - 1);
+                    }
+                }
+            }
+            Frames::Ground => {
+                let mut ox = String::from("x");
+                let mut oz = String::from("0");
+                for j in 1..k {
+                    let _ = write!(ox, " + l_{j}*sin(th_{j})");
+                    if j == 1 {
+                        oz = format!("l_{j}*cos(th_{j})");
+                    } else {
+                        let _ = write!(oz, " + l_{j}*cos(th_{j})");
+                    }
+                }
+                let _ = writeln!(w, "origin = [\"{ox}\", \"0\", \"{oz}\"]");
+                let _ = writeln!(w, "rotation = [[\"y\", \"th_{k}\"]]");
+            }
+        }
+    }
+    let _ = writeln!(
+        w,
+        "\n[[body]]\nname = \"cart_body\"\nframe = \"cart\"\nmass = \"M\""
+    );
+    for k in 1..=n {
+        let _ = writeln!(
+            w,
+            "\n[[body]]\nname = \"rod_{k}\"\nframe = \"link_{k}\"\nmass = \"m_{k}\"\n\
+             position = [\"0\", \"0\", \"l_{k}/2\"]\n\
+             inertia = {{ xx = \"m_{k}*l_{k}^2/12\", yy = \"m_{k}*l_{k}^2/12\" }}"
+        );
+    }
+    let _ = writeln!(w, "\n[gravity]\nacceleration = \"g\"");
+    let _ = writeln!(
+        w,
+        "\n[[damper]]\nname = \"cart_damper\"\ncoefficient = \"b\"\ndeflection = \"x\""
+    );
+    s
+}
+
+/// Median of a non-empty sample.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        (v[k / 2 - 1] + v[k / 2]) / 2.0
+    }
+}
+
+/// Runs `f` at least 3 and at most 15 times, until `budget` is spent;
+/// returns the median wall time [s] and the last result.
+fn timed<T>(budget: f64, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let mut times = Vec::new();
+    let start = Instant::now();
+    loop {
+        let t0 = Instant::now();
+        let r = f()?;
+        times.push(t0.elapsed().as_secs_f64());
+        if times.len() >= 15 || (times.len() >= 3 && start.elapsed().as_secs_f64() > budget) {
+            return Ok((median(times), r));
+        }
+    }
+}
+
+/// One row of the table.
+#[derive(Debug, Clone, Default)]
+struct Row {
+    n: usize,
+    derive_ms: f64,
+    emit_ms: f64,
+    ops_before: f64,
+    ops_after: f64,
+    code_bytes: usize,
+    /// Largest function after CSE (name, ops).
+    largest: (String, f64),
+    /// Sum over all functions after CSE.
+    ops_module: f64,
+    compile_lib_s: Option<f64>,
+    compile_bin_s: Option<f64>,
+    eval_ns: Option<f64>,
+}
+
+impl Row {
+    fn compile_s(&self) -> Option<f64> {
+        Some(self.compile_lib_s? + self.compile_bin_s?)
+    }
+}
+
+/// Derivation, emission and counts for one n.
+fn codegen_row(n: usize, frames: Frames, budget: f64) -> Result<(Row, String)> {
+    let text = chain_spec(n, frames);
+    let label = format!("chain{n}.toml");
+    let (derive_s, lowered) = timed(budget, || {
+        let spec = codegen::spec::parse(&text, &label).map_err(|e| anyhow!("{e}"))?;
+        codegen::lower::lower(&spec, &label).map_err(|e| anyhow!("{e}"))
+    })?;
+    let (emit_s, (code, stats)) = timed(budget, || {
+        Ok(codegen::emit::emit_model(&lowered.cas, &lowered.model))
+    })?;
+    let f = stats
+        .functions
+        .iter()
+        .find(|f| f.1 == "mass_matrix_rhs")
+        .ok_or_else(|| anyhow!("no mass_matrix_rhs in the stats"))?;
+    let largest = stats
+        .functions
+        .iter()
+        .max_by(|a, b| a.3.total().total_cmp(&b.3.total()))
+        .map(|f| (f.1.clone(), f.3.total()))
+        .unwrap_or_default();
+    let row = Row {
+        n,
+        derive_ms: derive_s * 1e3,
+        emit_ms: emit_s * 1e3,
+        ops_before: f.2.total(),
+        ops_after: f.3.total(),
+        code_bytes: code.len(),
+        largest,
+        ops_module: stats.functions.iter().map(|f| f.3.total()).sum(),
+        ..Row::default()
+    };
+    Ok((row, code))
+}
+
+const LIB_RS: &str = r#"//! A generated chain model (examples/scaling.rs).
+#[allow(
+    clippy::all,
+    clippy::pedantic,
+    non_snake_case,
+    unused_variables,
+    unused_parens,
+    missing_docs,
+    dead_code
+)]
+pub mod model {
+    include!("model.rs");
+}
+"#;
+
+const MAIN_RS: &str = r#"//! Times `mass_matrix_rhs` of the generated model; prints ns per call.
+use launcher_core::Model as _;
+use std::hint::black_box;
+use std::time::Instant;
+
+const N: usize = chain::model::N;
+
+fn batch(m: &chain::model::Model, q: &[f64; N], qd: &[f64; N], iters: u64) -> f64 {
+    let mut a = [[0.0; N]; N];
+    let mut s = [0.0; N];
+    let t0 = Instant::now();
+    for _ in 0..iters {
+        m.mass_matrix_rhs(black_box(0.0), black_box(q), black_box(qd), &mut a, &mut s);
+        black_box((&a, &s));
+    }
+    t0.elapsed().as_secs_f64()
+}
+
+fn main() {
+    let m = chain::model::Model::new();
+    let mut q = [0.0; N];
+    let mut qd = [0.0; N];
+    for i in 0..N {
+        q[i] = 0.3 - 0.02 * i as f64;
+        qd[i] = 0.5 - 0.04 * i as f64;
+    }
+    let mut iters = 1u64;
+    while batch(&m, &q, &qd, iters) < 0.02 {
+        iters *= 2;
+    }
+    let mut t: Vec<f64> = (0..9).map(|_| batch(&m, &q, &qd, iters) / iters as f64).collect();
+    t.sort_by(f64::total_cmp);
+    println!("{}", t[t.len() / 2] * 1e9);
+}
+"#;
+
+/// The cargo packages of the study and how to build them.
+struct Workshop {
+    root: PathBuf,
+    target: PathBuf,
+    lock: Option<String>,
+    core: PathBuf,
+}
+
+impl Workshop {
+    fn new(root: &Path) -> Result<Self> {
+        let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+        std::fs::create_dir_all(root).with_context(|| format!("creating {}", root.display()))?;
+        let root = root.canonicalize()?;
+        Ok(Self {
+            target: root.join("target"),
+            root,
+            lock: std::fs::read_to_string(repo.join("Cargo.lock")).ok(),
+            core: repo.join("launcher-core"),
+        })
+    }
+
+    /// Writes the package for `name` with the generated module `code`.
+    fn package(&self, name: &str, code: &str) -> Result<PathBuf> {
+        let dir = self.root.join(name);
+        std::fs::create_dir_all(dir.join("src"))?;
+        let manifest = format!(
+            "[package]\nname = \"chain\"\nversion = \"0.1.0\"\nedition = \"2021\"\npublish = false\n\n\
+             # Not part of the repository's workspace.\n[workspace]\n\n\
+             [dependencies]\nlauncher-core = {{ path = {:?} }}\n",
+            self.core.display().to_string()
+        );
+        write_if_changed(&dir.join("Cargo.toml"), &manifest)?;
+        if let Some(lock) = &self.lock {
+            if !dir.join("Cargo.lock").exists() {
+                std::fs::write(dir.join("Cargo.lock"), lock)?;
+            }
+        }
+        write_if_changed(&dir.join("src/lib.rs"), LIB_RS)?;
+        write_if_changed(&dir.join("src/main.rs"), MAIN_RS)?;
+        std::fs::write(dir.join("src/model.rs"), code)?;
+        Ok(dir)
+    }
+
+    /// `cargo build --release <extra>` in `dir`; the wall time, or `None`
+    /// after `timeout` (the build's process group is then killed).
+    fn build(&self, dir: &Path, extra: &[&str], timeout: f64) -> Result<Option<f64>> {
+        use std::os::unix::process::CommandExt as _;
+        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        for (k, _) in std::env::vars() {
+            if k.starts_with("CARGO_") && k != "CARGO_HOME" {
+                cmd.env_remove(k);
+            }
+        }
+        cmd.current_dir(dir)
+            .env("CARGO_TARGET_DIR", &self.target)
+            .args(["build", "--release", "--offline", "--quiet"])
+            .args(extra)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .process_group(0);
+        let t0 = Instant::now();
+        let mut child = cmd.spawn().context("starting cargo")?;
+        let mut stderr = child.stderr.take();
+        let reader = std::thread::spawn(move || {
+            let mut s = String::new();
+            if let Some(e) = stderr.as_mut() {
+                let _ = std::io::Read::read_to_string(e, &mut s);
+            }
+            s
+        });
+        loop {
+            if let Some(status) = child.try_wait()? {
+                let wall = t0.elapsed().as_secs_f64();
+                let err = reader.join().unwrap_or_default();
+                if !status.success() {
+                    bail!("cargo build in {} failed:\n{err}", dir.display());
+                }
+                return Ok(Some(wall));
+            }
+            if t0.elapsed().as_secs_f64() > timeout {
+                let pgid = child.id();
+                let _ = Command::new("kill")
+                    .args(["-TERM", "--", &format!("-{pgid}")])
+                    .status();
+                let _ = child.wait();
+                return Ok(None);
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Runs the timing binary of the package in `dir`.
+    fn eval(&self, dir: &Path) -> Result<f64> {
+        let _ = dir;
+        let exe = self.target.join("release").join("chain");
+        let out = Command::new(&exe)
+            .output()
+            .with_context(|| format!("running {}", exe.display()))?;
+        if !out.status.success() {
+            bail!(
+                "{} failed: {}",
+                exe.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let s = String::from_utf8_lossy(&out.stdout);
+        s.trim()
+            .parse()
+            .with_context(|| format!("parsing the timing `{}`", s.trim()))
+    }
+}
+
+fn write_if_changed(path: &Path, content: &str) -> Result<()> {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == content) {
+        return Ok(());
+    }
+    std::fs::write(path, content).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Least-squares line `y = slope x + intercept` with its R^2.
+fn line_fit(pts: &[(f64, f64)]) -> Option<Fit> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let k = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / k, sy / k);
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let syy: f64 = pts.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let slope = sxy / sxx;
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    Some(Fit {
+        slope,
+        intercept: my - slope * mx,
+        r2,
+    })
+}
+
+/// A least-squares line and its coefficient of determination.
+#[derive(Debug, Clone, Copy)]
+struct Fit {
+    slope: f64,
+    intercept: f64,
+    r2: f64,
+}
+
+/// A quantity of a row, if it was measured.
+type Quantity = dyn Fn(&Row) -> Option<f64>;
+
+/// The fits of one quantity against n.
+#[derive(Debug, Clone)]
+struct Fits {
+    name: String,
+    power: Option<Fit>,
+    exp: Option<Fit>,
+}
+
+/// Power law `y = c n^k`: the fit of `ln y` against `ln n`.
+fn power_fit(points: &[(f64, f64)]) -> Option<Fit> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .map(|p| (p.0.ln(), p.1.ln()))
+        .collect();
+    line_fit(&pts)
+}
+
+/// Exponential `y = c r^n`: the fit of `ln y` against `n`.
+fn exp_fit(points: &[(f64, f64)]) -> Option<Fit> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| p.1 > 0.0)
+        .map(|p| (p.0, p.1.ln()))
+        .collect();
+    line_fit(&pts)
+}
+
+fn opt(v: Option<f64>, prec: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |x| format!("{x:.prec$}"))
+}
+
+fn print_header() {
+    println!(
+        "{:>3} {:>10} {:>9} {:>12} {:>10} {:>11} {:>10} {:>10} {:>11}  largest function (ops after CSE)",
+        "n", "derive ms", "emit ms", "ops no CSE", "ops CSE", "code bytes", "compile s", "(lib+bin)", "eval ns"
+    );
+}
+
+fn print_row(r: &Row) {
+    let split = match (r.compile_lib_s, r.compile_bin_s) {
+        (Some(a), Some(b)) => format!("{a:.1}+{b:.1}"),
+        _ => "-".into(),
+    };
+    println!(
+        "{:>3} {:>10.2} {:>9.2} {:>12} {:>10} {:>11} {:>10} {:>10} {:>11}  {} {}",
+        r.n,
+        r.derive_ms,
+        r.emit_ms,
+        r.ops_before,
+        r.ops_after,
+        r.code_bytes,
+        opt(r.compile_s(), 1),
+        split,
+        opt(r.eval_ns, 1),
+        r.largest.0,
+        r.largest.1
+    );
+}
+
+fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+    let mut s = String::from(
+        "n,derive_ms,emit_ms,ops_before_cse,ops_after_cse,code_bytes,compile_s,compile_lib_s,compile_bin_s,eval_ns,largest_function,largest_function_ops_after_cse,module_ops_after_cse\n",
+    );
+    let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{:.4},{:.4},{},{},{},{},{},{},{},{},{},{}",
+            r.n,
+            r.derive_ms,
+            r.emit_ms,
+            r.ops_before,
+            r.ops_after,
+            r.code_bytes,
+            o(r.compile_s()),
+            o(r.compile_lib_s),
+            o(r.compile_bin_s),
+            o(r.eval_ns),
+            r.largest.0,
+            r.largest.1,
+            r.ops_module
+        );
+    }
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Two log-log panels: operation counts and code size; times.
+fn plot(path: &Path, rows: &[Row], fits: &[Fits], frames: Frames) -> Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw `{}`: {e}", path.display());
+    let root = SVGBackend::new(path, (1280, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (left, right) = root.split_horizontally(640);
+    let n_max = rows.iter().map(|r| r.n).max().unwrap_or(2).max(2) as f64;
+    let x_range = (0.9f64..n_max * 1.1).log_scale();
+    let fit_of = |name: &str| {
+        fits.iter()
+            .find(|f| f.name == name)
+            .map_or(String::new(), |f| match (f.power, f.exp) {
+                (Some(p), Some(e)) if e.r2 > p.r2 => {
+                    format!(" (~{:.2}^n)", e.slope.exp())
+                }
+                (Some(p), _) => format!(" (~n^{:.2})", p.slope),
+                _ => String::new(),
+            })
+    };
+    type Series = (String, RGBColor, Vec<(f64, f64)>);
+
+    let draw_panel = |area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+                      title: &str,
+                      y_desc: &str,
+                      series: Vec<Series>|
+     -> Result<()> {
+        let all: Vec<f64> = series
+            .iter()
+            .flat_map(|s| s.2.iter().map(|p| p.1))
+            .filter(|v| *v > 0.0)
+            .collect();
+        let lo = all.iter().copied().fold(f64::INFINITY, f64::min).max(1e-12);
+        let hi = all
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(lo * 10.0);
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 22).into_font())
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x_range.clone(), (lo / 2.0..hi * 2.0).log_scale())
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("n (links)")
+            .y_desc(y_desc)
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .axis_desc_style(("sans-serif", 18))
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(240, 240, 240))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (name, color, pts) in series {
+            let pts: Vec<(f64, f64)> = pts.into_iter().filter(|p| p.1 > 0.0).collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| err(&e))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.3))
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        Ok(())
+    };
+    let pts = |f: &dyn Fn(&Row) -> Option<f64>| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter_map(|r| f(r).map(|v| (r.n as f64, v)))
+            .collect()
+    };
+    draw_panel(
+        &left,
+        &format!("A+S operation counts, code size ({frames:?} frames)"),
+        "count",
+        vec![
+            (
+                format!("ops before CSE{}", fit_of("ops_before_cse")),
+                RGBColor(200, 60, 40),
+                pts(&|r| Some(r.ops_before)),
+            ),
+            (
+                format!("ops after CSE{}", fit_of("ops_after_cse")),
+                RGBColor(30, 90, 200),
+                pts(&|r| Some(r.ops_after)),
+            ),
+            (
+                format!("code bytes / 10{}", fit_of("code_bytes")),
+                RGBColor(90, 150, 60),
+                pts(&|r| Some(r.code_bytes as f64 / 10.0)),
+            ),
+        ],
+    )?;
+    draw_panel(
+        &right,
+        "Times",
+        "milliseconds",
+        vec![
+            (
+                format!("derive (parse + lower){}", fit_of("derive_ms")),
+                RGBColor(200, 60, 40),
+                pts(&|r| Some(r.derive_ms)),
+            ),
+            (
+                format!("emit{}", fit_of("emit_ms")),
+                RGBColor(230, 150, 30),
+                pts(&|r| Some(r.emit_ms)),
+            ),
+            (
+                format!("cargo build --release{}", fit_of("compile_s")),
+                RGBColor(120, 60, 160),
+                pts(&|r| r.compile_s().map(|s| s * 1e3)),
+            ),
+            (
+                format!("one A+S evaluation{}", fit_of("eval_ns")),
+                RGBColor(30, 90, 200),
+                pts(&|r| r.eval_ns.map(|ns| ns * 1e-6)),
+            ),
+        ],
+    )?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if let Some(n) = args.print_spec {
+        print!("{}", chain_spec(n, args.frames));
+        return Ok(());
+    }
+    if args.min_n == 0 || args.max_n < args.min_n {
+        bail!("need 1 <= --min-n <= --max-n");
+    }
+    let compile_max = if args.no_compile {
+        0
+    } else {
+        args.compile_max_n.unwrap_or(args.max_n)
+    };
+    let shop = Workshop::new(&args.work_dir)?;
+    let started = Instant::now();
+    if compile_max >= args.min_n {
+        // The dependencies once, with a one-link package, so that the timed
+        // builds compile the generated crate only.
+        let (_, code) = codegen_row(1, args.frames, 0.0)?;
+        let dir = shop.package("deps", &code)?;
+        eprintln!("building the dependencies once in {} ...", dir.display());
+        shop.build(&dir, &[], 3600.0)?;
+    }
+    print_header();
+    let mut rows = Vec::new();
+    let mut compile_gave_up: Option<usize> = None;
+    for n in args.min_n..=args.max_n {
+        let (mut row, code) = codegen_row(n, args.frames, args.rep_budget)?;
+        if n <= compile_max && compile_gave_up.is_none() {
+            let dir = shop.package(&format!("chain{n}"), &code)?;
+            // Up to date whatever others change meanwhile (not timed).
+            shop.build(&dir, &["-p", "launcher-core"], 3600.0)?;
+            match shop.build(&dir, &["--lib"], args.compile_timeout)? {
+                Some(lib) => {
+                    row.compile_lib_s = Some(lib);
+                    row.compile_bin_s =
+                        shop.build(&dir, &["--bin", "chain"], args.compile_timeout)?;
+                    if row.compile_bin_s.is_some() {
+                        row.eval_ns = Some(shop.eval(&dir)?);
+                    } else {
+                        compile_gave_up = Some(n);
+                    }
+                }
+                None => compile_gave_up = Some(n),
+            }
+        }
+        print_row(&row);
+        rows.push(row);
+    }
+    if let Some(n) = compile_gave_up {
+        println!(
+            "compile timed out ({} s) at n = {n}; no compiles above it",
+            args.compile_timeout
+        );
+    }
+    let series: [(&str, &Quantity); 7] = [
+        ("ops_before_cse", &|r| Some(r.ops_before)),
+        ("ops_after_cse", &|r| Some(r.ops_after)),
+        ("code_bytes", &|r| Some(r.code_bytes as f64)),
+        ("derive_ms", &|r| Some(r.derive_ms)),
+        ("emit_ms", &|r| Some(r.emit_ms)),
+        ("compile_s", &|r| r.compile_s()),
+        ("eval_ns", &|r| r.eval_ns),
+    ];
+    let fits: Vec<Fits> = series
+        .iter()
+        .map(|(name, f)| {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.n >= 4)
+                .filter_map(|r| f(r).map(|v| (r.n as f64, v)))
+                .collect();
+            Fits {
+                name: name.to_string(),
+                power: power_fit(&pts),
+                exp: exp_fit(&pts),
+            }
+        })
+        .collect();
+    println!(
+        "\nleast-squares fits for n >= 4: power law y = c n^k (ln y on ln n) and \
+         exponential y = c r^n (ln y on n), with R^2 of each:"
+    );
+    for f in &fits {
+        match (f.power, f.exp) {
+            (Some(p), Some(e)) => println!(
+                "  {:<15} k = {:.3} (c = {:.4e}, R^2 = {:.5})   r = {:.3} per link (R^2 = {:.5})",
+                f.name,
+                p.slope,
+                p.intercept.exp(),
+                p.r2,
+                e.slope.exp(),
+                e.r2
+            ),
+            _ => println!("  {:<15} (fewer than two points with n >= 4)", f.name),
+        }
+    }
+    write_csv(&args.csv, &rows)?;
+    plot(&args.svg, &rows, &fits, args.frames)?;
+    println!(
+        "\nwrote {} and {}; total {:.1} s",
+        args.csv.display(),
+        args.svg.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
