@@ -44,6 +44,7 @@
 //! cargo run --release --example scaling -- --max-n 8         # a subset
 //! cargo run --release --example scaling -- --no-compile      # codegen only
 //! cargo run --release --example scaling -- --print-spec 3    # the spec for n = 3
+//! cargo run --release --example scaling -- --from-csv t.csv  # re-plot a table
 //! ```
 
 use std::fmt::Write as _;
@@ -78,6 +79,10 @@ struct Args {
     /// How the link frames are declared.
     #[arg(long, value_enum, default_value_t = Frames::Relative)]
     frames: Frames,
+    /// Do not measure: read the table from this CSV (as written by an
+    /// earlier run) and redo the fits, the plot and the CSV.
+    #[arg(long, value_name = "FILE")]
+    from_csv: Option<PathBuf>,
     /// Print the spec for this n and exit.
     #[arg(long, value_name = "N")]
     print_spec: Option<usize>,
@@ -363,7 +368,13 @@ fn main() {
 }
 "#;
 
-/// The cargo packages of the study and how to build them.
+/// Name of the timing binary of every generated package.
+const BIN: &str = "chain_eval";
+
+/// The cargo packages of the study and how to build them. Every package has
+/// its own name (`scaling_<dir>`): cargo hashes path packages relative to
+/// their workspace root, so same-named packages would share one fingerprint
+/// and artifact name in the shared target directory.
 struct Workshop {
     root: PathBuf,
     target: PathBuf,
@@ -389,8 +400,11 @@ impl Workshop {
         let dir = self.root.join(name);
         std::fs::create_dir_all(dir.join("src"))?;
         let manifest = format!(
-            "[package]\nname = \"chain\"\nversion = \"0.1.0\"\nedition = \"2021\"\npublish = false\n\n\
+            "[package]\nname = \"scaling_{name}\"\nversion = \"0.1.0\"\nedition = \"2021\"\n\
+             publish = false\n\n\
              # Not part of the repository's workspace.\n[workspace]\n\n\
+             [lib]\nname = \"chain\"\npath = \"src/lib.rs\"\n\n\
+             [[bin]]\nname = \"{BIN}\"\npath = \"src/main.rs\"\n\n\
              [dependencies]\nlauncher-core = {{ path = {:?} }}\n",
             self.core.display().to_string()
         );
@@ -457,7 +471,7 @@ impl Workshop {
     /// Runs the timing binary of the package in `dir`.
     fn eval(&self, dir: &Path) -> Result<f64> {
         let _ = dir;
-        let exe = self.target.join("release").join("chain");
+        let exe = self.target.join("release").join(BIN);
         let out = Command::new(&exe)
             .output()
             .with_context(|| format!("running {}", exe.display()))?;
@@ -662,6 +676,7 @@ fn plot(path: &Path, rows: &[Row], fits: &[Fits], frames: Frames) -> Result<()> 
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .axis_desc_style(("sans-serif", 18))
             .label_style(("sans-serif", 14))
+            .max_light_lines(1)
             .light_line_style(RGBColor(240, 240, 240))
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()
@@ -747,22 +762,14 @@ fn plot(path: &Path, rows: &[Row], fits: &[Fits], frames: Frames) -> Result<()> 
     Ok(())
 }
 
-fn main() -> Result<()> {
-    let args = Args::parse();
-    if let Some(n) = args.print_spec {
-        print!("{}", chain_spec(n, args.frames));
-        return Ok(());
-    }
-    if args.min_n == 0 || args.max_n < args.min_n {
-        bail!("need 1 <= --min-n <= --max-n");
-    }
+/// Measures every n of the range (see the module docs).
+fn measure(args: &Args) -> Result<Vec<Row>> {
     let compile_max = if args.no_compile {
         0
     } else {
         args.compile_max_n.unwrap_or(args.max_n)
     };
     let shop = Workshop::new(&args.work_dir)?;
-    let started = Instant::now();
     if compile_max >= args.min_n {
         // The dependencies once, with a one-link package, so that the timed
         // builds compile the generated crate only.
@@ -783,8 +790,7 @@ fn main() -> Result<()> {
             match shop.build(&dir, &["--lib"], args.compile_timeout)? {
                 Some(lib) => {
                     row.compile_lib_s = Some(lib);
-                    row.compile_bin_s =
-                        shop.build(&dir, &["--bin", "chain"], args.compile_timeout)?;
+                    row.compile_bin_s = shop.build(&dir, &["--bin", BIN], args.compile_timeout)?;
                     if row.compile_bin_s.is_some() {
                         row.eval_ns = Some(shop.eval(&dir)?);
                     } else {
@@ -803,6 +809,86 @@ fn main() -> Result<()> {
             args.compile_timeout
         );
     }
+    Ok(rows)
+}
+
+/// Reads a table written by [`write_csv`].
+fn read_csv(path: &Path) -> Result<Vec<Row>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| anyhow!("{}: no column `{name}`", path.display()))
+    };
+    let c = [
+        col("n")?,
+        col("derive_ms")?,
+        col("emit_ms")?,
+        col("ops_before_cse")?,
+        col("ops_after_cse")?,
+        col("code_bytes")?,
+        col("compile_lib_s")?,
+        col("compile_bin_s")?,
+        col("eval_ns")?,
+        col("largest_function")?,
+        col("largest_function_ops_after_cse")?,
+        col("module_ops_after_cse")?,
+    ];
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        let get = |i: usize| f.get(i).copied().unwrap_or("");
+        let num = |i: usize| -> Result<f64> {
+            get(i)
+                .parse()
+                .with_context(|| format!("{}:{}: `{}`", path.display(), k + 2, get(i)))
+        };
+        let opt = |i: usize| -> Option<f64> { get(i).parse().ok() };
+        rows.push(Row {
+            n: num(c[0])? as usize,
+            derive_ms: num(c[1])?,
+            emit_ms: num(c[2])?,
+            ops_before: num(c[3])?,
+            ops_after: num(c[4])?,
+            code_bytes: num(c[5])? as usize,
+            compile_lib_s: opt(c[6]),
+            compile_bin_s: opt(c[7]),
+            eval_ns: opt(c[8]),
+            largest: (get(c[9]).to_string(), num(c[10])?),
+            ops_module: num(c[11])?,
+        });
+    }
+    Ok(rows)
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if let Some(n) = args.print_spec {
+        print!("{}", chain_spec(n, args.frames));
+        return Ok(());
+    }
+    if args.min_n == 0 || args.max_n < args.min_n {
+        bail!("need 1 <= --min-n <= --max-n");
+    }
+    let compile_max = if args.no_compile {
+        0
+    } else {
+        args.compile_max_n.unwrap_or(args.max_n)
+    };
+    let started = Instant::now();
+    let rows = match &args.from_csv {
+        Some(path) => {
+            let rows = read_csv(path)?;
+            print_header();
+            rows.iter().for_each(print_row);
+            rows
+        }
+        None => measure(&args)?,
+    };
     let series: [(&str, &Quantity); 7] = [
         ("ops_before_cse", &|r| Some(r.ops_before)),
         ("ops_after_cse", &|r| Some(r.ops_after)),
