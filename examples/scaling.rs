@@ -874,11 +874,6 @@ fn main() -> Result<()> {
     if args.min_n == 0 || args.max_n < args.min_n {
         bail!("need 1 <= --min-n <= --max-n");
     }
-    let compile_max = if args.no_compile {
-        0
-    } else {
-        args.compile_max_n.unwrap_or(args.max_n)
-    };
     let started = Instant::now();
     let rows = match &args.from_csv {
         Some(path) => {
