@@ -185,9 +185,12 @@ pub trait Model<const N: usize> {
     /// Hessian of the potential energy, `d2V/dq2` (identity rows and columns
     /// in frozen coordinates).
     fn potential_hessian(&self, t: f64, q: &[f64; N], h: &mut [[f64; N]; N]);
-    /// Jacobian of `S` with respect to `q`: `j[i][k] = dS_i/dq_k`.
+    /// Jacobian of `S` with respect to `q`: `j[i][k] = dS_i/dq_k`. Rows and
+    /// columns of the coordinates frozen in the current phase are zero (they
+    /// do not move, so their columns never enter a linearisation).
     fn rhs_jacobian_q(&self, t: f64, q: &[f64; N], qd: &[f64; N], j: &mut [[f64; N]; N]);
-    /// Jacobian of `S` with respect to `q'`: `j[i][k] = dS_i/dq'_k`.
+    /// Jacobian of `S` with respect to `q'`: `j[i][k] = dS_i/dq'_k`; zero
+    /// rows and columns for frozen coordinates, as for `rhs_jacobian_q`.
     fn rhs_jacobian_qd(&self, t: f64, q: &[f64; N], qd: &[f64; N], j: &mut [[f64; N]; N]);
     /// Kinetic energy `T`.
     fn kinetic_energy(&self, t: f64, q: &[f64; N], qd: &[f64; N]) -> f64;
