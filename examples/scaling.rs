@@ -35,12 +35,16 @@
 //! every public function of the model; binary: the `#[inline]` functions it
 //! calls, `mass_matrix_rhs` among them).
 //!
+//! On the 2-core machine of `BENCHMARKS.md` the compile of n = 20 takes about 340 s, more than
+//! the default `--compile-timeout` of 300 s, which keeps the full run near 18 minutes.
+//!
 //! Output: a table on stdout, a CSV (`--csv`), a log-log SVG plot
 //! (`--svg`), and least-squares exponents of the op counts and derive time
 //! against n on log-log axes for n >= 4.
 //!
 //! ```text
-//! cargo run --release --example scaling                      # n = 1 .. 20
+//! cargo run --release --example scaling                      # n = 1 .. 20, about 18 min
+//! cargo run --release --example scaling -- --compile-timeout 600   # also compile n = 20 (+6 min)
 //! cargo run --release --example scaling -- --max-n 8         # a subset
 //! cargo run --release --example scaling -- --no-compile      # codegen only
 //! cargo run --release --example scaling -- --print-spec 3    # the spec for n = 3
@@ -93,7 +97,7 @@ struct Args {
     #[arg(long, value_name = "N")]
     compile_max_n: Option<usize>,
     /// Give up on a compile after this many seconds (and on larger n).
-    #[arg(long, value_name = "S", default_value_t = 600.0)]
+    #[arg(long, value_name = "S", default_value_t = 300.0)]
     compile_timeout: f64,
     /// Time budget of the repetitions of derive and emit per n [s]
     /// (at least 3, at most 15 repetitions each).
