@@ -110,7 +110,13 @@ pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
         .iter()
         .map(|c| {
             let cl = c.to_lowercase();
-            ((edit_distance(&lower, &cl), !cl.starts_with(&lower)), *c)
+            (
+                (
+                    codegen::spec::edit_distance(&lower, &cl),
+                    !cl.starts_with(&lower),
+                ),
+                *c,
+            )
         })
         .min_by_key(|&(key, _)| key);
     match best {
@@ -119,21 +125,6 @@ pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
         }
         _ => String::new(),
     }
-}
-
-/// Levenshtein distance in characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }
 
 /// 1-based line and column (in characters) of byte `offset` in `text`.
@@ -187,8 +178,8 @@ mod tests {
 
     #[test]
     fn distances() {
-        assert_eq!(edit_distance("c_1", "c_11"), 1);
-        assert_eq!(edit_distance("", "ab"), 2);
+        assert_eq!(codegen::spec::edit_distance("c_1", "c_11"), 1);
+        assert_eq!(codegen::spec::edit_distance("", "ab"), 2);
         assert_eq!(did_you_mean("zzzzzz", &["m", "l"]), "");
         assert_eq!(
             did_you_mean("c_1", &["m_1", "c_11", "c_12"]),

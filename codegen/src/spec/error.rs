@@ -83,7 +83,7 @@ impl<'a> Source<'a> {
 
 /// Edit distance (optimal string alignment: insertions, deletions,
 /// substitutions and transpositions of neighbours all cost 1).
-pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
+pub fn edit_distance(a: &str, b: &str) -> usize {
     let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
     let (n, m) = (a.len(), b.len());

@@ -46,7 +46,7 @@ mod validate;
 use std::path::Path;
 
 pub use ast::*;
-pub use error::SpecError;
+pub use error::{edit_distance, SpecError};
 
 use error::Source;
 
