@@ -135,6 +135,12 @@ pub struct Pose {
     pub pos: Vec3,
     /// Angular velocity in its own axes.
     pub omega_body: Vec3,
+    /// `Some((a, angle))` when `rot` is exactly the elementary rotation
+    /// `R_a(angle)` and `omega_body` is `e_a d(angle)/dt`. An angle of
+    /// constant zero is the identity, an elementary rotation about every
+    /// axis (the ground). `None` for anything else, in particular for
+    /// explicit matrices and small-angle expansions.
+    pub single_axis: Option<(Axis, Id)>,
 }
 
 /// The kinematics of every frame and body.
@@ -324,6 +330,7 @@ pub fn kinematics(cas: &mut Cas, st: &State, sys: &System) -> Result<Kinematics,
             rot: identity(cas),
             pos: [z, z, z],
             omega_body: [z, z, z],
+            single_axis: Some((Axis::X, z)),
         }
     };
     let mut frames: Vec<Pose> = Vec::with_capacity(sys.frames.len());
@@ -355,6 +362,18 @@ pub fn kinematics(cas: &mut Cas, st: &State, sys: &System) -> Result<Kinematics,
     Ok(Kinematics { frames, bodies })
 }
 
+/// The pose of a frame or body from its parent's pose and its own origin
+/// and rotation relative to the parent.
+///
+/// Rotations about a common axis compose by adding their angles: when the
+/// parent's rotation is a single elementary rotation `R_a(alpha)`
+/// ([`Pose::single_axis`]) and the child's sequence starts with rotations
+/// about `a`, those factors merge into `R_a(alpha + beta + ...)` before
+/// the expansion to sine and cosine. Chains of joints about parallel axes
+/// then give `cos(th_1 + th_2 + ...)` instead of products of one sine or
+/// cosine per joint. This is exact (`R_a(alpha) R_a(beta) = R_a(alpha +
+/// beta)`, and the angular velocity of `R_a(gamma) R_2 ... R_n` follows from
+/// the merged sequence), so the velocity-Jacobian formulation stays valid.
 fn child_pose(
     cas: &mut Cas,
     st: &State,
@@ -363,6 +382,16 @@ fn child_pose(
     rotation: &Rotation,
     what: &str,
 ) -> Result<Pose, MechanicsError> {
+    if let Some(att) = merged_rotation(cas, st, parent, rotation, what)? {
+        let off = mat_vec(cas, &parent.rot, origin);
+        let pos = vec_add(cas, &parent.pos, &off);
+        return Ok(Pose {
+            rot: att.rot,
+            pos,
+            omega_body: att.omega_body,
+            single_axis: att.single_axis,
+        });
+    }
     let (r_rel, w_rel) = rotation_kinematics(cas, st, rotation, what)?;
     let rot = mat_mul(cas, &parent.rot, &r_rel);
     let off = mat_vec(cas, &parent.rot, origin);
@@ -370,11 +399,66 @@ fn child_pose(
     // omega_child = R_rel^T omega_parent + omega_rel, all in own axes.
     let carried = mat_vec(cas, &transpose(&r_rel), &parent.omega_body);
     let omega_body = vec_add(cas, &carried, &w_rel);
+    // No rotation of its own: the parent's attitude, single-axis or not.
+    let single_axis = match rotation {
+        Rotation::Sequence(seq) if seq.is_empty() => parent.single_axis,
+        _ => None,
+    };
     Ok(Pose {
         rot,
         pos,
         omega_body,
+        single_axis,
     })
+}
+
+/// The rotation-related part of a [`Pose`].
+struct Attitude {
+    rot: Mat3,
+    omega_body: Vec3,
+    single_axis: Option<(Axis, Id)>,
+}
+
+/// The absolute rotation and angular velocity of a child whose leading
+/// elementary rotations are about its parent's single axis, with those
+/// factors merged into the parent's angle; `None` when nothing merges
+/// (explicit matrices, a parent that is not a single elementary rotation,
+/// a first factor about another axis, an empty sequence).
+fn merged_rotation(
+    cas: &mut Cas,
+    st: &State,
+    parent: &Pose,
+    rotation: &Rotation,
+    what: &str,
+) -> Result<Option<Attitude>, MechanicsError> {
+    let (Rotation::Sequence(seq), Some((mut axis, mut angle))) = (rotation, parent.single_axis)
+    else {
+        return Ok(None);
+    };
+    let mut merged = 0;
+    for &(a, beta) in seq {
+        // The identity (angle zero) is a rotation about any axis.
+        if a != axis && !cas.is_const(angle, 0.0) {
+            break;
+        }
+        axis = a;
+        angle = cas.add(angle, beta);
+        merged += 1;
+    }
+    if merged == 0 {
+        return Ok(None);
+    }
+    // R_parent R_rel = R_axis(angle) R_{merged+1} ... R_n, relative to the
+    // ground: its angular velocity is that of the merged sequence.
+    let mut absolute = Vec::with_capacity(seq.len() - merged + 1);
+    absolute.push((axis, angle));
+    absolute.extend_from_slice(&seq[merged..]);
+    let (rot, omega_body) = rotation_kinematics(cas, st, &Rotation::Sequence(absolute), what)?;
+    Ok(Some(Attitude {
+        rot,
+        omega_body,
+        single_axis: (merged == seq.len()).then_some((axis, angle)),
+    }))
 }
 
 /// Velocity of a point given in ground coordinates, by differentiation.

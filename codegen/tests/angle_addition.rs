@@ -1,0 +1,539 @@
+//! Rotations about a common axis compose by adding their angles
+//! (`codegen::mechanics`, `Pose::single_axis`): a chain of planar links
+//! with relative joint angles gets `cos(th_1 + th_2 + th_3)` in its poses,
+//! not products of one sine or cosine per joint, and so costs about what
+//! the same chain written against the ground costs, with the same
+//! equations.
+
+use codegen::cas::{Cas, Func, Id, Node, Sym};
+use codegen::lower::{lower, lower_with, Lowered};
+use codegen::mechanics::{Axis, Formulation, Mat3, Vec3};
+
+/// How the link frames of the chain are declared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Frames {
+    /// Chained frames, `link_k` rotated by `R_y(th_k)` relative to
+    /// `link_{k-1}`: `th_k` is the angle relative to the previous rod.
+    Relative,
+    /// Every link frame on the ground with the relative angles of
+    /// `Relative` summed by hand: the same coordinates, the same equations.
+    GroundRelative,
+    /// Chained frames rotated by `R_y(th_k - th_{k-1})`: `th_k` is the
+    /// absolute angle of rod k (as `model-spec/double_pendulum.toml`).
+    Absolute,
+    /// Every link frame on the ground, absolute angles: the same
+    /// coordinates and equations as `Absolute`.
+    Ground,
+}
+
+/// The spec of a cart with a damper carrying a chain of `n` uniform rods in
+/// the x-z plane (z down), as `examples/scaling.rs` writes it.
+fn chain(n: usize, frames: Frames) -> String {
+    let mut s = String::from("[model]\nname = \"chain\"\n\n[parameters]\n");
+    s += "M = { value = 2.0 }\nb = { value = 0.5 }\ng = { value = 9.81 }\n";
+    for k in 1..=n {
+        let m = 1.0 / (1.0 + 0.1 * k as f64);
+        let l = 0.5 + 0.05 * k as f64;
+        s += &format!("m_{k} = {{ value = {m:.4} }}\nl_{k} = {{ value = {l:.4} }}\n");
+    }
+    s += "\n[coordinates]\nx = { range = [-1.0, 1.0], rate_range = [-1.0, 1.0] }\n";
+    for k in 1..=n {
+        s += &format!("th_{k} = {{ range = [-1.5, 1.5], rate_range = [-2.0, 2.0] }}\n");
+    }
+    s += "\n[[frame]]\nname = \"cart\"\norigin = [\"x\", \"0\", \"0\"]\n";
+    // Absolute angle of rod k in the coordinates of `frames`.
+    let angle = |k: usize| match frames {
+        Frames::GroundRelative => (1..=k)
+            .map(|j| format!("th_{j}"))
+            .collect::<Vec<_>>()
+            .join(" + "),
+        _ => format!("th_{k}"),
+    };
+    for k in 1..=n {
+        s += &format!("\n[[frame]]\nname = \"link_{k}\"\n");
+        match frames {
+            Frames::Relative | Frames::Absolute => {
+                if k == 1 {
+                    s += "parent = \"cart\"\nrotation = [[\"y\", \"th_1\"]]\n";
+                } else {
+                    let rel = if frames == Frames::Relative {
+                        format!("th_{k}")
+                    } else {
+                        format!("th_{k} - th_{}", k - 1)
+                    };
+                    s += &format!(
+                        "parent = \"link_{}\"\norigin = [\"0\", \"0\", \"l_{}\"]\n\
+                         rotation = [[\"y\", \"{rel}\"]]\n",
+                        k - 1,
+                        k - 1
+                    );
+                }
+            }
+            Frames::Ground | Frames::GroundRelative => {
+                let mut ox = String::from("x");
+                let mut oz = Vec::new();
+                for j in 1..k {
+                    ox += &format!(" + l_{j}*sin({})", angle(j));
+                    oz.push(format!("l_{j}*cos({})", angle(j)));
+                }
+                let oz = if oz.is_empty() {
+                    "0".to_string()
+                } else {
+                    oz.join(" + ")
+                };
+                s += &format!(
+                    "origin = [\"{ox}\", \"0\", \"{oz}\"]\nrotation = [[\"y\", \"{}\"]]\n",
+                    angle(k)
+                );
+            }
+        }
+    }
+    s += "\n[[body]]\nname = \"cart_body\"\nframe = \"cart\"\nmass = \"M\"\n";
+    for k in 1..=n {
+        s += &format!(
+            "\n[[body]]\nname = \"rod_{k}\"\nframe = \"link_{k}\"\nmass = \"m_{k}\"\n\
+             position = [\"0\", \"0\", \"l_{k}/2\"]\n\
+             inertia = {{ xx = \"m_{k}*l_{k}^2/12\", yy = \"m_{k}*l_{k}^2/12\" }}\n"
+        );
+    }
+    s += "\n[gravity]\nacceleration = \"g\"\n";
+    s += "\n[[damper]]\nname = \"cart_damper\"\ncoefficient = \"b\"\ndeflection = \"x\"\n";
+    s
+}
+
+fn lowered(text: &str, formulation: Option<Formulation>) -> Lowered {
+    let spec = codegen::spec::parse(text, "chain.toml").expect("the spec parses");
+    lower_with(&spec, "chain.toml", formulation).expect("the spec lowers")
+}
+
+/// A small xorshift generator, so the samples are the same on every run.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+/// Values by symbol name: parameters at their defaults, the state random.
+fn random_state(low: &Lowered, rng: &mut Rng) -> Vec<(String, f64)> {
+    let mut v = Vec::new();
+    for (k, &s) in low.params.iter().enumerate() {
+        v.push((low.cas.sym_name(s).to_string(), low.model.params[k].default));
+    }
+    for (i, c) in low.model.coords.iter().enumerate() {
+        let q = rng.uniform(c.range.0, c.range.1);
+        let qd = rng.uniform(c.rate_range.0, c.rate_range.1);
+        v.push((low.cas.sym_name(low.state.coords[i]).to_string(), q));
+        v.push((low.cas.sym_name(low.state.rates[i]).to_string(), qd));
+    }
+    v.push((low.cas.sym_name(low.state.time).to_string(), 0.0));
+    v
+}
+
+fn eval(cas: &Cas, roots: &[Id], values: &[(String, f64)]) -> Vec<f64> {
+    let env = |s: Sym| {
+        let name = cas.sym_name(s);
+        values
+            .iter()
+            .find(|(x, _)| x == name)
+            .map(|(_, v)| *v)
+            .unwrap_or_else(|| panic!("no value for {name}"))
+    };
+    cas.eval_many(roots, &env)
+}
+
+/// The mass matrix, row by row, then the right-hand side.
+fn mass_and_rhs(low: &Lowered) -> Vec<Id> {
+    let eq = &low.model.phases[0].eq;
+    let mut r: Vec<Id> = eq.mass.iter().flatten().copied().collect();
+    r.extend(eq.rhs.iter().copied());
+    r
+}
+
+/// A and S of `a` and `b` agree at random states within `tol` relative to
+/// the largest entry.
+fn assert_same_equations(a: &Lowered, b: &Lowered, tol: f64, what: &str) {
+    let (ra, rb) = (mass_and_rhs(a), mass_and_rhs(b));
+    assert_eq!(ra.len(), rb.len());
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    for _ in 0..200 {
+        let values = random_state(a, &mut rng);
+        let xa = eval(&a.cas, &ra, &values);
+        let xb = eval(&b.cas, &rb, &values);
+        let scale = xa.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        for (k, (p, q)) in xa.iter().zip(&xb).enumerate() {
+            assert!(
+                (p - q).abs() <= tol * scale,
+                "{what}, entry {k}: {p} vs {q} (scale {scale})"
+            );
+        }
+    }
+}
+
+/// Operations of the expression DAG of `roots`: every distinct node once,
+/// as common subexpression elimination leaves them (an n-ary sum or
+/// product of k operands is k - 1 operations, a call or power one).
+fn dag_ops(cas: &Cas, roots: &[Id]) -> usize {
+    cas.reachable(roots)
+        .into_iter()
+        .map(|id| match cas.node(id) {
+            Node::Const(_) | Node::Sym(_) => 0,
+            Node::Add(xs) | Node::Mul(xs) => xs.len() - 1,
+            _ => 1,
+        })
+        .sum()
+}
+
+/// The largest number of sine and cosine factors multiplied together in
+/// any term of `roots` (through sums, products and integer powers, as the
+/// expressions would be expanded).
+fn trig_degree(cas: &Cas, roots: &[Id]) -> usize {
+    let order = cas.reachable(roots);
+    let max = order.last().map_or(0, |id| id.index() + 1);
+    let mut deg = vec![0usize; max];
+    for id in order {
+        deg[id.index()] = match cas.node(id) {
+            Node::Func(Func::Sin | Func::Cos, _) => 1,
+            Node::Add(xs) => xs.iter().map(|x| deg[x.index()]).max().unwrap_or(0),
+            Node::Mul(xs) => xs.iter().map(|x| deg[x.index()]).sum(),
+            Node::Pow(b, e) => match cas.as_const(*e) {
+                Some(k) if k >= 0.0 && k.fract() == 0.0 => deg[b.index()] * k as usize,
+                _ => deg[b.index()],
+            },
+            _ => 0,
+        };
+    }
+    roots.iter().map(|r| deg[r.index()]).max().unwrap_or(0)
+}
+
+fn sym(low: &mut Lowered, name: &str) -> Id {
+    let s = low.cas.lookup_symbol(name).expect("a symbol of the spec");
+    low.cas.sym(s)
+}
+
+#[test]
+fn relative_chain_equals_the_chain_written_against_the_ground() {
+    let a = lowered(&chain(3, Frames::Relative), None);
+    let b = lowered(&chain(3, Frames::GroundRelative), None);
+    assert_same_equations(&a, &b, 1e-12, "relative vs ground, relative angles");
+}
+
+#[test]
+fn absolute_chain_equals_the_chain_written_against_the_ground() {
+    let a = lowered(&chain(3, Frames::Absolute), None);
+    let b = lowered(&chain(3, Frames::Ground), None);
+    assert_same_equations(&a, &b, 1e-12, "absolute vs ground");
+}
+
+#[test]
+fn both_formulations_agree_on_merged_rotations() {
+    for frames in [Frames::Relative, Frames::Absolute] {
+        let text = chain(3, frames);
+        let a = lowered(&text, Some(Formulation::Lagrange));
+        let b = lowered(&text, Some(Formulation::Jacobian));
+        assert_same_equations(&a, &b, 1e-10, &format!("{frames:?}: Lagrange vs Jacobian"));
+        let c = lowered(&text, None);
+        assert_eq!(c.model.phases[0].eq.formulation, Formulation::Jacobian);
+    }
+}
+
+#[test]
+fn rotations_about_one_axis_add_their_angles() {
+    let mut low = lowered(&chain(3, Frames::Relative), None);
+    let th: Vec<Id> = (1..=3).map(|k| sym(&mut low, &format!("th_{k}"))).collect();
+    let rates: Vec<Id> = (1..=3)
+        .map(|k| sym(&mut low, &format!("th_{k}_dot")))
+        .collect();
+    let kin = low.kinematics[0].clone();
+    let cas = &mut low.cas;
+    let (z, o) = (cas.zero(), cas.one());
+    // Frames: cart, link_1, link_2, link_3; bodies: the cart, rod_1 .. rod_3.
+    assert_eq!(kin.frames[0].single_axis.map(|s| s.1), Some(z));
+    for k in 1..=3 {
+        let angle = cas.sum(&th[..k]);
+        let rate = cas.sum(&rates[..k]);
+        let (c, s) = (cas.cos(angle), cas.sin(angle));
+        let ms = cas.neg(s);
+        let expected: Mat3 = [[c, z, s], [z, o, z], [ms, z, c]];
+        let omega: Vec3 = [z, rate, z];
+        for pose in [&kin.frames[k], &kin.bodies[k]] {
+            assert_eq!(pose.single_axis, Some((Axis::Y, angle)), "link {k}");
+            assert_eq!(pose.rot, expected, "link {k}");
+            // The angular velocity is the sum of the joint rates, exactly.
+            assert_eq!(pose.omega_body, omega, "link {k}");
+        }
+    }
+    // Differenced absolute angles cancel: link 3 is rotated by th_3 itself.
+    let mut low = lowered(&chain(3, Frames::Absolute), None);
+    let th3 = sym(&mut low, "th_3");
+    let c3 = low.cas.cos(th3);
+    let pose = &low.kinematics[0].frames[3];
+    assert_eq!(pose.single_axis, Some((Axis::Y, th3)));
+    assert_eq!(pose.rot[0][0], c3);
+}
+
+#[test]
+fn the_mass_matrix_has_cosines_of_angle_sums_not_products_of_trig_factors() {
+    for n in [3, 6] {
+        for frames in [Frames::Relative, Frames::Absolute] {
+            let low = lowered(&chain(n, frames), None);
+            let a: Vec<Id> = low.model.phases[0]
+                .eq
+                .mass
+                .iter()
+                .flatten()
+                .copied()
+                .collect();
+            // Each rod contributes products of two velocity components, each
+            // one sine or cosine (of an angle sum) times a rate.
+            assert_eq!(trig_degree(&low.cas, &a), 2, "n = {n}, {frames:?}");
+        }
+    }
+}
+
+/// Operations after common subexpression elimination of A, and of A and S,
+/// for the chained frames against the same chain written on the ground.
+#[test]
+fn chained_frames_cost_what_frames_on_the_ground_cost() {
+    for n in [3, 6] {
+        let ops = |frames: Frames| {
+            let low = lowered(&chain(n, frames), None);
+            let eq = &low.model.phases[0].eq;
+            let a: Vec<Id> = eq.mass.iter().flatten().copied().collect();
+            (
+                dag_ops(&low.cas, &a),
+                dag_ops(&low.cas, &mass_and_rhs(&low)),
+            )
+        };
+        let (rel, grel, abs, gnd) = (
+            ops(Frames::Relative),
+            ops(Frames::GroundRelative),
+            ops(Frames::Absolute),
+            ops(Frames::Ground),
+        );
+        eprintln!(
+            "n = {n}: A, A+S ops: relative {rel:?}, ground (relative angles) {grel:?}, \
+             absolute {abs:?}, ground {gnd:?}"
+        );
+        // Rotation matrices multiplied out (one sine or cosine per joint)
+        // cost 1.2 to 2.4 times the frames on the ground at these n; with the
+        // angles added, the chained frames give the same expressions.
+        let within = |x: usize, y: usize| (x as f64) <= 1.1 * y as f64;
+        assert!(
+            within(rel.0, grel.0) && within(rel.1, grel.1),
+            "n = {n}: {rel:?} vs {grel:?}"
+        );
+        assert!(
+            within(abs.0, gnd.0) && within(abs.1, gnd.1),
+            "n = {n}: {abs:?} vs {gnd:?}"
+        );
+    }
+}
+
+/// Frames and bodies with rotation sequences about several axes: only the
+/// leading factors about the parent's single axis merge.
+const SEQUENCES: &str = r#"
+[parameters]
+m = { value = 1.0 }
+l = { value = 0.8 }
+g = { value = 9.81 }
+[coordinates]
+p = { range = [-1.5, 1.5], rate_range = [-2.0, 2.0] }
+q = { range = [-1.5, 1.5], rate_range = [-2.0, 2.0] }
+r = { range = [-1.5, 1.5], rate_range = [-2.0, 2.0] }
+s = { range = [-1.5, 1.5], rate_range = [-2.0, 2.0] }
+[[frame]]
+name = "a"
+rotation = [["z", "p"]]
+[[frame]]
+name = "b"
+parent = "a"
+origin = ["l", "0", "0"]
+rotation = [["z", "q"], ["x", "r"]]
+[[frame]]
+name = "c"
+parent = "b"
+origin = ["0", "l", "0"]
+rotation = [["x", "s"]]
+[[frame]]
+name = "d"
+parent = "a"
+origin = ["0", "0", "l"]
+[[body]]
+name = "body_a"
+frame = "a"
+mass = "m"
+position = ["l/2", "0", "0"]
+inertia = { xx = "1", yy = "2", zz = "3" }
+[[body]]
+name = "body_b"
+frame = "b"
+mass = "m"
+position = ["0", "l/2", "0.1"]
+inertia = { xx = "1", yy = "2", zz = "3", xy = "0.1" }
+[[body]]
+name = "body_c"
+frame = "c"
+mass = "m"
+position = ["0.1", "0.2", "0.3"]
+inertia = { xx = "1", yy = "2", zz = "3", xz = "0.2" }
+[[body]]
+name = "body_d"
+frame = "d"
+mass = "m"
+position = ["0.2", "0", "0"]
+rotation = [["z", "q"], ["z", "r"]]
+inertia = { xx = "1", yy = "2", zz = "3", yz = "0.1" }
+[gravity]
+acceleration = "g"
+direction = ["0.3", "0", "1"]
+"#;
+
+type M3 = [[f64; 3]; 3];
+
+fn elementary(axis: Axis, a: f64) -> M3 {
+    let (s, c) = a.sin_cos();
+    match axis {
+        Axis::X => [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
+        Axis::Y => [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]],
+        Axis::Z => [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]],
+    }
+}
+
+fn product(ms: &[M3]) -> M3 {
+    let mut r = elementary(Axis::X, 0.0);
+    for m in ms {
+        let mut o = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                o[i][j] = (0..3).map(|k| r[i][k] * m[k][j]).sum();
+            }
+        }
+        r = o;
+    }
+    r
+}
+
+#[test]
+fn merged_sequences_give_the_rotations_and_angular_velocities_of_the_product() {
+    let spec = codegen::spec::parse(SEQUENCES, "seq.toml").expect("parses");
+    let mut low = lower(&spec, "seq.toml").expect("lowers");
+    let kin = low.kinematics[0].clone();
+    let angles: Vec<Id> = ["p", "q", "r"].iter().map(|n| sym(&mut low, n)).collect();
+    let pqr = low.cas.sum(&angles);
+    let p = angles[0];
+    // Frames a, b, c, d; bodies body_a .. body_d.
+    let poses = [
+        &kin.frames[0],
+        &kin.frames[1],
+        &kin.frames[2],
+        &kin.frames[3],
+        &kin.bodies[0],
+        &kin.bodies[1],
+        &kin.bodies[2],
+        &kin.bodies[3],
+    ];
+    let single: Vec<_> = poses.iter().map(|pose| pose.single_axis).collect();
+    let z = Some((Axis::Z, p));
+    assert_eq!(
+        single,
+        [z, None, None, z, z, None, None, Some((Axis::Z, pqr))]
+    );
+    // R^T dR/dt, symbolically, for the angular velocities.
+    let st = low.state.clone();
+    let mut rates: Vec<Mat3> = Vec::new();
+    for pose in &poses {
+        let mut rd = pose.rot;
+        for i in 0..3 {
+            for j in 0..3 {
+                rd[i][j] = low
+                    .cas
+                    .time_derivative(pose.rot[i][j], &st.coords, &st.rates, st.time)
+                    .expect("positional");
+            }
+        }
+        rates.push(rd);
+    }
+    let mut roots: Vec<Id> = Vec::new();
+    for (pose, rd) in poses.iter().zip(&rates) {
+        roots.extend(pose.rot.iter().flatten());
+        roots.extend(rd.iter().flatten());
+        roots.extend(pose.omega_body);
+    }
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    for _ in 0..100 {
+        let values = random_state(&low, &mut rng);
+        let get = |n: &str| values.iter().find(|(x, _)| x == n).map(|v| v.1).unwrap();
+        let (p, q, r, s) = (get("p"), get("q"), get("r"), get("s"));
+        let (rz, rx) = (|a| elementary(Axis::Z, a), |a| elementary(Axis::X, a));
+        let fa = product(&[rz(p)]);
+        let fb = product(&[rz(p), rz(q), rx(r)]);
+        let fc = product(&[rz(p), rz(q), rx(r), rx(s)]);
+        let bd = product(&[rz(p), rz(q), rz(r)]);
+        let expected = [fa, fb, fc, fa, fa, fb, fc, bd];
+        let x = eval(&low.cas, &roots, &values);
+        for (k, chunk) in x.chunks(21).enumerate() {
+            let (rot, rest) = chunk.split_at(9);
+            let (rd, omega) = rest.split_at(9);
+            let w = |i: usize, j: usize| (0..3).map(|k| rot[3 * k + i] * rd[3 * k + j]).sum();
+            let vee: [f64; 3] = [w(2, 1), w(0, 2), w(1, 0)];
+            for i in 0..3 {
+                for j in 0..3 {
+                    let e: f64 = expected[k][i][j];
+                    assert!((rot[3 * i + j] - e).abs() < 1e-12, "pose {k}: R[{i}][{j}]");
+                }
+                assert!((omega[i] - vee[i]).abs() < 1e-12, "pose {k}: omega[{i}]");
+            }
+        }
+    }
+    let a = lower_with(&spec, "seq.toml", Some(Formulation::Lagrange)).expect("lowers");
+    let b = lower_with(&spec, "seq.toml", Some(Formulation::Jacobian)).expect("lowers");
+    assert_same_equations(&a, &b, 1e-10, "sequences: Lagrange vs Jacobian");
+    assert_eq!(low.model.phases[0].eq.formulation, Formulation::Jacobian);
+}
+
+/// Small-angle expansions are truncated series, not rotations: they keep
+/// their matrices and end the single-axis form.
+#[test]
+fn a_small_angle_rotation_is_not_merged() {
+    let text = r#"
+[parameters]
+m = { value = 1.0 }
+l = { value = 1.0 }
+[coordinates]
+a = {}
+b = {}
+[[frame]]
+name = "arm"
+rotation = [["y", "a"]]
+[[frame]]
+name = "tip"
+parent = "arm"
+origin = ["0", "0", "l"]
+rotation = [["y", "b"]]
+small_angle = { coordinates = ["b"], order = 1 }
+[[body]]
+name = "bob1"
+frame = "arm"
+mass = "m"
+position = ["0", "0", "l"]
+[[body]]
+name = "bob2"
+frame = "tip"
+mass = "m"
+position = ["0", "0", "l"]
+"#;
+    let spec = codegen::spec::parse(text, "m.toml").expect("parses");
+    let low = lower(&spec, "m.toml").expect("lowers");
+    let kin = &low.kinematics[0];
+    assert_eq!(kin.frames[0].single_axis.map(|s| s.0), Some(Axis::Y));
+    // The expanded matrix of `tip` is not a rotation about y by a + b, and
+    // neither is anything placed in it.
+    assert_eq!(kin.frames[1].single_axis, None);
+    assert_eq!(kin.bodies[1].single_axis, None);
+    assert_eq!(low.model.phases[0].eq.formulation, Formulation::Lagrange);
+}
