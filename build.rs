@@ -41,6 +41,15 @@ fn main() {
                 sources.push(label.clone());
                 let file = out_dir.join(format!("{name}.rs"));
                 write_if_changed(&file, &code);
+                if name == "launcher" {
+                    // The launcher with its functions split into small
+                    // pieces, for the test that pieces compute the same
+                    // numbers (`tests/pieces.rs`); not part of the library.
+                    let opts = codegen::emit::EmitOptions { piece_ops: 400 };
+                    let (split, _) =
+                        codegen::emit::emit_model_with(&lowered.cas, &lowered.model, &opts);
+                    write_if_changed(&out_dir.join("launcher_pieces.rs"), &split);
+                }
                 index.push_str(&format!(
                     "#[doc = {desc:?}]\npub mod {name} {{\n    include!(concat!(env!(\"OUT_DIR\"), \"/{name}.rs\"));\n}}\n\n",
                     desc = format!("{} (generated from `{label}`).", lowered.model.description),

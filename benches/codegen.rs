@@ -6,16 +6,12 @@
 //!   per spec;
 //! * `parse`: `codegen::spec::parse` of the text (TOML + validation);
 //! * `lower`: `codegen::lower::lower` of the parsed spec (the derivation);
-//! * `emit`: `codegen::emit::emit_model` (CSE, operation counts, `quote`,
-//!   `syn::parse2`, `prettyplease::unparse`).
-//!
-//! `emit_model` is one function, so the share of `syn` and `prettyplease`
-//! in it is estimated from the outside by redoing those steps on its output:
-//! * `out_lex`: the generated text to a `proc_macro2::TokenStream` (not part
-//!   of `emit_model`, which builds tokens with `quote`; shown to subtract);
-//! * `out_syn_parse2`: tokens to a `syn::File` (as `emit_model` does);
-//! * `out_prettyplease`: `prettyplease::unparse` of that file (as
-//!   `emit_model` does).
+//! * `emit`: `codegen::emit::emit_model` (CSE, operation counts, the bodies
+//!   written as text, the items around them through `quote` and
+//!   `prettyplease`);
+//! * `format_whole_output`: for comparison, what formatting the whole
+//!   output with `syn` + `prettyplease` would cost (parse the text, unparse),
+//!   the way emission worked before bodies were written as text.
 //!
 //! `cargo bench --bench codegen`
 
@@ -46,8 +42,8 @@ fn bench(c: &mut Criterion) {
         let as_fn = stats
             .functions
             .iter()
-            .filter(|f| f.1 == "mass_matrix_rhs")
-            .map(|f| format!("{}: {} -> {}", f.0, f.2.total(), f.3.total()))
+            .filter(|f| f.function == "mass_matrix_rhs")
+            .map(|f| format!("{}: {} -> {}", f.phase, f.before.total(), f.after.total()))
             .collect::<Vec<_>>()
             .join(", ");
         eprintln!(
@@ -55,8 +51,6 @@ fn bench(c: &mut Criterion) {
             code.len(),
             lowered.cas.len()
         );
-        let tokens: proc_macro2::TokenStream = code.parse().expect("lex");
-        let file: syn::File = syn::parse2(tokens.clone()).expect("syn");
 
         let mut g = c.benchmark_group(format!("codegen/{name}"));
         g.warm_up_time(Duration::from_secs(1));
@@ -81,14 +75,11 @@ fn bench(c: &mut Criterion) {
                 ))
             })
         });
-        g.bench_function("out_lex", |b| {
-            b.iter(|| black_box(black_box(code.as_str()).parse::<proc_macro2::TokenStream>()))
-        });
-        g.bench_function("out_syn_parse2", |b| {
-            b.iter(|| black_box(syn::parse2::<syn::File>(black_box(tokens.clone())).unwrap()))
-        });
-        g.bench_function("out_prettyplease", |b| {
-            b.iter(|| black_box(prettyplease::unparse(black_box(&file))))
+        g.bench_function("format_whole_output", |b| {
+            b.iter(|| {
+                let file = syn::parse_file(black_box(&code)).unwrap();
+                black_box(prettyplease::unparse(&file))
+            })
         });
         g.finish();
     }

@@ -299,23 +299,23 @@ fn codegen_row(n: usize, frames: Frames, budget: f64) -> Result<(Row, String)> {
     let f = stats
         .functions
         .iter()
-        .find(|f| f.1 == "mass_matrix_rhs")
+        .find(|f| f.function == "mass_matrix_rhs")
         .ok_or_else(|| anyhow!("no mass_matrix_rhs in the stats"))?;
     let largest = stats
         .functions
         .iter()
-        .max_by(|a, b| a.3.total().total_cmp(&b.3.total()))
-        .map(|f| (f.1.clone(), f.3.total()))
+        .max_by(|a, b| a.after.total().total_cmp(&b.after.total()))
+        .map(|f| (f.function.clone(), f.after.total()))
         .unwrap_or_default();
     let row = Row {
         n,
         derive_ms: derive_s * 1e3,
         emit_ms: emit_s * 1e3,
-        ops_before: f.2.total(),
-        ops_after: f.3.total(),
+        ops_before: f.before.total(),
+        ops_after: f.after.total(),
         code_bytes: code.len(),
         largest,
-        ops_module: stats.functions.iter().map(|f| f.3.total()).sum(),
+        ops_module: stats.functions.iter().map(|f| f.after.total()).sum(),
         ..Row::default()
     };
     Ok((row, code))

@@ -7,14 +7,51 @@
 //! Only CAS nodes become code: parameter fields and string literals are the
 //! only places a spec's names appear, and those names are validated
 //! identifiers.
+//!
+//! The output is formatted as `prettyplease` formats it, without paying for a
+//! round trip through `syn` on the bulk of it: the items around the bodies
+//! (structs, the model's description, signatures, the trait impl) are built
+//! with `quote` and formatted by `prettyplease`, each body standing in as a
+//! placeholder statement; the bodies are written as text directly, one
+//! statement per line, every line kept under the formatter's margin (a long
+//! expression gets its subexpressions bound to names, a long sum or product
+//! is split into partial results), so formatting the whole file again changes
+//! nothing (tested).
+//!
+//! A function whose body would exceed [`EmitOptions::piece_ops`] operations
+//! is split into pieces: private `#[inline(never)]` functions over
+//! consecutive groups of its outputs, each with its own CSE, called in turn.
+//! Compile time grows faster than linearly with the size of one function, so
+//! bounded pieces keep large models buildable, at the price of recomputing
+//! what pieces share (counted in the statistics).
 
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::cas::{Cas, Func, Id, Node, SymKind};
+
+/// Width of emitted body lines at most, indentation included: below
+/// prettyplease's margin (89 columns), so that it would keep each on one line.
+const LINE_WIDTH: usize = 86;
+
+/// Longest expression written inline in another; a longer one gets a name.
+const INLINE_MAX: usize = 48;
+
+/// Options of emission.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EmitOptions {
+    /// Operations (after CSE) one function body may hold before the function
+    /// is split into pieces. The launcher's largest function has about 3,000.
+    pub piece_ops: usize,
+}
+
+impl Default for EmitOptions {
+    fn default() -> Self {
+        Self { piece_ops: 8_000 }
+    }
+}
 
 /// Operation counts of one function.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -56,9 +93,26 @@ impl std::fmt::Display for OpCounts {
     }
 }
 
+/// No precomputed value.
+const NONE: u32 = u32::MAX;
+
+/// Precomputed parameter-only nodes: dense by node index, the slot in the
+/// model's `c` array or [`NONE`]. Empty when nothing is hoisted.
+#[derive(Clone, Copy)]
+struct Hoist<'a>(&'a [u32]);
+
+impl Hoist<'_> {
+    fn get(self, id: Id) -> Option<u32> {
+        match self.0.get(id.index()) {
+            Some(&k) if k != NONE => Some(k),
+            _ => None,
+        }
+    }
+}
+
 /// Operations of one node, its children taken as given; factors in
-/// `hoisted` are precomputed values (a reciprocal there is a multiplication).
-fn node_ops(cas: &Cas, id: Id, hoisted: &BTreeMap<Id, usize>) -> OpCounts {
+/// `hoist` are precomputed values (a reciprocal there is a multiplication).
+fn node_ops(cas: &Cas, id: Id, hoist: Hoist<'_>) -> OpCounts {
     let mut o = OpCounts::default();
     match cas.node(id) {
         Node::Const(_) | Node::Sym(_) => {}
@@ -67,7 +121,7 @@ fn node_ops(cas: &Cas, id: Id, hoisted: &BTreeMap<Id, usize>) -> OpCounts {
             let mut num = 0usize;
             let mut den = 0usize;
             for &f in fs.iter() {
-                if hoisted.contains_key(&f) {
+                if hoist.get(f).is_some() {
                     num += 1;
                     continue;
                 }
@@ -102,19 +156,102 @@ fn node_ops(cas: &Cas, id: Id, hoisted: &BTreeMap<Id, usize>) -> OpCounts {
     o
 }
 
-/// A straight-line function body over some roots.
-struct Body {
-    lets: Vec<TokenStream>,
-    /// Root expressions as token streams (a bound name or an inline tree).
-    roots: Vec<TokenStream>,
-    before: OpCounts,
-    after: OpCounts,
+/// Per-node working arrays of one model's emission, reused by every body:
+/// an entry is valid for the body whose stamp it carries.
+struct Scratch {
+    mark: Vec<u32>,
+    uses: Vec<u32>,
+    bound: Vec<u32>,
+    /// Text of a node written inline, valid where `has_text` is the stamp.
+    texts: Vec<String>,
+    has_text: Vec<u32>,
+    occ: Vec<f64>,
+    stamp: u32,
+    stack: Vec<Id>,
 }
 
-struct Emitter<'a> {
-    cas: &'a Cas,
-    /// Bound name of a node, once its `let` is emitted.
-    bound: BTreeMap<Id, TokenStream>,
+impl Scratch {
+    fn new(n: usize) -> Self {
+        Self {
+            mark: vec![0; n],
+            uses: vec![0; n],
+            bound: vec![0; n],
+            texts: vec![String::new(); n],
+            has_text: vec![0; n],
+            occ: vec![0.0; n],
+            stamp: 0,
+            stack: Vec::new(),
+        }
+    }
+
+    fn next_stamp(&mut self) -> u32 {
+        self.stamp += 1;
+        self.stamp
+    }
+
+    /// Nodes reachable from `roots` without descending into hoisted nodes,
+    /// in increasing id order (children first); marks them with a new stamp
+    /// and clears their use counts.
+    fn collect(&mut self, cas: &Cas, roots: &[Id], hoist: Hoist<'_>) -> (u32, Vec<Id>) {
+        let stamp = self.next_stamp();
+        let mut out = Vec::new();
+        let mut stack = std::mem::take(&mut self.stack);
+        stack.clear();
+        stack.extend_from_slice(roots);
+        while let Some(n) = stack.pop() {
+            let i = n.index();
+            if self.mark[i] == stamp {
+                continue;
+            }
+            self.mark[i] = stamp;
+            self.uses[i] = 0;
+            out.push(n);
+            if hoist.get(n).is_some() {
+                continue;
+            }
+            cas.each_child(n, |c| stack.push(c));
+        }
+        self.stack = stack;
+        out.sort_unstable();
+        (stamp, out)
+    }
+
+    /// Operations of `roots` written out as trees, without CSE and without
+    /// hoisting: occurrence counts over the DAG, parents first.
+    fn tree_ops(&mut self, cas: &Cas, roots: &[Id]) -> OpCounts {
+        let (_, full) = self.collect(cas, roots, Hoist(&[]));
+        for &id in &full {
+            self.occ[id.index()] = 0.0;
+        }
+        for &r in roots {
+            self.occ[r.index()] += 1.0;
+        }
+        let mut before = OpCounts::default();
+        for &id in full.iter().rev() {
+            let k = self.occ[id.index()];
+            before.add_scaled(&node_ops(cas, id, Hoist(&[])), k);
+            let occ = &mut self.occ;
+            cas.each_child(id, |c| occ[c.index()] += k);
+        }
+        before
+    }
+}
+
+/// Appends the decimal digits of `v` (the hot path of writing names).
+fn push_u32(s: &mut String, mut v: u32) {
+    let mut buf = [0u8; 10];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for &b in &buf[i..] {
+        s.push(b as char);
+    }
 }
 
 /// Binding strength of emitted expressions.
@@ -126,346 +263,799 @@ enum P {
     Atom = 4,
 }
 
-impl Emitter<'_> {
-    fn wrap(ts: TokenStream, p: P, min: P) -> TokenStream {
-        if p < min {
-            quote!((#ts))
+/// A float literal as `proc_macro2` writes an unsuffixed one (`1.0`,
+/// `0.25`), in exponent form where that is much shorter (`1e300`).
+fn write_float(s: &mut String, v: f64) {
+    let start = s.len();
+    let _ = write!(s, "{v}");
+    if s.len() - start > 24 {
+        s.truncate(start);
+        let _ = write!(s, "{v:e}");
+    } else if !s[start..].contains('.') {
+        s.push_str(".0");
+    }
+}
+
+/// A number: its text and binding strength.
+fn write_number(s: &mut String, v: f64) -> P {
+    if v.is_nan() {
+        s.push_str("f64::NAN");
+        P::Atom
+    } else if v.is_infinite() {
+        s.push_str(if v > 0.0 {
+            "f64::INFINITY"
         } else {
-            ts
+            "f64::NEG_INFINITY"
+        });
+        P::Atom
+    } else if v < 0.0 {
+        s.push('-');
+        write_float(s, -v);
+        P::Unary
+    } else {
+        write_float(s, v);
+        P::Atom
+    }
+}
+
+fn number_prec(v: f64) -> P {
+    if v < 0.0 && v.is_finite() {
+        P::Unary
+    } else {
+        P::Atom
+    }
+}
+
+/// The magnitude of a signed term (see [`Writer::signed`]).
+#[derive(Clone, Copy)]
+enum Mag {
+    /// A node written as it is.
+    Node(Id),
+    /// A positive number.
+    Num(f64),
+    /// The factors of a product without its sign.
+    Product(Id),
+}
+
+/// What a body's roots are stored into.
+enum Store<'a> {
+    /// `prefix[k] = root;` per root; the prefixes are given.
+    Lines(&'a [String]),
+    /// The single root is the body's value (a tail expression).
+    Tail,
+}
+
+/// Writes one straight-line body as text.
+struct Writer<'a> {
+    cas: &'a Cas,
+    hoist: Hoist<'a>,
+    sc: &'a mut Scratch,
+    stamp: u32,
+    indent: usize,
+    out: String,
+    /// A reusable line buffer.
+    buf: String,
+}
+
+impl Writer<'_> {
+    fn is_bound(&self, id: Id) -> bool {
+        self.sc.bound[id.index()] == self.stamp
+    }
+
+    /// A name (a bound `let` or a precomputed value) or a leaf.
+    fn is_atomic(&self, id: Id) -> bool {
+        self.is_bound(id)
+            || self.hoist.get(id).is_some()
+            || matches!(self.cas.node(id), Node::Const(_) | Node::Sym(_))
+    }
+
+    fn write_name(&self, s: &mut String, id: Id) -> bool {
+        if self.is_bound(id) {
+            s.push('x');
+            push_u32(s, id.0);
+            true
+        } else if let Some(k) = self.hoist.get(id) {
+            s.push_str("c[");
+            push_u32(s, k);
+            s.push(']');
+            true
+        } else {
+            false
         }
     }
 
-    /// An expression for `id` with at least binding strength `min`.
-    fn expr(&self, id: Id, min: P) -> TokenStream {
-        let (ts, p) = self.expr_p(id);
-        Self::wrap(ts, p, min)
+    fn text(&self, id: Id) -> Option<&str> {
+        (self.sc.has_text[id.index()] == self.stamp).then(|| self.sc.texts[id.index()].as_str())
     }
 
-    fn number(v: f64) -> (TokenStream, P) {
-        if v.is_nan() {
-            (quote!(f64::NAN), P::Atom)
-        } else if v.is_infinite() {
-            if v > 0.0 {
-                (quote!(f64::INFINITY), P::Atom)
-            } else {
-                (quote!(f64::NEG_INFINITY), P::Atom)
+    /// Binding strength of `id` as [`Self::write_p`] writes it.
+    fn prec(&self, id: Id) -> P {
+        if self.is_bound(id) || self.hoist.get(id).is_some() {
+            return P::Atom;
+        }
+        match self.cas.node(id) {
+            Node::Const(b) => number_prec(f64::from_bits(*b)),
+            Node::Sym(_) => P::Atom,
+            Node::Add(_) => P::Sum,
+            Node::Mul(_) => {
+                let (neg, m) = self.signed(id);
+                if neg {
+                    P::Unary
+                } else {
+                    self.mag_prec(m)
+                }
             }
-        } else if v < 0.0 {
-            let l = Literal::f64_unsuffixed(-v);
-            (quote!(-#l), P::Unary)
-        } else {
-            let l = Literal::f64_unsuffixed(v);
-            (quote!(#l), P::Atom)
+            Node::Pow(_, e) => match self.cas.as_const(*e) {
+                Some(ev) if ev < 0.0 => P::Prod,
+                _ => P::Atom,
+            },
+            _ => P::Atom,
         }
     }
 
-    fn expr_p(&self, id: Id) -> (TokenStream, P) {
-        if let Some(name) = self.bound.get(&id) {
-            return (name.clone(), P::Atom);
+    /// Writes `id` with at least binding strength `min`.
+    fn write(&self, s: &mut String, id: Id, min: P) {
+        if self.prec(id) < min {
+            s.push('(');
+            self.write_p(s, id);
+            s.push(')');
+        } else {
+            self.write_p(s, id);
+        }
+    }
+
+    /// Writes `id` at its own binding strength.
+    fn write_p(&self, s: &mut String, id: Id) {
+        if self.write_name(s, id) {
+            return;
+        }
+        if let Some(t) = self.text(id) {
+            s.push_str(t);
+            return;
         }
         let cas = self.cas;
         match cas.node(id) {
-            Node::Const(b) => Self::number(f64::from_bits(*b)),
-            Node::Sym(s) => {
-                let ts = match cas.sym_kind(*s) {
-                    SymKind::Param => {
-                        let f = format_ident!("{}", cas.sym_name(*s));
-                        quote!(p.#f)
-                    }
-                    SymKind::Coord(i) => {
-                        let i = Literal::usize_unsuffixed(i);
-                        quote!(q[#i])
-                    }
-                    SymKind::Rate(i) => {
-                        let i = Literal::usize_unsuffixed(i);
-                        quote!(qd[#i])
-                    }
-                    SymKind::Time => quote!(t),
-                    // Placeholders never reach emitted code; a NaN makes a
-                    // mistake visible instead of silently wrong.
-                    SymKind::Temp => quote!(f64::NAN),
-                };
-                (ts, P::Atom)
+            Node::Const(b) => {
+                write_number(s, f64::from_bits(*b));
             }
-            Node::Add(ts) => {
-                let mut out = TokenStream::new();
-                for (k, &t) in ts.iter().enumerate() {
-                    let (neg, e, p) = self.signed(t);
-                    let e = Self::wrap(e, p, P::Prod);
-                    match (k, neg) {
-                        (0, false) => out.extend(e),
-                        (0, true) => out.extend(quote!(-#e)),
-                        (_, false) => out.extend(quote!(+ #e)),
-                        (_, true) => out.extend(quote!(- #e)),
-                    }
+            Node::Sym(sym) => match cas.sym_kind(*sym) {
+                SymKind::Param => {
+                    s.push_str("p.");
+                    s.push_str(cas.sym_name(*sym));
                 }
-                (out, P::Sum)
+                SymKind::Coord(i) => {
+                    s.push_str("q[");
+                    push_u32(s, i as u32);
+                    s.push(']');
+                }
+                SymKind::Rate(i) => {
+                    s.push_str("qd[");
+                    push_u32(s, i as u32);
+                    s.push(']');
+                }
+                SymKind::Time => s.push('t'),
+                // Placeholders never reach emitted code; a NaN makes a
+                // mistake visible instead of silently wrong.
+                SymKind::Temp => s.push_str("f64::NAN"),
+            },
+            Node::Add(ts) => {
+                for (k, &t) in ts.iter().enumerate() {
+                    let (neg, m) = self.signed(t);
+                    s.push_str(match (k, neg) {
+                        (0, false) => "",
+                        (0, true) => "-",
+                        (_, false) => " + ",
+                        (_, true) => " - ",
+                    });
+                    self.write_mag(s, m, P::Prod);
+                }
             }
             Node::Mul(_) => {
-                let (neg, body, p) = self.signed(id);
+                let (neg, m) = self.signed(id);
                 if neg {
-                    let b = Self::wrap(body, p, P::Unary);
-                    (quote!(-#b), P::Unary)
-                } else {
-                    (body, p)
+                    s.push('-');
                 }
+                self.write_mag(s, m, if neg { P::Unary } else { P::Sum });
             }
             Node::Pow(b, e) => match cas.as_const(*e) {
                 Some(ev) if ev < 0.0 => {
-                    let d = self.power(*b, -ev, P::Atom);
-                    (quote!(1.0 / #d), P::Prod)
+                    s.push_str("1.0 / ");
+                    self.power(s, *b, -ev);
                 }
-                Some(ev) => (self.power(*b, ev, P::Atom), P::Atom),
+                Some(ev) => self.power(s, *b, ev),
                 None => {
-                    let b = self.expr(*b, P::Atom);
-                    let e = self.expr(*e, P::Sum);
-                    (quote!(#b.powf(#e)), P::Atom)
+                    self.write(s, *b, P::Atom);
+                    s.push_str(".powf(");
+                    self.write(s, *e, P::Sum);
+                    s.push(')');
                 }
             },
             Node::Func(f, a) => {
-                let x = self.expr(*a, P::Atom);
-                let ts = match f {
-                    Func::Sin => quote!(#x.sin()),
-                    Func::Cos => quote!(#x.cos()),
-                    Func::Tan => quote!(#x.tan()),
-                    Func::Asin => quote!(#x.asin()),
-                    Func::Acos => quote!(#x.acos()),
-                    Func::Atan => quote!(#x.atan()),
-                    Func::Exp => quote!(#x.exp()),
-                    Func::Ln => quote!(#x.ln()),
-                    Func::Abs => quote!(#x.abs()),
-                    Func::Sign => {
-                        quote!(if #x > 0.0 { 1.0 } else if #x < 0.0 { -1.0 } else { 0.0 })
+                if *f == Func::Sign {
+                    s.push_str("if ");
+                    self.write(s, *a, P::Atom);
+                    s.push_str(" > 0.0 { 1.0 } else if ");
+                    self.write(s, *a, P::Atom);
+                    s.push_str(" < 0.0 { -1.0 } else { 0.0 }");
+                    return;
+                }
+                self.write(s, *a, P::Atom);
+                s.push_str(match f {
+                    Func::Sin => ".sin()",
+                    Func::Cos => ".cos()",
+                    Func::Tan => ".tan()",
+                    Func::Asin => ".asin()",
+                    Func::Acos => ".acos()",
+                    Func::Atan => ".atan()",
+                    Func::Exp => ".exp()",
+                    Func::Ln => ".ln()",
+                    Func::Abs => ".abs()",
+                    Func::Sign => unreachable!("written above"),
+                });
+            }
+            Node::Atan2(y, x) => self.method2(s, *y, "atan2", *x),
+            Node::Min(a, b) => self.method2(s, *a, "min", *b),
+            Node::Max(a, b) => self.method2(s, *a, "max", *b),
+            Node::IfPos(c, a, b) => {
+                s.push_str("if ");
+                self.write(s, *c, P::Sum);
+                s.push_str(" > 0.0 { ");
+                self.write(s, *a, P::Sum);
+                s.push_str(" } else { ");
+                self.write(s, *b, P::Sum);
+                s.push_str(" }");
+            }
+        }
+    }
+
+    fn method2(&self, s: &mut String, a: Id, name: &str, b: Id) {
+        self.write(s, a, P::Atom);
+        s.push('.');
+        s.push_str(name);
+        s.push('(');
+        self.write(s, b, P::Sum);
+        s.push(')');
+    }
+
+    /// `b ^ e` for a positive constant `e`, binding as an atom.
+    fn power(&self, s: &mut String, b: Id, e: f64) {
+        if e == 1.0 {
+            self.write(s, b, P::Atom);
+            return;
+        }
+        self.write(s, b, P::Atom);
+        if e == 0.5 {
+            s.push_str(".sqrt()");
+        } else if e.fract() == 0.0 && e <= 64.0 {
+            let _ = write!(s, ".powi({})", e as i32);
+        } else {
+            s.push_str(".powf(");
+            write_float(s, e);
+            s.push(')');
+        }
+    }
+
+    /// Splits `id` into a sign and a magnitude, so that a sum can print
+    /// `a - b * c` instead of `a + -b * c`.
+    fn signed(&self, id: Id) -> (bool, Mag) {
+        if self.is_bound(id) || self.hoist.get(id).is_some() {
+            return (false, Mag::Node(id));
+        }
+        match self.cas.node(id) {
+            Node::Const(b) if f64::from_bits(*b) < 0.0 => (true, Mag::Num(-f64::from_bits(*b))),
+            Node::Mul(fs) => {
+                let neg = fs.iter().any(|&f| {
+                    !self.is_bound(f)
+                        && self.hoist.get(f).is_none()
+                        && self.cas.as_const(f).is_some_and(|v| v < 0.0)
+                });
+                (neg, Mag::Product(id))
+            }
+            _ => (false, Mag::Node(id)),
+        }
+    }
+
+    /// A factor of a product as it is written: `Some((base, exponent))` for
+    /// a denominator, else `None`; `skip` for a `-1` coefficient.
+    fn factor_kind(&self, f: Id) -> Factor {
+        if self.is_bound(f) || self.hoist.get(f).is_some() {
+            return Factor::Num(f);
+        }
+        match self.cas.node(f) {
+            Node::Const(b) if f64::from_bits(*b) == -1.0 => Factor::Skip,
+            Node::Const(b) if f64::from_bits(*b) < 0.0 => Factor::Abs(-f64::from_bits(*b)),
+            Node::Pow(b, e) => match self.cas.as_const(*e) {
+                Some(ev) if ev < 0.0 => Factor::Den(*b, -ev),
+                _ => Factor::Num(f),
+            },
+            _ => Factor::Num(f),
+        }
+    }
+
+    fn mag_prec(&self, m: Mag) -> P {
+        match m {
+            Mag::Node(id) => self.prec(id),
+            Mag::Num(_) => P::Atom,
+            Mag::Product(id) => {
+                let Node::Mul(fs) = self.cas.node(id) else {
+                    return self.prec(id);
+                };
+                let mut num = 0;
+                let mut den = 0;
+                let mut only = None;
+                for &f in fs.iter() {
+                    match self.factor_kind(f) {
+                        Factor::Skip => {}
+                        Factor::Den(..) => den += 1,
+                        Factor::Abs(_) => {
+                            num += 1;
+                            only = None;
+                        }
+                        Factor::Num(f) => {
+                            num += 1;
+                            only = Some(f);
+                        }
+                    }
+                }
+                match (num, den, only) {
+                    (0, 0, _) => P::Atom,
+                    (1, 0, Some(f)) => self.prec(f).max(P::Unary),
+                    (1, 0, None) => P::Atom,
+                    _ => P::Prod,
+                }
+            }
+        }
+    }
+
+    fn write_mag(&self, s: &mut String, m: Mag, min: P) {
+        let p = self.mag_prec(m);
+        if p < min {
+            s.push('(');
+        }
+        match m {
+            Mag::Node(id) => self.write_p(s, id),
+            Mag::Num(v) => write_float(s, v),
+            Mag::Product(id) => self.write_product(s, id, None),
+        }
+        if p < min {
+            s.push(')');
+        }
+    }
+
+    /// The magnitude of a product; with `head`, the first `head.1` numerator
+    /// factors are replaced by the name `head.0`.
+    fn write_product(&self, s: &mut String, id: Id, head: Option<(&str, usize)>) {
+        let Node::Mul(fs) = self.cas.node(id) else {
+            self.write_p(s, id);
+            return;
+        };
+        let mut first = true;
+        let mut skip = 0;
+        if let Some((name, k)) = head {
+            s.push_str(name);
+            first = false;
+            skip = k;
+        }
+        let mut dens = 0;
+        for &f in fs.iter() {
+            let text = match self.factor_kind(f) {
+                Factor::Skip => continue,
+                Factor::Den(..) => {
+                    dens += 1;
+                    continue;
+                }
+                k => k,
+            };
+            if skip > 0 {
+                skip -= 1;
+                continue;
+            }
+            if !first {
+                s.push_str(" * ");
+            }
+            first = false;
+            match text {
+                Factor::Abs(v) => write_float(s, v),
+                Factor::Num(f) => self.write(s, f, P::Unary),
+                Factor::Skip | Factor::Den(..) => {}
+            }
+        }
+        if first {
+            s.push_str("1.0");
+        }
+        if dens > 0 {
+            s.push_str(" / ");
+            if dens > 1 {
+                s.push('(');
+            }
+            let mut k = 0;
+            for &f in fs.iter() {
+                if let Factor::Den(b, e) = self.factor_kind(f) {
+                    if k > 0 {
+                        s.push_str(" * ");
+                    }
+                    k += 1;
+                    self.power(s, b, e);
+                }
+            }
+            if dens > 1 {
+                s.push(')');
+            }
+        }
+    }
+
+    /// The subexpressions written inline in `id`'s text, for binding when
+    /// its line is too long.
+    fn inline_parts(&self, id: Id) -> Vec<Id> {
+        let mut parts = Vec::new();
+        let cas = self.cas;
+        let mut push = |c: Id| {
+            if !self.is_atomic(c) {
+                parts.push(c);
+            }
+        };
+        match cas.node(id) {
+            Node::Mul(fs) => {
+                for &f in fs.iter() {
+                    match self.factor_kind(f) {
+                        Factor::Den(b, _) => push(b),
+                        Factor::Num(f) => push(f),
+                        _ => {}
+                    }
+                }
+            }
+            Node::Pow(b, e) => {
+                if cas.as_const(*e).is_none() {
+                    push(*e);
+                }
+                push(*b);
+            }
+            Node::Add(ts) => {
+                for &t in ts.iter() {
+                    push(t);
+                }
+            }
+            _ => cas.each_child(id, &mut push),
+        }
+        parts
+    }
+
+    fn line(&mut self, text: &str) {
+        for _ in 0..self.indent {
+            self.out.push(' ');
+        }
+        self.out.push_str(text);
+        self.out.push('\n');
+    }
+
+    /// `let x<id> = ...;`, binding first what keeps the line too long.
+    fn emit_let(&mut self, id: Id) {
+        let mut text = std::mem::take(&mut self.buf);
+        loop {
+            text.clear();
+            text.push_str("let x");
+            push_u32(&mut text, id.0);
+            text.push_str(" = ");
+            let head = text.len();
+            self.write(&mut text, id, P::Sum);
+            text.push(';');
+            if self.indent + text.len() <= LINE_WIDTH {
+                break;
+            }
+            // The longest inline part gets its own name.
+            let mut best: Option<(usize, Id)> = None;
+            let mut tmp = String::new();
+            for c in self.inline_parts(id) {
+                let len = match self.text(c) {
+                    Some(t) => t.len(),
+                    None => {
+                        tmp.clear();
+                        self.write(&mut tmp, c, P::Sum);
+                        tmp.len()
                     }
                 };
-                (ts, P::Atom)
+                if best.map_or(true, |(l, _)| len > l) {
+                    best = Some((len, c));
+                }
             }
-            Node::Atan2(y, x) => {
-                let y = self.expr(*y, P::Atom);
-                let x = self.expr(*x, P::Sum);
-                (quote!(#y.atan2(#x)), P::Atom)
-            }
-            Node::Min(a, b) => {
-                let a = self.expr(*a, P::Atom);
-                let b = self.expr(*b, P::Sum);
-                (quote!(#a.min(#b)), P::Atom)
-            }
-            Node::Max(a, b) => {
-                let a = self.expr(*a, P::Atom);
-                let b = self.expr(*b, P::Sum);
-                (quote!(#a.max(#b)), P::Atom)
-            }
-            Node::IfPos(c, a, b) => {
-                let c = self.expr(*c, P::Sum);
-                let a = self.expr(*a, P::Sum);
-                let b = self.expr(*b, P::Sum);
-                (quote!(if #c > 0.0 { #a } else { #b }), P::Atom)
+            match best {
+                Some((_, c)) => {
+                    self.emit_let(c);
+                }
+                None => {
+                    self.emit_split(id, head);
+                    self.sc.bound[id.index()] = self.stamp;
+                    return;
+                }
             }
         }
+        self.line(&text);
+        self.buf = text;
+        self.sc.bound[id.index()] = self.stamp;
     }
 
-    /// `b ^ e` for a positive constant `e`.
-    fn power(&self, b: Id, e: f64, min: P) -> TokenStream {
-        let base = self.expr(b, P::Atom);
-        let ts = if e == 1.0 {
-            return self.expr(b, min);
-        } else if e == 0.5 {
-            quote!(#base.sqrt())
-        } else if e.fract() == 0.0 && e <= 64.0 {
-            let n = Literal::i32_unsuffixed(e as i32);
-            quote!(#base.powi(#n))
-        } else {
-            let l = Literal::f64_unsuffixed(e);
-            quote!(#base.powf(#l))
-        };
-        Self::wrap(ts, P::Atom, min)
-    }
-
-    /// Splits `id` into a sign and a magnitude expression, so that a sum
-    /// can print `a - b*c` instead of `a + -b*c`.
-    fn signed(&self, id: Id) -> (bool, TokenStream, P) {
-        if self.bound.contains_key(&id) {
-            let (e, p) = self.expr_p(id);
-            return (false, e, p);
-        }
-        let cas = self.cas;
-        match cas.node(id) {
-            Node::Const(b) if f64::from_bits(*b) < 0.0 => {
-                let (e, p) = Self::number(-f64::from_bits(*b));
-                (true, e, p)
+    /// A sum or product of names too long for one line, as partial results
+    /// `x<id>_<k>`.
+    fn emit_split(&mut self, id: Id, head: usize) {
+        let budget = LINE_WIDTH.saturating_sub(self.indent + head + 6);
+        let mut items: Vec<String> = Vec::new();
+        match self.cas.node(id) {
+            Node::Add(ts) => {
+                for (k, &t) in ts.iter().enumerate() {
+                    let (neg, m) = self.signed(t);
+                    let mut s = String::from(match (k, neg) {
+                        (0, false) => "",
+                        (0, true) => "-",
+                        (_, false) => " + ",
+                        (_, true) => " - ",
+                    });
+                    self.write_mag(&mut s, m, P::Prod);
+                    items.push(s);
+                }
             }
             Node::Mul(fs) => {
-                let mut coeff_neg = false;
-                let mut num: Vec<TokenStream> = Vec::new();
-                let mut den: Vec<TokenStream> = Vec::new();
                 for &f in fs.iter() {
-                    if self.bound.contains_key(&f) {
-                        num.push(self.expr(f, P::Unary));
-                        continue;
+                    let mut s = String::new();
+                    match self.factor_kind(f) {
+                        Factor::Abs(v) => write_float(&mut s, v),
+                        Factor::Num(f) => self.write(&mut s, f, P::Unary),
+                        Factor::Skip | Factor::Den(..) => continue,
                     }
-                    match cas.node(f) {
-                        Node::Const(b) if f64::from_bits(*b) == -1.0 => coeff_neg = true,
-                        Node::Const(b) if f64::from_bits(*b) < 0.0 => {
-                            coeff_neg = true;
-                            num.push(Self::number(-f64::from_bits(*b)).0);
-                        }
-                        Node::Pow(b, e) if cas.as_const(*e).is_some_and(|e| e < 0.0) => {
-                            let ev = -cas.as_const(*e).unwrap_or(-1.0);
-                            den.push(self.power(*b, ev, P::Atom));
-                        }
-                        _ => num.push(self.expr(f, P::Unary)),
+                    if !items.is_empty() {
+                        s.insert_str(0, " * ");
                     }
+                    items.push(s);
                 }
-                let mut body = if num.is_empty() {
-                    quote!(1.0)
-                } else {
-                    let first = &num[0];
-                    let rest = &num[1..];
-                    quote!(#first #(* #rest)*)
-                };
-                if !den.is_empty() {
-                    let d = if den.len() == 1 {
-                        den[0].clone()
-                    } else {
-                        let first = &den[0];
-                        let rest = &den[1..];
-                        quote!((#first #(* #rest)*))
-                    };
-                    body = quote!(#body / #d);
-                }
-                (coeff_neg, body, P::Prod)
             }
             _ => {
-                let (e, p) = self.expr_p(id);
-                (false, e, p)
+                // Not splittable: one long line.
+                let mut text = format!("let x{} = ", id.0);
+                self.write(&mut text, id, P::Sum);
+                text.push(';');
+                self.line(&text);
+                return;
+            }
+        }
+        let is_mul = matches!(self.cas.node(id), Node::Mul(_));
+        // Partial results over runs of items that fit.
+        let mut part = 0;
+        let mut cur = String::new();
+        let mut taken = 0;
+        let mut k = 0;
+        while k < items.len() {
+            if !cur.is_empty() && cur.len() + items[k].len() > budget {
+                let name = format!("x{}_{}", id.0, part);
+                self.line(&format!("let {name} = {cur};"));
+                part += 1;
+                cur = name;
+                taken = k;
+            }
+            cur.push_str(&items[k]);
+            k += 1;
+        }
+        let text = if is_mul {
+            let (neg, _) = self.signed(id);
+            let mut body = String::new();
+            if part > 0 {
+                let name = format!("x{}_{}", id.0, part - 1);
+                self.write_product(&mut body, id, Some((&name, taken)));
+            } else {
+                self.write_product(&mut body, id, None);
+            }
+            if neg {
+                format!("-({body})")
+            } else {
+                body
+            }
+        } else {
+            cur
+        };
+        self.line(&format!("let x{} = {text};", id.0));
+    }
+
+    /// `prefix root;` (or the tail expression `root`), binding the root
+    /// first if the line would be too long.
+    fn emit_store(&mut self, prefix: &str, root: Id, tail: bool) {
+        let mut text = String::from(prefix);
+        self.write(&mut text, root, P::Sum);
+        if !tail {
+            text.push(';');
+        }
+        if self.indent + text.len() > LINE_WIDTH && !self.is_atomic(root) {
+            self.emit_let(root);
+            text.clear();
+            text.push_str(prefix);
+            self.write(&mut text, root, P::Sum);
+            if !tail {
+                text.push(';');
+            }
+        }
+        self.line(&text);
+    }
+}
+
+/// How a factor of a product is written.
+#[derive(Clone, Copy)]
+enum Factor {
+    /// The `-1` coefficient: only a sign.
+    Skip,
+    /// A negative coefficient, written as its magnitude.
+    Abs(f64),
+    /// A numerator factor.
+    Num(Id),
+    /// A denominator `base ^ exponent` (exponent positive).
+    Den(Id, f64),
+}
+
+/// A written body and its operation count after CSE.
+struct Body {
+    text: String,
+    after: OpCounts,
+}
+
+/// Writes the body computing `roots` into their stores, at `indent`.
+fn body(
+    cas: &Cas,
+    sc: &mut Scratch,
+    hoist: Hoist<'_>,
+    roots: &[Id],
+    store: Store<'_>,
+    indent: usize,
+    prelude: &str,
+) -> Body {
+    let (stamp, order) = sc.collect(cas, roots, hoist);
+    let mut after = OpCounts::default();
+    for &id in &order {
+        if hoist.get(id).is_some() {
+            continue;
+        }
+        after.add_scaled(&node_ops(cas, id, hoist), 1.0);
+        let uses = &mut sc.uses;
+        cas.each_child(id, |c| uses[c.index()] += 1);
+    }
+    for &r in roots {
+        sc.uses[r.index()] += 1;
+    }
+    let mut w = Writer {
+        cas,
+        hoist,
+        sc,
+        stamp,
+        indent,
+        out: String::with_capacity(64 * (order.len() + roots.len())),
+        buf: String::with_capacity(128),
+    };
+    for line in prelude.lines() {
+        w.line(line);
+    }
+    for &id in &order {
+        if w.is_atomic(id) {
+            continue;
+        }
+        let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2
+            && fs.iter().any(|&f| cas.is_const(f, -1.0))
+            && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
+        if negation || w.sc.uses[id.index()] < 2 {
+            // Written inline in its one use; a long one gets a name.
+            let mut t = std::mem::take(&mut w.sc.texts[id.index()]);
+            t.clear();
+            w.write_p(&mut t, id);
+            let long = t.len() > INLINE_MAX && !negation;
+            w.sc.texts[id.index()] = t;
+            w.sc.has_text[id.index()] = w.stamp;
+            if long {
+                w.emit_let(id);
+            }
+            continue;
+        }
+        w.emit_let(id);
+    }
+    match store {
+        Store::Lines(prefixes) => {
+            for (prefix, &r) in prefixes.iter().zip(roots) {
+                w.emit_store(prefix, r, false);
+            }
+        }
+        Store::Tail => {
+            if let Some(&r) = roots.first() {
+                w.emit_store("", r, true);
             }
         }
     }
+    Body { text: w.out, after }
 }
 
-/// Nodes reachable from `roots` without descending into `stop`, in
-/// increasing id order (children first).
-fn reachable_until(cas: &Cas, roots: &[Id], stop: &BTreeMap<Id, usize>) -> Vec<Id> {
-    let mut seen: std::collections::BTreeSet<Id> = std::collections::BTreeSet::new();
-    let mut stack: Vec<Id> = roots.to_vec();
-    while let Some(n) = stack.pop() {
-        if !seen.insert(n) {
+/// Splits `roots` into consecutive groups of at most about `budget`
+/// operations after CSE each (a single root larger than that is a group of
+/// its own). Returns the group boundaries.
+fn pieces(
+    cas: &Cas,
+    sc: &mut Scratch,
+    hoist: Hoist<'_>,
+    roots: &[Id],
+    budget: usize,
+) -> Vec<usize> {
+    let mut bounds = vec![0];
+    let mut stamp = sc.next_stamp();
+    let mut ops = 0.0;
+    let mut stack = std::mem::take(&mut sc.stack);
+    let mut k = 0;
+    while k < roots.len() {
+        // Operations this root adds to the current group.
+        let mut added = 0.0;
+        stack.clear();
+        stack.push(roots[k]);
+        let mut newly = Vec::new();
+        while let Some(n) = stack.pop() {
+            let i = n.index();
+            if sc.mark[i] == stamp {
+                continue;
+            }
+            sc.mark[i] = stamp;
+            newly.push(n);
+            if hoist.get(n).is_some() {
+                continue;
+            }
+            added += node_ops(cas, n, hoist).total();
+            cas.each_child(n, |c| stack.push(c));
+        }
+        if ops > 0.0 && ops + added > budget as f64 {
+            // Start a new group with this root.
+            bounds.push(k);
+            stamp = sc.next_stamp();
+            ops = 0.0;
             continue;
         }
-        if stop.contains_key(&n) {
-            continue;
-        }
-        stack.extend(cas.children(n));
+        ops += added;
+        k += 1;
     }
-    seen.into_iter().collect()
-}
-
-/// Builds the body of a function computing `roots`; nodes in `hoisted` are
-/// read from the model's precomputed parameter values (`c[k]`) instead.
-fn body(cas: &Cas, roots: &[Id], hoisted: &BTreeMap<Id, usize>) -> Body {
-    let order = reachable_until(cas, roots, hoisted);
-    let mut uses: BTreeMap<Id, u32> = BTreeMap::new();
-    for &id in &order {
-        if hoisted.contains_key(&id) {
-            continue;
-        }
-        for c in cas.children(id) {
-            *uses.entry(c).or_insert(0) += 1;
-        }
-    }
-    for &r in roots {
-        *uses.entry(r).or_insert(0) += 1;
-    }
-    // Tree occurrences (how often each node would be computed without CSE
-    // and without hoisting): a walk over the whole DAG below the roots.
-    let full = cas.reachable(roots);
-    let mut occ: BTreeMap<Id, f64> = BTreeMap::new();
-    for &r in roots {
-        *occ.entry(r).or_insert(0.0) += 1.0;
-    }
-    let mut before = OpCounts::default();
-    for &id in full.iter().rev() {
-        let k = occ.get(&id).copied().unwrap_or(0.0);
-        before.add_scaled(&node_ops(cas, id, &BTreeMap::new()), k);
-        for c in cas.children(id) {
-            *occ.entry(c).or_insert(0.0) += k;
-        }
-    }
-    let mut after = OpCounts::default();
-    for &id in &order {
-        if !hoisted.contains_key(&id) {
-            after.add_scaled(&node_ops(cas, id, hoisted), 1.0);
-        }
-    }
-    let mut em = Emitter {
-        cas,
-        bound: BTreeMap::new(),
-    };
-    for (&id, &k) in hoisted {
-        let k = Literal::usize_unsuffixed(k);
-        em.bound.insert(id, quote!(c[#k]));
-    }
-    let mut lets = Vec::new();
-    for &id in &order {
-        if hoisted.contains_key(&id) {
-            continue;
-        }
-        let leaf = matches!(cas.node(id), Node::Const(_) | Node::Sym(_));
-        let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2 && fs.iter().any(|&f| cas.is_const(f, -1.0)) && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
-        if leaf || negation || uses.get(&id).copied().unwrap_or(0) < 2 {
-            continue;
-        }
-        let name = format_ident!("x{}", id.0);
-        let e = em.expr(id, P::Sum);
-        lets.push(quote!(let #name = #e;));
-        em.bound.insert(id, quote!(#name));
-    }
-    let roots = roots.iter().map(|&r| em.expr(r, P::Sum)).collect();
-    Body {
-        lets,
-        roots,
-        before,
-        after,
-    }
+    bounds.push(roots.len());
+    sc.stack = stack;
+    bounds
 }
 
 /// The maximal subexpressions of `roots` that depend on parameters only
 /// (and are not a bare parameter or constant): they are computed once per
-/// parameter set, not at every evaluation. Numbered in id order.
-fn parameter_only(cas: &Cas, roots: &[Id]) -> BTreeMap<Id, usize> {
-    let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
-    // Bottom-up flag over the arena prefix: ids are a topological order.
+/// parameter set, not at every evaluation. Numbered in id order; dense by
+/// node index.
+fn parameter_only(cas: &Cas, roots: &[Id]) -> (Vec<u32>, Vec<Id>) {
+    let max = cas.len();
+    // Bottom-up flag over the arena: ids are a topological order.
     let mut param_only = vec![false; max];
     for i in 0..max {
         let id = Id(i as u32);
         param_only[i] = match cas.node(id) {
             Node::Const(_) => true,
             Node::Sym(s) => cas.sym_kind(*s) == SymKind::Param,
-            _ => cas.children(id).iter().all(|c| param_only[c.index()]),
+            _ => {
+                let mut all = true;
+                cas.each_child(id, |c| all &= param_only[c.index()]);
+                all
+            }
         };
     }
-    let mut found: std::collections::BTreeSet<Id> = std::collections::BTreeSet::new();
+    let mut found: Vec<Id> = Vec::new();
     let mut seen = vec![false; max];
     let mut stack: Vec<Id> = roots.to_vec();
     while let Some(n) = stack.pop() {
         if std::mem::replace(&mut seen[n.index()], true) {
             continue;
         }
-        let leaf = matches!(cas.node(n), Node::Const(_) | Node::Sym(_));
-        if leaf {
+        if matches!(cas.node(n), Node::Const(_) | Node::Sym(_)) {
             continue;
         }
         if param_only[n.index()] {
-            found.insert(n);
+            found.push(n);
             continue;
         }
-        stack.extend(cas.children(n));
+        cas.each_child(n, |c| stack.push(c));
     }
-    found
-        .into_iter()
-        .enumerate()
-        .map(|(k, id)| (id, k))
-        .collect()
+    found.sort_unstable();
+    let mut slot = vec![NONE; max];
+    for (k, id) in found.iter().enumerate() {
+        slot[id.index()] = k as u32;
+    }
+    (slot, found)
 }
 
 /// Metadata of a parameter, for emission.
@@ -577,11 +1167,26 @@ pub struct GenModel {
     pub phases: Vec<PhaseGen>,
 }
 
+/// Operation counts of one generated function.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FunctionStats {
+    /// Phase (`-` for `precompute`).
+    pub phase: String,
+    /// Function name.
+    pub function: String,
+    /// Operations written out as trees (no CSE, no precomputation).
+    pub before: OpCounts,
+    /// Operations the generated code performs (CSE within each piece).
+    pub after: OpCounts,
+    /// Pieces the function is split into (1: not split).
+    pub pieces: usize,
+}
+
 /// Operation counts of every generated function of a model, by phase.
 #[derive(Debug, Clone, Default)]
 pub struct Stats {
-    /// `(phase, function, before CSE, after CSE)`.
-    pub functions: Vec<(String, String, OpCounts, OpCounts)>,
+    /// One entry per function, in emission order.
+    pub functions: Vec<FunctionStats>,
 }
 
 impl Stats {
@@ -590,17 +1195,19 @@ impl Stats {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<8} {:<22} {:>12} {:>12}   after CSE: add mul div call select",
-            "phase", "function", "ops no CSE", "ops CSE"
+            "{:<8} {:<22} {:>12} {:>12} {:>6}   after CSE: add mul div call select",
+            "phase", "function", "ops no CSE", "ops CSE", "pieces"
         );
-        for (ph, f, b, a) in &self.functions {
+        for fs in &self.functions {
+            let a = &fs.after;
             let _ = writeln!(
                 s,
-                "{:<8} {:<22} {:>12} {:>12}   {} {} {} {} {}",
-                ph,
-                f,
-                b.total(),
+                "{:<8} {:<22} {:>12} {:>12} {:>6}   {} {} {} {} {}",
+                fs.phase,
+                fs.function,
+                fs.before.total(),
                 a.total(),
+                fs.pieces,
                 a.adds,
                 a.muls,
                 a.divs,
@@ -616,18 +1223,324 @@ fn lit(s: &str) -> Literal {
     Literal::string(s)
 }
 
+/// A number as tokens (metadata: defaults, ranges).
 fn f(v: f64) -> TokenStream {
-    Emitter::number(v).0
+    if v.is_nan() {
+        quote!(f64::NAN)
+    } else if v == f64::INFINITY {
+        quote!(f64::INFINITY)
+    } else if v == f64::NEG_INFINITY {
+        quote!(f64::NEG_INFINITY)
+    } else if v < 0.0 {
+        let l = Literal::f64_unsuffixed(-v);
+        quote!(-#l)
+    } else {
+        let l = Literal::f64_unsuffixed(v);
+        quote!(#l)
+    }
+}
+
+/// The function bodies written as text, each standing in the formatted
+/// items as the statement `__body!(k);`.
+struct Bodies {
+    texts: Vec<String>,
+}
+
+impl Bodies {
+    /// Replaces each placeholder line of `formatted` by its body.
+    fn splice(&self, formatted: &str, out: &mut String) {
+        out.reserve(formatted.len() + self.texts.iter().map(String::len).sum::<usize>());
+        for line in formatted.split_inclusive('\n') {
+            let t = line.trim_start();
+            if let Some(rest) = t.strip_prefix("__body!(") {
+                if let Some(k) = rest
+                    .strip_suffix(");\n")
+                    .and_then(|k| k.parse::<usize>().ok())
+                {
+                    out.push_str(&self.texts[k]);
+                    continue;
+                }
+            }
+            out.push_str(line);
+        }
+    }
+}
+
+/// One generated function of a phase, as numbers: its roots and where they
+/// are stored (`None`: a scalar function returning its one root).
+struct FnSpec {
+    phase: usize,
+    name: &'static str,
+    roots: Vec<Id>,
+    stores: Option<Vec<String>>,
+}
+
+/// The body texts of a function: its first body index and its pieces.
+#[derive(Clone, Copy)]
+struct Planned {
+    first: usize,
+    pieces: usize,
+}
+
+/// The generated functions of a phase, in emission order.
+const PHASE_FNS: [&str; 13] = [
+    "mass_matrix",
+    "rhs",
+    "mass_matrix_rhs",
+    "potential_gradient",
+    "potential_hessian",
+    "rhs_jacobian_q",
+    "rhs_jacobian_qd",
+    "kinetic_energy",
+    "potential_energy",
+    "dissipation",
+    "generalized_forces",
+    "outputs",
+    "events",
+];
+
+fn fn_specs(m: &GenModel) -> Vec<FnSpec> {
+    let n = m.coords.len();
+    let mat_stores = |target: &str| -> Vec<String> {
+        (0..n * n)
+            .map(|idx| format!("{target}[{}][{}] = ", idx / n, idx % n))
+            .collect()
+    };
+    let vec_stores = |target: &str, len: usize| -> Vec<String> {
+        (0..len).map(|i| format!("{target}[{i}] = ")).collect()
+    };
+    let flat = |mat: &Vec<Vec<Id>>| -> Vec<Id> { mat.iter().flatten().copied().collect() };
+    let mut out = Vec::new();
+    for (k, ph) in m.phases.iter().enumerate() {
+        let eq = &ph.eq;
+        for name in PHASE_FNS {
+            let (roots, stores) = match name {
+                "mass_matrix" => (flat(&eq.mass), Some(mat_stores("a"))),
+                "rhs" => (eq.rhs.clone(), Some(vec_stores("s", n))),
+                "mass_matrix_rhs" => {
+                    let mut r = flat(&eq.mass);
+                    r.extend(eq.rhs.iter().copied());
+                    let mut st = mat_stores("a");
+                    st.extend(vec_stores("s", n));
+                    (r, Some(st))
+                }
+                "potential_gradient" => (eq.potential_gradient.clone(), Some(vec_stores("g", n))),
+                "potential_hessian" => (flat(&eq.potential_hessian), Some(mat_stores("j"))),
+                "rhs_jacobian_q" => (flat(&eq.rhs_jacobian_q), Some(mat_stores("j"))),
+                "rhs_jacobian_qd" => (flat(&eq.rhs_jacobian_qd), Some(mat_stores("j"))),
+                "kinetic_energy" => (vec![eq.kinetic], None),
+                "potential_energy" => (vec![eq.potential], None),
+                "dissipation" => (vec![eq.dissipation], None),
+                "generalized_forces" => (eq.forces.clone(), Some(vec_stores("f", n))),
+                "outputs" => (
+                    ph.outputs.clone(),
+                    Some(vec_stores("out", ph.outputs.len())),
+                ),
+                _ => (ph.events.clone(), Some(vec_stores("out", ph.events.len()))),
+            };
+            out.push(FnSpec {
+                phase: k,
+                name,
+                roots,
+                stores,
+            });
+        }
+    }
+    out
+}
+
+/// Emits the module of one model with the default options; returns the
+/// formatted source and the operation counts.
+pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
+    emit_model_with(cas, m, &EmitOptions::default())
 }
 
 /// Emits the module of one model; returns the formatted source and the
 /// operation counts.
-pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
+///
+/// The bodies are independent of each other and of the items around them,
+/// so they are written in parallel (rayon), while the items are formatted;
+/// the output does not depend on the number of threads.
+pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, Stats) {
+    use rayon::prelude::*;
+
+    // Subexpressions of parameters only, over every function of every phase.
+    let mut all_roots: Vec<Id> = Vec::new();
+    for ph in &m.phases {
+        let eq = &ph.eq;
+        for mat in [
+            &eq.mass,
+            &eq.potential_hessian,
+            &eq.rhs_jacobian_q,
+            &eq.rhs_jacobian_qd,
+        ] {
+            all_roots.extend(mat.iter().flatten().copied());
+        }
+        for v in [
+            &eq.rhs,
+            &eq.potential_gradient,
+            &eq.forces,
+            &ph.outputs,
+            &ph.events,
+        ] {
+            all_roots.extend(v.iter().copied());
+        }
+        all_roots.extend([eq.kinetic, eq.potential, eq.dissipation]);
+    }
+    let (slots, hoisted) = parameter_only(cas, &all_roots);
+    let hoist = Hoist(&slots);
+    let n_pre = hoisted.len();
+    let pre_stores: Vec<String> = (0..n_pre).map(|k| format!("pre[{k}] = ")).collect();
+    let specs = fn_specs(m);
+
+    // Operation counts without CSE, and the pieces of each function.
+    let analysed: Vec<(OpCounts, Vec<usize>)> = std::iter::once((&hoisted, false))
+        .chain(specs.iter().map(|s| (&s.roots, s.stores.is_some())))
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map_init(
+            || Scratch::new(cas.len()),
+            |sc, (roots, split)| {
+                let before = sc.tree_ops(cas, roots);
+                let bounds = if split && !roots.is_empty() {
+                    pieces(cas, sc, hoist, roots, opts.piece_ops)
+                } else {
+                    vec![0, roots.len()]
+                };
+                (before, bounds)
+            },
+        )
+        .collect();
+
+    // One body per piece; body 0 is `precompute`.
+    struct Job<'a> {
+        roots: &'a [Id],
+        stores: Option<&'a [String]>,
+        hoisted: bool,
+        prelude: String,
+        tail: &'static str,
+        indent: usize,
+    }
+    let mut jobs = vec![Job {
+        roots: &hoisted,
+        stores: Some(&pre_stores),
+        hoisted: false,
+        prelude: format!("let mut pre = [0.0; {n_pre}];"),
+        tail: "pre",
+        indent: 4,
+    }];
+    let mut plan: Vec<Planned> = Vec::with_capacity(specs.len());
+    for (spec, (_, bounds)) in specs.iter().zip(&analysed[1..]) {
+        plan.push(Planned {
+            first: jobs.len(),
+            pieces: bounds.len() - 1,
+        });
+        for w in bounds.windows(2) {
+            jobs.push(Job {
+                roots: &spec.roots[w[0]..w[1]],
+                stores: spec.stores.as_deref().map(|s| &s[w[0]..w[1]]),
+                hoisted: true,
+                prelude: String::new(),
+                tail: "",
+                indent: 8,
+            });
+        }
+    }
+
+    let (texts, formatted) = rayon::join(
+        || {
+            jobs.par_iter()
+                .map_init(
+                    || Scratch::new(cas.len()),
+                    |sc, job| {
+                        let store = match job.stores {
+                            Some(p) => Store::Lines(p),
+                            None => Store::Tail,
+                        };
+                        let h = if job.hoisted { hoist } else { Hoist(&[]) };
+                        let mut b = body(cas, sc, h, job.roots, store, job.indent, &job.prelude);
+                        if !job.tail.is_empty() {
+                            for _ in 0..job.indent {
+                                b.text.push(' ');
+                            }
+                            b.text.push_str(job.tail);
+                            b.text.push('\n');
+                        }
+                        b
+                    },
+                )
+                .collect::<Vec<Body>>()
+        },
+        || scaffold(m, n_pre, &specs, &plan),
+    );
+
+    let mut stats = Stats::default();
+    stats.functions.push(FunctionStats {
+        phase: "-".to_string(),
+        function: "precompute".to_string(),
+        before: analysed[0].0,
+        after: texts[0].after,
+        pieces: 1,
+    });
+    for ((spec, (before, _)), pl) in specs.iter().zip(&analysed[1..]).zip(&plan) {
+        let mut after = OpCounts::default();
+        for b in &texts[pl.first..pl.first + pl.pieces] {
+            after.add_scaled(&b.after, 1.0);
+        }
+        stats.functions.push(FunctionStats {
+            phase: m.phases[spec.phase].name.clone(),
+            function: spec.name.to_string(),
+            before: *before,
+            after,
+            pieces: pl.pieces,
+        });
+    }
+    let formatted = match formatted {
+        Ok(f) => f,
+        Err(msg) => return (format!("compile_error!({msg:?});\n"), stats),
+    };
+    let bodies = Bodies {
+        texts: texts.into_iter().map(|b| b.text).collect(),
+    };
+    let n = m.coords.len();
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "// @generated by codegen from {}. Do not edit.",
+        m.source
+    );
+    let _ = writeln!(out, "//");
+    let _ = writeln!(
+        out,
+        "// Model `{}`: {} coordinates, {} phases.",
+        m.name,
+        n,
+        m.phases.len()
+    );
+    let _ = writeln!(
+        out,
+        "// Operation counts per function (without CSE / with CSE), and pieces:"
+    );
+    for line in stats.table().lines() {
+        let _ = writeln!(out, "//   {line}");
+    }
+    out.push('\n');
+    bodies.splice(&formatted, &mut out);
+    (out, stats)
+}
+
+/// The items around the bodies, formatted, with the placeholder
+/// `__body!(k);` for body `k`.
+fn scaffold(
+    m: &GenModel,
+    n_pre: usize,
+    specs: &[FnSpec],
+    plan: &[Planned],
+) -> Result<String, String> {
     let n = m.coords.len();
     let nl = Literal::usize_unsuffixed(n);
     let n_out = Literal::usize_unsuffixed(m.outputs.len());
     let n_ev = Literal::usize_unsuffixed(m.events.len());
-    let mut stats = Stats::default();
 
     // Params.
     let fields: Vec<_> = m
@@ -712,219 +1625,86 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
     let initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.initial)).collect();
     let rate_initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.rate_initial)).collect();
 
-    // Subexpressions of parameters only, over every function of every phase.
-    let mut all_roots: Vec<Id> = Vec::new();
-    for ph in &m.phases {
-        let eq = &ph.eq;
-        for mat in [
-            &eq.mass,
-            &eq.potential_hessian,
-            &eq.rhs_jacobian_q,
-            &eq.rhs_jacobian_qd,
-        ] {
-            all_roots.extend(mat.iter().flatten().copied());
-        }
-        for v in [
-            &eq.rhs,
-            &eq.potential_gradient,
-            &eq.forces,
-            &ph.outputs,
-            &ph.events,
-        ] {
-            all_roots.extend(v.iter().copied());
-        }
-        all_roots.extend([eq.kinetic, eq.potential, eq.dissipation]);
-    }
-    let hoisted = parameter_only(cas, &all_roots);
-    let n_pre = Literal::usize_unsuffixed(hoisted.len());
-    let pre_fn = {
-        let roots: Vec<Id> = hoisted.keys().copied().collect();
-        let b = body(cas, &roots, &BTreeMap::new());
-        stats
-            .functions
-            .push(("-".to_string(), "precompute".to_string(), b.before, b.after));
-        let lets = &b.lets;
-        let vals = &b.roots;
-        quote! {
-            /// Subexpressions of the parameters alone, computed once per
-            /// parameter set instead of at every evaluation.
-            pub fn precompute(p: &Params) -> [f64; #n_pre] {
-                #(#lets)*
-                [#(#vals),*]
-            }
+    let n_pre = Literal::usize_unsuffixed(n_pre);
+    let placeholder = |k: usize| {
+        let k = Literal::usize_unsuffixed(k);
+        quote!(__body!(#k);)
+    };
+    let pre_ph = placeholder(0);
+    let pre_fn = quote! {
+        /// Subexpressions of the parameters alone, computed once per
+        /// parameter set instead of at every evaluation.
+        #[allow(unused_mut)]
+        pub fn precompute(p: &Params) -> [f64; #n_pre] {
+            #pre_ph
         }
     };
 
     // Phase modules.
+    let mat = quote!(&mut [[f64; #nl]; #nl]);
+    let vec = quote!(&mut [f64; #nl]);
+    let st = quote!(&[f64; #nl]);
     let mut phase_mods = Vec::new();
-    for (k, ph) in m.phases.iter().enumerate() {
+    for (k, _) in m.phases.iter().enumerate() {
         let modname = format_ident!("phase{}", k);
-        let eq = &ph.eq;
         let mut fns = Vec::new();
-        let mut rec = |fname: &str, b: &Body| {
-            stats
-                .functions
-                .push((ph.name.clone(), fname.to_string(), b.before, b.after));
-        };
-        // Matrix-valued functions write the whole matrix.
-        let mat_roots = |mat: &Vec<Vec<Id>>| -> Vec<Id> { mat.iter().flatten().copied().collect() };
-        let mat_stores =
-            |target: &proc_macro2::Ident, b: &Body, offset: usize| -> Vec<TokenStream> {
-                (0..n * n)
-                    .map(|idx| {
-                        let (i, j) = (
-                            Literal::usize_unsuffixed(idx / n),
-                            Literal::usize_unsuffixed(idx % n),
-                        );
-                        let e = &b.roots[offset + idx];
-                        quote!(#target[#i][#j] = #e;)
-                    })
-                    .collect()
+        for (spec, pl) in specs.iter().zip(plan).filter(|(s, _)| s.phase == k) {
+            let len = Literal::usize_unsuffixed(spec.roots.len());
+            let (args, call, inline) = match spec.name {
+                "mass_matrix" => (quote!(a: #mat), quote!(a), true),
+                "rhs" => (quote!(qd: #st, s: #vec), quote!(qd, s), true),
+                "mass_matrix_rhs" => (quote!(qd: #st, a: #mat, s: #vec), quote!(qd, a, s), true),
+                "potential_gradient" => (quote!(g: #vec), quote!(g), false),
+                "potential_hessian" => (quote!(j: #mat), quote!(j), false),
+                "rhs_jacobian_q" | "rhs_jacobian_qd" => {
+                    (quote!(qd: #st, j: #mat), quote!(qd, j), false)
+                }
+                "kinetic_energy" | "dissipation" => (quote!(qd: #st), quote!(qd), false),
+                "potential_energy" => (quote!(), quote!(), false),
+                "generalized_forces" => (quote!(qd: #st, f: #vec), quote!(qd, f), false),
+                _ => (quote!(qd: #st, out: &mut [f64]), quote!(qd, out), false),
             };
-        let vec_stores = |target: &proc_macro2::Ident,
-                          b: &Body,
-                          offset: usize,
-                          len: usize|
-         -> Vec<TokenStream> {
-            (0..len)
-                .map(|i| {
-                    let e = &b.roots[offset + i];
-                    let i = Literal::usize_unsuffixed(i);
-                    quote!(#target[#i] = #e;)
-                })
-                .collect()
-        };
-        let a_id = format_ident!("a");
-        let s_id = format_ident!("s");
-        {
-            let b = body(cas, &mat_roots(&eq.mass), &hoisted);
-            rec("mass_matrix", &b);
-            let lets = &b.lets;
-            let st = mat_stores(&a_id, &b, 0);
-            fns.push(quote! {
-                #[inline]
-                pub fn mass_matrix(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], a: &mut [[f64; #nl]; #nl]) {
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
-        }
-        {
-            let b = body(cas, &eq.rhs, &hoisted);
-            rec("rhs", &b);
-            let lets = &b.lets;
-            let st = vec_stores(&s_id, &b, 0, n);
-            fns.push(quote! {
-                #[inline]
-                pub fn rhs(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], s: &mut [f64; #nl]) {
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
-        }
-        {
-            let mut roots = mat_roots(&eq.mass);
-            roots.extend(eq.rhs.iter().copied());
-            let b = body(cas, &roots, &hoisted);
-            rec("mass_matrix_rhs", &b);
-            let lets = &b.lets;
-            let st1 = mat_stores(&a_id, &b, 0);
-            let st2 = vec_stores(&s_id, &b, n * n, n);
-            fns.push(quote! {
-                #[inline]
-                pub fn mass_matrix_rhs(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], a: &mut [[f64; #nl]; #nl], s: &mut [f64; #nl]) {
-                    #(#lets)*
-                    #(#st1)*
-                    #(#st2)*
-                }
-            });
-        }
-        {
-            let g_id = format_ident!("g");
-            let b = body(cas, &eq.potential_gradient, &hoisted);
-            rec("potential_gradient", &b);
-            let lets = &b.lets;
-            let st = vec_stores(&g_id, &b, 0, n);
-            fns.push(quote! {
-                pub fn potential_gradient(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], g: &mut [f64; #nl]) {
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
-        }
-        for (fname, mat, args) in [
-            ("potential_hessian", &eq.potential_hessian, false),
-            ("rhs_jacobian_q", &eq.rhs_jacobian_q, true),
-            ("rhs_jacobian_qd", &eq.rhs_jacobian_qd, true),
-        ] {
-            let j_id = format_ident!("j");
-            let b = body(cas, &mat_roots(mat), &hoisted);
-            rec(fname, &b);
-            let lets = &b.lets;
-            let st = mat_stores(&j_id, &b, 0);
-            let fi = format_ident!("{}", fname);
-            let qd_arg = if args {
-                quote!(qd: &[f64; #nl],)
+            let outputs = matches!(spec.name, "outputs" | "events");
+            let piece_args = if outputs {
+                quote!(qd: #st, out: &mut [f64; #len])
             } else {
-                quote!()
+                args.clone()
             };
-            fns.push(quote! {
-                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #qd_arg j: &mut [[f64; #nl]; #nl]) {
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
-        }
-        for (fname, root, with_qd) in [
-            ("kinetic_energy", eq.kinetic, true),
-            ("potential_energy", eq.potential, false),
-            ("dissipation", eq.dissipation, true),
-        ] {
-            let b = body(cas, &[root], &hoisted);
-            rec(fname, &b);
-            let lets = &b.lets;
-            let e = &b.roots[0];
-            let fi = format_ident!("{}", fname);
-            let qd_arg = if with_qd {
-                quote!(qd: &[f64; #nl],)
+            let prelude = outputs
+                .then(|| quote!(let Some(out) = out.first_chunk_mut::<#len>() else { return };));
+            let ret = spec.stores.is_none().then(|| quote!(-> f64));
+            let inline = inline.then(|| quote!(#[inline]));
+            let fi = format_ident!("{}", spec.name);
+            if pl.pieces <= 1 {
+                let ph = placeholder(pl.first);
+                fns.push(quote! {
+                    #inline
+                    pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #args) #ret {
+                        #prelude
+                        #ph
+                    }
+                });
             } else {
-                quote!()
-            };
-            fns.push(quote! {
-                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #qd_arg) -> f64 {
-                    #(#lets)*
-                    #e
+                let mut names = Vec::new();
+                for piece in 0..pl.pieces {
+                    let ph = placeholder(pl.first + piece);
+                    let pn = format_ident!("{}_part{}", spec.name, piece);
+                    fns.push(quote! {
+                        #[inline(never)]
+                        fn #pn(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #piece_args) {
+                            #ph
+                        }
+                    });
+                    names.push(pn);
                 }
-            });
-        }
-        {
-            let f_id = format_ident!("f");
-            let b = body(cas, &eq.forces, &hoisted);
-            rec("generalized_forces", &b);
-            let lets = &b.lets;
-            let st = vec_stores(&f_id, &b, 0, n);
-            fns.push(quote! {
-                pub fn generalized_forces(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], f: &mut [f64; #nl]) {
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
-        }
-        for (fname, roots) in [("outputs", &ph.outputs), ("events", &ph.events)] {
-            let o_id = format_ident!("out");
-            let b = body(cas, roots, &hoisted);
-            rec(fname, &b);
-            let lets = &b.lets;
-            let st = vec_stores(&o_id, &b, 0, roots.len());
-            let fi = format_ident!("{}", fname);
-            let len = Literal::usize_unsuffixed(roots.len());
-            fns.push(quote! {
-                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], qd: &[f64; #nl], out: &mut [f64]) {
-                    let Some(out) = out.first_chunk_mut::<#len>() else { return };
-                    #(#lets)*
-                    #(#st)*
-                }
-            });
+                fns.push(quote! {
+                    #inline
+                    pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #args) #ret {
+                        #prelude
+                        #(#names(p, c, t, q, #call);)*
+                    }
+                });
+            }
         }
         phase_mods.push(quote! {
             /// Equations of one phase.
@@ -1129,37 +1909,9 @@ pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
             fn events(&self, t: f64, q: &[f64; #nl], qd: &[f64; #nl], out: &mut [f64]) { #d_e }
         }
     };
-    let file: syn::File = match syn::parse2(code) {
-        Ok(f) => f,
-        // The emitter builds the tokens itself, so a parse failure is a bug
-        // in this module; report it as a compile error in the output.
-        Err(e) => {
-            let msg = format!("internal error: generated code does not parse: {e}");
-            return (format!("compile_error!({msg:?});\n"), stats);
-        }
-    };
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "// @generated by codegen from {}. Do not edit.",
-        m.source
-    );
-    let _ = writeln!(out, "//");
-    let _ = writeln!(
-        out,
-        "// Model `{}`: {} coordinates, {} phases.",
-        m.name,
-        n,
-        m.phases.len()
-    );
-    let _ = writeln!(
-        out,
-        "// Operation counts per function (without CSE / with CSE):"
-    );
-    for line in stats.table().lines() {
-        let _ = writeln!(out, "//   {line}");
-    }
-    out.push('\n');
-    out.push_str(&prettyplease::unparse(&file));
-    (out, stats)
+    // The emitter builds the tokens itself, so a parse failure is a bug in
+    // this module; it is reported as a compile error in the output.
+    let file: syn::File = syn::parse2(code)
+        .map_err(|e| format!("internal error: generated code does not parse: {e}"))?;
+    Ok(prettyplease::unparse(&file))
 }

@@ -636,6 +636,24 @@ impl Cas {
         }
     }
 
+    /// Calls `f` on each child of a node, in order, without allocating.
+    pub fn each_child(&self, id: Id, mut f: impl FnMut(Id)) {
+        match &self.nodes[id.index()] {
+            Node::Const(_) | Node::Sym(_) => {}
+            Node::Add(ts) | Node::Mul(ts) => ts.iter().for_each(|&c| f(c)),
+            Node::Pow(a, b) | Node::Atan2(a, b) | Node::Min(a, b) | Node::Max(a, b) => {
+                f(*a);
+                f(*b);
+            }
+            Node::Func(_, a) => f(*a),
+            Node::IfPos(c, a, b) => {
+                f(*c);
+                f(*a);
+                f(*b);
+            }
+        }
+    }
+
     /// Rebuilds `node` with its children mapped by `f`, through the
     /// simplifying constructors.
     pub fn rebuild(&mut self, id: Id, f: &mut impl FnMut(&mut Cas, Id) -> Id) -> Id {
