@@ -170,20 +170,40 @@ struct Scratch {
     stack: Vec<Id>,
 }
 
-impl Scratch {
-    fn new(n: usize) -> Self {
-        Self {
-            mark: vec![0; n],
-            uses: vec![0; n],
-            bound: vec![0; n],
-            texts: vec![String::new(); n],
-            has_text: vec![0; n],
-            occ: vec![0.0; n],
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = const {
+        std::cell::RefCell::new(Scratch {
+            mark: Vec::new(),
+            uses: Vec::new(),
+            bound: Vec::new(),
+            texts: Vec::new(),
+            has_text: Vec::new(),
+            occ: Vec::new(),
             stamp: 0,
             stack: Vec::new(),
-        }
-    }
+        })
+    };
+}
 
+/// Runs `f` with this thread's scratch arrays, grown to `n` nodes. Stamps
+/// only increase, so entries left by earlier bodies (of any arena) are
+/// stale by construction.
+fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|cell| {
+        let mut sc = cell.borrow_mut();
+        if sc.mark.len() < n {
+            sc.mark.resize(n, 0);
+            sc.uses.resize(n, 0);
+            sc.bound.resize(n, 0);
+            sc.texts.resize(n, String::new());
+            sc.has_text.resize(n, 0);
+            sc.occ.resize(n, 0.0);
+        }
+        f(&mut sc)
+    })
+}
+
+impl Scratch {
     fn next_stamp(&mut self) -> u32 {
         self.stamp += 1;
         self.stamp
@@ -1398,9 +1418,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         .chain(specs.iter().map(|s| (&s.roots, s.stores.is_some())))
         .collect::<Vec<_>>()
         .into_par_iter()
-        .map_init(
-            || Scratch::new(cas.len()),
-            |sc, (roots, split)| {
+        .map(|(roots, split)| {
+            with_scratch(cas.len(), |sc| {
                 let before = sc.tree_ops(cas, roots);
                 let bounds = if split && !roots.is_empty() {
                     pieces(cas, sc, hoist, roots, opts.piece_ops)
@@ -1408,8 +1427,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                     vec![0, roots.len()]
                 };
                 (before, bounds)
-            },
-        )
+            })
+        })
         .collect();
 
     // One body per piece; body 0 is `precompute`.
@@ -1450,9 +1469,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     let (texts, formatted) = rayon::join(
         || {
             jobs.par_iter()
-                .map_init(
-                    || Scratch::new(cas.len()),
-                    |sc, job| {
+                .map(|job| {
+                    with_scratch(cas.len(), |sc| {
                         let store = match job.stores {
                             Some(p) => Store::Lines(p),
                             None => Store::Tail,
@@ -1467,8 +1485,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                             b.text.push('\n');
                         }
                         b
-                    },
-                )
+                    })
+                })
                 .collect::<Vec<Body>>()
         },
         || scaffold(m, n_pre, &specs, &plan),

@@ -101,6 +101,25 @@ impl Func {
     }
 }
 
+/// Sorts `(id, value)` pairs by id, keeping the order of equal ids, and
+/// adds the values of equal ids (in that order).
+fn merge_sorted(v: &mut Vec<(Id, f64)>) {
+    if v.len() < 2 {
+        return;
+    }
+    v.sort_by_key(|e| e.0);
+    let mut w = 0;
+    for r in 1..v.len() {
+        if v[r].0 == v[w].0 {
+            v[w].1 += v[r].1;
+        } else {
+            w += 1;
+            v[w] = v[r];
+        }
+    }
+    v.truncate(w + 1);
+}
+
 /// One node of the expression DAG.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum Node {
@@ -137,7 +156,10 @@ struct SymData {
 #[derive(Debug, Clone, Default)]
 pub struct Cas {
     nodes: Vec<Node>,
-    memo: FxHashMap<Node, Id>,
+    /// Hash-consing: a node's 64-bit hash to its id; the rare node whose
+    /// hash is already taken by another one is in `collide`.
+    memo: FxHashMap<u64, Id>,
+    collide: FxHashMap<Node, Id>,
     syms: Vec<SymData>,
     sym_index: FxHashMap<String, Sym>,
     pub(super) diff_memo: FxHashMap<(Id, Sym), Id>,
@@ -195,12 +217,27 @@ impl Cas {
     }
 
     fn intern(&mut self, node: Node) -> Id {
-        if let Some(&id) = self.memo.get(&node) {
-            return id;
-        }
+        use std::hash::{Hash, Hasher};
+        let mut h = super::fxhash::FxHasher::default();
+        node.hash(&mut h);
+        let h = h.finish();
         let id = Id(self.nodes.len() as u32);
-        self.nodes.push(node.clone());
-        self.memo.insert(node, id);
+        match self.memo.entry(h) {
+            std::collections::hash_map::Entry::Occupied(e) => {
+                let other = *e.get();
+                if self.nodes[other.index()] == node {
+                    return other;
+                }
+                if let Some(&c) = self.collide.get(&node) {
+                    return c;
+                }
+                self.collide.insert(node.clone(), id);
+            }
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(id);
+            }
+        }
+        self.nodes.push(node);
         id
     }
 
@@ -286,7 +323,6 @@ impl Cas {
         match &self.nodes[t.index()] {
             Node::Const(b) => (f64::from_bits(*b), self.one()),
             Node::Mul(fs) => {
-                let fs = fs.clone();
                 let Some(k) = fs.iter().position(|&f| self.as_const(f).is_some()) else {
                     return (1.0, t);
                 };
@@ -343,38 +379,67 @@ impl Cas {
 
     /// Applies `c F cos(a)^2 + c F sin(a)^2 = c F` to collected terms until
     /// no pair is left.
-    fn pythagoras(&mut self, collected: &mut BTreeMap<Id, f64>) {
+    fn pythagoras(&mut self, collected: &mut Vec<(Id, f64)>) {
+        // Only a sum with both a cos^2 and a sin^2 factor somewhere can
+        // pair up; the check builds no nodes.
+        let has = |cas: &Cas, f: Id, func: Func| -> bool {
+            matches!(cas.nodes[f.index()], Node::Pow(b, e) if cas.is_const(e, 2.0)
+                && matches!(cas.nodes[b.index()], Node::Func(g, _) if g == func))
+        };
+        let term_has = |cas: &Cas, t: Id, func: Func| -> bool {
+            match &cas.nodes[t.index()] {
+                Node::Mul(fs) => fs.iter().any(|&f| has(cas, f, func)),
+                _ => has(cas, t, func),
+            }
+        };
+        if !collected.iter().any(|&(t, _)| term_has(self, t, Func::Cos))
+            || !collected.iter().any(|&(t, _)| term_has(self, t, Func::Sin))
+        {
+            return;
+        }
         loop {
             let mut hit = None;
-            let keys: Vec<(Id, f64)> = collected.iter().map(|(&k, &v)| (k, v)).collect();
-            for (rest, c) in keys {
-                if c == 0.0 {
+            for k in 0..collected.len() {
+                let (rest, c) = collected[k];
+                if c == 0.0 || !term_has(self, rest, Func::Cos) {
                     continue;
                 }
                 if let Some((f, partner)) = self.cos2_split(rest) {
-                    if collected.get(&partner) == Some(&c) {
-                        hit = Some((rest, partner, f, c));
-                        break;
+                    if let Ok(j) = collected.binary_search_by_key(&partner, |e| e.0) {
+                        if collected[j].1 == c {
+                            hit = Some((rest, partner, f, c));
+                            break;
+                        }
                     }
                 }
             }
             let Some((rest, partner, f, c)) = hit else {
                 return;
             };
-            collected.remove(&rest);
-            collected.remove(&partner);
+            collected.retain(|e| e.0 != rest && e.0 != partner);
             let (fc, fr) = self.split_coeff(f);
-            *collected.entry(fr).or_insert(0.0) += c * fc;
+            match collected.binary_search_by_key(&fr, |e| e.0) {
+                Ok(j) => collected[j].1 += c * fc,
+                Err(j) => collected.insert(j, (fr, c * fc)),
+            }
         }
     }
 
     /// A sum of any number of terms, simplified: nested sums flatten,
     /// constants fold, like terms (equal up to a constant factor) combine.
     pub fn sum(&mut self, terms: &[Id]) -> Id {
+        // Every node is canonical: one term is its own sum.
+        match terms {
+            [] => return self.zero(),
+            [t] => return *t,
+            [a, b] if self.is_const(*a, 0.0) => return *b,
+            [a, b] if self.is_const(*b, 0.0) => return *a,
+            _ => {}
+        }
         let mut constant = 0.0;
-        // Keyed by the non-constant part; ordered so the result is
-        // deterministic. Values are coefficients.
-        let mut collected: BTreeMap<Id, f64> = BTreeMap::new();
+        // (non-constant part, coefficient), then sorted by the part (stable,
+        // so coefficients of like terms add in a fixed order) and merged.
+        let mut collected: Vec<(Id, f64)> = Vec::with_capacity(terms.len());
         let mut stack: Vec<Id> = terms.to_vec();
         while let Some(t) = stack.pop() {
             match &self.nodes[t.index()] {
@@ -382,10 +447,11 @@ impl Cas {
                 Node::Add(ts) => stack.extend(ts.iter().copied()),
                 _ => {
                     let (c, rest) = self.split_coeff(t);
-                    *collected.entry(rest).or_insert(0.0) += c;
+                    collected.push((rest, c));
                 }
             }
         }
+        merge_sorted(&mut collected);
         if collected.len() >= 2 {
             self.pythagoras(&mut collected);
         }
@@ -419,8 +485,19 @@ impl Cas {
     /// A product of any number of factors, simplified: nested products
     /// flatten, constants fold, like bases combine their constant exponents.
     pub fn product(&mut self, factors: &[Id]) -> Id {
+        match factors {
+            [] => return self.one(),
+            [f] => return *f,
+            [a, b] if self.is_const(*a, 1.0) => return *b,
+            [a, b] if self.is_const(*b, 1.0) => return *a,
+            _ => {}
+        }
+        if factors.iter().any(|&f| self.is_const(f, 0.0)) {
+            return self.zero();
+        }
         let mut coeff = 1.0;
-        let mut collected: BTreeMap<Id, f64> = BTreeMap::new();
+        // (base, constant exponent), sorted by base and merged.
+        let mut collected: Vec<(Id, f64)> = Vec::with_capacity(factors.len());
         // Factors whose exponents are not constants keep their own entries.
         let mut others: Vec<Id> = Vec::new();
         let mut stack: Vec<Id> = factors.to_vec();
@@ -431,13 +508,14 @@ impl Cas {
                 Node::Pow(b, e) => {
                     let (b, e) = (*b, *e);
                     match self.as_const(e) {
-                        Some(ev) => *collected.entry(b).or_insert(0.0) += ev,
+                        Some(ev) => collected.push((b, ev)),
                         None => others.push(f),
                     }
                 }
-                _ => *collected.entry(f).or_insert(0.0) += 1.0,
+                _ => collected.push((f, 1.0)),
             }
         }
+        merge_sorted(&mut collected);
         if coeff == 0.0 {
             return self.zero();
         }
