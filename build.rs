@@ -45,7 +45,7 @@ fn main() {
                     // The launcher with its functions split into small
                     // pieces, for the test that pieces compute the same
                     // numbers (`tests/pieces.rs`); not part of the library.
-                    let opts = codegen::emit::EmitOptions { piece_ops: 400 };
+                    let opts = codegen::emit::EmitOptions { piece_ops: 200 };
                     let (split, _) =
                         codegen::emit::emit_model_with(&lowered.cas, &lowered.model, &opts);
                     write_if_changed(&out_dir.join("launcher_pieces.rs"), &split);

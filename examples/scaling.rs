@@ -96,6 +96,10 @@ struct Args {
     /// Compile and evaluate only up to this n (codegen is measured for all).
     #[arg(long, value_name = "N")]
     compile_max_n: Option<usize>,
+    /// Split generated functions into pieces of about this many operations
+    /// (`codegen::emit::EmitOptions::piece_ops`; a huge value: no split).
+    #[arg(long, value_name = "OPS", default_value_t = codegen::emit::EmitOptions::default().piece_ops)]
+    piece_ops: usize,
     /// Give up on a compile after this many seconds (and on larger n).
     #[arg(long, value_name = "S", default_value_t = 300.0)]
     compile_timeout: f64,
@@ -286,7 +290,7 @@ impl Row {
 }
 
 /// Derivation, emission and counts for one n.
-fn codegen_row(n: usize, frames: Frames, budget: f64) -> Result<(Row, String)> {
+fn codegen_row(n: usize, frames: Frames, budget: f64, piece_ops: usize) -> Result<(Row, String)> {
     let text = chain_spec(n, frames);
     let label = format!("chain{n}.toml");
     let (derive_s, lowered) = timed(budget, || {
@@ -294,7 +298,12 @@ fn codegen_row(n: usize, frames: Frames, budget: f64) -> Result<(Row, String)> {
         codegen::lower::lower(&spec, &label).map_err(|e| anyhow!("{e}"))
     })?;
     let (emit_s, (code, stats)) = timed(budget, || {
-        Ok(codegen::emit::emit_model(&lowered.cas, &lowered.model))
+        let opts = codegen::emit::EmitOptions { piece_ops };
+        Ok(codegen::emit::emit_model_with(
+            &lowered.cas,
+            &lowered.model,
+            &opts,
+        ))
     })?;
     let f = stats
         .functions
@@ -777,7 +786,7 @@ fn measure(args: &Args) -> Result<Vec<Row>> {
     if compile_max >= args.min_n {
         // The dependencies once, with a one-link package, so that the timed
         // builds compile the generated crate only.
-        let (_, code) = codegen_row(1, args.frames, 0.0)?;
+        let (_, code) = codegen_row(1, args.frames, 0.0, args.piece_ops)?;
         let dir = shop.package("deps", &code)?;
         eprintln!("building the dependencies once in {} ...", dir.display());
         shop.build(&dir, &[], 3600.0)?;
@@ -786,7 +795,7 @@ fn measure(args: &Args) -> Result<Vec<Row>> {
     let mut rows = Vec::new();
     let mut compile_gave_up: Option<usize> = None;
     for n in args.min_n..=args.max_n {
-        let (mut row, code) = codegen_row(n, args.frames, args.rep_budget)?;
+        let (mut row, code) = codegen_row(n, args.frames, args.rep_budget, args.piece_ops)?;
         if n <= compile_max && compile_gave_up.is_none() {
             let dir = shop.package(&format!("chain{n}"), &code)?;
             // Up to date whatever others change meanwhile (not timed).

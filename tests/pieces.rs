@@ -1,10 +1,10 @@
 //! A function split into pieces computes what the whole function computes.
 //!
 //! `build.rs` emits the launcher a second time with every function over
-//! more than 400 operations split into pieces (`EmitOptions::piece_ops`),
-//! each with its own CSE. Each output is the same expression evaluated by
-//! the same operations in the same order, only shared differently, so the
-//! two modules must agree bit for bit, in every phase, at random states.
+//! more than 200 operations split into pieces (`EmitOptions::piece_ops`),
+//! which share the values they need through an array. The statements are
+//! the same, only distributed over several functions, so the two modules
+//! must agree bit for bit, in every phase, at random states.
 
 mod common;
 

@@ -165,6 +165,9 @@ struct Scratch {
     /// Text of a node written inline, valid where `has_text` is the stamp.
     texts: Vec<String>,
     has_text: Vec<u32>,
+    /// Operations a node's text holds when written inline (itself and its
+    /// inline subexpressions), for cutting a body into pieces.
+    icost: Vec<f64>,
     occ: Vec<f64>,
     stamp: u32,
     stack: Vec<Id>,
@@ -178,6 +181,7 @@ thread_local! {
             bound: Vec::new(),
             texts: Vec::new(),
             has_text: Vec::new(),
+            icost: Vec::new(),
             occ: Vec::new(),
             stamp: 0,
             stack: Vec::new(),
@@ -197,6 +201,7 @@ fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
             sc.bound.resize(n, 0);
             sc.texts.resize(n, String::new());
             sc.has_text.resize(n, 0);
+            sc.icost.resize(n, 0.0);
             sc.occ.resize(n, 0.0);
         }
         f(&mut sc)
@@ -355,6 +360,17 @@ struct Writer<'a> {
     out: String,
     /// A reusable line buffer.
     buf: String,
+    /// Per line written: its operations, and whether the next line belongs
+    /// to the same statement group (partial results of a split).
+    meta: Vec<LineMeta>,
+    next: LineMeta,
+}
+
+/// What is known of one written line.
+#[derive(Debug, Clone, Copy, Default)]
+struct LineMeta {
+    cost: f64,
+    cont: bool,
 }
 
 impl Writer<'_> {
@@ -746,6 +762,27 @@ impl Writer<'_> {
         }
         self.out.push_str(text);
         self.out.push('\n');
+        self.meta.push(std::mem::take(&mut self.next));
+    }
+
+    /// Operations of the inline text of `id` (0 for a name or leaf).
+    fn cost(&self, id: Id) -> f64 {
+        if self.is_atomic(id) {
+            0.0
+        } else {
+            self.sc.icost[id.index()]
+        }
+    }
+
+    /// Operations of the line that writes `id` now: its own and those of
+    /// the subexpressions still written inline in it.
+    fn line_cost(&self, id: Id) -> f64 {
+        if self.is_atomic(id) {
+            return 0.0;
+        }
+        let mut c = node_ops(self.cas, id, self.hoist).total();
+        self.cas.each_child(id, |k| c += self.cost(k));
+        c
     }
 
     /// `let x<id> = ...;`, binding first what keeps the line too long.
@@ -789,6 +826,10 @@ impl Writer<'_> {
                 }
             }
         }
+        self.next = LineMeta {
+            cost: self.line_cost(id),
+            cont: false,
+        };
         self.line(&text);
         self.buf = text;
         self.sc.bound[id.index()] = self.stamp;
@@ -832,6 +873,10 @@ impl Writer<'_> {
                 let mut text = format!("let x{} = ", id.0);
                 self.write(&mut text, id, P::Sum);
                 text.push(';');
+                self.next = LineMeta {
+                    cost: self.line_cost(id),
+                    cont: false,
+                };
                 self.line(&text);
                 return;
             }
@@ -845,6 +890,10 @@ impl Writer<'_> {
         while k < items.len() {
             if !cur.is_empty() && cur.len() + items[k].len() > budget {
                 let name = format!("x{}_{}", id.0, part);
+                self.next = LineMeta {
+                    cost: 0.0,
+                    cont: true,
+                };
                 self.line(&format!("let {name} = {cur};"));
                 part += 1;
                 cur = name;
@@ -870,6 +919,10 @@ impl Writer<'_> {
         } else {
             cur
         };
+        self.next = LineMeta {
+            cost: self.line_cost(id),
+            cont: false,
+        };
         self.line(&format!("let x{} = {text};", id.0));
     }
 
@@ -890,6 +943,10 @@ impl Writer<'_> {
                 text.push(';');
             }
         }
+        self.next = LineMeta {
+            cost: self.line_cost(root),
+            cont: false,
+        };
         self.line(&text);
     }
 }
@@ -911,6 +968,7 @@ enum Factor {
 struct Body {
     text: String,
     after: OpCounts,
+    meta: Vec<LineMeta>,
 }
 
 /// Writes the body computing `roots` into their stores, at `indent`.
@@ -944,6 +1002,8 @@ fn body(
         indent,
         out: String::with_capacity(64 * (order.len() + roots.len())),
         buf: String::with_capacity(128),
+        meta: Vec::new(),
+        next: LineMeta::default(),
     };
     for line in prelude.lines() {
         w.line(line);
@@ -952,6 +1012,9 @@ fn body(
         if w.is_atomic(id) {
             continue;
         }
+        let mut cost = node_ops(cas, id, hoist).total();
+        cas.each_child(id, |c| cost += w.cost(c));
+        w.sc.icost[id.index()] = cost;
         let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2
             && fs.iter().any(|&f| cas.is_const(f, -1.0))
             && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
@@ -982,56 +1045,11 @@ fn body(
             }
         }
     }
-    Body { text: w.out, after }
-}
-
-/// Splits `roots` into consecutive groups of at most about `budget`
-/// operations after CSE each (a single root larger than that is a group of
-/// its own). Returns the group boundaries.
-fn pieces(
-    cas: &Cas,
-    sc: &mut Scratch,
-    hoist: Hoist<'_>,
-    roots: &[Id],
-    budget: usize,
-) -> Vec<usize> {
-    let mut bounds = vec![0];
-    let mut stamp = sc.next_stamp();
-    let mut ops = 0.0;
-    let mut stack = std::mem::take(&mut sc.stack);
-    let mut k = 0;
-    while k < roots.len() {
-        // Operations this root adds to the current group.
-        let mut added = 0.0;
-        stack.clear();
-        stack.push(roots[k]);
-        let mut newly = Vec::new();
-        while let Some(n) = stack.pop() {
-            let i = n.index();
-            if sc.mark[i] == stamp {
-                continue;
-            }
-            sc.mark[i] = stamp;
-            newly.push(n);
-            if hoist.get(n).is_some() {
-                continue;
-            }
-            added += node_ops(cas, n, hoist).total();
-            cas.each_child(n, |c| stack.push(c));
-        }
-        if ops > 0.0 && ops + added > budget as f64 {
-            // Start a new group with this root.
-            bounds.push(k);
-            stamp = sc.next_stamp();
-            ops = 0.0;
-            continue;
-        }
-        ops += added;
-        k += 1;
+    Body {
+        text: w.out,
+        after,
+        meta: w.meta,
     }
-    bounds.push(roots.len());
-    sc.stack = stack;
-    bounds
 }
 
 /// The maximal subexpressions of `roots` that depend on parameters only
@@ -1200,6 +1218,9 @@ pub struct FunctionStats {
     pub after: OpCounts,
     /// Pieces the function is split into (1: not split).
     pub pieces: usize,
+    /// Values carried from one piece to later ones, at most at a time (the
+    /// length of the array the pieces share; 0 when not split).
+    pub slots: usize,
 }
 
 /// Operation counts of every generated function of a model, by phase.
@@ -1215,19 +1236,20 @@ impl Stats {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<8} {:<22} {:>12} {:>12} {:>6}   after CSE: add mul div call select",
-            "phase", "function", "ops no CSE", "ops CSE", "pieces"
+            "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   after CSE: add mul div call select",
+            "phase", "function", "ops no CSE", "ops CSE", "pieces", "slots"
         );
         for fs in &self.functions {
             let a = &fs.after;
             let _ = writeln!(
                 s,
-                "{:<8} {:<22} {:>12} {:>12} {:>6}   {} {} {} {} {}",
+                "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   {} {} {} {} {}",
                 fs.phase,
                 fs.function,
                 fs.before.total(),
                 a.total(),
                 fs.pieces,
+                fs.slots,
                 a.adds,
                 a.muls,
                 a.divs,
@@ -1264,21 +1286,24 @@ fn f(v: f64) -> TokenStream {
 /// items as the statement `__body!(k);`.
 struct Bodies {
     texts: Vec<String>,
+    /// Piece functions of body `k`, standing in as the item `__pieces!(k);`.
+    items: Vec<String>,
 }
 
 impl Bodies {
     /// Replaces each placeholder line of `formatted` by its body.
     fn splice(&self, formatted: &str, out: &mut String) {
         out.reserve(formatted.len() + self.texts.iter().map(String::len).sum::<usize>());
-        for line in formatted.split_inclusive('\n') {
+        'lines: for line in formatted.split_inclusive('\n') {
             let t = line.trim_start();
-            if let Some(rest) = t.strip_prefix("__body!(") {
-                if let Some(k) = rest
-                    .strip_suffix(");\n")
+            for (prefix, texts) in [("__body!(", &self.texts), ("__pieces!(", &self.items)] {
+                if let Some(k) = t
+                    .strip_prefix(prefix)
+                    .and_then(|r| r.strip_suffix(");\n"))
                     .and_then(|k| k.parse::<usize>().ok())
                 {
-                    out.push_str(&self.texts[k]);
-                    continue;
+                    out.push_str(&texts[k]);
+                    continue 'lines;
                 }
             }
             out.push_str(line);
@@ -1295,11 +1320,185 @@ struct FnSpec {
     stores: Option<Vec<String>>,
 }
 
-/// The body texts of a function: its first body index and its pieces.
-#[derive(Clone, Copy)]
-struct Planned {
-    first: usize,
+/// A body cut into pieces: the body that calls them, the piece functions,
+/// and the size of the array that carries values between them.
+struct Split {
+    calls: String,
+    items: String,
     pieces: usize,
+    slots: usize,
+}
+
+/// The names `x<id>` a line reads (not partial results `x<id>_<k>`, not
+/// parameter fields), and the one it defines (`let x<id> = ...`).
+fn line_names(line: &str) -> (Option<u32>, Vec<u32>) {
+    let b = line.as_bytes();
+    let t = line.trim_start();
+    let def = t.strip_prefix("let x").and_then(|r| {
+        let d = r.bytes().take_while(u8::is_ascii_digit).count();
+        r[d..].starts_with(" = ").then(|| r[..d].parse().ok())?
+    });
+    let mut refs = Vec::new();
+    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    let mut i = 0;
+    let mut first = def.is_some();
+    while i < b.len() {
+        if b[i] == b'"' {
+            // String literals hold no names (none occur in bodies).
+            break;
+        }
+        if b[i] == b'x' && (i == 0 || !(ident(b[i - 1]) || b[i - 1] == b'.')) {
+            let d = b[i + 1..].iter().take_while(|c| c.is_ascii_digit()).count();
+            let end = i + 1 + d;
+            if d > 0 && (end == b.len() || !ident(b[end])) {
+                if first {
+                    first = false;
+                } else if let Ok(v) = line[i + 1..end].parse() {
+                    refs.push(v);
+                }
+                i = end;
+                continue;
+            }
+        }
+        i += 1;
+    }
+    (def, refs)
+}
+
+/// A signature as prettyplease writes it: on one line if that fits the
+/// margin, else one parameter per line.
+fn signature(out: &mut String, indent: usize, head: &str, params: &[String], tail: &str) {
+    let pad = " ".repeat(indent);
+    let flat = format!("{pad}{head}({}){tail}", params.join(", "));
+    if flat.len() <= 89 {
+        out.push_str(&flat);
+    } else {
+        let _ = writeln!(out, "{pad}{head}(");
+        for p in params {
+            let _ = writeln!(out, "{pad}    {p},");
+        }
+        let _ = write!(out, "{pad}){tail}");
+    }
+    out.push('\n');
+}
+
+/// Cuts a body of more than `budget` operations into pieces of about
+/// `budget` each, at statement boundaries, keeping CSE across them: a
+/// value a later piece reads is stored in the array `w` where it is
+/// computed and read back where it is needed (slots are reused once no
+/// later piece reads them). `None` if the body fits in one piece.
+fn split_body(
+    b: &Body,
+    budget: f64,
+    name: &str,
+    params: &[String],
+    call_args: &str,
+) -> Option<Split> {
+    let lines: Vec<&str> = b.text.split_inclusive('\n').collect();
+    if lines.len() != b.meta.len() || b.meta.iter().map(|m| m.cost).sum::<f64>() <= budget {
+        return None;
+    }
+    let mut segs: Vec<(usize, usize)> = Vec::new();
+    let (mut start, mut run) = (0, 0.0);
+    for (i, m) in b.meta.iter().enumerate() {
+        run += m.cost;
+        if !m.cont && run >= budget && i + 1 < lines.len() {
+            segs.push((start, i + 1));
+            start = i + 1;
+            run = 0.0;
+        }
+    }
+    segs.push((start, lines.len()));
+    if segs.len() < 2 {
+        return None;
+    }
+    // Where each name is defined, which earlier names each piece reads.
+    let mut def_seg: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut defs: Vec<Vec<u32>> = vec![Vec::new(); segs.len()];
+    let mut imports: Vec<Vec<u32>> = vec![Vec::new(); segs.len()];
+    let mut last_use: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for (k, &(lo, hi)) in segs.iter().enumerate() {
+        for line in &lines[lo..hi] {
+            let (def, refs) = line_names(line);
+            for r in refs {
+                // Pieces are visited in order: a name last read in this
+                // piece is already imported here.
+                match def_seg.get(&r) {
+                    Some(&d) if d < k && last_use.get(&r) != Some(&k) => {
+                        imports[k].push(r);
+                        last_use.insert(r, k);
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(d) = def {
+                def_seg.insert(d, k);
+                defs[k].push(d);
+            }
+        }
+    }
+    // Slots: a value occupies one from the end of its piece to the start of
+    // the piece after its last reader.
+    let mut slot: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut free: std::collections::BTreeSet<usize> = std::collections::BTreeSet::new();
+    let mut expire: Vec<Vec<usize>> = vec![Vec::new(); segs.len() + 1];
+    let mut slots = 0;
+    let mut exports: Vec<Vec<(u32, usize)>> = vec![Vec::new(); segs.len()];
+    for k in 0..segs.len() {
+        for sl in std::mem::take(&mut expire[k]) {
+            free.insert(sl);
+        }
+        for &d in &defs[k] {
+            let Some(&l) = last_use.get(&d) else { continue };
+            let sl = match free.pop_first() {
+                Some(sl) => sl,
+                None => {
+                    slots += 1;
+                    slots - 1
+                }
+            };
+            slot.insert(d, sl);
+            expire[l + 1].push(sl);
+            exports[k].push((d, sl));
+        }
+    }
+    let mut items = String::new();
+    let mut calls = String::new();
+    let _ = writeln!(calls, "        let mut w = [0.0; {slots}];");
+    let mut all_params = params.to_vec();
+    all_params.push(format!("w: &mut [f64; {slots}]"));
+    for (k, &(lo, hi)) in segs.iter().enumerate() {
+        items.push_str("    #[inline(never)]\n");
+        signature(
+            &mut items,
+            4,
+            &format!("fn {name}_part{k}"),
+            &all_params,
+            " {",
+        );
+        let mut imp = imports[k].clone();
+        imp.sort_unstable();
+        for r in imp {
+            let _ = writeln!(items, "        let x{r} = w[{}];", slot[&r]);
+        }
+        for line in &lines[lo..hi] {
+            items.push_str(line);
+        }
+        for &(d, sl) in &exports[k] {
+            let _ = writeln!(items, "        w[{sl}] = x{d};");
+        }
+        items.push_str("    }\n");
+        let _ = writeln!(
+            calls,
+            "        {name}_part{k}(p, c, t, q, {call_args}&mut w);"
+        );
+    }
+    Some(Split {
+        calls,
+        items,
+        pieces: segs.len(),
+        slots,
+    })
 }
 
 /// The generated functions of a phase, in emission order.
@@ -1369,6 +1568,44 @@ fn fn_specs(m: &GenModel) -> Vec<FnSpec> {
     out
 }
 
+/// Parameters of a piece of function `name` (as text) and the arguments
+/// after `p, c, t, q` its caller passes.
+fn piece_params(name: &str, n: usize, n_pre: usize, len: usize) -> (Vec<String>, String) {
+    let mat = format!("&mut [[f64; {n}]; {n}]");
+    let vec = format!("&mut [f64; {n}]");
+    let st = format!("&[f64; {n}]");
+    let (rest, call): (Vec<String>, &str) = match name {
+        "mass_matrix" => (vec![format!("a: {mat}")], "a, "),
+        "rhs" => (vec![format!("qd: {st}"), format!("s: {vec}")], "qd, s, "),
+        "mass_matrix_rhs" => (
+            vec![
+                format!("qd: {st}"),
+                format!("a: {mat}"),
+                format!("s: {vec}"),
+            ],
+            "qd, a, s, ",
+        ),
+        "potential_gradient" => (vec![format!("g: {vec}")], "g, "),
+        "potential_hessian" => (vec![format!("j: {mat}")], "j, "),
+        "rhs_jacobian_q" | "rhs_jacobian_qd" => {
+            (vec![format!("qd: {st}"), format!("j: {mat}")], "qd, j, ")
+        }
+        "generalized_forces" => (vec![format!("qd: {st}"), format!("f: {vec}")], "qd, f, "),
+        _ => (
+            vec![format!("qd: {st}"), format!("out: &mut [f64; {len}]")],
+            "qd, out, ",
+        ),
+    };
+    let mut params = vec![
+        "p: &Params".to_string(),
+        format!("c: &[f64; {n_pre}]"),
+        "t: f64".to_string(),
+        format!("q: &[f64; {n}]"),
+    ];
+    params.extend(rest);
+    (params, call.to_string())
+}
+
 /// Emits the module of one model with the default options; returns the
 /// formatted source and the operation counts.
 pub fn emit_model(cas: &Cas, m: &GenModel) -> (String, Stats) {
@@ -1413,25 +1650,16 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     let pre_stores: Vec<String> = (0..n_pre).map(|k| format!("pre[{k}] = ")).collect();
     let specs = fn_specs(m);
 
-    // Operation counts without CSE, and the pieces of each function.
-    let analysed: Vec<(OpCounts, Vec<usize>)> = std::iter::once((&hoisted, false))
-        .chain(specs.iter().map(|s| (&s.roots, s.stores.is_some())))
+    // Operation counts without CSE.
+    let befores: Vec<OpCounts> = std::iter::once(&hoisted)
+        .chain(specs.iter().map(|s| &s.roots))
         .collect::<Vec<_>>()
         .into_par_iter()
-        .map(|(roots, split)| {
-            with_scratch(cas.len(), |sc| {
-                let before = sc.tree_ops(cas, roots);
-                let bounds = if split && !roots.is_empty() {
-                    pieces(cas, sc, hoist, roots, opts.piece_ops)
-                } else {
-                    vec![0, roots.len()]
-                };
-                (before, bounds)
-            })
-        })
+        .map(|roots| with_scratch(cas.len(), |sc| sc.tree_ops(cas, roots)))
         .collect();
 
-    // One body per piece; body 0 is `precompute`.
+    // One body per function; body 0 is `precompute`, body k + 1 the
+    // function `specs[k]`.
     struct Job<'a> {
         roots: &'a [Id],
         stores: Option<&'a [String]>,
@@ -1439,6 +1667,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         prelude: String,
         tail: &'static str,
         indent: usize,
+        /// Name, piece parameters and call arguments, if it may be split.
+        split: Option<(&'static str, Vec<String>, String)>,
     }
     let mut jobs = vec![Job {
         roots: &hoisted,
@@ -1447,80 +1677,92 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         prelude: format!("let mut pre = [0.0; {n_pre}];"),
         tail: "pre",
         indent: 4,
+        split: None,
     }];
-    let mut plan: Vec<Planned> = Vec::with_capacity(specs.len());
-    for (spec, (_, bounds)) in specs.iter().zip(&analysed[1..]) {
-        plan.push(Planned {
-            first: jobs.len(),
-            pieces: bounds.len() - 1,
+    let n = m.coords.len();
+    for spec in &specs {
+        let split = spec.stores.as_ref().map(|_| {
+            let (params, call) = piece_params(spec.name, n, n_pre, spec.roots.len());
+            (spec.name, params, call)
         });
-        for w in bounds.windows(2) {
-            jobs.push(Job {
-                roots: &spec.roots[w[0]..w[1]],
-                stores: spec.stores.as_deref().map(|s| &s[w[0]..w[1]]),
-                hoisted: true,
-                prelude: String::new(),
-                tail: "",
-                indent: 8,
-            });
-        }
+        jobs.push(Job {
+            roots: &spec.roots,
+            stores: spec.stores.as_deref(),
+            hoisted: true,
+            prelude: String::new(),
+            tail: "",
+            indent: 8,
+            split,
+        });
     }
 
-    let (texts, formatted) = rayon::join(
+    let budget = opts.piece_ops as f64;
+    let (written, formatted) = rayon::join(
         || {
             jobs.par_iter()
                 .map(|job| {
-                    with_scratch(cas.len(), |sc| {
+                    let mut b = with_scratch(cas.len(), |sc| {
                         let store = match job.stores {
                             Some(p) => Store::Lines(p),
                             None => Store::Tail,
                         };
                         let h = if job.hoisted { hoist } else { Hoist(&[]) };
-                        let mut b = body(cas, sc, h, job.roots, store, job.indent, &job.prelude);
-                        if !job.tail.is_empty() {
-                            for _ in 0..job.indent {
-                                b.text.push(' ');
-                            }
-                            b.text.push_str(job.tail);
-                            b.text.push('\n');
+                        body(cas, sc, h, job.roots, store, job.indent, &job.prelude)
+                    });
+                    if !job.tail.is_empty() {
+                        for _ in 0..job.indent {
+                            b.text.push(' ');
                         }
-                        b
-                    })
+                        b.text.push_str(job.tail);
+                        b.text.push('\n');
+                    }
+                    let split = job.split.as_ref().and_then(|(name, params, call)| {
+                        split_body(&b, budget, name, params, call)
+                    });
+                    (b, split)
                 })
-                .collect::<Vec<Body>>()
+                .collect::<Vec<(Body, Option<Split>)>>()
         },
-        || scaffold(m, n_pre, &specs, &plan),
+        || scaffold(m, n_pre, &specs),
     );
 
     let mut stats = Stats::default();
-    stats.functions.push(FunctionStats {
-        phase: "-".to_string(),
-        function: "precompute".to_string(),
-        before: analysed[0].0,
-        after: texts[0].after,
-        pieces: 1,
-    });
-    for ((spec, (before, _)), pl) in specs.iter().zip(&analysed[1..]).zip(&plan) {
-        let mut after = OpCounts::default();
-        for b in &texts[pl.first..pl.first + pl.pieces] {
-            after.add_scaled(&b.after, 1.0);
-        }
+    let mut bodies = Bodies {
+        texts: Vec::with_capacity(written.len()),
+        items: Vec::with_capacity(written.len()),
+    };
+    for (k, (b, split)) in written.into_iter().enumerate() {
+        let (phase, function) = match k {
+            0 => ("-".to_string(), "precompute".to_string()),
+            _ => (
+                m.phases[specs[k - 1].phase].name.clone(),
+                specs[k - 1].name.to_string(),
+            ),
+        };
+        let (pieces, slots) = split.as_ref().map_or((1, 0), |s| (s.pieces, s.slots));
         stats.functions.push(FunctionStats {
-            phase: m.phases[spec.phase].name.clone(),
-            function: spec.name.to_string(),
-            before: *before,
-            after,
-            pieces: pl.pieces,
+            phase,
+            function,
+            before: befores[k],
+            after: b.after,
+            pieces,
+            slots,
         });
+        match split {
+            Some(s) => {
+                bodies.texts.push(s.calls);
+                bodies.items.push(s.items);
+            }
+            None => {
+                bodies.texts.push(b.text);
+                bodies.items.push(String::new());
+            }
+        }
     }
     let formatted = match formatted {
         Ok(f) => f,
         Err(msg) => return (format!("compile_error!({msg:?});\n"), stats),
     };
-    let bodies = Bodies {
-        texts: texts.into_iter().map(|b| b.text).collect(),
-    };
-    let n = m.coords.len();
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -1537,7 +1779,7 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     );
     let _ = writeln!(
         out,
-        "// Operation counts per function (without CSE / with CSE), and pieces:"
+        "// Operation counts per function (without CSE / with CSE), pieces and the values they share:"
     );
     for line in stats.table().lines() {
         let _ = writeln!(out, "//   {line}");
@@ -1549,12 +1791,7 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
 
 /// The items around the bodies, formatted, with the placeholder
 /// `__body!(k);` for body `k`.
-fn scaffold(
-    m: &GenModel,
-    n_pre: usize,
-    specs: &[FnSpec],
-    plan: &[Planned],
-) -> Result<String, String> {
+fn scaffold(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> Result<String, String> {
     let n = m.coords.len();
     let nl = Literal::usize_unsuffixed(n);
     let n_out = Literal::usize_unsuffixed(m.outputs.len());
@@ -1666,63 +1903,37 @@ fn scaffold(
     for (k, _) in m.phases.iter().enumerate() {
         let modname = format_ident!("phase{}", k);
         let mut fns = Vec::new();
-        for (spec, pl) in specs.iter().zip(plan).filter(|(s, _)| s.phase == k) {
+        for (idx, spec) in specs.iter().enumerate().filter(|(_, s)| s.phase == k) {
             let len = Literal::usize_unsuffixed(spec.roots.len());
-            let (args, call, inline) = match spec.name {
-                "mass_matrix" => (quote!(a: #mat), quote!(a), true),
-                "rhs" => (quote!(qd: #st, s: #vec), quote!(qd, s), true),
-                "mass_matrix_rhs" => (quote!(qd: #st, a: #mat, s: #vec), quote!(qd, a, s), true),
-                "potential_gradient" => (quote!(g: #vec), quote!(g), false),
-                "potential_hessian" => (quote!(j: #mat), quote!(j), false),
-                "rhs_jacobian_q" | "rhs_jacobian_qd" => {
-                    (quote!(qd: #st, j: #mat), quote!(qd, j), false)
-                }
-                "kinetic_energy" | "dissipation" => (quote!(qd: #st), quote!(qd), false),
-                "potential_energy" => (quote!(), quote!(), false),
-                "generalized_forces" => (quote!(qd: #st, f: #vec), quote!(qd, f), false),
-                _ => (quote!(qd: #st, out: &mut [f64]), quote!(qd, out), false),
+            let (args, inline) = match spec.name {
+                "mass_matrix" => (quote!(a: #mat), true),
+                "rhs" => (quote!(qd: #st, s: #vec), true),
+                "mass_matrix_rhs" => (quote!(qd: #st, a: #mat, s: #vec), true),
+                "potential_gradient" => (quote!(g: #vec), false),
+                "potential_hessian" => (quote!(j: #mat), false),
+                "rhs_jacobian_q" | "rhs_jacobian_qd" => (quote!(qd: #st, j: #mat), false),
+                "kinetic_energy" | "dissipation" => (quote!(qd: #st), false),
+                "potential_energy" => (quote!(), false),
+                "generalized_forces" => (quote!(qd: #st, f: #vec), false),
+                _ => (quote!(qd: #st, out: &mut [f64]), false),
             };
             let outputs = matches!(spec.name, "outputs" | "events");
-            let piece_args = if outputs {
-                quote!(qd: #st, out: &mut [f64; #len])
-            } else {
-                args.clone()
-            };
             let prelude = outputs
                 .then(|| quote!(let Some(out) = out.first_chunk_mut::<#len>() else { return };));
             let ret = spec.stores.is_none().then(|| quote!(-> f64));
             let inline = inline.then(|| quote!(#[inline]));
             let fi = format_ident!("{}", spec.name);
-            if pl.pieces <= 1 {
-                let ph = placeholder(pl.first);
-                fns.push(quote! {
-                    #inline
-                    pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #args) #ret {
-                        #prelude
-                        #ph
-                    }
-                });
-            } else {
-                let mut names = Vec::new();
-                for piece in 0..pl.pieces {
-                    let ph = placeholder(pl.first + piece);
-                    let pn = format_ident!("{}_part{}", spec.name, piece);
-                    fns.push(quote! {
-                        #[inline(never)]
-                        fn #pn(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #piece_args) {
-                            #ph
-                        }
-                    });
-                    names.push(pn);
+            // Body idx + 1; its pieces, if it is split, go before it.
+            let ph = placeholder(idx + 1);
+            let pieces = Literal::usize_unsuffixed(idx + 1);
+            fns.push(quote! {
+                __pieces!(#pieces);
+                #inline
+                pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #args) #ret {
+                    #prelude
+                    #ph
                 }
-                fns.push(quote! {
-                    #inline
-                    pub fn #fi(p: &Params, c: &[f64; #n_pre], t: f64, q: &[f64; #nl], #args) #ret {
-                        #prelude
-                        #(#names(p, c, t, q, #call);)*
-                    }
-                });
-            }
+            });
         }
         phase_mods.push(quote! {
             /// Equations of one phase.

@@ -95,23 +95,24 @@ fn functions_split_into_pieces_are_formatted_and_counted() {
     let src = std::fs::read_to_string(&path).unwrap();
     let lw = codegen::lower::lower(&codegen::spec::parse(&src, "l.toml").unwrap(), "l").unwrap();
     let (whole, ws) = codegen::emit::emit_model(&lw.cas, &lw.model);
-    let opts = codegen::emit::EmitOptions { piece_ops: 400 };
+    let opts = codegen::emit::EmitOptions { piece_ops: 200 };
     let (split, ss) = codegen::emit::emit_model_with(&lw.cas, &lw.model, &opts);
     assert_formatted("launcher (pieces)", &split);
     assert_ne!(whole, split);
     for (w, s) in ws.functions.iter().zip(&ss.functions) {
         assert_eq!((&w.phase, &w.function), (&s.phase, &s.function));
-        // The same trees; CSE only within a piece, so never fewer operations.
+        // The same statements, CSE across pieces: the same operations.
         assert_eq!(w.before, s.before);
-        assert!(s.after.total() >= w.after.total(), "{}", s.function);
-        if w.after.total() <= 400.0 || w.function == "precompute" {
-            assert_eq!(s.pieces, 1, "{} {}", s.phase, s.function);
-            assert_eq!(w.after, s.after);
-        } else if !matches!(
+        assert_eq!(w.after, s.after, "{} {}", s.phase, s.function);
+        let scalar = matches!(
             w.function.as_str(),
-            "kinetic_energy" | "potential_energy" | "dissipation"
-        ) {
+            "precompute" | "kinetic_energy" | "potential_energy" | "dissipation"
+        );
+        if w.after.total() <= 200.0 || scalar {
+            assert_eq!((s.pieces, s.slots), (1, 0), "{} {}", s.phase, s.function);
+        } else if w.after.total() > 400.0 {
             assert!(s.pieces > 1, "{} {} not split", s.phase, s.function);
+            assert!(s.slots > 0, "{} {} shares nothing", s.phase, s.function);
         }
     }
     assert!(ws.functions.iter().all(|f| f.pieces == 1));
