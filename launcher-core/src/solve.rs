@@ -1,23 +1,25 @@
 //! Solving `A q'' = S` for the accelerations.
 //!
 //! The mass matrix of a mechanical system is symmetric positive definite, so
-//! the first choice is nalgebra's fixed-size Cholesky decomposition
-//! ([`nalgebra::linalg::Cholesky`] on an [`SMatrix`]), which lives on the stack.
-//! When Cholesky fails (the matrix is not positive definite, or so badly
-//! conditioned that the factor's diagonal spans more than `1/(N eps)` in
-//! squared ratio) the solver falls back to an LU decomposition with partial
-//! pivoting.
+//! the first choice is a Cholesky decomposition in its square-root-free form
+//! `A = L D L^T` (`L` unit lower triangular, `D` diagonal), written out for
+//! `[[f64; N]; N]`: it reads only the lower triangle, takes one division per
+//! row (the reciprocal of `d_i`, so that everything else multiplies) and no
+//! square root, and its loops have constant trip counts that the compiler
+//! unrolls for small `N`. When it fails (the matrix is not positive
+//! definite, or so badly conditioned that `min d_i / max d_i < N eps`, the
+//! squared ratio of the Cholesky factor's extreme diagonal entries) the
+//! solver falls back to an LU decomposition with partial pivoting.
 //!
-//! The LU is written out here rather than taken from nalgebra: nalgebra's
+//! Both are written out here rather than taken from nalgebra: nalgebra's
 //! `LU` needs the bound `Const<N>: DimMin<Const<N>>`, which holds for every
 //! concrete `N` but cannot be proved for a generic `const N`, so it would
-//! leak into the signature of every generic function of the runtime. The
-//! hand-written one works on `[[f64; N]; N]` in place and is just as
-//! allocation-free.
+//! leak into the signature of every generic function of the runtime, and
+//! its generic fixed-size `Cholesky` is slower on the launcher's 5 x 5
+//! system than the code here. Both work on copies of `[[f64; N]; N]` in
+//! place.
 //!
 //! Nothing here allocates: both decompositions work on values of fixed size.
-
-use nalgebra::{linalg::Cholesky, SMatrix, SVector};
 
 use crate::model::Model;
 use crate::ode::{Quantity, SimError, State};
@@ -25,15 +27,17 @@ use crate::ode::{Quantity, SimError, State};
 /// Which decomposition solved the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolveMethod {
-    /// Cholesky `A = L L^T` (the matrix was positive definite).
+    /// Cholesky, as `A = L D L^T` (the matrix was positive definite).
     Cholesky,
     /// LU with partial pivoting (Cholesky failed).
     Lu,
 }
 
-/// Smallest acceptable ratio `(min L_ii / max L_ii)^2` of a Cholesky factor,
-/// an estimate of the reciprocal condition number; below it the matrix is
-/// treated as numerically singular for Cholesky and LU is tried.
+/// Smallest acceptable ratio `(min L_ii / max L_ii)^2` of a Cholesky factor
+/// (`min d_i / max d_i` of `L D L^T`), an estimate of the reciprocal
+/// condition number; below it the matrix is treated as numerically singular
+/// for Cholesky and LU is tried.
+#[inline]
 fn cholesky_rcond_limit(n: usize) -> f64 {
     (n.max(1) as f64) * f64::EPSILON
 }
@@ -54,31 +58,74 @@ pub fn solve_linear<const N: usize>(
     solve_lu(a, b).map(|x| (x, SolveMethod::Lu))
 }
 
-/// Solves `a x = b` with nalgebra's fixed-size Cholesky decomposition.
+/// Solves `a x = b` with an `L D L^T` (square-root-free Cholesky)
+/// decomposition, reading only the lower triangle of `a`.
 ///
-/// Returns `None` if `a` is not (numerically) positive definite or the
-/// solution is not finite.
+/// `L` is unit lower triangular and `D = diag(d)`; the Cholesky factor is
+/// `L sqrt(D)`, so `d_i` is the square of its `i`-th diagonal entry.
+/// Returns `None` if `a` is not numerically positive definite: some `d_i`
+/// is not positive (or is NaN), or `min d_i / max d_i < N eps`, the
+/// criterion `(min L_ii / max L_ii)^2 < N eps` on the Cholesky factor's
+/// diagonal. Also `None` if the solution is not finite. Never allocates.
 pub fn solve_cholesky<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
     if N == 0 {
         return Some([0.0; N]);
     }
-    let m = SMatrix::<f64, N, N>::from_fn(|i, j| a[i][j]);
-    let chol = Cholesky::new(m)?;
-    let l = chol.l_dirty();
+    // In place on a copy of `a`: the strictly lower part of row `i` first
+    // holds `w_j = L_ij d_j`, then `L_ij = w_j / d_j`; the rows above `i`
+    // are final when row `i` is built. The upper triangle is never read.
+    let mut m = *a;
+    // Reciprocals `1 / d_i`, so that the rest multiplies.
+    let mut rd = [0.0; N];
     let mut dmin = f64::INFINITY;
     let mut dmax = 0.0_f64;
     for i in 0..N {
-        let d = l[(i, i)].abs();
+        for j in 0..i {
+            let mut w = m[i][j];
+            for k in 0..j {
+                w -= m[i][k] * m[j][k];
+            }
+            m[i][j] = w;
+        }
+        let mut d = m[i][i];
+        for j in 0..i {
+            let w = m[i][j];
+            let lij = w * rd[j];
+            d -= w * lij;
+            m[i][j] = lij;
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
         dmin = dmin.min(d);
         dmax = dmax.max(d);
+        rd[i] = 1.0 / d;
     }
-    if dmax.is_nan() || dmax <= 0.0 || (dmin / dmax).powi(2) < cholesky_rcond_limit(N) {
+    // NaN when `d` holds infinities: rejected too.
+    let ratio = dmin / dmax;
+    if ratio.is_nan() || ratio < cholesky_rcond_limit(N) {
         return None;
     }
-    let mut x = SVector::<f64, N>::from_fn(|i, _| b[i]);
-    chol.solve_mut(&mut x);
-    let out: [f64; N] = std::array::from_fn(|i| x[i]);
-    out.iter().all(|v| v.is_finite()).then_some(out)
+    // L y = b, D z = y, L^T x = z, all in `x`.
+    let mut x = *b;
+    for i in 0..N {
+        let mut s = x[i];
+        for j in 0..i {
+            s -= m[i][j] * x[j];
+        }
+        x[i] = s;
+    }
+    for i in 0..N {
+        x[i] *= rd[i];
+    }
+    for i in (0..N).rev() {
+        let mut s = x[i];
+        for j in i + 1..N {
+            s -= m[j][i] * x[j];
+        }
+        x[i] = s;
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Solves `a x = b` by Gaussian elimination with partial pivoting.
