@@ -1650,14 +1650,6 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     let pre_stores: Vec<String> = (0..n_pre).map(|k| format!("pre[{k}] = ")).collect();
     let specs = fn_specs(m);
 
-    // Operation counts without CSE.
-    let befores: Vec<OpCounts> = std::iter::once(&hoisted)
-        .chain(specs.iter().map(|s| &s.roots))
-        .collect::<Vec<_>>()
-        .into_par_iter()
-        .map(|roots| with_scratch(cas.len(), |sc| sc.tree_ops(cas, roots)))
-        .collect();
-
     // One body per function; body 0 is `precompute`, body k + 1 the
     // function `specs[k]`.
     struct Job<'a> {
@@ -1701,13 +1693,14 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         || {
             jobs.par_iter()
                 .map(|job| {
-                    let mut b = with_scratch(cas.len(), |sc| {
+                    let (before, mut b) = with_scratch(cas.len(), |sc| {
                         let store = match job.stores {
                             Some(p) => Store::Lines(p),
                             None => Store::Tail,
                         };
                         let h = if job.hoisted { hoist } else { Hoist(&[]) };
-                        body(cas, sc, h, job.roots, store, job.indent, &job.prelude)
+                        let before = sc.tree_ops(cas, job.roots);
+                        (before, body(cas, sc, h, job.roots, store, job.indent, &job.prelude))
                     });
                     if !job.tail.is_empty() {
                         for _ in 0..job.indent {
@@ -1719,9 +1712,9 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                     let split = job.split.as_ref().and_then(|(name, params, call)| {
                         split_body(&b, budget, name, params, call)
                     });
-                    (b, split)
+                    (before, b, split)
                 })
-                .collect::<Vec<(Body, Option<Split>)>>()
+                .collect::<Vec<(OpCounts, Body, Option<Split>)>>()
         },
         || match fast_scaffold(m, n_pre, &specs) {
             Some(text) => Ok(text),
@@ -1734,7 +1727,7 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         texts: Vec::with_capacity(written.len()),
         items: Vec::with_capacity(written.len()),
     };
-    for (k, (b, split)) in written.into_iter().enumerate() {
+    for (k, (before, b, split)) in written.into_iter().enumerate() {
         let (phase, function) = match k {
             0 => ("-".to_string(), "precompute".to_string()),
             _ => (
@@ -1746,7 +1739,7 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         stats.functions.push(FunctionStats {
             phase,
             function,
-            before: befores[k],
+            before,
             after: b.after,
             pieces,
             slots,

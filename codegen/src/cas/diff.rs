@@ -10,6 +10,9 @@ impl Cas {
     /// Piecewise nodes (`min`, `max`, `if`) differentiate branch by branch;
     /// the derivative at the switching point is that of the branch taken.
     pub fn diff(&mut self, id: Id, s: Sym) -> Id {
+        if !self.may_depend_on(id, s) {
+            return self.zero();
+        }
         if let Some(&d) = self.diff_memo.get(&(id, s)) {
             return d;
         }

@@ -120,6 +120,24 @@ fn merge_sorted(v: &mut Vec<(Id, f64)>) {
     v.truncate(w + 1);
 }
 
+/// Calls `f` on each child of `node`, in order.
+fn node_children(node: &Node, mut f: impl FnMut(Id)) {
+    match node {
+        Node::Const(_) | Node::Sym(_) => {}
+        Node::Add(ts) | Node::Mul(ts) => ts.iter().for_each(|&c| f(c)),
+        Node::Pow(a, b) | Node::Atan2(a, b) | Node::Min(a, b) | Node::Max(a, b) => {
+            f(*a);
+            f(*b);
+        }
+        Node::Func(_, a) => f(*a),
+        Node::IfPos(c, a, b) => {
+            f(*c);
+            f(*a);
+            f(*b);
+        }
+    }
+}
+
 /// One node of the expression DAG.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum Node {
@@ -156,6 +174,12 @@ struct SymData {
 #[derive(Debug, Clone, Default)]
 pub struct Cas {
     nodes: Vec<Node>,
+    /// Per node, the symbols it may depend on: bit `min(symbol, 63)` (so
+    /// bit 63 stands for every symbol from 63 on). A clear bit proves
+    /// independence; derivatives use it to skip whole subexpressions.
+    sym_mask: Vec<u64>,
+    /// The ids of the constants 0 and 1, once interned.
+    zero_one: Option<(Id, Id)>,
     /// Hash-consing: a node's 64-bit hash to its id; the rare node whose
     /// hash is already taken by another one is in `collide`.
     memo: FxHashMap<u64, Id>,
@@ -237,8 +261,28 @@ impl Cas {
                 e.insert(id);
             }
         }
+        let mask = match &node {
+            Node::Const(_) => 0,
+            Node::Sym(x) => Self::sym_bit(*x),
+            _ => {
+                let mut m = 0;
+                let masks = &self.sym_mask;
+                node_children(&node, |c| m |= masks[c.index()]);
+                m
+            }
+        };
         self.nodes.push(node);
+        self.sym_mask.push(mask);
         id
+    }
+
+    fn sym_bit(s: Sym) -> u64 {
+        1u64 << s.0.min(63)
+    }
+
+    /// Whether `id` may depend on `s` (false: it certainly does not).
+    pub fn may_depend_on(&self, id: Id, s: Sym) -> bool {
+        self.sym_mask[id.index()] & Self::sym_bit(s) != 0
     }
 
     /// A constant. Non-finite values are accepted (they only arise from
@@ -274,12 +318,23 @@ impl Cas {
 
     /// Zero.
     pub fn zero(&mut self) -> Id {
-        self.num(0.0)
+        self.zero_one().0
+    }
+
+    fn zero_one(&mut self) -> (Id, Id) {
+        match self.zero_one {
+            Some(z) => z,
+            None => {
+                let z = (self.num(0.0), self.num(1.0));
+                self.zero_one = Some(z);
+                z
+            }
+        }
     }
 
     /// One.
     pub fn one(&mut self) -> Id {
-        self.num(1.0)
+        self.zero_one().1
     }
 
     /// `a + b`.
@@ -715,21 +770,8 @@ impl Cas {
     }
 
     /// Calls `f` on each child of a node, in order, without allocating.
-    pub fn each_child(&self, id: Id, mut f: impl FnMut(Id)) {
-        match &self.nodes[id.index()] {
-            Node::Const(_) | Node::Sym(_) => {}
-            Node::Add(ts) | Node::Mul(ts) => ts.iter().for_each(|&c| f(c)),
-            Node::Pow(a, b) | Node::Atan2(a, b) | Node::Min(a, b) | Node::Max(a, b) => {
-                f(*a);
-                f(*b);
-            }
-            Node::Func(_, a) => f(*a),
-            Node::IfPos(c, a, b) => {
-                f(*c);
-                f(*a);
-                f(*b);
-            }
-        }
+    pub fn each_child(&self, id: Id, f: impl FnMut(Id)) {
+        node_children(&self.nodes[id.index()], f);
     }
 
     /// Rebuilds `node` with its children mapped by `f`, through the
@@ -799,7 +841,7 @@ impl Cas {
 
     /// Whether `id` depends on the symbol `s`.
     pub fn depends_on(&self, id: Id, s: Sym) -> bool {
-        self.free_symbols(id).contains(&s)
+        self.may_depend_on(id, s) && (s.0 < 63 || self.free_symbols(id).contains(&s))
     }
 
     /// The symbols that occur in `id`, ordered.
