@@ -1700,7 +1700,10 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                         };
                         let h = if job.hoisted { hoist } else { Hoist(&[]) };
                         let before = sc.tree_ops(cas, job.roots);
-                        (before, body(cas, sc, h, job.roots, store, job.indent, &job.prelude))
+                        (
+                            before,
+                            body(cas, sc, h, job.roots, store, job.indent, &job.prelude),
+                        )
                     });
                     if !job.tail.is_empty() {
                         for _ in 0..job.indent {
