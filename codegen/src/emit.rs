@@ -98,21 +98,40 @@ const NONE: u32 = u32::MAX;
 
 /// Precomputed parameter-only nodes: dense by node index, the slot in the
 /// model's `c` array or [`NONE`]. Empty when nothing is hoisted.
+///
+/// It also carries the operations of every node under this hoisting
+/// ([`node_ops`], tabulated once per model), which the walks read often.
 #[derive(Clone, Copy)]
-struct Hoist<'a>(&'a [u32]);
+struct Hoist<'a> {
+    slots: &'a [u32],
+    ops: &'a [OpCounts],
+}
 
 impl Hoist<'_> {
     fn get(self, id: Id) -> Option<u32> {
-        match self.0.get(id.index()) {
+        match self.slots.get(id.index()) {
             Some(&k) if k != NONE => Some(k),
             _ => None,
         }
     }
+
+    fn ops(self, id: Id) -> OpCounts {
+        self.ops[id.index()]
+    }
 }
 
-/// Operations of one node, its children taken as given; factors in
-/// `hoist` are precomputed values (a reciprocal there is a multiplication).
-fn node_ops(cas: &Cas, id: Id, hoist: Hoist<'_>) -> OpCounts {
+/// [`node_ops`] of every node of the arena.
+fn ops_table(cas: &Cas, slots: &[u32]) -> Vec<OpCounts> {
+    (0..cas.len())
+        .map(|i| node_ops(cas, Id(i as u32), slots))
+        .collect()
+}
+
+/// Operations of one node, its children taken as given; factors with a
+/// slot in `slots` are precomputed values (a reciprocal there is a
+/// multiplication).
+fn node_ops(cas: &Cas, id: Id, slots: &[u32]) -> OpCounts {
+    let hoist = Hoist { slots, ops: &[] };
     let mut o = OpCounts::default();
     match cas.node(id) {
         Node::Const(_) | Node::Sym(_) => {}
@@ -243,8 +262,8 @@ impl Scratch {
 
     /// Operations of `roots` written out as trees, without CSE and without
     /// hoisting: occurrence counts over the DAG, parents first.
-    fn tree_ops(&mut self, cas: &Cas, roots: &[Id]) -> OpCounts {
-        let (_, full) = self.collect(cas, roots, Hoist(&[]));
+    fn tree_ops(&mut self, cas: &Cas, roots: &[Id], plain: Hoist<'_>) -> OpCounts {
+        let (_, full) = self.collect(cas, roots, plain);
         for &id in &full {
             self.occ[id.index()] = 0.0;
         }
@@ -254,7 +273,7 @@ impl Scratch {
         let mut before = OpCounts::default();
         for &id in full.iter().rev() {
             let k = self.occ[id.index()];
-            before.add_scaled(&node_ops(cas, id, Hoist(&[])), k);
+            before.add_scaled(&plain.ops(id), k);
             let occ = &mut self.occ;
             cas.each_child(id, |c| occ[c.index()] += k);
         }
@@ -780,7 +799,7 @@ impl Writer<'_> {
         if self.is_atomic(id) {
             return 0.0;
         }
-        let mut c = node_ops(self.cas, id, self.hoist).total();
+        let mut c = self.hoist.ops(id).total();
         self.cas.each_child(id, |k| c += self.cost(k));
         c
     }
@@ -987,7 +1006,7 @@ fn body(
         if hoist.get(id).is_some() {
             continue;
         }
-        after.add_scaled(&node_ops(cas, id, hoist), 1.0);
+        after.add_scaled(&hoist.ops(id), 1.0);
         let uses = &mut sc.uses;
         cas.each_child(id, |c| uses[c.index()] += 1);
     }
@@ -1012,7 +1031,7 @@ fn body(
         if w.is_atomic(id) {
             continue;
         }
-        let mut cost = node_ops(cas, id, hoist).total();
+        let mut cost = hoist.ops(id).total();
         cas.each_child(id, |c| cost += w.cost(c));
         w.sc.icost[id.index()] = cost;
         let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2
@@ -1394,8 +1413,11 @@ fn split_body(
     params: &[String],
     call_args: &str,
 ) -> Option<Split> {
+    if b.meta.iter().map(|m| m.cost).sum::<f64>() <= budget {
+        return None;
+    }
     let lines: Vec<&str> = b.text.split_inclusive('\n').collect();
-    if lines.len() != b.meta.len() || b.meta.iter().map(|m| m.cost).sum::<f64>() <= budget {
+    if lines.len() != b.meta.len() {
         return None;
     }
     let mut segs: Vec<(usize, usize)> = Vec::new();
@@ -1645,7 +1667,15 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
         all_roots.extend([eq.kinetic, eq.potential, eq.dissipation]);
     }
     let (slots, hoisted) = parameter_only(cas, &all_roots);
-    let hoist = Hoist(&slots);
+    let (plain_ops, hoist_ops) = rayon::join(|| ops_table(cas, &[]), || ops_table(cas, &slots));
+    let hoist = Hoist {
+        slots: &slots,
+        ops: &hoist_ops,
+    };
+    let plain = Hoist {
+        slots: &[],
+        ops: &plain_ops,
+    };
     let n_pre = hoisted.len();
     let pre_stores: Vec<String> = (0..n_pre).map(|k| format!("pre[{k}] = ")).collect();
     let specs = fn_specs(m);
@@ -1698,8 +1728,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                             Some(p) => Store::Lines(p),
                             None => Store::Tail,
                         };
-                        let h = if job.hoisted { hoist } else { Hoist(&[]) };
-                        let before = sc.tree_ops(cas, job.roots);
+                        let h = if job.hoisted { hoist } else { plain };
+                        let before = sc.tree_ops(cas, job.roots, plain);
                         (
                             before,
                             body(cas, sc, h, job.roots, store, job.indent, &job.prelude),

@@ -180,6 +180,10 @@ pub struct Cas {
     sym_mask: Vec<u64>,
     /// The ids of the constants 0 and 1, once interned.
     zero_one: Option<(Id, Id)>,
+    /// Working vectors of `sum` and `product`, reused instead of allocated
+    /// per call (the constructors are reentrant: each call takes its own).
+    pool_ids: Vec<Vec<Id>>,
+    pool_pairs: Vec<Vec<(Id, f64)>>,
     /// Hash-consing: a node's 64-bit hash to its id; the rare node whose
     /// hash is already taken by another one is in `collide`.
     memo: FxHashMap<u64, Id>,
@@ -480,6 +484,30 @@ impl Cas {
         }
     }
 
+    fn take_ids(&mut self) -> Vec<Id> {
+        let mut v = self.pool_ids.pop().unwrap_or_default();
+        v.clear();
+        v
+    }
+
+    fn give_ids(&mut self, v: Vec<Id>) {
+        if self.pool_ids.len() < 32 {
+            self.pool_ids.push(v);
+        }
+    }
+
+    fn take_pairs(&mut self) -> Vec<(Id, f64)> {
+        let mut v = self.pool_pairs.pop().unwrap_or_default();
+        v.clear();
+        v
+    }
+
+    fn give_pairs(&mut self, v: Vec<(Id, f64)>) {
+        if self.pool_pairs.len() < 32 {
+            self.pool_pairs.push(v);
+        }
+    }
+
     /// A sum of any number of terms, simplified: nested sums flatten,
     /// constants fold, like terms (equal up to a constant factor) combine.
     pub fn sum(&mut self, terms: &[Id]) -> Id {
@@ -494,8 +522,9 @@ impl Cas {
         let mut constant = 0.0;
         // (non-constant part, coefficient), then sorted by the part (stable,
         // so coefficients of like terms add in a fixed order) and merged.
-        let mut collected: Vec<(Id, f64)> = Vec::with_capacity(terms.len());
-        let mut stack: Vec<Id> = terms.to_vec();
+        let mut collected = self.take_pairs();
+        let mut stack = self.take_ids();
+        stack.extend_from_slice(terms);
         while let Some(t) = stack.pop() {
             match &self.nodes[t.index()] {
                 Node::Const(b) => constant += f64::from_bits(*b),
@@ -506,12 +535,14 @@ impl Cas {
                 }
             }
         }
+        self.give_ids(stack);
         merge_sorted(&mut collected);
         if collected.len() >= 2 {
             self.pythagoras(&mut collected);
         }
         let mut out: Vec<Id> = Vec::with_capacity(collected.len() + 1);
-        for (rest, c) in collected {
+        for k in 0..collected.len() {
+            let (rest, c) = collected[k];
             if c == 0.0 {
                 continue;
             }
@@ -527,6 +558,7 @@ impl Cas {
                 out.push(self.product(&[cc, rest]));
             }
         }
+        self.give_pairs(collected);
         if constant != 0.0 || out.is_empty() {
             out.push(self.num(constant));
         }
@@ -552,10 +584,11 @@ impl Cas {
         }
         let mut coeff = 1.0;
         // (base, constant exponent), sorted by base and merged.
-        let mut collected: Vec<(Id, f64)> = Vec::with_capacity(factors.len());
+        let mut collected = self.take_pairs();
         // Factors whose exponents are not constants keep their own entries.
-        let mut others: Vec<Id> = Vec::new();
-        let mut stack: Vec<Id> = factors.to_vec();
+        let mut others = self.take_ids();
+        let mut stack = self.take_ids();
+        stack.extend_from_slice(factors);
         while let Some(f) = stack.pop() {
             match &self.nodes[f.index()] {
                 Node::Const(b) => coeff *= f64::from_bits(*b),
@@ -570,12 +603,16 @@ impl Cas {
                 _ => collected.push((f, 1.0)),
             }
         }
+        self.give_ids(stack);
         merge_sorted(&mut collected);
         if coeff == 0.0 {
+            self.give_pairs(collected);
+            self.give_ids(others);
             return self.zero();
         }
         let mut out: Vec<Id> = Vec::with_capacity(collected.len() + others.len() + 1);
-        for (base, e) in collected {
+        for k in 0..collected.len() {
+            let (base, e) = collected[k];
             if e == 0.0 {
                 continue;
             }
@@ -603,7 +640,9 @@ impl Cas {
                 }
             }
         }
-        out.extend(others);
+        self.give_pairs(collected);
+        out.extend_from_slice(&others);
+        self.give_ids(others);
         if coeff == 0.0 {
             return self.zero();
         }
