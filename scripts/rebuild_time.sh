@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The rebuild a designer waits for: edit model-spec/launcher.toml, then
-# `cargo build --release` until target/release/launcher is ready.
+# `cargo build --profile $PROFILE` (default release) until target/$PROFILE/launcher is ready.
 #
 #   scripts/rebuild_time.sh [REPS]      (default 3)
 #
 # Each repetition:
-#   1. `cargo build --release` (untimed: brings the tree up to date);
-#   2. edits model-spec/launcher.toml and times `cargo build --release`
+#   1. `cargo build --profile $PROFILE` (untimed: brings the tree up to date);
+#   2. edits model-spec/launcher.toml and times `cargo build --profile $PROFILE`
 #      ("edit");
 #   3. restores the spec byte for byte and times the build again ("restore":
 #      the same work, a second sample).
@@ -23,7 +23,8 @@
 # for cargo's file lock (another build in the same target directory) is
 # marked: its time includes the wait.
 #
-# Environment: EDIT, CARGO (default cargo), CARGO_TARGET_DIR (default
+# Environment: PROFILE (default release; `designer` for the incremental
+# profile of Cargo.toml), EDIT, CARGO (default cargo), CARGO_TARGET_DIR (default
 # target), BREAKDOWN=0 to skip the per-unit breakdown (one more edit built
 # with `cargo build --timings`), and any CARGO_PROFILE_RELEASE_* override to
 # try a profile setting without editing Cargo.toml (e.g.
@@ -36,7 +37,8 @@ SPEC=model-spec/launcher.toml
 REPS=${1:-3}
 EDIT=${EDIT:-comment}
 TARGET=${CARGO_TARGET_DIR:-target}
-BIN=$TARGET/release/launcher
+PROFILE=${PROFILE:-release}
+BIN=$TARGET/$PROFILE/launcher
 CARGO=${CARGO:-cargo}
 
 FORMULA_OLD='"rho_air*CdA*dot(xi)^2/2"'
@@ -105,13 +107,13 @@ trap 'exit 130' INT TERM
 
 now() { date +%s.%N; }
 
-# Runs `cargo build --release [ARGS]`, prints "seconds[ (notes)]".
+# Runs `cargo build --profile $PROFILE [ARGS]`, prints "seconds[ (notes)]".
 timed_build() {
     local t0 t1 flag=""
     t0=$(now)
-    if ! "$CARGO" build --release "$@" >"$log" 2>&1; then
+    if ! "$CARGO" build --profile "$PROFILE" "$@" >"$log" 2>&1; then
         cat "$log" >&2
-        echo "error: cargo build --release failed" >&2
+        echo "error: cargo build --profile $PROFILE failed" >&2
         exit 1
     fi
     t1=$(now)
