@@ -66,7 +66,15 @@ pub struct OpCounts {
     pub calls: f64,
     /// Selections (if, min, max, sign).
     pub selects: f64,
+    /// The calls by function, in the order of [`CALL_NAMES`].
+    pub calls_by_function: [f64; CALL_NAMES.len()],
 }
+
+/// The elementary functions a generated body calls, as counted in
+/// [`OpCounts::calls_by_function`].
+pub const CALL_NAMES: [&str; 11] = [
+    "sin", "cos", "tan", "asin", "acos", "atan", "exp", "ln", "sqrt", "powf", "atan2",
+];
 
 impl OpCounts {
     /// All operations.
@@ -80,6 +88,31 @@ impl OpCounts {
         self.divs += o.divs * k;
         self.calls += o.calls * k;
         self.selects += o.selects * k;
+        for (a, b) in self.calls_by_function.iter_mut().zip(&o.calls_by_function) {
+            *a += b * k;
+        }
+    }
+
+    fn call(&mut self, name: &str) {
+        self.calls += 1.0;
+        if let Some(k) = CALL_NAMES.iter().position(|&n| n == name) {
+            self.calls_by_function[k] += 1.0;
+        }
+    }
+
+    /// The calls by function, the nonzero ones, as `sin 4, cos 4`.
+    pub fn calls_text(&self) -> String {
+        let parts: Vec<String> = CALL_NAMES
+            .iter()
+            .zip(&self.calls_by_function)
+            .filter(|(_, &c)| c != 0.0)
+            .map(|(n, c)| format!("{n} {c}"))
+            .collect();
+        if parts.is_empty() {
+            "-".to_string()
+        } else {
+            parts.join(", ")
+        }
     }
 }
 
@@ -87,8 +120,13 @@ impl std::fmt::Display for OpCounts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} add, {} mul, {} div, {} call, {} select",
-            self.adds, self.muls, self.divs, self.calls, self.selects
+            "{} add, {} mul, {} div, {} call ({}), {} select",
+            self.adds,
+            self.muls,
+            self.divs,
+            self.calls,
+            self.calls_text(),
+            self.selects
         )
     }
 }
@@ -165,11 +203,14 @@ fn node_ops(cas: &Cas, id: Id, slots: &[u32]) -> OpCounts {
                     o.divs = 1.0;
                 }
             }
-            _ => o.calls = 1.0,
+            Some(v) if v.abs() == 0.5 => o.call("sqrt"),
+            _ => o.call("powf"),
         },
         Node::Func(Func::Abs, _) => o.selects = 1.0,
         Node::Func(Func::Sign, _) => o.selects = 1.0,
-        Node::Func(..) | Node::Atan2(..) => o.calls = 1.0,
+        Node::Func(Func::Ln, _) => o.call("ln"),
+        Node::Func(f, _) => o.call(f.name()),
+        Node::Atan2(..) => o.call("atan2"),
         Node::Min(..) | Node::Max(..) | Node::IfPos(..) => o.selects = 1.0,
     }
     o
@@ -1255,14 +1296,14 @@ impl Stats {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   after CSE: add mul div call select",
+            "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   after CSE: add mul div call select (calls by function)",
             "phase", "function", "ops no CSE", "ops CSE", "pieces", "slots"
         );
         for fs in &self.functions {
             let a = &fs.after;
             let _ = writeln!(
                 s,
-                "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   {} {} {} {} {}",
+                "{:<8} {:<22} {:>12} {:>12} {:>6} {:>6}   {} {} {} {} {} ({})",
                 fs.phase,
                 fs.function,
                 fs.before.total(),
@@ -1273,7 +1314,8 @@ impl Stats {
                 a.muls,
                 a.divs,
                 a.calls,
-                a.selects
+                a.selects,
+                a.calls_text()
             );
         }
         s
@@ -2765,6 +2807,39 @@ mod tests {
             let lw = lowered(name);
             for n_pre in [0, 7, 65, 1234] {
                 assert!(check(&lw.model, n_pre, true, name));
+            }
+        }
+    }
+
+    #[test]
+    fn calls_are_counted_by_function() {
+        for name in [
+            "launcher",
+            "pendulum",
+            "spring_mass_damper",
+            "double_pendulum",
+            "cart_pole",
+        ] {
+            let lw = lowered(name);
+            let (_, stats) = emit_model(&lw.cas, &lw.model);
+            for f in &stats.functions {
+                for c in [f.before, f.after] {
+                    let sum: f64 = c.calls_by_function.iter().sum();
+                    assert_eq!(sum, c.calls, "{name} {} {}", f.phase, f.function);
+                }
+            }
+            if name == "pendulum" {
+                // V = -m g l cos(theta); S = -m g l sin(theta) - c theta'.
+                let get = |func: &str| {
+                    stats
+                        .functions
+                        .iter()
+                        .find(|f| f.function == func)
+                        .map(|f| f.after.calls_text())
+                };
+                assert_eq!(get("rhs").as_deref(), Some("sin 1"));
+                assert_eq!(get("potential_energy").as_deref(), Some("cos 1"));
+                assert_eq!(get("mass_matrix").as_deref(), Some("-"));
             }
         }
     }
