@@ -158,6 +158,36 @@ impl Hoist<'_> {
     }
 }
 
+/// Operations of a product; factors for which `named` holds are values
+/// already computed (precomputed or bound), which it multiplies by, also
+/// when they are reciprocals.
+fn mul_ops(cas: &Cas, fs: &[Id], named: impl Fn(Id) -> bool) -> OpCounts {
+    let mut o = OpCounts::default();
+    let mut num = 0usize;
+    let mut den = 0usize;
+    for &f in fs {
+        if named(f) {
+            num += 1;
+        } else if cas.is_const(f, -1.0) {
+        } else if is_reciprocal(cas, f) {
+            den += 1;
+        } else {
+            num += 1;
+        }
+    }
+    o.muls = num.saturating_sub(1) as f64 + den.saturating_sub(1) as f64;
+    if den > 0 {
+        o.divs = 1.0;
+    }
+    o
+}
+
+/// A power with a negative constant exponent: a denominator when it is
+/// written inside a product.
+fn is_reciprocal(cas: &Cas, id: Id) -> bool {
+    matches!(cas.node(id), Node::Pow(_, e) if cas.as_const(*e).is_some_and(|e| e < 0.0))
+}
+
 /// [`node_ops`] of every node of the arena.
 fn ops_table(cas: &Cas, slots: &[u32]) -> Vec<OpCounts> {
     (0..cas.len())
@@ -174,37 +204,28 @@ fn node_ops(cas: &Cas, id: Id, slots: &[u32]) -> OpCounts {
     match cas.node(id) {
         Node::Const(_) | Node::Sym(_) => {}
         Node::Add(ts) => o.adds = (ts.len() - 1) as f64,
-        Node::Mul(fs) => {
-            let mut num = 0usize;
-            let mut den = 0usize;
-            for &f in fs.iter() {
-                if hoist.get(f).is_some() {
-                    num += 1;
-                    continue;
-                }
-                match cas.node(f) {
-                    Node::Const(b) if f64::from_bits(*b) == -1.0 => {}
-                    Node::Pow(_, e) if cas.as_const(*e).is_some_and(|e| e < 0.0) => den += 1,
-                    _ => num += 1,
-                }
-            }
-            o.muls = num.saturating_sub(1) as f64 + den.saturating_sub(1) as f64;
-            if den > 0 {
-                o.divs = 1.0;
-            }
-        }
+        Node::Mul(fs) => o = mul_ops(cas, fs, |f| hoist.get(f).is_some()),
         Node::Pow(_, e) => match cas.as_const(*e) {
-            Some(-1.0) => o.divs = 1.0,
-            Some(v) if v.fract() == 0.0 && v.abs() <= 64.0 => {
-                // powi by repeated squaring.
-                let n = v.abs() as u32;
-                o.muls = (31 - n.leading_zeros() + n.count_ones() - 1) as f64;
+            Some(v) => {
+                let a = v.abs();
+                if a == 1.0 {
+                } else if a.fract() == 0.0 && a <= 64.0 {
+                    // powi by repeated squaring.
+                    let n = a as u32;
+                    o.muls = (31 - n.leading_zeros() + n.count_ones() - 1) as f64;
+                } else if a == 0.5 {
+                    o.call("sqrt");
+                } else {
+                    o.call("powf");
+                }
+                // Written `1.0 / ...` on its own; inside a product it is a
+                // denominator and the product's division does it (the
+                // walks that count take that off, [`is_reciprocal`]).
                 if v < 0.0 {
                     o.divs = 1.0;
                 }
             }
-            Some(v) if v.abs() == 0.5 => o.call("sqrt"),
-            _ => o.call("powf"),
+            None => o.call("powf"),
         },
         Node::Func(Func::Abs, _) => o.selects = 1.0,
         Node::Func(Func::Sign, _) => o.selects = 1.0,
@@ -312,12 +333,22 @@ impl Scratch {
             self.occ[r.index()] += 1.0;
         }
         let mut before = OpCounts::default();
+        // Reciprocals written as denominators of products: no division of
+        // their own.
+        let mut in_products = 0.0;
         for &id in full.iter().rev() {
             let k = self.occ[id.index()];
             before.add_scaled(&plain.ops(id), k);
             let occ = &mut self.occ;
-            cas.each_child(id, |c| occ[c.index()] += k);
+            let is_mul = matches!(cas.node(id), Node::Mul(_));
+            cas.each_child(id, |c| {
+                occ[c.index()] += k;
+                if is_mul && is_reciprocal(cas, c) {
+                    in_products += k;
+                }
+            });
         }
+        before.divs -= in_products;
         before
     }
 }
@@ -1042,17 +1073,49 @@ fn body(
     prelude: &str,
 ) -> Body {
     let (stamp, order) = sc.collect(cas, roots, hoist);
+    // Uses, and (in `occ`) whether a node is a factor of a product.
+    for &id in &order {
+        sc.occ[id.index()] = 0.0;
+    }
+    for &id in &order {
+        if hoist.get(id).is_some() {
+            continue;
+        }
+        let is_mul = matches!(cas.node(id), Node::Mul(_));
+        let (uses, occ) = (&mut sc.uses, &mut sc.occ);
+        cas.each_child(id, |c| {
+            uses[c.index()] += 1;
+            if is_mul {
+                occ[c.index()] = 1.0;
+            }
+        });
+    }
+    for &r in roots {
+        sc.uses[r.index()] += 1;
+    }
+    // Operations as written: a node used twice gets a name (a product
+    // multiplies by it, reciprocal or not); a reciprocal used once in a
+    // product is its denominator.
     let mut after = OpCounts::default();
     for &id in &order {
         if hoist.get(id).is_some() {
             continue;
         }
-        after.add_scaled(&hoist.ops(id), 1.0);
-        let uses = &mut sc.uses;
-        cas.each_child(id, |c| uses[c.index()] += 1);
-    }
-    for &r in roots {
-        sc.uses[r.index()] += 1;
+        let mut o = hoist.ops(id);
+        match cas.node(id) {
+            Node::Mul(fs) => {
+                // Only a reciprocal changes how it is written when named.
+                let named = |f: Id| {
+                    hoist.get(f).is_some() || (is_reciprocal(cas, f) && sc.uses[f.index()] >= 2)
+                };
+                o = mul_ops(cas, fs, named);
+            }
+            _ if is_reciprocal(cas, id) && sc.uses[id.index()] < 2 && sc.occ[id.index()] > 0.0 => {
+                o.divs -= 1.0;
+            }
+            _ => {}
+        }
+        after.add_scaled(&o, 1.0);
     }
     let mut w = Writer {
         cas,
@@ -2809,6 +2872,57 @@ mod tests {
                 assert!(check(&lw.model, n_pre, true, name));
             }
         }
+    }
+
+    /// Operations of `roots` before and after CSE, and the written body.
+    fn counts(cas: &Cas, roots: &[Id]) -> (OpCounts, OpCounts, String) {
+        let ops = ops_table(cas, &[]);
+        let h = Hoist {
+            slots: &[],
+            ops: &ops,
+        };
+        let stores: Vec<String> = (0..roots.len()).map(|k| format!("out[{k}] = ")).collect();
+        with_scratch(cas.len(), |sc| {
+            let before = sc.tree_ops(cas, roots, h);
+            let b = body(cas, sc, h, roots, Store::Lines(&stores), 8, "");
+            (before, b.after, b.text)
+        })
+    }
+
+    #[test]
+    fn divisions_are_counted_where_they_are_written() {
+        use crate::cas::SymKind;
+        let mut cas = Cas::new();
+        let [a, b, c] = ["a", "b", "c"].map(|n| {
+            let s = cas.symbol(n, SymKind::Param);
+            cas.sym(s)
+        });
+        // a * b / c: one multiplication, one division.
+        let ab = cas.mul(a, b);
+        let abc = cas.div(ab, c);
+        let (before, after, text) = counts(&cas, &[abc]);
+        assert!(text.contains("p.a * p.b / p.c"), "{text}");
+        assert_eq!((before.muls, before.divs), (1.0, 1.0));
+        assert_eq!((after.muls, after.divs), (1.0, 1.0));
+        // 1 / c alone: one division; c^-0.5 alone: a square root and a division.
+        let one = cas.num(1.0);
+        let r = cas.div(one, c);
+        let mh = cas.num(-0.5);
+        let rs = cas.pow(c, mh);
+        let (before, after, text) = counts(&cas, &[r, rs]);
+        assert!(
+            text.contains("1.0 / p.c;") && text.contains("1.0 / p.c.sqrt()"),
+            "{text}"
+        );
+        assert_eq!((before.divs, before.calls), (2.0, 1.0));
+        assert_eq!((after.divs, after.calls), (2.0, 1.0));
+        // a / c and b / c: without CSE two divisions; with it 1 / c is
+        // computed once and multiplied by.
+        let ac = cas.div(a, c);
+        let bc = cas.div(b, c);
+        let (before, after, text) = counts(&cas, &[ac, bc]);
+        assert_eq!((before.muls, before.divs), (0.0, 2.0), "{text}");
+        assert_eq!((after.muls, after.divs), (2.0, 1.0), "{text}");
     }
 
     #[test]
