@@ -35,7 +35,7 @@
 //! every public function of the model; binary: the `#[inline]` functions it
 //! calls, `mass_matrix_rhs` among them).
 //!
-//! On the 2-core machine of `BENCHMARKS.md` the compile of n = 20 takes about 21 s (37 s with
+//! On the 2-core machine of `BENCHMARKS.md` the compile of n = 20 takes about 20 s (37 s with
 //! `--piece-ops 100000000`, no function split into pieces) and the full run about 2.5 minutes.
 //!
 //! Output: a table on stdout, a CSV (`--csv`), a log-log SVG plot
