@@ -1695,33 +1695,39 @@ fn fn_specs(m: &GenModel) -> Vec<FnSpec> {
     out
 }
 
-/// Parameters of a piece of function `name` (as text) and the arguments
-/// after `p, c, t, q` its caller passes.
-fn piece_params(name: &str, n: usize, n_pre: usize, len: usize) -> (Vec<String>, String) {
+/// Parameters of the phase function `name` (as text), with `len` outputs,
+/// and the arguments after `p, c, t, q` that a caller of its pieces passes.
+/// A piece of `outputs` or `events` takes the fixed-size array the function
+/// makes of its slice.
+fn fn_params(
+    name: &str,
+    n: usize,
+    n_pre: usize,
+    len: usize,
+    piece: bool,
+) -> (Vec<String>, &'static str) {
     let mat = format!("&mut [[f64; {n}]; {n}]");
     let vec = format!("&mut [f64; {n}]");
-    let st = format!("&[f64; {n}]");
+    let qd = format!("qd: &[f64; {n}]");
+    let out = if piece {
+        format!("out: &mut [f64; {len}]")
+    } else {
+        "out: &mut [f64]".to_string()
+    };
     let (rest, call): (Vec<String>, &str) = match name {
         "mass_matrix" => (vec![format!("a: {mat}")], "a, "),
-        "rhs" => (vec![format!("qd: {st}"), format!("s: {vec}")], "qd, s, "),
+        "rhs" => (vec![qd, format!("s: {vec}")], "qd, s, "),
         "mass_matrix_rhs" => (
-            vec![
-                format!("qd: {st}"),
-                format!("a: {mat}"),
-                format!("s: {vec}"),
-            ],
+            vec![qd, format!("a: {mat}"), format!("s: {vec}")],
             "qd, a, s, ",
         ),
         "potential_gradient" => (vec![format!("g: {vec}")], "g, "),
         "potential_hessian" => (vec![format!("j: {mat}")], "j, "),
-        "rhs_jacobian_q" | "rhs_jacobian_qd" => {
-            (vec![format!("qd: {st}"), format!("j: {mat}")], "qd, j, ")
-        }
-        "generalized_forces" => (vec![format!("qd: {st}"), format!("f: {vec}")], "qd, f, "),
-        _ => (
-            vec![format!("qd: {st}"), format!("out: &mut [f64; {len}]")],
-            "qd, out, ",
-        ),
+        "rhs_jacobian_q" | "rhs_jacobian_qd" => (vec![qd, format!("j: {mat}")], "qd, j, "),
+        "kinetic_energy" | "dissipation" => (vec![qd], "qd, "),
+        "potential_energy" => (vec![], ""),
+        "generalized_forces" => (vec![qd, format!("f: {vec}")], "qd, f, "),
+        _ => (vec![qd, out], "qd, out, "),
     };
     let mut params = vec![
         "p: &Params".to_string(),
@@ -1730,7 +1736,7 @@ fn piece_params(name: &str, n: usize, n_pre: usize, len: usize) -> (Vec<String>,
         format!("q: &[f64; {n}]"),
     ];
     params.extend(rest);
-    (params, call.to_string())
+    (params, call)
 }
 
 /// Emits the module of one model with the default options; returns the
@@ -1809,8 +1815,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     let n = m.coords.len();
     for spec in &specs {
         let split = spec.stores.as_ref().map(|_| {
-            let (params, call) = piece_params(spec.name, n, n_pre, spec.roots.len());
-            (spec.name, params, call)
+            let (params, call) = fn_params(spec.name, n, n_pre, spec.roots.len(), true);
+            (spec.name, params, call.to_string())
         });
         jobs.push(Job {
             roots: &spec.roots,
@@ -2014,6 +2020,7 @@ fn scaffold(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> Result<String, Stri
     let initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.initial)).collect();
     let rate_initial: Vec<TokenStream> = m.coords.iter().map(|c| f(c.rate_initial)).collect();
 
+    let n_pre_v = n_pre;
     let n_pre = Literal::usize_unsuffixed(n_pre);
     let placeholder = |k: usize| {
         let k = Literal::usize_unsuffixed(k);
@@ -2030,27 +2037,19 @@ fn scaffold(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> Result<String, Stri
     };
 
     // Phase modules.
-    let mat = quote!(&mut [[f64; #nl]; #nl]);
-    let vec = quote!(&mut [f64; #nl]);
-    let st = quote!(&[f64; #nl]);
     let mut phase_mods = Vec::new();
     for (k, _) in m.phases.iter().enumerate() {
         let modname = format_ident!("phase{}", k);
         let mut fns = Vec::new();
         for (idx, spec) in specs.iter().enumerate().filter(|(_, s)| s.phase == k) {
             let len = Literal::usize_unsuffixed(spec.roots.len());
-            let (args, inline) = match spec.name {
-                "mass_matrix" => (quote!(a: #mat), true),
-                "rhs" => (quote!(qd: #st, s: #vec), true),
-                "mass_matrix_rhs" => (quote!(qd: #st, a: #mat, s: #vec), true),
-                "potential_gradient" => (quote!(g: #vec), false),
-                "potential_hessian" => (quote!(j: #mat), false),
-                "rhs_jacobian_q" | "rhs_jacobian_qd" => (quote!(qd: #st, j: #mat), false),
-                "kinetic_energy" | "dissipation" => (quote!(qd: #st), false),
-                "potential_energy" => (quote!(), false),
-                "generalized_forces" => (quote!(qd: #st, f: #vec), false),
-                _ => (quote!(qd: #st, out: &mut [f64]), false),
-            };
+            // The parameters after `p, c, t, q`, from the one list of them.
+            let (params, _) = fn_params(spec.name, n, n_pre_v, spec.roots.len(), false);
+            let args: TokenStream = params[4..]
+                .join(", ")
+                .parse()
+                .map_err(|e| format!("internal error: parameters do not lex: {e}"))?;
+            let inline = matches!(spec.name, "mass_matrix" | "rhs" | "mass_matrix_rhs");
             let outputs = matches!(spec.name, "outputs" | "events");
             let prelude = outputs
                 .then(|| quote!(let Some(out) = out.first_chunk_mut::<#len>() else { return };));
@@ -2588,21 +2587,8 @@ fn fast_scaffold(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> Option<String>
             if matches!(spec.name, "mass_matrix" | "rhs" | "mass_matrix_rhs") {
                 line!("    #[inline]");
             }
-            let (mut params, _) = piece_params(spec.name, n, n_pre, spec.roots.len());
+            let (params, _) = fn_params(spec.name, n, n_pre, spec.roots.len(), false);
             let outputs = matches!(spec.name, "outputs" | "events");
-            match spec.name {
-                "kinetic_energy" | "dissipation" | "potential_energy" => {
-                    params.truncate(4);
-                    if spec.name != "potential_energy" {
-                        params.push(format!("qd: {st}"));
-                    }
-                }
-                "outputs" | "events" => {
-                    params.pop();
-                    params.push("out: &mut [f64]".to_string());
-                }
-                _ => {}
-            }
             let ret = if spec.stores.is_none() {
                 " -> f64 {"
             } else {
