@@ -44,7 +44,7 @@ fn main() {
                 if name == "launcher" {
                     // The launcher with its functions split into small
                     // pieces, for the test that pieces compute the same
-                    // numbers (`tests/pieces.rs`); not part of the library.
+                    // numbers (`tests/it/pieces.rs`); not part of the library.
                     let opts = codegen::emit::EmitOptions { piece_ops: 200 };
                     let (split, _) =
                         codegen::emit::emit_model_with(&lowered.cas, &lowered.model, &opts);

@@ -902,7 +902,7 @@ impl Writer<'_> {
                         tmp.len()
                     }
                 };
-                if best.map_or(true, |(l, _)| len > l) {
+                if best.is_none_or(|(l, _)| len > l) {
                     best = Some((len, c));
                 }
             }

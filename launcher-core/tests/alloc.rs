@@ -5,6 +5,7 @@
 //! system allocator) is installed for this test binary; it runs without the
 //! libtest harness so that no other thread allocates while it counts.
 
+#[path = "it/support.rs"]
 mod support;
 
 use std::alloc::System;

@@ -504,7 +504,7 @@ impl Parser<'_> {
             }
         }
         let n = args.len();
-        let ok = n >= info.min_args && info.max_args.map_or(true, |m| n <= m);
+        let ok = n >= info.min_args && info.max_args.is_none_or(|m| n <= m);
         if !ok {
             let expected = match info.max_args {
                 Some(m) if m == info.min_args => format!("{m}"),

@@ -1,11 +1,9 @@
 //! Natural frequencies against closed forms.
 
-mod support;
-
 use std::f64::consts::PI;
 
+use crate::support::{CartPendulum, Chain2, Oscillator, SpringPendulum};
 use launcher_core::{linearize, natural_frequencies, Model};
-use support::{CartPendulum, Chain2, Oscillator, SpringPendulum};
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * b.abs().max(1.0)

@@ -5,10 +5,10 @@ use codegen::spec;
 use proptest::prelude::*;
 
 const CORPUS: &[&str] = &[
-    include_str!("../../model-spec/pendulum.toml"),
-    include_str!("../../model-spec/spring_mass_damper.toml"),
-    include_str!("../../model-spec/double_pendulum.toml"),
-    include_str!("../../model-spec/cart_pole.toml"),
+    include_str!("../../../model-spec/pendulum.toml"),
+    include_str!("../../../model-spec/spring_mass_damper.toml"),
+    include_str!("../../../model-spec/double_pendulum.toml"),
+    include_str!("../../../model-spec/cart_pole.toml"),
 ];
 
 fn check(src: &str) -> Result<(), TestCaseError> {

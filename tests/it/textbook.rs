@@ -8,9 +8,7 @@
 //! Jacobians also equal finite differences of the generated `V`, `dV/dq` and
 //! `S` (a self-consistency check that does not rely on the hand derivation).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use launcher::core::Model;
 use launcher::models::{cart_pole, double_pendulum, pendulum, spring_mass_damper};
 

@@ -1,11 +1,9 @@
 //! The driver and its record: rows, grid, counters, summaries.
 
-mod support;
-
 use std::f64::consts::PI;
 
+use crate::support::{Block, CartPendulum, Oscillator};
 use launcher_core::{simulate, Extremes, Integrator, Model, OutputGrid, SimOptions, StopReason};
-use support::{Block, CartPendulum, Oscillator};
 
 fn dopri(rtol: f64) -> Integrator {
     Integrator::Dopri5 {

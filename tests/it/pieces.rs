@@ -6,9 +6,7 @@
 //! the same, only distributed over several functions, so the two modules
 //! must agree bit for bit, in every phase, at random states.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use launcher::core::Model;
 
 #[allow(

@@ -1,11 +1,9 @@
 //! Static equilibrium by Newton's method against closed forms.
 
-mod support;
-
+use crate::support::{Block, CartPendulum, SpringPendulum};
 use launcher_core::{
     equilibrium, simulate, EquilibriumError, EquilibriumOptions, Integrator, Model, SimOptions,
 };
-use support::{Block, CartPendulum, SpringPendulum};
 
 fn gradient_max_norm<M: Model<2>>(m: &M, q: &[f64; 2]) -> f64 {
     let mut g = [0.0; 2];

@@ -15,14 +15,12 @@
 //! relative to; without it, entries that cancel to nearly zero, such as the
 //! launcher's `S_zC` at rest, would need an absolute tolerance).
 
-mod common;
-
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use crate::common::*;
 use codegen::cas::{Cas, Id, Node, Sym, SymKind};
 use codegen::lower::Lowered;
-use common::*;
 use launcher::core::Model;
 use launcher::models;
 

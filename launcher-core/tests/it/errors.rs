@@ -1,12 +1,10 @@
 //! Errors carry the numbers: where, when, what.
 
-mod support;
-
+use crate::support::{BlowUp, Oscillator, VanishingMass};
 use launcher_core::{
     simulate, Dopri5, Dopri5Options, Integrator, OutputGrid, Quantity, Rk4, SimError, SimOptions,
     State,
 };
-use support::{BlowUp, Oscillator, VanishingMass};
 
 fn dopri(h_max: f64) -> Integrator {
     Integrator::Dopri5 {

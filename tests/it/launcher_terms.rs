@@ -22,9 +22,7 @@
 //! the comparisons hold to 1e-12) and by central differences (1e-7, the
 //! finite-difference error).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use launcher::core::Model;
 use launcher::models::launcher as lm;
 use nalgebra::{Complex, ComplexField, Matrix3, SMatrix, Vector3};

@@ -1,14 +1,12 @@
 //! Event location against closed forms, phase transitions, terminal events.
 
-mod support;
-
 use std::f64::consts::PI;
 
+use crate::support::{Ball, Block, Oscillator, OSC_TERMINAL_INFO, OSC_TWO_INFO};
 use launcher_core::{
     simulate, Dopri5, Dopri5Options, Integrator, Model, OutputGrid, Rk4, SimOptions, State,
     StepOutcome, Stepper, StopReason,
 };
-use support::{Ball, Block, Oscillator, OSC_TERMINAL_INFO, OSC_TWO_INFO};
 
 fn dopri(rtol: f64) -> Integrator {
     Integrator::Dopri5 {

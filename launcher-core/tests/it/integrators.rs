@@ -1,13 +1,11 @@
 //! RK4 and DOPRI5 against closed-form solutions: order, tolerance
 //! proportionality, dense output, energy conservation.
 
-mod support;
-
+use crate::support::{run_to_end, CartPendulum, Oscillator, SpringPendulum};
 use launcher_core::{
     simulate, Dopri5, Dopri5Options, Integrator, Model, Rk4, SimOptions, State, StepOutcome,
     Stepper,
 };
-use support::{run_to_end, CartPendulum, Oscillator, SpringPendulum};
 
 /// Error at `t_end` of RK4 with step `h` on `x'' = -w^2 x`.
 fn rk4_error(h: f64, t_end: f64) -> f64 {

@@ -1,0 +1,16 @@
+//! Integration tests of the code generator.
+//!
+//! One test binary per crate: every module below was a test file of its own.
+
+mod angle_addition;
+mod cas_props;
+mod cas_unit;
+mod determinism;
+mod formulations;
+mod mass_check;
+mod paper_frames;
+mod spec_ast;
+mod spec_errors;
+mod spec_expr;
+mod spec_fuzz;
+mod spec_textbook;

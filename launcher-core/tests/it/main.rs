@@ -1,0 +1,13 @@
+//! Integration tests of the runtime.
+//!
+//! One test binary per crate: every module below was a test file of its own.
+
+mod equilibrium;
+mod errors;
+mod events;
+mod integrators;
+mod linearize;
+mod simulate;
+mod solve;
+mod support;
+mod trial_steps;
