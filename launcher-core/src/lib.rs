@@ -12,6 +12,8 @@
 //! * [`equilibrium`](mod@equilibrium): static equilibrium by Newton's method.
 //! * [`linearize`](mod@linearize): mass and stiffness at rest, natural
 //!   frequencies.
+//! * [`modes`]: damped modes from the quadratic eigenvalue problem:
+//!   frequencies, damping ratios, shapes, rigid-body modes.
 //!
 //! # Example
 //!
@@ -110,6 +112,7 @@ pub mod equilibrium;
 pub mod events;
 pub mod linearize;
 pub mod model;
+pub mod modes;
 pub mod ode;
 pub mod record;
 pub mod rk4;
@@ -121,6 +124,7 @@ pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOpt
 pub use events::EventLocator;
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
+pub use modes::{damped_modes, DampedMode, DampedModes, ModeKind, ModesError};
 pub use ode::{derivative, OutOfRange, Quantity, SimError, State, Stats, StepOutcome, Stepper};
 pub use record::{Extremes, FiredEvent, Record, StopReason, Summary};
 pub use rk4::Rk4;
