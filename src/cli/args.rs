@@ -40,6 +40,14 @@ pub enum Command {
     /// interpreter, Jacobians equal to differences, the energy balance, and
     /// non-negative dissipation. Exits non-zero when a check fails.
     Verify(VerifyArgs),
+    /// Linearize about the static equilibrium of a phase and list the damped
+    /// modes: natural frequencies, damping ratios, shapes and the coordinate
+    /// that dominates each; CSV and SVG into --out.
+    Modes(ModesArgs),
+    /// Hold measured curves (CSV: time and a signal) against a simulated
+    /// launch: their mean, standard deviation and 1 and 2 sigma bands, and
+    /// the deviation of the simulated curve; CSV and SVG into --out.
+    Compare(CompareArgs),
 }
 
 /// Options of `verify`.
@@ -215,6 +223,104 @@ fn non_negative(s: &str) -> Result<f64, String> {
     } else {
         Err(format!("must be >= 0, got {v}"))
     }
+}
+
+/// Options of `modes`.
+#[derive(Debug, Clone, Args)]
+pub struct ModesArgs {
+    /// Model to analyse (see `launcher models`).
+    #[arg(long, default_value = "launcher")]
+    pub model: String,
+    /// Set a parameter, `NAME=VALUE` (repeatable; applied after --params).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set: Vec<Assignment>,
+    /// TOML file of parameters: a flat table `name = number`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
+    /// Phase whose equations are linearized (default: the first; for the
+    /// launcher `held`, the rocket loaded; `free`, the rocket gone).
+    #[arg(long, value_name = "NAME")]
+    pub phase: Option<String>,
+    /// Place a coordinate that the phase holds, `NAME=VALUE` in its unit
+    /// (repeatable; for the launcher `--at xi=0.8`: the rocket 0.8 m along
+    /// the ramp).
+    #[arg(long, value_name = "NAME=VALUE", value_parser = parse_coordinate_value)]
+    pub at: Vec<Assignment>,
+    /// Output folder (replaced as a whole when the analysis succeeds).
+    #[arg(long, value_name = "DIR", default_value = "out-modes")]
+    pub out: PathBuf,
+    /// Do not write the SVG plot.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Do not print the table.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// How `compare` draws the sigma bands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Band {
+    /// One standard deviation for the whole curve, the root mean square of
+    /// the pointwise ones (the paper's single sigma per figure).
+    Pooled,
+    /// The standard deviation at each time.
+    Pointwise,
+}
+
+/// Options of `compare`.
+#[derive(Debug, Clone, Args)]
+pub struct CompareArgs {
+    /// Measured curves: CSV files with a header `time,signal` (units in
+    /// brackets allowed: `t [s],tip_deflection [mm]`) and one row per
+    /// sample; the signal names an output or coordinate of the model.
+    #[arg(required = true, value_name = "FILE.csv")]
+    pub files: Vec<PathBuf>,
+    /// Model to simulate (see `launcher models`).
+    #[arg(long, default_value = "launcher")]
+    pub model: String,
+    /// Set a parameter of the simulated launch, `NAME=VALUE` (repeatable;
+    /// applied after --params).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set: Vec<Assignment>,
+    /// TOML file of parameters: a flat table `name = number`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
+    /// Interval of the common time grid [s] (default: the finest median
+    /// sampling interval of the files).
+    #[arg(long, value_name = "DT", allow_hyphen_values = true, value_parser = positive)]
+    pub dt: Option<f64>,
+    /// Sigma of the bands: one for the whole curve (pooled) or at each time.
+    #[arg(long, value_enum, default_value_t = Band::Pooled)]
+    pub band: Band,
+    /// Compare the simulated signal as computed instead of from its value
+    /// at rest.
+    #[arg(long)]
+    pub absolute: bool,
+    /// Output folder (replaced as a whole when the comparison succeeds).
+    #[arg(long, value_name = "DIR", default_value = "out-compare")]
+    pub out: PathBuf,
+    /// Do not write the SVG plot.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Do not print the table.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Parses `NAME=VALUE` for a coordinate, the value a finite number.
+pub fn parse_coordinate_value(s: &str) -> Result<Assignment, String> {
+    let Some((name, value)) = s.split_once('=') else {
+        return Err(format!("expected NAME=VALUE, found `{s}` (no `=`)"));
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("expected NAME=VALUE, found `{s}` (no name)"));
+    }
+    let value = parse_finite(value.trim()).map_err(|e| format!("coordinate `{name}`: {e}"))?;
+    Ok(Assignment {
+        name: name.to_string(),
+        value,
+    })
 }
 
 #[cfg(test)]

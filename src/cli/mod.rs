@@ -1,8 +1,10 @@
 //! The modules of the `launcher` program.
 
 pub mod args;
+pub mod compare;
 pub mod driver;
 pub mod info;
+pub mod modes;
 pub mod outdir;
 pub mod output;
 pub mod params;
@@ -38,5 +40,7 @@ pub fn run(cli: args::Cli) -> Result<String> {
         Some(Command::Models) => info::models(),
         Some(Command::Params(a)) => info::params(&a),
         Some(Command::Verify(a)) => info::verify(&a),
+        Some(Command::Modes(a)) => modes::modes(&a),
+        Some(Command::Compare(a)) => compare::compare(&a),
     }
 }

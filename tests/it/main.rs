@@ -2,10 +2,13 @@
 //!
 //! One test binary per crate: every module below was a test file of its own.
 
+mod bin;
 mod cli;
 mod common;
+mod compare;
 mod generated_vs_interpreter;
 mod launcher_terms;
+mod modes;
 mod paper;
 mod pieces;
 mod textbook;

@@ -1,0 +1,333 @@
+//! Reading a measured curve: a CSV file with a header naming the time and
+//! the signal (units in brackets allowed, `t [s],tip_deflection [mm]`) and
+//! one row per sample, times increasing. Lines starting with `#` are
+//! comments; spaces around fields are ignored.
+//!
+//! Every problem is an error that names the file, the line and, for a bad
+//! value, the column: an empty file, a header or row without two columns, a
+//! value that is not a finite number, a time that does not increase, fewer
+//! than two samples, a unit that cannot be converted.
+
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Result};
+
+/// A measured curve as read, values in the units of its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    /// The file, as given.
+    pub file: String,
+    /// Name of the signal (second header field without its unit).
+    pub signal: String,
+    /// Unit of the signal in the file (empty if the header gives none).
+    pub unit: String,
+    /// Line of the header in the file.
+    pub header_line: u64,
+    /// Times [s] (converted from the file's time unit).
+    pub t: Vec<f64>,
+    /// Values, in `unit`.
+    pub v: Vec<f64>,
+}
+
+impl Curve {
+    /// The median interval between samples [s].
+    pub fn median_interval(&self) -> f64 {
+        let mut d: Vec<f64> = self.t.windows(2).map(|w| w[1] - w[0]).collect();
+        d.sort_by(f64::total_cmp);
+        let n = d.len();
+        if n % 2 == 1 {
+            d[n / 2]
+        } else {
+            0.5 * (d[n / 2 - 1] + d[n / 2])
+        }
+    }
+}
+
+/// Splits a header field `name [unit]` into its name and unit.
+fn name_and_unit(field: &str) -> Result<(String, String), String> {
+    let field = field.trim();
+    match field.find('[') {
+        None => {
+            if field.contains(']') {
+                return Err(format!("`{field}` has a `]` without `[`"));
+            }
+            Ok((field.to_string(), String::new()))
+        }
+        Some(open) => {
+            let rest = &field[open + 1..];
+            let Some(close) = rest.find(']') else {
+                return Err(format!("`{field}`: the unit's `[` is not closed"));
+            };
+            if !rest[close + 1..].trim().is_empty() {
+                return Err(format!("`{field}`: text after the unit's `]`"));
+            }
+            Ok((
+                field[..open].trim().to_string(),
+                rest[..close].trim().to_string(),
+            ))
+        }
+    }
+}
+
+/// Seconds per unit of a time column.
+fn time_factor(unit: &str) -> Option<f64> {
+    match unit {
+        "" | "s" => Some(1.0),
+        "ms" => Some(1e-3),
+        "us" | "µs" => Some(1e-6),
+        _ => None,
+    }
+}
+
+/// The factor that turns a value in `file_unit` into `model_unit`: equal
+/// units, a decimal prefix (`mm` for `m`, `kN` for `N`, `mrad/s` for
+/// `rad/s`) or degrees for radians.
+pub fn unit_factor(file_unit: &str, model_unit: &str) -> Option<f64> {
+    if file_unit.is_empty() || file_unit == model_unit {
+        return Some(1.0);
+    }
+    if let Some(rest) = model_unit.strip_prefix("rad") {
+        if file_unit.strip_prefix("deg") == Some(rest) {
+            return Some(std::f64::consts::PI / 180.0);
+        }
+    }
+    const PREFIXES: [(&str, f64); 5] = [
+        ("m", 1e-3),
+        ("c", 1e-2),
+        ("u", 1e-6),
+        ("µ", 1e-6),
+        ("k", 1e3),
+    ];
+    PREFIXES
+        .iter()
+        .find(|(p, _)| file_unit.strip_prefix(p) == Some(model_unit))
+        .map(|&(_, f)| f)
+}
+
+/// Reads the curve in `path` (see the module docs).
+pub fn read_curve(path: &Path) -> Result<Curve> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| anyhow!("cannot read `{file}`: {e}"))?;
+    parse_curve(&bytes, &file)
+}
+
+/// Parses the text of a measured curve named `file`.
+pub fn parse_curve(bytes: &[u8], file: &str) -> Result<Curve> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(bytes);
+    let mut records = reader.records();
+    let line_of = |e: &csv::Error| -> String {
+        match e.position() {
+            Some(p) => format!("{file}:{}", p.line()),
+            None => file.to_string(),
+        }
+    };
+    let header = match records.next() {
+        None => bail!(
+            "{file}: the file is empty; expected a header `time,signal` (such as \
+             `t [s],tip_deflection [mm]`) and a row per sample"
+        ),
+        Some(Err(e)) => bail!("{}: {}", line_of(&e), csv_message(&e)),
+        Some(Ok(h)) => h,
+    };
+    let header_line = header.position().map_or(1, |p| p.line());
+    let at = |line: u64| format!("{file}:{line}");
+    if header.len() != 2 {
+        bail!(
+            "{}: the header has {} column{} (`{}`); expected two, the time and the signal, such \
+             as `t [s],tip_deflection [mm]`",
+            at(header_line),
+            header.len(),
+            if header.len() == 1 { "" } else { "s" },
+            header.iter().collect::<Vec<_>>().join(",")
+        );
+    }
+    let (time_name, time_unit) =
+        name_and_unit(&header[0]).map_err(|e| anyhow!("{}: column 1: {e}", at(header_line)))?;
+    let (signal, unit) =
+        name_and_unit(&header[1]).map_err(|e| anyhow!("{}: column 2: {e}", at(header_line)))?;
+    if signal.is_empty() {
+        bail!(
+            "{}: column 2 of the header names no signal; expected the name of an output or \
+             coordinate of the model, such as `tip_deflection [mm]`",
+            at(header_line)
+        );
+    }
+    if time_name.parse::<f64>().is_ok() {
+        bail!(
+            "{}: the first line is data, not a header; expected a header such as \
+             `t [s],{signal}`",
+            at(header_line)
+        );
+    }
+    let t_scale = time_factor(&time_unit).ok_or_else(|| {
+        anyhow!(
+            "{}: column 1: time unit `{time_unit}` is not one of s, ms, us",
+            at(header_line)
+        )
+    })?;
+
+    let mut t = Vec::new();
+    let mut v = Vec::new();
+    let mut prev_line = header_line;
+    for rec in records {
+        let rec = rec.map_err(|e| anyhow!("{}: {}", line_of(&e), csv_message(&e)))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.len() != 2 {
+            bail!(
+                "{}: {} column{}, expected 2 (the time and `{signal}`)",
+                at(line),
+                rec.len(),
+                if rec.len() == 1 { "" } else { "s" }
+            );
+        }
+        let number = |col: usize, what: &str| -> Result<f64> {
+            let s = &rec[col];
+            if s.is_empty() {
+                bail!("{}: column {}: no value for {what}", at(line), col + 1);
+            }
+            match s.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                Ok(_) => bail!(
+                    "{}: column {}: `{s}` is not a finite number ({what})",
+                    at(line),
+                    col + 1
+                ),
+                Err(_) => bail!(
+                    "{}: column {}: `{s}` is not a number ({what})",
+                    at(line),
+                    col + 1
+                ),
+            }
+        };
+        let ti = number(0, "the time")? * t_scale;
+        let vi = number(1, &format!("`{signal}`"))?;
+        if let Some(&last) = t.last() {
+            if ti <= last {
+                bail!(
+                    "{}: time {} s is not after {} s on line {prev_line}: times must increase",
+                    at(line),
+                    &rec[0],
+                    last / t_scale
+                );
+            }
+        }
+        t.push(ti);
+        v.push(vi);
+        prev_line = line;
+    }
+    if t.len() < 2 {
+        bail!(
+            "{file}: {} sample{} after the header; a curve needs at least two",
+            t.len(),
+            if t.len() == 1 { "" } else { "s" }
+        );
+    }
+    Ok(Curve {
+        file: file.to_string(),
+        signal,
+        unit,
+        header_line,
+        t,
+        v,
+    })
+}
+
+/// What went wrong in the csv reader, without its own position prefix.
+fn csv_message(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::Utf8 { err, .. } => format!(
+            "not UTF-8 text (field {}: invalid byte at {})",
+            err.field() + 1,
+            err.valid_up_to()
+        ),
+        csv::ErrorKind::Io(err) => format!("cannot read: {err}"),
+        _ => e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        parse_curve(text.as_bytes(), "m.csv")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn reads_units_comments_and_any_sampling() {
+        let c = parse_curve(
+            b"# synthetic\n t [ms] , tip_deflection [mm]\n0,1.5\n2, 2.5\n# note\n5,3\n",
+            "m.csv",
+        )
+        .unwrap();
+        assert_eq!(c.signal, "tip_deflection");
+        assert_eq!(c.unit, "mm");
+        assert_eq!(c.t, [0.0, 2e-3, 5e-3]);
+        assert_eq!(c.v, [1.5, 2.5, 3.0]);
+        assert_eq!(c.median_interval(), 2.5e-3);
+        let c = parse_curve(b"t,theta\n0,1\n1,2\n", "m.csv").unwrap();
+        assert_eq!((c.unit.as_str(), c.t[1]), ("", 1.0));
+    }
+
+    #[test]
+    fn malformed_files_name_file_line_and_column() {
+        assert!(err("").starts_with("m.csv: the file is empty"));
+        assert!(err("# only a comment\n").starts_with("m.csv: the file is empty"));
+        assert!(err("t\n0\n").starts_with("m.csv:1: the header has 1 column (`t`)"));
+        assert!(err("t,a,b\n").contains("the header has 3 columns"));
+        assert!(err("0,1\n1,2\n").contains("m.csv:1: the first line is data"));
+        assert!(err("t [h],u\n0,1\n").contains("time unit `h`"));
+        assert!(
+            err("t,u [mm\n").contains("m.csv:1: column 2: `u [mm`: the unit's `[` is not closed")
+        );
+        assert_eq!(
+            err("t,u\n0,1\n0.1\n"),
+            "m.csv:3: 1 column, expected 2 (the time and `u`)"
+        );
+        assert_eq!(
+            err("t,u\n0,1\n0.1,abc\n"),
+            "m.csv:3: column 2: `abc` is not a number (`u`)"
+        );
+        assert_eq!(
+            err("t,u\n0,1\nx,2\n"),
+            "m.csv:3: column 1: `x` is not a number (the time)"
+        );
+        assert_eq!(err("t,u\n0,1\n1,\n"), "m.csv:3: column 2: no value for `u`");
+        assert!(err("t,u\n0,1\n1,inf\n").contains("`inf` is not a finite number"));
+        assert_eq!(
+            err("t,u\n0,1\n0.2,1\n0.1,2\n"),
+            "m.csv:4: time 0.1 s is not after 0.2 s on line 3: times must increase"
+        );
+        assert!(err("t,u\n0,1\n0,2\n").contains("m.csv:3: time 0 s is not after 0 s"));
+        assert_eq!(
+            err("t,u\n0,1\n"),
+            "m.csv: 1 sample after the header; a curve needs at least two"
+        );
+        assert!(parse_curve(b"t,u\n0,1\n1,\xff\n", "m.csv")
+            .unwrap_err()
+            .to_string()
+            .starts_with("m.csv:3: not UTF-8"));
+    }
+
+    #[test]
+    fn unit_factors() {
+        assert_eq!(unit_factor("mm", "m"), Some(1e-3));
+        assert_eq!(unit_factor("", "m"), Some(1.0));
+        assert_eq!(unit_factor("kN", "N"), Some(1e3));
+        assert_eq!(unit_factor("mm/s", "m/s"), Some(1e-3));
+        assert_eq!(unit_factor("mrad", "rad"), Some(1e-3));
+        assert_eq!(
+            unit_factor("deg/s", "rad/s"),
+            Some(std::f64::consts::PI / 180.0)
+        );
+        assert_eq!(unit_factor("in", "m"), None);
+        assert_eq!(unit_factor("mm", "rad"), None);
+    }
+}
