@@ -598,7 +598,7 @@ fn report(cmp: &Comparison) -> String {
     line(&mut out, "root mean square", format!("{} {u}", num(d.rms)));
     line(
         &mut out,
-        "mean (simulated - measured)",
+        "mean of simulated - mean (bias)",
         format!("{} {u}", num(d.bias)),
     );
     line(
