@@ -96,6 +96,16 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `v` with `prec` decimals, without the sign of a value that rounds to
+/// zero (no `-0.0`).
+pub fn fixed(v: f64, prec: usize) -> String {
+    let s = format!("{v:.prec$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
 /// The shortest text that reads back as `v` (for CSV files).
 pub fn exact(v: f64) -> String {
     format!("{v:?}")
@@ -328,9 +338,7 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
         let opt = |v: Option<f64>, prec: usize| match v {
             None => "-".to_string(),
             Some(0.0) => "0".to_string(),
-            // No "-0.0000" for an undamped mode's rounding residue.
-            Some(v) if v.abs() < 0.5 * 10f64.powi(-(prec as i32)) => format!("{:.prec$}", 0.0),
-            Some(v) => format!("{v:.prec$}"),
+            Some(v) => fixed(v, prec),
         };
         let kind = match m.kind {
             ModeKind::RigidBody => "rigid-body mode",

@@ -5,11 +5,10 @@
 use std::path::Path;
 
 use anyhow::{anyhow, Result};
-use plotters::coord::ranged1d::SegmentValue;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::Analysis;
+use super::{fixed, Analysis};
 use launcher::core::ModeKind;
 
 /// Most panels drawn (the CSV files have every mode).
@@ -27,7 +26,10 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
     let cols = if shown > 1 { 2 } else { 1 };
     let rows = shown.div_ceil(cols).max(1);
     let panel_h = 150 + 44 * free.len() as u32;
-    let (w, h) = (640 * cols as u32, 90 + panel_h * rows as u32);
+    let (w, h) = (
+        if cols == 1 { 1000 } else { 1280 },
+        100 + panel_h * rows as u32,
+    );
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw `{}`: {e}", path.display());
 
     let root = SVGBackend::new(path, (w, h)).into_drawing_area();
@@ -42,7 +44,7 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
             String::new()
         }
     );
-    let (top, body) = root.split_vertically(90);
+    let (top, body) = root.split_vertically(100);
     top.draw(&Text::new(
         title,
         (20, 14),
@@ -51,9 +53,14 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
     .map_err(|e| err(&e))?;
     top.draw(&Text::new(
         "bars: each coordinate's share of the mode's kinetic energy, A_ii |x_i|^2 / \
-         sum A_jj |x_j|^2; blue: in phase with the dominant coordinate, orange: against it \
-         (phase in brackets)",
-        (20, 54),
+         sum A_jj |x_j|^2;",
+        (20, 50),
+        ("sans-serif", 16).into_font().color(&BLACK.mix(0.75)),
+    ))
+    .map_err(|e| err(&e))?;
+    top.draw(&Text::new(
+        "blue: in phase with the dominant coordinate, orange: against it (phase in brackets)",
+        (20, 70),
         ("sans-serif", 16).into_font().color(&BLACK.mix(0.75)),
     ))
     .map_err(|e| err(&e))?;
@@ -81,9 +88,9 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
         let head = match m.kind {
             ModeKind::RigidBody => "rigid-body mode, 0 Hz".to_string(),
             ModeKind::Oscillatory => format!(
-                "{:.3} Hz, {:.1} % of critical damping",
+                "{:.3} Hz, {} % of critical damping",
                 m.natural_frequency_hz().unwrap_or(f64::NAN),
-                100.0 * m.damping_ratio().unwrap_or(f64::NAN)
+                fixed(100.0 * m.damping_ratio().unwrap_or(f64::NAN), 1)
             ),
             ModeKind::Overdamped => {
                 format!("decays without oscillating, s = {:.4} 1/s", m.eigenvalue.re)
@@ -95,33 +102,21 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
             k + 1,
             info.coordinates[m.dominant].name
         );
-        let n = free.len() as i32;
+        let n = free.len() as f64;
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", 20).into_font())
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(80)
-            .build_cartesian_2d(x0..118.0, (0..n - 1).into_segmented())
+            .build_cartesian_2d(x0..118.0, 0.0..n)
             .map_err(|e| err(&e))?;
-        let names: Vec<&str> = free
-            .iter()
-            .rev()
-            .map(|&i| info.coordinates[i].name)
-            .collect();
-        let y_fmt = |v: &SegmentValue<i32>| match v {
-            SegmentValue::CenterOf(j) | SegmentValue::Exact(j) => names
-                .get(*j as usize)
-                .map_or(String::new(), |s| s.to_string()),
-            SegmentValue::Last => String::new(),
-        };
         chart
             .configure_mesh()
             .disable_y_mesh()
+            .y_labels(0)
             .x_desc("share of kinetic energy [%]")
             .x_labels(8)
             .x_label_formatter(&|v: &f64| format!("{v:.0}"))
-            .y_label_formatter(&y_fmt)
-            .y_labels(free.len())
             .axis_desc_style(("sans-serif", 16))
             .label_style(("sans-serif", 16))
             .max_light_lines(1)
@@ -129,9 +124,23 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
             .bold_line_style(RGBColor(220, 220, 220))
             .draw()
             .map_err(|e| err(&e))?;
-        // Rows top to bottom in coordinate order.
+        // Rows top to bottom in coordinate order, the names left of the
+        // axis.
         for (row, &i) in free.iter().enumerate() {
-            let j = n - 1 - row as i32;
+            let y = n - 1.0 - row as f64;
+            let (px, py) = chart.backend_coord(&(x0, y + 0.5));
+            area.draw(&Text::new(
+                info.coordinates[i].name,
+                (
+                    px - 10 - area.get_base_pixel().0,
+                    py - area.get_base_pixel().1,
+                ),
+                ("sans-serif", 16)
+                    .into_font()
+                    .color(&BLACK)
+                    .pos(Pos::new(HPos::Right, VPos::Center)),
+            ))
+            .map_err(|e| err(&e))?;
             let share = 100.0 * m.kinetic_share[i];
             let z = m.shape[i];
             let phase = if z.norm() > 0.0 {
@@ -145,23 +154,21 @@ pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
             } else {
                 (share, 0.0)
             };
-            let mut bar = Rectangle::new(
-                [(a, SegmentValue::Exact(j)), (b, SegmentValue::Exact(j + 1))],
-                color.mix(0.85).filled(),
-            );
-            bar.set_margin(8, 8, 0, 0);
             chart
-                .draw_series(std::iter::once(bar))
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y + 0.2), (b, y + 0.8)],
+                    color.mix(0.85).filled(),
+                )))
                 .map_err(|e| err(&e))?;
             let label = if z.norm() == 0.0 || share.abs() < 0.05 {
                 format!("{share:.1} %")
             } else {
-                format!("{share:.1} % ({phase:.0}°)")
+                format!("{share:.1} % ({}°)", fixed(phase, 0))
             };
             chart
                 .draw_series(std::iter::once(Text::new(
                     label,
-                    (b.max(0.0) + 1.5, SegmentValue::CenterOf(j)),
+                    (b.max(0.0) + 1.5, y + 0.5),
                     ("sans-serif", 15)
                         .into_font()
                         .color(&BLACK)
