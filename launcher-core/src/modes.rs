@@ -112,7 +112,7 @@ impl ModeKind {
 pub struct DampedMode<const N: usize> {
     /// Kind of motion.
     pub kind: ModeKind,
-    /// Eigenvalue `s` [1/s]; the one with `Im s > 0` of an oscillatory
+    /// Eigenvalue `s` in 1/s; the one with `Im s > 0` of an oscillatory
     /// pair, exactly 0 for a rigid-body mode.
     pub eigenvalue: Complex<f64>,
     /// Shape over all `N` coordinates (zero in frozen ones), unit modal
@@ -133,7 +133,7 @@ pub struct DampedMode<const N: usize> {
 }
 
 impl<const N: usize> DampedMode<N> {
-    /// Natural frequency `|s| / (2 pi)` [Hz] of an oscillatory mode, 0 for a
+    /// Natural frequency `|s| / (2 pi)` in Hz of an oscillatory mode, 0 for a
     /// rigid-body mode, `None` for a non-oscillatory one.
     pub fn natural_frequency_hz(&self) -> Option<f64> {
         match self.kind {
@@ -143,7 +143,7 @@ impl<const N: usize> DampedMode<N> {
         }
     }
 
-    /// Damped frequency `Im(s) / (2 pi)` [Hz] of an oscillatory mode.
+    /// Damped frequency `Im(s) / (2 pi)` in Hz of an oscillatory mode.
     pub fn damped_frequency_hz(&self) -> Option<f64> {
         (self.kind == ModeKind::Oscillatory).then(|| self.eigenvalue.im / std::f64::consts::TAU)
     }
@@ -154,7 +154,7 @@ impl<const N: usize> DampedMode<N> {
         (self.kind == ModeKind::Oscillatory).then(|| -self.eigenvalue.re / self.eigenvalue.norm())
     }
 
-    /// Decay rate `-Re(s)` [1/s]: positive for a decaying motion, negative
+    /// Decay rate `-Re(s)` in 1/s: positive for a decaying motion, negative
     /// for a growing one, 0 for a rigid-body mode.
     pub fn decay_rate(&self) -> f64 {
         -self.eigenvalue.re
