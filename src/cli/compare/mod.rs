@@ -31,6 +31,8 @@ use stats::{deviation, interpolate, measured_inside, spread, Deviation, Grid, Sp
 /// Most grid points (a finer `--dt` over a long time is refused rather
 /// than filling memory).
 const MAX_GRID: usize = 2_000_000;
+/// Most rows of the simulated launch's record.
+const MAX_SIM_ROWS: f64 = 200_000.0;
 
 /// A simulated launch: the rest state it starts from and its record.
 pub struct Launch<const N: usize> {
@@ -238,9 +240,10 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
     }
     outdir::check(&args.out)?;
 
-    // The simulated launch, on a finer grid than the comparison's.
+    // The simulated launch, on a finer grid than the comparison's (at most
+    // MAX_SIM_ROWS rows however long the measurements are).
     let t_end = grid.time(grid.len - 1).max(t1);
-    let sim_dt = (dt / 4.0).min(1e-3);
+    let sim_dt = (dt / 4.0).min(1e-3).max(t_end / MAX_SIM_ROWS);
     let launch = simulated_launch(&mut model, &settings, t_end.max(sim_dt), sim_dt)?;
     let times = grid.times();
     let resampled: Vec<Vec<f64>> = curves
