@@ -2,7 +2,7 @@
 
 use launcher::core::Model;
 use launcher::models::launcher as lm;
-use launcher_embed::{builtin, builtin_names, DynModel, Error};
+use launcher_embed::{builtin, builtin_names, Error};
 
 /// A state away from rest, inside the spec's sampling ranges.
 fn state() -> ([f64; 5], [f64; 5]) {

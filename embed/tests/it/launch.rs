@@ -1,9 +1,9 @@
 //! The launch scenario against one plain `simulate` run over the same span,
 //! and the co-simulation stretches against the scenario.
 
-use launcher::core::{simulate, Integrator, Model, OutputGrid, SimOptions};
+use launcher::core::{simulate, Integrator, OutputGrid, SimOptions};
 use launcher::models::launcher as lm;
-use launcher_embed::{builtin, AdvanceOptions, AdvanceStop, DynModel, Error, LaunchOptions};
+use launcher_embed::{builtin, AdvanceOptions, AdvanceStop, Error, LaunchOptions};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
