@@ -117,7 +117,7 @@ pub enum Error {
 /// [`Error::Length`] and writes nothing. The phase is part of the model's
 /// state, as for `Model<N>`; every evaluation uses the equations of the
 /// current phase.
-pub trait DynModel: Send {
+pub trait DynModel: Send + Sync {
     /// Static description: names, units, phases, events.
     fn info(&self) -> &'static ModelInfo;
     /// Number of generalized coordinates.
@@ -322,7 +322,7 @@ pub(crate) fn rest<const N: usize, M: Model<N> + ?Sized>(
     })
 }
 
-impl<M: Model<N> + Send, const N: usize> DynModel for Typed<M, N> {
+impl<M: Model<N> + Send + Sync, const N: usize> DynModel for Typed<M, N> {
     fn info(&self) -> &'static ModelInfo {
         self.model.info()
     }

@@ -1,0 +1,96 @@
+//! `launcher-fmu`: packs the FMI 3.0 FMU of a built-in model.
+//!
+//! ```sh
+//! cargo run --release -p launcher-fmu -- --model launcher --out fmu/
+//! ```
+//!
+//! The FMU's binary is this package's shared library, which cargo builds
+//! next to this program; the FMU is written to a temporary file in the
+//! output folder and renamed into place, so nothing half-written is left.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+
+/// Packs `<MODEL>.fmu` (FMI 3.0, Model Exchange and Co-Simulation).
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// Built-in model to pack (see `launcher models`).
+    #[arg(long, default_value = "launcher")]
+    model: String,
+    /// Folder to write `<MODEL>.fmu` into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// The FMU library to pack (default: the one built next to this program).
+    #[arg(long, value_name = "FILE")]
+    library: Option<PathBuf>,
+}
+
+fn library_next_to_exe() -> Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot find this program's path")?;
+    let dir = exe.parent().context("this program's path has no folder")?;
+    let name = format!(
+        "{}launcher_fmu{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    Ok(dir.join(name))
+}
+
+fn run(args: &Args) -> Result<String> {
+    let lib = match &args.library {
+        Some(p) => p.clone(),
+        None => library_next_to_exe()?,
+    };
+    let library = std::fs::read(&lib).with_context(|| {
+        format!(
+            "cannot read the FMU library {} (build it with `cargo build --release -p \
+             launcher-fmu`, or give --library)",
+            lib.display()
+        )
+    })?;
+    let (archive, description) =
+        launcher_fmu::package(&args.model, &library).map_err(anyhow::Error::msg)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("--out {}: cannot create the folder", args.out.display()))?;
+    let dest = args.out.join(format!("{}.fmu", args.model));
+    write_atomically(&dest, &archive)?;
+    let variables = description.matches("valueReference=\"").count()
+        - description.matches("<Output ").count()
+        - description.matches("<ContinuousStateDerivative ").count()
+        - description.matches("<InitialUnknown ").count()
+        - description.matches("<EventIndicator ").count();
+    Ok(format!(
+        "wrote {} ({} bytes, FMI 3.0 Model Exchange and Co-Simulation, {variables} variables)\n",
+        dest.display(),
+        archive.len()
+    ))
+}
+
+fn write_atomically(dest: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = dest.with_extension("fmu.tmp");
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        bail!("cannot write {}: {e}", tmp.display());
+    }
+    std::fs::rename(&tmp, dest).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        anyhow::anyhow!("cannot move {} to {}: {e}", tmp.display(), dest.display())
+    })
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(text) => {
+            print!("{text}");
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,140 @@
+"""The FMU in a real importer: FMPy validates it, lists its variables and
+simulates the default launch, and the result is compared with our own run
+(the `launcher` Python module, i.e. the runtime's Dormand-Prince 5(4))."""
+
+import os
+import pathlib
+import subprocess
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from lxml import etree
+
+import launcher
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    """launcher.fmu, packed by the `launcher-fmu` program (built by cargo)."""
+    exe = os.environ.get("LAUNCHER_FMU_PROGRAM", str(ROOT / "target" / "debug" / "launcher-fmu"))
+    if not os.path.exists(exe):
+        pytest.fail(f"{exe} is missing: build it with `cargo build -p launcher-fmu`")
+    out = tmp_path_factory.mktemp("fmu")
+    subprocess.run([exe, "--model", "launcher", "--out", str(out)], check=True)
+    return str(out / "launcher.fmu")
+
+
+@pytest.fixture(scope="module")
+def ours():
+    return launcher.launch("launcher").summary
+
+
+def test_fmpy_validation_finds_no_problem(fmu):
+    assert validate_fmu(fmu) == []
+
+
+def test_description_is_valid_against_the_fmi3_schema(fmu):
+    # FMPy ships the FMI 3.0 standard's XSD files.
+    xsd = pathlib.Path(fmpy.__file__).parent / "schema" / "fmi3" / "fmi3ModelDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    with zipfile.ZipFile(fmu) as z:
+        doc = etree.fromstring(z.read("modelDescription.xml"))
+    assert schema.validate(doc), schema.error_log
+
+
+def test_variables_carry_the_specs_units_and_descriptions(fmu):
+    md = fmpy.read_model_description(fmu)
+    assert md.fmiVersion == "3.0"
+    assert md.modelExchange is not None and md.coSimulation is not None
+    assert md.numberOfContinuousStates == 10
+    assert md.numberOfEventIndicators == 2
+    byname = {v.name: v for v in md.modelVariables}
+    m = launcher.Model("launcher")
+    for p in m.parameters:
+        v = byname[p["name"]]
+        assert (v.causality, v.variability) == ("parameter", "fixed")
+        assert float(v.start) == p["default"]
+        assert (v.unit or "") == p["unit"]
+        assert v.description == p["description"]
+    for c in m.coordinates:
+        q, qd, qdd = byname[c["name"]], byname[f"der({c['name']})"], byname[f"der({c['name']},2)"]
+        assert q.unit == c["unit"] and q.description == c["description"]
+        assert qd.derivative is q and qdd.derivative is qd
+        assert qd.unit == c["unit"] + "/s" and qdd.unit == c["unit"] + "/s^2"
+    for o in m.outputs:
+        v = byname["outputs." + o["name"]]
+        assert v.causality == "output" and (v.unit or "") == o["unit"]
+    assert [i.name for i in byname["phase"].declaredType.items] == ["held", "ramp", "free"]
+    units = {u.name: u.baseUnit for u in md.unitDefinitions}
+    assert (units["N s/m"].kg, units["N s/m"].s) == (1, -1)
+
+
+def exit_time_from_rows(r, l_travel=1.6):
+    """The exit from the last row on the ramp: the rocket's travel xi, its
+    speed and acceleration there carried on to l_travel. Model Exchange
+    records that row at the event itself (xi = l_travel); Co-Simulation at
+    the communication point before it."""
+    t, xi, v = r["time"], r["xi"], r["der(xi)"]
+    k = int(np.flatnonzero(r["phase"] == 1)[-1])
+    a = (v[k] - v[k - 1]) / (t[k] - t[k - 1])
+    gap = l_travel - xi[k]
+    tau = 2 * gap / (v[k] + np.sqrt(v[k] ** 2 + 2 * a * gap))
+    return t[k] + tau
+
+
+def peaks(r):
+    rest = lambda name: r[name] - r[name][0]
+    return np.abs(rest("z_C")).max(), np.abs(rest("u")).max()
+
+
+def simulate(fmu, kind, **kw):
+    return fmpy.simulate_fmu(
+        fmu,
+        fmi_type=kind,
+        output_interval=1e-3,
+        relative_tolerance=1e-9,
+        output=["z_C", "u", "xi", "der(xi)", "phase", "outputs.tip_deflection"],
+        **kw,
+    )
+
+
+def test_model_exchange_run_equals_ours(fmu, ours):
+    r = simulate(fmu, "ModelExchange")
+    exit_ = ours["transition"]["t"]
+    # FMPy's CVode (BDF, rtol 1e-9) against Dormand-Prince 5(4) (rtol 1e-9).
+    assert exit_time_from_rows(r) == pytest.approx(exit_, abs=1e-7)
+    entered = r["time"][np.flatnonzero(r["phase"] == 2)[0]]
+    assert entered == pytest.approx(exit_, abs=1e-7)
+    # The FMU ends the run 1 s after the exit (terminateSimulation).
+    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-7)
+    z, u = peaks(r)
+    p = ours["peaks"]["coordinates_from_rest"]
+    assert z == pytest.approx(p["z_C"]["peak_abs"], rel=1e-6)
+    assert u == pytest.approx(p["u"]["peak_abs"], rel=1e-6)
+    np.testing.assert_array_equal(r["outputs.tip_deflection"], r["u"])
+
+
+def test_co_simulation_run_equals_ours(fmu, ours):
+    r = simulate(fmu, "CoSimulation")
+    # Carried on from the communication point before the exit, with the
+    # travel's acceleration from the last two rows: within 1e-6 s.
+    assert exit_time_from_rows(r) == pytest.approx(ours["transition"]["t"], abs=1e-6)
+    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-8)
+    z, u = peaks(r)
+    p = ours["peaks"]["coordinates_from_rest"]
+    assert z == pytest.approx(p["z_C"]["peak_abs"], rel=1e-6)
+    assert u == pytest.approx(p["u"]["peak_abs"], rel=1e-6)
+
+
+def test_parameters_set_through_fmpy_change_the_run(fmu):
+    ours = launcher.launch("launcher", l_travel=1.2, b_cil=2e5).summary
+    r = simulate(fmu, "ModelExchange", start_values={"l_travel": 1.2, "b_cil": 2e5}, stop_time=2.0)
+    assert exit_time_from_rows(r, l_travel=1.2) == pytest.approx(ours["transition"]["t"], abs=1e-7)
+    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-7)
+    z, u = peaks(r)
+    assert u == pytest.approx(ours["peaks"]["coordinates_from_rest"]["u"]["peak_abs"], rel=1e-6)

@@ -1,0 +1,152 @@
+"""The Python module against the physics of the model and its own summary."""
+
+import math
+
+import numpy as np
+import pytest
+
+import launcher
+
+RNG = np.random.default_rng(12)
+
+
+def random_state(m):
+    """A state inside the spec's sampling ranges of the launcher."""
+    q = np.array([0.004, -0.01, 0.02, 0.7, 0.03]) * RNG.uniform(0.5, 1.5, 5)
+    qd = np.array([0.1, -0.2, 0.05, 12.0, -0.3]) * RNG.uniform(0.5, 1.5, 5)
+    return q, qd
+
+
+def test_models_and_their_descriptions():
+    names = launcher.models()
+    assert "launcher" in names and "pendulum" in names
+    for name in names:
+        m = launcher.Model(name)
+        assert m.name == name
+        assert len(m.coordinates) == m.n
+    m = launcher.Model("launcher")
+    assert [c["name"] for c in m.coordinates] == ["z_C", "phi", "theta", "xi", "u"]
+    assert [p["name"] for p in m.phases] == ["held", "ramp", "free"]
+    assert m.phases[0]["frozen"] == ["xi"]
+    b_cil = next(p for p in m.parameters if p["name"] == "b_cil")
+    assert b_cil["unit"] == "N s/m" and b_cil["value"] == b_cil["default"] == 1.5e5
+    with pytest.raises(KeyError, match="unknown model"):
+        launcher.Model("launchr")
+
+
+def test_parameters_by_name():
+    m = launcher.Model()
+    m["b_cil"] = 2e5
+    m.set(m_r=60.0, psi=0.1)
+    assert (m["b_cil"], m["m_r"], m["psi"]) == (2e5, 60.0, 0.1)
+    with pytest.raises(KeyError, match="the model has"):
+        m["b_cill"] = 1.0
+    with pytest.raises(ValueError, match="finite"):
+        m["b_cil"] = float("nan")
+    with pytest.raises(ValueError, match="expected a number"):
+        m.set(b_cil="stiff")
+
+
+def test_mass_matrix_is_the_hessian_of_the_kinetic_energy():
+    m = launcher.Model()
+    m.phase = "ramp"
+    q, qd = random_state(m)
+    A, S = m.mass_matrix_rhs(q, qd, t=0.05)
+    assert A.shape == (5, 5) and S.shape == (5,)
+    np.testing.assert_allclose(A, A.T, rtol=1e-12, atol=0)
+    assert np.all(np.linalg.eigvalsh(A) > 0)
+    # T is quadratic in q': A_ij = T(e_i + e_j) - T(e_i) - T(e_j).
+    e = np.eye(5)
+    T = lambda v: m.energies(q, v, t=0.05)[0]
+    for i in range(5):
+        for j in range(5):
+            a = T(e[i] + e[j]) - T(e[i]) - T(e[j])
+            assert a == pytest.approx(A[i, j], rel=1e-9, abs=1e-9 * np.abs(A).max())
+    # And T(q') = 1/2 q'.A q'.
+    assert T(qd) == pytest.approx(0.5 * qd @ A @ qd, rel=1e-12)
+
+
+def test_accelerations_solve_the_equations():
+    m = launcher.Model()
+    for phase in ["held", "ramp", "free"]:
+        m.phase = phase
+        q, qd = random_state(m)
+        A, S = m.mass_matrix_rhs(q, qd, t=0.01)
+        x = m.accelerations(q, qd, t=0.01)
+        np.testing.assert_allclose(A @ x, S, rtol=1e-9, atol=1e-9 * np.abs(S).max())
+    m.phase = 0
+    assert m.phase == "held"
+    assert m.accelerations(q, qd)[3] == 0.0, "xi is frozen while held"
+    with pytest.raises(ValueError, match="expected 5"):
+        m.mass_matrix_rhs(q[:4], qd)
+
+
+def test_equilibrium_is_at_rest():
+    m = launcher.Model()
+    rest = m.equilibrium()
+    x = m.accelerations(rest, np.zeros(5), t=0.0)
+    assert np.abs(x).max() < 1e-9
+    assert rest[0] == pytest.approx(0.0019492, abs=1e-7)
+
+
+def test_launch_series_and_summary_agree():
+    run = launcher.launch("launcher")
+    s = run.summary
+    assert [e["name"] for e in s["events"]] == ["release", "exit"]
+    exit_ = s["transition"]
+    assert exit_["event"] == "exit" and exit_["phase"] == "free"
+    assert s["t_end"] == pytest.approx(exit_["t"] + 1.0, abs=1e-12)
+    assert run.time[-1] == s["t_end"]
+    # At the exit the rocket has travelled the ramp: l_travel = 1.6 m.
+    assert exit_["outputs"]["rocket_travel"] == pytest.approx(1.6, abs=1e-9)
+    # Two rows at each event time: before and after the transition.
+    assert np.count_nonzero(run.time == exit_["t"]) == 2
+    assert list(np.unique(run.phase)) == [0, 1, 2]
+    assert np.all(np.diff(run.phase) >= 0)
+    # Peaks in the summary are those of the arrays.
+    for name, peak in s["peaks"]["coordinates_from_rest"].items():
+        d = run.coordinates[name] - s["rest"][name]
+        assert peak["peak_abs"] == np.abs(d).max()
+        assert peak["t_peak"] == run.time[np.argmax(np.abs(d))]
+    np.testing.assert_array_equal(run["tip_deflection"], run.coordinates["u"])
+    np.testing.assert_array_equal(run["der(xi)"], run.rates["xi"])
+    np.testing.assert_array_equal(run.q[:, 4], run.coordinates["u"])
+    # The README's figures of the default launch.
+    assert exit_["t"] == pytest.approx(0.115418, abs=1e-6)
+    assert s["peaks"]["coordinates_from_rest"]["z_C"]["peak_abs"] == pytest.approx(0.0085109, abs=1e-7)
+    assert s["peaks"]["coordinates_from_rest"]["u"]["peak_abs"] == pytest.approx(0.035933, abs=1e-6)
+    assert s["frequencies_hz"][0] == pytest.approx(1.3454, abs=1e-4)
+
+
+def test_release_is_a_zero_of_its_event_function():
+    run = launcher.launch("launcher")
+    release = run.summary["events"][0]
+    i = int(np.flatnonzero(run.time == release["t"])[0])
+    m = launcher.Model()
+    g = m.events_at(run.q[i], run.qd[i], t=release["t"])["release"]
+    # The thrust grows at k = 582130.98 N/s: 1e-12 s of bracket is < 1e-6 N.
+    assert abs(g) < 1e-6
+
+
+def test_parameters_as_keywords_change_the_launch():
+    base = launcher.launch("launcher")
+    short = launcher.launch("launcher", l_travel=1.2, free_time=0.5)
+    t0, t1 = base.summary["transition"]["t"], short.summary["transition"]["t"]
+    assert t1 < t0
+    assert short.summary["params"]["l_travel"] == 1.2
+    assert short.summary["t_end"] == pytest.approx(t1 + 0.5, abs=1e-12)
+    # Same launch from a dict.
+    again = launcher.launch("launcher", {"l_travel": 1.2}, free_time=0.5)
+    np.testing.assert_array_equal(again.time, short.time)
+    with pytest.raises(KeyError):
+        launcher.launch("launcher", b_cill=1.0)
+    with pytest.raises(ValueError, match="rtol"):
+        launcher.launch("launcher", rtol=0.0)
+
+
+def test_stiffer_damping_lowers_the_tip_deflection():
+    peaks = [
+        launcher.launch("launcher", b_cil=b).summary["peaks"]["coordinates_from_rest"]["u"]["peak_abs"]
+        for b in (1.5e5, 3e5)
+    ]
+    assert peaks[1] < peaks[0]
