@@ -1,0 +1,186 @@
+/*
+ * launcher.h: C interface to the launch-dynamics models and the launch
+ * scenario (liblauncher_capi.so / liblauncher_capi.a).
+ *
+ * A model is an opaque launcher_model with n generalized coordinates, n
+ * known at run time (launcher_model_sizes). Matrices are row-major:
+ * a[i * n + k] is A[i][k]. The equations of motion are A(q) q'' = S(q, q', t).
+ *
+ * Every function that can fail returns LAUNCHER_OK (0) or an error code and,
+ * on error, leaves a message for launcher_last_error() on the calling thread.
+ * Every pointer argument is checked for null (LAUNCHER_ERR_NULL); no panic
+ * crosses the interface (LAUNCHER_ERR_INTERNAL).
+ *
+ * Contract: a launcher_model or launcher_run pointer is one this library
+ * returned and that was not freed yet, used by one thread at a time; an
+ * array argument holds as many doubles as its length argument says; strings
+ * are NUL-terminated UTF-8. Strings returned (names) live as long as the
+ * model or run they come from; model names live forever.
+ *
+ * Checked against the exported functions by capi/tests/it/header.rs.
+ */
+#ifndef LAUNCHER_H
+#define LAUNCHER_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Status codes. */
+enum {
+    LAUNCHER_OK = 0,
+    LAUNCHER_ERR_NULL = 1,         /* a pointer argument was null */
+    LAUNCHER_ERR_UNKNOWN_NAME = 2, /* no model, parameter, phase or series of that name */
+    LAUNCHER_ERR_LENGTH = 3,       /* an array of the wrong length, an index out of range */
+    LAUNCHER_ERR_INVALID = 4,      /* a value out of range, a string that is not UTF-8 */
+    LAUNCHER_ERR_NUMERIC = 5,      /* the equilibrium, an evaluation or the integration failed */
+    LAUNCHER_ERR_INTERNAL = 6      /* an internal error (a panic, caught at the boundary) */
+};
+
+/* Kinds of names, for launcher_model_name_of. */
+enum {
+    LAUNCHER_COORDINATE = 0,
+    LAUNCHER_OUTPUT = 1,
+    LAUNCHER_PARAMETER = 2,
+    LAUNCHER_PHASE = 3,
+    LAUNCHER_EVENT = 4
+};
+
+typedef struct launcher_model launcher_model;
+typedef struct launcher_run launcher_run;
+
+/* Sizes of a model. */
+typedef struct launcher_sizes {
+    size_t n_coordinates;
+    size_t n_outputs;
+    size_t n_parameters;
+    size_t n_phases;
+    size_t n_events;
+} launcher_sizes;
+
+/* Options of launcher_launch; launcher_launch_options_default gives those of
+ * `launcher simulate` (rtol 1e-9, atol 1e-12, rows every 1 ms, 1 s after the
+ * last phase is entered, at most 60 s of waiting for it). */
+typedef struct launcher_launch_options {
+    double rtol;      /* relative tolerance of Dormand-Prince 5(4) */
+    double atol;      /* absolute tolerance */
+    double output_dt; /* interval of the output rows [s] */
+    double free_time; /* time run after entering the last phase [s] */
+    double max_time;  /* longest wait for the last phase [s] */
+} launcher_launch_options;
+
+/* The summary of a run. */
+typedef struct launcher_summary {
+    double t_end;            /* end time [s] */
+    double t_transition;     /* time the last phase was entered [s]; NaN if never */
+    size_t transition_event; /* index of the event that entered it; SIZE_MAX if none */
+    size_t n_rows;           /* rows recorded */
+    size_t n_events;         /* events that fired */
+    size_t steps;            /* accepted steps */
+    size_t rejected_steps;   /* rejected steps */
+    size_t rhs_evaluations;  /* evaluations of A and S */
+} launcher_summary;
+
+/* Extremes of one series of a run. */
+typedef struct launcher_peak {
+    double rest;     /* the value subtracted (the value at rest, or 0) */
+    double peak_abs; /* largest absolute value */
+    double t_peak;   /* its time [s] */
+    double min;      /* smallest value */
+    double t_min;    /* its time [s] */
+    double max;      /* largest value */
+    double t_max;    /* its time [s] */
+} launcher_peak;
+
+/* An event that fired during a run. */
+typedef struct launcher_event {
+    const char *name;    /* valid as long as the run */
+    size_t index;        /* index in the model's events */
+    double t;            /* time [s] */
+    size_t phase_before; /* phase before */
+    size_t phase_after;  /* phase after */
+} launcher_event;
+
+/* The message of the last failed call on this thread ("" if none); valid
+ * until the next failed call on this thread. */
+const char *launcher_last_error(void);
+
+/* The built-in models: how many, and the name of model `index` (NULL if out
+ * of range). */
+size_t launcher_model_count(void);
+const char *launcher_model_name(size_t index);
+
+/* Creates the model `name` (default parameters, first phase) in *out; free
+ * it with launcher_model_free (NULL is ignored). */
+int launcher_model_new(const char *name, launcher_model **out);
+void launcher_model_free(launcher_model *model);
+
+int launcher_model_sizes(const launcher_model *model, launcher_sizes *out);
+
+/* The name of coordinate, output, parameter, phase or event `index`
+ * (kind: LAUNCHER_COORDINATE, ...). */
+int launcher_model_name_of(const launcher_model *model, int kind, size_t index, const char **out);
+
+/* Parameters by name (any finite value). */
+int launcher_model_set_param(launcher_model *model, const char *name, double value);
+int launcher_model_get_param(const launcher_model *model, const char *name, double *out);
+
+/* The current phase (an index of the model's phases); every evaluation
+ * uses its equations. */
+int launcher_model_set_phase(launcher_model *model, size_t phase);
+int launcher_model_get_phase(const launcher_model *model, size_t *out);
+
+/* The spec's initial guess of the coordinates and its initial rates. */
+int launcher_model_initial_state(const launcher_model *model, size_t n, double *q, double *qd);
+
+/* A(q) (n * n, row-major, into a) and S(q, q', t) (n, into s). */
+int launcher_model_mass_matrix_rhs(const launcher_model *model, double t, size_t n, const double *q,
+                                   const double *qd, double *a, double *s);
+
+/* q'' from A q'' = S. */
+int launcher_model_accelerations(const launcher_model *model, double t, size_t n, const double *q,
+                                 const double *qd, double *qdd);
+
+/* The named outputs (n_outputs values, in the model's order). */
+int launcher_model_outputs(const launcher_model *model, double t, size_t n, const double *q,
+                           const double *qd, size_t n_outputs, double *out);
+
+/* Static equilibrium in the current phase from the guess q_guess, into q. */
+int launcher_model_equilibrium(const launcher_model *model, double t, size_t n,
+                               const double *q_guess, double *q);
+
+int launcher_launch_options_default(launcher_launch_options *out);
+
+/* Runs the launch scenario with the model's current parameters: the static
+ * equilibrium in the first phase, a run from rest that ends free_time after
+ * the model enters its last phase. options may be NULL (the defaults). The
+ * model is left in the phase the run ended in. Free *out with
+ * launcher_run_free (NULL is ignored). */
+int launcher_launch(launcher_model *model, const launcher_launch_options *options, launcher_run **out);
+void launcher_run_free(launcher_run *run);
+
+int launcher_run_summary(const launcher_run *run, launcher_summary *out);
+
+/* Event `index` (0 .. n_events - 1) of the run. */
+int launcher_run_event(const launcher_run *run, size_t index, launcher_event *out);
+
+/* Extremes of the series `name`: a coordinate, "der(NAME)" for a rate, or an
+ * output. With from_rest != 0, coordinates and outputs are measured from
+ * their values at rest. */
+int launcher_run_peak(const launcher_run *run, const char *name, int from_rest, launcher_peak *out);
+
+/* The time of every row, and the series `name` (as in launcher_run_peak,
+ * raw values); n_rows from launcher_run_summary. */
+int launcher_run_times(const launcher_run *run, size_t n_rows, double *out);
+int launcher_run_series(const launcher_run *run, const char *name, size_t n_rows, double *out);
+
+/* The static equilibrium the run started from. */
+int launcher_run_rest(const launcher_run *run, size_t n, double *q);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* LAUNCHER_H */

@@ -1,0 +1,147 @@
+/* Uses the C interface as a C program would: a model, its parameters, A and
+ * S at a state, a launch and its summary. Prints "key value..." lines that
+ * capi/tests/it/c_program.rs compares with the same computations in Rust;
+ * exits non-zero if a call does not behave as the header says. */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "launcher.h"
+
+#define CHECK(call)                                                                       \
+    do {                                                                                  \
+        int status_ = (call);                                                             \
+        if (status_ != LAUNCHER_OK) {                                                     \
+            fprintf(stderr, "%s:%d: %s -> %d: %s\n", __FILE__, __LINE__, #call, status_,  \
+                    launcher_last_error());                                               \
+            exit(1);                                                                      \
+        }                                                                                 \
+    } while (0)
+
+#define EXPECT(cond)                                                       \
+    do {                                                                   \
+        if (!(cond)) {                                                     \
+            fprintf(stderr, "%s:%d: expected %s\n", __FILE__, __LINE__, #cond); \
+            exit(1);                                                       \
+        }                                                                  \
+    } while (0)
+
+static void print_array(const char *key, const double *v, size_t n) {
+    printf("%s", key);
+    for (size_t i = 0; i < n; i++) printf(" %.17g", v[i]);
+    printf("\n");
+}
+
+int main(void) {
+    /* The built-in models. */
+    int found = 0;
+    for (size_t i = 0; i < launcher_model_count(); i++)
+        found |= strcmp(launcher_model_name(i), "launcher") == 0;
+    EXPECT(found);
+    EXPECT(launcher_model_name(launcher_model_count()) == NULL);
+
+    launcher_model *m = NULL;
+    CHECK(launcher_model_new("launcher", &m));
+    launcher_sizes sz;
+    CHECK(launcher_model_sizes(m, &sz));
+    printf("sizes %zu %zu %zu %zu %zu\n", sz.n_coordinates, sz.n_outputs, sz.n_parameters,
+           sz.n_phases, sz.n_events);
+    const size_t n = sz.n_coordinates;
+    const char *name = NULL;
+    CHECK(launcher_model_name_of(m, LAUNCHER_COORDINATE, n - 1, &name));
+    printf("last_coordinate %s\n", name);
+    CHECK(launcher_model_name_of(m, LAUNCHER_PHASE, 2, &name));
+    printf("phase_2 %s\n", name);
+
+    /* Parameters by name; errors by code and message. */
+    CHECK(launcher_model_set_param(m, "b_cil", 2e5));
+    double v = 0;
+    CHECK(launcher_model_get_param(m, "b_cil", &v));
+    printf("b_cil %.17g\n", v);
+    EXPECT(launcher_model_set_param(m, "b_cill", 1.0) == LAUNCHER_ERR_UNKNOWN_NAME);
+    EXPECT(strstr(launcher_last_error(), "b_cill") != NULL);
+    EXPECT(launcher_model_set_param(m, "b_cil", NAN) == LAUNCHER_ERR_INVALID);
+    EXPECT(launcher_model_set_param(NULL, "b_cil", 1.0) == LAUNCHER_ERR_NULL);
+    EXPECT(launcher_model_get_param(m, "b_cil", NULL) == LAUNCHER_ERR_NULL);
+    EXPECT(launcher_model_new("launchr", &m) == LAUNCHER_ERR_UNKNOWN_NAME);
+    EXPECT(m != NULL);
+    EXPECT(launcher_model_set_phase(m, 7) == LAUNCHER_ERR_INVALID);
+
+    /* A and S at a state of the ramp phase. */
+    CHECK(launcher_model_set_phase(m, 1));
+    double q[5] = {0.004, -0.01, 0.02, 0.7, 0.03};
+    double qd[5] = {0.1, -0.2, 0.05, 12.0, -0.3};
+    double a[25], s[5], qdd[5], out[64];
+    EXPECT(n == 5 && sz.n_outputs <= 64);
+    CHECK(launcher_model_mass_matrix_rhs(m, 0.05, n, q, qd, a, s));
+    print_array("A", a, n * n);
+    print_array("S", s, n);
+    CHECK(launcher_model_accelerations(m, 0.05, n, q, qd, qdd));
+    print_array("qdd", qdd, n);
+    CHECK(launcher_model_outputs(m, 0.05, n, q, qd, sz.n_outputs, out));
+    print_array("outputs", out, sz.n_outputs);
+    EXPECT(launcher_model_mass_matrix_rhs(m, 0.05, 4, q, qd, a, s) == LAUNCHER_ERR_LENGTH);
+    EXPECT(launcher_model_mass_matrix_rhs(m, 0.05, n, q, NULL, a, s) == LAUNCHER_ERR_NULL);
+    EXPECT(launcher_model_outputs(m, 0.05, n, q, qd, 3, out) == LAUNCHER_ERR_LENGTH);
+
+    /* The launch with the default options. */
+    launcher_launch_options opts;
+    CHECK(launcher_launch_options_default(&opts));
+    printf("options %.17g %.17g %.17g %.17g %.17g\n", opts.rtol, opts.atol, opts.output_dt,
+           opts.free_time, opts.max_time);
+    launcher_run *run = NULL;
+    CHECK(launcher_launch(m, &opts, &run));
+    launcher_summary sum;
+    CHECK(launcher_run_summary(run, &sum));
+    printf("summary %.17g %.17g %zu %zu %zu\n", sum.t_end, sum.t_transition, sum.transition_event,
+           sum.n_rows, sum.n_events);
+    for (size_t i = 0; i < sum.n_events; i++) {
+        launcher_event e;
+        CHECK(launcher_run_event(run, i, &e));
+        printf("event %s %.17g %zu %zu\n", e.name, e.t, e.phase_before, e.phase_after);
+    }
+    EXPECT(launcher_run_event(run, sum.n_events, &(launcher_event){0}) == LAUNCHER_ERR_LENGTH);
+    launcher_peak p;
+    CHECK(launcher_run_peak(run, "z_C", 1, &p));
+    printf("peak z_C %.17g %.17g %.17g\n", p.rest, p.peak_abs, p.t_peak);
+    CHECK(launcher_run_peak(run, "u", 1, &p));
+    printf("peak u %.17g %.17g %.17g\n", p.rest, p.peak_abs, p.t_peak);
+    CHECK(launcher_run_peak(run, "load_21", 1, &p));
+    printf("peak load_21 %.17g %.17g %.17g\n", p.rest, p.peak_abs, p.t_peak);
+    EXPECT(launcher_run_peak(run, "nope", 1, &p) == LAUNCHER_ERR_UNKNOWN_NAME);
+
+    double *times = malloc(sum.n_rows * sizeof *times);
+    double *tip = malloc(sum.n_rows * sizeof *tip);
+    EXPECT(times && tip);
+    CHECK(launcher_run_times(run, sum.n_rows, times));
+    CHECK(launcher_run_series(run, "tip_deflection", sum.n_rows, tip));
+    EXPECT(launcher_run_series(run, "tip_deflection", sum.n_rows - 1, tip) == LAUNCHER_ERR_LENGTH);
+    double rest[5];
+    CHECK(launcher_run_rest(run, n, rest));
+    print_array("rest", rest, n);
+    /* The peak from the series, in C. */
+    double peak = 0, t_peak = 0;
+    for (size_t i = 0; i < sum.n_rows; i++) {
+        double d = fabs(tip[i] - rest[4]);
+        if (d > peak) {
+            peak = d;
+            t_peak = times[i];
+        }
+    }
+    printf("series_peak_u %.17g %.17g\n", peak, t_peak);
+    printf("last_row %.17g %.17g\n", times[sum.n_rows - 1], tip[sum.n_rows - 1]);
+    size_t phase = 0;
+    CHECK(launcher_model_get_phase(m, &phase));
+    printf("phase_after_run %zu\n", phase);
+
+    free(times);
+    free(tip);
+    launcher_run_free(run);
+    launcher_model_free(m);
+    launcher_run_free(NULL);
+    launcher_model_free(NULL);
+    printf("done\n");
+    return 0;
+}
