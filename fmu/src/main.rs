@@ -28,6 +28,9 @@ struct Args {
     library: Option<PathBuf>,
 }
 
+/// The library cargo built with this program: beside it (`cargo build`,
+/// `cargo run`) or in `deps/` beside it (`cargo test`, which does not copy
+/// it up); the newer of the two if both exist.
 fn library_next_to_exe() -> Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot find this program's path")?;
     let dir = exe.parent().context("this program's path has no folder")?;
@@ -36,7 +39,14 @@ fn library_next_to_exe() -> Result<PathBuf> {
         std::env::consts::DLL_PREFIX,
         std::env::consts::DLL_SUFFIX
     );
-    Ok(dir.join(name))
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let beside = dir.join(&name);
+    let deps = dir.join("deps").join(&name);
+    Ok(match (modified(&beside), modified(&deps)) {
+        (Some(a), Some(b)) if b > a => deps,
+        (None, Some(_)) => deps,
+        _ => beside,
+    })
 }
 
 fn run(args: &Args) -> Result<String> {

@@ -9,10 +9,12 @@ use std::process::Command;
 
 use launcher_embed::{builtin, LaunchOptions};
 
-/// `target/<profile>`, where cargo put `liblauncher_capi.{so,a}`.
+/// Where cargo put `liblauncher_capi.{so,a}` for this test run:
+/// `target/<profile>/deps`, beside this test (`cargo test` builds them
+/// there; `cargo build` copies them one folder up).
 fn lib_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
-    exe.parent().unwrap().parent().unwrap().to_path_buf()
+    exe.parent().unwrap().to_path_buf()
 }
 
 fn compile(out: &Path, link: &[String]) {
