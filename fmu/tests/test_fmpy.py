@@ -39,7 +39,7 @@ def test_fmpy_validation_finds_no_problem(fmu):
 
 
 def test_description_is_valid_against_the_fmi3_schema(fmu):
-    # FMPy ships the FMI 3.0 standard's XSD files.
+    # FMPy ships the XSD files of the FMI 3.0.1 standard, unchanged.
     xsd = pathlib.Path(fmpy.__file__).parent / "schema" / "fmi3" / "fmi3ModelDescription.xsd"
     schema = etree.XMLSchema(etree.parse(str(xsd)))
     with zipfile.ZipFile(fmu) as z:
