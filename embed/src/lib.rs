@@ -4,7 +4,7 @@
 //! (`launcher-fmu`).
 //!
 //! A generated model implements `launcher_core::Model<N>` for a fixed `N`
-//! known at compile time. A C caller, a Python session or an FMU importer
+//! known at compile time. A C caller, a Python program or an FMU importer
 //! sees a model with `n` coordinates at run time; [`DynModel`] is that view:
 //! slices instead of arrays, a length check on every call, errors instead of
 //! panics. [`Typed`] implements it for any `Model<N>`, so a model that is
