@@ -18,15 +18,19 @@ import launcher
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    """launcher.fmu, packed by the `launcher-fmu` program (built by cargo)."""
+def pack(tmp_path_factory, model):
+    """<model>.fmu, packed by the `launcher-fmu` program (built by cargo)."""
     exe = os.environ.get("LAUNCHER_FMU_PROGRAM", str(ROOT / "target" / "debug" / "launcher-fmu"))
     if not os.path.exists(exe):
         pytest.fail(f"{exe} is missing: build it with `cargo build -p launcher-fmu`")
     out = tmp_path_factory.mktemp("fmu")
-    subprocess.run([exe, "--model", "launcher", "--out", str(out)], check=True)
-    return str(out / "launcher.fmu")
+    subprocess.run([exe, "--model", model, "--out", str(out)], check=True)
+    return str(out / f"{model}.fmu")
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    return pack(tmp_path_factory, "launcher")
 
 
 @pytest.fixture(scope="module")
@@ -138,3 +142,39 @@ def test_parameters_set_through_fmpy_change_the_run(fmu):
     assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-7)
     z, u = peaks(r)
     assert u == pytest.approx(ours["peaks"]["coordinates_from_rest"]["u"]["peak_abs"], rel=1e-6)
+
+
+def test_pendulum_swings_with_the_exact_period(tmp_path_factory):
+    """A model without phases or events: released from 0.1 rad instead of
+    its rest, it swings with the period of the exact pendulum,
+    T = 4 sqrt(l/g) K(sin(theta0/2)), and the FMU ends the run after
+    launch.free_time from the start."""
+    fmu = pack(tmp_path_factory, "pendulum")
+    assert validate_fmu(fmu) == []
+    theta0, free = 0.1, 3.0
+    start = {"launch.from_rest": False, "launch.free_time": free, "theta": theta0}
+    r = fmpy.simulate_fmu(
+        fmu,
+        fmi_type="ModelExchange",
+        relative_tolerance=1e-10,
+        output_interval=1e-3,
+        start_values=start,
+        stop_time=10.0,
+        output=["theta", "der(theta)"],
+    )
+    assert r["time"][-1] == pytest.approx(free, abs=1e-12)
+    # Downward crossings of theta = 0, located by linear interpolation.
+    t, th = r["time"], r["theta"]
+    k = np.flatnonzero((th[:-1] > 0) & (th[1:] <= 0))
+    crossings = t[k] - th[k] * (t[k + 1] - t[k]) / (th[k + 1] - th[k])
+    # K(k) by the arithmetic-geometric mean: K = pi / (2 AGM(1, sqrt(1 - k^2))).
+    kk = np.sin(theta0 / 2)
+    a, b = 1.0, np.sqrt(1 - kk * kk)
+    for _ in range(8):
+        a, b = (a + b) / 2, np.sqrt(a * b)
+    period = 4 * np.sqrt(1.0 / 9.81) * np.pi / (2 * a)
+    # Released at +theta0, it passes 0 downwards a quarter period later, and
+    # again one period after that.
+    np.testing.assert_allclose(crossings, [0.25 * period, 1.25 * period], atol=2e-6)
+    # Energy: the amplitude stays theta0 (c = 0, undamped).
+    assert np.abs(th).max() == pytest.approx(theta0, rel=1e-6)
