@@ -36,8 +36,10 @@
 //!   (the initial state, the state after a transition) that fail end the run
 //!   at once. `HINIT`'s probe evaluation is retried closer in the same way.
 
+use crate::error::{OutOfRange, SimError};
 use crate::model::Model;
-use crate::ode::{Core, OutOfRange, SimError, State, Stats, StepOutcome, Stepper};
+use crate::state::State;
+use crate::stepper::{Core, Stats, StepOutcome, Stepper};
 
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;

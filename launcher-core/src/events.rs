@@ -28,7 +28,7 @@
 //! event values and the list of fired events are sized once.
 
 use crate::model::{Direction, EventInfo, Model};
-use crate::ode::State;
+use crate::state::State;
 
 /// Default width of the final bracket of an event time, in seconds.
 pub const DEFAULT_EVENT_TOLERANCE: f64 = 1e-12;

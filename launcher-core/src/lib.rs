@@ -3,8 +3,10 @@
 //! `launcher-core` knows nothing of rockets: it runs any type that implements
 //! [`Model`], the trait the code generator emits for every spec.
 //!
-//! * [`solve`]: `A q'' = S` for the accelerations (Cholesky, LU fallback).
-//! * [`ode`]: the state `y = (q, q')`, errors, the [`Stepper`] API.
+//! * [`state`]: the state `y = (q, q')`; [`error`]: what can stop a run.
+//! * [`solve`]: dense linear solves (`L D L^T` Cholesky, LU fallback).
+//! * [`ode`]: the first-order system, `q'' = A^-1 S`.
+//! * [`stepper`]: the [`Stepper`] API shared by the integrators.
 //! * [`rk4`], [`dopri5`]: fixed-step RK4 and adaptive Dormand-Prince 5(4)
 //!   with dense output; steps never allocate.
 //! * [`events`]: location of event-function crossings and phase transitions.
@@ -107,6 +109,7 @@
 
 pub mod dopri5;
 pub mod equilibrium;
+pub mod error;
 pub mod events;
 pub mod linearize;
 pub mod model;
@@ -115,14 +118,19 @@ pub mod record;
 pub mod rk4;
 pub mod simulate;
 pub mod solve;
+pub mod state;
+pub mod stepper;
 
 pub use dopri5::{Dopri5, Dopri5Options};
 pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
+pub use error::{OutOfRange, Quantity, SimError};
 pub use events::EventLocator;
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
-pub use ode::{derivative, OutOfRange, Quantity, SimError, State, Stats, StepOutcome, Stepper};
+pub use ode::{accelerations, derivative};
 pub use record::{Extremes, FiredEvent, Record, StopReason, Summary};
 pub use rk4::Rk4;
 pub use simulate::{simulate, Integrator, OutputGrid, SimOptions};
 pub use solve::{solve_linear, SolveMethod};
+pub use state::State;
+pub use stepper::{Stats, StepOutcome, Stepper};

@@ -12,7 +12,7 @@
 //! left out when the transition changed nothing.
 
 use crate::model::ModelInfo;
-use crate::ode::Stats;
+use crate::stepper::Stats;
 
 /// An event that fired during the run.
 #[derive(Debug, Clone, Copy, PartialEq)]

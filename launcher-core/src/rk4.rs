@@ -19,8 +19,10 @@
 //! the step it was given: if a stage leaves the region where the model is
 //! defined, the step is too large for the model.
 
+use crate::error::{OutOfRange, SimError};
 use crate::model::Model;
-use crate::ode::{Core, OutOfRange, SimError, State, Stats, StepOutcome, Stepper};
+use crate::state::State;
+use crate::stepper::{Core, Stats, StepOutcome, Stepper};
 
 /// Cubic Hermite interpolant on one step.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -23,11 +23,14 @@
 //! record's vectors do (amortised).
 
 use crate::dopri5::{Dopri5, Dopri5Options};
+use crate::error::SimError;
 use crate::events::DEFAULT_EVENT_TOLERANCE;
 use crate::model::Model;
-use crate::ode::{check_times, SimError, State, StepOutcome, Stepper};
+use crate::ode::check_times;
 use crate::record::{FiredEvent, Record, StopReason};
 use crate::rk4::Rk4;
+use crate::state::State;
+use crate::stepper::{StepOutcome, Stepper};
 
 /// Integration method.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,4 +1,5 @@
-//! Solving `A q'' = S` for the accelerations.
+//! Dense linear solves `A x = b` on fixed-size arrays (pure linear algebra:
+//! the model-dependent accelerations are in [`crate::ode`]).
 //!
 //! The mass matrix of a mechanical system is symmetric positive definite, so
 //! the first choice is a Cholesky decomposition in its square-root-free form
@@ -20,9 +21,6 @@
 //! place.
 //!
 //! Nothing here allocates: both decompositions work on values of fixed size.
-
-use crate::model::Model;
-use crate::ode::{Quantity, SimError, State};
 
 /// Which decomposition solved the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -182,60 +180,6 @@ pub fn solve_lu<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64;
         x[k] = s / m[k][k];
     }
     x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-/// Evaluates `A` and `S` of `model` at `(t, q, qd)` and solves for the
-/// accelerations `q''`.
-///
-/// Errors: [`SimError::NonFinite`] if `q`, `qd`, `A` or `S` holds a NaN or
-/// an infinity (naming the first offending coordinate), and
-/// [`SimError::SingularMassMatrix`] if both decompositions fail or the
-/// accelerations come out non-finite. Never allocates.
-pub fn accelerations<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    y: &State<N>,
-) -> Result<[f64; N], SimError<N>> {
-    let non_finite = |index: usize, quantity: Quantity| SimError::NonFinite {
-        t,
-        index,
-        name: coordinate_name(model, index),
-        quantity,
-        q: y.q,
-        qd: y.qd,
-    };
-    if let Some(i) = y.q.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::Position));
-    }
-    if let Some(i) = y.qd.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::Rate));
-    }
-    let mut a = [[0.0; N]; N];
-    let mut s = [0.0; N];
-    model.mass_matrix_rhs(t, &y.q, &y.qd, &mut a, &mut s);
-    if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
-        return Err(non_finite(i, Quantity::MassMatrix));
-    }
-    if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::RightHandSide));
-    }
-    match solve_linear(&a, &s) {
-        Some((x, _)) => Ok(x),
-        None => Err(SimError::SingularMassMatrix {
-            t,
-            q: y.q,
-            qd: y.qd,
-        }),
-    }
-}
-
-/// Name of coordinate `index` of `model`, or `"?"` if the model's info does
-/// not list it.
-pub(crate) fn coordinate_name<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    index: usize,
-) -> &'static str {
-    model.info().coordinates.get(index).map_or("?", |c| c.name)
 }
 
 #[cfg(test)]

@@ -1,0 +1,280 @@
+//! The stepper API and the state shared by the steppers.
+//!
+//! Steppers ([`crate::Rk4`], [`crate::Dopri5`]) implement [`Stepper`]: each
+//! call of [`Stepper::step`] takes one accepted step (locating and handling
+//! events), never allocates, and says why it stopped ([`StepOutcome`]).
+//!
+//! # Events and transitions
+//!
+//! When an event fires inside a step, the step is truncated at the event
+//! time: [`Stepper::t`] and [`Stepper::state`] are the time of the event and
+//! the state there *before* the transition, the model is still in the old
+//! phase, and [`Stepper::interpolate`] covers the truncated step. The
+//! transition (phase switch, zeroing of the rates of the coordinates frozen
+//! in the new phase, re-evaluation of the derivative, FSAL restart) is
+//! *pending*: it is applied by [`Stepper::apply_pending_event`], or at the
+//! start of the next [`Stepper::step`]. This lets a driver record the
+//! pre-event state and outputs in the old phase, then the post-event state.
+
+use crate::error::{OutOfRange, SimError};
+use crate::events::{is_watched, EventLocator};
+use crate::model::Model;
+use crate::ode::{check_times, derivative, zero_frozen_rates};
+use crate::state::State;
+
+/// Work counters of a stepper.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted steps (a step truncated at an event counts as one).
+    pub steps: usize,
+    /// Rejected step attempts (adaptive methods only): by the error
+    /// estimate, or because an evaluation in a trial stage failed.
+    pub rejected_steps: usize,
+    /// Evaluations of `A` and `S` (each one solve for `q''`).
+    pub rhs_evaluations: usize,
+    /// Evaluations of the event functions (all of them at once counts one).
+    pub event_evaluations: usize,
+}
+
+/// Why [`Stepper::step`] returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepOutcome {
+    /// An ordinary accepted step; the end time is not reached yet.
+    Step,
+    /// An event fired: the step was truncated at time `t`. `index` is the
+    /// event located first; [`Stepper::fired_events`] lists every event that
+    /// fired at `t`. If `terminal`, the stepper is done; otherwise the
+    /// transition is pending (see the module docs).
+    Event {
+        /// Index (in `info().events`) of the event.
+        index: usize,
+        /// Time of the event.
+        t: f64,
+        /// Whether one of the events that fired is terminal.
+        terminal: bool,
+    },
+    /// The end time is reached (by this step or an earlier one). Further
+    /// calls keep returning `Finished` without moving.
+    Finished,
+}
+
+/// A one-step integrator for a [`Model`] with events and dense output.
+pub trait Stepper<const N: usize> {
+    /// The model type integrated.
+    type Model: Model<N>;
+
+    /// Takes one accepted step (applying a pending transition first).
+    /// Never allocates.
+    fn step(&mut self) -> Result<StepOutcome, SimError<N>>;
+    /// Current time.
+    fn t(&self) -> f64;
+    /// End time of the run.
+    fn t_end(&self) -> f64;
+    /// Current state.
+    fn state(&self) -> &State<N>;
+    /// Interval `(start, end)` covered by the last step (`end == t()`;
+    /// empty right after construction or after a transition).
+    fn last_step(&self) -> (f64, f64);
+    /// State at time `t` inside the last step, from the method's
+    /// interpolant. Never allocates.
+    fn interpolate(&self, t: f64) -> Result<State<N>, OutOfRange>;
+    /// Work counters.
+    fn stats(&self) -> Stats;
+    /// Events that fired in the last [`StepOutcome::Event`], first the one
+    /// located first, then the others in index order.
+    fn fired_events(&self) -> &[usize];
+    /// Whether an event transition waits to be applied.
+    fn has_pending_event(&self) -> bool;
+    /// Applies the pending transition, if any: for each fired event in
+    /// [`Stepper::fired_events`] order that is still watched, switches to its
+    /// `to_phase`; then zeroes the rates of the coordinates frozen in the
+    /// resulting phase and restarts the method at the current time.
+    fn apply_pending_event(&mut self) -> Result<(), SimError<N>>;
+    /// Whether the run is over (end time reached or terminal event).
+    fn is_done(&self) -> bool;
+    /// The model.
+    fn model(&self) -> &Self::Model;
+}
+
+/// State shared by the steppers: time, state, derivative, events.
+#[derive(Debug)]
+pub(crate) struct Core<M, const N: usize> {
+    pub model: M,
+    pub t: f64,
+    pub y: State<N>,
+    /// Derivative at `(t, y)`; stale while a transition is pending.
+    pub dy: State<N>,
+    /// Start of the last step.
+    pub t_prev: f64,
+    /// Whether the method's interpolant covers `[t_prev, t]`.
+    pub interp_valid: bool,
+    pub t_end: f64,
+    pub stats: Stats,
+    pub events: EventLocator,
+    pub pending: bool,
+    pub done: bool,
+}
+
+impl<M: Model<N>, const N: usize> Core<M, N> {
+    /// Validates the times, zeroes the rates frozen in the initial phase,
+    /// evaluates the initial derivative and event functions.
+    pub fn new(model: M, t0: f64, y0: State<N>, t_end: f64) -> Result<Self, SimError<N>> {
+        check_times(t0, t_end)?;
+        let mut y = y0;
+        zero_frozen_rates(&model, &mut y);
+        let dy = derivative(&model, t0, &y)?;
+        let mut events = EventLocator::new(model.info().events.len());
+        events.reset(&model, t0, &y);
+        Ok(Self {
+            model,
+            t: t0,
+            y,
+            dy,
+            t_prev: t0,
+            interp_valid: false,
+            t_end,
+            stats: Stats {
+                rhs_evaluations: 1,
+                ..Stats::default()
+            },
+            events,
+            pending: false,
+            done: t_end <= t0,
+        })
+    }
+
+    /// Evaluates the derivative, counting it.
+    pub fn eval(&mut self, t: f64, y: &State<N>) -> Result<State<N>, SimError<N>> {
+        self.stats.rhs_evaluations += 1;
+        derivative(&self.model, t, y)
+    }
+
+    /// Start of every `step()`: returns `Some(outcome)` if there is nothing
+    /// to integrate, after applying a pending transition.
+    pub fn begin_step(&mut self) -> Result<Option<StepOutcome>, SimError<N>> {
+        if self.done {
+            return Ok(Some(StepOutcome::Finished));
+        }
+        if self.pending {
+            self.apply_pending()?;
+        }
+        // Less than a few ulps left (after an event just before the end):
+        // nothing that a step could resolve.
+        let ulps = 4.0 * f64::EPSILON * self.t.abs().max(self.t_end.abs());
+        if self.t_end - self.t <= ulps {
+            self.done = true;
+            return Ok(Some(StepOutcome::Finished));
+        }
+        Ok(None)
+    }
+
+    /// Applies the pending transition and restarts at the current time.
+    pub fn apply_pending(&mut self) -> Result<(), SimError<N>> {
+        if !self.pending {
+            return Ok(());
+        }
+        self.pending = false;
+        let info = self.model.info();
+        for k in 0..self.events.fired().len() {
+            let i = self.events.fired()[k];
+            let ev = &info.events[i];
+            if is_watched(ev, self.model.phase()) {
+                if let Some(p) = ev.to_phase {
+                    self.model.set_phase(p);
+                }
+            }
+        }
+        zero_frozen_rates(&self.model, &mut self.y);
+        let y = self.y;
+        self.dy = self.eval(self.t, &y)?;
+        self.events.reset(&self.model, self.t, &self.y);
+        self.t_prev = self.t;
+        self.interp_valid = false;
+        Ok(())
+    }
+
+    /// End of every accepted step `[t, t_new]`: looks for events with the
+    /// method's interpolant `interp`, truncates the step at the earliest one,
+    /// or moves to `(t_new, y_new, dy_new)`.
+    pub fn finish_step<F: Fn(f64) -> State<N>>(
+        &mut self,
+        t_new: f64,
+        y_new: State<N>,
+        dy_new: State<N>,
+        interp: F,
+    ) -> StepOutcome {
+        self.stats.steps += 1;
+        let t_old = self.t;
+        self.t_prev = t_old;
+        self.interp_valid = true;
+        if let Some(hit) = self
+            .events
+            .check(&self.model, t_old, t_new, &y_new, &interp)
+        {
+            self.t = hit.t;
+            self.y = hit.state;
+            let terminal = self
+                .events
+                .fired()
+                .iter()
+                .any(|&i| self.model.info().events[i].terminal);
+            if terminal {
+                self.done = true;
+            } else {
+                self.pending = true;
+            }
+            return StepOutcome::Event {
+                index: hit.index,
+                t: hit.t,
+                terminal,
+            };
+        }
+        self.t = t_new;
+        self.y = y_new;
+        self.dy = dy_new;
+        if self.t >= self.t_end {
+            self.done = true;
+            StepOutcome::Finished
+        } else {
+            StepOutcome::Step
+        }
+    }
+
+    /// Checks that `t` lies in the interval of the last step.
+    pub fn check_range(&self, t: f64) -> Result<bool, OutOfRange> {
+        let (a, b) = (self.t_prev, self.t);
+        let slack = 4.0 * f64::EPSILON * a.abs().max(b.abs());
+        if !self.interp_valid || b <= a {
+            if (t - b).abs() <= slack {
+                return Ok(false);
+            }
+            return Err(OutOfRange {
+                t,
+                start: b,
+                end: b,
+            });
+        }
+        if t == b {
+            // The step's end: the state itself, not the interpolant's
+            // rounding of it.
+            return Ok(false);
+        }
+        if t >= a - slack && t <= b + slack {
+            Ok(true)
+        } else {
+            Err(OutOfRange {
+                t,
+                start: a,
+                end: b,
+            })
+        }
+    }
+
+    /// Counters, with the event evaluations of the locator.
+    pub fn stats(&self) -> Stats {
+        Stats {
+            event_evaluations: self.events.evaluations(),
+            ..self.stats
+        }
+    }
+}
