@@ -43,34 +43,18 @@
 //!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
 //! };
 //!
+//! // What defines the model; the Jacobians, the kinetic energy and the
+//! // combined `mass_matrix_rhs` come from the trait's defaults.
 //! impl Model<1> for Hanging {
 //!     fn info(&self) -> &'static ModelInfo { &INFO }
-//!     fn param(&self, _: &str) -> Option<f64> { None }
-//!     fn set_param(&mut self, name: &str, _: f64) -> Result<(), UnknownParameter> {
-//!         Err(UnknownParameter { name: name.into(), known: String::new() })
-//!     }
-//!     fn phase(&self) -> usize { 0 }
-//!     fn set_phase(&mut self, _: usize) {}
 //!     fn mass_matrix(&self, _: f64, _: &[f64; 1], a: &mut [[f64; 1]; 1]) { a[0][0] = self.m }
 //!     fn rhs(&self, _: f64, q: &[f64; 1], _: &[f64; 1], s: &mut [f64; 1]) {
 //!         s[0] = -self.k * q[0] - self.m * self.g
-//!     }
-//!     fn mass_matrix_rhs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1],
-//!                        a: &mut [[f64; 1]; 1], s: &mut [f64; 1]) {
-//!         self.mass_matrix(t, q, a);
-//!         self.rhs(t, q, qd, s)
 //!     }
 //!     fn potential_gradient(&self, _: f64, q: &[f64; 1], g: &mut [f64; 1]) {
 //!         g[0] = self.k * q[0] + self.m * self.g
 //!     }
 //!     fn potential_hessian(&self, _: f64, _: &[f64; 1], h: &mut [[f64; 1]; 1]) { h[0][0] = self.k }
-//!     fn rhs_jacobian_q(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-//!         j[0][0] = -self.k
-//!     }
-//!     fn rhs_jacobian_qd(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-//!         j[0][0] = 0.0
-//!     }
-//!     fn kinetic_energy(&self, _: f64, _: &[f64; 1], qd: &[f64; 1]) -> f64 { 0.5 * self.m * qd[0] * qd[0] }
 //!     fn potential_energy(&self, _: f64, q: &[f64; 1]) -> f64 {
 //!         0.5 * self.k * q[0] * q[0] + self.m * self.g * q[0]
 //!     }

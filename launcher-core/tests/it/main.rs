@@ -7,6 +7,7 @@ mod errors;
 mod events;
 mod integrators;
 mod linearize;
+mod model;
 mod modules;
 mod simulate;
 mod solve;

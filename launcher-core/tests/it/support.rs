@@ -1,15 +1,15 @@
 //! Hand-written models implementing `Model<N>` for the integration tests,
-//! written out the way the code generator will write them, with closed-form
-//! solutions where they exist.
+//! with closed-form solutions where they exist. Each gives what defines it
+//! (mass matrix, right-hand side, potential and its gradient, dissipation,
+//! forces, outputs, events) and leaves the rest to the trait's defaults;
+//! exact Jacobians and Hessians are written out where the linearization
+//! tests compare with closed forms to 1e-12.
 
 #![allow(dead_code)]
 
-use launcher_core::{
-    CoordInfo, Direction, EventInfo, Model, ModelInfo, OutputInfo, ParamInfo, PhaseInfo,
-    UnknownParameter,
-};
+use launcher_core::{CoordInfo, Direction, EventInfo, Model, ModelInfo, OutputInfo, PhaseInfo};
 
-const fn coord(name: &'static str) -> CoordInfo {
+pub const fn coord(name: &'static str) -> CoordInfo {
     CoordInfo {
         name,
         unit: "",
@@ -22,15 +22,6 @@ const fn coord(name: &'static str) -> CoordInfo {
 const fn output(name: &'static str) -> OutputInfo {
     OutputInfo {
         name,
-        unit: "",
-        description: "",
-    }
-}
-
-const fn param(name: &'static str, default: f64) -> ParamInfo {
-    ParamInfo {
-        name,
-        default,
         unit: "",
         description: "",
     }
@@ -53,32 +44,30 @@ const fn event(
     }
 }
 
-const MAIN: &[PhaseInfo] = &[PhaseInfo {
-    name: "main",
-    description: "",
-    frozen: &[],
-}];
-
-fn unknown(info: &ModelInfo, name: &str) -> UnknownParameter {
-    UnknownParameter {
-        name: name.to_string(),
-        known: info
-            .params
-            .iter()
-            .map(|p| p.name)
-            .collect::<Vec<_>>()
-            .join(", "),
+const fn phase(name: &'static str, frozen: &'static [usize]) -> PhaseInfo {
+    PhaseInfo {
+        name,
+        description: "",
+        frozen,
     }
 }
 
-/// Identity rows/columns of `a` and zero entries of `s` for `frozen`.
-fn freeze<const N: usize>(frozen: &[usize], a: &mut [[f64; N]; N], s: &mut [f64; N]) {
+const MAIN: &[PhaseInfo] = &[phase("main", &[])];
+
+/// Identity rows/columns of `a` for `frozen`.
+fn freeze_matrix<const N: usize>(frozen: &[usize], a: &mut [[f64; N]; N]) {
     for &i in frozen {
         for j in 0..N {
             a[i][j] = 0.0;
             a[j][i] = 0.0;
         }
         a[i][i] = 1.0;
+    }
+}
+
+/// Zero entries of `s` for `frozen`.
+fn freeze_vector<const N: usize>(frozen: &[usize], s: &mut [f64; N]) {
+    for &i in frozen {
         s[i] = 0.0;
     }
 }
@@ -100,7 +89,7 @@ fn freeze_jacobian<const N: usize>(frozen: &[usize], j: &mut [[f64; N]; N]) {
 pub static OSC_INFO: ModelInfo = ModelInfo {
     name: "oscillator",
     description: "mass-spring-damper",
-    params: &[param("m", 1.0), param("k", 1.0), param("c", 0.0)],
+    params: &[],
     coordinates: &[coord("x")],
     outputs: &[output("spring_force"), output("energy")],
     events: &[event("down", Direction::Falling, None, None, false)],
@@ -111,11 +100,8 @@ pub static OSC_INFO: ModelInfo = ModelInfo {
 pub static OSC_TERMINAL_INFO: ModelInfo = ModelInfo {
     name: "oscillator_terminal",
     description: "mass-spring-damper, stops at the first downward zero",
-    params: OSC_INFO.params,
-    coordinates: OSC_INFO.coordinates,
-    outputs: OSC_INFO.outputs,
     events: &[event("down", Direction::Falling, None, None, true)],
-    phases: MAIN,
+    ..OSC_INFO
 };
 
 /// Oscillator with two events on the same zero: `down` (falling, goes on)
@@ -123,14 +109,11 @@ pub static OSC_TERMINAL_INFO: ModelInfo = ModelInfo {
 pub static OSC_TWO_INFO: ModelInfo = ModelInfo {
     name: "oscillator_two_events",
     description: "two events at the same time",
-    params: OSC_INFO.params,
-    coordinates: OSC_INFO.coordinates,
-    outputs: OSC_INFO.outputs,
     events: &[
         event("down", Direction::Falling, None, None, false),
         event("zero", Direction::Either, None, None, true),
     ],
-    phases: MAIN,
+    ..OSC_INFO
 };
 
 /// Mass-spring-damper; with `nan_after` its right-hand side is NaN after
@@ -180,48 +163,14 @@ impl Model<1> for Oscillator {
     fn info(&self) -> &'static ModelInfo {
         self.info
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "m" => Some(self.m),
-            "k" => Some(self.k),
-            "c" => Some(self.c),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "m" => self.m = value,
-            "k" => self.k = value,
-            "c" => self.c = value,
-            _ => return Err(unknown(self.info, name)),
-        }
-        Ok(())
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-    fn set_phase(&mut self, _phase: usize) {}
     fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
         a[0][0] = self.m;
     }
     fn rhs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1], s: &mut [f64; 1]) {
         s[0] = -self.k * q[0] - self.c * qd[0];
-        if let Some(tn) = self.nan_after {
-            if t > tn {
-                s[0] = f64::NAN;
-            }
+        if self.nan_after.is_some_and(|tn| t > tn) {
+            s[0] = f64::NAN;
         }
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 1],
-        qd: &[f64; 1],
-        a: &mut [[f64; 1]; 1],
-        s: &mut [f64; 1],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
     }
     fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
         g[0] = self.k * q[0];
@@ -234,9 +183,6 @@ impl Model<1> for Oscillator {
     }
     fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
         j[0][0] = -self.c;
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 1], qd: &[f64; 1]) -> f64 {
-        0.5 * self.m * qd[0] * qd[0]
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
         0.5 * self.k * q[0] * q[0]
@@ -264,28 +210,11 @@ impl Model<1> for Oscillator {
 pub static SPRING_PENDULUM_INFO: ModelInfo = ModelInfo {
     name: "spring_pendulum",
     description: "point mass on a linear spring, swinging under gravity",
-    params: &[
-        param("m", 2.0),
-        param("k", 50.0),
-        param("l0", 1.0),
-        param("g", 9.81),
-        param("fx", 0.0),
-    ],
+    params: &[],
     coordinates: &[coord("r"), coord("theta")],
     outputs: &[output("x"), output("y"), output("energy")],
     events: &[],
-    phases: &[
-        PhaseInfo {
-            name: "free",
-            description: "",
-            frozen: &[],
-        },
-        PhaseInfo {
-            name: "radial",
-            description: "angle held",
-            frozen: &[1],
-        },
-    ],
+    phases: &[phase("free", &[]), phase("radial", &[1])],
 };
 
 #[derive(Debug, Clone)]
@@ -324,27 +253,6 @@ impl Model<2> for SpringPendulum {
     fn info(&self) -> &'static ModelInfo {
         &SPRING_PENDULUM_INFO
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "m" => Some(self.m),
-            "k" => Some(self.k),
-            "l0" => Some(self.l0),
-            "g" => Some(self.g),
-            "fx" => Some(self.fx),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "m" => self.m = value,
-            "k" => self.k = value,
-            "l0" => self.l0 = value,
-            "g" => self.g = value,
-            "fx" => self.fx = value,
-            _ => return Err(unknown(&SPRING_PENDULUM_INFO, name)),
-        }
-        Ok(())
-    }
     fn phase(&self) -> usize {
         self.phase
     }
@@ -353,8 +261,7 @@ impl Model<2> for SpringPendulum {
     }
     fn mass_matrix(&self, _t: f64, q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
         *a = [[self.m, 0.0], [0.0, self.m * q[0] * q[0]]];
-        let mut s = [0.0; 2];
-        freeze(self.frozen(), a, &mut s);
+        freeze_matrix(self.frozen(), a);
     }
     fn rhs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], s: &mut [f64; 2]) {
         let (r, th) = (q[0], q[1]);
@@ -363,28 +270,14 @@ impl Model<2> for SpringPendulum {
         let (m, k, g, fx) = (self.m, self.k, self.g, self.fx);
         s[0] = m * r * thd * thd - k * (r - self.l0) + m * g * cs + fx * sn;
         s[1] = -2.0 * m * r * rd * thd - m * g * r * sn + fx * r * cs;
-        let mut a = [[0.0; 2]; 2];
-        freeze(self.frozen(), &mut a, s);
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
+        freeze_vector(self.frozen(), s);
     }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         let (r, th) = (q[0], q[1]);
         let (sn, cs) = th.sin_cos();
         g[0] = self.k * (r - self.l0) - self.m * self.g * cs - self.fx * sn;
         g[1] = self.m * self.g * r * sn - self.fx * r * cs;
-        for &i in self.frozen() {
-            g[i] = 0.0;
-        }
+        freeze_vector(self.frozen(), g);
     }
     fn potential_hessian(&self, _t: f64, q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
         let (r, th) = (q[0], q[1]);
@@ -392,8 +285,7 @@ impl Model<2> for SpringPendulum {
         let mg = self.m * self.g;
         let rt = mg * sn - self.fx * cs;
         *h = [[self.k, rt], [rt, mg * r * cs + self.fx * r * sn]];
-        let mut s = [0.0; 2];
-        freeze(self.frozen(), h, &mut s);
+        freeze_matrix(self.frozen(), h);
     }
     fn rhs_jacobian_q(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
         let (r, th) = (q[0], q[1]);
@@ -418,9 +310,6 @@ impl Model<2> for SpringPendulum {
         ];
         freeze_jacobian(self.frozen(), j);
     }
-    fn kinetic_energy(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * self.m * (qd[0] * qd[0] + q[0] * q[0] * qd[1] * qd[1])
-    }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         let (r, th) = (q[0], q[1]);
         let (sn, cs) = th.sin_cos();
@@ -437,7 +326,6 @@ impl Model<2> for SpringPendulum {
         out[1] = -q[0] * q[1].cos();
         out[2] = self.energy(q, qd);
     }
-    fn events(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
 }
 
 // ---------------------------------------------------------------------------
@@ -446,13 +334,7 @@ impl Model<2> for SpringPendulum {
 pub static CART_PENDULUM_INFO: ModelInfo = ModelInfo {
     name: "cart_pendulum",
     description: "cart on a spring carrying a pendulum",
-    params: &[
-        param("mc", 3.0),
-        param("m", 1.0),
-        param("l", 0.8),
-        param("k", 40.0),
-        param("g", 9.81),
-    ],
+    params: &[],
     coordinates: &[coord("x"), coord("theta")],
     outputs: &[output("energy")],
     events: &[],
@@ -488,50 +370,14 @@ impl Model<2> for CartPendulum {
     fn info(&self) -> &'static ModelInfo {
         &CART_PENDULUM_INFO
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "mc" => Some(self.mc),
-            "m" => Some(self.m),
-            "l" => Some(self.l),
-            "k" => Some(self.k),
-            "g" => Some(self.g),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "mc" => self.mc = value,
-            "m" => self.m = value,
-            "l" => self.l = value,
-            "k" => self.k = value,
-            "g" => self.g = value,
-            _ => return Err(unknown(&CART_PENDULUM_INFO, name)),
-        }
-        Ok(())
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-    fn set_phase(&mut self, _phase: usize) {}
     fn mass_matrix(&self, _t: f64, q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
         let c = self.m * self.l * q[1].cos();
         *a = [[self.mc + self.m, c], [c, self.m * self.l * self.l]];
     }
     fn rhs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], s: &mut [f64; 2]) {
-        let (sn, _) = q[1].sin_cos();
+        let sn = q[1].sin();
         s[0] = self.m * self.l * qd[1] * qd[1] * sn - self.k * q[0];
         s[1] = -self.m * self.g * self.l * sn;
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
     }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         g[0] = self.k * q[0];
@@ -553,11 +399,6 @@ impl Model<2> for CartPendulum {
             [0.0, 0.0],
         ];
     }
-    fn kinetic_energy(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * (self.mc + self.m) * qd[0] * qd[0]
-            + self.m * self.l * qd[0] * qd[1] * q[1].cos()
-            + 0.5 * self.m * self.l * self.l * qd[1] * qd[1]
-    }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         0.5 * self.k * q[0] * q[0] - self.m * self.g * self.l * q[1].cos()
     }
@@ -570,7 +411,6 @@ impl Model<2> for CartPendulum {
     fn outputs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], out: &mut [f64]) {
         out[0] = self.energy(q, qd);
     }
-    fn events(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
 }
 
 // ---------------------------------------------------------------------------
@@ -579,27 +419,11 @@ impl Model<2> for CartPendulum {
 pub static CHAIN_INFO: ModelInfo = ModelInfo {
     name: "chain2",
     description: "two masses, two springs",
-    params: &[
-        param("m1", 1.0),
-        param("m2", 1.0),
-        param("k1", 1.0),
-        param("k2", 1.0),
-    ],
+    params: &[],
     coordinates: &[coord("x1"), coord("x2")],
     outputs: &[],
     events: &[],
-    phases: &[
-        PhaseInfo {
-            name: "free",
-            description: "",
-            frozen: &[],
-        },
-        PhaseInfo {
-            name: "first_held",
-            description: "",
-            frozen: &[0],
-        },
-    ],
+    phases: &[phase("free", &[]), phase("first_held", &[0])],
 };
 
 #[derive(Debug, Clone)]
@@ -633,25 +457,6 @@ impl Model<2> for Chain2 {
     fn info(&self) -> &'static ModelInfo {
         &CHAIN_INFO
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "m1" => Some(self.m1),
-            "m2" => Some(self.m2),
-            "k1" => Some(self.k1),
-            "k2" => Some(self.k2),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "m1" => self.m1 = value,
-            "m2" => self.m2 = value,
-            "k1" => self.k1 = value,
-            "k2" => self.k2 = value,
-            _ => return Err(unknown(&CHAIN_INFO, name)),
-        }
-        Ok(())
-    }
     fn phase(&self) -> usize {
         self.phase
     }
@@ -660,36 +465,21 @@ impl Model<2> for Chain2 {
     }
     fn mass_matrix(&self, _t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
         *a = [[self.m1, 0.0], [0.0, self.m2]];
-        freeze(self.frozen(), a, &mut [0.0; 2]);
+        freeze_matrix(self.frozen(), a);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
-        let k = self.stiffness();
-        s[0] = -(k[0][0] * q[0] + k[0][1] * q[1]);
-        s[1] = -(k[1][0] * q[0] + k[1][1] * q[1]);
-        freeze(self.frozen(), &mut [[0.0; 2]; 2], s);
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
+    fn rhs(&self, t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
+        self.potential_gradient(t, q, s);
+        *s = [-s[0], -s[1]];
     }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         let k = self.stiffness();
         g[0] = k[0][0] * q[0] + k[0][1] * q[1];
         g[1] = k[1][0] * q[0] + k[1][1] * q[1];
-        for &i in self.frozen() {
-            g[i] = 0.0;
-        }
+        freeze_vector(self.frozen(), g);
     }
     fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
         *h = self.stiffness();
-        freeze(self.frozen(), h, &mut [0.0; 2]);
+        freeze_matrix(self.frozen(), h);
     }
     fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
         let k = self.stiffness();
@@ -698,9 +488,6 @@ impl Model<2> for Chain2 {
     }
     fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
         *j = [[0.0; 2]; 2];
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * (self.m1 * qd[0] * qd[0] + self.m2 * qd[1] * qd[1])
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         0.5 * (self.k1 * q[0] * q[0] + self.k2 * (q[1] - q[0]).powi(2))
@@ -711,8 +498,6 @@ impl Model<2> for Chain2 {
     fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
         *f = [0.0; 2];
     }
-    fn outputs(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
-    fn events(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
 }
 
 // ---------------------------------------------------------------------------
@@ -722,25 +507,14 @@ impl Model<2> for Chain2 {
 pub static BALL_INFO: ModelInfo = ModelInfo {
     name: "ball",
     description: "held, released at t_release, falls to the ground",
-    params: &[param("m", 0.5), param("g", 9.81), param("t_release", 0.3)],
+    params: &[],
     coordinates: &[coord("y")],
     outputs: &[output("height")],
     events: &[
         event("release", Direction::Rising, Some(0), Some(1), false),
         event("ground", Direction::Falling, Some(1), None, true),
     ],
-    phases: &[
-        PhaseInfo {
-            name: "held",
-            description: "",
-            frozen: &[0],
-        },
-        PhaseInfo {
-            name: "falling",
-            description: "",
-            frozen: &[],
-        },
-    ],
+    phases: &[phase("held", &[0]), phase("falling", &[])],
 };
 
 #[derive(Debug, Clone)]
@@ -760,28 +534,14 @@ impl Ball {
             phase: 0,
         }
     }
+    fn held(&self) -> bool {
+        self.phase == 0
+    }
 }
 
 impl Model<1> for Ball {
     fn info(&self) -> &'static ModelInfo {
         &BALL_INFO
-    }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "m" => Some(self.m),
-            "g" => Some(self.g),
-            "t_release" => Some(self.t_release),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "m" => self.m = value,
-            "g" => self.g = value,
-            "t_release" => self.t_release = value,
-            _ => return Err(unknown(&BALL_INFO, name)),
-        }
-        Ok(())
     }
     fn phase(&self) -> usize {
         self.phase
@@ -790,44 +550,13 @@ impl Model<1> for Ball {
         self.phase = phase;
     }
     fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = if self.phase == 0 { 1.0 } else { self.m };
+        a[0][0] = if self.held() { 1.0 } else { self.m };
     }
     fn rhs(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
-        s[0] = if self.phase == 0 {
-            0.0
-        } else {
-            -self.m * self.g
-        };
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 1],
-        qd: &[f64; 1],
-        a: &mut [[f64; 1]; 1],
-        s: &mut [f64; 1],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
+        s[0] = if self.held() { 0.0 } else { -self.m * self.g };
     }
     fn potential_gradient(&self, _t: f64, _q: &[f64; 1], g: &mut [f64; 1]) {
-        g[0] = if self.phase == 0 {
-            0.0
-        } else {
-            self.m * self.g
-        };
-    }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 1], h: &mut [[f64; 1]; 1]) {
-        h[0][0] = if self.phase == 0 { 1.0 } else { 0.0 };
-    }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = 0.0;
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = 0.0;
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 1], qd: &[f64; 1]) -> f64 {
-        0.5 * self.m * qd[0] * qd[0]
+        g[0] = if self.held() { 0.0 } else { self.m * self.g };
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
         self.m * self.g * q[0]
@@ -856,30 +585,14 @@ impl Model<1> for Ball {
 pub static BLOCK_INFO: ModelInfo = ModelInfo {
     name: "block",
     description: "block sliding to a stop, plus an independent oscillator",
-    params: &[
-        param("m", 2.0),
-        param("f", 3.0),
-        param("l", 1.0),
-        param("w", 5.0),
-    ],
+    params: &[],
     coordinates: &[coord("x"), coord("y")],
     outputs: &[output("x_plus_y")],
     events: &[
         event("stop", Direction::Rising, Some(0), Some(1), false),
         event("y_down", Direction::Falling, None, None, false),
     ],
-    phases: &[
-        PhaseInfo {
-            name: "sliding",
-            description: "",
-            frozen: &[],
-        },
-        PhaseInfo {
-            name: "stopped",
-            description: "",
-            frozen: &[0],
-        },
-    ],
+    phases: &[phase("sliding", &[]), phase("stopped", &[0])],
 };
 
 #[derive(Debug, Clone)]
@@ -910,25 +623,6 @@ impl Model<2> for Block {
     fn info(&self) -> &'static ModelInfo {
         &BLOCK_INFO
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        match name {
-            "m" => Some(self.m),
-            "f" => Some(self.f),
-            "l" => Some(self.l),
-            "w" => Some(self.w),
-            _ => None,
-        }
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        match name {
-            "m" => self.m = value,
-            "f" => self.f = value,
-            "l" => self.l = value,
-            "w" => self.w = value,
-            _ => return Err(unknown(&BLOCK_INFO, name)),
-        }
-        Ok(())
-    }
     fn phase(&self) -> usize {
         self.phase
     }
@@ -937,38 +631,19 @@ impl Model<2> for Block {
     }
     fn mass_matrix(&self, _t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
         *a = [[self.m, 0.0], [0.0, 1.0]];
-        freeze(self.frozen(), a, &mut [0.0; 2]);
+        freeze_matrix(self.frozen(), a);
     }
     fn rhs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
         *s = [self.f, -self.w * self.w * q[1]];
-        freeze(self.frozen(), &mut [[0.0; 2]; 2], s);
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
+        freeze_vector(self.frozen(), s);
     }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         *g = [0.0, self.w * self.w * q[1]];
+        freeze_vector(self.frozen(), g);
     }
     fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
         *h = [[0.0, 0.0], [0.0, self.w * self.w]];
-        freeze(self.frozen(), h, &mut [0.0; 2]);
-    }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0, 0.0], [0.0, -self.w * self.w]];
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0; 2]; 2];
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * (self.m * qd[0] * qd[0] + qd[1] * qd[1])
+        freeze_matrix(self.frozen(), h);
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         0.5 * self.w * self.w * q[1] * q[1]
@@ -978,6 +653,7 @@ impl Model<2> for Block {
     }
     fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
         *f = [self.f, 0.0];
+        freeze_vector(self.frozen(), f);
     }
     fn outputs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], out: &mut [f64]) {
         out[0] = q[0] + q[1];
@@ -995,7 +671,7 @@ impl Model<2> for Block {
 pub static VANISHING_INFO: ModelInfo = ModelInfo {
     name: "vanishing_mass",
     description: "the mass of the second coordinate drops to zero",
-    params: &[param("t_singular", 0.5)],
+    params: &[],
     coordinates: &[coord("a"), coord("b")],
     outputs: &[],
     events: &[],
@@ -1007,66 +683,19 @@ pub struct VanishingMass {
     pub t_singular: f64,
 }
 
-impl VanishingMass {
-    fn m2(&self, t: f64) -> f64 {
-        if t < self.t_singular {
-            1.0
-        } else {
-            0.0
-        }
-    }
-}
-
 impl Model<2> for VanishingMass {
     fn info(&self) -> &'static ModelInfo {
         &VANISHING_INFO
     }
-    fn param(&self, name: &str) -> Option<f64> {
-        (name == "t_singular").then_some(self.t_singular)
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
-        if name == "t_singular" {
-            self.t_singular = value;
-            Ok(())
-        } else {
-            Err(unknown(&VANISHING_INFO, name))
-        }
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-    fn set_phase(&mut self, _phase: usize) {}
     fn mass_matrix(&self, t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
-        *a = [[1.0, 0.0], [0.0, self.m2(t)]];
+        let m2 = if t < self.t_singular { 1.0 } else { 0.0 };
+        *a = [[1.0, 0.0], [0.0, m2]];
     }
     fn rhs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
         *s = [-q[0], 1.0];
     }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
-    }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         *g = [q[0], -1.0];
-    }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
-        *h = [[1.0, 0.0], [0.0, 0.0]];
-    }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[-1.0, 0.0], [0.0, 0.0]];
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0; 2]; 2];
-    }
-    fn kinetic_energy(&self, t: f64, _q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * (qd[0] * qd[0] + self.m2(t) * qd[1] * qd[1])
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         0.5 * q[0] * q[0] - q[1]
@@ -1077,8 +706,6 @@ impl Model<2> for VanishingMass {
     fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
         *f = [0.0; 2];
     }
-    fn outputs(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
-    fn events(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
 }
 
 // ---------------------------------------------------------------------------
@@ -1102,47 +729,14 @@ impl Model<1> for BlowUp {
     fn info(&self) -> &'static ModelInfo {
         &BLOW_UP_INFO
     }
-    fn param(&self, _name: &str) -> Option<f64> {
-        None
-    }
-    fn set_param(&mut self, name: &str, _value: f64) -> Result<(), UnknownParameter> {
-        Err(unknown(&BLOW_UP_INFO, name))
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-    fn set_phase(&mut self, _phase: usize) {}
     fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
         a[0][0] = 1.0;
     }
     fn rhs(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
         s[0] = 6.0 * q[0] * q[0];
     }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 1],
-        qd: &[f64; 1],
-        a: &mut [[f64; 1]; 1],
-        s: &mut [f64; 1],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
-    }
     fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
         g[0] = -2.0 * q[0].powi(3);
-    }
-    fn potential_hessian(&self, _t: f64, q: &[f64; 1], h: &mut [[f64; 1]; 1]) {
-        h[0][0] = -6.0 * q[0] * q[0];
-    }
-    fn rhs_jacobian_q(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = 12.0 * q[0];
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = 0.0;
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 1], qd: &[f64; 1]) -> f64 {
-        0.5 * qd[0] * qd[0]
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
         -0.5 * q[0].powi(4)
@@ -1153,12 +747,10 @@ impl Model<1> for BlowUp {
     fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
         f[0] = 0.0;
     }
-    fn outputs(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], _out: &mut [f64]) {}
-    fn events(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], _out: &mut [f64]) {}
 }
 
-/// Runs `stepper` to the end, applying transitions, and returns the number
-/// of events seen.
+/// Runs `stepper` to its stop time, applying transitions, and returns the
+/// number of events seen.
 pub fn run_to_end<const N: usize, S: launcher_core::Stepper<N>>(stepper: &mut S) -> usize {
     let mut events = 0;
     loop {

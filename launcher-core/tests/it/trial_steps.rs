@@ -21,7 +21,7 @@ use std::cell::Cell;
 use launcher_core::{
     simulate, CoordInfo, Direction, Dopri5, Dopri5Options, EventInfo, Integrator, Model, ModelInfo,
     OutputGrid, PhaseInfo, Quantity, Rk4, SimError, SimOptions, State, StepOutcome, Stepper,
-    StopReason, UnknownParameter,
+    StopReason,
 };
 
 const fn coord(name: &'static str) -> CoordInfo {
@@ -31,18 +31,6 @@ const fn coord(name: &'static str) -> CoordInfo {
         description: "",
         range: (-1.0, 1.0),
         rate_range: (-1.0, 1.0),
-    }
-}
-
-fn no_params(info: &ModelInfo, name: &str) -> UnknownParameter {
-    UnknownParameter {
-        name: name.to_string(),
-        known: info
-            .params
-            .iter()
-            .map(|p| p.name)
-            .collect::<Vec<_>>()
-            .join(", "),
     }
 }
 
@@ -132,12 +120,6 @@ impl Model<2> for HeldLaunch {
     fn info(&self) -> &'static ModelInfo {
         &LAUNCH_INFO
     }
-    fn param(&self, _name: &str) -> Option<f64> {
-        None
-    }
-    fn set_param(&mut self, name: &str, _value: f64) -> Result<(), UnknownParameter> {
-        Err(no_params(&LAUNCH_INFO, name))
-    }
     fn phase(&self) -> usize {
         self.phase
     }
@@ -160,31 +142,8 @@ impl Model<2> for HeldLaunch {
             s[0] = 0.0;
         }
     }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 2],
-        qd: &[f64; 2],
-        a: &mut [[f64; 2]; 2],
-        s: &mut [f64; 2],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
-    }
     fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
         *g = [0.0, self.w * self.w * q[1]];
-    }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
-        *h = [[1.0, 0.0], [0.0, self.w * self.w]];
-    }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0, 0.0], [0.0, -self.w * self.w]];
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0, 0.0], [0.0, -2.0 * self.zeta * self.w]];
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        0.5 * (qd[0] * qd[0] + qd[1] * qd[1])
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
         0.5 * self.w * self.w * q[1] * q[1]
@@ -196,7 +155,6 @@ impl Model<2> for HeldLaunch {
         let push = if self.held() { 0.0 } else { self.acc };
         *f = [push, self.kappa * push];
     }
-    fn outputs(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], _out: &mut [f64]) {}
     fn events(&self, t: f64, _q: &[f64; 2], _qd: &[f64; 2], out: &mut [f64]) {
         out[0] = t - self.t_rel;
     }
@@ -356,16 +314,6 @@ impl Model<1> for Fragile {
     fn info(&self) -> &'static ModelInfo {
         &FRAGILE_INFO
     }
-    fn param(&self, _name: &str) -> Option<f64> {
-        None
-    }
-    fn set_param(&mut self, name: &str, _value: f64) -> Result<(), UnknownParameter> {
-        Err(no_params(&FRAGILE_INFO, name))
-    }
-    fn phase(&self) -> usize {
-        0
-    }
-    fn set_phase(&mut self, _phase: usize) {}
     fn mass_matrix(&self, _t: f64, q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
         a[0][0] = if self.breakdown == Breakdown::Singular && self.outside(q) {
             0.0
@@ -380,31 +328,8 @@ impl Model<1> for Fragile {
             -self.w * self.w * q[0]
         };
     }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64; 1],
-        qd: &[f64; 1],
-        a: &mut [[f64; 1]; 1],
-        s: &mut [f64; 1],
-    ) {
-        self.mass_matrix(t, q, a);
-        self.rhs(t, q, qd, s);
-    }
     fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
         g[0] = self.w * self.w * q[0];
-    }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 1], h: &mut [[f64; 1]; 1]) {
-        h[0][0] = self.w * self.w;
-    }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = -self.w * self.w;
-    }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = 0.0;
-    }
-    fn kinetic_energy(&self, _t: f64, _q: &[f64; 1], qd: &[f64; 1]) -> f64 {
-        0.5 * qd[0] * qd[0]
     }
     fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
         0.5 * self.w * self.w * q[0] * q[0]
@@ -415,8 +340,6 @@ impl Model<1> for Fragile {
     fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
         f[0] = 0.0;
     }
-    fn outputs(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], _out: &mut [f64]) {}
-    fn events(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], _out: &mut [f64]) {}
 }
 
 #[test]
