@@ -15,11 +15,18 @@
 //! * Initial step as in Hairer's `HINIT` when none is given.
 //! * Dense output: the standard 4th-order continuous extension
 //!   (`CONTD5`), valid anywhere inside the last step.
-//! * Step-size underflow when `0.1 |h| <= eps max(|t|, |t_end|)`.
+//! * Step-size underflow when `0.1 |h| <= eps max(|t|, |t_stop|)`.
+//! * A stop time that no step passes: the step that would pass it is
+//!   shortened to land on it; it can be moved later
+//!   ([`Stepper::set_stop_time`]) and the steps go on with the controller's
+//!   proposal.
 //! * After an event transition the method restarts as on a new initial
 //!   value problem: the controller's history is dropped and the next step is
 //!   chosen afresh by `HINIT`, from the state and the derivative in the new
-//!   phase (but not below a hundred times the step-size underflow limit).
+//!   phase (but not below a hundred times the step-size underflow limit),
+//!   at the first `step()` after the transition, so for the stop time in
+//!   force then (a driver that moves the stop time at a transition gets the
+//!   same restart as a fresh stepper started there).
 //!   The step size proposed before the event belongs to the step that
 //!   the event truncated (which may be much longer than the part of it that
 //!   was kept, and was sized for the old phase's dynamics); reusing it would
@@ -209,16 +216,19 @@ pub struct Dopri5<M, const N: usize> {
     err_old: f64,
     /// Whether the last attempt was rejected.
     rejected: bool,
+    /// Whether the next step chooses its size afresh (after a transition).
+    restart: bool,
     dense: Dense5<N>,
 }
 
 impl<M: Model<N>, const N: usize> Dopri5<M, N> {
-    /// A stepper from `(t0, y0)` to `t_end`, events enabled.
+    /// A stepper from `(t0, y0)` with the stop time `t_stop`, events enabled.
     ///
     /// The rates of the coordinates frozen in the model's current phase are
     /// set to zero. Evaluates the derivative and event functions at `t0`,
     /// and, without `h_init`, one more derivative for the initial step (the
-    /// same two evaluations are made after every event transition).
+    /// same two evaluations are made after every event transition, the
+    /// second one at the next step).
     /// Errors: [`SimError::EndBeforeStart`], [`SimError::InvalidTolerance`],
     /// [`SimError::InvalidStepSize`], [`SimError::InvalidOption`], or an
     /// evaluation error.
@@ -226,11 +236,11 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         model: M,
         t0: f64,
         y0: State<N>,
-        t_end: f64,
+        t_stop: f64,
         opts: Dopri5Options,
     ) -> Result<Self, SimError<N>> {
         opts.validate::<N>()?;
-        let core = Core::new(model, t0, y0, t_end)?;
+        let core = Core::new(model, t0, y0, t_stop)?;
         let dense = Dense5 {
             t0,
             h: 0.0,
@@ -248,11 +258,17 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
             h: 0.0,
             err_old: 1e-4,
             rejected: false,
+            restart: false,
             dense,
         };
         s.h = match opts.h_init {
             Some(h) => h.min(opts.h_max),
-            None if s.core.done => opts.h_max.min(1.0),
+            None if s.core.at_stop() => {
+                // Nothing to integrate yet: the first step after the stop
+                // time is moved chooses its size.
+                s.restart = true;
+                opts.h_max.min(1.0)
+            }
             None => s.initial_step()?,
         };
         Ok(s)
@@ -264,7 +280,7 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         let c = &mut self.core;
         let (t, y, f0) = (c.t, c.y, c.dy);
         let (rtol, atol) = (self.opts.rtol, self.opts.atol);
-        let span = c.t_end - t;
+        let span = c.stop - t;
         let hmax = self.opts.h_max.min(span);
         let mut dnf = 0.0;
         let mut dny = 0.0;
@@ -281,7 +297,7 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         h = h.min(hmax);
         // The explicit-Euler probe is a trial state too: if the model is not
         // defined there, probe closer (a quarter of the way each time).
-        let h_min_scale = t.abs().max(c.t_end.abs());
+        let h_min_scale = t.abs().max(c.stop.abs());
         let f1 = loop {
             match c.eval(t + h, &y.plus(h, &f0)) {
                 Ok(f1) => break f1,
@@ -308,12 +324,16 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         Ok((100.0 * h).min(h1).min(hmax))
     }
 
-    /// Turns event location on or off (on by default).
+    /// Turns event location on or off (on by default); turned on, the
+    /// event functions are evaluated at the current state.
     pub fn set_events_enabled(&mut self, enabled: bool) {
+        let was = self.core.events.enabled();
         self.core.events.set_enabled(enabled);
-        self.core
-            .events
-            .reset(&self.core.model, self.core.t, &self.core.y);
+        if enabled && !was {
+            self.core
+                .events
+                .reset(&self.core.model, self.core.t, &self.core.y);
+        }
     }
 
     /// Sets the width of the final bracket of event times (default `1e-12`).
@@ -321,7 +341,8 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         self.core.events.set_tolerance(tol);
     }
 
-    /// The step size that the next step will try.
+    /// The step size that the next step will try (after a transition, the
+    /// next step chooses it afresh).
     pub fn next_step_size(&self) -> f64 {
         self.h
     }
@@ -338,7 +359,8 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
 
     /// Applies the pending transition, if any, and restarts the method at
     /// the event: the controller's history is dropped and the next step is
-    /// chosen afresh (`HINIT`) from the state and derivative in the new phase.
+    /// chosen afresh (`HINIT`, at that step) from the state and derivative
+    /// in the new phase.
     fn transition(&mut self) -> Result<(), SimError<N>> {
         if !self.core.pending {
             return Ok(());
@@ -346,22 +368,27 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         self.core.apply_pending()?;
         self.err_old = 1e-4;
         self.rejected = false;
+        self.restart = true;
+        Ok(())
+    }
+
+    /// The restart step after a transition, for the current stop time.
+    fn restart_step(&mut self) -> Result<(), SimError<N>> {
+        self.restart = false;
         let c = &self.core;
-        let scale = c.t.abs().max(c.t_end.abs());
-        let span = c.t_end - c.t;
-        if span > 4.0 * f64::EPSILON * scale {
-            // HINIT's `0.01 |y| / |f|` can fall below the resolution of `t`
-            // for a state of rounding noise (a coordinate at rest at zero)
-            // with a large derivative; start a hundred times above the
-            // underflow limit instead, the controller grows from there.
-            let floor = (1e3 * f64::EPSILON * scale).min(span);
-            self.h = self.initial_step()?.max(floor);
-        }
+        let scale = c.t.abs().max(c.stop.abs());
+        let span = c.stop - c.t;
+        // HINIT's `0.01 |y| / |f|` can fall below the resolution of `t` for
+        // a state of rounding noise (a coordinate at rest at zero) with a
+        // large derivative; start a hundred times above the underflow limit
+        // instead, the controller grows from there.
+        let floor = (1e3 * f64::EPSILON * scale).min(span);
+        self.h = self.initial_step()?.max(floor);
         Ok(())
     }
 
     /// Stages 2 to 7 of the attempt `[t, t + h]` from `(y, k1)`, ending at
-    /// `t_new` (`t + h`, or `t_end` exactly for the last step). Returns the
+    /// `t_new` (`t + h`, or the stop time exactly). Returns the
     /// stages `k2..k7` and the candidate state, or the first evaluation
     /// error.
     fn attempt(
@@ -412,11 +439,14 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
     type Model = M;
 
     fn step(&mut self) -> Result<StepOutcome, SimError<N>> {
-        if !self.core.done {
+        if self.core.pending {
             self.transition()?;
         }
         if let Some(outcome) = self.core.begin_step()? {
             return Ok(outcome);
+        }
+        if self.restart {
+            self.restart_step()?;
         }
         let o = self.opts;
         let expo1 = 0.2 - o.beta * 0.75;
@@ -424,7 +454,7 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         let t = c.t;
         let y = c.y;
         let k1 = c.dy;
-        let h_min_scale = t.abs().max(c.t_end.abs());
+        let h_min_scale = t.abs().max(c.stop.abs());
         // The evaluation error of the last failed attempt of this step.
         let mut failure: Option<SimError<N>> = None;
         loop {
@@ -436,9 +466,9 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
                 return Err(failure.unwrap_or(SimError::StepSizeUnderflow { t, h }));
             }
             let mut t_new = t + h;
-            if t + 1.01 * h >= c.t_end {
-                h = c.t_end - t;
-                t_new = c.t_end;
+            if t + 1.01 * h >= c.stop {
+                h = c.stop - t;
+                t_new = c.stop;
             }
             let ([_, k3, k4, k5, k6, k7], y_new) = match Self::attempt(c, t, h, t_new, &y, &k1) {
                 Ok(stages) => stages,
@@ -515,8 +545,12 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         self.core.t
     }
 
-    fn t_end(&self) -> f64 {
-        self.core.t_end
+    fn stop_time(&self) -> f64 {
+        self.core.stop
+    }
+
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>> {
+        self.core.set_stop(t_stop)
     }
 
     fn state(&self) -> &State<N> {
@@ -543,6 +577,10 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         self.core.events.fired()
     }
 
+    fn event_values(&self) -> &[f64] {
+        self.core.events.values()
+    }
+
     fn has_pending_event(&self) -> bool {
         self.core.pending
     }
@@ -554,7 +592,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
     }
 
     fn is_done(&self) -> bool {
-        self.core.done
+        self.core.is_done()
+    }
+
+    fn is_terminated(&self) -> bool {
+        self.core.terminated
     }
 
     fn model(&self) -> &M {

@@ -50,6 +50,32 @@ pub enum SimError<const N: usize> {
         /// Rates at the evaluation.
         qd: [f64; N],
     },
+    /// A coordinate or a rate went far outside its sampling range (see
+    /// [`crate::SimOptions::divergence`]): the integration diverges.
+    #[error(
+        "the solution diverged at t = {t}: the {quantity} of `{name}` (index {index}) reached \
+         {value:e}, far outside its sampling range [{}, {}]; q = {q:?}, qd = {qd:?}",
+        range.0,
+        range.1
+    )]
+    Diverged {
+        /// Time of the state.
+        t: f64,
+        /// Index of the coordinate.
+        index: usize,
+        /// Its name.
+        name: &'static str,
+        /// Whether the coordinate itself or its rate diverged.
+        quantity: Quantity,
+        /// The value reached.
+        value: f64,
+        /// The sampling range of the coordinate (or of its rate).
+        range: (f64, f64),
+        /// Coordinates there.
+        q: [f64; N],
+        /// Rates there.
+        qd: [f64; N],
+    },
     /// The adaptive step size fell below what the time resolution allows.
     #[error("step size underflow at t = {t}: h = {h:e}")]
     StepSizeUnderflow {
@@ -75,6 +101,14 @@ pub enum SimError<const N: usize> {
         t0: f64,
         /// End time.
         t_end: f64,
+    },
+    /// A stop time that is not finite or lies before the current time.
+    #[error("stop time {stop} is before the current time {t} (or not finite)")]
+    InvalidStopTime {
+        /// Current time of the stepper.
+        t: f64,
+        /// The stop time asked for.
+        stop: f64,
     },
     /// Tolerances must be finite, non-negative and not both zero.
     #[error("invalid tolerances rtol = {rtol}, atol = {atol} (need finite, >= 0, not both 0)")]

@@ -189,9 +189,13 @@ impl EventLocator {
         self.evaluations
     }
 
-    /// Event values at the start of the next step.
+    /// Event values at the start of the next step (empty when disabled).
     pub fn values(&self) -> &[f64] {
-        &self.g_cur
+        if self.enabled {
+            &self.g_cur
+        } else {
+            &[]
+        }
     }
 
     /// Events that fired in the last hit.

@@ -10,7 +10,13 @@
 //! * [`rk4`], [`dopri5`]: fixed-step RK4 and adaptive Dormand-Prince 5(4)
 //!   with dense output; steps never allocate.
 //! * [`events`]: location of event-function crossings and phase transitions.
-//! * [`simulate`](mod@simulate), [`record`]: the driver and what it records.
+//! * [`simulate`](mod@simulate): the driver ([`run`]: end at a time or a
+//!   time after a phase is entered, output grid, event rows, divergence);
+//!   [`launch`](mod@launch): static equilibrium, then a run from rest.
+//! * [`observe`]: what the driver hands out (rows, events, notices, the
+//!   outcome) to an [`Observer`] the caller chooses: [`record`] keeps
+//!   everything, [`summary`] the extremes and events in bounded memory,
+//!   [`trace`] bounded series for plots.
 //! * [`equilibrium`](mod@equilibrium): static equilibrium by Newton's method.
 //! * [`linearize`](mod@linearize): mass and stiffness at rest, natural
 //!   frequencies.
@@ -95,8 +101,10 @@ pub mod dopri5;
 pub mod equilibrium;
 pub mod error;
 pub mod events;
+pub mod launch;
 pub mod linearize;
 pub mod model;
+pub mod observe;
 pub mod ode;
 pub mod record;
 pub mod rk4;
@@ -104,17 +112,27 @@ pub mod simulate;
 pub mod solve;
 pub mod state;
 pub mod stepper;
+pub mod summary;
+pub mod trace;
 
 pub use dopri5::{Dopri5, Dopri5Options};
 pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
 pub use error::{OutOfRange, Quantity, SimError};
 pub use events::EventLocator;
+pub use launch::{launch, rest_state, Launch, LaunchError, LaunchOptions};
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
+pub use observe::{
+    EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
+};
 pub use ode::{accelerations, derivative};
-pub use record::{Extremes, FiredEvent, Record, StopReason, Summary};
+pub use record::Record;
 pub use rk4::Rk4;
-pub use simulate::{simulate, Integrator, OutputGrid, SimOptions};
+pub use simulate::{
+    run, run_with_reference, simulate, End, Integrator, OutputGrid, SimOptions, FALLBACK_H_INIT,
+};
 pub use solve::{solve_linear, SolveMethod};
 pub use state::State;
 pub use stepper::{Stats, StepOutcome, Stepper};
+pub use summary::{EventSnapshot, Extremes, Summary};
+pub use trace::{Envelope, Traces};

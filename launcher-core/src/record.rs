@@ -1,5 +1,10 @@
-//! The record of a run: rows of time, state, outputs and phase, the events
-//! that fired, work counters, and summaries (extremes and when they occur).
+//! The full record of a run: every row of time, state, outputs and phase,
+//! the events that fired, work counters and why the run stopped.
+//!
+//! [`Record`] is the [`Observer`] that keeps everything in memory (its size
+//! grows with the run; a summary or a plot needs far less: see
+//! [`crate::Summary`] and [`crate::Traces`]). [`crate::simulate()`] runs a
+//! model into one.
 //!
 //! The record keeps the **raw** coordinates `q` (outputs are computed from
 //! them). Displacements from a reference state, e.g. the static
@@ -11,110 +16,14 @@
 //! of newly frozen coordinates zeroed), in the new phase. The second row is
 //! left out when the transition changed nothing.
 
+use std::ops::ControlFlow;
+
 use crate::model::ModelInfo;
+use crate::observe::{EventRow, FiredEvent, Observer, Outcome, Row, RowKind, StopReason};
 use crate::stepper::Stats;
+use crate::summary::Summary;
 
-/// An event that fired during the run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FiredEvent<const N: usize> {
-    /// Index in `info().events`.
-    pub index: usize,
-    /// Name of the event.
-    pub name: &'static str,
-    /// Time of the event.
-    pub t: f64,
-    /// Coordinates at the event.
-    pub q: [f64; N],
-    /// Rates at the event, before the transition.
-    pub qd: [f64; N],
-    /// Phase before the event.
-    pub phase_before: usize,
-    /// Phase after the transition (equal to `phase_before` for a terminal
-    /// event, whose transition is not applied).
-    pub phase_after: usize,
-    /// Whether the event is terminal.
-    pub terminal: bool,
-}
-
-/// Why the run stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StopReason {
-    /// The end time was reached.
-    EndTime,
-    /// A terminal event fired (index in `info().events`).
-    TerminalEvent(usize),
-}
-
-/// Largest and smallest value of a series and when they occur (the first
-/// time, if repeated).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Extremes {
-    /// Largest value.
-    pub max: f64,
-    /// Time of the largest value.
-    pub t_max: f64,
-    /// Smallest value.
-    pub min: f64,
-    /// Time of the smallest value.
-    pub t_min: f64,
-}
-
-impl Extremes {
-    /// Extremes of `(t, value)` pairs; `None` for an empty series. NaNs are
-    /// skipped.
-    pub fn of<I: IntoIterator<Item = (f64, f64)>>(series: I) -> Option<Self> {
-        let mut out: Option<Self> = None;
-        for (t, v) in series {
-            if v.is_nan() {
-                continue;
-            }
-            match &mut out {
-                None => {
-                    out = Some(Self {
-                        max: v,
-                        t_max: t,
-                        min: v,
-                        t_min: t,
-                    })
-                }
-                Some(e) => {
-                    if v > e.max {
-                        e.max = v;
-                        e.t_max = t;
-                    }
-                    if v < e.min {
-                        e.min = v;
-                        e.t_min = t;
-                    }
-                }
-            }
-        }
-        out
-    }
-
-    /// Peak absolute value and its time: `(|value|, t)`.
-    pub fn peak_abs(&self) -> (f64, f64) {
-        if self.max.abs() >= self.min.abs() {
-            (self.max.abs(), self.t_max)
-        } else {
-            (self.min.abs(), self.t_min)
-        }
-    }
-}
-
-/// Extremes of every recorded series; `None` entries for series that are
-/// all NaN.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Summary {
-    /// Per coordinate (displacement if a reference was given).
-    pub coordinates: Vec<Option<Extremes>>,
-    /// Per rate.
-    pub rates: Vec<Option<Extremes>>,
-    /// Per output.
-    pub outputs: Vec<Option<Extremes>>,
-}
-
-/// Everything recorded by [`crate::simulate()`].
+/// Everything a run made, row by row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record<const N: usize> {
     /// Static description of the model that ran.
@@ -191,26 +100,27 @@ impl<const N: usize> Record<N> {
     }
 
     /// Extremes of each coordinate (minus `q_ref` if given), rate and output
-    /// over the recorded rows.
-    pub fn summary(&self, q_ref: Option<&[f64; N]>) -> Summary {
-        let times = &self.times;
-        let coordinates = (0..N)
-            .map(|i| {
-                let r = q_ref.map_or(0.0, |q| q[i]);
-                Extremes::of(times.iter().zip(&self.q).map(|(&t, q)| (t, q[i] - r)))
-            })
-            .collect();
-        let rates = (0..N)
-            .map(|i| Extremes::of(times.iter().zip(&self.qd).map(|(&t, qd)| (t, qd[i]))))
-            .collect();
-        let outputs = (0..self.n_outputs)
-            .map(|j| Extremes::of(times.iter().copied().zip(self.output_series(j))))
-            .collect();
-        Summary {
-            coordinates,
-            rates,
-            outputs,
+    /// over the recorded rows, and the events (without their outputs).
+    pub fn summary(&self, q_ref: Option<&[f64; N]>) -> Summary<N> {
+        let mut s = Summary::with_reference(q_ref.copied().unwrap_or([0.0; N]), Vec::new());
+        for k in 0..self.len() {
+            let _ = s.row(&Row {
+                t: self.times[k],
+                q: &self.q[k],
+                qd: &self.qd[k],
+                phase: self.phases[k],
+                outputs: self.output_row(k),
+                kind: RowKind::Grid,
+            });
         }
+        for e in &self.events {
+            let _ = s.event(&EventRow {
+                event: e,
+                outputs_before: &[],
+                outputs_after: &[],
+            });
+        }
+        s
     }
 
     /// Row index of the first row at or after time `t`.
@@ -219,15 +129,28 @@ impl<const N: usize> Record<N> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+impl<const N: usize> Observer<N> for Record<N> {
+    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+        self.times.push(row.t);
+        self.q.push(*row.q);
+        self.qd.push(*row.qd);
+        self.phases.push(row.phase);
+        if row.outputs.len() == self.n_outputs {
+            self.outputs.extend_from_slice(row.outputs);
+        } else {
+            self.outputs
+                .resize(self.outputs.len() + self.n_outputs, f64::NAN);
+        }
+        ControlFlow::Continue(())
+    }
 
-    #[test]
-    fn extremes_and_peak() {
-        let e = Extremes::of([(0.0, 1.0), (1.0, -3.0), (2.0, 2.0), (3.0, f64::NAN)]).unwrap();
-        assert_eq!((e.max, e.t_max, e.min, e.t_min), (2.0, 2.0, -3.0, 1.0));
-        assert_eq!(e.peak_abs(), (3.0, 1.0));
-        assert!(Extremes::of(std::iter::empty()).is_none());
+    fn event(&mut self, event: &EventRow<'_, N>) -> ControlFlow<()> {
+        self.events.push(*event.event);
+        ControlFlow::Continue(())
+    }
+
+    fn end(&mut self, outcome: &Outcome<N>) {
+        self.stats = outcome.stats;
+        self.stop = outcome.stop;
     }
 }

@@ -8,8 +8,9 @@
 //! third-order accurate inside the step (local error `O(h^4)`), which is what
 //! event location and output on a time grid use.
 //!
-//! The last step is shortened to land on the end time exactly; a step that
-//! would leave less than `1e-6 h` before the end is stretched to it.
+//! A step that would pass the stop time is shortened to land on it exactly;
+//! a step that would leave less than `1e-6 h` before it is stretched to it.
+//! When the stop time is moved later, the steps of `h` go on from there.
 //!
 //! The step is the caller's and there is no error estimate to reject a step
 //! with, so an evaluation that meets a NaN or an infinity, or a singular
@@ -79,17 +80,18 @@ pub struct Rk4<M, const N: usize> {
 }
 
 impl<M: Model<N>, const N: usize> Rk4<M, N> {
-    /// A stepper from `(t0, y0)` to `t_end` with step `h`, events enabled.
+    /// A stepper from `(t0, y0)` with step `h` and the stop time `t_stop`,
+    /// events enabled.
     ///
     /// The rates of the coordinates frozen in the model's current phase are
     /// set to zero. Evaluates the derivative and the event functions at
     /// `t0`. Errors: [`SimError::EndBeforeStart`],
     /// [`SimError::InvalidStepSize`], or an evaluation error at `t0`.
-    pub fn new(model: M, t0: f64, y0: State<N>, t_end: f64, h: f64) -> Result<Self, SimError<N>> {
+    pub fn new(model: M, t0: f64, y0: State<N>, t_stop: f64, h: f64) -> Result<Self, SimError<N>> {
         if !(h.is_finite() && h > 0.0) {
             return Err(SimError::InvalidStepSize { name: "h", h });
         }
-        let core = Core::new(model, t0, y0, t_end)?;
+        let core = Core::new(model, t0, y0, t_stop)?;
         let dense = Hermite {
             t0,
             h: 0.0,
@@ -101,12 +103,16 @@ impl<M: Model<N>, const N: usize> Rk4<M, N> {
         Ok(Self { core, h, dense })
     }
 
-    /// Turns event location on or off (on by default).
+    /// Turns event location on or off (on by default); turned on, the
+    /// event functions are evaluated at the current state.
     pub fn set_events_enabled(&mut self, enabled: bool) {
+        let was = self.core.events.enabled();
         self.core.events.set_enabled(enabled);
-        self.core
-            .events
-            .reset(&self.core.model, self.core.t, &self.core.y);
+        if enabled && !was {
+            self.core
+                .events
+                .reset(&self.core.model, self.core.t, &self.core.y);
+        }
     }
 
     /// Sets the width of the final bracket of event times (default `1e-12`).
@@ -136,8 +142,8 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         let t = c.t;
         let mut h = self.h;
         let mut t_new = t + h;
-        if t_new >= c.t_end - 1e-6 * h {
-            t_new = c.t_end;
+        if t_new >= c.stop - 1e-6 * h {
+            t_new = c.stop;
             h = t_new - t;
         }
         let y = c.y;
@@ -169,8 +175,12 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         self.core.t
     }
 
-    fn t_end(&self) -> f64 {
-        self.core.t_end
+    fn stop_time(&self) -> f64 {
+        self.core.stop
+    }
+
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>> {
+        self.core.set_stop(t_stop)
     }
 
     fn state(&self) -> &State<N> {
@@ -197,6 +207,10 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         self.core.events.fired()
     }
 
+    fn event_values(&self) -> &[f64] {
+        self.core.events.values()
+    }
+
     fn has_pending_event(&self) -> bool {
         self.core.pending
     }
@@ -206,7 +220,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
     }
 
     fn is_done(&self) -> bool {
-        self.core.done
+        self.core.is_done()
+    }
+
+    fn is_terminated(&self) -> bool {
+        self.core.terminated
     }
 
     fn model(&self) -> &M {

@@ -1,36 +1,128 @@
-//! The driver: integrate a model from an initial state to an end time and
-//! record the run.
+//! The driver: integrate a model from an initial state and hand what the
+//! run makes to an [`Observer`].
 //!
-//! [`simulate`] builds a stepper ([`Rk4`] or [`Dopri5`]) on `&mut model`,
-//! steps it to the end time or a terminal event, and fills a [`Record`]:
+//! [`run`] builds a stepper ([`Rk4`] or [`Dopri5`]) on `&mut model` and
+//! steps it until the end ([`End`]): an absolute time, or a given time after
+//! the model enters a chosen phase (with a longest wait for it), or a
+//! terminal event. It makes these rows:
 //!
 //! * the initial row at `t0` (rates frozen in the initial phase zeroed);
-//! * rows on the output grid: after every accepted step
-//!   ([`OutputGrid::EveryStep`]), or at `t0 + k dt` from the method's
-//!   interpolant ([`OutputGrid::Uniform`]), plus a final row at the end
-//!   time if it is not on the grid;
+//! * rows on the output grid ([`OutputGrid`]): at `t0 + k dt` from the
+//!   method's dense output, or after every accepted step, or none;
 //! * at every event, whatever the grid: the row just before the transition
 //!   (old phase) and, if the transition changed the phase or the state, the
 //!   row just after it, both at the event time;
-//! * the events fired, the stepper's counters and why the run stopped.
+//! * a last row at the end time if it is not on the grid;
+//!
+//! and gives each to the observer as it is made, with the events (and the
+//! outputs before and after them), and a [`Notice`] for every event
+//! function already past its threshold when it starts being watched. It
+//! returns the [`Outcome`]. The driver keeps no rows: memory is what the
+//! observer keeps. [`simulate`] is `run` into a [`Record`] (everything in
+//! memory).
+//!
+//! What else the driver does for every caller alike:
+//!
+//! * **A stop time that moves.** With [`End::AfterPhase`] the stepper's
+//!   stop time is first the longest wait; when the model enters the phase,
+//!   it moves to that time plus the given time, and the same stepper goes
+//!   on (the restart after the transition is sized for the new stop time,
+//!   as a fresh stepper there would be).
+//! * **The first step retried.** Dopri5's automatic first step can
+//!   underflow for a state at rest whose coordinates are rounding noise
+//!   with a large derivative (its estimate `0.01 |y| / |f|`); the run then
+//!   starts again with a first step of [`FALLBACK_H_INIT`] (the rows are not
+//!   repeated, the counters are summed). After a transition the restart
+//!   never underflows (it has a floor, see [`crate::dopri5`]).
+//! * **Divergence.** A state far outside the sampling ranges of the
+//!   coordinates ([`SimOptions::divergence`] half-widths from the centre of
+//!   a coordinate's or rate's range) ends the run with
+//!   [`SimError::Diverged`], which names the coordinate, before the numbers
+//!   reach infinity; an evaluation that fails (a singular mass matrix, a
+//!   NaN) at such a state is reported as the divergence it ends.
+//! * **A step cap** ([`SimOptions::max_steps`], 10 million by default).
 //!
 //! The model is left in the phase the run ended in; set it back with
-//! [`Model::set_phase`] before another run if needed. Raw coordinates are
-//! recorded; see [`Record::displacements`] and [`Record::summary`] for
-//! displacements from a reference such as the static equilibrium.
+//! [`Model::set_phase`] before another run if needed.
 //!
-//! The steppers never allocate while stepping; the driver's pushes into the
-//! record's vectors do (amortised).
+//! The step loop never allocates: the steppers work on fixed-size arrays,
+//! the rows borrow the driver's buffers (allocated once per run: the output
+//! buffers and the event locator's), and what the observer does with a row
+//! is its own affair ([`crate::Summary`] and [`crate::Traces`] do not
+//! allocate per row either).
+//!
+//! # Example
+//!
+//! A thousand launches of a damped oscillator from rest at `x = 1`, each
+//! with a different damping: the summary alone (no rows kept), in
+//! parallel if the caller likes (each launch owns its model and its
+//! observer).
+//!
+//! ```
+//! use launcher_core::*;
+//!
+//! struct Damped { c: f64 }
+//! static INFO: ModelInfo = ModelInfo {
+//!     name: "damped", description: "", params: &[],
+//!     coordinates: &[CoordInfo { name: "x", unit: "m", description: "",
+//!                                range: (-1.0, 1.0), rate_range: (-5.0, 5.0) }],
+//!     outputs: &[], events: &[],
+//!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
+//! };
+//! impl Model<1> for Damped {
+//!     fn info(&self) -> &'static ModelInfo { &INFO }
+//!     fn mass_matrix(&self, _: f64, _: &[f64; 1], a: &mut [[f64; 1]; 1]) { a[0][0] = 1.0 }
+//!     fn rhs(&self, _: f64, q: &[f64; 1], qd: &[f64; 1], s: &mut [f64; 1]) {
+//!         s[0] = -4.0 * q[0] - self.c * qd[0]
+//!     }
+//!     fn potential_gradient(&self, _: f64, q: &[f64; 1], g: &mut [f64; 1]) { g[0] = 4.0 * q[0] }
+//!     fn potential_energy(&self, _: f64, q: &[f64; 1]) -> f64 { 2.0 * q[0] * q[0] }
+//!     fn dissipation(&self, _: f64, _: &[f64; 1], qd: &[f64; 1]) -> f64 { 0.5 * self.c * qd[0] * qd[0] }
+//!     fn generalized_forces(&self, _: f64, _: &[f64; 1], _: &[f64; 1], f: &mut [f64; 1]) { f[0] = 0.0 }
+//! }
+//!
+//! let options = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 10.0)
+//!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
+//! let undershoot: Vec<f64> = (0..1000)
+//!     .map(|k| {
+//!         let mut model = Damped { c: 0.1 + 3.0 * k as f64 / 1000.0 };
+//!         let mut summary = Summary::without_outputs();
+//!         let start = State::new([1.0], [0.0]);
+//!         let outcome = run(&mut model, 0.0, start, &options, &mut summary).unwrap();
+//!         assert_eq!(outcome.stop, StopReason::EndTime);
+//!         // Displacements are from the initial state: the undershoot is
+//!         // the smallest x - 1, plus 1.
+//!         summary.coordinates[0].unwrap().min + 1.0
+//!     })
+//!     .collect();
+//! // Underdamped, c = 0.1: x(pi / w_d) = -exp(-c pi / (2 w_d)), w = 2.
+//! let (c, w) = (0.1f64, 2.0f64);
+//! let wd = (w * w - c * c / 4.0).sqrt();
+//! assert!((undershoot[0] + (-c * std::f64::consts::PI / (2.0 * wd)).exp()).abs() < 1e-6);
+//! // More damping, less undershoot.
+//! assert!(undershoot.windows(2).all(|p| p[1] >= p[0]));
+//! ```
+
+use std::ops::ControlFlow;
 
 use crate::dopri5::{Dopri5, Dopri5Options};
-use crate::error::SimError;
-use crate::events::DEFAULT_EVENT_TOLERANCE;
-use crate::model::Model;
+use crate::error::{Quantity, SimError};
+use crate::events::{is_watched, DEFAULT_EVENT_TOLERANCE};
+use crate::model::{Direction, Model, ModelInfo};
+use crate::observe::{
+    EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
+};
 use crate::ode::check_times;
-use crate::record::{FiredEvent, Record, StopReason};
+use crate::record::Record;
 use crate::rk4::Rk4;
 use crate::state::State;
-use crate::stepper::{StepOutcome, Stepper};
+use crate::stepper::{Stats, StepOutcome, Stepper};
+
+/// First step of Dopri5 when its automatic choice underflows at the start
+/// of a run [s]: Hairer's fallback step of `HINIT` (`1e-6`), small against
+/// any time scale of a mechanical model and large against the resolution
+/// of `t`.
+pub const FALLBACK_H_INIT: f64 = 1e-6;
 
 /// Integration method.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,25 +146,58 @@ pub enum Integrator {
     },
 }
 
-/// Which rows to record besides the initial, final and event rows.
+impl Integrator {
+    /// Dopri5 with the given tolerances, the automatic first step and no
+    /// maximum step.
+    pub fn dopri5(rtol: f64, atol: f64) -> Self {
+        Integrator::Dopri5 {
+            rtol,
+            atol,
+            h_init: None,
+            h_max: f64::INFINITY,
+        }
+    }
+}
+
+/// Which rows to make besides the initial, event and end rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum OutputGrid {
     /// A row after every accepted step.
     EveryStep,
-    /// Rows at `t0 + k dt`, interpolated.
+    /// Rows at `t0 + k dt`, from the dense output.
     Uniform {
         /// Interval of the grid (positive).
         dt: f64,
     },
+    /// None: the initial row, the event rows and the last row only.
+    EventsOnly,
 }
 
-/// Options of [`simulate`].
+/// When a run ends (unless a terminal event ends it first).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum End {
+    /// At this absolute time.
+    At(f64),
+    /// `after` seconds after the model enters `phase` from another phase
+    /// (or after the start, if it starts there); at `t0 + max_wait` if it
+    /// has not entered it by then ([`StopReason::WaitExpired`]).
+    AfterPhase {
+        /// Index of the phase in `info().phases`.
+        phase: usize,
+        /// Time to run on after entering it [s], `>= 0`.
+        after: f64,
+        /// Longest time to wait for it from the start [s], `> 0`.
+        max_wait: f64,
+    },
+}
+
+/// Options of [`run`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimOptions {
     /// Integration method.
     pub integrator: Integrator,
-    /// End time.
-    pub t_end: f64,
+    /// When to stop.
+    pub end: End,
     /// Output grid.
     pub output: OutputGrid,
     /// Whether events are located (default true). Without them phases never
@@ -83,18 +208,31 @@ pub struct SimOptions {
     /// Maximum accepted steps before [`SimError::TooManySteps`]
     /// (default 10 million).
     pub max_steps: usize,
+    /// A coordinate or rate more than this many half-widths of its sampling
+    /// range (`CoordInfo::range`, `rate_range`) from the range's centre
+    /// ends the run as diverged (default `1e4`: for a range of `+-0.05 m`,
+    /// 500 m; `f64::INFINITY` turns the check off). Ranges are where a
+    /// verifier samples states, so a physical run stays within a few of
+    /// them; ten thousand is far beyond that and still far below the
+    /// overflow a diverging integration reaches a few steps later.
+    pub divergence: f64,
 }
 
 impl SimOptions {
-    /// Options with `integrator` and `t_end`, a row every step, events on.
+    /// Default divergence factor (see [`SimOptions::divergence`]).
+    pub const DEFAULT_DIVERGENCE: f64 = 1e4;
+
+    /// Options with `integrator`, the end at `t_end`, a row every step,
+    /// events on.
     pub fn new(integrator: Integrator, t_end: f64) -> Self {
         Self {
             integrator,
-            t_end,
+            end: End::At(t_end),
             output: OutputGrid::EveryStep,
             events: true,
             event_tolerance: DEFAULT_EVENT_TOLERANCE,
             max_steps: 10_000_000,
+            divergence: Self::DEFAULT_DIVERGENCE,
         }
     }
 
@@ -102,14 +240,55 @@ impl SimOptions {
     pub fn with_output(self, output: OutputGrid) -> Self {
         Self { output, ..self }
     }
+
+    /// The same options with the end `end`.
+    pub fn with_end(self, end: End) -> Self {
+        Self { end, ..self }
+    }
+
+    /// Checks every option that does not depend on the model; `t0` is the
+    /// start time.
+    pub fn validate<const N: usize>(&self, t0: f64) -> Result<(), SimError<N>> {
+        let bad = |name, value, expected| SimError::InvalidOption {
+            name,
+            value,
+            expected,
+        };
+        match self.end {
+            End::At(t_end) => check_times::<N>(t0, t_end)?,
+            End::AfterPhase {
+                after, max_wait, ..
+            } => {
+                check_times::<N>(t0, t0)?;
+                if !(after.is_finite() && after >= 0.0) {
+                    return Err(bad("after", after, "finite and >= 0"));
+                }
+                if !(max_wait.is_finite() && max_wait > 0.0 && (t0 + max_wait).is_finite()) {
+                    return Err(bad("max_wait", max_wait, "finite and > 0"));
+                }
+            }
+        }
+        if let OutputGrid::Uniform { dt } = self.output {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(bad("dt", dt, "finite and > 0"));
+            }
+        }
+        if self.event_tolerance.is_nan() || self.event_tolerance <= 0.0 {
+            return Err(bad("event_tolerance", self.event_tolerance, "> 0"));
+        }
+        if self.divergence.is_nan() || self.divergence <= 0.0 {
+            return Err(bad("divergence", self.divergence, "> 0"));
+        }
+        Ok(())
+    }
 }
 
-/// Integrates `model` from `(t0, q0, qd0)` to `options.t_end` and records
-/// the run (see the module docs).
+/// Integrates `model` from `(t0, y0)` and records the run in memory (see
+/// the module docs): [`run`] into a [`Record`].
 ///
-/// Errors: every [`SimError`]: bad times, tolerances, step sizes or output
-/// interval before anything runs; non-finite values, a singular mass
-/// matrix, step-size underflow or too many steps while running.
+/// Errors: every [`SimError`]: bad options before anything runs;
+/// non-finite values, a singular mass matrix, divergence, step-size
+/// underflow or too many steps while running.
 pub fn simulate<const N: usize, M: Model<N> + ?Sized>(
     model: &mut M,
     t0: f64,
@@ -117,32 +296,58 @@ pub fn simulate<const N: usize, M: Model<N> + ?Sized>(
     qd0: [f64; N],
     options: &SimOptions,
 ) -> Result<Record<N>, SimError<N>> {
-    check_times::<N>(t0, options.t_end)?;
-    if let OutputGrid::Uniform { dt } = options.output {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(SimError::InvalidOption {
-                name: "dt",
-                value: dt,
-                expected: "finite and > 0",
-            });
-        }
-    }
-    if options.event_tolerance.is_nan() || options.event_tolerance <= 0.0 {
-        return Err(SimError::InvalidOption {
-            name: "event_tolerance",
-            value: options.event_tolerance,
-            expected: "> 0",
-        });
-    }
-    let y0 = State::new(q0, qd0);
-    let info = model.info();
-    let mut record = Record::new(info);
+    let mut record = Record::new(model.info());
+    run(model, t0, State::new(q0, qd0), options, &mut record)?;
+    Ok(record)
+}
+
+/// Integrates `model` from `(t0, y0)` until `options.end` (or a terminal
+/// event, or the observer's asking), handing every row, event and notice
+/// to `observer` (see the module docs). The reference of displacements
+/// ([`Start::reference`]) is `y0.q`.
+///
+/// Errors: as [`simulate`].
+pub fn run<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
+    model: &mut M,
+    t0: f64,
+    y0: State<N>,
+    options: &SimOptions,
+    observer: &mut O,
+) -> Result<Outcome<N>, SimError<N>> {
+    run_with_reference(model, t0, y0, &y0.q, options, observer)
+}
+
+/// [`run`] with `reference` as the reference of displacements (the static
+/// equilibrium, for [`crate::launch`]).
+pub fn run_with_reference<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
+    model: &mut M,
+    t0: f64,
+    y0: State<N>,
+    reference: &[f64; N],
+    options: &SimOptions,
+    observer: &mut O,
+) -> Result<Outcome<N>, SimError<N>> {
+    options.validate::<N>(t0)?;
+    let first_stop = match options.end {
+        End::At(t_end) => t_end,
+        End::AfterPhase {
+            phase, max_wait, ..
+        } if model.phase() != phase => t0 + max_wait,
+        End::AfterPhase { after, .. } => t0 + after,
+    };
+    let mut d = Driver::new(
+        &*model,
+        options,
+        observer.needs_outputs(),
+        observer.needs_outputs() || observer.needs_event_outputs(),
+    );
     match options.integrator {
         Integrator::Rk4 { h } => {
-            let mut st = Rk4::new(&mut *model, t0, y0, options.t_end, h)?;
+            let mut st = Rk4::new(&mut *model, t0, y0, first_stop, h)?;
             st.set_events_enabled(options.events);
             st.set_event_tolerance(options.event_tolerance);
-            drive(&mut st, options, &mut record)?;
+            d.start(&st, reference, observer);
+            d.drive(&mut st, observer)
         }
         Integrator::Dopri5 {
             rtol,
@@ -157,147 +362,478 @@ pub fn simulate<const N: usize, M: Model<N> + ?Sized>(
                 h_max,
                 ..Dopri5Options::default()
             };
-            let mut st = Dopri5::new(&mut *model, t0, y0, options.t_end, opts)?;
-            st.set_events_enabled(options.events);
-            st.set_event_tolerance(options.event_tolerance);
-            drive(&mut st, options, &mut record)?;
+            let mut st = dopri5(&mut *model, t0, y0, first_stop, opts, options)?;
+            d.start(&st, reference, observer);
+            match d.drive(&mut st, observer) {
+                Err(SimError::StepSizeUnderflow { t, .. })
+                    if t == t0 && st.stats().steps == 0 && h_init.is_none() =>
+                {
+                    d.stats_before = st.stats();
+                    drop(st);
+                    let opts = Dopri5Options {
+                        h_init: Some(FALLBACK_H_INIT.min(first_stop - t0)),
+                        ..opts
+                    };
+                    let mut st = dopri5(&mut *model, t0, y0, first_stop, opts, options)?;
+                    d.drive(&mut st, observer)
+                }
+                other => other,
+            }
         }
     }
-    Ok(record)
 }
 
-/// Appends the row `(t, y)` with the model's outputs in its current phase.
-fn push_row<const N: usize, M: Model<N> + ?Sized>(
-    record: &mut Record<N>,
-    model: &M,
-    t: f64,
-    y: &State<N>,
-) {
-    record.times.push(t);
-    record.q.push(y.q);
-    record.qd.push(y.qd);
-    record.phases.push(model.phase());
-    let start = record.outputs.len();
-    record.outputs.resize(start + record.n_outputs, 0.0);
-    model.outputs(t, &y.q, &y.qd, &mut record.outputs[start..]);
-}
-
-/// Rows of the uniform grid `t0 + k dt`.
-struct Grid {
+/// A Dopri5 stepper with the event settings of `options`.
+fn dopri5<const N: usize, M: Model<N>>(
+    model: M,
     t0: f64,
-    dt: f64,
-    next: u64,
+    y0: State<N>,
+    stop: f64,
+    opts: Dopri5Options,
+    options: &SimOptions,
+) -> Result<Dopri5<M, N>, SimError<N>> {
+    let mut st = Dopri5::new(model, t0, y0, stop, opts)?;
+    st.set_events_enabled(options.events);
+    st.set_event_tolerance(options.event_tolerance);
+    Ok(st)
 }
 
-impl Grid {
-    fn time(&self) -> f64 {
-        self.t0 + self.next as f64 * self.dt
+/// Bounds of a coordinate or rate beyond which a state has diverged.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    lo: f64,
+    hi: f64,
+}
+
+impl Bounds {
+    fn new(range: (f64, f64), factor: f64) -> Self {
+        let c = 0.5 * (range.0 + range.1);
+        let w = 0.5 * (range.1 - range.0).abs();
+        // A degenerate range (one value): its magnitude, or 1.
+        let w = if w > 0.0 && w.is_finite() {
+            w
+        } else if c != 0.0 && c.is_finite() {
+            c.abs()
+        } else {
+            1.0
+        };
+        Self {
+            lo: c - factor * w,
+            hi: c + factor * w,
+        }
+    }
+
+    #[inline]
+    fn contains(&self, v: f64) -> bool {
+        // NaN is left to the evaluation, which names it.
+        !(v < self.lo || v > self.hi)
     }
 }
 
-/// Records the grid rows in `(last recorded, up_to]` of the last step.
-fn record_interval<const N: usize, S: Stepper<N>>(
-    st: &S,
-    grid: &mut Option<Grid>,
-    record: &mut Record<N>,
-    up_to: f64,
-) {
-    let last = record.times.last().copied().unwrap_or(f64::NEG_INFINITY);
-    match grid {
-        None => {
-            if up_to > last {
-                push_row(record, st.model(), up_to, st.state());
+/// The driver's state during one run.
+struct Driver<const N: usize> {
+    end: End,
+    dt: Option<f64>,
+    every_step: bool,
+    max_steps: usize,
+    /// Outputs on the rows.
+    outputs: bool,
+    /// Outputs around the events (and at the reference).
+    event_outputs: bool,
+    /// Grid index of the next grid row.
+    next: u64,
+    t0: f64,
+    last_t: f64,
+    rows: usize,
+    events: usize,
+    entered: Option<f64>,
+    /// Counters of an attempt that was retried.
+    stats_before: Stats,
+    q_bounds: [Bounds; N],
+    qd_bounds: [Bounds; N],
+    check_divergence: bool,
+    /// Outputs of the row being made, and around an event.
+    out_row: Vec<f64>,
+    out_before: Vec<f64>,
+    out_after: Vec<f64>,
+}
+
+impl<const N: usize> Driver<N> {
+    fn new<M: Model<N> + ?Sized>(
+        model: &M,
+        options: &SimOptions,
+        outputs: bool,
+        event_outputs: bool,
+    ) -> Self {
+        let info = model.info();
+        let n_row = if outputs { info.outputs.len() } else { 0 };
+        let n_event = if event_outputs { info.outputs.len() } else { 0 };
+        let coord = |i: usize| info.coordinates.get(i);
+        let f = options.divergence;
+        Self {
+            end: options.end,
+            dt: match options.output {
+                OutputGrid::Uniform { dt } => Some(dt),
+                _ => None,
+            },
+            every_step: options.output == OutputGrid::EveryStep,
+            max_steps: options.max_steps,
+            outputs,
+            event_outputs,
+            next: 1,
+            t0: 0.0,
+            last_t: f64::NEG_INFINITY,
+            rows: 0,
+            events: 0,
+            entered: None,
+            stats_before: Stats::default(),
+            q_bounds: std::array::from_fn(|i| {
+                Bounds::new(coord(i).map_or((-1.0, 1.0), |c| c.range), f)
+            }),
+            qd_bounds: std::array::from_fn(|i| {
+                Bounds::new(coord(i).map_or((-1.0, 1.0), |c| c.rate_range), f)
+            }),
+            check_divergence: f.is_finite(),
+            out_row: vec![0.0; n_row],
+            out_before: vec![0.0; n_event],
+            out_after: vec![0.0; n_event],
+        }
+    }
+
+    /// The initial row, `begin`, the notices at the start.
+    fn start<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &mut self,
+        st: &S,
+        reference: &[f64; N],
+        observer: &mut O,
+    ) {
+        let model = st.model();
+        let (t0, y0) = (st.t(), *st.state());
+        self.t0 = t0;
+        if let End::AfterPhase { phase, .. } = self.end {
+            if model.phase() == phase {
+                self.entered = Some(t0);
             }
         }
-        Some(g) => loop {
-            let tg = g.time();
-            if tg > up_to {
-                break;
+        if self.event_outputs {
+            model.outputs(t0, reference, &[0.0; N], &mut self.out_before);
+        }
+        observer.begin(&Start {
+            info: model.info(),
+            t0,
+            state: &y0,
+            phase: model.phase(),
+            reference,
+            reference_outputs: &self.out_before,
+        });
+        self.notices(st, None, observer);
+        // The initial row cannot stop the run: there is nothing to stop yet.
+        let _ = self.row(st, t0, &y0, RowKind::Start, observer);
+    }
+
+    /// Notices for the events watched in the current phase (only those
+    /// watched from it, after a transition from `from`) that are at or past
+    /// their threshold.
+    fn notices<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &self,
+        st: &S,
+        from: Option<usize>,
+        observer: &mut O,
+    ) {
+        let model = st.model();
+        let phase = model.phase();
+        let values = st.event_values();
+        for (i, ev) in model.info().events.iter().enumerate() {
+            let newly = match from {
+                None => is_watched(ev, phase),
+                Some(old) => ev.from_phase == Some(phase) && old != phase,
+            };
+            let Some(&g) = values.get(i) else { continue };
+            let past = match ev.direction {
+                Direction::Rising => g >= 0.0,
+                Direction::Falling => g <= 0.0,
+                Direction::Either => false,
+            };
+            if newly && past {
+                observer.notice(&Notice::EventPastThreshold {
+                    event: i,
+                    t: st.t(),
+                    value: g,
+                    phase,
+                });
             }
-            g.next += 1;
-            if tg <= *record.times.last().unwrap_or(&f64::NEG_INFINITY) {
+        }
+    }
+
+    /// Makes the row `(t, y)` in the model's current phase.
+    fn row<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &mut self,
+        st: &S,
+        t: f64,
+        y: &State<N>,
+        kind: RowKind,
+        observer: &mut O,
+    ) -> ControlFlow<()> {
+        let model = st.model();
+        if self.outputs {
+            model.outputs(t, &y.q, &y.qd, &mut self.out_row);
+        }
+        self.last_t = t;
+        self.rows += 1;
+        observer.row(&Row {
+            t,
+            q: &y.q,
+            qd: &y.qd,
+            phase: model.phase(),
+            outputs: &self.out_row,
+            kind,
+        })
+    }
+
+    /// Grid rows in `(last row, up_to]` of the last step.
+    fn grid_rows<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &mut self,
+        st: &S,
+        up_to: f64,
+        observer: &mut O,
+    ) -> ControlFlow<()> {
+        let Some(dt) = self.dt else {
+            return ControlFlow::Continue(());
+        };
+        loop {
+            let tg = self.t0 + self.next as f64 * dt;
+            if tg > up_to {
+                return ControlFlow::Continue(());
+            }
+            self.next += 1;
+            if tg <= self.last_t {
                 continue;
             }
             // Grid points are inside the last step by construction.
             let y = st.interpolate(tg).unwrap_or(*st.state());
-            push_row(record, st.model(), tg, &y);
-        },
-    }
-}
-
-fn drive<const N: usize, S: Stepper<N>>(
-    st: &mut S,
-    options: &SimOptions,
-    record: &mut Record<N>,
-) -> Result<(), SimError<N>> {
-    let t0 = st.t();
-    push_row(record, st.model(), t0, st.state());
-    let mut grid = match options.output {
-        OutputGrid::EveryStep => None,
-        OutputGrid::Uniform { dt } => Some(Grid { t0, dt, next: 1 }),
-    };
-    loop {
-        let steps = st.stats().steps;
-        if steps >= options.max_steps && !st.is_done() {
-            record.stats = st.stats();
-            return Err(SimError::TooManySteps { t: st.t(), steps });
+            self.row(st, tg, &y, RowKind::Grid, observer)?;
         }
-        match st.step()? {
-            StepOutcome::Step => record_interval(st, &mut grid, record, st.t()),
-            StepOutcome::Finished => {
-                record_interval(st, &mut grid, record, st.t());
-                let last = *record.times.last().unwrap_or(&f64::NEG_INFINITY);
-                let t = st.t();
-                let dt = match options.output {
-                    OutputGrid::Uniform { dt } => dt,
-                    OutputGrid::EveryStep => 0.0,
-                };
-                if t > last + 1e-9 * dt {
-                    push_row(record, st.model(), t, st.state());
-                }
-                record.stop = StopReason::EndTime;
-                break;
-            }
-            StepOutcome::Event { index, t, terminal } => {
-                if let Some(g) = &grid {
-                    if g.time() <= t {
-                        record_interval(st, &mut grid, record, t);
-                    }
-                }
-                if record.times.last() != Some(&t) {
-                    push_row(record, st.model(), t, st.state());
-                }
-                let phase_before = st.model().phase();
-                let y_before = *st.state();
-                let first = record.events.len();
-                for &i in st.fired_events() {
-                    let ev = &record.info.events[i];
-                    record.events.push(FiredEvent {
-                        index: i,
-                        name: ev.name,
+    }
+
+    /// The state `(t, q, qd)` has diverged if it is far outside the
+    /// sampling ranges.
+    fn diverged(
+        &self,
+        info: &ModelInfo,
+        t: f64,
+        q: &[f64; N],
+        qd: &[f64; N],
+    ) -> Option<SimError<N>> {
+        if !self.check_divergence {
+            return None;
+        }
+        for (quantity, values, bounds) in [
+            (Quantity::Position, q, &self.q_bounds),
+            (Quantity::Rate, qd, &self.qd_bounds),
+        ] {
+            for i in 0..N {
+                if !bounds[i].contains(values[i]) {
+                    let c = info.coordinates.get(i);
+                    return Some(SimError::Diverged {
                         t,
-                        q: y_before.q,
-                        qd: y_before.qd,
-                        phase_before,
-                        phase_after: phase_before,
-                        terminal: ev.terminal,
+                        index: i,
+                        name: c.map_or("?", |c| c.name),
+                        quantity,
+                        value: values[i],
+                        range: c.map_or((-1.0, 1.0), |c| match quantity {
+                            Quantity::Rate => c.rate_range,
+                            _ => c.range,
+                        }),
+                        q: *q,
+                        qd: *qd,
                     });
                 }
-                if terminal {
-                    record.stop = StopReason::TerminalEvent(index);
-                    break;
-                }
-                st.apply_pending_event()?;
-                let phase_after = st.model().phase();
-                for e in &mut record.events[first..] {
-                    e.phase_after = phase_after;
-                }
-                if phase_after != phase_before || *st.state() != y_before {
-                    push_row(record, st.model(), t, st.state());
-                }
             }
         }
+        None
     }
-    record.stats = st.stats();
-    Ok(())
+
+    /// An evaluation that failed (a singular mass matrix, a NaN) at a state
+    /// far outside the sampling ranges is the end of a divergence: said so.
+    fn explain(&self, info: &ModelInfo, e: SimError<N>) -> SimError<N> {
+        let state = match &e {
+            SimError::SingularMassMatrix { t, q, qd } => Some((*t, q, qd)),
+            SimError::NonFinite { t, q, qd, .. } => Some((*t, q, qd)),
+            _ => None,
+        };
+        state
+            .and_then(|(t, q, qd)| self.diverged(info, t, q, qd))
+            .unwrap_or(e)
+    }
+
+    fn outcome<S: Stepper<N>>(&self, st: &S, stop: StopReason) -> Outcome<N> {
+        let s = st.stats();
+        let b = self.stats_before;
+        Outcome {
+            stop,
+            t: st.t(),
+            state: *st.state(),
+            phase: st.model().phase(),
+            entered: self.entered,
+            rows: self.rows,
+            events: self.events,
+            stats: Stats {
+                steps: s.steps + b.steps,
+                rejected_steps: s.rejected_steps + b.rejected_steps,
+                rhs_evaluations: s.rhs_evaluations + b.rhs_evaluations,
+                event_evaluations: s.event_evaluations + b.event_evaluations,
+            },
+        }
+    }
+
+    /// Steps `st` to the end, making the rows.
+    fn drive<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &mut self,
+        st: &mut S,
+        observer: &mut O,
+    ) -> Result<Outcome<N>, SimError<N>> {
+        let stop = loop {
+            let steps = st.stats().steps;
+            if steps >= self.max_steps && !st.is_done() {
+                return Err(SimError::TooManySteps { t: st.t(), steps });
+            }
+            let info = st.model().info();
+            let outcome = st.step().map_err(|e| self.explain(info, e))?;
+            let y = st.state();
+            if let Some(e) = self.diverged(info, st.t(), &y.q, &y.qd) {
+                return Err(e);
+            }
+            let flow = match outcome {
+                StepOutcome::Step => {
+                    let t = st.t();
+                    match self.grid_rows(st, t, observer) {
+                        ControlFlow::Continue(()) if self.every_step => {
+                            let y = *st.state();
+                            self.row(st, t, &y, RowKind::Step, observer)
+                        }
+                        flow => flow,
+                    }
+                }
+                StepOutcome::StopTime | StepOutcome::Terminated => {
+                    let t = st.t();
+                    if self.grid_rows(st, t, observer).is_break() {
+                        break StopReason::Observer;
+                    }
+                    let slack = 1e-9 * self.dt.unwrap_or(0.0);
+                    if t > self.last_t + slack {
+                        let y = *st.state();
+                        // The last row: the run ends here anyway.
+                        let _ = self.row(st, t, &y, RowKind::End, observer);
+                    }
+                    break match self.end {
+                        End::AfterPhase { .. } if self.entered.is_none() => StopReason::WaitExpired,
+                        _ => StopReason::EndTime,
+                    };
+                }
+                StepOutcome::Event { index, t, terminal } => {
+                    match self.event(st, t, terminal, observer)? {
+                        ControlFlow::Break(()) => break StopReason::Observer,
+                        ControlFlow::Continue(()) if terminal => {
+                            break StopReason::TerminalEvent(index)
+                        }
+                        ControlFlow::Continue(()) => ControlFlow::Continue(()),
+                    }
+                }
+            };
+            if flow.is_break() || observer.step(st.t()).is_break() {
+                break StopReason::Observer;
+            }
+        };
+        let outcome = self.outcome(st, stop);
+        observer.end(&outcome);
+        Ok(outcome)
+    }
+
+    /// The rows and events of an event at `t`; applies the transition of a
+    /// non-terminal one and moves the stop time when the watched phase is
+    /// entered.
+    fn event<S: Stepper<N>, O: Observer<N> + ?Sized>(
+        &mut self,
+        st: &mut S,
+        t: f64,
+        terminal: bool,
+        observer: &mut O,
+    ) -> Result<ControlFlow<()>, SimError<N>> {
+        if self.grid_rows(st, t, observer).is_break() {
+            return Ok(ControlFlow::Break(()));
+        }
+        let before = *st.state();
+        let phase_before = st.model().phase();
+        if self.last_t != t
+            && self
+                .row(st, t, &before, RowKind::BeforeEvent, observer)
+                .is_break()
+        {
+            return Ok(ControlFlow::Break(()));
+        }
+        if self.event_outputs {
+            st.model()
+                .outputs(t, &before.q, &before.qd, &mut self.out_before);
+        }
+        let info = st.model().info();
+        let after = if terminal {
+            self.out_after.copy_from_slice(&self.out_before);
+            before
+        } else {
+            st.apply_pending_event()?;
+            let after = *st.state();
+            if self.event_outputs {
+                st.model()
+                    .outputs(t, &after.q, &after.qd, &mut self.out_after);
+            }
+            after
+        };
+        let phase_after = st.model().phase();
+        let mut flow = ControlFlow::Continue(());
+        // The list of fired events stays until the next step.
+        for k in 0..st.fired_events().len() {
+            let i = st.fired_events()[k];
+            let ev = &info.events[i];
+            let event = FiredEvent {
+                index: i,
+                name: ev.name,
+                t,
+                q: before.q,
+                qd: before.qd,
+                qd_after: after.qd,
+                phase_before,
+                phase_after,
+                terminal: ev.terminal,
+            };
+            self.events += 1;
+            let f = observer.event(&EventRow {
+                event: &event,
+                outputs_before: &self.out_before,
+                outputs_after: &self.out_after,
+            });
+            if f.is_break() {
+                flow = f;
+            }
+        }
+        if terminal || flow.is_break() {
+            return Ok(flow);
+        }
+        if (phase_after != phase_before || after != before)
+            && self
+                .row(st, t, &after, RowKind::AfterEvent, observer)
+                .is_break()
+        {
+            return Ok(ControlFlow::Break(()));
+        }
+        if phase_after != phase_before {
+            self.notices(st, Some(phase_before), observer);
+        }
+        if let End::AfterPhase { phase, after, .. } = self.end {
+            if self.entered.is_none() && phase_after == phase && phase_before != phase {
+                self.entered = Some(t);
+                st.set_stop_time(t + after)?;
+            }
+        }
+        Ok(ControlFlow::Continue(()))
+    }
 }

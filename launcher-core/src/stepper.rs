@@ -39,12 +39,14 @@ pub struct Stats {
 /// Why [`Stepper::step`] returned.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StepOutcome {
-    /// An ordinary accepted step; the end time is not reached yet.
+    /// An accepted step that neither met an event nor reached the stop
+    /// time.
     Step,
     /// An event fired: the step was truncated at time `t`. `index` is the
     /// event located first; [`Stepper::fired_events`] lists every event that
-    /// fired at `t`. If `terminal`, the stepper is done; otherwise the
-    /// transition is pending (see the module docs).
+    /// fired at `t`. If `terminal`, the stepper is done for good (see
+    /// [`StepOutcome::Terminated`]); otherwise the transition is pending
+    /// (see the module docs).
     Event {
         /// Index (in `info().events`) of the event.
         index: usize,
@@ -53,12 +55,24 @@ pub enum StepOutcome {
         /// Whether one of the events that fired is terminal.
         terminal: bool,
     },
-    /// The end time is reached (by this step or an earlier one). Further
-    /// calls keep returning `Finished` without moving.
-    Finished,
+    /// The stepper is at its stop time: this step ended there exactly (the
+    /// last step is shortened to land on it), or it was there already.
+    /// Further calls return `StopTime` again without moving, until
+    /// [`Stepper::set_stop_time`] moves the stop time later.
+    StopTime,
+    /// A terminal event ended the run in an earlier step; the stepper does
+    /// not move any more.
+    Terminated,
 }
 
-/// A one-step integrator for a [`Model`] with events and dense output.
+/// A one-step integrator for a [`Model`] with events, dense output and a
+/// stop time that can be moved.
+///
+/// The API follows the usual shape of solver interfaces with a stop time
+/// (SUNDIALS' `tstop`, diffsol's `set_stop_time`): [`Stepper::step`] takes
+/// one accepted step and says why it returned ([`StepOutcome`]), never
+/// stepping past the stop time; [`Stepper::interpolate`] gives the state
+/// anywhere inside the last step.
 pub trait Stepper<const N: usize> {
     /// The model type integrated.
     type Model: Model<N>;
@@ -68,8 +82,12 @@ pub trait Stepper<const N: usize> {
     fn step(&mut self) -> Result<StepOutcome, SimError<N>>;
     /// Current time.
     fn t(&self) -> f64;
-    /// End time of the run.
-    fn t_end(&self) -> f64;
+    /// The stop time: no step goes past it.
+    fn stop_time(&self) -> f64;
+    /// Moves the stop time to `t_stop`, which must be finite and not before
+    /// the current time ([`SimError::InvalidStopTime`] otherwise). A stepper
+    /// that had reached its stop time goes on from there.
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>>;
     /// Current state.
     fn state(&self) -> &State<N>;
     /// Interval `(start, end)` covered by the last step (`end == t()`;
@@ -81,8 +99,13 @@ pub trait Stepper<const N: usize> {
     /// Work counters.
     fn stats(&self) -> Stats;
     /// Events that fired in the last [`StepOutcome::Event`], first the one
-    /// located first, then the others in index order.
+    /// located first, then the others in index order (kept until the next
+    /// step, through the transition).
     fn fired_events(&self) -> &[usize];
+    /// Values of the event functions where the next step starts (at the
+    /// start, and after a transition in the new phase); empty when events
+    /// are off.
+    fn event_values(&self) -> &[f64];
     /// Whether an event transition waits to be applied.
     fn has_pending_event(&self) -> bool;
     /// Applies the pending transition, if any: for each fired event in
@@ -90,8 +113,11 @@ pub trait Stepper<const N: usize> {
     /// `to_phase`; then zeroes the rates of the coordinates frozen in the
     /// resulting phase and restarts the method at the current time.
     fn apply_pending_event(&mut self) -> Result<(), SimError<N>>;
-    /// Whether the run is over (end time reached or terminal event).
+    /// Whether `step()` would not move: a terminal event fired, or the
+    /// stepper is at its stop time.
     fn is_done(&self) -> bool;
+    /// Whether a terminal event ended the run.
+    fn is_terminated(&self) -> bool;
     /// The model.
     fn model(&self) -> &Self::Model;
 }
@@ -108,18 +134,20 @@ pub(crate) struct Core<M, const N: usize> {
     pub t_prev: f64,
     /// Whether the method's interpolant covers `[t_prev, t]`.
     pub interp_valid: bool,
-    pub t_end: f64,
+    /// No step goes past this time.
+    pub stop: f64,
     pub stats: Stats,
     pub events: EventLocator,
     pub pending: bool,
-    pub done: bool,
+    /// A terminal event fired.
+    pub terminated: bool,
 }
 
 impl<M: Model<N>, const N: usize> Core<M, N> {
     /// Validates the times, zeroes the rates frozen in the initial phase,
     /// evaluates the initial derivative and event functions.
-    pub fn new(model: M, t0: f64, y0: State<N>, t_end: f64) -> Result<Self, SimError<N>> {
-        check_times(t0, t_end)?;
+    pub fn new(model: M, t0: f64, y0: State<N>, stop: f64) -> Result<Self, SimError<N>> {
+        check_times(t0, stop)?;
         let mut y = y0;
         zero_frozen_rates(&model, &mut y);
         let dy = derivative(&model, t0, &y)?;
@@ -132,14 +160,14 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
             dy,
             t_prev: t0,
             interp_valid: false,
-            t_end,
+            stop,
             stats: Stats {
                 rhs_evaluations: 1,
                 ..Stats::default()
             },
             events,
             pending: false,
-            done: t_end <= t0,
+            terminated: false,
         })
     }
 
@@ -149,21 +177,33 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
         derivative(&self.model, t, y)
     }
 
+    /// Whether less than a few ulps are left before the stop time (after an
+    /// event just before it): nothing that a step could resolve.
+    pub fn at_stop(&self) -> bool {
+        let ulps = 4.0 * f64::EPSILON * self.t.abs().max(self.stop.abs());
+        self.stop - self.t <= ulps
+    }
+
+    /// Moves the stop time (see [`Stepper::set_stop_time`]).
+    pub fn set_stop(&mut self, stop: f64) -> Result<(), SimError<N>> {
+        if !(stop.is_finite() && stop >= self.t) {
+            return Err(SimError::InvalidStopTime { t: self.t, stop });
+        }
+        self.stop = stop;
+        Ok(())
+    }
+
     /// Start of every `step()`: returns `Some(outcome)` if there is nothing
     /// to integrate, after applying a pending transition.
     pub fn begin_step(&mut self) -> Result<Option<StepOutcome>, SimError<N>> {
-        if self.done {
-            return Ok(Some(StepOutcome::Finished));
+        if self.terminated {
+            return Ok(Some(StepOutcome::Terminated));
         }
         if self.pending {
             self.apply_pending()?;
         }
-        // Less than a few ulps left (after an event just before the end):
-        // nothing that a step could resolve.
-        let ulps = 4.0 * f64::EPSILON * self.t.abs().max(self.t_end.abs());
-        if self.t_end - self.t <= ulps {
-            self.done = true;
-            return Ok(Some(StepOutcome::Finished));
+        if self.at_stop() {
+            return Ok(Some(StepOutcome::StopTime));
         }
         Ok(None)
     }
@@ -219,7 +259,7 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
                 .iter()
                 .any(|&i| self.model.info().events[i].terminal);
             if terminal {
-                self.done = true;
+                self.terminated = true;
             } else {
                 self.pending = true;
             }
@@ -232,12 +272,16 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
         self.t = t_new;
         self.y = y_new;
         self.dy = dy_new;
-        if self.t >= self.t_end {
-            self.done = true;
-            StepOutcome::Finished
+        if self.t >= self.stop {
+            StepOutcome::StopTime
         } else {
             StepOutcome::Step
         }
+    }
+
+    /// Whether `step()` would not move.
+    pub fn is_done(&self) -> bool {
+        self.terminated || (!self.pending && self.at_stop())
     }
 
     /// Checks that `t` lies in the interval of the last step.

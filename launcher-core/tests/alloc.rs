@@ -1,5 +1,7 @@
 //! `step()` of both steppers, with events firing and phases switching,
-//! allocates nothing after construction.
+//! allocates nothing after construction; the driver allocates a fixed
+//! number of buffers per run, whatever its length, with the bounded
+//! observers (summary, traces) or none.
 //!
 //! A counting global allocator (stats_alloc: atomic counters around the
 //! system allocator) is installed for this test binary; it runs without the
@@ -11,7 +13,8 @@ mod support;
 use std::alloc::System;
 
 use launcher_core::{
-    solve_linear, Dopri5, Dopri5Options, Model, Rk4, SolveMethod, State, StepOutcome, Stepper,
+    run, solve_linear, Dopri5, Dopri5Options, Integrator, Model, Observer, OutputGrid, Rk4,
+    SimOptions, SolveMethod, State, StepOutcome, Stepper, Summary, Traces,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use support::{Block, Oscillator, SpringPendulum};
@@ -43,7 +46,7 @@ fn count_steps<const N: usize, S: Stepper<N>>(
                 let (a, b) = st.last_step();
                 let _ = st.interpolate(0.5 * (a + b));
             }
-            Ok(StepOutcome::Finished) => break,
+            Ok(StepOutcome::StopTime | StepOutcome::Terminated) => break,
             Err(_) => panic!("step failed"),
         }
     }
@@ -134,8 +137,48 @@ fn both_decompositions() {
     assert_eq!(change.allocations + change.reallocations, 0);
 }
 
+/// Allocations of one `run` to `t_end` into `observer`.
+fn run_allocations<const N: usize, M: Model<N>, O: Observer<N>>(
+    model: &mut M,
+    y0: State<N>,
+    integrator: Integrator,
+    t_end: f64,
+    mut observer: O,
+) -> (usize, usize) {
+    let opts = SimOptions::new(integrator, t_end).with_output(OutputGrid::Uniform { dt: 1e-3 });
+    let region = Region::new(GLOBAL);
+    let out = run(model, 0.0, y0, &opts, &mut observer).expect("run");
+    let change = region.change();
+    drop(std::hint::black_box(observer));
+    (change.allocations + change.reallocations, out.rows)
+}
+
+fn driver_allocations_do_not_grow_with_the_run() {
+    for integrator in [
+        Integrator::Rk4 { h: 1e-3 },
+        Integrator::dopri5(1e-10, 1e-12),
+    ] {
+        // Events firing over and over (`y_down` every oscillation), a
+        // phase switch, no observer.
+        let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
+        let (short, rows_short) = run_allocations(&mut Block::new(), y0, integrator, 20.0, ());
+        let (long, rows_long) = run_allocations(&mut Block::new(), y0, integrator, 200.0, ());
+        assert!(rows_long > 9 * rows_short);
+        assert_eq!(short, long, "{integrator:?}: {short} vs {long} allocations");
+        assert!(short <= 8, "{integrator:?}: {short} allocations per run");
+        // A summary and traces of a coupled model.
+        let y0 = State::new([1.3, 1.0], [0.0, 0.5]);
+        let sp = || SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+        let obs = || (Summary::<2>::new(), Traces::<2>::new(256));
+        let (short, rows_short) = run_allocations(&mut sp(), y0, integrator, 20.0, obs());
+        let (long, rows_long) = run_allocations(&mut sp(), y0, integrator, 200.0, obs());
+        assert!(rows_long > 9 * rows_short);
+        assert_eq!(short, long, "{integrator:?}: {short} vs {long} allocations");
+    }
+}
+
 fn main() {
-    let tests: [(&str, fn()); 7] = [
+    let tests: [(&str, fn()); 8] = [
         ("both_decompositions", both_decompositions),
         ("sanity_check_the_counter", sanity_check_the_counter),
         ("rk4_with_events_applied_by_step", || rk4_with_events(false)),
@@ -149,6 +192,10 @@ fn main() {
             dopri5_with_events(true)
         }),
         ("dopri5_terminal_and_coupled", dopri5_terminal_and_coupled),
+        (
+            "driver_allocations_do_not_grow_with_the_run",
+            driver_allocations_do_not_grow_with_the_run,
+        ),
     ];
     for (name, test) in tests {
         test();

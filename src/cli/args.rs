@@ -115,9 +115,20 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "DT", default_value_t = 1e-3,
           allow_hyphen_values = true, value_parser = positive)]
     pub output_dt: f64,
-    /// Output folder (replaced as a whole when the run succeeds).
+    /// Output folder, replaced as a whole when the run succeeds; an
+    /// existing folder must be empty or an earlier output (see --force).
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
+    /// Replace the output folder even if it holds files that no run of
+    /// this program wrote (they are deleted).
+    #[arg(long)]
+    pub force: bool,
+    /// Most rows of timeseries.csv: a run whose output grid would have more
+    /// is refused before it starts (1,000,000 rows of the launcher are
+    /// about 0.45 GB of CSV).
+    #[arg(long, value_name = "ROWS", default_value_t = 1_000_000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_rows: u64,
     /// Do not write the SVG plots.
     #[arg(long)]
     pub no_plots: bool,

@@ -1,7 +1,6 @@
 //! The modules of the `launcher` program.
 
 pub mod args;
-pub mod driver;
 pub mod info;
 pub mod outdir;
 pub mod output;

@@ -1,14 +1,21 @@
-//! The files of a run: `timeseries.csv` and `summary.json`.
+//! The files of a run: `timeseries.csv`, written row by row as the run
+//! makes the rows ([`CsvRows`], an observer: nothing of the series stays in
+//! memory), and `summary.json`.
 
-use std::path::Path;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
+use launcher::core::{ModelInfo, Observer, Row, Start, StopReason};
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-use super::driver::Method;
+use super::outdir;
 use super::results::{exit, peaks, rate_unit, Exit, Peaks};
-use super::scenario::Run;
+use super::scenario::{Method, Run};
 
 /// Name, unit and meaning of one CSV column.
 #[derive(Debug, Clone, Serialize)]
@@ -23,7 +30,7 @@ pub struct Column {
 
 /// The CSV columns of a run of a model with `info`: `t`, `phase`, then per
 /// coordinate `<q>_from_rest` and `<q>_dot`, then every output by name.
-pub fn columns(info: &launcher::core::ModelInfo) -> Vec<Column> {
+pub fn columns(info: &ModelInfo) -> Vec<Column> {
     let col = |name: String, unit: &str, description: String| Column {
         name,
         unit: unit.to_string(),
@@ -55,40 +62,125 @@ pub fn columns(info: &launcher::core::ModelInfo) -> Vec<Column> {
     out
 }
 
-/// The shortest text that reads back as `v`, in scientific notation when
-/// very small or large (`3.17e-17`, not 33 characters of zeros).
-fn number(v: f64) -> String {
-    format!("{v:?}")
+/// Writes the rows of a run to a CSV file as they come: `t`, the phase's
+/// name, per coordinate its displacement from rest and its rate, then the
+/// outputs. Numbers are the shortest text that reads back as the same
+/// `f64` (`{:?}`). At most `max_rows` rows: one more stops the run with an
+/// error (the run's length was checked up front; this guards against event
+/// rows beyond the estimate).
+pub struct CsvRows<const N: usize> {
+    writer: csv::Writer<File>,
+    path: PathBuf,
+    info: &'static ModelInfo,
+    rest: [f64; N],
+    field: String,
+    rows: usize,
+    max_rows: usize,
+    error: Option<anyhow::Error>,
+    busy: Duration,
 }
 
-/// Writes the rows of `run` to the CSV file `path`.
-pub fn write_csv<const N: usize>(run: &Run<N>, path: &Path) -> Result<()> {
-    let r = &run.rec.record;
-    let info = run.info;
-    let mut w = csv::Writer::from_path(path)
-        .with_context(|| format!("cannot create `{}`", path.display()))?;
-    let header: Vec<String> = columns(info).into_iter().map(|c| c.name).collect();
-    w.write_record(&header)?;
-    let mut row: Vec<String> = Vec::with_capacity(header.len());
-    for k in 0..r.len() {
-        row.clear();
-        row.push(number(r.times[k]));
-        row.push(
-            info.phases
-                .get(r.phases[k])
-                .map_or("?", |p| p.name)
-                .to_string(),
-        );
-        for i in 0..N {
-            row.push(number(r.q[k][i] - run.rest.q[i]));
-            row.push(number(r.qd[k][i]));
-        }
-        row.extend(r.output_row(k).iter().map(|&v| number(v)));
-        w.write_record(&row)?;
+impl<const N: usize> CsvRows<N> {
+    /// Creates `path` and writes the header of a model described by `info`.
+    pub fn create(path: &Path, info: &'static ModelInfo, max_rows: usize) -> Result<Self> {
+        let cannot = || format!("cannot create `{}`", path.display());
+        let mut writer = csv::Writer::from_path(path).with_context(cannot)?;
+        writer
+            .write_record(columns(info).iter().map(|c| &c.name))
+            .with_context(cannot)?;
+        Ok(Self {
+            writer,
+            path: path.to_path_buf(),
+            info,
+            rest: [0.0; N],
+            field: String::new(),
+            rows: 0,
+            max_rows,
+            error: None,
+            busy: Duration::ZERO,
+        })
     }
-    w.flush()
-        .with_context(|| format!("cannot write `{}`", path.display()))?;
-    Ok(())
+
+    /// Time spent formatting and writing the rows so far.
+    pub fn busy(&self) -> Duration {
+        self.busy
+    }
+
+    /// Flushes the file; the first error of the run, if there was one (a
+    /// failed write, too many rows, an interrupt).
+    pub fn finish(mut self) -> Result<usize> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.writer
+            .flush()
+            .with_context(|| format!("cannot write `{}`", self.path.display()))?;
+        Ok(self.rows)
+    }
+
+    fn write_row(&mut self, row: &Row<'_, N>) -> Result<()> {
+        let w = &mut self.writer;
+        let f = &mut self.field;
+        let mut num = |w: &mut csv::Writer<File>, v: f64| {
+            f.clear();
+            let _ = write!(f, "{v:?}");
+            w.write_field(f.as_bytes())
+        };
+        num(w, row.t)?;
+        let phase = self.info.phases.get(row.phase).map_or("?", |p| p.name);
+        w.write_field(phase)?;
+        for i in 0..N {
+            num(w, row.q[i] - self.rest[i])?;
+            num(w, row.qd[i])?;
+        }
+        for &v in row.outputs {
+            num(w, v)?;
+        }
+        w.write_record(None::<&[u8]>)?;
+        Ok(())
+    }
+}
+
+impl<const N: usize> Observer<N> for CsvRows<N> {
+    fn begin(&mut self, start: &Start<'_, N>) {
+        self.rest = *start.reference;
+    }
+
+    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+        if self.rows >= self.max_rows {
+            self.error = Some(anyhow!(
+                "the run made more than --max-rows {} rows (event rows beyond the grid); \
+                 nothing written",
+                self.max_rows
+            ));
+            return ControlFlow::Break(());
+        }
+        let started = Instant::now();
+        let written = self.write_row(row);
+        self.busy += started.elapsed();
+        if let Err(e) = written {
+            self.error = Some(anyhow!("cannot write `{}`: {e}", self.path.display()));
+            return ControlFlow::Break(());
+        }
+        self.rows += 1;
+        self.step(row.t)
+    }
+
+    fn step(&mut self, _t: f64) -> ControlFlow<()> {
+        match outdir::check_interrupt() {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.error = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    }
+
+    fn end(&mut self, outcome: &launcher::core::Outcome<N>) {
+        if outcome.stop == StopReason::Observer && self.error.is_none() {
+            self.error = Some(anyhow!("the run was stopped"));
+        }
+    }
 }
 
 /// Values keyed by name, serialized as a JSON object in the given order.
@@ -206,7 +298,8 @@ pub fn write_json<const N: usize>(
     path: &Path,
 ) -> Result<()> {
     let info = run.info;
-    let r = &run.rec.record;
+    let out = &run.outcome;
+    let rest_outputs = &run.summary.reference_outputs;
     let coords = || info.coordinates.iter().map(|c| c.name);
     let outputs = || info.outputs.iter().map(|o| o.name);
     let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
@@ -223,11 +316,11 @@ pub fn write_json<const N: usize>(
         })
         .collect();
     let events = run
-        .rec
+        .summary
         .events
         .iter()
         .map(|e| {
-            let f = &e.fired;
+            let f = &e.event;
             let from_rest: Vec<f64> = (0..N).map(|i| f.q[i] - run.rest.q[i]).collect();
             Event {
                 name: f.name,
@@ -237,7 +330,7 @@ pub fn write_json<const N: usize>(
                 q: Named::of(coords(), &f.q),
                 q_from_rest: Named::of(coords(), &from_rest),
                 qd: Named::of(coords(), &f.qd),
-                qd_after: Named::of(coords(), &e.after.qd),
+                qd_after: Named::of(coords(), &f.qd_after),
                 outputs: Named::of(outputs(), &e.outputs_before),
             }
         })
@@ -246,11 +339,11 @@ pub fn write_json<const N: usize>(
         Method::Rk4 { h } => ("rk4", None, None, Some(h)),
         Method::Dopri5 { rtol, atol } => ("dopri5", Some(rtol), Some(atol), None),
     };
-    let stop = match r.stop {
-        launcher::core::StopReason::EndTime => "end time".to_string(),
-        launcher::core::StopReason::TerminalEvent(i) => {
-            format!("terminal event `{}`", info.events[i].name)
-        }
+    let stop = match out.stop {
+        StopReason::EndTime => "end time".to_string(),
+        StopReason::TerminalEvent(i) => format!("terminal event `{}`", info.events[i].name),
+        StopReason::WaitExpired => "longest wait for the last phase (--max-time)".to_string(),
+        StopReason::Observer => "stopped".to_string(),
     };
     let (freqs, freq_err) = match &run.frequencies_hz {
         Ok(f) => (Some(f.clone()), None),
@@ -264,7 +357,7 @@ pub fn write_json<const N: usize>(
             t: 0.0,
             phase: phase(0),
             q: Named::of(coords(), &run.rest.q),
-            outputs: Named::of(outputs(), &run.rest_outputs),
+            outputs: Named::of(outputs(), rest_outputs),
             newton_iterations: run.rest.iterations,
             residual: run.rest.residual,
             initial_rates: Named::of(coords(), &run.qd0),
@@ -273,12 +366,12 @@ pub fn write_json<const N: usize>(
         natural_frequencies_error: freq_err,
         run: RunInfo {
             t0: 0.0,
-            t_end: run.t_end,
+            t_end: out.t,
             end_rule: run.end_rule.clone(),
             final_phase: run.final_phase.map(phase),
             t_transition: run.t_transition,
             stop,
-            rows: r.len(),
+            rows: out.rows,
             warnings: run.warnings.clone(),
         },
         events,
@@ -291,10 +384,10 @@ pub fn write_json<const N: usize>(
             step,
             output_dt,
             stats: IntegratorStats {
-                steps: r.stats.steps,
-                rejected_steps: r.stats.rejected_steps,
-                rhs_evaluations: r.stats.rhs_evaluations,
-                event_evaluations: r.stats.event_evaluations,
+                steps: out.stats.steps,
+                rejected_steps: out.stats.rejected_steps,
+                rhs_evaluations: out.stats.rhs_evaluations,
+                event_evaluations: out.stats.event_evaluations,
                 wall_time_s: run.wall.as_secs_f64(),
             },
         },

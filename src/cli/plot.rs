@@ -1,5 +1,9 @@
 //! SVG plots of a run with plotters: one figure per coordinate, measured
 //! from rest, against time, with a dashed vertical marker at every event.
+//! The curves come from the run's decimated traces (every point of a run
+//! of up to 2,048 rows; beyond, the first, last, smallest and largest point
+//! of each of 2,048 stretches), so a plot's size does not grow with the
+//! run and its peaks are the run's peaks.
 //!
 //! For the launcher (a model with the coordinates `z_C`, `phi`, `theta` and
 //! `u`) these are the paper's Fig. 9-12. Text is written by plotters' SVG
@@ -138,17 +142,13 @@ fn padded(lo: f64, hi: f64, labels: bool) -> (f64, f64) {
 
 /// Draws `fig` for `run` into the SVG file `path`.
 pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<()> {
-    let r = &run.rec.record;
     let i = fig.coordinate;
     let rest = run.rest.q[i];
-    let points: Vec<(f64, f64)> = r
-        .times
-        .iter()
-        .zip(&r.q)
-        .map(|(&t, q)| (t, (q[i] - rest) * fig.scale))
+    let points: Vec<(f64, f64)> = run.traces.coordinates[i]
+        .points()
+        .map(|(t, q)| (t, (q - rest) * fig.scale))
         .collect();
-    let t0 = r.times.first().copied().unwrap_or(0.0);
-    let t1 = r.times.last().copied().unwrap_or(1.0);
+    let (t0, t1) = run.traces.span.unwrap_or((0.0, 1.0));
     let (t0, t1) = if t1 > t0 { (t0, t1) } else { (t0, t0 + 1.0) };
     let (lo, hi) = points
         .iter()
@@ -157,7 +157,8 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
             (a.min(p.1), b.max(p.1))
         });
     let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
-    let (y0, y1) = padded(lo.min(0.0), hi.max(0.0), !run.rec.events.is_empty());
+    let events = &run.summary.events;
+    let (y0, y1) = padded(lo.min(0.0), hi.max(0.0), !events.is_empty());
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw `{}`: {e}", path.display());
 
     let root = SVGBackend::new(path, (960, 600)).into_drawing_area();
@@ -204,8 +205,8 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
         .map_err(|e| err(&e))?;
 
     let marker = RGBColor(200, 60, 40);
-    for (k, e) in run.rec.events.iter().enumerate() {
-        let t = e.fired.t;
+    for (k, e) in events.iter().enumerate() {
+        let t = e.event.t;
         chart
             .draw_series(DashedLineSeries::new(
                 [(t, y0), (t, y1)],
@@ -216,7 +217,7 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
             .map_err(|e| err(&e))?;
         // Stagger the labels of events close in time.
         let y = y1 - (y1 - y0) * (0.03 + 0.06 * (k % 3) as f64);
-        let label = format!("{} ({:.4} s)", e.fired.name, t);
+        let label = format!("{} ({:.4} s)", e.event.name, t);
         chart
             .draw_series(std::iter::once(Text::new(
                 label,

@@ -1,6 +1,7 @@
 //! Derived results of a run: peaks from rest of every coordinate, rate and
-//! output, and the state of the launch at the transition into the last
-//! phase (for the launcher: the rocket's exit from the ramp).
+//! output (from the run's bounded summary), and the state of the launch at
+//! the transition into the last phase (for the launcher: the rocket's exit
+//! from the ramp).
 //!
 //! Everything is looked up by the names in the model's `INFO`; a name that
 //! the model lacks is simply left out.
@@ -72,9 +73,9 @@ pub struct Peaks {
 /// Peaks of every coordinate (from rest), rate and output (raw and from
 /// rest) of `run`.
 pub fn peaks<const N: usize>(run: &Run<N>) -> Peaks {
-    let r = &run.rec.record;
+    let s = &run.summary;
     let info = run.info;
-    let s = r.summary(Some(&run.rest.q));
+    let series = |v: &[Option<Extremes>], j: usize| v.get(j).copied().flatten();
     let coordinates_from_rest = info
         .coordinates
         .iter()
@@ -91,21 +92,15 @@ pub fn peaks<const N: usize>(run: &Run<N>) -> Peaks {
         .outputs
         .iter()
         .enumerate()
-        .map(|(j, o)| Peak::new(o.name, o.unit, 0.0, s.outputs[j]))
+        .map(|(j, o)| Peak::new(o.name, o.unit, 0.0, series(&s.outputs, j)))
         .collect();
     let outputs_from_rest = info
         .outputs
         .iter()
         .enumerate()
         .map(|(j, o)| {
-            let rest = run.rest_outputs[j];
-            let e = Extremes::of(
-                r.times
-                    .iter()
-                    .copied()
-                    .zip(r.output_series(j).map(|v| v - rest)),
-            );
-            Peak::new(o.name, o.unit, rest, e)
+            let rest = s.reference_outputs.get(j).copied().unwrap_or(f64::NAN);
+            Peak::new(o.name, o.unit, rest, series(&s.outputs_from_reference, j))
         })
         .collect();
     Peaks {
@@ -145,6 +140,12 @@ pub struct Exit {
     pub event: String,
     /// Time of the event [s].
     pub t: f64,
+    /// Phase before the event.
+    #[serde(skip)]
+    pub phase_before: String,
+    /// Phase entered.
+    #[serde(skip)]
+    pub phase_after: String,
     /// Speeds at the event (outputs `rocket_speed`, `rocket_speed_on_ramp`).
     pub speeds: Vec<Quantity>,
     /// The rocket's initial disturbances: its pitch and yaw relative to the
@@ -180,18 +181,15 @@ const DISTURBANCES: [(&str, bool, &str); 6] = [
 /// The exit of `run`: the event that entered the last phase, with the
 /// outputs just before the transition (in the old phase).
 pub fn exit<const N: usize>(run: &Run<N>) -> Option<Exit> {
-    let ev = run.transition_event()?;
+    let ev = run.summary.entering(run.final_phase?)?;
     let info = run.info;
+    let rest_outputs = &run.summary.reference_outputs;
     let value = |name: &str, from_rest: bool| {
         let j = info.output_index(name)?;
-        let v = ev.outputs_before[j];
+        let v = *ev.outputs_before.get(j)?;
         Some((
             info.outputs[j].unit.to_string(),
-            if from_rest {
-                v - run.rest_outputs[j]
-            } else {
-                v
-            },
+            if from_rest { v - rest_outputs[j] } else { v },
         ))
     };
     let speeds = SPEEDS
@@ -218,9 +216,12 @@ pub fn exit<const N: usize>(run: &Run<N>) -> Option<Exit> {
             })
         })
         .collect();
+    let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name).to_string();
     Some(Exit {
-        event: ev.fired.name.to_string(),
-        t: ev.fired.t,
+        event: ev.event.name.to_string(),
+        t: ev.event.t,
+        phase_before: phase(ev.event.phase_before),
+        phase_after: phase(ev.event.phase_after),
         speeds,
         disturbances,
     })

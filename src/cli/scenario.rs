@@ -1,22 +1,52 @@
-//! The launch scenario, for any model: parameters, static equilibrium in the
-//! first phase, natural frequencies there, then a run from rest with events
-//! that ends a given time after the model enters its last phase (or at a
-//! given absolute time).
+//! The launch scenario, for any model: parameters, then the library's
+//! launch from rest (static equilibrium in the first phase, a run that ends
+//! a given time after the model enters its last phase, or at a given
+//! absolute time), natural frequencies at rest, and what the program makes
+//! of the outcome (the end rule in words, warnings, and a diagnosis of a
+//! diverging run).
 
+use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use launcher::core::{
-    equilibrium, natural_frequencies, Equilibrium, EquilibriumError, EquilibriumOptions, Model,
-    ModelInfo, State,
+    launch, natural_frequencies, End, Equilibrium, Integrator, LaunchError, LaunchOptions, Model,
+    ModelInfo, Notice, Observer, Outcome, OutputGrid, Row, SimError, SimOptions, StopReason,
+    Summary, Traces,
 };
 
-use super::driver::{stage, EventRow, Method, Recorder, StageEnd};
 use super::params::Setting;
+use super::table::num;
 
-/// When the run ends.
+/// Integration method and its settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum End {
+pub enum Method {
+    /// Fixed-step RK4.
+    Rk4 {
+        /// Step [s].
+        h: f64,
+    },
+    /// Adaptive Dormand-Prince 5(4).
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+}
+
+impl Method {
+    fn integrator(self) -> Integrator {
+        match self {
+            Method::Rk4 { h } => Integrator::Rk4 { h },
+            Method::Dopri5 { rtol, atol } => Integrator::dopri5(rtol, atol),
+        }
+    }
+}
+
+/// When the run ends, as the options say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EndRule {
     /// At this absolute time.
     At(f64),
     /// This long after the model enters its last phase (or after the start
@@ -34,19 +64,47 @@ pub enum End {
 pub struct Scenario {
     /// Parameter values, applied in order.
     pub settings: Vec<Setting>,
-    /// Initial guess of the coordinates (the spec's `initial`).
-    pub q_guess: Vec<f64>,
-    /// Initial rates (the spec's `rate_initial`).
-    pub qd0: Vec<f64>,
     /// Integration method.
     pub method: Method,
     /// Interval of the output rows [s].
     pub output_dt: f64,
     /// When to stop.
-    pub end: End,
+    pub end: EndRule,
 }
 
-/// The result of a scenario.
+impl Scenario {
+    /// The library's end of the run for a model described by `info`.
+    pub fn end(&self, info: &ModelInfo) -> End {
+        match (self.end, final_phase(info)) {
+            (EndRule::At(t), _) => End::At(t),
+            (EndRule::FreeTime { free, max_time }, Some(phase)) => End::AfterPhase {
+                phase,
+                after: free,
+                max_wait: max_time,
+            },
+            (EndRule::FreeTime { free, .. }, None) => End::At(free),
+        }
+    }
+
+    /// The latest time the run can end (a terminal event aside).
+    pub fn t_bound(&self, info: &ModelInfo) -> f64 {
+        match self.end(info) {
+            End::At(t) => t,
+            End::AfterPhase {
+                after, max_wait, ..
+            } => max_wait + after,
+        }
+    }
+
+    /// Upper bound of the rows of the run: the grid to [`Scenario::t_bound`]
+    /// and the last row (event rows come on top).
+    pub fn max_grid_rows(&self, info: &ModelInfo) -> f64 {
+        (self.t_bound(info) / self.output_dt).floor() + 2.0
+    }
+}
+
+/// What the program keeps of a run: bounded whatever its length (the rows
+/// themselves go to the caller's sink as they are made).
 pub struct Run<const N: usize> {
     /// The model's description.
     pub info: &'static ModelInfo,
@@ -54,37 +112,27 @@ pub struct Run<const N: usize> {
     pub params: Vec<(&'static str, f64)>,
     /// The static equilibrium (start of the run).
     pub rest: Equilibrium<N>,
-    /// Outputs at rest (`q = rest`, rates zero, t = 0, first phase).
-    pub rest_outputs: Vec<f64>,
     /// Initial rates.
     pub qd0: [f64; N],
     /// Natural frequencies at rest [Hz], or why they could not be found.
     pub frequencies_hz: std::result::Result<Vec<f64>, String>,
-    /// Rows and events.
-    pub rec: Recorder<N>,
+    /// How the run ended.
+    pub outcome: Outcome<N>,
+    /// Extremes from rest, the events with their outputs.
+    pub summary: Summary<N>,
+    /// The coordinates, decimated for the plots (extremes kept).
+    pub traces: Traces<N>,
     /// The last phase, if the model has events that lead to it.
     pub final_phase: Option<usize>,
     /// Time at which the last phase was entered, if it was.
     pub t_transition: Option<f64>,
-    /// End time of the run.
-    pub t_end: f64,
     /// How the end was chosen, in words.
     pub end_rule: String,
     /// Warnings for the user (the last phase never entered, ...).
     pub warnings: Vec<String>,
-    /// Wall time of the integration.
+    /// Wall time of the launch (equilibrium, integration, summary and
+    /// traces; the caller takes out the time its sink spent on the rows).
     pub wall: Duration,
-}
-
-impl<const N: usize> Run<N> {
-    /// The event that entered the last phase (for the launcher: `exit`).
-    pub fn transition_event(&self) -> Option<&EventRow<N>> {
-        let p = self.final_phase?;
-        self.rec
-            .events
-            .iter()
-            .find(|e| e.fired.phase_after == p && e.fired.phase_before != p)
-    }
 }
 
 /// The last phase, if some event leads into it and the run does not start
@@ -94,8 +142,14 @@ pub fn final_phase(info: &ModelInfo) -> Option<usize> {
     (last > 0 && info.events.iter().any(|e| e.to_phase == Some(last))).then_some(last)
 }
 
-/// Runs the scenario on `model` (left in the phase the run ended in).
-pub fn run<const N: usize, M: Model<N>>(model: &mut M, sc: &Scenario) -> Result<Run<N>> {
+/// Runs the scenario on `model`, handing the rows also to `sink` (the CSV
+/// writer), and keeps the summary and the plot traces (the model is left
+/// in the phase the run ended in).
+pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
+    model: &mut M,
+    sc: &Scenario,
+    sink: &mut O,
+) -> Result<Run<N>> {
     let info = model.info();
     for s in &sc.settings {
         model
@@ -107,126 +161,231 @@ pub fn run<const N: usize, M: Model<N>>(model: &mut M, sc: &Scenario) -> Result<
         .iter()
         .map(|p| (p.name, model.param(p.name).unwrap_or(f64::NAN)))
         .collect();
-    let q_guess = to_array::<N>(&sc.q_guess, "initial coordinates")?;
-    let qd0 = to_array::<N>(&sc.qd0, "initial rates")?;
-    model.set_phase(0);
-    // As tight as rounding allows (a rest state that is slightly off shows
-    // up as a spurious oscillation): Newton's method until it cannot improve,
-    // accepted if it meets the runtime's default tolerance.
-    let default = EquilibriumOptions::default();
-    let tight = EquilibriumOptions {
-        tol: 0.0,
-        rtol: 0.0,
-        ..default
-    };
-    let rest = match equilibrium(&*model, 0.0, &q_guess, &tight) {
-        Ok(e) => Ok(e),
-        Err(EquilibriumError::NotConverged {
-            iterations,
-            residual,
-            q,
-        }) if residual <= default.tol => Ok(Equilibrium {
-            q,
-            iterations,
-            residual,
-        }),
-        Err(_) => equilibrium(&*model, 0.0, &q_guess, &default),
-    }
-    .map_err(|e| {
-        anyhow!(
-            "cannot find the static equilibrium of `{}` in phase `{}`: {e}",
-            info.name,
-            info.phases.first().map_or("main", |p| p.name)
-        )
-    })?;
-    let mut rest_outputs = vec![0.0; info.outputs.len()];
-    model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
-    let frequencies_hz = natural_frequencies(&*model, 0.0, &rest.q).map_err(|e| e.to_string());
-
-    let final_phase = final_phase(info);
-    let y0 = State::new(rest.q, qd0);
-    let mut rec = Recorder::new(info, 0.0, sc.output_dt);
-    let mut warnings = Vec::new();
-    let mut t_transition = None;
+    let sim = SimOptions::new(sc.method.integrator(), 0.0)
+        .with_end(sc.end(info))
+        .with_output(OutputGrid::Uniform { dt: sc.output_dt });
+    let options = LaunchOptions::new(sim);
     let started = Instant::now();
-    let (t_end, end_rule) = match (sc.end, final_phase) {
-        (End::At(t_end), _) => {
-            let (_, t, _) = stage(model, sc.method, 0.0, y0, t_end, None, &mut rec)
-                .map_err(|e| anyhow!("integration failed: {e}"))?;
-            t_transition = final_entry(&rec, final_phase);
-            (t, format!("--t-end {t_end} s"))
+    let mut summary = Summary::new();
+    let mut traces = Traces::default();
+    let mut notices = Notices::default();
+    let result = launch(
+        model,
+        &options,
+        &mut (sink, &mut summary, &mut traces, &mut notices),
+    );
+    let wall = started.elapsed();
+    let launched = match result {
+        Ok(l) => l,
+        Err(LaunchError::Run { rest, source }) => {
+            model.set_phase(0);
+            let f = natural_frequencies(&*model, 0.0, &rest.q).ok();
+            return Err(anyhow!(
+                "integration failed: {source}{}",
+                diagnosis(&source, sc.method, f.as_deref())
+            ));
         }
-        (End::FreeTime { free, max_time }, Some(p)) => {
-            let phase = info.phases[p].name;
-            let (how, t, y) = stage(model, sc.method, 0.0, y0, max_time, Some(p), &mut rec)
-                .map_err(|e| anyhow!("integration failed: {e}"))?;
-            match how {
-                StageEnd::Entered { t: tx } => {
-                    t_transition = Some(tx);
-                    let (_, t, _) = stage(model, sc.method, tx, y, tx + free, None, &mut rec)
-                        .map_err(|e| anyhow!("integration failed: {e}"))?;
-                    (t, format!("{free} s after entering phase `{phase}`"))
-                }
-                StageEnd::EndTime => {
-                    warnings.push(format!(
-                        "the model did not enter its last phase `{phase}` within --max-time \
-                         {max_time} s; the run stops there"
-                    ));
-                    (
-                        t,
-                        format!("--max-time {max_time} s (phase `{phase}` never entered)"),
-                    )
-                }
-                StageEnd::Terminal => (t, "terminal event".to_string()),
-            }
+        Err(e) => return Err(anyhow!("{e}")),
+    };
+    let outcome = launched.outcome;
+    let final_phase = final_phase(info);
+    // Natural frequencies at rest, in the first phase (where the rest state
+    // is); the model goes back to the phase the run ended in.
+    let end_phase = model.phase();
+    model.set_phase(0);
+    let frequencies_hz =
+        natural_frequencies(&*model, 0.0, &launched.rest.q).map_err(|e| e.to_string());
+    model.set_phase(end_phase);
+
+    let phase_name = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
+    let mut warnings: Vec<String> = notices.0.iter().map(|n| n.describe(info)).collect();
+    if let (Method::Rk4 { h }, Ok(f)) = (sc.method, &frequencies_hz) {
+        let f_max = f.iter().copied().fold(f64::NAN, f64::max);
+        if let Some(w) = rk4_unstable(h, f_max) {
+            warnings.push(format!(
+                "{w}; the results of this run are not to be trusted"
+            ));
         }
-        (End::FreeTime { free, .. }, None) => {
-            let (_, t, _) = stage(model, sc.method, 0.0, y0, free, None, &mut rec)
-                .map_err(|e| anyhow!("integration failed: {e}"))?;
-            (
-                t,
-                format!("{free} s from the start (no phase changes to wait for)"),
-            )
+    }
+    let end_rule = match (sc.end, final_phase, outcome.stop) {
+        (_, _, StopReason::TerminalEvent(i)) => {
+            warnings.push(format!(
+                "the terminal event `{}` stopped the run at t = {} s",
+                info.events[i].name, outcome.t
+            ));
+            "terminal event".to_string()
+        }
+        (EndRule::At(t), _, _) => format!("--t-end {t} s"),
+        (EndRule::FreeTime { max_time, .. }, Some(p), StopReason::WaitExpired) => {
+            let phase = phase_name(p);
+            warnings.push(format!(
+                "the model did not enter its last phase `{phase}` within --max-time \
+                 {max_time} s; the run stops there"
+            ));
+            format!("--max-time {max_time} s (phase `{phase}` never entered)")
+        }
+        (EndRule::FreeTime { free, .. }, Some(p), _) => {
+            format!("{free} s after entering phase `{}`", phase_name(p))
+        }
+        (EndRule::FreeTime { free, .. }, None, _) => {
+            format!("{free} s from the start (no phase changes to wait for)")
         }
     };
-    let wall = started.elapsed();
-    if let launcher::core::StopReason::TerminalEvent(i) = rec.record.stop {
+    let t_transition = final_phase.and_then(|p| summary.entering(p).map(|e| e.event.t));
+    if summary.events_dropped > 0 {
         warnings.push(format!(
-            "the terminal event `{}` stopped the run at t = {t_end} s",
-            info.events[i].name
+            "{} more events fired after the first {} (counted, not listed)",
+            summary.events_dropped,
+            summary.events.len()
         ));
     }
     Ok(Run {
         info,
         params,
-        rest,
-        rest_outputs,
-        qd0,
+        rest: launched.rest,
+        qd0: launched.rates,
         frequencies_hz,
-        rec,
+        outcome,
+        summary,
+        traces,
         final_phase,
         t_transition,
-        t_end,
         end_rule,
         warnings,
         wall,
     })
 }
 
-/// Time at which the recorded run entered `phase`, if it did.
-fn final_entry<const N: usize>(rec: &Recorder<N>, phase: Option<usize>) -> Option<f64> {
-    let p = phase?;
-    rec.events
-        .iter()
-        .find(|e| e.fired.phase_after == p && e.fired.phase_before != p)
-        .map(|e| e.fired.t)
+/// Collects the driver's notices.
+#[derive(Default)]
+struct Notices(Vec<Notice>);
+
+impl<const N: usize> Observer<N> for Notices {
+    fn needs_outputs(&self) -> bool {
+        false
+    }
+    fn row(&mut self, _row: &Row<'_, N>) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+    fn notice(&mut self, notice: &Notice) {
+        self.0.push(*notice);
+    }
 }
 
-fn to_array<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N]> {
-    v.try_into().map_err(|_| {
-        anyhow!(
-            "the spec gives {} {what}, the model has {N} coordinates",
-            v.len()
+/// RK4 is stable on an undamped oscillator for `w h <= 2 sqrt(2)`.
+const RK4_STABILITY: f64 = 2.0 * std::f64::consts::SQRT_2;
+
+/// The largest of 1, 2, 5 times a power of ten at most `x`.
+fn round_down_125(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|&v| v <= x)
+        .unwrap_or(p)
+}
+
+/// Why an RK4 step `h` is too long for a model whose fastest natural
+/// frequency is `f_max` [Hz], if it is: beyond the stability limit of RK4
+/// on that mode.
+pub fn rk4_unstable(h: f64, f_max: f64) -> Option<String> {
+    if !(f_max > 0.0 && f_max.is_finite()) {
+        return None;
+    }
+    let period = 1.0 / f_max;
+    let limit = RK4_STABILITY / (2.0 * std::f64::consts::PI * f_max);
+    (h > limit).then(|| {
+        format!(
+            "RK4 with --step {h} s is unstable for this model: its fastest natural frequency at \
+             rest is {} Hz (period {} s), and RK4 stays stable only for steps below \
+             2 sqrt(2) / (2 pi f) = {} s (--step is {:.3} times that); --step {} (about a \
+             twentieth of that period) would do, or --integrator dopri5, which chooses its steps",
+            num(f_max),
+            num(period),
+            num(limit),
+            h / limit,
+            round_down_125(period / 20.0)
         )
     })
+}
+
+/// What a failed run says about its cause, from the fastest natural
+/// frequency at rest (`frequencies_hz`, if known): an RK4 step beyond the
+/// method's stability limit, or a diverging solution under an adaptive
+/// step.
+pub fn diagnosis<const N: usize>(
+    error: &SimError<N>,
+    method: Method,
+    frequencies_hz: Option<&[f64]>,
+) -> String {
+    let diverged = matches!(error, SimError::Diverged { .. });
+    let evaluation = matches!(
+        error,
+        SimError::SingularMassMatrix { .. }
+            | SimError::NonFinite { .. }
+            | SimError::StepSizeUnderflow { .. }
+    );
+    if !(diverged || evaluation) {
+        return String::new();
+    }
+    let f_max = frequencies_hz
+        .unwrap_or(&[])
+        .iter()
+        .copied()
+        .filter(|f| f.is_finite())
+        .fold(f64::NAN, f64::max);
+    match method {
+        Method::Rk4 { h } if rk4_unstable(h, f_max).is_some() => {
+            format!("\n{}", rk4_unstable(h, f_max).unwrap_or_default())
+        }
+        Method::Dopri5 { .. } if diverged => {
+            let f = if f_max > 0.0 {
+                format!(
+                    " (its fastest natural frequency at rest is {} Hz)",
+                    num(f_max)
+                )
+            } else {
+                String::new()
+            };
+            format!(
+                "\nthe solution itself grows without bound under an adaptive step{f}: look at \
+                 the model's parameters (a negative mass, stiffness or damping?)"
+            )
+        }
+        _ => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_round_down_to_one_two_five() {
+        assert_eq!(round_down_125(0.02156), 0.02);
+        assert_eq!(round_down_125(0.0499), 0.02);
+        assert_eq!(round_down_125(0.05), 0.05);
+        assert_eq!(round_down_125(0.0099), 0.005);
+        assert_eq!(round_down_125(3.0), 2.0);
+    }
+
+    #[test]
+    fn an_rk4_step_beyond_the_stability_limit_is_named() {
+        let e = SimError::<1>::SingularMassMatrix {
+            t: 1.95,
+            q: [0.0],
+            qd: [0.0],
+        };
+        let f = [1.3454, 2.3188];
+        let d = diagnosis(&e, Method::Rk4 { h: 1.0 }, Some(&f));
+        assert!(
+            d.contains("fastest natural frequency at rest is 2.3188 Hz"),
+            "{d}"
+        );
+        assert!(d.contains("below 2 sqrt(2) / (2 pi f) = 0.19413 s"), "{d}");
+        assert!(d.contains("--step 0.02 "), "{d}");
+        // A stable step gets no such claim.
+        assert_eq!(diagnosis(&e, Method::Rk4 { h: 1e-3 }, Some(&f)), "");
+        assert_eq!(diagnosis(&e, Method::Rk4 { h: 1.0 }, None), "");
+    }
 }

@@ -1,15 +1,17 @@
-//! `launcher simulate`: checks the input, runs the scenario, writes the
-//! output folder all at once and prints the table.
+//! `launcher simulate`: checks the input, runs the library's launch with
+//! the CSV streamed into a temporary folder as the rows are made, writes
+//! the summary and the plots, moves the folder into place and prints the
+//! table.
 
 use anyhow::{bail, Context, Result};
 use launcher::core::Model;
 
 use super::args::{Method as MethodArg, SimulateArgs};
-use super::driver::Method;
 use super::outdir::{self, Staging};
+use super::output::{self, CsvRows};
 use super::params::{check_assignments, read_params_file};
-use super::scenario::{self, End, Scenario};
-use super::{find_spec, output, plot, table};
+use super::scenario::{self, EndRule, Method, Scenario};
+use super::{find_spec, plot, table};
 
 /// Default step of RK4 [s].
 const RK4_STEP: f64 = 1e-5;
@@ -18,17 +20,15 @@ const RTOL: f64 = 1e-9;
 const ATOL: f64 = 1e-12;
 /// Default free time after the last phase transition [s].
 const FREE_TIME: f64 = 1.0;
+/// Rough size of one CSV field (a shortest-round-trip `f64` and a comma),
+/// for the size estimate in the message of a refused run [bytes].
+const BYTES_PER_FIELD: f64 = 20.0;
 
 /// Runs `simulate`; returns the text to print.
 pub fn simulate(args: &SimulateArgs) -> Result<String> {
-    let (_, label, source) = find_spec(&args.model)?;
-    let spec = codegen::spec::parse(source, label)?;
-    let q_guess: Vec<f64> = spec.coordinates.iter().map(|c| c.initial).collect();
-    let qd0: Vec<f64> = spec.coordinates.iter().map(|c| c.rate_initial).collect();
-    launcher::with_model!(args.model.as_str(), |m| simulate_model(
-        m, args, q_guess, qd0
-    ))
-    .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
+    find_spec(&args.model)?;
+    launcher::with_model!(args.model.as_str(), |m| simulate_model(m, args))
+        .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
 }
 
 /// The integration method from the options.
@@ -57,11 +57,11 @@ fn method(args: &SimulateArgs) -> Result<Method> {
     })
 }
 
-fn simulate_model<const N: usize, M: Model<N>>(
+/// Runs `simulate` on `model` (any model: a generated one, or one made at
+/// run time from a spec); returns the text to print.
+pub fn simulate_model<const N: usize, M: Model<N>>(
     mut model: M,
     args: &SimulateArgs,
-    q_guess: Vec<f64>,
-    qd0: Vec<f64>,
 ) -> Result<String> {
     let info = model.info();
     // Every check of the input comes before anything runs or is written.
@@ -72,34 +72,58 @@ fn simulate_model<const N: usize, M: Model<N>>(
     }
     settings.extend(check_assignments(&args.set, info)?);
     let end = match args.t_end {
-        Some(t) => End::At(t),
-        None => End::FreeTime {
+        Some(t) => EndRule::At(t),
+        None => EndRule::FreeTime {
             free: args.free_time.unwrap_or(FREE_TIME),
             max_time: args.max_time,
         },
     };
-    outdir::check(&args.out)?;
-
     let sc = Scenario {
         settings,
-        q_guess,
-        qd0,
         method,
         output_dt: args.output_dt,
         end,
     };
-    let run = scenario::run(&mut model, &sc)?;
+    let rows = sc.max_grid_rows(info);
+    if rows > args.max_rows as f64 {
+        let columns = output::columns(info).len() as f64;
+        let gb = rows * columns * BYTES_PER_FIELD / 1e9;
+        bail!(
+            "the run would write up to {rows:.3e} rows to timeseries.csv (up to {:.4} s every \
+             --output-dt {} s; about {gb:.3} GB), more than --max-rows {}; choose a larger \
+             --output-dt or a shorter run, or raise --max-rows",
+            sc.t_bound(info),
+            args.output_dt,
+            args.max_rows
+        );
+    }
+    outdir::check(&args.out, args.force)?;
 
-    let staging = Staging::new(&args.out)?;
-    output::write_csv(&run, &staging.path("timeseries.csv"))?;
+    outdir::interrupts()?;
+    let mut staging = Staging::new(&args.out, args.force)?;
+    let mut csv = CsvRows::<N>::create(
+        &staging.path("timeseries.csv"),
+        info,
+        usize::try_from(args.max_rows).unwrap_or(usize::MAX),
+    )?;
+    let run = scenario::run(&mut model, &sc, &mut csv);
+    let csv_time = csv.busy();
+    let rows = csv.finish();
+    let mut run = run?;
+    rows?;
+    // The launch's own time: without formatting and writing the CSV.
+    run.wall = run.wall.saturating_sub(csv_time);
+    outdir::check_interrupt()?;
     output::write_json(&run, method, args.output_dt, &staging.path("summary.json"))?;
     let mut plots = Vec::new();
     if !args.no_plots {
         for fig in plot::figures(&run) {
+            outdir::check_interrupt()?;
             plot::draw(&run, &fig, &staging.path(&fig.file))?;
             plots.push(fig.file);
         }
     }
+    outdir::check_interrupt()?;
     let dest = staging.dest().display().to_string();
     staging.commit()?;
 
@@ -113,7 +137,7 @@ fn simulate_model<const N: usize, M: Model<N>>(
     let mut text = table::table(&run, method);
     text.push_str(&format!(
         "\nwrote {dest}/: timeseries.csv ({} rows), summary.json{}\n",
-        run.rec.record.len(),
+        run.outcome.rows,
         if plots.is_empty() {
             String::new()
         } else {

@@ -4,9 +4,8 @@
 
 use std::fmt::Write as _;
 
-use super::driver::Method;
 use super::results::{exit, peaks, Peak};
-use super::scenario::Run;
+use super::scenario::{Method, Run};
 
 /// Coordinates whose peaks the launcher table shows (a model with all of
 /// them gets the launcher's table; others get every coordinate and output).
@@ -52,15 +51,14 @@ fn peak_line(out: &mut String, label: &str, p: &Peak) {
 /// The table for `run`, integrated with `method`.
 pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
     let info = run.info;
-    let r = &run.rec.record;
     let mut out = String::new();
-    let s = &r.stats;
+    let s = &run.outcome.stats;
     let _ = writeln!(
         out,
         "model `{}`: {}, t = 0 .. {} s ({})",
         info.name,
         method_text(method),
-        num(run.t_end),
+        num(run.outcome.t),
         run.end_rule
     );
     let _ = writeln!(
@@ -70,7 +68,7 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
         s.rejected_steps,
         s.rhs_evaluations,
         run.wall.as_secs_f64() * 1e3,
-        r.len()
+        run.outcome.rows
     );
     let rest: Vec<String> = info
         .coordinates
@@ -97,10 +95,10 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
             let _ = writeln!(out, "natural frequencies at rest: not available ({e})");
         }
     }
-    if !run.rec.events.is_empty() {
+    if !run.summary.events.is_empty() {
         let _ = writeln!(out, "\nevents");
-        for e in &run.rec.events {
-            let f = &e.fired;
+        for e in &run.summary.events {
+            let f = &e.event;
             let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
             let _ = writeln!(
                 out,
@@ -114,7 +112,11 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
     }
     let exit = exit(run);
     if let Some(x) = &exit {
-        let _ = writeln!(out, "\nexit (event `{}`) at t = {:.6} s", x.event, x.t);
+        let _ = writeln!(
+            out,
+            "\n{} at t = {:.6} s ({} -> {})",
+            x.event, x.t, x.phase_before, x.phase_after
+        );
         for q in &x.speeds {
             let _ = writeln!(out, "  {:<42} {:>13} {}", q.meaning, num(q.value), q.unit);
         }
@@ -157,7 +159,7 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
         out.push_str(&lines);
     }
     if let Some(x) = exit.filter(|x| !x.disturbances.is_empty()) {
-        let _ = writeln!(out, "\ninitial disturbances of the rocket at exit");
+        let _ = writeln!(out, "\ninitial disturbances of the rocket at `{}`", x.event);
         for q in &x.disturbances {
             let _ = writeln!(
                 out,

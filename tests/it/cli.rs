@@ -1,37 +1,32 @@
 //! End-to-end tests of the `launcher` program: the built binary runs in a
 //! fresh temporary folder per test.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-/// A temporary folder, removed when dropped.
-struct Scratch(PathBuf);
+/// A temporary folder (removed when dropped) to run the binary in.
+struct Scratch(tempfile::TempDir);
 
 impl Scratch {
     fn new(tag: &str) -> Self {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos());
-        let dir = std::env::temp_dir().join(format!(
-            "launcher-cli-{tag}-{}-{nanos}-{}",
-            std::process::id(),
-            COUNT.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir)
+        Self(
+            tempfile::Builder::new()
+                .prefix(&format!("launcher-cli-{tag}-"))
+                .tempdir()
+                .unwrap(),
+        )
     }
 
     fn path(&self) -> &Path {
-        &self.0
+        self.0.path()
     }
 
     /// Sorted names of the entries of `dir` (relative to the scratch folder).
     fn list(&self, dir: &str) -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(self.0.join(dir))
+        let mut v: Vec<String> = std::fs::read_dir(self.path().join(dir))
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
@@ -40,14 +35,12 @@ impl Scratch {
     }
 }
 
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+const BIN: &str = env!("CARGO_BIN_EXE_launcher");
+/// The marker file of an output folder.
+const MARKER: &str = ".launcher-output";
 
 fn launcher(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_launcher"))
+    Command::new(BIN)
         .args(args)
         .current_dir(dir)
         .output()
@@ -87,7 +80,8 @@ fn default_run_writes_csv_json_and_plots() {
     assert_ok(&o);
     let text = stdout(&o);
     for needle in [
-        "exit",
+        "exit at t = ",
+        "(ramp -> free)",
         "rocket speed",
         "z_C",
         "load_11",
@@ -100,7 +94,14 @@ fn default_run_writes_csv_json_and_plots() {
     assert_eq!(s.list("."), ["out"]);
     let mut files = s.list("out");
     files.retain(|f| !f.ends_with(".svg"));
-    assert_eq!(files, ["summary.json", "timeseries.csv"]);
+    assert_eq!(files, [MARKER, "summary.json", "timeseries.csv"]);
+    // The marker lists what the output holds.
+    let marker = std::fs::read_to_string(s.path().join("out").join(MARKER)).unwrap();
+    let mut listed: Vec<&str> = marker.lines().skip(1).collect();
+    listed.sort();
+    let mut all = s.list("out");
+    all.retain(|f| f != MARKER);
+    assert_eq!(listed, all);
 
     // summary.json
     let json: Value =
@@ -186,7 +187,7 @@ fn default_run_writes_csv_json_and_plots() {
 }
 
 #[test]
-fn rerun_replaces_the_output_folder() {
+fn rerun_replaces_an_earlier_output_and_nothing_else() {
     let s = Scratch::new("rerun");
     let o = launcher(
         s.path(),
@@ -194,16 +195,58 @@ fn rerun_replaces_the_output_folder() {
     );
     assert_ok(&o);
     assert!(stdout(&o).is_empty());
-    std::fs::write(s.path().join("res/stale.txt"), "x").unwrap();
+    // An earlier output, untouched: replaced as a whole.
     let o = launcher(
         s.path(),
         &["simulate", "--out", "res", "--t-end", "0.05", "--quiet"],
     );
     assert_ok(&o);
     let files = s.list("res");
-    assert!(!files.contains(&"stale.txt".to_string()), "{files:?}");
     assert!(files.contains(&"fig09_chassis_displacement.svg".to_string()));
     assert_eq!(s.list("."), ["res"]);
+    // A file added to it afterwards: the folder is no longer only ours.
+    std::fs::write(s.path().join("res/notes.txt"), "mine").unwrap();
+    let before = s.list("res");
+    let o = launcher(s.path(), &["--out", "res", "--t-end", "0.02", "--no-plots"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("`notes.txt`"), "{}", stderr(&o));
+    assert_eq!(s.list("res"), before, "nothing in it changed");
+    assert_eq!(s.list("."), ["res"], "nothing beside it");
+    // --force replaces it, the added file with it.
+    let o = launcher(
+        s.path(),
+        &["--out", "res", "--t-end", "0.02", "--no-plots", "--force"],
+    );
+    assert_ok(&o);
+    assert_eq!(s.list("res"), [MARKER, "summary.json", "timeseries.csv"]);
+}
+
+#[test]
+fn an_unrelated_folder_is_never_replaced() {
+    // `--out mydata` (or `--out ~`) names a folder of the user's: refused
+    // before anything runs, every file kept.
+    let s = Scratch::new("mydata");
+    std::fs::create_dir_all(s.path().join("mydata/sub")).unwrap();
+    std::fs::write(s.path().join("mydata/thesis.tex"), "years of work").unwrap();
+    std::fs::write(s.path().join("mydata/sub/data.csv"), "1,2").unwrap();
+    let o = launcher(s.path(), &["--out", "mydata", "--quiet"]);
+    assert!(!o.status.success(), "{}", stdout(&o));
+    let err = stderr(&o);
+    for needle in ["--out", "`mydata`", "`sub`", "`thesis.tex`", "--force"] {
+        assert!(err.contains(needle), "stderr lacks `{needle}`:\n{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(s.path().join("mydata/thesis.tex")).unwrap(),
+        "years of work"
+    );
+    assert_eq!(s.list("mydata"), ["sub", "thesis.tex"]);
+    assert_eq!(s.list("."), ["mydata"]);
+    // An empty folder is fine.
+    std::fs::create_dir(s.path().join("empty")).unwrap();
+    assert_ok(&launcher(
+        s.path(),
+        &["--out", "empty", "--t-end", "0.01", "--quiet"],
+    ));
 }
 
 #[test]
@@ -299,8 +342,14 @@ fn other_models_get_one_plot_per_coordinate() {
 /// folder as it was.
 fn rejects(args: &[&str], needles: &[&str]) {
     let s = Scratch::new("bad");
+    // An earlier output (it may be replaced: the run must fail first).
     std::fs::create_dir(s.path().join("out")).unwrap();
     std::fs::write(s.path().join("out/marker.txt"), "keep").unwrap();
+    std::fs::write(
+        s.path().join("out").join(MARKER),
+        "launcher output folder; files:\nmarker.txt\n",
+    )
+    .unwrap();
     std::fs::write(s.path().join("bad_syntax.toml"), "c_11 = \n").unwrap();
     std::fs::write(s.path().join("bad_value.toml"), "c_11 = 2e6\nb_s = \"x\"\n").unwrap();
     std::fs::write(s.path().join("bad_name.toml"), "c_1 = 2e6\n").unwrap();
@@ -314,7 +363,11 @@ fn rejects(args: &[&str], needles: &[&str]) {
     }
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(s.list("."), before, "{args:?} changed the folder");
-    assert_eq!(s.list("out"), ["marker.txt"], "{args:?} wrote output");
+    assert_eq!(
+        s.list("out"),
+        [MARKER, "marker.txt"],
+        "{args:?} wrote output"
+    );
 }
 
 #[test]
@@ -352,6 +405,14 @@ fn bad_input_is_rejected_and_writes_nothing() {
         &["params", "--model", "lancher"],
         &["did you mean `launcher`?"],
     );
+    // Runs too long for their output grid, refused up front.
+    rejects(
+        &["--output-dt", "1e-9"],
+        &["--max-rows 1000000", "6.100e10 rows", "--output-dt"],
+    );
+    rejects(&["--t-end", "1e9"], &["1.000e12 rows", "raise --max-rows"]);
+    rejects(&["--t-end", "2", "--max-rows", "100"], &["2.002e3 rows"]);
+    rejects(&["--max-rows", "0"], &["--max-rows"]);
 }
 
 /// The terms of `a - b + c*d` as (sign, sorted factors), split at top-level
@@ -470,14 +531,14 @@ fn models_and_params() {
 fn verify_passes_a_builtin_model_and_fails_a_seeded_defect() {
     let dir = Scratch::new("verify");
     let ok = launcher(
-        &dir.0,
+        dir.path(),
         &["verify", "--model", "pendulum", "--samples", "50"],
     );
     assert_ok(&ok);
     assert!(stdout(&ok).contains("all checks passed"), "{}", stdout(&ok));
     let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/specs/wrong_sign_damper.toml");
     let bad = launcher(
-        &dir.0,
+        dir.path(),
         &[
             "verify",
             "--spec",
@@ -497,4 +558,339 @@ fn verify_passes_a_builtin_model_and_fails_a_seeded_defect() {
         "{}",
         stderr(&bad)
     );
+}
+
+/// The entries of `dir` whose names start with `.out.tmp-`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".out.tmp-"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn memory_stays_bounded_whatever_the_length_of_the_run() {
+    // 300,001 rows (a driven oscillator for 300 s every millisecond), the
+    // plots included, under a 40 MB address-space limit: the program uses
+    // about 15 MB whatever the length, as it keeps no rows (an in-memory
+    // record of these rows and the plots drawn from all of them would take
+    // more than the limit). The limit is real: the same shell refuses a
+    // 60 MB allocation.
+    let limited = |dir: &Path, program: &str, args: &[&str]| {
+        Command::new("sh")
+            .arg("-c")
+            .arg("ulimit -v 40000 && exec \"$0\" \"$@\"")
+            .arg(program)
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("sh runs")
+    };
+    let s = Scratch::new("memory");
+    let control = limited(s.path(), "python3", &["-c", "x = bytearray(60_000_000)"]);
+    if control.status.code().is_none() || !Path::new("/proc/self/status").exists() {
+        return; // no python3 here: the control cannot run (the limit still applies)
+    }
+    assert!(!control.status.success(), "the limit does not bite");
+    let o = limited(
+        s.path(),
+        BIN,
+        &[
+            "--model",
+            "spring_mass_damper",
+            "--t-end",
+            "300",
+            "--output-dt",
+            "1e-3",
+            "--quiet",
+        ],
+    );
+    assert_ok(&o);
+    let csv = std::fs::read_to_string(s.path().join("out/timeseries.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 300_001);
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(s.path().join("out/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["run"]["rows"], 300_001);
+    // The plot of 300,001 rows holds at most 4 points per 2,048 stretches.
+    let svg = std::fs::read_to_string(s.path().join("out/spring_mass_damper_x.svg")).unwrap();
+    assert!(svg.len() < 400_000, "{} bytes of SVG", svg.len());
+}
+
+/// Starts a long run in `dir`, sends it `signal` once its temporary folder
+/// holds a part of the CSV, and returns what it printed.
+fn interrupted_run(dir: &Path, signal: &str) -> Output {
+    let mut child = Command::new(BIN)
+        .args([
+            "--model",
+            "spring_mass_damper",
+            "--t-end",
+            "900",
+            "--output-dt",
+            "1e-3",
+            "--no-plots",
+            "--quiet",
+        ])
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let writing = loop {
+        let tmp = temporaries(dir);
+        let csv = tmp.first().map(|t| dir.join(t).join("timeseries.csv"));
+        if csv.is_some_and(|c| std::fs::metadata(c).is_ok_and(|m| m.len() > 0)) {
+            break true;
+        }
+        if started.elapsed() > Duration::from_secs(60) {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    if writing {
+        let kill = Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status();
+        assert!(kill.is_ok_and(|k| k.success()));
+    } else {
+        let _ = child.kill();
+    }
+    let o = child.wait_with_output().unwrap();
+    assert!(writing, "the run did not start writing");
+    o
+}
+
+#[test]
+fn an_interrupted_run_leaves_nothing_behind() {
+    for signal in ["INT", "TERM"] {
+        let s = Scratch::new("interrupt");
+        // An earlier output, which the interrupted run must leave as it was.
+        assert_ok(&launcher(
+            s.path(),
+            &["--t-end", "0.01", "--no-plots", "--quiet"],
+        ));
+        let before = std::fs::read(s.path().join("out/timeseries.csv")).unwrap();
+        let o = interrupted_run(s.path(), signal);
+        assert!(!o.status.success(), "SIG{signal}: the run succeeded");
+        let err = stderr(&o);
+        assert!(
+            err.contains(&format!("interrupted by SIG{signal}")),
+            "{err}"
+        );
+        assert_eq!(s.list("."), ["out"], "SIG{signal} left a temporary folder");
+        assert_eq!(
+            std::fs::read(s.path().join("out/timeseries.csv")).unwrap(),
+            before
+        );
+    }
+}
+
+#[test]
+fn stale_temporary_folders_of_our_own_are_removed() {
+    let s = Scratch::new("stale");
+    // Left by a killed run (its process no longer runs: no process has an
+    // id above the kernel's limit), by something else of the same shape,
+    // and another program's folder.
+    let ours = s.path().join(".out.tmp-4294967295-17");
+    std::fs::create_dir(&ours).unwrap();
+    std::fs::write(ours.join(".launcher-staging"), "4294967295\n").unwrap();
+    std::fs::write(ours.join("timeseries.csv"), "t,phase\n").unwrap();
+    let unmarked = s.path().join(".out.tmp-4294967295-18");
+    std::fs::create_dir(&unmarked).unwrap();
+    std::fs::write(unmarked.join("data"), "keep").unwrap();
+    let o = launcher(s.path(), &["--t-end", "0.01", "--no-plots", "--quiet"]);
+    assert_ok(&o);
+    assert_eq!(temporaries(s.path()), [".out.tmp-4294967295-18"]);
+    assert_eq!(
+        std::fs::read_to_string(unmarked.join("data")).unwrap(),
+        "keep"
+    );
+}
+
+#[test]
+fn a_diverging_run_says_so_with_the_fastest_mode() {
+    let s = Scratch::new("diverge");
+    let o = launcher(s.path(), &["--integrator", "rk4", "--step", "1", "--quiet"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    for needle in [
+        "the solution diverged at t = ",
+        "far outside its sampling range",
+        "RK4 with --step 1 s is unstable for this model",
+        "fastest natural frequency at rest is 2.3188",
+        "--step 0.02",
+    ] {
+        assert!(err.contains(needle), "stderr lacks `{needle}`:\n{err}");
+    }
+    assert!(!err.contains("singular mass matrix"), "{err}");
+    assert_eq!(s.list("."), Vec::<String>::new(), "nothing written");
+    // A step beyond the limit that does not blow up within the run still
+    // gets the warning.
+    let o = launcher(
+        s.path(),
+        &[
+            "--integrator",
+            "rk4",
+            "--step",
+            "0.3",
+            "--no-plots",
+            "--quiet",
+        ],
+    );
+    assert_ok(&o);
+    assert!(
+        stderr(&o).contains("unstable for this model") && stderr(&o).contains("not to be trusted"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn an_event_past_its_threshold_at_the_start_is_named() {
+    // With a negative rocket mass the thrust exceeds the "weight" at t = 0:
+    // `release` can never rise through zero.
+    let s = Scratch::new("threshold");
+    let o = launcher(
+        s.path(),
+        &[
+            "--set",
+            "m_r=-66",
+            "--max-time",
+            "0.5",
+            "--no-plots",
+            "--quiet",
+        ],
+    );
+    assert_ok(&o);
+    let err = stderr(&o);
+    assert!(
+        err.contains(
+            "warning: event `release` is already past its threshold at t = 0 s in phase `held`"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("never entered") || err.contains("did not enter"),
+        "{err}"
+    );
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(s.path().join("out/summary.json")).unwrap())
+            .unwrap();
+    let warnings = json["run"]["warnings"].as_array().unwrap();
+    assert!(warnings
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("past its threshold")));
+}
+
+/// The CSV text of a record, as the program writes it: the shortest text
+/// that reads back as each number.
+fn csv_of<const N: usize>(
+    info: &'static launcher::core::ModelInfo,
+    rec: &launcher::core::Record<N>,
+    rest: &[f64; N],
+    header: &str,
+) -> String {
+    let mut out = format!("{header}\n");
+    for k in 0..rec.len() {
+        let mut fields = vec![
+            format!("{:?}", rec.times[k]),
+            info.phases[rec.phases[k]].name.to_string(),
+        ];
+        for i in 0..N {
+            fields.push(format!("{:?}", rec.q[k][i] - rest[i]));
+            fields.push(format!("{:?}", rec.qd[k][i]));
+        }
+        fields.extend(rec.output_row(k).iter().map(|v| format!("{v:?}")));
+        out.push_str(&fields.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn the_program_and_the_library_give_the_same_record() {
+    use launcher::core::{
+        launch, End, Integrator, LaunchOptions, Model, OutputGrid, Record, SimOptions, Summary,
+    };
+    use launcher::models::launcher as lm;
+    let s = Scratch::new("same");
+    // The default launch, and RK4 to an absolute end time.
+    let cases: [(&[&str], Integrator, End); 2] = [
+        (
+            &[],
+            Integrator::dopri5(1e-9, 1e-12),
+            End::AfterPhase {
+                phase: 2,
+                after: 1.0,
+                max_wait: 60.0,
+            },
+        ),
+        (
+            &["--integrator", "rk4", "--step", "2e-4", "--t-end", "0.4"],
+            Integrator::Rk4 { h: 2e-4 },
+            End::At(0.4),
+        ),
+    ];
+    for (args, integrator, end) in cases {
+        let mut all = vec!["--out", "o", "--no-plots", "--quiet", "--force"];
+        all.extend_from_slice(args);
+        assert_ok(&launcher(s.path(), &all));
+        let file = std::fs::read_to_string(s.path().join("o/timeseries.csv")).unwrap();
+        let json: Value = serde_json::from_str(
+            &std::fs::read_to_string(s.path().join("o/summary.json")).unwrap(),
+        )
+        .unwrap();
+
+        let mut m = lm::Model::new();
+        let sim = SimOptions::new(integrator, 0.0)
+            .with_end(end)
+            .with_output(OutputGrid::Uniform { dt: 1e-3 });
+        let mut obs = (Record::new(m.info()), Summary::new());
+        let l = launch(&mut m, &LaunchOptions::new(sim), &mut obs).unwrap();
+        let (rec, summary) = obs;
+        let header = file.lines().next().unwrap();
+        assert!(
+            file == csv_of(m.info(), &rec, &l.rest.q, header),
+            "{args:?}: the CSV differs from the library's record"
+        );
+        // The summary: rows, events, counters, peaks, number for number.
+        assert_eq!(json["run"]["rows"], rec.len());
+        assert_eq!(json["run"]["t_end"], l.outcome.t);
+        let stats = &json["integrator"]["stats"];
+        assert_eq!(stats["steps"], l.outcome.stats.steps);
+        assert_eq!(stats["rhs_evaluations"], l.outcome.stats.rhs_evaluations);
+        let events = json["events"].as_array().unwrap();
+        assert_eq!(events.len(), summary.events.len());
+        for (j, e) in events.iter().zip(&summary.events) {
+            assert_eq!(j["name"], e.event.name);
+            assert_eq!(j["t"], e.event.t);
+            let out = j["outputs"].as_object().unwrap();
+            for (k, o) in m.info().outputs.iter().enumerate() {
+                assert_eq!(out[o.name], e.outputs_before[k], "{}", o.name);
+            }
+        }
+        for (k, c) in m.info().coordinates.iter().enumerate() {
+            let p = &json["peaks"]["coordinates_from_rest"][k];
+            let e = summary.coordinates[k].unwrap();
+            assert_eq!(p["name"], c.name);
+            assert_eq!(
+                (p["max"].as_f64(), p["t_max"].as_f64()),
+                (Some(e.max), Some(e.t_max))
+            );
+            assert_eq!(
+                (p["min"].as_f64(), p["t_min"].as_f64()),
+                (Some(e.min), Some(e.t_min))
+            );
+        }
+        for (k, o) in m.info().outputs.iter().enumerate() {
+            let p = &json["peaks"]["outputs_from_rest"][k];
+            let e = summary.outputs_from_reference[k].unwrap();
+            assert_eq!(p["name"], o.name);
+            assert_eq!(p["max"].as_f64(), Some(e.max), "{}", o.name);
+        }
+    }
 }

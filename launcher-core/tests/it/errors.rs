@@ -186,21 +186,51 @@ fn invalid_options_are_rejected() {
 fn blow_up_ends_in_step_size_underflow_before_the_singularity() {
     // x = 1 / (1 - t)^2 is infinite at t = 1; the steps shrink with 1 - t
     // until they are below the resolution of t.
+    // (With the divergence check off: see the next test.)
     let mut m = BlowUp;
-    let err = simulate(
-        &mut m,
-        0.0,
-        [1.0],
-        [2.0],
-        &SimOptions::new(dopri(f64::INFINITY), 2.0),
-    )
-    .unwrap_err();
+    let mut opts = SimOptions::new(dopri(f64::INFINITY), 2.0);
+    opts.divergence = f64::INFINITY;
+    let err = simulate(&mut m, 0.0, [1.0], [2.0], &opts).unwrap_err();
     match err {
         SimError::StepSizeUnderflow { t, h } => {
             assert!(t < 1.0 && t > 0.99, "t = {t}");
             assert!(h > 0.0 && h < 1e-12, "h = {h}");
         }
         other => panic!("expected underflow, got {other:?}"),
+    }
+}
+
+#[test]
+fn blow_up_is_reported_as_divergence_on_the_first_state_past_the_bound() {
+    // The rate 2 / (1 - t)^3 passes 1e4 (ten thousand half-widths of its
+    // sampling range +-1) at 1 - t = (2e-4)^(1/3), t = 0.9415: the first
+    // accepted state beyond ends the run, on the exact solution.
+    let mut m = BlowUp;
+    let opts = SimOptions::new(dopri(f64::INFINITY), 2.0);
+    let err = simulate(&mut m, 0.0, [1.0], [2.0], &opts).unwrap_err();
+    match err {
+        SimError::Diverged {
+            t,
+            index,
+            name,
+            quantity,
+            value,
+            range,
+            q,
+            qd,
+        } => {
+            let t_cross = 1.0 - 2e-4f64.cbrt();
+            assert!(t >= t_cross && t < t_cross + 0.01, "t = {t}");
+            assert_eq!(
+                (index, name, quantity, range),
+                (0, "x", Quantity::Rate, (-1.0, 1.0))
+            );
+            assert_eq!(value, qd[0]);
+            assert!(value > 1e4);
+            let x = 1.0 / (1.0 - t).powi(2);
+            assert!((q[0] - x).abs() < 1e-6 * x, "{} vs {x}", q[0]);
+        }
+        other => panic!("expected divergence, got {other:?}"),
     }
 }
 

@@ -254,15 +254,15 @@ fn stepper_leaves_the_transition_pending_until_applied() {
                 assert_eq!(st.t(), t);
                 break;
             }
-            StepOutcome::Finished => panic!("no stop event"),
+            StepOutcome::StopTime => panic!("no stop event"),
             _ => {}
         }
     }
     let x_stop = st.state().q[0];
-    while st.step().unwrap() != StepOutcome::Finished {}
+    while st.step().unwrap() != StepOutcome::StopTime {}
     assert_eq!(st.state().q[0], x_stop);
     assert!(st.is_done());
-    assert_eq!(st.step().unwrap(), StepOutcome::Finished);
+    assert_eq!(st.step().unwrap(), StepOutcome::StopTime);
 }
 
 #[test]
@@ -278,7 +278,7 @@ fn rk4_stepper_applies_a_pending_transition_on_the_next_step() {
                 assert!((t - t_stop).abs() < 1e-10);
                 seen = true;
             }
-            StepOutcome::Finished => break,
+            StepOutcome::StopTime => break,
             _ => {}
         }
     }

@@ -156,7 +156,7 @@ fn dopri5_dense_output_is_accurate_inside_steps() {
         // The interpolant hits the step ends.
         assert_eq!(st.interpolate(b).unwrap().q[0], st.state().q[0]);
         assert!(st.interpolate(b + 1e-3).is_err());
-        if outcome == StepOutcome::Finished {
+        if outcome == StepOutcome::StopTime {
             break;
         }
     }

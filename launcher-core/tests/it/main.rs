@@ -2,6 +2,7 @@
 //!
 //! One test binary per crate: every module below was a test file of its own.
 
+mod driver;
 mod equilibrium;
 mod errors;
 mod events;

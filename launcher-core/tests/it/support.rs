@@ -762,7 +762,9 @@ pub fn run_to_end<const N: usize, S: launcher_core::Stepper<N>>(stepper: &mut S)
                     return events;
                 }
             }
-            launcher_core::StepOutcome::Finished => return events,
+            launcher_core::StepOutcome::StopTime | launcher_core::StepOutcome::Terminated => {
+                return events
+            }
         }
     }
 }

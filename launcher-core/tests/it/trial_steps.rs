@@ -220,17 +220,19 @@ fn restart_after_a_transition_uses_the_new_phase() {
                 break (st.next_step_size(), t - a);
             }
             StepOutcome::Step => {}
-            StepOutcome::Finished => panic!("no release"),
+            StepOutcome::StopTime | StepOutcome::Terminated => panic!("no release"),
         }
     };
     assert!(h_event_step > 10.0 * t_event, "{h_event_step} vs {t_event}");
     st.apply_pending_event().unwrap();
-    let h = st.next_step_size();
-    // 1 / w = 0.016 s: a step of that order, not of the whole run.
-    assert!(h < 0.02, "first step in the new phase: {h}");
-    // The first steps in the new phase grow from there without failing.
+    // The first step in the new phase (chosen when it is taken): 1 / w =
+    // 0.016 s, a step of that order, not of the whole run.
     let rejected_before = st.stats().rejected_steps;
-    for _ in 0..10 {
+    assert_eq!(st.step().unwrap(), StepOutcome::Step);
+    let (a, b) = st.last_step();
+    assert!(b - a < 0.02, "first step in the new phase: {}", b - a);
+    // The next steps grow from there without failing.
+    for _ in 0..9 {
         assert_eq!(st.step().unwrap(), StepOutcome::Step);
     }
     let early = st.stats().rejected_steps - rejected_before;
@@ -239,7 +241,7 @@ fn restart_after_a_transition_uses_the_new_phase() {
         "{early} rejections in the first steps after the release"
     );
     let mut steps = 10;
-    while st.step().unwrap() != StepOutcome::Finished {
+    while st.step().unwrap() != StepOutcome::StopTime {
         steps += 1;
     }
     assert!(steps > 50);
