@@ -1,7 +1,7 @@
 //! What the driver tells the caller while it runs: rows, events, notices and
 //! the outcome, through an [`Observer`] of the caller's choosing.
 //!
-//! The driver ([`crate::run`], [`crate::launch`]) keeps no rows itself. It
+//! The driver ([`crate::run`], [`crate::launch()`]) keeps no rows itself. It
 //! hands every row to the observer as it is made and forgets it, so what a
 //! run keeps in memory is what the observer keeps: everything
 //! ([`crate::Record`]), the extremes, the events and the exit quantities
@@ -87,7 +87,7 @@ pub struct Start<'a, const N: usize> {
     /// Initial phase.
     pub phase: usize,
     /// The reference of displacements: the static equilibrium for a launch
-    /// from rest ([`crate::launch`]), the initial coordinates otherwise.
+    /// from rest ([`crate::launch()`]), the initial coordinates otherwise.
     pub reference: &'a [f64; N],
     /// The outputs at the reference, with zero rates, at `t0`, in the
     /// initial phase; empty if the observer needs no outputs at all.

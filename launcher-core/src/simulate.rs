@@ -119,7 +119,7 @@ use crate::state::State;
 use crate::stepper::{Stats, StepOutcome, Stepper};
 
 /// First step of Dopri5 when its automatic choice underflows at the start
-/// of a run [s]: Hairer's fallback step of `HINIT` (`1e-6`), small against
+/// of a run (s): Hairer's fallback step of `HINIT` (`1e-6`), small against
 /// any time scale of a mechanical model and large against the resolution
 /// of `t`.
 pub const FALLBACK_H_INIT: f64 = 1e-6;
@@ -184,9 +184,9 @@ pub enum End {
     AfterPhase {
         /// Index of the phase in `info().phases`.
         phase: usize,
-        /// Time to run on after entering it [s], `>= 0`.
+        /// Time to run on after entering it (s), `>= 0`.
         after: f64,
-        /// Longest time to wait for it from the start [s], `> 0`.
+        /// Longest time to wait for it from the start (s), `> 0`.
         max_wait: f64,
     },
 }
@@ -318,7 +318,7 @@ pub fn run<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
 }
 
 /// [`run`] with `reference` as the reference of displacements (the static
-/// equilibrium, for [`crate::launch`]).
+/// equilibrium, for [`crate::launch()`]).
 pub fn run_with_reference<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
     model: &mut M,
     t0: f64,

@@ -154,3 +154,30 @@ fn energy_is_conserved_without_damping_and_forces() {
         "energy drift {worst} J of {t0} J kinetic"
     );
 }
+
+#[test]
+fn the_readme_embedding_example_runs() {
+    // The example of README.md's "Embedding", as written there.
+    use launcher::core::{
+        launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
+    };
+    use launcher::models::launcher as lm;
+
+    let mut m = lm::Model::new();
+    m.set_param("psi", 20f64.to_radians()).unwrap();
+    let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
+        .with_end(End::AfterPhase {
+            phase: 2,
+            after: 1.0,
+            max_wait: 60.0,
+        }) // 1 s after `exit`
+        .with_output(OutputGrid::Uniform { dt: 1e-3 });
+    let mut summary = Summary::new(); // peaks from rest and the events: no rows kept
+    let run = launch(&mut m, &LaunchOptions::new(sim), &mut summary).unwrap();
+    let exit = summary.find_event("exit").unwrap();
+    let roll = summary.coordinates[1].unwrap().peak_abs(); // (|phi - phi_rest|, t)
+
+    assert_eq!(run.outcome.t, exit.event.t + 1.0);
+    assert!(roll.0 > 1e-3, "roll at azimuth 20 deg: {roll:?}");
+    assert_eq!(run.outcome.rows, summary.rows);
+}
