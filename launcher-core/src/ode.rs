@@ -31,20 +31,26 @@ pub fn accelerations<const N: usize, M: Model<N> + ?Sized>(
         q: y.q,
         qd: y.qd,
     };
-    if let Some(i) = y.q.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::Position));
-    }
-    if let Some(i) = y.qd.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::Rate));
+    // A branch-free test on the way; the search for the offending entry
+    // only when one is not finite.
+    if !(all_finite(&y.q) & all_finite(&y.qd)) {
+        if let Some(i) = y.q.iter().position(|v| !v.is_finite()) {
+            return Err(non_finite(i, Quantity::Position));
+        }
+        if let Some(i) = y.qd.iter().position(|v| !v.is_finite()) {
+            return Err(non_finite(i, Quantity::Rate));
+        }
     }
     let mut a = [[0.0; N]; N];
     let mut s = [0.0; N];
     model.mass_matrix_rhs(t, &y.q, &y.qd, &mut a, &mut s);
-    if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
-        return Err(non_finite(i, Quantity::MassMatrix));
-    }
-    if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-        return Err(non_finite(i, Quantity::RightHandSide));
+    if !(a.iter().fold(true, |ok, row| ok & all_finite(row)) & all_finite(&s)) {
+        if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
+            return Err(non_finite(i, Quantity::MassMatrix));
+        }
+        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+            return Err(non_finite(i, Quantity::RightHandSide));
+        }
     }
     match solve_linear(&a, &s) {
         Some((x, _)) => Ok(x),
@@ -54,6 +60,17 @@ pub fn accelerations<const N: usize, M: Model<N> + ?Sized>(
             qd: y.qd,
         }),
     }
+}
+
+/// Whether every value is finite, without branches (the compiler turns it
+/// into packed compares).
+#[inline]
+fn all_finite<const N: usize>(values: &[f64; N]) -> bool {
+    let mut ok = true;
+    for v in values {
+        ok &= v.is_finite();
+    }
+    ok
 }
 
 /// Name of coordinate `index` of `model`, or `"?"` if the model's info does
