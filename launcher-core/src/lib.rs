@@ -82,17 +82,25 @@
 //!
 //! // Thrown up from rest at 1 m/s: it stops at the top after a quarter
 //! // period, pi / (2 w) = pi / 40 s (the terminal event `top`).
-//! let options = SimOptions::new(
-//!     Integrator::Dopri5 { rtol: 1e-10, atol: 1e-12, h_init: None, h_max: f64::INFINITY },
-//!     1.0,
-//! )
-//! .with_output(OutputGrid::Uniform { dt: 1e-3 });
+//! let options = SimOptions::new(Integrator::dopri5(1e-10, 1e-12), 1.0)
+//!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
 //! let record = simulate(&mut model, 0.0, rest.q, [1.0], &options).unwrap();
 //! assert_eq!(record.stop, StopReason::TerminalEvent(0));
 //! assert!((record.events[0].t - std::f64::consts::PI / 40.0).abs() < 1e-10);
 //! // Peak displacement from rest: amplitude v0 / w = 0.05 m.
 //! let summary = record.summary(Some(&rest.q));
 //! assert!((summary.coordinates[0].unwrap().max - 0.05).abs() < 1e-9);
+//!
+//! // The same as a launch: the rest state found, the run from there, and
+//! // only the summary kept (no rows in memory).
+//! let mut launch_options = LaunchOptions::new(options);
+//! launch_options.rates = Some([1.0]);
+//! let mut peaks = Summary::without_outputs();
+//! let l = launch(&mut model, &launch_options, &mut peaks).unwrap();
+//! assert_eq!(l.rest.q, rest.q);
+//! assert_eq!(l.outcome.stop, StopReason::TerminalEvent(0));
+//! assert_eq!(peaks.coordinates, summary.coordinates);
+//! assert_eq!(peaks.events[0].event.t, record.events[0].t);
 //! ```
 
 #![warn(missing_docs)]
