@@ -591,10 +591,14 @@ fn memory_stays_bounded_whatever_the_length_of_the_run() {
     };
     let s = Scratch::new("memory");
     let control = limited(s.path(), "python3", &["-c", "x = bytearray(60_000_000)"]);
-    if control.status.code().is_none() || !Path::new("/proc/self/status").exists() {
-        return; // no python3 here: the control cannot run (the limit still applies)
+    // (Where python3 is missing, 127: the control cannot run, the test can.)
+    if control.status.code() != Some(127) {
+        assert!(
+            !control.status.success(),
+            "the limit does not bite: {}",
+            stderr(&control)
+        );
     }
-    assert!(!control.status.success(), "the limit does not bite");
     let o = limited(
         s.path(),
         BIN,
