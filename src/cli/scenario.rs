@@ -199,6 +199,12 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
 
     let phase_name = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
     let mut warnings: Vec<String> = notices.0.iter().map(|n| n.describe(info)).collect();
+    if notices.1 > 0 {
+        warnings.push(format!(
+            "{} more events were past their threshold when their phase was entered",
+            notices.1
+        ));
+    }
     if let (Method::Rk4 { h }, Ok(f)) = (sc.method, &frequencies_hz) {
         let f_max = f.iter().copied().fold(f64::NAN, f64::max);
         if let Some(w) = rk4_unstable(h, f_max) {
@@ -256,9 +262,13 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
     })
 }
 
-/// Collects the driver's notices.
+/// Collects the driver's notices: the first [`MAX_NOTICES`], the others
+/// counted (a model whose phases alternate could make one per transition).
 #[derive(Default)]
-struct Notices(Vec<Notice>);
+struct Notices(Vec<Notice>, usize);
+
+/// Notices kept for the warnings.
+const MAX_NOTICES: usize = 20;
 
 impl<const N: usize> Observer<N> for Notices {
     fn needs_outputs(&self) -> bool {
@@ -268,7 +278,11 @@ impl<const N: usize> Observer<N> for Notices {
         ControlFlow::Continue(())
     }
     fn notice(&mut self, notice: &Notice) {
-        self.0.push(*notice);
+        if self.0.len() < MAX_NOTICES {
+            self.0.push(*notice);
+        } else {
+            self.1 += 1;
+        }
     }
 }
 
