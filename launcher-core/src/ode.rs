@@ -14,8 +14,10 @@ use crate::state::State;
 /// Evaluates `A` and `S` of `model` at `(t, q, qd)` and solves for the
 /// accelerations `q''`.
 ///
-/// Errors: [`SimError::NonFinite`] if `q`, `qd`, `A` or `S` holds a NaN or
-/// an infinity (naming the first offending coordinate), and
+/// Errors: [`SimError::NonFinite`] if `q` or `qd` holds a NaN or an
+/// infinity, or if `A` or `S` does and the solve fails on it (naming the
+/// first offending coordinate; the upper triangle of `A`, which the
+/// Cholesky solve does not read, is looked at only if it fails), and
 /// [`SimError::SingularMassMatrix`] if both decompositions fail or the
 /// accelerations come out non-finite. Never allocates.
 pub fn accelerations<const N: usize, M: Model<N> + ?Sized>(
@@ -44,22 +46,23 @@ pub fn accelerations<const N: usize, M: Model<N> + ?Sized>(
     let mut a = [[0.0; N]; N];
     let mut s = [0.0; N];
     model.mass_matrix_rhs(t, &y.q, &y.qd, &mut a, &mut s);
-    if !(a.iter().fold(true, |ok, row| ok & all_finite(row)) & all_finite(&s)) {
-        if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
-            return Err(non_finite(i, Quantity::MassMatrix));
-        }
-        if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-            return Err(non_finite(i, Quantity::RightHandSide));
-        }
+    // The solver returns only a finite solution, which it cannot make from
+    // a non-finite entry that it reads: what was not finite is looked for
+    // only when it fails.
+    if let Some((x, _)) = solve_linear(&a, &s) {
+        return Ok(x);
     }
-    match solve_linear(&a, &s) {
-        Some((x, _)) => Ok(x),
-        None => Err(SimError::SingularMassMatrix {
-            t,
-            q: y.q,
-            qd: y.qd,
-        }),
+    if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
+        return Err(non_finite(i, Quantity::MassMatrix));
     }
+    if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+        return Err(non_finite(i, Quantity::RightHandSide));
+    }
+    Err(SimError::SingularMassMatrix {
+        t,
+        q: y.q,
+        qd: y.qd,
+    })
 }
 
 /// Whether every value is finite, without branches (the compiler turns it
