@@ -10,17 +10,21 @@
 //! recorded on the grid `k * output_dt` from the method's interpolant, plus
 //! the rows just before and after every event.
 //!
-//! [`run`] is the single place where the scenario is written against the
-//! runtime's stepper API (`launcher_core::{Dopri5, Stepper}`); the C
-//! interface, the Python module and the FMU's co-simulation reach the
-//! integrator only through it and [`advance`].
+//! [`run`] is a launch of the library's one driver
+//! ([`launcher_core::launch()`]) with an observer that keeps the rows as
+//! flat arrays; [`advance`] steps a `Dopri5` stepper to its stop time for
+//! co-simulation. The C interface, the Python module and the FMU reach the
+//! integrator only through these two.
+
+use std::ops::ControlFlow;
 
 use launcher_core::{
-    natural_frequencies, Dopri5, Dopri5Options, Extremes, Model, ModelInfo, SimError, State, Stats,
-    StepOutcome, Stepper,
+    natural_frequencies, Dopri5, Dopri5Options, End, EventRow, Extremes, Integrator, LaunchError,
+    LaunchOptions as LaunchOptions_, Model, ModelInfo, Observer, OutputGrid, Row, SimError,
+    SimOptions, State, Stats, StepOutcome, Stepper, StopReason,
 };
 
-use crate::{rest, AdvanceOptions, AdvanceStop, Error};
+use crate::{AdvanceOptions, AdvanceStop, Error};
 
 /// Options of the launch scenario.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -269,75 +273,79 @@ impl Launch {
 }
 
 /// The last phase, if some event leads into it and the run does not start
-/// there.
-pub fn final_phase(info: &ModelInfo) -> Option<usize> {
-    let last = info.phases.len().checked_sub(1)?;
-    (last > 0 && info.events.iter().any(|e| e.to_phase == Some(last))).then_some(last)
-}
+/// there (the launch scenario ends a given time after entering it).
+pub use launcher_core::final_phase;
 
-/// Runs the launch scenario on `model` (see the module docs); the model is
-/// left in the phase the run ended in.
+/// Runs the launch scenario on `model` (see the module docs) with the
+/// library's driver ([`launcher_core::launch()`]); the model is left in the
+/// phase the run ended in.
 pub fn run<const N: usize, M: Model<N>>(
     model: &mut M,
     options: &LaunchOptions,
 ) -> Result<Launch, Error> {
     options.validate()?;
-    let numeric = |e: SimError<N>| Error::Numeric(format!("integration failed: {e}"));
     let info = model.info();
     let params = info
         .params
         .iter()
         .map(|p| (p.name, model.param(p.name).unwrap_or(f64::NAN)))
         .collect();
+    let final_phase = final_phase(info);
+    let free = options.free_time;
+    let end = match final_phase {
+        Some(phase) => End::AfterPhase {
+            phase,
+            after: free,
+            max_wait: options.max_time,
+        },
+        None => End::At(free),
+    };
+    let sim = SimOptions::new(Integrator::dopri5(options.rtol, options.atol), 0.0)
+        .with_end(end)
+        .with_output(OutputGrid::Uniform {
+            dt: options.output_dt,
+        });
+    let mut rec = Recorder::new(info);
+    let launched =
+        launcher_core::launch(model, &LaunchOptions_::new(sim), &mut rec).map_err(|e| match e {
+            LaunchError::Equilibrium { .. } => Error::Numeric(e.to_string()),
+            LaunchError::Run { source, .. } => {
+                Error::Numeric(format!("integration failed: {source}"))
+            }
+            e => Error::Numeric(e.to_string()),
+        })?;
+    let rest = launched.rest;
+    let outcome = launched.outcome;
+    // Natural frequencies at rest, in the first phase (where the rest state
+    // is); the model goes back to the phase the run ended in.
+    let end_phase = model.phase();
     model.set_phase(0);
-    let (q_guess, qd0) = model.initial_state();
-    let rest = rest(&*model, 0.0, &q_guess)?;
     let mut rest_outputs = vec![0.0; info.outputs.len()];
     model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
     let frequencies_hz = natural_frequencies(&*model, 0.0, &rest.q).map_err(|e| e.to_string());
+    model.set_phase(end_phase);
 
-    let final_phase = final_phase(info);
-    let mut rec = Recorder::new(info, options.output_dt);
-    let y0 = State::new(rest.q, qd0);
     let mut warnings = Vec::new();
-    let free = options.free_time;
-    let (t_end, end_rule) = match final_phase {
-        Some(p) => {
+    let end_rule = match (final_phase, outcome.stop) {
+        (_, StopReason::TerminalEvent(i)) => {
+            warnings.push(format!(
+                "the terminal event `{}` stopped the run at t = {} s",
+                info.events[i].name, outcome.t
+            ));
+            "terminal event".to_string()
+        }
+        (Some(p), StopReason::WaitExpired) => {
             let phase = info.phases[p].name;
             let max_time = options.max_time;
-            let (how, t, y) = stage(model, options, 0.0, y0, max_time, Watch::Phase(p), &mut rec)
-                .map_err(numeric)?;
-            match how {
-                StageEnd::Entered { t: tx, .. } => {
-                    let (_, t, _) = stage(model, options, tx, y, tx + free, Watch::None, &mut rec)
-                        .map_err(numeric)?;
-                    (t, format!("{free} s after entering phase `{phase}`"))
-                }
-                StageEnd::EndTime => {
-                    warnings.push(format!(
-                        "the model did not enter its last phase `{phase}` within {max_time} s; \
-                         the run stops there"
-                    ));
-                    (t, format!("{max_time} s (phase `{phase}` never entered)"))
-                }
-                StageEnd::Terminal { .. } => (t, "terminal event".to_string()),
-            }
+            warnings.push(format!(
+                "the model did not enter its last phase `{phase}` within {max_time} s; \
+                 the run stops there"
+            ));
+            format!("{max_time} s (phase `{phase}` never entered)")
         }
-        None => {
-            let (_, t, _) =
-                stage(model, options, 0.0, y0, free, Watch::None, &mut rec).map_err(numeric)?;
-            (
-                t,
-                format!("{free} s from the start (no phase changes to wait for)"),
-            )
-        }
+        (Some(p), _) => format!("{free} s after entering phase `{}`", info.phases[p].name),
+        (None, _) => format!("{free} s from the start (no phase changes to wait for)"),
     };
-    if let Some(e) = rec.events.last().filter(|e| info.events[e.index].terminal) {
-        warnings.push(format!(
-            "the terminal event `{}` stopped the run at t = {t_end} s",
-            e.name
-        ));
-    }
     Ok(Launch {
         info,
         params,
@@ -352,10 +360,10 @@ pub fn run<const N: usize, M: Model<N>>(
         phases: rec.phases,
         events: rec.events,
         final_phase,
-        t_end,
+        t_end: outcome.t,
         end_rule,
         warnings,
-        stats: rec.stats,
+        stats: outcome.stats,
     })
 }
 
@@ -377,7 +385,7 @@ pub fn advance<const N: usize, M: Model<N>>(
         ..Dopri5Options::with_tolerances(options.rtol, options.atol)
     };
     let mut st = Dopri5::new(&mut *model, t0, y0, t_end, opts).map_err(numeric)?;
-    let end = drive(&mut st, Watch::AnyChange, &mut NoRows).map_err(numeric)?;
+    let end = drive(&mut st, MAX_STEPS).map_err(numeric)?;
     let (t, y) = (st.t(), *st.state());
     let (stop, h_next) = match end {
         StageEnd::EndTime => (AdvanceStop::EndTime, Some(st.next_step_size())),
@@ -394,95 +402,55 @@ pub fn advance<const N: usize, M: Model<N>>(
     Ok((crate::Advance { t, stop, h_next }, y))
 }
 
-/// What a stage waits for besides its end time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Watch {
-    /// Nothing.
-    None,
-    /// The model entering this phase.
-    Phase(usize),
-    /// Any change of phase.
-    AnyChange,
-}
+/// Most accepted steps in one co-simulation stretch (the library driver's cap).
+const MAX_STEPS: usize = 10_000_000;
 
-/// How a stage ended.
+/// How a co-simulation stretch ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum StageEnd {
+    /// The stop time was reached.
     EndTime,
-    /// The watched phase change happened at `t` (transition applied).
-    Entered {
-        t: f64,
-        event: usize,
-        from: usize,
-    },
-    Terminal {
-        event: usize,
-    },
+    /// A phase change happened (transition applied).
+    Entered { event: usize, from: usize },
+    /// A terminal event fired.
+    Terminal { event: usize },
 }
 
-/// Initial step of Dopri5 when the automatic choice underflows [s].
-const FALLBACK_H_INIT: f64 = 1e-6;
-
-/// Most accepted steps in one stage.
-const MAX_STEPS: usize = 20_000_000;
-
-/// Runs one stage with a fresh stepper on `model`; returns how it ended,
-/// the time and the state there (after any transition).
-fn stage<const N: usize, M: Model<N>, R: Rows<N>>(
-    model: &mut M,
-    options: &LaunchOptions,
-    t0: f64,
-    y0: State<N>,
-    t_end: f64,
-    watch: Watch,
-    rec: &mut R,
-) -> Result<(StageEnd, f64, State<N>), SimError<N>> {
-    let opts = Dopri5Options::with_tolerances(options.rtol, options.atol);
-    let mut st = Dopri5::new(&mut *model, t0, y0, t_end, opts)?;
-    let end = drive(&mut st, watch, rec);
-    rec.add_stats(st.stats());
-    match end {
-        // The automatic initial step can be far too small for a state at
-        // rest whose coordinates are rounding noise around zero; retry once
-        // with Hairer's fallback step.
-        Err(SimError::StepSizeUnderflow { t, .. }) if t == t0 && st.stats().steps == 0 => {
-            let opts = Dopri5Options {
-                h_init: Some(FALLBACK_H_INIT.min(t_end - t0)),
-                ..opts
-            };
-            drop(st);
-            let mut st = Dopri5::new(&mut *model, t0, y0, t_end, opts)?;
-            let end = drive(&mut st, watch, rec);
-            rec.add_stats(st.stats());
-            Ok((end?, st.t(), *st.state()))
+/// Steps `st` to its stop time, a phase change or a terminal event.
+fn drive<const N: usize, S: Stepper<N>>(
+    st: &mut S,
+    max_steps: usize,
+) -> Result<StageEnd, SimError<N>> {
+    loop {
+        let steps = st.stats().steps;
+        if steps >= max_steps && !st.is_done() {
+            return Err(SimError::TooManySteps { t: st.t(), steps });
         }
-        end => Ok((end?, st.t(), *st.state())),
+        match st.step()? {
+            StepOutcome::Step => {}
+            StepOutcome::StopTime => return Ok(StageEnd::EndTime),
+            StepOutcome::Terminated => {
+                let event = st.fired_events().first().copied().unwrap_or(0);
+                return Ok(StageEnd::Terminal { event });
+            }
+            StepOutcome::Event {
+                index, terminal, ..
+            } => {
+                if terminal {
+                    return Ok(StageEnd::Terminal { event: index });
+                }
+                let from = st.model().phase();
+                st.apply_pending_event()?;
+                if st.model().phase() != from {
+                    return Ok(StageEnd::Entered { event: index, from });
+                }
+            }
+        }
     }
 }
 
-/// Where the rows of a stage go.
-trait Rows<const N: usize> {
-    /// The start of a stage.
-    fn start<S: Stepper<N>>(&mut self, _st: &S) {}
-    /// Rows of the last step up to `up_to`, from the stepper.
-    fn interval<S: Stepper<N>>(&mut self, _st: &S, _up_to: f64) {}
-    /// A row at `(t, y)` in the model's current phase (skipped if the last
-    /// row is at `t` already and `force` is false).
-    fn row<M: Model<N> + ?Sized>(&mut self, _model: &M, _t: f64, _y: &State<N>, _force: bool) {}
-    /// An event that fired.
-    fn event(&mut self, _event: LaunchEvent) {}
-    /// Adds the counters of a finished stage.
-    fn add_stats(&mut self, _stats: Stats) {}
-}
-
-/// Rows nowhere (co-simulation).
-struct NoRows;
-impl<const N: usize> Rows<N> for NoRows {}
-
-/// The rows of a launch on one grid `k * dt` across its stages.
+/// The rows and events of a launch, flattened row-major.
 struct Recorder {
-    dt: f64,
-    next: u64,
     n_outputs: usize,
     times: Vec<f64>,
     q: Vec<f64>,
@@ -490,14 +458,11 @@ struct Recorder {
     outputs: Vec<f64>,
     phases: Vec<usize>,
     events: Vec<LaunchEvent>,
-    stats: Stats,
 }
 
 impl Recorder {
-    fn new(info: &ModelInfo, dt: f64) -> Self {
+    fn new(info: &ModelInfo) -> Self {
         Self {
-            dt,
-            next: 0,
             n_outputs: info.outputs.len(),
             times: Vec::new(),
             q: Vec::new(),
@@ -505,126 +470,30 @@ impl Recorder {
             outputs: Vec::new(),
             phases: Vec::new(),
             events: Vec::new(),
-            stats: Stats::default(),
         }
-    }
-    fn last_time(&self) -> f64 {
-        self.times.last().copied().unwrap_or(f64::NEG_INFINITY)
     }
 }
 
-impl<const N: usize> Rows<N> for Recorder {
-    fn start<S: Stepper<N>>(&mut self, st: &S) {
-        if self.times.is_empty() {
-            // The first row, at the start of the first stage (rates frozen
-            // in the first phase already zeroed by the stepper).
-            let y = *st.state();
-            self.row(st.model(), st.t(), &y, true);
-            self.next = 1;
-        }
+impl<const N: usize> Observer<N> for Recorder {
+    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+        self.times.push(row.t);
+        self.q.extend_from_slice(row.q);
+        self.qd.extend_from_slice(row.qd);
+        self.phases.push(row.phase);
+        debug_assert_eq!(row.outputs.len(), self.n_outputs);
+        self.outputs.extend_from_slice(row.outputs);
+        ControlFlow::Continue(())
     }
-    fn interval<S: Stepper<N>>(&mut self, st: &S, up_to: f64) {
-        loop {
-            let tg = self.next as f64 * self.dt;
-            if tg > up_to {
-                break;
-            }
-            self.next += 1;
-            if tg <= self.last_time() {
-                continue;
-            }
-            let y = st.interpolate(tg).unwrap_or(*st.state());
-            self.row(st.model(), tg, &y, true);
-        }
-    }
-    fn row<M: Model<N> + ?Sized>(&mut self, model: &M, t: f64, y: &State<N>, force: bool) {
-        if !force && self.last_time() == t {
-            return;
-        }
-        self.times.push(t);
-        self.q.extend_from_slice(&y.q);
-        self.qd.extend_from_slice(&y.qd);
-        self.phases.push(model.phase());
-        let start = self.outputs.len();
-        self.outputs.resize(start + self.n_outputs, 0.0);
-        model.outputs(t, &y.q, &y.qd, &mut self.outputs[start..]);
-    }
-    fn event(&mut self, event: LaunchEvent) {
-        self.events.push(event);
-    }
-    fn add_stats(&mut self, s: Stats) {
-        let t = &mut self.stats;
-        t.steps += s.steps;
-        t.rejected_steps += s.rejected_steps;
-        t.rhs_evaluations += s.rhs_evaluations;
-        t.event_evaluations += s.event_evaluations;
-    }
-}
-
-fn drive<const N: usize, S: Stepper<N>, R: Rows<N>>(
-    st: &mut S,
-    watch: Watch,
-    rec: &mut R,
-) -> Result<StageEnd, SimError<N>> {
-    rec.start(st);
-    loop {
-        let steps = st.stats().steps;
-        if steps >= MAX_STEPS && !st.is_done() {
-            return Err(SimError::TooManySteps { t: st.t(), steps });
-        }
-        match st.step()? {
-            StepOutcome::Step => rec.interval(st, st.t()),
-            StepOutcome::Finished => {
-                let t = st.t();
-                rec.interval(st, t);
-                let y = *st.state();
-                rec.row(st.model(), t, &y, false);
-                return Ok(StageEnd::EndTime);
-            }
-            StepOutcome::Event { index, t, terminal } => {
-                rec.interval(st, t);
-                let before = *st.state();
-                rec.row(st.model(), t, &before, false);
-                let info = st.model().info();
-                let phase_before = st.model().phase();
-                let mut outputs_before = vec![0.0; info.outputs.len()];
-                st.model()
-                    .outputs(t, &before.q, &before.qd, &mut outputs_before);
-                let fired: Vec<usize> = st.fired_events().to_vec();
-                if !terminal {
-                    st.apply_pending_event()?;
-                }
-                let phase_after = st.model().phase();
-                for &i in &fired {
-                    rec.event(LaunchEvent {
-                        index: i,
-                        name: info.events[i].name,
-                        t,
-                        phase_before,
-                        phase_after,
-                        outputs_before: outputs_before.clone(),
-                    });
-                }
-                if terminal {
-                    return Ok(StageEnd::Terminal { event: index });
-                }
-                let after = *st.state();
-                if phase_after != phase_before || after != before {
-                    rec.row(st.model(), t, &after, true);
-                }
-                let entered = match watch {
-                    Watch::None => false,
-                    Watch::Phase(p) => p == phase_after && p != phase_before,
-                    Watch::AnyChange => phase_after != phase_before,
-                };
-                if entered {
-                    return Ok(StageEnd::Entered {
-                        t,
-                        event: index,
-                        from: phase_before,
-                    });
-                }
-            }
-        }
+    fn event(&mut self, e: &EventRow<'_, N>) -> ControlFlow<()> {
+        let ev = e.event;
+        self.events.push(LaunchEvent {
+            index: ev.index,
+            name: ev.name,
+            t: ev.t,
+            phase_before: ev.phase_before,
+            phase_after: ev.phase_after,
+            outputs_before: e.outputs_before.to_vec(),
+        });
+        ControlFlow::Continue(())
     }
 }

@@ -394,7 +394,7 @@ impl<M: Model<N> + Send + Sync, const N: usize> DynModel for Typed<M, N> {
     fn accelerations(&self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<(), Error> {
         let y = State::new(array::<N>("q", q)?, array::<N>("qd", qd)?);
         check_len("qdd", qdd, N)?;
-        let x = launcher_core::solve::accelerations(&self.model, t, &y)
+        let x = launcher_core::accelerations(&self.model, t, &y)
             .map_err(|e| Error::Numeric(e.to_string()))?;
         qdd.copy_from_slice(&x);
         Ok(())

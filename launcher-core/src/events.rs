@@ -28,7 +28,7 @@
 //! event values and the list of fired events are sized once.
 
 use crate::model::{Direction, EventInfo, Model};
-use crate::ode::State;
+use crate::state::State;
 
 /// Default width of the final bracket of an event time, in seconds.
 pub const DEFAULT_EVENT_TOLERANCE: f64 = 1e-12;
@@ -189,9 +189,13 @@ impl EventLocator {
         self.evaluations
     }
 
-    /// Event values at the start of the next step.
+    /// Event values at the start of the next step (empty when disabled).
     pub fn values(&self) -> &[f64] {
-        &self.g_cur
+        if self.enabled {
+            &self.g_cur
+        } else {
+            &[]
+        }
     }
 
     /// Events that fired in the last hit.

@@ -3,12 +3,20 @@
 //! `launcher-core` knows nothing of rockets: it runs any type that implements
 //! [`Model`], the trait the code generator emits for every spec.
 //!
-//! * [`solve`]: `A q'' = S` for the accelerations (Cholesky, LU fallback).
-//! * [`ode`]: the state `y = (q, q')`, errors, the [`Stepper`] API.
+//! * [`state`]: the state `y = (q, q')`; [`error`]: what can stop a run.
+//! * [`solve`]: dense linear solves (`L D L^T` Cholesky, LU fallback).
+//! * [`ode`]: the first-order system, `q'' = A^-1 S`.
+//! * [`stepper`]: the [`Stepper`] API shared by the integrators.
 //! * [`rk4`], [`dopri5`]: fixed-step RK4 and adaptive Dormand-Prince 5(4)
 //!   with dense output; steps never allocate.
 //! * [`events`]: location of event-function crossings and phase transitions.
-//! * [`simulate`](mod@simulate), [`record`]: the driver and what it records.
+//! * [`simulate`](mod@simulate): the driver ([`run`]: end at a time or a
+//!   time after a phase is entered, output grid, event rows, divergence);
+//!   [`launch`](mod@launch): static equilibrium, then a run from rest.
+//! * [`observe`]: what the driver hands out (rows, events, notices, the
+//!   outcome) to an [`Observer`] the caller chooses: [`record`] keeps
+//!   everything, [`summary`] the extremes and events in bounded memory,
+//!   [`trace`] bounded series for plots.
 //! * [`equilibrium`](mod@equilibrium): static equilibrium by Newton's method.
 //! * [`linearize`](mod@linearize): mass and stiffness at rest, natural
 //!   frequencies.
@@ -43,34 +51,18 @@
 //!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
 //! };
 //!
+//! // What defines the model; the Jacobians, the kinetic energy and the
+//! // combined `mass_matrix_rhs` come from the trait's defaults.
 //! impl Model<1> for Hanging {
 //!     fn info(&self) -> &'static ModelInfo { &INFO }
-//!     fn param(&self, _: &str) -> Option<f64> { None }
-//!     fn set_param(&mut self, name: &str, _: f64) -> Result<(), UnknownParameter> {
-//!         Err(UnknownParameter { name: name.into(), known: String::new() })
-//!     }
-//!     fn phase(&self) -> usize { 0 }
-//!     fn set_phase(&mut self, _: usize) {}
 //!     fn mass_matrix(&self, _: f64, _: &[f64; 1], a: &mut [[f64; 1]; 1]) { a[0][0] = self.m }
 //!     fn rhs(&self, _: f64, q: &[f64; 1], _: &[f64; 1], s: &mut [f64; 1]) {
 //!         s[0] = -self.k * q[0] - self.m * self.g
-//!     }
-//!     fn mass_matrix_rhs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1],
-//!                        a: &mut [[f64; 1]; 1], s: &mut [f64; 1]) {
-//!         self.mass_matrix(t, q, a);
-//!         self.rhs(t, q, qd, s)
 //!     }
 //!     fn potential_gradient(&self, _: f64, q: &[f64; 1], g: &mut [f64; 1]) {
 //!         g[0] = self.k * q[0] + self.m * self.g
 //!     }
 //!     fn potential_hessian(&self, _: f64, _: &[f64; 1], h: &mut [[f64; 1]; 1]) { h[0][0] = self.k }
-//!     fn rhs_jacobian_q(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-//!         j[0][0] = -self.k
-//!     }
-//!     fn rhs_jacobian_qd(&self, _: f64, _: &[f64; 1], _: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-//!         j[0][0] = 0.0
-//!     }
-//!     fn kinetic_energy(&self, _: f64, _: &[f64; 1], qd: &[f64; 1]) -> f64 { 0.5 * self.m * qd[0] * qd[0] }
 //!     fn potential_energy(&self, _: f64, q: &[f64; 1]) -> f64 {
 //!         0.5 * self.k * q[0] * q[0] + self.m * self.g * q[0]
 //!     }
@@ -92,41 +84,67 @@
 //!
 //! // Thrown up from rest at 1 m/s: it stops at the top after a quarter
 //! // period, pi / (2 w) = pi / 40 s (the terminal event `top`).
-//! let options = SimOptions::new(
-//!     Integrator::Dopri5 { rtol: 1e-10, atol: 1e-12, h_init: None, h_max: f64::INFINITY },
-//!     1.0,
-//! )
-//! .with_output(OutputGrid::Uniform { dt: 1e-3 });
+//! let options = SimOptions::new(Integrator::dopri5(1e-10, 1e-12), 1.0)
+//!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
 //! let record = simulate(&mut model, 0.0, rest.q, [1.0], &options).unwrap();
 //! assert_eq!(record.stop, StopReason::TerminalEvent(0));
 //! assert!((record.events[0].t - std::f64::consts::PI / 40.0).abs() < 1e-10);
 //! // Peak displacement from rest: amplitude v0 / w = 0.05 m.
 //! let summary = record.summary(Some(&rest.q));
 //! assert!((summary.coordinates[0].unwrap().max - 0.05).abs() < 1e-9);
+//!
+//! // The same as a launch: the rest state found, the run from there, and
+//! // only the summary kept (no rows in memory).
+//! let mut launch_options = LaunchOptions::new(options);
+//! launch_options.rates = Some([1.0]);
+//! let mut peaks = Summary::without_outputs();
+//! let l = launch(&mut model, &launch_options, &mut peaks).unwrap();
+//! assert_eq!(l.rest.q, rest.q);
+//! assert_eq!(l.outcome.stop, StopReason::TerminalEvent(0));
+//! assert_eq!(peaks.coordinates, summary.coordinates);
+//! assert_eq!(peaks.events[0].event.t, record.events[0].t);
 //! ```
 
 #![warn(missing_docs)]
 
 pub mod dopri5;
 pub mod equilibrium;
+pub mod error;
 pub mod events;
+pub mod launch;
 pub mod linearize;
 pub mod model;
 pub mod modes;
+pub mod observe;
 pub mod ode;
 pub mod record;
 pub mod rk4;
 pub mod simulate;
 pub mod solve;
+pub mod state;
+pub mod stepper;
+pub mod summary;
+pub mod trace;
 
 pub use dopri5::{Dopri5, Dopri5Options};
 pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
+pub use error::{OutOfRange, Quantity, SimError};
 pub use events::EventLocator;
+pub use launch::{final_phase, launch, rest_state, Launch, LaunchError, LaunchOptions};
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
 pub use modes::{damped_modes, DampedMode, DampedModes, ModeKind, ModesError};
-pub use ode::{derivative, OutOfRange, Quantity, SimError, State, Stats, StepOutcome, Stepper};
-pub use record::{Extremes, FiredEvent, Record, StopReason, Summary};
+pub use observe::{
+    EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
+};
+pub use ode::{accelerations, derivative};
+pub use record::Record;
 pub use rk4::Rk4;
-pub use simulate::{simulate, Integrator, OutputGrid, SimOptions};
+pub use simulate::{
+    run, run_with_reference, simulate, End, Integrator, OutputGrid, SimOptions, FALLBACK_H_INIT,
+};
 pub use solve::{solve_linear, SolveMethod};
+pub use state::State;
+pub use stepper::{Stats, StepOutcome, Stepper};
+pub use summary::{EventSnapshot, Extremes, Summary};
+pub use trace::{Envelope, Traces};

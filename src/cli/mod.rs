@@ -2,7 +2,6 @@
 
 pub mod args;
 pub mod compare;
-pub mod driver;
 pub mod info;
 pub mod modes;
 pub mod outdir;

@@ -87,7 +87,12 @@ fn offsets_give_the_known_sigma_and_deviation() {
     assert_ok(&out);
     assert_eq!(
         dir.list("c"),
-        ["compare.csv", "compare.json", "compare.svg"]
+        [
+            ".launcher-output",
+            "compare.csv",
+            "compare.json",
+            "compare.svg"
+        ]
     );
     let j = json(&dir, "c");
     assert_eq!(j["unit"], "mm");
@@ -153,7 +158,10 @@ fn a_later_measurement_shows_as_a_time_shift_and_units_convert() {
         &["compare", "a.csv", "b.csv", "--out", "c", "--no-plots"],
     );
     assert_ok(&out);
-    assert_eq!(dir.list("c"), ["compare.csv", "compare.json"]);
+    assert_eq!(
+        dir.list("c"),
+        [".launcher-output", "compare.csv", "compare.json"]
+    );
     let j = json(&dir, "c");
     assert_eq!(j["unit"], "m");
     assert!(f(&j, "sigma_pooled") < 1e-12, "identical curves");

@@ -207,6 +207,7 @@ fn modes_command_writes_its_files_and_names_the_modes() {
     assert_eq!(
         dir.list("m"),
         [
+            ".launcher-output",
             "mode_shapes.csv",
             "mode_shapes.svg",
             "modes.csv",
@@ -236,7 +237,15 @@ fn modes_command_writes_its_files_and_names_the_modes() {
     );
     assert_ok(&out);
     assert!(stdout(&out).contains("xi = 0.80000 m"), "{}", stdout(&out));
-    assert_eq!(dir.list("m2"), ["mode_shapes.csv", "modes.csv", "rest.csv"]);
+    assert_eq!(
+        dir.list("m2"),
+        [
+            ".launcher-output",
+            "mode_shapes.csv",
+            "modes.csv",
+            "rest.csv"
+        ]
+    );
     let out = launcher(
         dir.path(),
         &["modes", "--phase", "free", "--out", "m3", "--quiet"],

@@ -17,12 +17,14 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
-use launcher::core::{simulate, Integrator, Model, ModelInfo, OutputGrid, Record, SimOptions};
+use launcher::core::{
+    launch, Integrator, LaunchOptions, Model, ModelInfo, OutputGrid, Record, SimOptions,
+};
 use serde::Serialize;
 
 use super::args::{Band, CompareArgs};
 use super::find_spec;
-use super::modes::{apply, exact, num, settings, static_rest};
+use super::modes::{apply, exact, num, settings};
 use super::outdir::{self, Staging};
 use super::params::{did_you_mean, Setting};
 use read::{read_curve, unit_factor, Curve};
@@ -56,29 +58,18 @@ pub fn simulated_launch<const N: usize, M: Model<N>>(
 ) -> Result<Launch<N>> {
     let info = model.info();
     apply(model, settings)?;
+    let options = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), t_end)
+        .with_output(OutputGrid::Uniform { dt });
+    let mut record = Record::new(info);
+    let launched = launch(model, &LaunchOptions::new(options), &mut record)
+        .map_err(|e| anyhow!("the simulated launch failed: {e}"))?;
+    let rest = launched.rest;
+    // The outputs at rest, in the first phase (where the rest state is).
+    let end_phase = model.phase();
     model.set_phase(0);
-    let (guess, qd0) = model.initial_state();
-    let rest = static_rest(&*model, &guess).map_err(|e| {
-        anyhow!(
-            "cannot find the static equilibrium of `{}` in phase `{}`: {e}",
-            info.name,
-            info.phases.first().map_or("main", |p| p.name)
-        )
-    })?;
     let mut rest_outputs = vec![0.0; info.outputs.len()];
     model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
-    let options = SimOptions::new(
-        Integrator::Dopri5 {
-            rtol: 1e-9,
-            atol: 1e-12,
-            h_init: None,
-            h_max: f64::INFINITY,
-        },
-        t_end,
-    )
-    .with_output(OutputGrid::Uniform { dt });
-    let record = simulate(model, 0.0, rest.q, qd0, &options)
-        .map_err(|e| anyhow!("the simulated launch failed: {e}"))?;
+    model.set_phase(end_phase);
     Ok(Launch {
         rest: rest.q,
         rest_outputs,
@@ -238,7 +229,7 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
             num(t1)
         );
     }
-    outdir::check(&args.out)?;
+    outdir::check(&args.out, args.force)?;
 
     // The simulated launch, on a finer grid than the comparison's (at most
     // MAX_SIM_ROWS rows however long the measurements are).
@@ -302,7 +293,7 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
         events,
     };
 
-    let staging = Staging::new(&args.out)?;
+    let mut staging = Staging::new(&args.out, args.force)?;
     write_csv(&cmp, &staging.path("compare.csv"))?;
     write_json(&cmp, &staging.path("compare.json"))?;
     let mut files = vec!["compare.csv", "compare.json"];

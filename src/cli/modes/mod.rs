@@ -16,43 +16,13 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use launcher::core::{
-    equilibrium, linearize, DampedModes, Equilibrium, EquilibriumError, EquilibriumOptions,
-    ModeKind, Model, ModelInfo,
+    linearize, rest_state, DampedModes, Equilibrium, EquilibriumOptions, ModeKind, Model, ModelInfo,
 };
 
 use super::args::ModesArgs;
 use super::find_spec;
 use super::outdir::{self, Staging};
 use super::params::{check_assignments, did_you_mean, read_params_file, Setting};
-
-/// The static equilibrium of `model` in its current phase from `guess`, as
-/// tight as rounding allows (a rest state slightly off shows up as a
-/// spurious motion): Newton's method until it cannot improve, accepted if
-/// it meets the runtime's default tolerance.
-pub fn static_rest<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    guess: &[f64; N],
-) -> std::result::Result<Equilibrium<N>, EquilibriumError<N>> {
-    let default = EquilibriumOptions::default();
-    let tight = EquilibriumOptions {
-        tol: 0.0,
-        rtol: 0.0,
-        ..default
-    };
-    match equilibrium(model, 0.0, guess, &tight) {
-        Ok(e) => Ok(e),
-        Err(EquilibriumError::NotConverged {
-            iterations,
-            residual,
-            q,
-        }) if residual <= default.tol => Ok(Equilibrium {
-            q,
-            iterations,
-            residual,
-        }),
-        Err(_) => equilibrium(model, 0.0, guess, &default),
-    }
-}
 
 /// Parameter settings from `--params` and `--set`, checked against `info`.
 pub fn settings(
@@ -193,11 +163,11 @@ fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> R
         }
         guess[i] = a.value;
     }
-    outdir::check(&args.out)?;
+    outdir::check(&args.out, args.force)?;
 
     let analysis = analyse(&mut model, &settings, phase, &guess)?;
 
-    let staging = Staging::new(&args.out)?;
+    let mut staging = Staging::new(&args.out, args.force)?;
     write_modes_csv(&analysis, &staging.path("modes.csv"))?;
     write_shapes_csv(&analysis, &staging.path("mode_shapes.csv"))?;
     write_rest_csv(&analysis, &staging.path("rest.csv"))?;
@@ -228,7 +198,7 @@ pub fn analyse<const N: usize, M: Model<N>>(
     apply(model, settings)?;
     model.set_phase(phase);
     let phase_name = info.phases.get(phase).map_or("main", |p| p.name);
-    let rest = static_rest(&*model, guess).map_err(|e| {
+    let rest = rest_state(&*model, 0.0, guess, &EquilibriumOptions::default()).map_err(|e| {
         anyhow!(
             "cannot find the static equilibrium of `{}` in phase `{phase_name}`: {e}{}",
             info.name,
