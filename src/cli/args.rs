@@ -48,6 +48,18 @@ pub enum Command {
     /// launch: their mean, standard deviation and 1 and 2 sigma bands, and
     /// the deviation of the simulated curve; CSV and SVG into --out.
     Compare(CompareArgs),
+    /// Vary one parameter (or two, as a grid) and launch for each value: a
+    /// CSV row of headline numbers per launch, the time series, and the
+    /// paper's Fig. 13-16 (or heat maps of a grid); CSV and SVG into --out.
+    Sweep(SweepArgs),
+    /// Normalised sensitivities (p / y) dy/dp of the headline numbers to
+    /// every parameter by central differences with a step study, ranked;
+    /// CSV and SVG into --out.
+    Sensitivity(SensitivityArgs),
+    /// Monte Carlo over parameters that scatter in service: the rocket's
+    /// disturbances at the exit, their statistics, histograms and
+    /// correlations with each parameter; CSV and SVG into --out.
+    Dispersion(DispersionArgs),
 }
 
 /// Options of `verify`.
@@ -366,4 +378,200 @@ mod tests {
         use clap::CommandFactory;
         Cli::command().debug_assert();
     }
+}
+
+/// Options shared by `sweep`, `sensitivity` and `dispersion`.
+#[derive(Debug, Clone, Args)]
+pub struct StudyArgs {
+    /// Model to study (see `launcher models`).
+    #[arg(long, default_value = "launcher")]
+    pub model: String,
+    /// Set a parameter of every launch, `NAME=VALUE` (repeatable; applied
+    /// after --params).
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub set: Vec<Assignment>,
+    /// TOML file of parameters: a flat table `name = number`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
+    /// A quantity to measure of every launch, by its key (repeatable;
+    /// default: the study's own list), or `peak:NAME` (largest excursion of
+    /// a coordinate or output from rest) or `entry:NAME` (at the event into
+    /// the last phase, from rest).
+    #[arg(long = "quantity", value_name = "KEY")]
+    pub quantity: Vec<String>,
+    /// Time [s] to run on after the model enters its last phase (for models
+    /// without phase changes: the run length).
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0,
+          allow_hyphen_values = true, value_parser = non_negative)]
+    pub free_time: f64,
+    /// Longest time [s] to wait for the last phase.
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0,
+          allow_hyphen_values = true, value_parser = positive)]
+    pub max_time: f64,
+    /// Relative tolerance of dopri5.
+    #[arg(long, value_name = "R", default_value_t = 1e-9,
+          allow_hyphen_values = true, value_parser = positive)]
+    pub rtol: f64,
+    /// Absolute tolerance of dopri5.
+    #[arg(long, value_name = "A", default_value_t = 1e-12,
+          allow_hyphen_values = true, value_parser = positive)]
+    pub atol: f64,
+    /// Interval of the rows [s] on which peaks are found (each refined on
+    /// the parabola through its neighbours) and series traced.
+    #[arg(long, value_name = "DT", default_value_t = 1e-3,
+          allow_hyphen_values = true, value_parser = positive)]
+    pub output_dt: f64,
+    /// Threads for the launches (default: every core; the results are the
+    /// same for any number).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: Option<u16>,
+    /// Replace the output folder even if it holds files of its own.
+    #[arg(long)]
+    pub force: bool,
+    /// Do not write the SVG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Do not print the table.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// A straight-line fit of each headline number against the parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Fit {
+    /// Least squares `y = a + b p`, with R^2.
+    Linear,
+}
+
+/// Options of `sweep`.
+#[derive(Debug, Clone, Args)]
+pub struct SweepArgs {
+    /// The parameter to vary (see `launcher params`).
+    #[arg(value_name = "PARAM")]
+    pub param: String,
+    /// Its values, comma-separated (`5e4,1e5,2e5`; `30deg` for a parameter
+    /// in radians).
+    #[arg(
+        long,
+        value_name = "V1,V2,...",
+        allow_hyphen_values = true,
+        conflicts_with = "range",
+        required_unless_present = "range"
+    )]
+    pub values: Option<String>,
+    /// Its values as FROM:TO:COUNT, evenly spaced (`5e4:6e5:9`).
+    #[arg(long, value_name = "FROM:TO:COUNT", allow_hyphen_values = true)]
+    pub range: Option<String>,
+    /// Space the --range geometrically.
+    #[arg(long, requires = "range")]
+    pub log: bool,
+    /// A second parameter: a grid of every pair of values.
+    #[arg(long, value_name = "PARAM2")]
+    pub grid: Option<String>,
+    /// The second parameter's values, comma-separated.
+    #[arg(
+        long,
+        value_name = "V1,V2,...",
+        allow_hyphen_values = true,
+        requires = "grid",
+        conflicts_with = "grid_range"
+    )]
+    pub grid_values: Option<String>,
+    /// The second parameter's values as FROM:TO:COUNT.
+    #[arg(
+        long,
+        value_name = "FROM:TO:COUNT",
+        allow_hyphen_values = true,
+        requires = "grid"
+    )]
+    pub grid_range: Option<String>,
+    /// Space the --grid-range geometrically.
+    #[arg(long, requires = "grid_range")]
+    pub grid_log: bool,
+    /// Fit each headline number against the parameter (one parameter only).
+    #[arg(long, value_enum)]
+    pub fit: Option<Fit>,
+    /// The measure of the most favourable point of a grid, the smallest in
+    /// magnitude (default: the model's own; for the launcher
+    /// `exit_angular_rate`).
+    #[arg(long, value_name = "KEY", requires = "grid")]
+    pub best: Option<String>,
+    /// Output folder (replaced as a whole when the sweep succeeds).
+    #[arg(long, value_name = "DIR", default_value = "out-sweep")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub study: StudyArgs,
+}
+
+/// Options of `sensitivity`.
+#[derive(Debug, Clone, Args)]
+pub struct SensitivityArgs {
+    /// Only these parameters (repeatable; default: every parameter whose
+    /// value is not 0 and that is not a switch).
+    #[arg(long = "param", value_name = "NAME")]
+    pub param: Vec<String>,
+    /// Leave these parameters out (repeatable).
+    #[arg(long, value_name = "NAME")]
+    pub skip: Vec<String>,
+    /// Parameters also varied together by a common factor, NAME=P1,P2,...
+    /// (repeatable; for the launcher `c_jk`, the four supports, by default).
+    #[arg(long, value_name = "NAME=P1,P2,...")]
+    pub group: Vec<String>,
+    /// Relative step h of the central differences: p (1 +- h).
+    #[arg(long, value_name = "H", default_value_t = 1e-3,
+          allow_hyphen_values = true, value_parser = relative_step)]
+    pub step: f64,
+    /// Further steps of the step study, comma-separated.
+    #[arg(long, value_name = "H1,H2,...", default_value = "1e-2,1e-4")]
+    pub check_steps: String,
+    /// Bars per quantity in the chart.
+    #[arg(long, value_name = "N", default_value_t = 12,
+          value_parser = clap::value_parser!(u16).range(1..))]
+    pub top: u16,
+    /// Output folder (replaced as a whole when the study succeeds).
+    #[arg(long, value_name = "DIR", default_value = "out-sensitivity")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub study: StudyArgs,
+}
+
+/// A relative step in `(0, 0.5]`.
+pub fn relative_step(s: &str) -> Result<f64, String> {
+    let v = parse_finite(s.trim())?;
+    if v > 0.0 && v <= 0.5 {
+        Ok(v)
+    } else {
+        Err(format!("a relative step must be > 0 and <= 0.5, got {v}"))
+    }
+}
+
+/// Options of `dispersion`.
+#[derive(Debug, Clone, Args)]
+pub struct DispersionArgs {
+    /// A parameter that scatters, NAME=normal:MEAN:SIGMA or
+    /// NAME=uniform:LOW:HIGH (repeatable; default: the model's own list).
+    #[arg(long, value_name = "NAME=DIST",
+          value_parser = crate::cli::study::scatter::parse_scatter)]
+    pub scatter: Vec<crate::cli::study::scatter::Scatter>,
+    /// TOML file of distributions: `c_11 = "normal:4e5:2e4"` or
+    /// `m_r = { dist = "uniform", low = 64, high = 68 }` (applied before
+    /// --scatter).
+    #[arg(long, value_name = "FILE.toml")]
+    pub scatter_file: Option<PathBuf>,
+    /// Launches.
+    #[arg(long, default_value_t = 1000,
+          value_parser = clap::value_parser!(u64).range(2..=1_000_000))]
+    pub samples: u64,
+    /// Seed of the draws (each sample's draws depend on the seed, the
+    /// sample's number and the parameter's name alone).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Bins of each histogram.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u16).range(2..=1000))]
+    pub bins: u16,
+    /// Output folder (replaced as a whole when the study succeeds).
+    #[arg(long, value_name = "DIR", default_value = "out-dispersion")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub study: StudyArgs,
 }

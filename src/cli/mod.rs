@@ -11,6 +11,7 @@ pub mod plot;
 pub mod results;
 pub mod scenario;
 pub mod simulate;
+pub mod study;
 pub mod table;
 
 use anyhow::{bail, Result};
@@ -41,5 +42,8 @@ pub fn run(cli: args::Cli) -> Result<String> {
         Some(Command::Verify(a)) => info::verify(&a),
         Some(Command::Modes(a)) => modes::modes(&a),
         Some(Command::Compare(a)) => compare::compare(&a),
+        Some(Command::Sweep(a)) => study::sweep::sweep(&a),
+        Some(Command::Sensitivity(a)) => study::sensitivity::sensitivity(&a),
+        Some(Command::Dispersion(a)) => study::dispersion::dispersion(&a),
     }
 }

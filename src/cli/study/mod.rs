@@ -1,0 +1,272 @@
+//! The design studies: `launcher sweep`, `launcher sensitivity` and
+//! `launcher dispersion`, and what they share.
+//!
+//! Every study is a list of launches that differ in a few parameters. Each
+//! launch is the library's launch scenario ([`launcher::core::launch`]: the
+//! static equilibrium in the first phase, then a run from rest to
+//! `--free-time` after the model enters its last phase) on its own copy of
+//! the model, observed by a [`probe::Probe`] that keeps the study's
+//! quantities ([`quantity`]) in bounded memory. The launches run in parallel
+//! ([`run_jobs`]: rayon, a progress bar on a terminal), each result put in
+//! its job's place, and every reduction afterwards runs in job order, so
+//! the output is the same, bit for bit, whatever the number of threads.
+//!
+//! The code is generic over the model (`M: Model<N> + Clone + Send`); what
+//! it knows of the launcher is in [`quantity::catalogue`].
+
+pub mod dispersion;
+mod plot;
+pub mod probe;
+pub mod quantity;
+pub mod scatter;
+pub mod sensitivity;
+pub mod stats;
+pub mod sweep;
+pub mod values;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{anyhow, bail, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use launcher::core::{
+    final_phase, launch, End, Envelope, Integrator, LaunchOptions, Model, ModelInfo, OutputGrid,
+    SimOptions,
+};
+use rayon::prelude::*;
+
+use super::args::StudyArgs;
+use super::modes::{apply, settings};
+use super::outdir;
+use super::params::check_name;
+use probe::{Plan, Probe};
+use quantity::{Catalogue, Quantity};
+
+/// What every launch of a study shares.
+pub struct Setup<M> {
+    /// The model with the settings of `--params` and `--set` applied.
+    pub model: M,
+    /// Its description.
+    pub info: &'static ModelInfo,
+    /// The model's quantities and the studies' defaults.
+    pub catalogue: Catalogue,
+    /// The integration and end options of each launch.
+    pub sim: SimOptions,
+}
+
+impl<M> Setup<M> {
+    /// Checks `args` against the model and applies the parameter settings.
+    pub fn new<const N: usize>(mut model: M, args: &StudyArgs) -> Result<Self>
+    where
+        M: Model<N>,
+    {
+        let info = model.info();
+        let settings = settings(args.params.as_deref(), &args.set, info)?;
+        apply(&mut model, &settings)?;
+        let end = match final_phase(info) {
+            Some(phase) => End::AfterPhase {
+                phase,
+                after: args.free_time,
+                max_wait: args.max_time,
+            },
+            None if args.free_time > 0.0 => End::At(args.free_time),
+            None => bail!(
+                "--free-time 0: model `{}` has no phase change to wait for, so --free-time is \
+                 the length of the run and must be > 0",
+                info.name
+            ),
+        };
+        let sim = SimOptions::new(Integrator::dopri5(args.rtol, args.atol), 0.0)
+            .with_end(end)
+            .with_output(OutputGrid::Uniform { dt: args.output_dt });
+        sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))?;
+        Ok(Self {
+            model,
+            info,
+            catalogue: quantity::catalogue(info),
+            sim,
+        })
+    }
+
+    /// The value of parameter `name` in the study's base model.
+    pub fn param<const N: usize>(&self, name: &str) -> f64
+    where
+        M: Model<N>,
+    {
+        self.model.param(name).unwrap_or(f64::NAN)
+    }
+}
+
+/// Checks that `name` is a parameter of the model; the error names `option`.
+pub fn check_param(name: &str, info: &ModelInfo, option: &str) -> Result<()> {
+    check_name(name, info).map_err(|e| anyhow!("{option} {name}: {e}"))
+}
+
+/// What a study keeps of one launch.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Per quantity, its value and time (NaN where the run does not have
+    /// it).
+    pub values: Vec<(f64, f64)>,
+    /// The traces of the plan's traced series (values from rest).
+    pub traces: Vec<Envelope>,
+    /// Whether the model entered its last phase (always true for a model
+    /// without one).
+    pub entered: bool,
+    /// Time of the event into the last phase, if it fired.
+    pub t_entry: Option<f64>,
+}
+
+/// Launches `model` with `overrides` set on top of its parameters and
+/// measures `quantities`.
+pub fn measure<const N: usize, M: Model<N>>(
+    model: &mut M,
+    sim: &SimOptions,
+    plan: &Plan,
+    quantities: &[Quantity],
+    overrides: &[(&str, f64)],
+) -> Result<Measured> {
+    let describe = || {
+        overrides
+            .iter()
+            .map(|(n, v)| format!("{n} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (name, value) in overrides {
+        model.set_param(name, *value).map_err(|e| anyhow!("{e}"))?;
+    }
+    let mut probe = Probe::<N>::new(plan);
+    let options = LaunchOptions::<N>::new(*sim);
+    launch(model, &options, &mut probe)
+        .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
+    if probe.interrupted {
+        outdir::check_interrupt()?;
+    }
+    let entered = plan.final_phase.is_none() || probe.entry.is_some();
+    Ok(Measured {
+        values: quantities.iter().map(|q| probe.measure(q)).collect(),
+        traces: std::mem::take(&mut probe.traces),
+        entered,
+        t_entry: probe.entry.as_ref().map(|e| e.t),
+    })
+}
+
+/// Runs `f` on a copy of `model` for every job, in parallel on `threads`
+/// threads (default: every core), with a progress bar labelled `label` on
+/// a terminal. The results are in job order; the first error in job order
+/// is returned (the remaining jobs are skipped once one fails). An
+/// interrupt (SIGINT, SIGTERM) stops the study.
+pub fn run_jobs<J, T, M, F>(
+    model: &M,
+    jobs: &[J],
+    threads: Option<u16>,
+    label: &str,
+    f: F,
+) -> Result<Vec<T>>
+where
+    J: Sync,
+    T: Send,
+    M: Clone + Send,
+    F: Fn(&mut M, &J) -> Result<T> + Sync + Send,
+{
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.map_or(0, usize::from))
+        .build()
+        .map_err(|e| anyhow!("cannot start the threads of the study: {e}"))?;
+    let bar = ProgressBar::with_draw_target(Some(jobs.len() as u64), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} launches, {elapsed} (eta {eta})")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(label.to_string());
+    let failed = AtomicBool::new(false);
+    let first = model.clone();
+    let (failed_flag, progress, work) = (&failed, &bar, &f);
+    let results: Vec<Option<Result<T>>> = pool.install(move || {
+        jobs.par_iter()
+            .map_with(first, |template, job| {
+                if failed_flag.load(Ordering::Relaxed) || outdir::interrupted().is_some() {
+                    return None;
+                }
+                let mut m = template.clone();
+                let r = work(&mut m, job);
+                if r.is_err() {
+                    failed_flag.store(true, Ordering::Relaxed);
+                }
+                progress.inc(1);
+                Some(r)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    outdir::check_interrupt()?;
+    let mut out = Vec::with_capacity(jobs.len());
+    let mut skipped = false;
+    for r in results {
+        match r {
+            Some(Ok(v)) => out.push(v),
+            Some(Err(e)) => return Err(e),
+            None => skipped = true,
+        }
+    }
+    if skipped {
+        bail!("the study stopped before all launches ran");
+    }
+    Ok(out)
+}
+
+/// A number with about five significant digits (as the tables print).
+pub fn num(v: f64) -> String {
+    if v.is_nan() {
+        return "-".into();
+    }
+    super::modes::num(v)
+}
+
+/// The shortest text that reads back as `v`, empty for NaN (CSV cells).
+pub fn cell(v: f64) -> String {
+    if v.is_nan() {
+        String::new()
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// A display unit for values in `unit` of largest magnitude `peak`:
+/// (factor, unit) with millimetres and milliradians for small lengths and
+/// angles.
+pub fn display_unit(unit: &str, peak: f64) -> (f64, String) {
+    let small = peak.is_finite() && peak < 0.1;
+    match unit {
+        "m" if small => (1e3, "mm".into()),
+        "rad" if small => (1e3, "mrad".into()),
+        "m/s" if small => (1e3, "mm/s".into()),
+        "rad/s" if small => (1e3, "mrad/s".into()),
+        "N" if peak.is_finite() && peak >= 1e3 => (1e-3, "kN".into()),
+        u => (1.0, u.into()),
+    }
+}
+
+/// The header of a CSV column for `name` in `unit`.
+pub fn column(name: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
+}
+
+/// Writes `text` to `path`, naming the file in the error.
+pub fn write(path: &std::path::Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| anyhow!("cannot write `{}`: {e}", path.display()))
+}
+
+/// Quotes a CSV field if needed.
+pub fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

@@ -1,0 +1,482 @@
+//! `launcher sensitivity`: the normalised sensitivity `S = (p / y) dy/dp`
+//! of each headline number `y` to each parameter `p`, ranked.
+//!
+//! Central differences: `S = (y(p (1 + h)) - y(p (1 - h))) / (2 h y(p))`,
+//! the percentage change of `y` per percent of `p`, with an error of order
+//! `h^2` (and a rounding floor of about the integration's tolerance over
+//! `h`). Each is computed at the reported step `--step` and at the steps
+//! of `--check-steps`; the spread between them is the step study, which
+//! shows whether the result depends on the step. A group of parameters
+//! (for the launcher `c_jk`, the four supports) is also varied together by
+//! a common factor: its sensitivity is that of the common scale, the sum
+//! of its members' to first order.
+//!
+//! Left out: a parameter whose value is 0 (`p / y dy/dp` is 0 whatever
+//! `dy/dp`, and a relative step does not move it) and a switch, a
+//! parameter without a unit whose description lists its settings
+//! (`0: ..., 1: ...`): its intermediate values have no meaning.
+//!
+//! Files: `sensitivity.csv` (every quantity and parameter: the value, `y`,
+//! `dy/dp`, `S` at each step, the spread, the rank), `skipped.csv`, and
+//! `sensitivity.svg` (the `--top` largest of each quantity as bars).
+
+use std::fmt::Write as _;
+
+use anyhow::{anyhow, bail, Context, Result};
+use launcher::core::{final_phase, Model, ParamInfo};
+
+use super::plot::{self, Bars};
+use super::probe::Plan;
+use super::quantity::Quantity;
+use super::{cell, check_param, column, display_unit, field, measure, num, run_jobs, write, Setup};
+use crate::cli::args::{relative_step, SensitivityArgs};
+use crate::cli::find_spec;
+use crate::cli::outdir::{self, Staging};
+
+/// Runs `sensitivity`; returns the text to print.
+pub fn sensitivity(args: &SensitivityArgs) -> Result<String> {
+    find_spec(&args.study.model)?;
+    launcher::with_model!(args.study.model.as_str(), |m| sensitivity_model(m, args)).with_context(
+        || {
+            format!(
+                "model `{}` is not compiled into this program",
+                args.study.model
+            )
+        },
+    )?
+}
+
+/// Whether a parameter is a switch (see the module docs).
+pub fn is_switch(p: &ParamInfo) -> bool {
+    p.unit.is_empty() && p.description.contains("0:") && p.description.contains("1:")
+}
+
+/// What is varied: one parameter, or a group by a common factor.
+#[derive(Debug, Clone)]
+struct Target {
+    name: String,
+    members: Vec<(String, f64)>,
+    group: bool,
+}
+
+/// One launch: the base (no target) or a target at `1 + sign h`.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    target: Option<usize>,
+    step: usize,
+    sign: f64,
+}
+
+/// The sensitivities of one quantity to one target.
+#[derive(Debug, Clone)]
+struct Entry {
+    target: usize,
+    /// Per step, `S`.
+    s: Vec<f64>,
+    /// Per step, `dy/dp` (for a group, `dy/d ln(scale)`).
+    dydp: Vec<f64>,
+}
+
+impl Entry {
+    fn reported(&self) -> f64 {
+        self.s[0]
+    }
+    /// Largest difference between the reported `S` and `S` at the other
+    /// steps.
+    fn spread(&self) -> f64 {
+        self.s[1..]
+            .iter()
+            .map(|v| (v - self.s[0]).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+fn sensitivity_model<const N: usize, M: Model<N> + Clone + Send>(
+    model: M,
+    args: &SensitivityArgs,
+) -> Result<String> {
+    let setup = Setup::new(model, &args.study)?;
+    let info = setup.info;
+    let cat = &setup.catalogue;
+    // Every check of the input before anything runs or is written.
+    let quantities = cat.select(&args.study.quantity, &cat.sensitivity, info, "--quantity")?;
+    for n in &args.param {
+        check_param(n, info, "--param")?;
+    }
+    for n in &args.skip {
+        check_param(n, info, "--skip")?;
+    }
+    let mut steps = vec![args.step];
+    for h in args.check_steps.split(',').filter(|s| !s.trim().is_empty()) {
+        let h = relative_step(h).map_err(|e| anyhow!("--check-steps: `{}`: {e}", h.trim()))?;
+        if !steps.contains(&h) {
+            steps.push(h);
+        }
+    }
+    let mut targets = Vec::new();
+    let mut skipped: Vec<(String, f64, &str)> = Vec::new();
+    for p in info.params {
+        if !args.param.is_empty() && !args.param.iter().any(|n| n == p.name) {
+            continue;
+        }
+        let v = setup.param(p.name);
+        let reason = if args.skip.iter().any(|n| n == p.name) {
+            Some("--skip")
+        } else if is_switch(p) {
+            Some("a switch")
+        } else if v == 0.0 {
+            Some("its value is 0")
+        } else {
+            None
+        };
+        match reason {
+            Some(r) => skipped.push((p.name.to_string(), v, r)),
+            None => targets.push(Target {
+                name: p.name.to_string(),
+                members: vec![(p.name.to_string(), v)],
+                group: false,
+            }),
+        }
+    }
+    let groups: Vec<(String, Vec<String>)> = if !args.group.is_empty() {
+        args.group
+            .iter()
+            .map(|g| parse_group(g, info))
+            .collect::<Result<_>>()?
+    } else if args.param.is_empty() {
+        cat.groups.clone()
+    } else {
+        Vec::new()
+    };
+    for (name, members) in groups {
+        if targets.iter().any(|t| t.name == name) {
+            bail!("--group {name}: `{name}` is already a parameter's name");
+        }
+        let members: Vec<(String, f64)> = members
+            .into_iter()
+            .map(|m| {
+                let v = setup.param(&m);
+                (m, v)
+            })
+            .collect();
+        if members.iter().any(|m| m.1 == 0.0) {
+            skipped.push((name, 0.0, "a member's value is 0"));
+            continue;
+        }
+        targets.push(Target {
+            name,
+            members,
+            group: true,
+        });
+    }
+    if targets.is_empty() {
+        bail!("no parameter to vary (every one asked for is skipped: see --param and --skip)");
+    }
+    outdir::check(&args.out, args.study.force)?;
+
+    let mut jobs = vec![Job {
+        target: None,
+        step: 0,
+        sign: 0.0,
+    }];
+    for t in 0..targets.len() {
+        for s in 0..steps.len() {
+            for sign in [1.0, -1.0] {
+                jobs.push(Job {
+                    target: Some(t),
+                    step: s,
+                    sign,
+                });
+            }
+        }
+    }
+    let plan = Plan::new(&quantities, final_phase(info), Vec::new(), 2);
+    outdir::interrupts()?;
+    let results = run_jobs(
+        &setup.model,
+        &jobs,
+        args.study.threads,
+        "sensitivity",
+        |m, job| {
+            let over: Vec<(&str, f64)> = match job.target {
+                None => Vec::new(),
+                Some(t) => targets[t]
+                    .members
+                    .iter()
+                    .map(|(n, v)| (n.as_str(), v * (1.0 + job.sign * steps[job.step])))
+                    .collect(),
+            };
+            measure(m, &setup.sim, &plan, &quantities, &over)
+        },
+    )?;
+    let base: Vec<f64> = results[0].values.iter().map(|v| v.0).collect();
+    // results[1 + 2 (t * steps + s)] is +h, the next one -h.
+    let table: Vec<Vec<Entry>> = (0..quantities.len())
+        .map(|k| {
+            (0..targets.len())
+                .map(|t| {
+                    let (s, dydp) = (0..steps.len())
+                        .map(|si| {
+                            let j = 1 + 2 * (t * steps.len() + si);
+                            let (yp, ym) = (results[j].values[k].0, results[j + 1].values[k].0);
+                            let h = steps[si];
+                            let d = (yp - ym) / (2.0 * h);
+                            let p = if targets[t].group {
+                                1.0
+                            } else {
+                                targets[t].members[0].1
+                            };
+                            let s = if base[k] != 0.0 {
+                                d / base[k]
+                            } else {
+                                f64::NAN
+                            };
+                            (s, d / p)
+                        })
+                        .unzip();
+                    Entry { target: t, s, dydp }
+                })
+                .collect()
+        })
+        .collect();
+
+    let mut staging = Staging::new(&args.out, args.study.force)?;
+    write(
+        &staging.path("sensitivity.csv"),
+        &sensitivity_csv(&quantities, &targets, &steps, &base, &table),
+    )?;
+    let mut sk = String::from("parameter,value,reason\n");
+    for (n, v, r) in &skipped {
+        let _ = writeln!(sk, "{n},{},{}", cell(*v), field(r));
+    }
+    write(&staging.path("skipped.csv"), &sk)?;
+    let mut files = vec!["sensitivity.csv", "skipped.csv"];
+    if !args.study.no_plots {
+        outdir::check_interrupt()?;
+        let charts: Vec<Bars> = quantities
+            .iter()
+            .zip(&table)
+            .map(|(q, row)| Bars {
+                title: q.label.clone(),
+                bars: ranked(row)
+                    .into_iter()
+                    .take(args.top as usize)
+                    .map(|e| (targets[e.target].name.clone(), e.reported()))
+                    .collect(),
+            })
+            .collect();
+        plot::bars(
+            &staging.path("sensitivity.svg"),
+            &format!("Normalised sensitivities (p / y) dy/dp of `{}`", info.name),
+            &format!(
+                "central differences, p (1 ± {}); the {} largest of each quantity; blue: y grows \
+                 with p, orange: y falls\nleft out: {}",
+                args.step,
+                args.top,
+                skipped_text(&skipped)
+            ),
+            "(p / y) dy/dp",
+            &charts,
+        )?;
+        files.push("sensitivity.svg");
+    }
+    outdir::check_interrupt()?;
+    let dest = staging.dest().display().to_string();
+    staging.commit()?;
+    if args.study.quiet {
+        return Ok(String::new());
+    }
+    let mut text = report(
+        &quantities,
+        &targets,
+        &steps,
+        &base,
+        &table,
+        args.top as usize,
+    );
+    let _ = writeln!(text, "left out: {}", skipped_text(&skipped));
+    let _ = writeln!(text, "\nwrote {dest}/: {}", files.join(", "));
+    Ok(text)
+}
+
+fn skipped_text(skipped: &[(String, f64, &str)]) -> String {
+    if skipped.is_empty() {
+        return "none".into();
+    }
+    let mut by: Vec<(&str, Vec<&str>)> = Vec::new();
+    for (n, _, r) in skipped {
+        match by.iter_mut().find(|b| b.0 == *r) {
+            Some(b) => b.1.push(n),
+            None => by.push((r, vec![n])),
+        }
+    }
+    by.iter()
+        .map(|(r, n)| format!("{} ({r})", n.join(", ")))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// `NAME=P1,P2,...` of `--group`, the members checked.
+fn parse_group(text: &str, info: &launcher::core::ModelInfo) -> Result<(String, Vec<String>)> {
+    let Some((name, list)) = text.split_once('=') else {
+        bail!("--group {text}: expected NAME=P1,P2,... (no `=`)");
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        bail!("--group {text}: expected NAME=P1,P2,... (no name)");
+    }
+    let members: Vec<String> = list
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if members.len() < 2 {
+        bail!("--group {text}: a group needs at least two parameters");
+    }
+    for m in &members {
+        check_param(m, info, &format!("--group {name}:"))?;
+    }
+    Ok((name.to_string(), members))
+}
+
+/// Entries by decreasing magnitude of the reported `S` (NaN last), ties by
+/// their order.
+fn ranked(row: &[Entry]) -> Vec<&Entry> {
+    let mut v: Vec<&Entry> = row.iter().collect();
+    v.sort_by(|a, b| {
+        let (x, y) = (a.reported().abs(), b.reported().abs());
+        match (x.is_nan(), y.is_nan()) {
+            (true, true) => std::cmp::Ordering::Equal,
+            (true, false) => std::cmp::Ordering::Greater,
+            (false, true) => std::cmp::Ordering::Less,
+            _ => y.total_cmp(&x),
+        }
+    });
+    v
+}
+
+fn sensitivity_csv(
+    quantities: &[Quantity],
+    targets: &[Target],
+    steps: &[f64],
+    base: &[f64],
+    table: &[Vec<Entry>],
+) -> String {
+    let mut s = String::from("quantity,unit,y,parameter,kind,value,rank,dy_dp,S");
+    for h in steps {
+        let _ = write!(s, ",S at h={h}");
+    }
+    s.push_str(",step spread\n");
+    for (k, q) in quantities.iter().enumerate() {
+        let ranks = ranked(&table[k]);
+        for e in &table[k] {
+            let t = &targets[e.target];
+            let rank = ranks
+                .iter()
+                .position(|r| r.target == e.target)
+                .map_or(0, |r| r + 1);
+            let value = if t.group {
+                String::new()
+            } else {
+                cell(t.members[0].1)
+            };
+            let _ = write!(
+                s,
+                "{},{},{},{},{},{},{},{},{}",
+                q.key,
+                field(&q.unit),
+                cell(base[k]),
+                field(&t.name),
+                if t.group {
+                    format!(
+                        "group of {}",
+                        t.members
+                            .iter()
+                            .map(|m| m.0.as_str())
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    )
+                } else {
+                    "parameter".to_string()
+                },
+                value,
+                rank,
+                cell(e.dydp[0]),
+                cell(e.reported())
+            );
+            for v in &e.s {
+                let _ = write!(s, ",{}", cell(*v));
+            }
+            let _ = writeln!(s, ",{}", cell(e.spread()));
+        }
+    }
+    s
+}
+
+fn report(
+    quantities: &[Quantity],
+    targets: &[Target],
+    steps: &[f64],
+    base: &[f64],
+    table: &[Vec<Entry>],
+    top: usize,
+) -> String {
+    let mut s = format!(
+        "normalised sensitivities (p / y) dy/dp, central differences at h = {} (step study: \
+         h = {})\n",
+        steps[0],
+        steps[1..]
+            .iter()
+            .map(|h| h.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for (k, q) in quantities.iter().enumerate() {
+        let (scale, unit) = display_unit(&q.unit, base[k].abs());
+        let _ = writeln!(
+            s,
+            "\n{} ({}), y = {} {unit}",
+            q.label,
+            q.key,
+            num(base[k] * scale)
+        );
+        if base[k] == 0.0 || base[k].is_nan() {
+            let _ = writeln!(
+                s,
+                "  y is {} at the base point: no normalised sensitivity",
+                num(base[k])
+            );
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "  {:<5} {:<12} {:>10}  {:>12}",
+            "rank", "parameter", "S", "step spread"
+        );
+        for (r, e) in ranked(&table[k]).into_iter().take(top).enumerate() {
+            let _ = writeln!(
+                s,
+                "  {:<5} {:<12} {:>+10.4}  {:>12.2e}",
+                r + 1,
+                targets[e.target].name,
+                e.reported(),
+                e.spread()
+            );
+        }
+    }
+    let worst = table
+        .iter()
+        .flatten()
+        .filter(|e| e.reported().abs() >= 0.01)
+        .map(|e| e.spread() / e.reported().abs())
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "\nstep study: where |S| >= 0.01, S at the other steps differs from S at h = {} by at \
+         most {:.2e} of |S|",
+        steps[0], worst
+    );
+    let _ = column("", "");
+    s
+}
