@@ -11,5 +11,6 @@ mod launcher_terms;
 mod modes;
 mod paper;
 mod pieces;
+mod study;
 mod textbook;
 mod verify;

@@ -122,6 +122,38 @@ pub fn diverging(x: f64) -> RGBColor {
     RGBColor(mix(end.0), mix(end.1), mix(end.2))
 }
 
+/// `text` with its lines broken at spaces to at most `width` characters.
+pub fn wrap(text: &str, width: usize) -> String {
+    let mut out = String::new();
+    for line in text.lines() {
+        let mut cur = String::new();
+        for word in line.split(' ') {
+            if !cur.is_empty() && cur.chars().count() + 1 + word.chars().count() > width {
+                out.push_str(&cur);
+                out.push('\n');
+                cur.clear();
+            }
+            if !cur.is_empty() {
+                cur.push(' ');
+            }
+            cur.push_str(word);
+        }
+        out.push_str(&cur);
+        out.push('\n');
+    }
+    out.pop();
+    out
+}
+
+/// Height of a header with the subtitle `sub` (already wrapped).
+fn head_height(sub: &str) -> u32 {
+    if sub.is_empty() {
+        60
+    } else {
+        62 + 22 * sub.lines().count() as u32
+    }
+}
+
 /// Draws a title and a subtitle on `area`.
 fn header(area: &DrawingArea<SVGBackend, Shift>, title: &str, sub: &str) -> Result<(), String> {
     area.draw(&Text::new(
@@ -179,9 +211,10 @@ pub fn family(
     }
     let (y0, y1) = padded(lo, hi, 0.06);
     let legend_w = 210;
-    let root = SVGBackend::new(path, (1100, 660)).into_drawing_area();
+    let sub = &wrap(sub, 120);
+    let root = SVGBackend::new(path, (1100, 600 + head_height(sub))).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
-    let (top, body) = root.split_vertically(if sub.is_empty() { 60 } else { 84 });
+    let (top, body) = root.split_vertically(head_height(sub));
     header(&top, title, sub).map_err(|x| e(&x))?;
     let (plot, legend) = body.split_horizontally(1100 - legend_w);
     let mut chart = ChartBuilder::on(&plot)
@@ -286,7 +319,8 @@ pub fn panels(
     };
     let rows = panels.len().div_ceil(cols).max(1);
     let (pw, ph) = (430u32, 330u32);
-    let head = if sub.is_empty() { 60 } else { 84 };
+    let sub = &wrap(sub, (pw as usize * cols) / 9);
+    let head = head_height(sub);
     let root =
         SVGBackend::new(path, (pw * cols as u32, head + ph * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
@@ -454,7 +488,8 @@ pub fn heat_maps(
     let cols = maps.len().clamp(1, 3);
     let rows = maps.len().div_ceil(cols).max(1);
     let (pw, ph) = (560u32, 520u32);
-    let head = if sub.is_empty() { 60 } else { 106 };
+    let sub = &wrap(sub, (pw as usize * cols) / 9);
+    let head = head_height(sub);
     let root =
         SVGBackend::new(path, (pw * cols as u32, head + ph * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
@@ -611,7 +646,8 @@ pub fn bars(path: &Path, title: &str, sub: &str, x_label: &str, charts: &[Bars])
         .unwrap_or(1)
         .max(1);
     let (pw, ph) = (560u32, 110 + 30 * most as u32);
-    let head = if sub.is_empty() { 60 } else { 106 };
+    let sub = &wrap(sub, (pw as usize * cols) / 9);
+    let head = head_height(sub);
     let root =
         SVGBackend::new(path, (pw * cols as u32, head + ph * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
@@ -633,27 +669,17 @@ pub fn bars(path: &Path, title: &str, sub: &str, x_label: &str, charts: &[Bars])
             .caption(&c.title, ("sans-serif", 17))
             .margin(10)
             .x_label_area_size(40)
-            .y_label_area_size(110)
+            .y_label_area_size(10)
             .build_cartesian_2d(-x_lim..x_lim, 0.0..n as f64)
             .map_err(|x| e(&x))?;
-        let labels: Vec<String> = c.bars.iter().map(|b| b.0.clone()).collect();
         let xd = decimals(x_lim / 3.0);
         chart
             .configure_mesh()
             .disable_y_mesh()
+            .disable_y_axis()
             .x_desc(x_label)
             .x_labels(5)
-            .y_labels(n)
             .x_label_formatter(&|v| tick(*v, xd))
-            .y_label_formatter(&|v| {
-                let k = n as f64 - v - 0.5;
-                let i = k.round();
-                if (k - i).abs() < 0.01 && i >= 0.0 && (i as usize) < labels.len() {
-                    labels[i as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 14))
             .light_line_style(RGBColor(245, 245, 245))
@@ -666,11 +692,27 @@ pub fn bars(path: &Path, title: &str, sub: &str, x_label: &str, charts: &[Bars])
                 BLACK.mix(0.5),
             ))
             .map_err(|x| e(&x))?;
-        for (k, (_, v)) in c.bars.iter().enumerate() {
+        for (k, (name, v)) in c.bars.iter().enumerate() {
             if !v.is_finite() {
                 continue;
             }
             let yc = n as f64 - k as f64 - 0.5;
+            // The name on the other side of the zero line.
+            let (side, xn) = if *v >= 0.0 {
+                (HPos::Right, -0.02 * x_lim)
+            } else {
+                (HPos::Left, 0.02 * x_lim)
+            };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    name.clone(),
+                    (xn, yc),
+                    ("sans-serif", 14)
+                        .into_font()
+                        .color(&BLACK)
+                        .pos(Pos::new(side, VPos::Center)),
+                )))
+                .map_err(|x| e(&x))?;
             let col = if *v >= 0.0 { pos_c } else { neg_c };
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -725,7 +767,8 @@ pub fn histograms(path: &Path, title: &str, sub: &str, hists: &[Hist]) -> Result
     let cols = hists.len().clamp(1, 3);
     let rows = hists.len().div_ceil(cols).max(1);
     let (pw, ph) = (520u32, 380u32);
-    let head = if sub.is_empty() { 60 } else { 84 };
+    let sub = &wrap(sub, (pw as usize * cols) / 9);
+    let head = head_height(sub);
     let root =
         SVGBackend::new(path, (pw * cols as u32, head + ph * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;

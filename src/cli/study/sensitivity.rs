@@ -269,8 +269,8 @@ fn sensitivity_model<const N: usize, M: Model<N> + Clone + Send>(
             &staging.path("sensitivity.svg"),
             &format!("Normalised sensitivities (p / y) dy/dp of `{}`", info.name),
             &format!(
-                "central differences, p (1 ± {}); the {} largest of each quantity; blue: y grows \
-                 with p, orange: y falls\nleft out: {}",
+                "central differences, p (1 ± {}); the {} largest of each quantity; blue: |y| grows \
+                 with p, orange: |y| falls\nleft out: {}",
                 args.step,
                 args.top,
                 skipped_text(&skipped)
