@@ -206,7 +206,7 @@ pub fn family(
             hi = hi.max(v);
         }
     }
-    if !(t1 > t0) {
+    if t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
         (t0, t1) = (0.0, 1.0);
     }
     let (y0, y1) = padded(lo, hi, 0.06);
@@ -334,7 +334,7 @@ pub fn panels(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
                 (a.min(x), b.max(x))
             });
-        if !(x1 > x0) {
+        if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
             (x0, x1) = (x0 - 1.0, x0 + 1.0);
         }
         let (lo, hi) = p
@@ -587,7 +587,7 @@ pub fn heat_maps(
             )))
             .map_err(|x| e(&x))?;
         // The colour bar.
-        let (bw, bh) = bar.dim_in_pixel();
+        let (_, bh) = bar.dim_in_pixel();
         let (b0, b1) = (40i32, bh as i32 - 60);
         let steps = 60;
         for k in 0..steps {
@@ -603,7 +603,6 @@ pub fn heat_maps(
             bar.draw(&Rectangle::new([(10, ya), (30, yb + 1)], color(v).filled()))
                 .map_err(|x| e(&x))?;
         }
-        let _ = bw;
         let (vlo, vhi) = if signed { (-amax, amax) } else { (lo, hi) };
         let dec = decimals((vhi - vlo) / 4.0);
         for k in 0..=4 {

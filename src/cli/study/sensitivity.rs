@@ -28,7 +28,7 @@ use launcher::core::{final_phase, Model, ParamInfo};
 use super::plot::{self, Bars};
 use super::probe::Plan;
 use super::quantity::Quantity;
-use super::{cell, check_param, column, display_unit, field, measure, num, run_jobs, write, Setup};
+use super::{cell, check_param, display_unit, field, measure, num, run_jobs, write, Setup};
 use crate::cli::args::{relative_step, SensitivityArgs};
 use crate::cli::find_spec;
 use crate::cli::outdir::{self, Staging};
@@ -477,6 +477,5 @@ fn report(
          most {:.2e} of |S|",
         steps[0], worst
     );
-    let _ = column("", "");
     s
 }

@@ -9,8 +9,8 @@
 //!   tip deflection from rest and its rate), one row per point: every row
 //!   of a run of up to twice the trace capacity, else the first, last,
 //!   smallest and largest point of each of that many stretches; the
-//!   capacity shrinks as the number of launches grows (2,048 buckets for
-//!   up to 64 launches, at least 32), so the file stays bounded;
+//!   capacity shrinks as the number of launches grows (2,048 buckets for up
+//!   to 8 launches, 16,384 over all launches, at least 16 each), so the file stays bounded;
 //! * `fits.csv` with `--fit linear`: each quantity's straight line against
 //!   the parameter and its R^2;
 //! * one parameter: `<series>.svg` per traced series (one curve per value,
@@ -25,7 +25,7 @@ use launcher::core::{final_phase, Model};
 
 use super::plot::{self, Curve, Heat, Panel};
 use super::probe::Plan;
-use super::quantity::{Measure, Quantity};
+use super::quantity::{Measure, Quantity, Series};
 use super::stats::{line_fit, LineFit};
 use super::{
     cell, check_param, column, display_unit, field, measure, num, run_jobs, values, write,
@@ -36,7 +36,7 @@ use crate::cli::find_spec;
 use crate::cli::outdir::{self, Staging};
 
 /// Total trace buckets per traced series over all launches.
-const TRACE_BUDGET: usize = 131_072;
+const TRACE_BUDGET: usize = 16_384;
 
 /// Runs `sweep`; returns the text to print.
 pub fn sweep(args: &SweepArgs) -> Result<String> {
@@ -189,7 +189,7 @@ fn sweep_model<const N: usize, M: Model<N> + Clone + Send>(
     }
     outdir::check(&args.out, args.study.force)?;
 
-    let capacity = (TRACE_BUDGET / jobs.len()).clamp(32, 2048) & !1;
+    let capacity = (TRACE_BUDGET / jobs.len()).clamp(16, 2048) & !1;
     let traced: Vec<_> = cat.traced.iter().map(|t| t.0).collect();
     let plan = Plan::new(&quantities, final_phase(info), traced, capacity);
     outdir::interrupts()?;
@@ -463,7 +463,10 @@ fn draw_family(
         &title,
         &sub,
         "t [s]",
-        &format!("{name} from rest [{shown_unit}]"),
+        &match plan.traced[k] {
+            Series::Rate(_) => format!("{name} [{shown_unit}]"),
+            _ => format!("{name} from rest [{shown_unit}]"),
+        },
         &curves,
     )
 }
@@ -501,7 +504,6 @@ fn draw_headlines(
     fits: &[Option<LineFit>],
 ) -> Result<()> {
     let (xs, x_label) = x.shown();
-    let to_shown = |v: f64| if x.unit == "rad" { v.to_degrees() } else { v };
     let panels: Vec<Panel> = quantities
         .iter()
         .enumerate()
@@ -521,7 +523,6 @@ fn draw_headlines(
                     1.0
                 };
                 let ab = (f.intercept * scale, f.slope * scale * per);
-                let _ = to_shown;
                 (ab, format!("R² = {:.4}", f.r2))
             });
             Panel {
