@@ -42,7 +42,7 @@ fn bench(c: &mut Criterion) {
         let as_fn = stats
             .functions
             .iter()
-            .filter(|f| f.function == "mass_matrix_rhs")
+            .filter(|f| f.function == Some(codegen::emit::Function::MassMatrixRhs))
             .map(|f| format!("{}: {} -> {}", f.phase, f.before.total(), f.after.total()))
             .collect::<Vec<_>>()
             .join(", ");

@@ -308,13 +308,13 @@ fn codegen_row(n: usize, frames: Frames, budget: f64, piece_ops: usize) -> Resul
     let f = stats
         .functions
         .iter()
-        .find(|f| f.function == "mass_matrix_rhs")
+        .find(|f| f.function == Some(codegen::emit::Function::MassMatrixRhs))
         .ok_or_else(|| anyhow!("no mass_matrix_rhs in the stats"))?;
     let largest = stats
         .functions
         .iter()
         .max_by(|a, b| a.after.total().total_cmp(&b.after.total()))
-        .map(|f| (f.function.clone(), f.after.total()))
+        .map(|f| (f.name().to_string(), f.after.total()))
         .unwrap_or_default();
     let row = Row {
         n,

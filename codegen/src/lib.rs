@@ -9,3 +9,4 @@ pub mod lower;
 pub mod mechanics;
 pub mod report;
 pub mod spec;
+pub mod tape;

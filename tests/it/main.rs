@@ -8,5 +8,6 @@ mod generated_vs_interpreter;
 mod launcher_terms;
 mod paper;
 mod pieces;
+mod tape_bit_exact;
 mod textbook;
 mod verify;

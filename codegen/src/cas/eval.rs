@@ -1,6 +1,9 @@
-//! The interpreter: numeric evaluation of expressions.
+//! The interpreter: numeric evaluation of expressions, node by node (a
+//! product of all its factors, reciprocals included; a sum in the order of
+//! its terms). The operations themselves are those of [`crate::tape::Op`].
 
 use super::node::{Cas, Id, Node, Sym};
+use crate::tape::{Op, Power};
 
 /// Values of symbols during evaluation.
 pub trait Env {
@@ -22,27 +25,13 @@ fn apply(node: &Node, v: &[f64], env: &dyn Env) -> f64 {
         Node::Sym(s) => env.value(*s),
         Node::Add(ts) => ts.iter().map(at).sum(),
         Node::Mul(fs) => fs.iter().map(at).product(),
-        Node::Pow(b, e) => {
-            let (b, e) = (at(b), at(e));
-            if e.fract() == 0.0 && e.abs() <= 64.0 {
-                b.powi(e as i32)
-            } else if e == 0.5 {
-                b.sqrt()
-            } else {
-                b.powf(e)
-            }
-        }
+        // The power as the generated code computes a constant one.
+        Node::Pow(b, e) => Power::eval(at(b), at(e)),
         Node::Func(f, a) => f.apply(at(a)),
-        Node::Atan2(y, x) => at(y).atan2(at(x)),
-        Node::Min(a, b) => at(a).min(at(b)),
-        Node::Max(a, b) => at(a).max(at(b)),
-        Node::IfPos(c, a, b) => {
-            if at(c) > 0.0 {
-                at(a)
-            } else {
-                at(b)
-            }
-        }
+        Node::Atan2(y, x) => Op::Atan2.eval(at(y), at(x), 0.0),
+        Node::Min(a, b) => Op::Min.eval(at(a), at(b), 0.0),
+        Node::Max(a, b) => Op::Max.eval(at(a), at(b), 0.0),
+        Node::IfPos(c, a, b) => Op::Select.eval(at(c), at(a), at(b)),
     }
 }
 

@@ -76,27 +76,26 @@ impl Func {
         }
     }
 
-    /// Evaluates the function.
+    /// Evaluates the function (as the generated code does).
     pub fn apply(self, x: f64) -> f64 {
-        match self {
-            Func::Sin => x.sin(),
-            Func::Cos => x.cos(),
-            Func::Tan => x.tan(),
-            Func::Asin => x.asin(),
-            Func::Acos => x.acos(),
-            Func::Atan => x.atan(),
-            Func::Exp => x.exp(),
-            Func::Ln => x.ln(),
-            Func::Abs => x.abs(),
-            Func::Sign => {
-                if x > 0.0 {
-                    1.0
-                } else if x < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
+        crate::tape::Op::from(self).eval(x, 0.0, 0.0)
+    }
+}
+
+impl From<Func> for crate::tape::Op {
+    fn from(f: Func) -> Self {
+        use crate::tape::Op;
+        match f {
+            Func::Sin => Op::Sin,
+            Func::Cos => Op::Cos,
+            Func::Tan => Op::Tan,
+            Func::Asin => Op::Asin,
+            Func::Acos => Op::Acos,
+            Func::Atan => Op::Atan,
+            Func::Exp => Op::Exp,
+            Func::Ln => Op::Ln,
+            Func::Abs => Op::Abs,
+            Func::Sign => Op::Sign,
         }
     }
 }
@@ -662,11 +661,7 @@ impl Cas {
         let ev = self.as_const(exponent);
         let bv = self.as_const(base);
         if let (Some(b), Some(e)) = (bv, ev) {
-            let r = if e.fract() == 0.0 && e.abs() < 64.0 {
-                b.powi(e as i32)
-            } else {
-                b.powf(e)
-            };
+            let r = crate::tape::Power::eval(b, e);
             if r.is_finite() {
                 return self.num(r);
             }

@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use codegen::emit::Function;
+
 fn generate(name: &str) -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../model-spec")
@@ -103,16 +105,13 @@ fn functions_split_into_pieces_are_formatted_and_counted() {
         assert_eq!((&w.phase, &w.function), (&s.phase, &s.function));
         // The same statements, CSE across pieces: the same operations.
         assert_eq!(w.before, s.before);
-        assert_eq!(w.after, s.after, "{} {}", s.phase, s.function);
-        let scalar = matches!(
-            w.function.as_str(),
-            "precompute" | "kinetic_energy" | "potential_energy" | "dissipation"
-        );
+        assert_eq!(w.after, s.after, "{} {}", s.phase, s.name());
+        let scalar = w.function.is_none_or(Function::is_scalar);
         if w.after.total() <= 200.0 || scalar {
-            assert_eq!((s.pieces, s.slots), (1, 0), "{} {}", s.phase, s.function);
+            assert_eq!((s.pieces, s.slots), (1, 0), "{} {}", s.phase, s.name());
         } else if w.after.total() > 400.0 {
-            assert!(s.pieces > 1, "{} {} not split", s.phase, s.function);
-            assert!(s.slots > 0, "{} {} shares nothing", s.phase, s.function);
+            assert!(s.pieces > 1, "{} {} not split", s.phase, s.name());
+            assert!(s.slots > 0, "{} {} shares nothing", s.phase, s.name());
         }
     }
     assert!(ws.functions.iter().all(|f| f.pieces == 1));

@@ -1,0 +1,729 @@
+//! From CAS nodes to tapes: common subexpression elimination and the
+//! statements of one body.
+//!
+//! The nodes a body needs are visited in id order, children first. A node
+//! used more than once gets a `let`; a node used once is written inline in
+//! its one use, unless its text would be long (more than [`INLINE_MAX`]
+//! columns), when it gets a `let` too. Every statement's line is kept under
+//! [`LINE_WIDTH`] columns, below prettyplease's margin, so that formatting
+//! the output changes nothing: a line that would be too long gets its
+//! longest inline part bound to a name first (repeatedly), and a sum or
+//! product of names still too long is split into partial results that
+//! continue its left-to-right chain.
+//!
+//! How a node becomes instructions is decided here, once: a sum of terms
+//! is the chain `t0 ± t1 ± t2 ...`, a term with a negative coefficient
+//! subtracted; a product multiplies its numerator factors left to right
+//! and divides once by the product of its denominators (powers with a
+//! negative exponent); a `-1` coefficient is a negation, written in front
+//! of the product or of its first factor where the product opens a sum.
+//! These are the operations Rust performs for the text the renderer writes
+//! of them.
+
+use crate::cas::{Cas, Id, Node, SymKind};
+use crate::tape::{Bind, Instr, Op, Operand, Power, Prec, Stmt, Tape};
+
+use super::render::{digits, Name, Render};
+
+/// Width of emitted body lines at most, indentation included: below
+/// prettyplease's margin (89 columns), so that it would keep each on one line.
+pub(crate) const LINE_WIDTH: usize = 86;
+
+/// Longest expression written inline in another; a longer one gets a name.
+pub(crate) const INLINE_MAX: usize = 48;
+
+/// No entry.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Per-node working arrays of one model's emission, reused by every body:
+/// an entry is valid for the body whose stamp it carries.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    mark: Vec<u32>,
+    uses: Vec<u32>,
+    /// Stamp: the node is a factor of a product of this body.
+    factor: Vec<u32>,
+    /// Stamp: the node is bound (a `let`), its value in `value`.
+    bound: Vec<u32>,
+    value: Vec<Operand>,
+    /// Stamp: the node's inline text length is in `len`, measured when it
+    /// was visited.
+    has_len: Vec<u32>,
+    len: Vec<u32>,
+    /// Occurrence counts for the tree counts.
+    pub occ: Vec<f64>,
+    stamp: u32,
+    stack: Vec<Id>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+/// Runs `f` with this thread's scratch arrays, grown to `n` nodes. Stamps
+/// only increase, so entries left by earlier bodies (of any arena) are
+/// stale by construction.
+pub(crate) fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R {
+    SCRATCH.with(|cell| {
+        let mut sc = cell.borrow_mut();
+        if sc.mark.len() < n {
+            sc.mark.resize(n, 0);
+            sc.uses.resize(n, 0);
+            sc.factor.resize(n, 0);
+            sc.bound.resize(n, 0);
+            sc.value.resize(n, Operand::Time);
+            sc.has_len.resize(n, 0);
+            sc.len.resize(n, 0);
+            sc.occ.resize(n, 0.0);
+        }
+        f(&mut sc)
+    })
+}
+
+impl Scratch {
+    fn next_stamp(&mut self) -> u32 {
+        self.stamp += 1;
+        self.stamp
+    }
+
+    /// Nodes reachable from `roots` without descending into hoisted nodes,
+    /// in increasing id order (children first); marks them with a new stamp
+    /// and clears their use counts.
+    fn collect(&mut self, cas: &Cas, roots: &[Id], hoist: &[u32]) -> (u32, Vec<Id>) {
+        let stamp = self.next_stamp();
+        let mut out = Vec::new();
+        let mut stack = std::mem::take(&mut self.stack);
+        stack.clear();
+        stack.extend_from_slice(roots);
+        while let Some(n) = stack.pop() {
+            let i = n.index();
+            if self.mark[i] == stamp {
+                continue;
+            }
+            self.mark[i] = stamp;
+            self.uses[i] = 0;
+            out.push(n);
+            if hoisted(hoist, n).is_some() {
+                continue;
+            }
+            cas.each_child(n, |c| stack.push(c));
+        }
+        self.stack = stack;
+        out.sort_unstable();
+        (stamp, out)
+    }
+}
+
+/// The slot of a precomputed node in the model's `c` array.
+fn hoisted(hoist: &[u32], id: Id) -> Option<u32> {
+    match hoist.get(id.index()) {
+        Some(&k) if k != NONE => Some(k),
+        _ => None,
+    }
+}
+
+/// The inputs of the tapes of one model: the arena, the precomputed nodes,
+/// and which parameter each parameter symbol is.
+#[derive(Clone, Copy)]
+pub(crate) struct Context<'a> {
+    pub cas: &'a Cas,
+    /// Dense by symbol index: the parameter's position or [`NONE`].
+    pub param_index: &'a [u32],
+    /// Parameter names, in spec order.
+    pub params: &'a [String],
+}
+
+/// The magnitude of a signed term of a sum (see [`Builder::signed`]).
+#[derive(Clone, Copy)]
+enum Mag {
+    /// A node written as it is.
+    Node(Id),
+    /// A positive number.
+    Num(f64),
+    /// The factors of a product without its sign.
+    Product(Id),
+}
+
+/// How a factor of a product is written.
+#[derive(Clone, Copy)]
+enum Factor {
+    /// The `-1` coefficient: only a sign.
+    Skip,
+    /// A negative coefficient, written as its magnitude.
+    Abs(f64),
+    /// A numerator factor.
+    Num(Id),
+    /// A denominator `base ^ exponent` (exponent positive).
+    Den(Id, f64),
+}
+
+/// Builds the tape of one body.
+struct Builder<'a> {
+    cx: Context<'a>,
+    hoist: &'a [u32],
+    sc: &'a mut Scratch,
+    stamp: u32,
+    indent: usize,
+    tape: Tape,
+    names: Vec<Name>,
+    buf: String,
+}
+
+/// The tape of the body computing `roots`, stored as `prefix(k)` says
+/// (`tail`: the one root is the value of the body) at `indent`; nodes
+/// with a slot in `hoist` are precomputed values.
+pub(crate) fn build(
+    cx: Context<'_>,
+    sc: &mut Scratch,
+    hoist: &[u32],
+    roots: &[Id],
+    prefix: &dyn Fn(usize) -> usize,
+    tail: bool,
+    indent: usize,
+) -> Tape {
+    let cas = cx.cas;
+    let (stamp, order) = sc.collect(cas, roots, hoist);
+    for &id in &order {
+        if hoisted(hoist, id).is_some() {
+            continue;
+        }
+        let is_mul = matches!(cas.node(id), Node::Mul(_));
+        let (uses, factor) = (&mut sc.uses, &mut sc.factor);
+        cas.each_child(id, |c| {
+            uses[c.index()] += 1;
+            if is_mul {
+                factor[c.index()] = stamp;
+            }
+        });
+    }
+    for &r in roots {
+        sc.uses[r.index()] += 1;
+    }
+    let mut b = Builder {
+        cx,
+        hoist,
+        sc,
+        stamp,
+        indent,
+        tape: Tape {
+            instrs: Vec::with_capacity(2 * order.len()),
+            stmts: Vec::with_capacity(order.len()),
+            outputs: roots.len(),
+        },
+        names: Vec::with_capacity(2 * order.len()),
+        buf: String::with_capacity(128),
+    };
+    for &id in &order {
+        if b.is_atomic(id) {
+            continue;
+        }
+        let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2
+            && fs.iter().any(|&f| cas.is_const(f, -1.0))
+            && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
+        if negation || b.sc.uses[id.index()] < 2 {
+            // Written inline in its one use; a long one gets a name.
+            let len = b.measure(id);
+            b.sc.len[id.index()] = len as u32;
+            b.sc.has_len[id.index()] = stamp;
+            if len > INLINE_MAX && !negation {
+                b.emit_let(id);
+            }
+            continue;
+        }
+        b.emit_let(id);
+    }
+    for (k, &r) in roots.iter().enumerate() {
+        b.emit_store(k, prefix(k), r, tail);
+    }
+    b.tape
+}
+
+impl<'a> Builder<'a> {
+    fn cas(&self) -> &'a Cas {
+        self.cx.cas
+    }
+
+    fn is_bound(&self, id: Id) -> bool {
+        self.sc.bound[id.index()] == self.stamp
+    }
+
+    /// A name (a bound `let` or a precomputed value).
+    fn is_named(&self, id: Id) -> bool {
+        self.is_bound(id) || hoisted(self.hoist, id).is_some()
+    }
+
+    /// A name or a leaf.
+    fn is_atomic(&self, id: Id) -> bool {
+        self.is_named(id) || matches!(self.cas().node(id), Node::Const(_) | Node::Sym(_))
+    }
+
+    fn push(&mut self, op: Op, a: Operand, b: Operand, c: Operand) -> Operand {
+        let k = self.tape.instrs.len() as u32;
+        self.tape.instrs.push(Instr {
+            op,
+            args: [a, b, c],
+        });
+        self.names.push(Name::Inline);
+        Operand::Slot(k)
+    }
+
+    fn un(&mut self, op: Op, a: Operand) -> Operand {
+        self.push(op, a, Operand::Const(0.0), Operand::Const(0.0))
+    }
+
+    fn bin(&mut self, op: Op, a: Operand, b: Operand) -> Operand {
+        self.push(op, a, b, Operand::Const(0.0))
+    }
+
+    /// `-x`; the negation of a literal is the negative literal.
+    fn neg(&mut self, x: Operand) -> Operand {
+        match x {
+            Operand::Const(v) => Operand::Const(-v),
+            x => self.un(Op::Neg, x),
+        }
+    }
+
+    fn render(&self) -> Render<'_> {
+        Render {
+            instrs: &self.tape.instrs,
+            names: &self.names,
+            params: self.cx.params,
+        }
+    }
+
+    /// The length of `o` written at strength `min`.
+    fn text_len(&mut self, o: Operand, min: Prec) -> usize {
+        let mut buf = std::mem::take(&mut self.buf);
+        let len = self.render().len(&mut buf, o, min);
+        self.buf = buf;
+        len
+    }
+
+    /// The length of the text of `id` written now, inline: its
+    /// instructions are made and taken back.
+    fn measure(&mut self, id: Id) -> usize {
+        let mark = self.tape.instrs.len();
+        let v = self.lower(id);
+        let len = self.text_len(v, Prec::Sum);
+        self.tape.instrs.truncate(mark);
+        self.names.truncate(mark);
+        len
+    }
+
+    /// The length of the text of `id`: as measured when it was visited if
+    /// it was (a name bound since does not shorten it), else now.
+    fn len_of(&mut self, id: Id) -> usize {
+        if self.sc.has_len[id.index()] == self.stamp {
+            self.sc.len[id.index()] as usize
+        } else {
+            self.measure(id)
+        }
+    }
+
+    /// Closes the statement of the instructions made since the last one.
+    fn commit(&mut self, value: Operand, bind: Bind) {
+        if let Operand::Slot(k) = value {
+            match bind {
+                Bind::Let(id) => self.names[k as usize] = Name::Node(id),
+                Bind::Part(id, j) => self.names[k as usize] = Name::Part(id, j),
+                Bind::Store(_) => {}
+            }
+        }
+        self.tape.stmts.push(Stmt {
+            end: self.tape.instrs.len() as u32,
+            value,
+            bind,
+        });
+    }
+
+    fn bind(&mut self, id: Id, value: Operand) {
+        self.sc.bound[id.index()] = self.stamp;
+        self.sc.value[id.index()] = value;
+    }
+
+    /// The value of `id` as it is written where it stands alone: its name,
+    /// or its instructions, with its inline subexpressions.
+    fn lower(&mut self, id: Id) -> Operand {
+        if self.is_bound(id) {
+            return self.sc.value[id.index()];
+        }
+        if let Some(k) = hoisted(self.hoist, id) {
+            return Operand::Pre(k);
+        }
+        let cas = self.cx.cas;
+        match cas.node(id) {
+            Node::Const(b) => Operand::Const(f64::from_bits(*b)),
+            Node::Sym(sym) => match cas.sym_kind(*sym) {
+                SymKind::Param => match self.cx.param_index.get(sym.0 as usize) {
+                    Some(&k) if k != NONE => Operand::Param(k),
+                    _ => Operand::Const(f64::NAN),
+                },
+                SymKind::Coord(i) => Operand::Coord(i as u32),
+                SymKind::Rate(i) => Operand::Rate(i as u32),
+                SymKind::Time => Operand::Time,
+                // Placeholders never reach emitted code; a NaN makes a
+                // mistake visible instead of silently wrong.
+                SymKind::Temp => Operand::Const(f64::NAN),
+            },
+            Node::Add(ts) => self.terms(ts, 0, ts.len(), None),
+            Node::Mul(_) => {
+                let (neg, _) = self.signed(id);
+                let m = self.product(id, None, false);
+                if neg {
+                    self.neg(m)
+                } else {
+                    m
+                }
+            }
+            Node::Pow(b, e) => match cas.as_const(*e) {
+                Some(ev) if ev < 0.0 => {
+                    let d = self.power(*b, -ev);
+                    self.bin(Op::Div, Operand::Const(1.0), d)
+                }
+                Some(ev) => self.power(*b, ev),
+                None => {
+                    let x = self.lower(*b);
+                    let y = self.lower(*e);
+                    self.bin(Op::Powf, x, y)
+                }
+            },
+            Node::Func(f, a) => {
+                let x = self.lower(*a);
+                self.un(Op::from(*f), x)
+            }
+            Node::Atan2(y, x) => self.binary(Op::Atan2, *y, *x),
+            Node::Min(a, b) => self.binary(Op::Min, *a, *b),
+            Node::Max(a, b) => self.binary(Op::Max, *a, *b),
+            Node::IfPos(c, a, b) => {
+                let (c, a, b) = (*c, *a, *b);
+                let x = self.lower(c);
+                let y = self.lower(a);
+                let z = self.lower(b);
+                self.push(Op::Select, x, y, z)
+            }
+        }
+    }
+
+    fn binary(&mut self, op: Op, a: Id, b: Id) -> Operand {
+        let x = self.lower(a);
+        let y = self.lower(b);
+        self.bin(op, x, y)
+    }
+
+    /// `b ^ e` for a positive constant `e`.
+    fn power(&mut self, b: Id, e: f64) -> Operand {
+        let x = self.lower(b);
+        match Power::of(e) {
+            Power::Identity => x,
+            Power::Sqrt => self.un(Op::Sqrt, x),
+            Power::Powi(n) => self.un(Op::Powi(n), x),
+            Power::Powf(e) => self.bin(Op::Powf, x, Operand::Const(e)),
+        }
+    }
+
+    /// The terms `ts[from..to]` of a sum, continuing `acc` if given.
+    fn terms(&mut self, ts: &[Id], from: usize, to: usize, acc: Option<Operand>) -> Operand {
+        let mut acc = acc;
+        for &t in &ts[from..to] {
+            let (neg, m) = self.signed(t);
+            let x = self.mag(m, neg && acc.is_none());
+            acc = Some(match acc {
+                None => x,
+                Some(a) => self.bin(if neg { Op::Sub } else { Op::Add }, a, x),
+            });
+        }
+        acc.unwrap_or(Operand::Const(0.0))
+    }
+
+    /// Splits `id` into a sign and a magnitude, so that a sum can write
+    /// `a - b * c` instead of `a + -b * c`.
+    fn signed(&self, id: Id) -> (bool, Mag) {
+        if self.is_named(id) {
+            return (false, Mag::Node(id));
+        }
+        let cas = self.cas();
+        match cas.node(id) {
+            Node::Const(b) if f64::from_bits(*b) < 0.0 => (true, Mag::Num(-f64::from_bits(*b))),
+            Node::Mul(fs) => {
+                let neg = fs
+                    .iter()
+                    .any(|&f| !self.is_named(f) && cas.as_const(f).is_some_and(|v| v < 0.0));
+                (neg, Mag::Product(id))
+            }
+            _ => (false, Mag::Node(id)),
+        }
+    }
+
+    /// A magnitude; `neg_first`: the term opens a sum with a minus sign,
+    /// which Rust applies to its first factor.
+    fn mag(&mut self, m: Mag, neg_first: bool) -> Operand {
+        match m {
+            Mag::Node(id) => {
+                let x = self.lower(id);
+                if neg_first {
+                    self.neg(x)
+                } else {
+                    x
+                }
+            }
+            Mag::Num(v) => Operand::Const(if neg_first { -v } else { v }),
+            Mag::Product(id) => self.product(id, None, neg_first),
+        }
+    }
+
+    /// How factor `f` of a product is written.
+    fn factor_kind(&self, f: Id) -> Factor {
+        if self.is_named(f) {
+            return Factor::Num(f);
+        }
+        let cas = self.cas();
+        match cas.node(f) {
+            Node::Const(b) if f64::from_bits(*b) == -1.0 => Factor::Skip,
+            Node::Const(b) if f64::from_bits(*b) < 0.0 => Factor::Abs(-f64::from_bits(*b)),
+            Node::Pow(b, e) => match cas.as_const(*e) {
+                Some(ev) if ev < 0.0 => Factor::Den(*b, -ev),
+                _ => Factor::Num(f),
+            },
+            _ => Factor::Num(f),
+        }
+    }
+
+    /// The factors of product `id`: the numerator factors (coefficients by
+    /// their magnitude), and whether it has denominators.
+    fn numerators(&self, id: Id) -> (Vec<Factor>, bool) {
+        let Node::Mul(fs) = self.cas().node(id) else {
+            return (vec![Factor::Num(id)], false);
+        };
+        let mut num = Vec::with_capacity(fs.len());
+        let mut den = false;
+        for &f in fs.iter() {
+            match self.factor_kind(f) {
+                Factor::Skip => {}
+                Factor::Den(..) => den = true,
+                k => num.push(k),
+            }
+        }
+        (num, den)
+    }
+
+    /// The operand of a numerator factor.
+    fn factor(&mut self, k: Factor) -> Operand {
+        match k {
+            Factor::Abs(v) => Operand::Const(v),
+            Factor::Num(f) => self.lower(f),
+            Factor::Skip | Factor::Den(..) => Operand::Const(1.0),
+        }
+    }
+
+    /// The numerator factors `num[from..to]` multiplied onto `acc` (if
+    /// given); `neg_first` negates the first factor.
+    fn multiply(
+        &mut self,
+        num: &[Factor],
+        (from, to): (usize, usize),
+        acc: Option<Operand>,
+        neg_first: bool,
+    ) -> Option<Operand> {
+        let mut acc = acc;
+        for &k in &num[from..to] {
+            let mut x = self.factor(k);
+            if acc.is_none() && neg_first {
+                x = self.neg(x);
+            }
+            acc = Some(match acc {
+                None => x,
+                Some(a) => self.bin(Op::Mul, a, x),
+            });
+        }
+        acc
+    }
+
+    /// The magnitude of product `id` (its factors without the sign);
+    /// with `head`, the first `head.1` numerator factors are the value
+    /// `head.0`.
+    fn product(&mut self, id: Id, head: Option<(Operand, usize)>, neg_first: bool) -> Operand {
+        let cas = self.cx.cas;
+        let Node::Mul(fs) = cas.node(id) else {
+            return self.lower(id);
+        };
+        let (num, den) = self.numerators(id);
+        let (acc, from) = match head {
+            Some((v, k)) => (Some(v), k),
+            None => (None, 0),
+        };
+        let acc = self.multiply(&num, (from, num.len()), acc, neg_first);
+        let mut acc = acc.unwrap_or(Operand::Const(if neg_first { -1.0 } else { 1.0 }));
+        if den {
+            let mut d: Option<Operand> = None;
+            for &f in fs.iter() {
+                if let Factor::Den(b, e) = self.factor_kind(f) {
+                    let x = self.power(b, e);
+                    d = Some(match d {
+                        None => x,
+                        Some(p) => self.bin(Op::Mul, p, x),
+                    });
+                }
+            }
+            if let Some(d) = d {
+                acc = self.bin(Op::Div, acc, d);
+            }
+        }
+        acc
+    }
+
+    /// The subexpressions written inline in `id`'s text, for binding when
+    /// its line is too long.
+    fn inline_parts(&self, id: Id) -> Vec<Id> {
+        let mut parts = Vec::new();
+        let cas = self.cas();
+        let mut push = |c: Id| {
+            if !self.is_atomic(c) {
+                parts.push(c);
+            }
+        };
+        match cas.node(id) {
+            Node::Mul(fs) => {
+                for &f in fs.iter() {
+                    match self.factor_kind(f) {
+                        Factor::Den(b, _) => push(b),
+                        Factor::Num(f) => push(f),
+                        _ => {}
+                    }
+                }
+            }
+            Node::Pow(b, e) => {
+                if cas.as_const(*e).is_none() {
+                    push(*e);
+                }
+                push(*b);
+            }
+            Node::Add(ts) => {
+                for &t in ts.iter() {
+                    push(t);
+                }
+            }
+            _ => cas.each_child(id, &mut push),
+        }
+        parts
+    }
+
+    /// `let x<id> = ...;`, binding first what keeps the line too long.
+    fn emit_let(&mut self, id: Id) {
+        let head = "let x".len() + digits(id.0) + " = ".len();
+        loop {
+            let len = self.indent + head + self.len_of(id) + 1;
+            if len <= LINE_WIDTH {
+                break;
+            }
+            // The longest inline part gets its own name.
+            let mut best: Option<(usize, Id)> = None;
+            for c in self.inline_parts(id) {
+                let len = self.len_of(c);
+                if best.is_none_or(|(l, _)| len > l) {
+                    best = Some((len, c));
+                }
+            }
+            match best {
+                Some((_, c)) => self.emit_let(c),
+                None => {
+                    self.emit_split(id, head);
+                    return;
+                }
+            }
+        }
+        let v = self.lower(id);
+        self.commit(v, Bind::Let(id.0));
+        self.bind(id, v);
+    }
+
+    /// A sum or product of names too long for one line, as partial results
+    /// `x<id>_<k>` over runs of its terms (factors) that fit.
+    fn emit_split(&mut self, id: Id, head: usize) {
+        let budget = LINE_WIDTH.saturating_sub(self.indent + head + 6);
+        let cas = self.cx.cas;
+        // The lengths of the items: each term with its sign, or each
+        // numerator factor with ` * ` before all but the first.
+        let mut items: Vec<usize> = Vec::new();
+        let mut num: Vec<Factor> = Vec::new();
+        match cas.node(id) {
+            Node::Add(ts) => {
+                for (k, &t) in ts.iter().enumerate() {
+                    let mark = self.tape.instrs.len();
+                    let (neg, m) = self.signed(t);
+                    let x = self.mag(m, k == 0 && neg);
+                    let len = self.text_len(x, if k == 0 { Prec::Sum } else { Prec::Prod });
+                    self.tape.instrs.truncate(mark);
+                    self.names.truncate(mark);
+                    items.push(len + if k == 0 { 0 } else { 3 });
+                }
+            }
+            Node::Mul(_) => {
+                num = self.numerators(id).0;
+                for (k, &f) in num.iter().enumerate() {
+                    let mark = self.tape.instrs.len();
+                    let x = self.factor(f);
+                    let len = self.text_len(x, Prec::Unary);
+                    self.tape.instrs.truncate(mark);
+                    self.names.truncate(mark);
+                    items.push(len + if k == 0 { 0 } else { 3 });
+                }
+            }
+            _ => {
+                // Not splittable: one long line.
+                let v = self.lower(id);
+                self.commit(v, Bind::Let(id.0));
+                self.bind(id, v);
+                return;
+            }
+        }
+        // Partial results over runs of items that fit: `cuts` are the
+        // item indices where a new line starts.
+        let mut cuts = Vec::new();
+        let mut cur = 0usize;
+        for (k, &len) in items.iter().enumerate() {
+            if cur > 0 && cur + len > budget {
+                cuts.push(k);
+                cur = "x".len() + digits(id.0) + "_".len() + digits(cuts.len() as u32 - 1);
+            }
+            cur += len;
+        }
+        let mut acc: Option<Operand> = None;
+        let mut from = 0;
+        for (part, &to) in cuts.iter().enumerate() {
+            let v = match cas.node(id) {
+                Node::Add(ts) => self.terms(ts, from, to, acc),
+                _ => self
+                    .multiply(&num, (from, to), acc, false)
+                    .unwrap_or(Operand::Const(1.0)),
+            };
+            self.commit(v, Bind::Part(id.0, part as u32));
+            acc = Some(v);
+            from = to;
+        }
+        let v = match cas.node(id) {
+            Node::Add(ts) => self.terms(ts, from, ts.len(), acc),
+            _ => {
+                let (neg, _) = self.signed(id);
+                let m = self.product(id, acc.map(|a| (a, from)), false);
+                if neg {
+                    self.neg(m)
+                } else {
+                    m
+                }
+            }
+        };
+        self.commit(v, Bind::Let(id.0));
+        self.bind(id, v);
+    }
+
+    /// Stores root `k` (or returns it, `tail`), binding it first if the
+    /// line would be too long.
+    fn emit_store(&mut self, k: usize, prefix: usize, root: Id, tail: bool) {
+        let len = self.indent + prefix + self.len_of(root) + usize::from(!tail);
+        if len > LINE_WIDTH && !self.is_atomic(root) {
+            self.emit_let(root);
+        }
+        let v = self.lower(root);
+        self.commit(v, Bind::Store(k as u32));
+    }
+}

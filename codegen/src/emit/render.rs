@@ -1,0 +1,295 @@
+//! The Rust text of a tape: each statement one line, each operation
+//! written as [`Op::syntax`] says with the fewest parentheses Rust's
+//! precedence needs, so that the text parses back to the same operations
+//! in the same order (see [`crate::tape`]).
+
+use std::fmt::Write as _;
+
+use crate::tape::{Bind, Instr, Operand, Prec, Syntax, Tape};
+
+/// How a slot is written where it is read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Name {
+    /// In place: the instruction's text, inline.
+    Inline,
+    /// `x<node>`.
+    Node(u32),
+    /// `x<node>_<k>`.
+    Part(u32, u32),
+}
+
+/// The names of the slots of `tape` that statements bind.
+pub(crate) fn names_of(tape: &Tape) -> Vec<Name> {
+    let mut names = vec![Name::Inline; tape.instrs.len()];
+    for s in &tape.stmts {
+        if let Operand::Slot(k) = s.value {
+            match s.bind {
+                Bind::Let(id) => names[k as usize] = Name::Node(id),
+                Bind::Part(id, j) => names[k as usize] = Name::Part(id, j),
+                Bind::Store(_) => {}
+            }
+        }
+    }
+    names
+}
+
+/// Writes expressions of a tape.
+#[derive(Clone, Copy)]
+pub(crate) struct Render<'a> {
+    /// The instructions.
+    pub instrs: &'a [Instr],
+    /// How each slot is written.
+    pub names: &'a [Name],
+    /// The parameter names, in spec order (`p.<name>`).
+    pub params: &'a [String],
+}
+
+/// Appends the decimal digits of `v` (the hot path of writing names).
+pub(crate) fn push_u32(s: &mut String, mut v: u32) {
+    let mut buf = [0u8; 10];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    for &b in &buf[i..] {
+        s.push(b as char);
+    }
+}
+
+/// Number of decimal digits of `v`.
+pub(crate) fn digits(mut v: u32) -> usize {
+    let mut d = 1;
+    while v >= 10 {
+        v /= 10;
+        d += 1;
+    }
+    d
+}
+
+/// A float literal as `proc_macro2` writes an unsuffixed one (`1.0`,
+/// `0.25`), in exponent form where that is much shorter (`1e300`). The
+/// text reads back to the same `f64`.
+pub(crate) fn write_float(s: &mut String, v: f64) {
+    let start = s.len();
+    let _ = write!(s, "{v}");
+    if s.len() - start > 24 {
+        s.truncate(start);
+        let _ = write!(s, "{v:e}");
+    } else if !s[start..].contains('.') {
+        s.push_str(".0");
+    }
+}
+
+/// A number: `f64::NAN`, `f64::INFINITY`, `-2.5`, `1.0`.
+pub(crate) fn write_number(s: &mut String, v: f64) {
+    if v.is_nan() {
+        s.push_str("f64::NAN");
+    } else if v.is_infinite() {
+        s.push_str(if v > 0.0 {
+            "f64::INFINITY"
+        } else {
+            "f64::NEG_INFINITY"
+        });
+    } else if v < 0.0 {
+        s.push('-');
+        write_float(s, -v);
+    } else {
+        write_float(s, v);
+    }
+}
+
+/// Binding strength of a written number.
+fn number_prec(v: f64) -> Prec {
+    if v < 0.0 && v.is_finite() {
+        Prec::Unary
+    } else {
+        Prec::Atom
+    }
+}
+
+impl Render<'_> {
+    /// Binding strength of `o` as written.
+    pub fn prec(&self, o: Operand) -> Prec {
+        match o {
+            Operand::Slot(k) => match self.names[k as usize] {
+                Name::Inline => self.instrs[k as usize].op.prec(),
+                _ => Prec::Atom,
+            },
+            Operand::Const(v) => number_prec(v),
+            _ => Prec::Atom,
+        }
+    }
+
+    /// Writes `o` with at least binding strength `min`.
+    pub fn expr(&self, s: &mut String, o: Operand, min: Prec) {
+        let paren = self.prec(o) < min;
+        if paren {
+            s.push('(');
+        }
+        match o {
+            Operand::Slot(k) => match self.names[k as usize] {
+                Name::Inline => self.instr(s, &self.instrs[k as usize]),
+                Name::Node(id) => {
+                    s.push('x');
+                    push_u32(s, id);
+                }
+                Name::Part(id, j) => {
+                    s.push('x');
+                    push_u32(s, id);
+                    s.push('_');
+                    push_u32(s, j);
+                }
+            },
+            Operand::Const(v) => write_number(s, v),
+            Operand::Param(k) => {
+                s.push_str("p.");
+                s.push_str(&self.params[k as usize]);
+            }
+            Operand::Pre(k) => {
+                s.push_str("c[");
+                push_u32(s, k);
+                s.push(']');
+            }
+            Operand::Coord(i) => {
+                s.push_str("q[");
+                push_u32(s, i);
+                s.push(']');
+            }
+            Operand::Rate(i) => {
+                s.push_str("qd[");
+                push_u32(s, i);
+                s.push(']');
+            }
+            Operand::Time => s.push('t'),
+        }
+        if paren {
+            s.push(')');
+        }
+    }
+
+    /// Writes one instruction at its own binding strength.
+    fn instr(&self, s: &mut String, ins: &Instr) {
+        let [a, b, c] = ins.args;
+        match ins.op.syntax() {
+            Syntax::Infix(op, left, right) => {
+                self.expr(s, a, left);
+                s.push_str(op);
+                self.expr(s, b, right);
+            }
+            Syntax::Neg => {
+                s.push('-');
+                self.expr(s, a, Prec::Unary);
+            }
+            Syntax::Method(name) => {
+                self.expr(s, a, Prec::Atom);
+                s.push('.');
+                s.push_str(name);
+                s.push_str("()");
+            }
+            Syntax::Method2(name) => {
+                self.expr(s, a, Prec::Atom);
+                s.push('.');
+                s.push_str(name);
+                s.push('(');
+                self.expr(s, b, Prec::Sum);
+                s.push(')');
+            }
+            Syntax::Powi(n) => {
+                self.expr(s, a, Prec::Atom);
+                s.push_str(".powi(");
+                push_u32(s, n);
+                s.push(')');
+            }
+            Syntax::Sign => {
+                s.push_str("if ");
+                self.expr(s, a, Prec::Atom);
+                s.push_str(" > 0.0 { 1.0 } else if ");
+                self.expr(s, a, Prec::Atom);
+                s.push_str(" < 0.0 { -1.0 } else { 0.0 }");
+            }
+            Syntax::Select => {
+                s.push_str("if ");
+                self.expr(s, a, Prec::Sum);
+                s.push_str(" > 0.0 { ");
+                self.expr(s, b, Prec::Sum);
+                s.push_str(" } else { ");
+                self.expr(s, c, Prec::Sum);
+                s.push_str(" }");
+            }
+        }
+    }
+
+    /// The length of `o` written at strength `min`, using `buf`.
+    pub fn len(&self, buf: &mut String, o: Operand, min: Prec) -> usize {
+        buf.clear();
+        self.expr(buf, o, min);
+        buf.len()
+    }
+}
+
+/// What a body stores into, for writing its store statements.
+pub(crate) trait Stores {
+    /// The text before stored value `k` (`a[0][1] = `); empty for the
+    /// returned value of a scalar function.
+    fn prefix(&self, k: usize) -> String;
+    /// Whether the body ends in its value instead of storing it.
+    fn tail(&self) -> bool;
+}
+
+/// Writes statement `k` of `tape` as one line at `indent`.
+pub(crate) fn statement(
+    r: &Render<'_>,
+    tape: &Tape,
+    k: usize,
+    stores: &dyn Stores,
+    indent: usize,
+    out: &mut String,
+) {
+    let st = &tape.stmts[k];
+    for _ in 0..indent {
+        out.push(' ');
+    }
+    match st.bind {
+        Bind::Let(id) => {
+            out.push_str("let x");
+            push_u32(out, id);
+            out.push_str(" = ");
+        }
+        Bind::Part(id, j) => {
+            out.push_str("let x");
+            push_u32(out, id);
+            out.push('_');
+            push_u32(out, j);
+            out.push_str(" = ");
+        }
+        Bind::Store(j) => out.push_str(&stores.prefix(j as usize)),
+    }
+    match (st.bind, st.value) {
+        // The value the statement names is written out here.
+        (Bind::Let(_) | Bind::Part(..), Operand::Slot(v)) => r.instr(out, &tape.instrs[v as usize]),
+        _ => r.expr(out, st.value, Prec::Sum),
+    }
+    if !(stores.tail() && matches!(st.bind, Bind::Store(_))) {
+        out.push(';');
+    }
+    out.push('\n');
+}
+
+/// The statements of `tape` from `lo` to `hi` as lines at `indent`.
+pub(crate) fn statements(
+    r: &Render<'_>,
+    tape: &Tape,
+    (lo, hi): (usize, usize),
+    stores: &dyn Stores,
+    indent: usize,
+    out: &mut String,
+) {
+    for k in lo..hi {
+        statement(r, tape, k, stores, indent, out);
+    }
+}
