@@ -6,9 +6,8 @@
 //!   per spec;
 //! * `parse`: `codegen::spec::parse` of the text (TOML + validation);
 //! * `lower`: `codegen::lower::lower` of the parsed spec (the derivation);
-//! * `emit`: `codegen::emit::emit_model` (CSE, operation counts, the bodies
-//!   written as text, the items around them through `quote` and
-//!   `prettyplease`);
+//! * `emit`: `codegen::emit::emit_model` (the tapes of CSE, operation
+//!   counts, the bodies and the items around them written as text);
 //! * `format_whole_output`: for comparison, what formatting the whole
 //!   output with `syn` + `prettyplease` would cost (parse the text, unparse),
 //!   the way emission worked before bodies were written as text.

@@ -50,6 +50,8 @@ pub(crate) struct Scratch {
     /// was visited.
     has_len: Vec<u32>,
     len: Vec<u32>,
+    /// The operation at the root of the node's instructions, with `len`.
+    op: Vec<Op>,
     /// Occurrence counts for the tree counts.
     pub occ: Vec<f64>,
     stamp: u32,
@@ -74,6 +76,7 @@ pub(crate) fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R 
             sc.value.resize(n, Operand::Time);
             sc.has_len.resize(n, 0);
             sc.len.resize(n, 0);
+            sc.op.resize(n, Op::Add);
             sc.occ.resize(n, 0.0);
         }
         f(&mut sc)
@@ -166,6 +169,12 @@ struct Builder<'a> {
     indent: usize,
     tape: Tape,
     names: Vec<Name>,
+    /// Per instruction: the node whose value (standing alone) it is, or
+    /// [`NONE`].
+    slot_node: Vec<u32>,
+    /// While measuring a node: nodes measured before are placeholders of
+    /// their known length.
+    measuring: Option<Id>,
     buf: String,
 }
 
@@ -211,6 +220,8 @@ pub(crate) fn build(
             outputs: roots.len(),
         },
         names: Vec::with_capacity(2 * order.len()),
+        slot_node: Vec::with_capacity(2 * order.len()),
+        measuring: None,
         buf: String::with_capacity(128),
     };
     for &id in &order {
@@ -264,6 +275,7 @@ impl<'a> Builder<'a> {
             args: [a, b, c],
         });
         self.names.push(Name::Inline);
+        self.slot_node.push(NONE);
         Operand::Slot(k)
     }
 
@@ -294,19 +306,38 @@ impl<'a> Builder<'a> {
     /// The length of `o` written at strength `min`.
     fn text_len(&mut self, o: Operand, min: Prec) -> usize {
         let mut buf = std::mem::take(&mut self.buf);
-        let len = self.render().len(&mut buf, o, min);
+        let (sc, stamp, slot_node) = (&*self.sc, self.stamp, &self.slot_node);
+        let known = |k: u32| {
+            let c = slot_node[k as usize];
+            (c != NONE && sc.has_len[c as usize] == stamp).then(|| sc.len[c as usize] as usize)
+        };
+        let len = self.render().len(&mut buf, o, min, &known);
         self.buf = buf;
         len
     }
 
-    /// The length of the text of `id` written now, inline: its
-    /// instructions are made and taken back.
-    fn measure(&mut self, id: Id) -> usize {
-        let mark = self.tape.instrs.len();
-        let v = self.lower(id);
-        let len = self.text_len(v, Prec::Sum);
+    /// Takes back the instructions from `mark` on.
+    fn truncate(&mut self, mark: usize) {
         self.tape.instrs.truncate(mark);
         self.names.truncate(mark);
+        self.slot_node.truncate(mark);
+    }
+
+    /// The length of the text of `id` written now, inline: its
+    /// instructions are made and taken back. The nodes inline in it that
+    /// were measured before count with the length they had then.
+    fn measure(&mut self, id: Id) -> usize {
+        let mark = self.tape.instrs.len();
+        let outer = self.measuring.replace(id);
+        let v = self.lower(id);
+        let len = self.text_len(v, Prec::Sum);
+        if let Operand::Slot(k) = v {
+            if k as usize >= mark {
+                self.sc.op[id.index()] = self.tape.instrs[k as usize].op;
+            }
+        }
+        self.truncate(mark);
+        self.measuring = outer;
         len
     }
 
@@ -350,6 +381,28 @@ impl<'a> Builder<'a> {
         if let Some(k) = hoisted(self.hoist, id) {
             return Operand::Pre(k);
         }
+        let i = id.index();
+        if self.measuring.is_some_and(|m| m != id) && self.sc.has_len[i] == self.stamp {
+            // Known: a placeholder with the node's operation.
+            let z = Operand::Const(0.0);
+            let v = self.push(self.sc.op[i], z, z, z);
+            if let Operand::Slot(k) = v {
+                self.slot_node[k as usize] = id.0;
+            }
+            return v;
+        }
+        let mark = self.tape.instrs.len();
+        let v = self.lower_node(id);
+        if let Operand::Slot(k) = v {
+            if k as usize >= mark {
+                self.slot_node[k as usize] = id.0;
+            }
+        }
+        v
+    }
+
+    /// [`Builder::lower`] of a node that is not a name.
+    fn lower_node(&mut self, id: Id) -> Operand {
         let cas = self.cx.cas;
         match cas.node(id) {
             Node::Const(b) => Operand::Const(f64::from_bits(*b)),
@@ -546,12 +599,33 @@ impl<'a> Builder<'a> {
         let Node::Mul(fs) = cas.node(id) else {
             return self.lower(id);
         };
-        let (num, den) = self.numerators(id);
-        let (acc, from) = match head {
+        let (mut acc, mut skip) = match head {
             Some((v, k)) => (Some(v), k),
             None => (None, 0),
         };
-        let acc = self.multiply(&num, (from, num.len()), acc, neg_first);
+        let mut den = false;
+        for &f in fs.iter() {
+            let k = match self.factor_kind(f) {
+                Factor::Skip => continue,
+                Factor::Den(..) => {
+                    den = true;
+                    continue;
+                }
+                k => k,
+            };
+            if skip > 0 {
+                skip -= 1;
+                continue;
+            }
+            let mut x = self.factor(k);
+            if acc.is_none() && neg_first {
+                x = self.neg(x);
+            }
+            acc = Some(match acc {
+                None => x,
+                Some(a) => self.bin(Op::Mul, a, x),
+            });
+        }
         let mut acc = acc.unwrap_or(Operand::Const(if neg_first { -1.0 } else { 1.0 }));
         if den {
             let mut d: Option<Operand> = None;
@@ -652,8 +726,7 @@ impl<'a> Builder<'a> {
                     let (neg, m) = self.signed(t);
                     let x = self.mag(m, k == 0 && neg);
                     let len = self.text_len(x, if k == 0 { Prec::Sum } else { Prec::Prod });
-                    self.tape.instrs.truncate(mark);
-                    self.names.truncate(mark);
+                    self.truncate(mark);
                     items.push(len + if k == 0 { 0 } else { 3 });
                 }
             }
@@ -663,8 +736,7 @@ impl<'a> Builder<'a> {
                     let mark = self.tape.instrs.len();
                     let x = self.factor(f);
                     let len = self.text_len(x, Prec::Unary);
-                    self.tape.instrs.truncate(mark);
-                    self.names.truncate(mark);
+                    self.truncate(mark);
                     items.push(len + if k == 0 { 0 } else { 3 });
                 }
             }

@@ -397,10 +397,7 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
                 })
                 .collect::<Vec<_>>()
         },
-        || match items::fast_scaffold(m, n_pre, &plan.specs) {
-            Some(text) => Ok(text),
-            None => items::scaffold(m, n_pre, &plan.specs),
-        },
+        || items::items(m, n_pre, &plan.specs),
     );
 
     let mut stats = Stats::default();
@@ -436,10 +433,6 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
             }
         }
     }
-    let formatted = match formatted {
-        Ok(f) => f,
-        Err(msg) => return (format!("compile_error!({msg:?});\n"), stats),
-    };
     let mut out = String::new();
     let _ = writeln!(
         out,

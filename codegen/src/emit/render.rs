@@ -44,21 +44,78 @@ pub(crate) struct Render<'a> {
     pub params: &'a [String],
 }
 
+/// Where text is written: a string, or a counter of its length.
+pub(crate) trait Sink {
+    /// Appends `s`.
+    fn str(&mut self, s: &str);
+    /// Appends the decimal digits of `v`.
+    fn u32(&mut self, v: u32);
+    /// Appends a number ([`write_number`]).
+    fn number(&mut self, v: f64);
+    /// The length of the text of inline slot `k` if it is known already
+    /// (counted, not written).
+    fn known(&mut self, _k: u32) -> Option<usize> {
+        None
+    }
+    /// Counts `n` more bytes (only called after [`Sink::known`]).
+    fn skip(&mut self, _n: usize) {}
+}
+
+impl Sink for String {
+    fn str(&mut self, s: &str) {
+        self.push_str(s);
+    }
+    fn u32(&mut self, v: u32) {
+        push_u32(self, v);
+    }
+    fn number(&mut self, v: f64) {
+        write_number(self, v);
+    }
+}
+
+/// Counts the length of what would be written; the lengths of some inline
+/// slots are given by `known`.
+pub(crate) struct Count<'a> {
+    pub len: usize,
+    pub known: &'a dyn Fn(u32) -> Option<usize>,
+    pub buf: &'a mut String,
+}
+
+impl Sink for Count<'_> {
+    fn str(&mut self, s: &str) {
+        self.len += s.len();
+    }
+    fn u32(&mut self, v: u32) {
+        self.len += digits(v);
+    }
+    fn number(&mut self, v: f64) {
+        self.buf.clear();
+        write_number(self.buf, v);
+        self.len += self.buf.len();
+    }
+    fn known(&mut self, k: u32) -> Option<usize> {
+        (self.known)(k)
+    }
+    fn skip(&mut self, n: usize) {
+        self.len += n;
+    }
+}
+
 /// Appends the decimal digits of `v` (the hot path of writing names).
-pub(crate) fn push_u32(s: &mut String, mut v: u32) {
+pub(crate) fn push_u32(s: &mut String, v: u32) {
+    if v < 10 {
+        s.push((b'0' + v as u8) as char);
+        return;
+    }
     let mut buf = [0u8; 10];
     let mut i = buf.len();
-    loop {
+    let mut v = v;
+    while v > 0 {
         i -= 1;
         buf[i] = b'0' + (v % 10) as u8;
         v /= 10;
-        if v == 0 {
-            break;
-        }
     }
-    for &b in &buf[i..] {
-        s.push(b as char);
-    }
+    s.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
 }
 
 /// Number of decimal digits of `v`.
@@ -126,109 +183,119 @@ impl Render<'_> {
     }
 
     /// Writes `o` with at least binding strength `min`.
-    pub fn expr(&self, s: &mut String, o: Operand, min: Prec) {
+    pub fn expr<S: Sink>(&self, s: &mut S, o: Operand, min: Prec) {
         let paren = self.prec(o) < min;
         if paren {
-            s.push('(');
+            s.str("(");
         }
         match o {
             Operand::Slot(k) => match self.names[k as usize] {
-                Name::Inline => self.instr(s, &self.instrs[k as usize]),
+                Name::Inline => match s.known(k) {
+                    Some(n) => s.skip(n),
+                    None => self.instr(s, &self.instrs[k as usize]),
+                },
                 Name::Node(id) => {
-                    s.push('x');
-                    push_u32(s, id);
+                    s.str("x");
+                    s.u32(id);
                 }
                 Name::Part(id, j) => {
-                    s.push('x');
-                    push_u32(s, id);
-                    s.push('_');
-                    push_u32(s, j);
+                    s.str("x");
+                    s.u32(id);
+                    s.str("_");
+                    s.u32(j);
                 }
             },
-            Operand::Const(v) => write_number(s, v),
+            Operand::Const(v) => s.number(v),
             Operand::Param(k) => {
-                s.push_str("p.");
-                s.push_str(&self.params[k as usize]);
+                s.str("p.");
+                s.str(&self.params[k as usize]);
             }
             Operand::Pre(k) => {
-                s.push_str("c[");
-                push_u32(s, k);
-                s.push(']');
+                s.str("c[");
+                s.u32(k);
+                s.str("]");
             }
             Operand::Coord(i) => {
-                s.push_str("q[");
-                push_u32(s, i);
-                s.push(']');
+                s.str("q[");
+                s.u32(i);
+                s.str("]");
             }
             Operand::Rate(i) => {
-                s.push_str("qd[");
-                push_u32(s, i);
-                s.push(']');
+                s.str("qd[");
+                s.u32(i);
+                s.str("]");
             }
-            Operand::Time => s.push('t'),
+            Operand::Time => s.str("t"),
         }
         if paren {
-            s.push(')');
+            s.str(")");
         }
     }
 
     /// Writes one instruction at its own binding strength.
-    fn instr(&self, s: &mut String, ins: &Instr) {
+    pub fn instr<S: Sink>(&self, s: &mut S, ins: &Instr) {
         let [a, b, c] = ins.args;
         match ins.op.syntax() {
             Syntax::Infix(op, left, right) => {
                 self.expr(s, a, left);
-                s.push_str(op);
+                s.str(op);
                 self.expr(s, b, right);
             }
             Syntax::Neg => {
-                s.push('-');
+                s.str("-");
                 self.expr(s, a, Prec::Unary);
             }
             Syntax::Method(name) => {
                 self.expr(s, a, Prec::Atom);
-                s.push('.');
-                s.push_str(name);
-                s.push_str("()");
+                s.str(".");
+                s.str(name);
+                s.str("()");
             }
             Syntax::Method2(name) => {
                 self.expr(s, a, Prec::Atom);
-                s.push('.');
-                s.push_str(name);
-                s.push('(');
+                s.str(".");
+                s.str(name);
+                s.str("(");
                 self.expr(s, b, Prec::Sum);
-                s.push(')');
+                s.str(")");
             }
             Syntax::Powi(n) => {
                 self.expr(s, a, Prec::Atom);
-                s.push_str(".powi(");
-                push_u32(s, n);
-                s.push(')');
+                s.str(".powi(");
+                s.u32(n);
+                s.str(")");
             }
             Syntax::Sign => {
-                s.push_str("if ");
+                s.str("if ");
                 self.expr(s, a, Prec::Atom);
-                s.push_str(" > 0.0 { 1.0 } else if ");
+                s.str(" > 0.0 { 1.0 } else if ");
                 self.expr(s, a, Prec::Atom);
-                s.push_str(" < 0.0 { -1.0 } else { 0.0 }");
+                s.str(" < 0.0 { -1.0 } else { 0.0 }");
             }
             Syntax::Select => {
-                s.push_str("if ");
+                s.str("if ");
                 self.expr(s, a, Prec::Sum);
-                s.push_str(" > 0.0 { ");
+                s.str(" > 0.0 { ");
                 self.expr(s, b, Prec::Sum);
-                s.push_str(" } else { ");
+                s.str(" } else { ");
                 self.expr(s, c, Prec::Sum);
-                s.push_str(" }");
+                s.str(" }");
             }
         }
     }
 
-    /// The length of `o` written at strength `min`, using `buf`.
-    pub fn len(&self, buf: &mut String, o: Operand, min: Prec) -> usize {
-        buf.clear();
-        self.expr(buf, o, min);
-        buf.len()
+    /// The length of `o` written at strength `min`; `known` gives the
+    /// lengths of some inline slots.
+    pub fn len(
+        &self,
+        buf: &mut String,
+        o: Operand,
+        min: Prec,
+        known: &dyn Fn(u32) -> Option<usize>,
+    ) -> usize {
+        let mut c = Count { len: 0, known, buf };
+        self.expr(&mut c, o, min);
+        c.len
     }
 }
 
