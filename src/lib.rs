@@ -2,7 +2,9 @@
 //!
 //! The models in [`models`] are generated at build time from the specs in
 //! `model-spec/` by the `codegen` crate; the runtime that integrates them is
-//! `launcher-core`, re-exported as [`core`].
+//! `launcher-core`, re-exported as [`core`]. [`spec_model`] runs any spec
+//! without a rebuild: derived in-process and evaluated on its tapes, bit for
+//! bit what the generated code of the same spec computes.
 
 pub use launcher_core as core;
 
@@ -20,4 +22,5 @@ pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 
+pub mod spec_model;
 pub mod verify;

@@ -3,8 +3,9 @@
 //!
 //! A designer runs this after editing a spec. [`verify_model`] checks a
 //! compiled model (its generated code and the spec it was generated from);
-//! [`verify_spec`] checks a spec that has not been compiled, with the CAS
-//! interpreter alone; [`verify_builtin`] checks one of the models in
+//! [`verify_spec`] checks a spec that has not been compiled, on the model
+//! derived from it in-process ([`crate::spec_model`], its tapes
+//! interpreted); [`verify_builtin`] checks one of the models in
 //! [`crate::models`].
 //!
 //! # Samples
@@ -26,20 +27,23 @@
 //! - [`MASS_MATRIX_POSITIVE_DEFINITE`]: the Cholesky decomposition of `A`
 //!   exists; on failure the detail gives the smallest eigenvalue, its
 //!   eigenvector and the largest eigenvalue.
-//! - [`GENERATED_EQUALS_INTERPRETER`] (compiled models only): every generated
-//!   function equals the CAS interpreter on the same expressions. The
-//!   generated code evaluates the same DAG in a different way (`a / (b c)`
-//!   for `a b^-1 c^-1`, sums in another association), so the two differ by
-//!   rounding, bounded to first order by `eps M` where `M` is the
-//!   *magnitude* of the expression: the sum over its nodes of `|value|` times
-//!   the absolute partial derivative of the root with respect to the node
-//!   (computed bottom-up: a sum adds its terms' magnitudes, a product's
-//!   factor magnitude is weighted by the other factors, `f(x)` weights `x`'s
-//!   by `|f'(x)|`). `M >= |value|`, and `M` is large where terms cancel or a
-//!   nearly cancelled sum is divided by. The tolerance is
-//!   `1e-12 M` (about 4500 times the first-order error bound of one
-//!   evaluation): relative `1e-12` of the value, with a floor tied to the
-//!   magnitude of the terms. Two NaNs are equal.
+//! - [`GENERATED_EQUALS_TAPE`] (compiled models only): every generated
+//!   function equals the tape it was written from, bit for bit (two NaNs
+//!   are equal). The tapes are made again from the spec the model is
+//!   checked against, and the interpreter performs the operations of the
+//!   generated code in its order ([`codegen::tape`]), so any difference is
+//!   a stale build (the spec edited since) or a code generator bug.
+//! - [`TAPE_EQUALS_INTERPRETER`]: every tape equals the CAS interpreter on
+//!   the same expressions, which checks common subexpression elimination
+//!   and the lowering into instructions against what the expressions mean.
+//!   The tape computes `a / (b c)` where the interpreter computes
+//!   `a b^-1 c^-1`, so the two differ by rounding, bounded to first order by
+//!   `eps M` with `M` the rounding-error magnitude of the tape's evaluation
+//!   ([`codegen::tape::Op::magnitude`]: `|value|` plus the magnitudes of the
+//!   operands weighted by the absolute partial derivatives, large where
+//!   terms cancel or a nearly cancelled value is divided by). The tolerance
+//!   is `1e-12 M` ([`VerifyOptions::interpreter_tol`], about 4500 times the
+//!   first-order bound). Two NaNs are equal.
 //! - [`JACOBIANS_MATCH_DIFFERENCES`]: `dS/dq` and `dS/dq'` against central
 //!   differences of `S`, `dV/dq` against central differences of `V`, and
 //!   the Hessian against central differences of `dV/dq`; the columns of
@@ -63,26 +67,35 @@
 //!   -1e-9 sum_i |q'_i dR/dq'_i|`. A damper with the wrong sign violates it
 //!   (the free motion then gains energy).
 //!
-//! For a compiled model the first, second and fourth checks use the
-//! generated functions; for a spec alone they use the interpreter (the
-//! fourth then checks the CAS's derivatives). The energy and dissipation
-//! checks always use the interpreter with derivatives taken by the CAS: the
-//! third check ties the generated code to the same expressions.
+//! For a compiled model the symmetry, definiteness and Jacobian checks use
+//! the generated functions; for a spec alone they use the in-process model.
+//! The energy and dissipation checks use the CAS interpreter with
+//! derivatives taken by the CAS (`dT/dq`, `dT/dq'`, `dR/dq'` are not
+//! generated): the tape checks tie the generated code to the same
+//! expressions.
 
 use std::fmt;
 
-use codegen::cas::{Cas, Func, Id, Node, Sym};
+use codegen::cas::{Cas, Id, Sym};
+use codegen::emit::Function;
 use codegen::lower::Lowered;
 use codegen::spec::Spec;
+use codegen::tape::Inputs;
 use launcher_core::Model;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt as _, SeedableRng as _};
+
+use crate::spec_model::{Compiled, DynModel};
 
 /// Name of the mass matrix symmetry check.
 pub const MASS_MATRIX_SYMMETRIC: &str = "mass_matrix_symmetric";
 /// Name of the mass matrix positive definiteness check.
 pub const MASS_MATRIX_POSITIVE_DEFINITE: &str = "mass_matrix_positive_definite";
-/// Name of the check of the generated code against the interpreter.
-pub const GENERATED_EQUALS_INTERPRETER: &str = "generated_equals_interpreter";
+/// Name of the check of the generated code against its tapes.
+pub const GENERATED_EQUALS_TAPE: &str = "generated_equals_tape";
+/// Name of the check of the tapes against the CAS interpreter.
+pub const TAPE_EQUALS_INTERPRETER: &str = "tape_equals_interpreter";
 /// Name of the check of the Jacobians against central differences.
 pub const JACOBIANS_MATCH_DIFFERENCES: &str = "jacobians_match_differences";
 /// Name of the energy balance check.
@@ -93,11 +106,12 @@ pub const DISSIPATION_NONNEGATIVE: &str = "dissipation_nonnegative";
 /// generated from the spec it is verified against.
 pub const MODEL_MATCHES_SPEC: &str = "model_matches_spec";
 
-/// The six checks, in the order a report lists them within a phase.
-pub const CHECKS: [&str; 6] = [
+/// The seven checks, in the order a report lists them within a phase.
+pub const CHECKS: [&str; 7] = [
     MASS_MATRIX_SYMMETRIC,
     MASS_MATRIX_POSITIVE_DEFINITE,
-    GENERATED_EQUALS_INTERPRETER,
+    GENERATED_EQUALS_TAPE,
+    TAPE_EQUALS_INTERPRETER,
     JACOBIANS_MATCH_DIFFERENCES,
     ENERGY_BALANCE,
     DISSIPATION_NONNEGATIVE,
@@ -117,8 +131,8 @@ pub struct VerifyOptions {
     pub param_ranges: Vec<(String, f64, f64)>,
     /// Relative tolerance of [`MASS_MATRIX_SYMMETRIC`].
     pub symmetry_tol: f64,
-    /// Tolerance of [`GENERATED_EQUALS_INTERPRETER`], relative to the
-    /// magnitude of an expression.
+    /// Tolerance of [`TAPE_EQUALS_INTERPRETER`], relative to the
+    /// rounding-error magnitude of an expression.
     pub interpreter_tol: f64,
     /// Step of the central differences, relative to a variable's range.
     pub difference_step: f64,
@@ -283,7 +297,7 @@ impl fmt::Display for Report {
 }
 
 /// Checks the generated functions of `model` against `lowered`, the spec it
-/// was generated from: all six [`CHECKS`] in every phase (see the [module
+/// was generated from: all seven [`CHECKS`] in every phase (see the [module
 /// documentation](self)). A model that was not generated from `lowered`
 /// (other coordinates, phases, parameters, outputs or events) gives a report
 /// with the single failed check [`MODEL_MATCHES_SPEC`]. The model's
@@ -349,8 +363,8 @@ fn names<'a>(it: impl Iterator<Item = &'a str>) -> String {
     it.collect::<Vec<_>>().join(", ")
 }
 
-/// Checks a spec with the CAS interpreter alone (no generated code): every
-/// check but [`GENERATED_EQUALS_INTERPRETER`], in every phase.
+/// Checks a spec on the model derived from it in-process (no generated
+/// code): every check but [`GENERATED_EQUALS_TAPE`], in every phase.
 pub fn verify_spec(lowered: &Lowered, opts: &VerifyOptions) -> Report {
     run(lowered, opts, None)
 }
@@ -569,79 +583,6 @@ impl Interp<'_> {
         let env = |sym: Sym| env.get(sym.0 as usize).copied().unwrap_or(f64::NAN);
         self.cas.eval_many(roots, &env)
     }
-
-    /// The values of every root (by the interpreter) and their magnitudes
-    /// (see the module documentation).
-    fn eval_with_magnitude(&self, s: &Sample) -> (Vec<f64>, Vec<f64>) {
-        let (cas, roots) = (self.cas, &self.roots.all);
-        let order = cas.reachable(roots);
-        let len = order.last().map_or(0, |id| id.index() + 1);
-        let (mut val, mut mag) = (vec![0.0; len], vec![0.0; len]);
-        for (id, v) in order.iter().zip(self.eval(&order, s, &s.q, &s.qd)) {
-            val[id.index()] = v;
-        }
-        for &id in &order {
-            let (v, x, m) = (
-                val[id.index()],
-                |c: &Id| val[c.index()],
-                |c: &Id| mag[c.index()],
-            );
-            // The magnitudes of the children, weighted by |d node / d child|.
-            let propagated = match cas.node(id) {
-                Node::Const(_) | Node::Sym(_) => 0.0,
-                Node::Add(ts) => ts.iter().map(m).sum(),
-                Node::Mul(fs) => (0..fs.len())
-                    .map(|k| {
-                        let others = fs.iter().enumerate().filter(|(j, _)| *j != k);
-                        m(&fs[k]) * others.map(|(_, f)| x(f).abs()).product::<f64>()
-                    })
-                    .sum(),
-                Node::Pow(b, e) => {
-                    let (bv, ev) = (x(b), x(e));
-                    let db = match bv {
-                        0.0 if ev < 1.0 => f64::INFINITY,
-                        0.0 => f64::from(ev == 1.0),
-                        _ => (ev * v / bv).abs(),
-                    };
-                    let de = if m(e) == 0.0 {
-                        0.0
-                    } else {
-                        (v * bv.abs().ln()).abs() * m(e)
-                    };
-                    db * m(b) + de
-                }
-                Node::Func(f, a) => {
-                    let a0 = x(a);
-                    let d = match f {
-                        Func::Sin => a0.cos().abs(),
-                        Func::Cos => a0.sin().abs(),
-                        Func::Tan => 1.0 + v * v,
-                        Func::Asin | Func::Acos => 1.0 / (1.0 - a0 * a0).sqrt(),
-                        Func::Atan => 1.0 / (1.0 + a0 * a0),
-                        Func::Exp => v.abs(),
-                        Func::Ln => 1.0 / a0.abs(),
-                        Func::Abs => 1.0,
-                        Func::Sign => 0.0,
-                    };
-                    d * m(a)
-                }
-                Node::Atan2(y, xx) => {
-                    let (yv, xv) = (x(y), x(xx));
-                    (xv.abs() * m(y) + yv.abs() * m(xx)) / (xv * xv + yv * yv)
-                }
-                Node::Min(a, b) | Node::Max(a, b) => m(a).max(m(b)),
-                // A condition within rounding of zero may take either branch.
-                Node::IfPos(c, a, b) if x(c).abs() <= 1e-12 * m(c) => {
-                    m(a) + m(b) + (x(a) - x(b)).abs()
-                }
-                Node::IfPos(c, a, b) => m(if x(c) > 0.0 { a } else { b }),
-            };
-            let total = v.abs() + propagated;
-            mag[id.index()] = if total.is_nan() { f64::INFINITY } else { total };
-        }
-        let pick = |w: &[f64]| roots.iter().map(|r| w[r.index()]).collect();
-        (pick(&val), pick(&mag))
-    }
 }
 
 impl Funcs for Interp<'_> {
@@ -661,22 +602,95 @@ impl Funcs for Interp<'_> {
     }
 }
 
-/// xorshift64* seeded through splitmix64: small and reproducible.
-struct Rng(u64);
+/// The seeded generator of the samples (xoshiro256++: small, fast,
+/// reproducible on every platform).
+struct Rng(Xoshiro256PlusPlus);
 
 impl Rng {
     fn new(seed: u64) -> Self {
-        let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        Rng((z ^ (z >> 31)).max(1))
+        Rng(Xoshiro256PlusPlus::seed_from_u64(seed))
     }
     fn uniform(&mut self, (lo, hi): (f64, f64)) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let bits = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
-        lo + (hi - lo) * (bits as f64 / (1u64 << 53) as f64)
+        lo + (hi - lo) * self.0.random::<f64>()
+    }
+}
+
+/// The tapes of the spec: values by the in-process model, magnitudes by
+/// the plain walk of the tapes (the same operations).
+struct Tapes {
+    model: DynModel,
+}
+
+/// The functions in the order [`Gen::values`] flattens them.
+const ORDER: [Function; 13] = [
+    Function::MassMatrix,
+    Function::Rhs,
+    Function::PotentialGradient,
+    Function::PotentialHessian,
+    Function::RhsJacobianQ,
+    Function::RhsJacobianQd,
+    Function::KineticEnergy,
+    Function::PotentialEnergy,
+    Function::Dissipation,
+    Function::GeneralizedForces,
+    Function::Outputs,
+    Function::Events,
+    Function::MassMatrixRhs,
+];
+
+impl Tapes {
+    /// The values of every tape and their rounding-error magnitudes.
+    fn values_with_magnitude(&self, s: &Sample) -> (Vec<f64>, Vec<f64>) {
+        let m = &self.model;
+        let tapes = m.compiled().tapes();
+        let inputs = Inputs {
+            params: m.params(),
+            pre: m.pre(),
+            t: s.t,
+            q: &s.q,
+            qd: &s.qd,
+        };
+        let (mut v, mut mag) = (Vec::new(), Vec::new());
+        for f in ORDER {
+            let tape = tapes.get(m.phase(), f);
+            let (mut a, mut b) = (vec![f64::NAN; tape.outputs], vec![f64::NAN; tape.outputs]);
+            tape.eval_with_magnitude(&inputs, &mut a, &mut b);
+            v.extend(a);
+            mag.extend(b);
+        }
+        (v, mag)
+    }
+
+    fn eval(&self, f: Function, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let m = &self.model;
+        let len = m.compiled().tapes().get(m.phase(), f).outputs;
+        let mut out = vec![f64::NAN; len];
+        m.eval(f, s.t, q, qd, &mut out);
+        out
+    }
+}
+
+impl Funcs for Tapes {
+    fn values(&self, s: &Sample) -> Vec<f64> {
+        ORDER
+            .iter()
+            .flat_map(|&f| self.eval(f, s, &s.q, &s.qd))
+            .collect()
+    }
+    fn rhs(&self, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        self.eval(Function::Rhs, s, q, qd)
+    }
+    fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64> {
+        self.eval(Function::PotentialGradient, s, q, &s.qd)
+    }
+    fn potential(&self, s: &Sample, q: &[f64]) -> f64 {
+        self.eval(Function::PotentialEnergy, s, q, &s.qd)[0]
+    }
+    fn set_phase(&mut self, phase: usize) {
+        self.model.set_phase(phase);
+    }
+    fn set_param(&mut self, name: &str, value: f64) {
+        let _ = self.model.set_param(name, value);
     }
 }
 
@@ -708,6 +722,23 @@ impl Worst {
             format!(
                 "{}: {expected:e} vs {found:e}, difference {diff:e}, tolerance {tol:e}",
                 what()
+            )
+        });
+    }
+}
+
+impl Worst {
+    /// Compares `found` with `expected` bit for bit (two NaNs are equal).
+    fn compare_bits(&mut self, what: &dyn Fn() -> String, found: f64, expected: f64) {
+        if found.to_bits() == expected.to_bits() || (found.is_nan() && expected.is_nan()) {
+            return;
+        }
+        self.see(f64::INFINITY, || {
+            format!(
+                "{}: {expected:e} ({:#018x}) vs {found:e} ({:#018x})",
+                what(),
+                expected.to_bits(),
+                found.to_bits()
             )
         });
     }
@@ -756,6 +787,9 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     let roots: Vec<PhaseRoots> = (0..gm.phases.len())
         .map(|p| phase_roots(&mut cas, lw, p))
         .collect();
+    let mut tapes = Tapes {
+        model: DynModel::new(std::sync::Arc::new(Compiled::new(lw.clone()))),
+    };
     let syms = st
         .coords
         .iter()
@@ -771,11 +805,14 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
         gm.coords.iter().map(|c| r(c).1 - r(c).0).collect()
     };
     let (wq, wqd) = (widths(|c| c.range), widths(|c| c.rate_range));
+    let index = |name: &str| CHECKS.iter().position(|&c| c == name).unwrap_or(0);
+    let [sym, pd, gen_tape, tape_interp, jac, en, dis] = CHECKS.map(index);
     let mut checks = Vec::new();
     for (pi, (phase, pr)) in gm.phases.iter().zip(&roots).enumerate() {
         if let Some(g) = gen.as_deref_mut() {
             g.set_phase(pi);
         }
+        tapes.set_phase(pi);
         let interp = Interp {
             cas: &cas,
             lw,
@@ -785,8 +822,8 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
         let at = pr.at;
         let free: Vec<usize> = (0..n).filter(|i| !phase.frozen.contains(i)).collect();
         let mut res = CHECKS.map(|c| CheckResult::new(c, &phase.name, None));
-        res[4].note.clone_from(&pr.time_dependent);
-        res[4].skipped = pr.time_dependent.is_some();
+        res[en].note.clone_from(&pr.time_dependent);
+        res[en].skipped = pr.time_dependent.is_some();
         let mut rng = Rng::new(opts.seed ^ (pi as u64).wrapping_mul(0xA076_1D64_78BD_642F));
         for _ in 0..opts.samples {
             let mut p: Vec<f64> = gm.params.iter().map(|p| p.default).collect();
@@ -797,6 +834,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 if let Some(g) = gen.as_deref_mut() {
                     g.set_param(&gm.params[k].name, p[k]);
                 }
+                tapes.set_param(&gm.params[k].name, p[k]);
             }
             let q = gm.coords.iter().map(|c| rng.uniform(c.range)).collect();
             let mut qd: Vec<f64> = gm
@@ -815,38 +853,57 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 shown,
             };
             let g = gen.as_deref();
-            let funcs = g.unwrap_or(&interp);
-            let (iv, mag) = match g {
-                Some(_) => interp.eval_with_magnitude(&s),
-                None => (interp.values(&s), vec![]),
-            };
+            let funcs: &dyn Funcs = g.unwrap_or(&tapes);
+            let iv = interp.values(&s);
+            let tv = tapes.values(&s);
+            let (mv, mag) = tapes.values_with_magnitude(&s);
             let gv = g.map(|g| g.values(&s));
-            let pv = gv.as_deref().unwrap_or(&iv);
+            let pv = gv.as_deref().unwrap_or(&tv);
             let a = DMatrix::from_fn(n, n, |i, j| pv[at.a + i * n + j]);
-            res[0].add(&s, symmetry(&a, opts));
-            res[1].add(&s, positive_definite(&a, lw));
+            res[sym].add(&s, symmetry(&a, opts));
+            res[pd].add(&s, positive_definite(&a, lw));
             if let Some(gv) = &gv {
                 let mut w = Worst::default();
                 for (k, label) in pr.labels.iter().enumerate() {
                     let what = || {
-                        format!("{label} (interpreter vs generated; magnitude {:e}; a stale build, or a code generator bug?)", mag[k])
+                        format!(
+                            "{label} (tape vs generated: a stale build, or a code generator bug?)"
+                        )
                     };
-                    w.compare(&what, gv[k], iv[k], opts.interpreter_tol * mag[k]);
+                    w.compare_bits(&what, gv[k], tv[k]);
                 }
-                res[2].add(&s, w);
+                res[gen_tape].add(&s, w);
             }
-            res[3].add(
+            let mut w = Worst::default();
+            for (k, label) in pr.labels.iter().enumerate() {
+                let what = || {
+                    format!(
+                        "{label} (interpreter vs tape; magnitude {:e}; a code generator bug?)",
+                        mag[k]
+                    )
+                };
+                // The plain walk and the interpreter's program agree bit
+                // for bit; a difference is a bug of the interpreter.
+                w.compare_bits(
+                    &|| format!("{label} (program vs plain walk of the tape)"),
+                    tv[k],
+                    mv[k],
+                );
+                w.compare(&what, tv[k], iv[k], opts.interpreter_tol * mag[k]);
+            }
+            res[tape_interp].add(&s, w);
+            res[jac].add(
                 &s,
                 differences(funcs, &s, pv, at, &free, (&wq, &wqd), lw, opts),
             );
             if pr.time_dependent.is_none() {
-                res[4].add(&s, energy(&iv, &s, at, opts));
+                res[en].add(&s, energy(&iv, &s, at, opts));
             }
-            res[5].add(&s, dissipation(&iv, &s, at, opts));
+            res[dis].add(&s, dissipation(&iv, &s, at, opts));
         }
         checks.extend(
             res.into_iter()
-                .filter(|c| c.name != GENERATED_EQUALS_INTERPRETER || gen.is_some()),
+                .filter(|c| c.name != GENERATED_EQUALS_TAPE || gen.is_some()),
         );
     }
     let coordinates = gm.coords.iter().map(|c| c.name.clone()).collect();

@@ -32,7 +32,7 @@ pub enum Command {
     /// Print the derived equations (T, V, R, Q, A, S of every phase).
     Equations(EquationsArgs),
     /// List the models with their coordinates, phases, events and outputs.
-    Models,
+    Models(ModelsArgs),
     /// List the parameters of a model with defaults, units and descriptions.
     Params(ParamsArgs),
     /// Check a model against its own derivation at random states: A
@@ -48,8 +48,9 @@ pub struct VerifyArgs {
     /// Built-in model to verify (default: every built-in model).
     #[arg(long, conflicts_with = "spec")]
     pub model: Option<String>,
-    /// A spec file to verify with the interpreter alone (no generated code:
-    /// the physics checks only).
+    /// A spec file to verify on the model derived from it in-process (no
+    /// generated code: every check but the generated code against its
+    /// tapes).
     #[arg(long, value_name = "FILE.toml")]
     pub spec: Option<PathBuf>,
     /// Random states per phase.
@@ -159,8 +160,20 @@ pub enum Format {
 #[derive(Debug, Clone, Args)]
 pub struct ParamsArgs {
     /// Model whose parameters to list.
-    #[arg(long, default_value = "launcher")]
+    #[arg(long, default_value = "launcher", conflicts_with = "spec")]
     pub model: String,
+    /// A spec file whose parameters to list (derived in-process).
+    #[arg(long, value_name = "FILE.toml")]
+    pub spec: Option<PathBuf>,
+}
+
+/// Options of `models`.
+#[derive(Debug, Clone, Args)]
+pub struct ModelsArgs {
+    /// A spec file to describe instead of the built-in models (derived
+    /// in-process).
+    #[arg(long, value_name = "FILE.toml")]
+    pub spec: Option<PathBuf>,
 }
 
 /// A `--set NAME=VALUE` with a finite value.

@@ -1,4 +1,6 @@
-//! `launcher equations`, `launcher models`, `launcher params` and `launcher verify`.
+//! `launcher equations`, `launcher models`, `launcher params` and `launcher verify`;
+//! each takes a built-in model or, with `--spec FILE`, any spec derived
+//! in-process (no rebuild).
 
 use std::fmt::Write as _;
 
@@ -6,7 +8,7 @@ use anyhow::{Context, Result};
 use codegen::report::Format as ReportFormat;
 use launcher::core::{Direction, Model, ModelInfo};
 
-use super::args::{EquationsArgs, Format, ParamsArgs, VerifyArgs};
+use super::args::{EquationsArgs, Format, ModelsArgs, ParamsArgs, VerifyArgs};
 use super::find_spec;
 
 /// The derived equations of an embedded model or a spec file.
@@ -39,7 +41,9 @@ pub fn equations(args: &EquationsArgs) -> Result<String> {
 }
 
 /// `launcher verify`: the built-in checks of one model, every built-in
-/// model, or a spec file (physics checks only). Fails when a check fails.
+/// model, or a spec file (on the model derived from it in-process: every
+/// check but the generated code against its tapes). Fails when a check
+/// fails.
 pub fn verify(args: &VerifyArgs) -> Result<String> {
     use launcher::verify::{verify_builtin, verify_spec, VerifyOptions};
     let base = VerifyOptions {
@@ -170,9 +174,13 @@ fn describe(info: &ModelInfo, out: &mut String) {
     }
 }
 
-/// Every model, described.
-pub fn models() -> Result<String> {
+/// Every model, described; or the model of a spec file.
+pub fn models(args: &ModelsArgs) -> Result<String> {
     let mut out = String::new();
+    if let Some(path) = &args.spec {
+        describe(launcher::spec_model::load(path)?.info(), &mut out);
+        return Ok(out);
+    }
     for (k, name) in launcher::models::NAMES.iter().enumerate() {
         if k > 0 {
             out.push('\n');
@@ -182,9 +190,12 @@ pub fn models() -> Result<String> {
     Ok(out)
 }
 
-/// The parameters of a model.
+/// The parameters of a model or of the model of a spec file.
 pub fn params(args: &ParamsArgs) -> Result<String> {
-    let info = info_of(&args.model)?;
+    let info = match &args.spec {
+        Some(path) => launcher::spec_model::load(path)?.info(),
+        None => info_of(&args.model)?,
+    };
     let mut out = format!("parameters of `{}` ({}):\n", info.name, info.description);
     let w = info
         .params

@@ -35,7 +35,7 @@ pub fn run(cli: args::Cli) -> Result<String> {
         None => simulate::simulate(&cli.simulate),
         Some(Command::Simulate(a)) => simulate::simulate(&a),
         Some(Command::Equations(a)) => info::equations(&a),
-        Some(Command::Models) => info::models(),
+        Some(Command::Models(a)) => info::models(&a),
         Some(Command::Params(a)) => info::params(&a),
         Some(Command::Verify(a)) => info::verify(&a),
     }

@@ -1,39 +1,31 @@
-//! Helpers shared by the integration tests of the generated models: a small
-//! seeded RNG, tolerance checks and finite differences.
+//! Helpers shared by the integration tests of the generated models: a
+//! seeded generator, tolerance checks and finite differences.
 //!
 //! Every test binary includes this module and uses a different part of it.
 #![allow(dead_code)]
 
 use launcher::core::Model;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt as _, SeedableRng as _};
 
-/// xorshift64* (Vigna 2016): small, seeded, reproducible.
+/// A small seeded generator (xoshiro256++ from `rand`): reproducible.
 #[derive(Debug, Clone)]
-pub struct Rng(u64);
+pub struct Rng(Xoshiro256PlusPlus);
 
 impl Rng {
-    /// A generator seeded with `seed` (any value; zero is remapped).
+    /// A generator seeded with `seed` (any value).
     pub fn new(seed: u64) -> Self {
-        // One round of splitmix64 so that small seeds give unrelated streams.
-        let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        Rng(if z == 0 { 0x2545_F491_4F6C_DD1D } else { z })
+        Rng(Xoshiro256PlusPlus::seed_from_u64(seed))
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        self.0.random()
     }
 
     /// Uniform in `[0, 1)`.
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.0.random()
     }
 
     /// Uniform in `[lo, hi)`.

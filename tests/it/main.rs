@@ -3,11 +3,13 @@
 //! One test binary per crate: every module below was a test file of its own.
 
 mod cli;
+mod cli_spec;
 mod common;
-mod generated_vs_interpreter;
 mod launcher_terms;
 mod paper;
 mod pieces;
+mod spec_model;
 mod tape_bit_exact;
+mod tape_vs_interpreter;
 mod textbook;
 mod verify;

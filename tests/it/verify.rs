@@ -69,7 +69,8 @@ fn every_builtin_model_passes() {
         let all = [
             verify::MASS_MATRIX_SYMMETRIC,
             verify::MASS_MATRIX_POSITIVE_DEFINITE,
-            verify::GENERATED_EQUALS_INTERPRETER,
+            verify::GENERATED_EQUALS_TAPE,
+            verify::TAPE_EQUALS_INTERPRETER,
             verify::JACOBIANS_MATCH_DIFFERENCES,
             verify::ENERGY_BALANCE,
             verify::DISSIPATION_NONNEGATIVE,
@@ -176,7 +177,8 @@ fn negative_mass_fails_positive_definite() {
     assert!(text.contains("smallest eigenvalue"), "{text}");
 }
 
-/// (c) A correct spec passes every physics check, with the parameters at
+/// (c) A correct spec passes every check a spec alone gets (the physics,
+/// and its tapes against the CAS interpreter), with the parameters at
 /// their defaults and sampled.
 #[test]
 fn correct_spec_passes() {
@@ -184,7 +186,10 @@ fn correct_spec_passes() {
     let report = verify::verify_spec(&lowered, &VerifyOptions::default());
     eprintln!("{report}");
     assert!(report.passed(), "{report}");
-    assert_eq!(report.checks.len(), 5, "{report}");
+    let names: Vec<&str> = report.checks.iter().map(|c| c.name).collect();
+    let mut want = verify::CHECKS.to_vec();
+    want.retain(|&c| c != verify::GENERATED_EQUALS_TAPE);
+    assert_eq!(names, want, "{report}");
     assert!(
         report.checks.iter().all(|c| !c.skipped && c.samples == 200),
         "{report}"
@@ -222,9 +227,9 @@ fn explicit_time_dependence_skips_energy_balance() {
 }
 
 /// A model checked against a spec edited after the build (a stale build)
-/// fails `generated_equals_interpreter`, and only that check.
+/// fails `generated_equals_tape`, and only that check.
 #[test]
-fn stale_build_fails_generated_equals_interpreter() {
+fn stale_build_fails_generated_equals_tape() {
     let (_, path, source) = models::SPECS
         .iter()
         .find(|s| s.0 == "spring_mass_damper")
@@ -236,9 +241,9 @@ fn stale_build_fails_generated_equals_interpreter() {
     let mut m = models::spring_mass_damper::Model::new();
     let report = verify::verify_model(&mut m, &lowered, &VerifyOptions::default());
     let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
-    assert_eq!(failed, [verify::GENERATED_EQUALS_INTERPRETER], "{report}");
+    assert_eq!(failed, [verify::GENERATED_EQUALS_TAPE], "{report}");
     let text = report.to_string();
-    assert!(text.contains("interpreter vs generated"), "{text}");
+    assert!(text.contains("tape vs generated"), "{text}");
 }
 
 /// Each check catches a defect planted in the derived expressions of a

@@ -188,16 +188,56 @@ impl Program {
     /// Loads the time and the state.
     #[inline]
     pub fn load_state(&self, regs: &mut [f64], t: f64, q: &[f64], qd: &[f64]) {
-        let at = self.dims.params + self.dims.pre;
-        let n = self.dims.coords;
-        regs[at] = t;
-        regs[at + 1..at + 1 + n].copy_from_slice(&q[..n]);
-        regs[at + 1 + n..at + 1 + 2 * n].copy_from_slice(&qd[..n]);
+        self.load_time(regs, t);
+        self.load_q(regs, q);
+        self.load_qd(regs, qd);
+    }
+
+    /// Loads the time.
+    #[inline]
+    pub fn load_time(&self, regs: &mut [f64], t: f64) {
+        regs[self.dims.params + self.dims.pre] = t;
+    }
+
+    /// Loads the coordinates (`dims.coords` of them).
+    #[inline]
+    pub fn load_q(&self, regs: &mut [f64], q: &[f64]) {
+        let (at, n) = (self.dims.params + self.dims.pre + 1, self.dims.coords);
+        regs[at..at + n].copy_from_slice(&q[..n]);
+    }
+
+    /// Loads the rates (`dims.coords` of them).
+    #[inline]
+    pub fn load_qd(&self, regs: &mut [f64], qd: &[f64]) {
+        let (at, n) = (self.dims.params + self.dims.pre + 1, self.dims.coords);
+        regs[at + n..at + 2 * n].copy_from_slice(&qd[..n]);
+    }
+
+    /// Output `k` after [`Program::compute`].
+    #[inline]
+    pub fn output(&self, regs: &[f64], k: usize) -> f64 {
+        regs[self.outputs[k] as usize]
+    }
+
+    /// Copies the outputs `from..from + out.len()` after
+    /// [`Program::compute`] into `out`.
+    #[inline]
+    pub fn read(&self, regs: &[f64], from: usize, out: &mut [f64]) {
+        for (o, &r) in out.iter_mut().zip(&self.outputs[from..]) {
+            *o = regs[r as usize];
+        }
     }
 
     /// Runs the program on a loaded register file (from
     /// [`Program::registers`]); `out[k]` receives output `k`.
     pub fn run(&self, regs: &mut [f64], out: &mut [f64]) {
+        self.compute(regs);
+        self.read(regs, 0, out);
+    }
+
+    /// Performs the instructions on a loaded register file; the outputs are
+    /// then read with [`Program::read`] or [`Program::output`].
+    pub fn compute(&self, regs: &mut [f64]) {
         let base = self.base as usize;
         for run in &self.runs {
             let (s, e) = (run.start as usize, run.end as usize);
@@ -247,9 +287,6 @@ impl Program {
                     }
                 }
             }
-        }
-        for (o, &r) in out.iter_mut().zip(&self.outputs) {
-            *o = regs[r as usize];
         }
     }
 

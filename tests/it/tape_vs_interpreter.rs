@@ -1,26 +1,25 @@
 //! Every shipped spec, lowered at test time with `codegen::spec::load` and
-//! `codegen::lower::lower`, evaluated by the CAS interpreter
-//! (`Cas::eval_many`), against the generated Rust of the same spec
-//! (`launcher::models::*`), in every phase, at random states, times and
-//! parameter values.
+//! `codegen::lower::lower`: its tapes (`codegen::emit::tapes`, what the
+//! generated Rust computes, bit for bit: `tape_bit_exact.rs`) against the
+//! CAS interpreter (`Cas::eval_many`) on the same expressions, in every
+//! phase, at random states, times and parameter values; and the generated
+//! model's description against the spec's.
 //!
-//! The generated code evaluates the same DAG as the interpreter but not in
-//! the same way: `a / (b * c)` instead of `a * b^-1 * c^-1`, `1.0 / x.powi(2)`
-//! instead of `x.powi(-2)`, sums in a different association. Each of these
-//! differs by a few ulp of the magnitude of the terms, so the tolerance is
-//! 1e-12 of `max(|value|, magnitude)`, where the magnitude of an expression
-//! is its value with every sum replaced by the sum of the magnitudes of its
-//! terms and every product by the product of the magnitudes of its factors
-//! (a bound of the size of the intermediate results a rounding error can be
-//! relative to; without it, entries that cancel to nearly zero, such as the
-//! launcher's `S_zC` at rest, would need an absolute tolerance).
+//! The tape computes `a / (b * c)` where the interpreter computes
+//! `a * b^-1 * c^-1`, `1.0 / x.powi(2)` for `x.powi(-2)`, so the two differ
+//! by rounding: the tolerance is 1e-12 of the rounding-error magnitude of
+//! the tape's evaluation (`Tape::eval_with_magnitude`, large where terms
+//! cancel), so that entries that cancel to nearly zero, such as the
+//! launcher's `S_zC` at rest, need no absolute tolerance.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::common::*;
-use codegen::cas::{Cas, Id, Node, Sym, SymKind};
+use codegen::cas::{Id, Sym, SymKind};
+use codegen::emit::Function;
 use codegen::lower::Lowered;
+use codegen::tape::Inputs;
 use launcher::core::Model;
 use launcher::models;
 
@@ -76,7 +75,7 @@ fn every_shipped_spec_is_covered() {
         let name = spec.name.text.clone();
         assert!(
             COVERED.contains(&name.as_str()),
-            "{} defines model `{name}`, which tests/generated_vs_interpreter.rs does not cover: \
+            "{} defines model `{name}`, which tests/it/tape_vs_interpreter.rs does not cover: \
              add a test comparing it with launcher::models::{name}",
             path.display()
         );
@@ -84,34 +83,6 @@ fn every_shipped_spec_is_covered() {
     }
     names.sort();
     assert_eq!(names, COVERED, "the shipped specs are not the covered ones");
-}
-
-/// Value and magnitude of every node reachable from `roots` (see the module
-/// documentation).
-fn eval_with_magnitude(cas: &Cas, roots: &[Id], env: &dyn Fn(Sym) -> f64) -> (Vec<f64>, Vec<f64>) {
-    let order = cas.reachable(roots);
-    let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
-    let mut mag = vec![0.0f64; max];
-    // The interpreter's own values, node by node (each node evaluated as a
-    // root of its own would be quadratic; `eval_many` over all reachable
-    // nodes at once is linear).
-    let val = cas.eval_many(&order, &env);
-    let mut value = vec![0.0f64; max];
-    for (id, v) in order.iter().zip(&val) {
-        value[id.index()] = *v;
-    }
-    for &id in &order {
-        let i = id.index();
-        mag[i] = match cas.node(id) {
-            Node::Add(ts) => ts.iter().map(|t| mag[t.index()]).sum(),
-            Node::Mul(fs) => fs.iter().map(|f| mag[f.index()]).product(),
-            _ => value[i].abs(),
-        };
-    }
-    (
-        roots.iter().map(|r| value[r.index()]).collect(),
-        roots.iter().map(|r| mag[r.index()]).collect(),
-    )
 }
 
 /// Labelled roots of one phase, in the order the generated values are
@@ -163,30 +134,6 @@ fn phase_roots(lw: &Lowered, phase: usize) -> (Vec<String>, Vec<Id>) {
     (names, ids)
 }
 
-/// Every generated function at one state, flattened like [`phase_roots`].
-fn generated<const N: usize, M: Model<N>>(m: &M, t: f64, q: &[f64; N], qd: &[f64; N]) -> Vec<f64> {
-    let ev = evaluate(m, t, q, qd);
-    let mut v = Vec::new();
-    v.extend(ev.a.iter().flatten());
-    v.extend(ev.s);
-    v.extend(ev.grad);
-    v.extend(ev.hess.iter().flatten());
-    v.extend(ev.jq.iter().flatten());
-    v.extend(ev.jqd.iter().flatten());
-    v.push(ev.t);
-    v.push(ev.v);
-    v.push(ev.r);
-    v.extend(ev.q_forces);
-    let info = m.info();
-    let mut out = vec![f64::NAN; info.outputs.len()];
-    m.outputs(t, q, qd, &mut out);
-    v.extend(out);
-    let mut evs = vec![f64::NAN; info.events.len()];
-    m.events(t, q, qd, &mut evs);
-    v.extend(evs);
-    v
-}
-
 /// The generated model's static description is the lowered spec's.
 fn check_info<const N: usize, M: Model<N>>(lw: &Lowered, m: &M) {
     let info = m.info();
@@ -236,15 +183,34 @@ fn check_info<const N: usize, M: Model<N>>(lw: &Lowered, m: &M) {
     assert_eq!(lw.params.len(), gm.params.len());
 }
 
-/// Compares the interpreter with the generated model `m` in every phase.
-fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) {
+/// The order in which [`phase_roots`] flattens the functions.
+const ORDER: [Function; 12] = [
+    Function::MassMatrix,
+    Function::Rhs,
+    Function::PotentialGradient,
+    Function::PotentialHessian,
+    Function::RhsJacobianQ,
+    Function::RhsJacobianQd,
+    Function::KineticEnergy,
+    Function::PotentialEnergy,
+    Function::Dissipation,
+    Function::GeneralizedForces,
+    Function::Outputs,
+    Function::Events,
+];
+
+/// Compares the tapes of `lw` with the interpreter in every phase, and the
+/// description of the generated model `m` with the spec.
+fn compare<const N: usize, M: Model<N>>(lw: &Lowered, m: M, seed: u64) {
     check_info(lw, &m);
     let cas = &lw.cas;
     let name = lw.model.name.clone();
+    let tapes = codegen::emit::tapes(cas, &lw.model);
     let param_index: HashMap<Sym, usize> =
         lw.params.iter().enumerate().map(|(i, &s)| (s, i)).collect();
     let mut rng = Rng::new(seed);
     let mut compared = 0usize;
+    let mut slots = Vec::new();
     for set in 0..PARAM_SETS {
         // Parameters: the defaults, then each scaled by a factor in
         // [0.8, 1.2] (zero defaults drawn in [0, 1]).
@@ -262,11 +228,16 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) {
                 }
             })
             .collect();
-        for (p, &v) in lw.model.params.iter().zip(&values) {
-            m.set_param(&p.name, v).unwrap();
-        }
+        let mut pre = vec![f64::NAN; tapes.n_pre()];
+        let only_params = Inputs {
+            params: &values,
+            pre: &[],
+            t: 0.0,
+            q: &[],
+            qd: &[],
+        };
+        tapes.precompute.eval(&only_params, &mut slots, &mut pre);
         for phase in 0..lw.model.phases.len() {
-            m.set_phase(phase);
             let (labels, roots) = phase_roots(lw, phase);
             for sample in 0..SAMPLES {
                 let (q, qd) = random_state(&m, &mut rng);
@@ -289,16 +260,30 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) {
                         ),
                     }
                 };
-                let (want, mag) = eval_with_magnitude(cas, &roots, &env);
-                let got = generated(&m, t, &q, &qd);
+                let want = cas.eval_many(&roots, &env);
+                let inputs = Inputs {
+                    params: &values,
+                    pre: &pre,
+                    t,
+                    q: &q,
+                    qd: &qd,
+                };
+                let (mut got, mut mag) = (Vec::new(), Vec::new());
+                for f in ORDER {
+                    let tape = tapes.get(phase, f);
+                    let (mut v, mut g) = (vec![0.0; tape.outputs], vec![0.0; tape.outputs]);
+                    tape.eval_with_magnitude(&inputs, &mut v, &mut g);
+                    got.extend(v);
+                    mag.extend(g);
+                }
                 assert_eq!(got.len(), want.len(), "{name}: number of values");
                 for k in 0..want.len() {
                     let (g, w) = (got[k], want[k]);
-                    let scale = w.abs().max(g.abs()).max(mag[k]).max(1e-300);
                     assert!(
-                        g.is_finite() == w.is_finite()
-                            && (g == w || (g - w).abs() <= 1e-12 * scale),
-                        "{name}, phase {phase}, {}: generated {g:e}, interpreter {w:e} \
+                        (g.is_nan() && w.is_nan())
+                            || (g.is_finite() == w.is_finite()
+                                && (g == w || (g - w).abs() <= 1e-12 * mag[k])),
+                        "{name}, phase {phase}, {}: tape {g:e}, interpreter {w:e} \
                          (difference {:e}, magnitude {:e}) at t = {t}, q = {q:?}, qd = {qd:?}, \
                          params = {values:?}",
                         labels[k],
@@ -314,7 +299,7 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) {
 }
 
 #[test]
-fn pendulum_generated_equals_interpreter() {
+fn pendulum_tapes_equal_interpreter() {
     compare(
         &lower_model("pendulum"),
         models::pendulum::Model::new(),
@@ -323,7 +308,7 @@ fn pendulum_generated_equals_interpreter() {
 }
 
 #[test]
-fn spring_mass_damper_generated_equals_interpreter() {
+fn spring_mass_damper_tapes_equal_interpreter() {
     compare(
         &lower_model("spring_mass_damper"),
         models::spring_mass_damper::Model::new(),
@@ -332,7 +317,7 @@ fn spring_mass_damper_generated_equals_interpreter() {
 }
 
 #[test]
-fn double_pendulum_generated_equals_interpreter() {
+fn double_pendulum_tapes_equal_interpreter() {
     compare(
         &lower_model("double_pendulum"),
         models::double_pendulum::Model::new(),
@@ -341,7 +326,7 @@ fn double_pendulum_generated_equals_interpreter() {
 }
 
 #[test]
-fn cart_pole_generated_equals_interpreter() {
+fn cart_pole_tapes_equal_interpreter() {
     compare(
         &lower_model("cart_pole"),
         models::cart_pole::Model::new(),
@@ -350,7 +335,7 @@ fn cart_pole_generated_equals_interpreter() {
 }
 
 #[test]
-fn launcher_generated_equals_interpreter() {
+fn launcher_tapes_equal_interpreter() {
     compare(
         &lower_model("launcher"),
         models::launcher::Model::new(),

@@ -1,0 +1,85 @@
+//! `launcher models`, `params`, `equations` and `verify` with `--spec FILE`:
+//! the spec is derived in-process and run on its tapes (no rebuild).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn launcher(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_launcher"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A spec file gives what the built-in model of the same spec gives.
+#[test]
+fn a_spec_file_is_described_as_its_builtin_model() {
+    for name in ["pendulum", "launcher"] {
+        let spec = format!("model-spec/{name}.toml");
+        for cmd in ["models", "params"] {
+            let (from_spec, err) = text(&launcher(&[cmd, "--spec", &spec]));
+            assert!(err.is_empty(), "{cmd} --spec {spec}: {err}");
+            let builtin = match cmd {
+                "params" => text(&launcher(&[cmd, "--model", name])).0,
+                // `models` lists every built-in model: take this one's part.
+                _ => {
+                    let all = format!("\n{}", text(&launcher(&[cmd])).0);
+                    let start = all.find(&format!("\n{name}: ")).expect("listed") + 1;
+                    let part = &all[start..];
+                    part[..part.find("\n\n").map_or(part.len(), |k| k + 1)].to_string()
+                }
+            };
+            assert_eq!(from_spec, builtin, "{cmd} --spec {spec}");
+        }
+    }
+}
+
+#[test]
+fn verify_runs_every_check_on_a_spec_file() {
+    let o = launcher(&[
+        "verify",
+        "--spec",
+        "model-spec/double_pendulum.toml",
+        "--samples",
+        "25",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}{err}");
+    for check in launcher::verify::CHECKS {
+        let listed = out.contains(&format!("PASS {check} "));
+        assert_eq!(
+            listed,
+            check != launcher::verify::GENERATED_EQUALS_TAPE,
+            "{check}:\n{out}"
+        );
+    }
+    // A damper with the wrong sign fails, with a non-zero exit.
+    let bad = Path::new("tests/specs/wrong_sign_damper.toml");
+    let o = launcher(&["verify", "--spec", &bad.display().to_string()]);
+    let (out, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(out.contains("FAIL dissipation_nonnegative"), "{out}");
+    assert!(err.contains("verification failed"), "{err}");
+}
+
+#[test]
+fn a_bad_spec_file_is_a_located_error() {
+    for cmd in ["models", "params", "verify", "equations"] {
+        let o = launcher(&[cmd, "--spec", "model-spec/no_such.toml"]);
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{cmd}: {out}{err}");
+        assert!(out.is_empty(), "{cmd}: {out}");
+        assert!(
+            err.starts_with("error: model-spec/no_such.toml:"),
+            "{cmd}: {err}"
+        );
+    }
+}
