@@ -825,16 +825,16 @@ fn measure(args: &Args) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// Reads a table written by [`write_csv`].
+/// Reads a table written by [`write_csv`] (columns found by their header;
+/// an empty cell is a quantity that was not measured).
 fn read_csv(path: &Path) -> Result<Vec<Row>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let header = reader.headers()?.clone();
     let col = |name: &str| {
         header
             .iter()
-            .position(|h| *h == name)
+            .position(|h| h == name)
             .ok_or_else(|| anyhow!("{}: no column `{name}`", path.display()))
     };
     let c = [
@@ -852,13 +852,14 @@ fn read_csv(path: &Path) -> Result<Vec<Row>> {
         col("module_ops_after_cse")?,
     ];
     let mut rows = Vec::new();
-    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let f: Vec<&str> = line.split(',').collect();
-        let get = |i: usize| f.get(i).copied().unwrap_or("");
+    for record in reader.records() {
+        let record = record.with_context(|| format!("reading {}", path.display()))?;
+        let line = record.position().map_or(0, |p| p.line());
+        let get = |i: usize| record.get(i).unwrap_or("");
         let num = |i: usize| -> Result<f64> {
             get(i)
                 .parse()
-                .with_context(|| format!("{}:{}: `{}`", path.display(), k + 2, get(i)))
+                .with_context(|| format!("{}:{line}: `{}`", path.display(), get(i)))
         };
         let opt = |i: usize| -> Option<f64> { get(i).parse().ok() };
         rows.push(Row {

@@ -26,7 +26,6 @@
 
 mod diff;
 mod eval;
-mod fxhash;
 mod node;
 mod print;
 mod series;

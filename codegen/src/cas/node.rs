@@ -2,7 +2,8 @@
 
 use std::collections::BTreeMap;
 
-use super::fxhash::FxHashMap;
+use hashbrown::HashTable;
+use rustc_hash::{FxHashMap, FxHasher};
 
 /// Handle of an expression node in a [`Cas`]. Children have smaller ids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -183,10 +184,10 @@ pub struct Cas {
     /// per call (the constructors are reentrant: each call takes its own).
     pool_ids: Vec<Vec<Id>>,
     pool_pairs: Vec<Vec<(Id, f64)>>,
-    /// Hash-consing: a node's 64-bit hash to its id; the rare node whose
-    /// hash is already taken by another one is in `collide`.
-    memo: FxHashMap<u64, Id>,
-    collide: FxHashMap<Node, Id>,
+    /// Hash-consing: every node's id, by the node's hash (kept beside the
+    /// id, so that growing the table hashes nothing again). The table is
+    /// only looked up, never iterated.
+    memo: HashTable<(u64, Id)>,
     syms: Vec<SymData>,
     sym_index: FxHashMap<String, Sym>,
     pub(super) diff_memo: FxHashMap<(Id, Sym), Id>,
@@ -244,26 +245,19 @@ impl Cas {
     }
 
     fn intern(&mut self, node: Node) -> Id {
-        use std::hash::{Hash, Hasher};
-        let mut h = super::fxhash::FxHasher::default();
-        node.hash(&mut h);
-        let h = h.finish();
-        let id = Id(self.nodes.len() as u32);
-        match self.memo.entry(h) {
-            std::collections::hash_map::Entry::Occupied(e) => {
-                let other = *e.get();
-                if self.nodes[other.index()] == node {
-                    return other;
-                }
-                if let Some(&c) = self.collide.get(&node) {
-                    return c;
-                }
-                self.collide.insert(node.clone(), id);
-            }
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(id);
-            }
+        use std::hash::{Hash as _, Hasher as _};
+        let mut hasher = FxHasher::default();
+        node.hash(&mut hasher);
+        let h = hasher.finish();
+        let nodes = &self.nodes;
+        if let Some(&(_, id)) = self
+            .memo
+            .find(h, |&(hh, id)| hh == h && nodes[id.index()] == node)
+        {
+            return id;
         }
+        let id = Id(self.nodes.len() as u32);
+        self.memo.insert_unique(h, (h, id), |&(hh, _)| hh);
         let mask = match &node {
             Node::Const(_) => 0,
             Node::Sym(x) => Self::sym_bit(*x),
