@@ -41,8 +41,11 @@ pub(crate) const NONE: u32 = u32::MAX;
 pub(crate) struct Scratch {
     mark: Vec<u32>,
     uses: Vec<u32>,
-    /// Stamp: the node is a factor of a product of this body.
-    factor: Vec<u32>,
+    /// Stamp: the node's instructions (standing alone) are made, their
+    /// value in `frag`, made when `binds` was `frag_binds`.
+    has_frag: Vec<u32>,
+    frag: Vec<Operand>,
+    frag_binds: Vec<u32>,
     /// Stamp: the node is bound (a `let`), its value in `value`.
     bound: Vec<u32>,
     value: Vec<Operand>,
@@ -50,8 +53,6 @@ pub(crate) struct Scratch {
     /// was visited.
     has_len: Vec<u32>,
     len: Vec<u32>,
-    /// The operation at the root of the node's instructions, with `len`.
-    op: Vec<Op>,
     /// Occurrence counts for the tree counts.
     pub occ: Vec<f64>,
     stamp: u32,
@@ -71,12 +72,13 @@ pub(crate) fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R 
         if sc.mark.len() < n {
             sc.mark.resize(n, 0);
             sc.uses.resize(n, 0);
-            sc.factor.resize(n, 0);
+            sc.has_frag.resize(n, 0);
+            sc.frag.resize(n, Operand::Time);
+            sc.frag_binds.resize(n, 0);
             sc.bound.resize(n, 0);
             sc.value.resize(n, Operand::Time);
             sc.has_len.resize(n, 0);
             sc.len.resize(n, 0);
-            sc.op.resize(n, Op::Add);
             sc.occ.resize(n, 0.0);
         }
         f(&mut sc)
@@ -167,14 +169,19 @@ struct Builder<'a> {
     sc: &'a mut Scratch,
     stamp: u32,
     indent: usize,
-    tape: Tape,
+    /// Every instruction made, also those no statement uses in the end
+    /// (a node measured standing alone and then written as a term of a
+    /// sum): the statements' instructions are copied out of it.
+    arena: Vec<Instr>,
     names: Vec<Name>,
     /// Per instruction: the node whose value (standing alone) it is, or
     /// [`NONE`].
     slot_node: Vec<u32>,
-    /// While measuring a node: nodes measured before are placeholders of
-    /// their known length.
-    measuring: Option<Id>,
+    /// The statements, over the arena.
+    stmts: Vec<(Operand, Bind)>,
+    /// Nodes bound so far.
+    binds: u32,
+    outputs: usize,
     buf: String,
 }
 
@@ -196,14 +203,8 @@ pub(crate) fn build(
         if hoisted(hoist, id).is_some() {
             continue;
         }
-        let is_mul = matches!(cas.node(id), Node::Mul(_));
-        let (uses, factor) = (&mut sc.uses, &mut sc.factor);
-        cas.each_child(id, |c| {
-            uses[c.index()] += 1;
-            if is_mul {
-                factor[c.index()] = stamp;
-            }
-        });
+        let uses = &mut sc.uses;
+        cas.each_child(id, |c| uses[c.index()] += 1);
     }
     for &r in roots {
         sc.uses[r.index()] += 1;
@@ -214,14 +215,12 @@ pub(crate) fn build(
         sc,
         stamp,
         indent,
-        tape: Tape {
-            instrs: Vec::with_capacity(2 * order.len()),
-            stmts: Vec::with_capacity(order.len()),
-            outputs: roots.len(),
-        },
+        arena: Vec::with_capacity(2 * order.len()),
         names: Vec::with_capacity(2 * order.len()),
         slot_node: Vec::with_capacity(2 * order.len()),
-        measuring: None,
+        stmts: Vec::with_capacity(order.len()),
+        binds: 0,
+        outputs: roots.len(),
         buf: String::with_capacity(128),
     };
     for &id in &order {
@@ -246,7 +245,7 @@ pub(crate) fn build(
     for (k, &r) in roots.iter().enumerate() {
         b.emit_store(k, prefix(k), r, tail);
     }
-    b.tape
+    b.finish()
 }
 
 impl<'a> Builder<'a> {
@@ -269,8 +268,8 @@ impl<'a> Builder<'a> {
     }
 
     fn push(&mut self, op: Op, a: Operand, b: Operand, c: Operand) -> Operand {
-        let k = self.tape.instrs.len() as u32;
-        self.tape.instrs.push(Instr {
+        let k = self.arena.len() as u32;
+        self.arena.push(Instr {
             op,
             args: [a, b, c],
         });
@@ -297,7 +296,7 @@ impl<'a> Builder<'a> {
 
     fn render(&self) -> Render<'_> {
         Render {
-            instrs: &self.tape.instrs,
+            instrs: &self.arena,
             names: &self.names,
             params: self.cx.params,
         }
@@ -316,29 +315,12 @@ impl<'a> Builder<'a> {
         len
     }
 
-    /// Takes back the instructions from `mark` on.
-    fn truncate(&mut self, mark: usize) {
-        self.tape.instrs.truncate(mark);
-        self.names.truncate(mark);
-        self.slot_node.truncate(mark);
-    }
-
-    /// The length of the text of `id` written now, inline: its
-    /// instructions are made and taken back. The nodes inline in it that
-    /// were measured before count with the length they had then.
+    /// The length of the text of `id` written now, inline. The nodes
+    /// inline in it that were measured before count with the length they
+    /// had then.
     fn measure(&mut self, id: Id) -> usize {
-        let mark = self.tape.instrs.len();
-        let outer = self.measuring.replace(id);
-        let v = self.lower(id);
-        let len = self.text_len(v, Prec::Sum);
-        if let Operand::Slot(k) = v {
-            if k as usize >= mark {
-                self.sc.op[id.index()] = self.tape.instrs[k as usize].op;
-            }
-        }
-        self.truncate(mark);
-        self.measuring = outer;
-        len
+        let v = self.own(id);
+        self.text_len(v, Prec::Sum)
     }
 
     /// The length of the text of `id`: as measured when it was visited if
@@ -351,7 +333,7 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// Closes the statement of the instructions made since the last one.
+    /// Closes a statement.
     fn commit(&mut self, value: Operand, bind: Bind) {
         if let Operand::Slot(k) = value {
             match bind {
@@ -360,20 +342,82 @@ impl<'a> Builder<'a> {
                 Bind::Store(_) => {}
             }
         }
-        self.tape.stmts.push(Stmt {
-            end: self.tape.instrs.len() as u32,
-            value,
-            bind,
-        });
+        self.stmts.push((value, bind));
     }
 
     fn bind(&mut self, id: Id, value: Operand) {
         self.sc.bound[id.index()] = self.stamp;
         self.sc.value[id.index()] = value;
+        self.binds += 1;
+    }
+
+    /// The value of `id` standing alone, for the statement that names it:
+    /// its instructions made before, unless a name was bound since (which
+    /// may be one of its children, now written by name), when its own
+    /// operation is made again over its children.
+    fn own(&mut self, id: Id) -> Operand {
+        let i = id.index();
+        if self.sc.has_frag[i] == self.stamp && self.sc.frag_binds[i] == self.binds {
+            return self.sc.frag[i];
+        }
+        self.lower_fresh(id)
+    }
+
+    /// The tape: the instructions of each statement copied out of the
+    /// arena in order (children first, in the order of the operands), the
+    /// ones no statement reads left behind.
+    fn finish(self) -> Tape {
+        let mut map = vec![NONE; self.arena.len()];
+        let mut tape = Tape {
+            instrs: Vec::with_capacity(self.arena.len()),
+            stmts: Vec::with_capacity(self.stmts.len()),
+            outputs: self.outputs,
+        };
+        let mut stack: Vec<(u32, bool)> = Vec::new();
+        for &(value, bind) in &self.stmts {
+            let value = match value {
+                Operand::Slot(k) => {
+                    // Post-order without recursion: a slot is pushed again
+                    // once its operands are copied.
+                    stack.push((k, false));
+                    while let Some((k, ready)) = stack.pop() {
+                        if map[k as usize] != NONE {
+                            continue;
+                        }
+                        let ins = self.arena[k as usize];
+                        if !ready {
+                            stack.push((k, true));
+                            for o in ins.operands().iter().rev() {
+                                if let Operand::Slot(j) = *o {
+                                    stack.push((j, false));
+                                }
+                            }
+                            continue;
+                        }
+                        let mut args = ins.args;
+                        for o in args.iter_mut().take(ins.op.arity()) {
+                            if let Operand::Slot(j) = *o {
+                                *o = Operand::Slot(map[j as usize]);
+                            }
+                        }
+                        map[k as usize] = tape.instrs.len() as u32;
+                        tape.instrs.push(Instr { op: ins.op, args });
+                    }
+                    Operand::Slot(map[k as usize])
+                }
+                v => v,
+            };
+            tape.stmts.push(Stmt {
+                end: tape.instrs.len() as u32,
+                value,
+                bind,
+            });
+        }
+        tape
     }
 
     /// The value of `id` as it is written where it stands alone: its name,
-    /// or its instructions, with its inline subexpressions.
+    /// or its instructions (made once), with its inline subexpressions.
     fn lower(&mut self, id: Id) -> Operand {
         if self.is_bound(id) {
             return self.sc.value[id.index()];
@@ -382,22 +426,25 @@ impl<'a> Builder<'a> {
             return Operand::Pre(k);
         }
         let i = id.index();
-        if self.measuring.is_some_and(|m| m != id) && self.sc.has_len[i] == self.stamp {
-            // Known: a placeholder with the node's operation.
-            let z = Operand::Const(0.0);
-            let v = self.push(self.sc.op[i], z, z, z);
-            if let Operand::Slot(k) = v {
-                self.slot_node[k as usize] = id.0;
-            }
-            return v;
+        if self.sc.has_frag[i] == self.stamp {
+            return self.sc.frag[i];
         }
-        let mark = self.tape.instrs.len();
+        self.lower_fresh(id)
+    }
+
+    /// Makes the instructions of `id` over its children's values.
+    fn lower_fresh(&mut self, id: Id) -> Operand {
+        let mark = self.arena.len();
         let v = self.lower_node(id);
         if let Operand::Slot(k) = v {
             if k as usize >= mark {
                 self.slot_node[k as usize] = id.0;
             }
         }
+        let i = id.index();
+        self.sc.has_frag[i] = self.stamp;
+        self.sc.frag[i] = v;
+        self.sc.frag_binds[i] = self.binds;
         v
     }
 
@@ -705,7 +752,7 @@ impl<'a> Builder<'a> {
                 }
             }
         }
-        let v = self.lower(id);
+        let v = self.own(id);
         self.commit(v, Bind::Let(id.0));
         self.bind(id, v);
     }
@@ -722,27 +769,23 @@ impl<'a> Builder<'a> {
         match cas.node(id) {
             Node::Add(ts) => {
                 for (k, &t) in ts.iter().enumerate() {
-                    let mark = self.tape.instrs.len();
                     let (neg, m) = self.signed(t);
                     let x = self.mag(m, k == 0 && neg);
                     let len = self.text_len(x, if k == 0 { Prec::Sum } else { Prec::Prod });
-                    self.truncate(mark);
                     items.push(len + if k == 0 { 0 } else { 3 });
                 }
             }
             Node::Mul(_) => {
                 num = self.numerators(id).0;
                 for (k, &f) in num.iter().enumerate() {
-                    let mark = self.tape.instrs.len();
                     let x = self.factor(f);
                     let len = self.text_len(x, Prec::Unary);
-                    self.truncate(mark);
                     items.push(len + if k == 0 { 0 } else { 3 });
                 }
             }
             _ => {
                 // Not splittable: one long line.
-                let v = self.lower(id);
+                let v = self.own(id);
                 self.commit(v, Bind::Let(id.0));
                 self.bind(id, v);
                 return;

@@ -102,20 +102,9 @@ impl Sink for Count<'_> {
 }
 
 /// Appends the decimal digits of `v` (the hot path of writing names).
+#[inline]
 pub(crate) fn push_u32(s: &mut String, v: u32) {
-    if v < 10 {
-        s.push((b'0' + v as u8) as char);
-        return;
-    }
-    let mut buf = [0u8; 10];
-    let mut i = buf.len();
-    let mut v = v;
-    while v > 0 {
-        i -= 1;
-        buf[i] = b'0' + (v % 10) as u8;
-        v /= 10;
-    }
-    s.push_str(std::str::from_utf8(&buf[i..]).unwrap_or_default());
+    s.push_str(itoa::Buffer::new().format(v));
 }
 
 /// Number of decimal digits of `v`.
@@ -171,6 +160,7 @@ fn number_prec(v: f64) -> Prec {
 
 impl Render<'_> {
     /// Binding strength of `o` as written.
+    #[inline]
     pub fn prec(&self, o: Operand) -> Prec {
         match o {
             Operand::Slot(k) => match self.names[k as usize] {
