@@ -2,17 +2,28 @@
 //!
 //! Every value lives in one register file: the parameters, the
 //! precomputed values, the time, the coordinates and rates, the constants,
-//! then one register per instruction. The instructions are reordered into
-//! runs of one operation each (an instruction joins the run of its
-//! operation as soon as its operands are computed), so that the
-//! interpreter dispatches once per run instead of once per instruction,
-//! and each run is a tight loop over operand indices. Reordering
-//! instructions whose operands are already computed changes no value:
-//! every instruction still applies the same IEEE operation to the same
-//! operands, so the results are those of [`Tape::eval`] and of the
-//! generated code, bit for bit.
+//! then one register per result. Two things make the interpreter fast
+//! without changing a bit of what it computes:
 //!
-//! Evaluation allocates nothing once the register file exists
+//! - **Chains are folded.** A sum or product of several terms is a chain
+//!   of binary instructions in the tape, each intermediate read once, by
+//!   the next. The program computes such a chain as one fold: `acc = a;
+//!   acc = acc * b; acc = acc * c; ...` in the tape's order, keeping the
+//!   intermediates in a register of the CPU instead of the file. A
+//!   subtraction in a chain of sums is the addition of the operand
+//!   multiplied by `-1`: negation is exact, and IEEE 754 defines `x - y` as
+//!   `x + (-y)`, so the result is the same bits.
+//! - **One dispatch per run.** The folds and the remaining instructions
+//!   are reordered into runs of one kind each (an operation, or a fold of a
+//!   given length), a unit joining the run of its kind as soon as its
+//!   operands are computed; each run is a tight loop over operand indices
+//!   (with a register file of at most 65,536 entries, 16-bit indices into a
+//!   fixed-size array: no bounds checks). Reordering units whose operands
+//!   are computed changes no value: every operation still applies to the
+//!   same operands.
+//!
+//! So the results are those of [`Tape::eval`] and of the generated code,
+//! bit for bit. Evaluation allocates nothing once the register file exists
 //! ([`Program::registers`]).
 
 use std::collections::HashMap;
@@ -31,13 +42,44 @@ pub struct Dims {
     pub coords: usize,
 }
 
-/// A run of instructions of one operation: `start..end` in the scheduled
-/// order.
+/// The longest fold: a longer chain is several folds in a row.
+const MAX_FOLD: usize = 8;
+
+/// The register files of at most this many entries run without bounds
+/// checks.
+const SMALL: usize = 1 << 16;
+
+/// What a unit of the program computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Kind {
+    /// One operation (not a sum or product step).
+    Op(Op),
+    /// A product of `k + 1` operands, left to right.
+    Mul(u8),
+    /// A sum of `k + 1` operands with signs, left to right.
+    Sum(u8),
+}
+
+impl Kind {
+    /// Operand indices per unit.
+    fn width(self) -> usize {
+        match self {
+            Kind::Op(op) => op.arity(),
+            Kind::Mul(k) | Kind::Sum(k) => k as usize + 1,
+        }
+    }
+}
+
+/// A run of `count` units of one kind: their operands from `at` in the
+/// index array (`width` each), their signs from `sgn` (sums), their
+/// results in the registers from `dst` on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Run {
-    op: Op,
-    start: u32,
-    end: u32,
+    kind: Kind,
+    count: u32,
+    at: u32,
+    sgn: u32,
+    dst: u32,
 }
 
 /// A tape compiled for evaluation (see the [module documentation](self)).
@@ -47,15 +89,328 @@ pub struct Program {
     /// Register of the first constant, and the constants.
     consts_at: u32,
     consts: Vec<f64>,
-    /// Register of the first instruction's result.
-    base: u32,
+    /// Registers in use.
+    used: u32,
     runs: Vec<Run>,
-    /// Operand registers of each scheduled instruction.
-    a: Vec<u32>,
-    b: Vec<u32>,
-    c: Vec<u32>,
+    /// Operand registers, run after run.
+    idx: Vec<u32>,
+    /// The same, as 16-bit indices (when the file is small).
+    idx16: Vec<u16>,
+    /// `1.0` or `-1.0` per step of the sums.
+    signs: Vec<f64>,
     /// Register of each output.
     outputs: Vec<u32>,
+}
+
+/// One unit before scheduling: a kind, its operands (tape operands), the
+/// signs of a sum's steps, and the tape slot it computes.
+struct Unit {
+    kind: Kind,
+    args: Vec<Operand>,
+    signs: Vec<f64>,
+    slot: u32,
+}
+
+/// The units of a tape: chains of sums and of products folded (a step's
+/// left operand is the previous step's result, read by nobody else), the
+/// other instructions one each.
+fn units(tape: &Tape) -> Vec<Unit> {
+    let n = tape.instrs.len();
+    let mut uses = vec![0u32; n];
+    let slot = |o: &Operand| match *o {
+        Operand::Slot(k) => Some(k as usize),
+        _ => None,
+    };
+    for ins in &tape.instrs {
+        for k in ins.operands().iter().filter_map(slot) {
+            uses[k] += 1;
+        }
+    }
+    for (_, v) in tape.stores() {
+        if let Some(k) = slot(&v) {
+            uses[k] += 1;
+        }
+    }
+    let family = |op: Op| match op {
+        Op::Mul => Some(false),
+        Op::Add | Op::Sub => Some(true),
+        _ => None,
+    };
+    // Whether instruction k continues the chain of its left operand.
+    let continues = |k: usize| -> Option<usize> {
+        let ins = &tape.instrs[k];
+        let f = family(ins.op)?;
+        let p = slot(&ins.args[0])?;
+        (family(tape.instrs[p].op) == Some(f) && uses[p] == 1).then_some(p)
+    };
+    let mut absorbed = vec![false; n];
+    for k in 0..n {
+        if let Some(p) = continues(k) {
+            absorbed[p] = true;
+        }
+    }
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        if absorbed[k] {
+            continue;
+        }
+        let ins = &tape.instrs[k];
+        let Some(sum) = family(ins.op) else {
+            out.push(Unit {
+                kind: Kind::Op(ins.op),
+                args: ins.operands().to_vec(),
+                signs: Vec::new(),
+                slot: k as u32,
+            });
+            continue;
+        };
+        // The chain ending here, first step first.
+        let mut chain = vec![k];
+        while let Some(p) = continues(*chain.last().unwrap_or(&k)) {
+            chain.push(p);
+        }
+        chain.reverse();
+        let first = tape.instrs[chain[0]].args[0];
+        let steps: Vec<(f64, Operand)> = chain
+            .iter()
+            .map(|&s| {
+                let i = &tape.instrs[s];
+                (if i.op == Op::Sub { -1.0 } else { 1.0 }, i.args[1])
+            })
+            .collect();
+        // Folds of at most MAX_FOLD steps, each continuing the one before
+        // (its first operand that fold's result).
+        let mut acc = first;
+        for (j, part) in steps.chunks(MAX_FOLD).enumerate() {
+            let last = j == steps.len().div_ceil(MAX_FOLD) - 1;
+            // A fold before the last writes the slot of its last step.
+            let end = chain[(j * MAX_FOLD + part.len()) - 1] as u32;
+            let mut args = vec![acc];
+            args.extend(part.iter().map(|s| s.1));
+            out.push(Unit {
+                kind: if sum {
+                    Kind::Sum(part.len() as u8)
+                } else {
+                    Kind::Mul(part.len() as u8)
+                },
+                args,
+                signs: if sum {
+                    part.iter().map(|s| s.0).collect()
+                } else {
+                    Vec::new()
+                },
+                slot: if last { k as u32 } else { end },
+            });
+            acc = Operand::Slot(end);
+        }
+    }
+    out
+}
+
+/// The order in which the program performs the units: runs of one kind,
+/// each as long as the dependencies allow. Repeatedly, the kind with the
+/// most units ready is taken, and its run goes on while units of that kind
+/// become ready.
+fn schedule(units: &[Unit], slots: usize) -> Vec<usize> {
+    let n = units.len();
+    let mut producer = vec![usize::MAX; slots];
+    for (u, unit) in units.iter().enumerate() {
+        producer[unit.slot as usize] = u;
+    }
+    let mut pending = vec![0u32; n];
+    let mut users: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (u, unit) in units.iter().enumerate() {
+        for o in &unit.args {
+            if let Operand::Slot(j) = *o {
+                let p = producer[j as usize];
+                if p != usize::MAX {
+                    pending[u] += 1;
+                    users[p].push(u as u32);
+                }
+            }
+        }
+    }
+    let mut kinds: Vec<Kind> = Vec::new();
+    let mut ready: Vec<std::collections::VecDeque<u32>> = Vec::new();
+    let kind_of =
+        |k: Kind, kinds: &mut Vec<Kind>, ready: &mut Vec<std::collections::VecDeque<u32>>| {
+            match kinds.iter().position(|&x| x == k) {
+                Some(i) => i,
+                None => {
+                    kinds.push(k);
+                    ready.push(Default::default());
+                    kinds.len() - 1
+                }
+            }
+        };
+    for (u, unit) in units.iter().enumerate() {
+        if pending[u] == 0 {
+            let i = kind_of(unit.kind, &mut kinds, &mut ready);
+            ready[i].push_back(u as u32);
+        }
+    }
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        let Some(i) = (0..kinds.len())
+            .filter(|&i| !ready[i].is_empty())
+            .max_by_key(|&i| (ready[i].len(), std::cmp::Reverse(i)))
+        else {
+            break;
+        };
+        while let Some(u) = ready[i].pop_front() {
+            order.push(u as usize);
+            for &v in &users[u as usize] {
+                pending[v as usize] -= 1;
+                if pending[v as usize] == 0 {
+                    let j = kind_of(units[v as usize].kind, &mut kinds, &mut ready);
+                    ready[j].push_back(v);
+                }
+            }
+        }
+    }
+    order
+}
+
+/// A register file the loops index: a fixed-size array with 16-bit
+/// indices (in bounds by their type), or any slice.
+trait File {
+    type Ix: Copy;
+    fn get(&self, i: Self::Ix) -> f64;
+    fn set(&mut self, i: usize, v: f64);
+}
+
+impl File for [f64; SMALL] {
+    type Ix = u16;
+    #[inline(always)]
+    fn get(&self, i: u16) -> f64 {
+        self[usize::from(i)]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, v: f64) {
+        self[i & (SMALL - 1)] = v;
+    }
+}
+
+impl File for [f64] {
+    type Ix = u32;
+    #[inline(always)]
+    fn get(&self, i: u32) -> f64 {
+        self[i as usize]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, v: f64) {
+        self[i] = v;
+    }
+}
+
+/// Runs `runs` on `regs` with the operand indices `idx` (of the file's
+/// index type).
+fn execute<F: File + ?Sized>(regs: &mut F, runs: &[Run], idx: &[F::Ix], signs: &[f64]) {
+    for run in runs {
+        let (at, count, dst) = (run.at as usize, run.count as usize, run.dst as usize);
+        let w = run.kind.width();
+        let args = &idx[at..at + count * w];
+        macro_rules! unary {
+            ($f:expr) => {
+                for (j, &x) in args.iter().enumerate() {
+                    regs.set(dst + j, $f(regs.get(x)));
+                }
+            };
+        }
+        macro_rules! binary {
+            ($f:expr) => {
+                for (j, xy) in args.chunks_exact(2).enumerate() {
+                    if let Ok(&[x, y]) = <&[F::Ix; 2]>::try_from(xy) {
+                        regs.set(dst + j, $f(regs.get(x), regs.get(y)));
+                    }
+                }
+            };
+        }
+        macro_rules! products {
+            ($w:literal) => {{
+                for (j, xs) in args.chunks_exact($w).enumerate() {
+                    if let Ok(xs) = <&[F::Ix; $w]>::try_from(xs) {
+                        let mut acc = regs.get(xs[0]);
+                        for &x in &xs[1..] {
+                            acc *= regs.get(x);
+                        }
+                        regs.set(dst + j, acc);
+                    }
+                }
+            }};
+        }
+        macro_rules! sums {
+            ($w:literal) => {{
+                let sg = &signs[run.sgn as usize..run.sgn as usize + count * ($w - 1)];
+                for (j, (xs, sg)) in args
+                    .chunks_exact($w)
+                    .zip(sg.chunks_exact($w - 1))
+                    .enumerate()
+                {
+                    if let (Ok(xs), Ok(sg)) =
+                        (<&[F::Ix; $w]>::try_from(xs), <&[f64; $w - 1]>::try_from(sg))
+                    {
+                        let mut acc = regs.get(xs[0]);
+                        for (&x, &s) in xs[1..].iter().zip(sg) {
+                            acc += regs.get(x) * s;
+                        }
+                        regs.set(dst + j, acc);
+                    }
+                }
+            }};
+        }
+        match run.kind {
+            Kind::Mul(k) => match k {
+                1 => products!(2),
+                2 => products!(3),
+                3 => products!(4),
+                4 => products!(5),
+                5 => products!(6),
+                6 => products!(7),
+                7 => products!(8),
+                _ => products!(9),
+            },
+            Kind::Sum(k) => match k {
+                1 => sums!(2),
+                2 => sums!(3),
+                3 => sums!(4),
+                4 => sums!(5),
+                5 => sums!(6),
+                6 => sums!(7),
+                7 => sums!(8),
+                _ => sums!(9),
+            },
+            Kind::Op(op) => match op {
+                Op::Add => binary!(|x: f64, y: f64| x + y),
+                Op::Sub => binary!(|x: f64, y: f64| x - y),
+                Op::Mul => binary!(|x: f64, y: f64| x * y),
+                Op::Div => binary!(|x: f64, y: f64| x / y),
+                Op::Neg => unary!(|x: f64| -x),
+                Op::Powi(n) => unary!(|x: f64| powi(x, n)),
+                Op::Sqrt => unary!(f64::sqrt),
+                Op::Powf => binary!(f64::powf),
+                Op::Sin => unary!(f64::sin),
+                Op::Cos => unary!(f64::cos),
+                Op::Tan => unary!(f64::tan),
+                Op::Asin => unary!(f64::asin),
+                Op::Acos => unary!(f64::acos),
+                Op::Atan => unary!(f64::atan),
+                Op::Exp => unary!(f64::exp),
+                Op::Ln => unary!(f64::ln),
+                Op::Abs => unary!(f64::abs),
+                Op::Sign => unary!(sign),
+                Op::Atan2 => binary!(f64::atan2),
+                Op::Min => binary!(f64::min),
+                Op::Max => binary!(f64::max),
+                Op::Select => {
+                    for (j, xs) in args.chunks_exact(3).enumerate() {
+                        let v = Op::Select.eval(regs.get(xs[0]), regs.get(xs[1]), regs.get(xs[2]));
+                        regs.set(dst + j, v);
+                    }
+                }
+            },
+        }
+    }
 }
 
 impl Program {
@@ -67,6 +422,8 @@ impl Program {
         let q = time + 1;
         let qd = q + dims.coords as u32;
         let consts_at = qd + dims.coords as u32;
+        let units = units(tape);
+        let order = schedule(&units, tape.instrs.len());
         // Constants, deduplicated by their bits, in order of first use.
         let mut consts: Vec<f64> = Vec::new();
         let mut const_reg: HashMap<u64, u32> = HashMap::new();
@@ -76,15 +433,13 @@ impl Program {
                 consts_at + consts.len() as u32 - 1
             })
         };
-        let order = schedule(tape);
-        let n = tape.instrs.len();
-        let mut position = vec![0u32; n];
-        for (j, &k) in order.iter().enumerate() {
-            position[k as usize] = j as u32;
-        }
-        // Registers of operands, before `base` is known: results are
-        // marked by the high bit and fixed up below.
+        // Results are numbered in schedule order; registers of results are
+        // marked by the high bit and fixed up once the constants are known.
         const RESULT: u32 = 1 << 31;
+        let mut position = vec![u32::MAX; tape.instrs.len()];
+        for (p, &u) in order.iter().enumerate() {
+            position[units[u].slot as usize] = p as u32;
+        }
         let mut reg = |o: Operand| -> u32 {
             match o {
                 Operand::Slot(k) => RESULT | position[k as usize],
@@ -96,54 +451,52 @@ impl Program {
                 Operand::Time => time,
             }
         };
-        let (mut a, mut b, mut c) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
         let mut runs: Vec<Run> = Vec::new();
-        for (j, &k) in order.iter().enumerate() {
-            let ins = &tape.instrs[k as usize];
-            let arity = ins.op.arity();
-            a.push(reg(ins.args[0]));
-            b.push(if arity > 1 { reg(ins.args[1]) } else { 0 });
-            c.push(if arity > 2 { reg(ins.args[2]) } else { 0 });
+        let mut idx: Vec<u32> = Vec::new();
+        let mut signs: Vec<f64> = Vec::new();
+        for (p, &u) in order.iter().enumerate() {
+            let unit = &units[u];
             match runs.last_mut() {
-                Some(r) if r.op == ins.op => r.end = j as u32 + 1,
+                Some(r) if r.kind == unit.kind => r.count += 1,
                 _ => runs.push(Run {
-                    op: ins.op,
-                    start: j as u32,
-                    end: j as u32 + 1,
+                    kind: unit.kind,
+                    count: 1,
+                    at: idx.len() as u32,
+                    sgn: signs.len() as u32,
+                    dst: RESULT | p as u32,
                 }),
             }
+            idx.extend(unit.args.iter().map(|&o| reg(o)));
+            signs.extend(&unit.signs);
         }
-        let outputs: Vec<u32> = {
-            let mut out = vec![0u32; tape.outputs];
-            for (k, v) in tape.stores() {
-                out[k] = reg(v);
-            }
-            out
-        };
+        let mut outputs = vec![0u32; tape.outputs];
+        for (k, v) in tape.stores() {
+            outputs[k] = reg(v);
+        }
         let base = consts_at + consts.len() as u32;
         let fix = |r: &mut u32| {
             if *r & RESULT != 0 {
                 *r = base + (*r & !RESULT);
             }
         };
-        for v in [&mut a, &mut b, &mut c] {
-            v.iter_mut().for_each(fix);
-        }
-        let mut outputs = outputs;
+        idx.iter_mut().for_each(fix);
         outputs.iter_mut().for_each(fix);
+        runs.iter_mut().for_each(|r| fix(&mut r.dst));
+        let used = base + order.len() as u32;
+        let idx16 = if (used as usize) <= SMALL {
+            idx.iter().map(|&r| r as u16).collect()
+        } else {
+            Vec::new()
+        };
         Program {
             dims,
             consts_at,
             consts,
-            base,
+            used,
             runs,
-            a,
-            b,
-            c,
+            idx,
+            idx16,
+            signs,
             outputs,
         }
     }
@@ -153,26 +506,27 @@ impl Program {
         self.outputs.len()
     }
 
-    /// Number of runs of one operation (how often the interpreter
-    /// dispatches).
+    /// Number of runs of one kind (how often the interpreter dispatches).
     pub fn runs(&self) -> usize {
         self.runs.len()
     }
 
-    /// Length of the register file.
+    /// Length of the register file ([`SMALL`] entries if the registers in
+    /// use fit, so that the loops need no bounds checks).
     pub fn len(&self) -> usize {
-        self.base as usize + self.a.len()
+        (self.used as usize).max(if self.idx16.is_empty() { 0 } else { SMALL })
     }
 
     /// Whether the program has no instructions.
     pub fn is_empty(&self) -> bool {
-        self.a.is_empty()
+        self.runs.is_empty()
     }
 
-    /// A register file for this program, its constants in place, every
-    /// input NaN until loaded.
+    /// A register file for this program, its constants in place (the
+    /// inputs are loaded by the `load_` functions). Zeroed memory: only the
+    /// registers in use are touched.
     pub fn registers(&self) -> Vec<f64> {
-        let mut r = vec![f64::NAN; self.len()];
+        let mut r = vec![0.0; self.len()];
         let at = self.consts_at as usize;
         r[at..at + self.consts.len()].copy_from_slice(&self.consts);
         r
@@ -235,58 +589,16 @@ impl Program {
         self.read(regs, 0, out);
     }
 
-    /// Performs the instructions on a loaded register file; the outputs are
-    /// then read with [`Program::read`] or [`Program::output`].
+    /// Performs the instructions on a loaded register file (from
+    /// [`Program::registers`]); the outputs are then read with
+    /// [`Program::read`] or [`Program::output`].
     pub fn compute(&self, regs: &mut [f64]) {
-        let base = self.base as usize;
-        for run in &self.runs {
-            let (s, e) = (run.start as usize, run.end as usize);
-            let (a, b) = (&self.a[s..e], &self.b[s..e]);
-            macro_rules! binary {
-                ($f:expr) => {
-                    for (j, (&x, &y)) in (s..e).zip(a.iter().zip(b)) {
-                        regs[base + j] = $f(regs[x as usize], regs[y as usize]);
-                    }
-                };
-            }
-            macro_rules! unary {
-                ($f:expr) => {
-                    for (j, &x) in (s..e).zip(a) {
-                        regs[base + j] = $f(regs[x as usize]);
-                    }
-                };
-            }
-            match run.op {
-                Op::Add => binary!(|x: f64, y: f64| x + y),
-                Op::Sub => binary!(|x: f64, y: f64| x - y),
-                Op::Mul => binary!(|x: f64, y: f64| x * y),
-                Op::Div => binary!(|x: f64, y: f64| x / y),
-                Op::Neg => unary!(|x: f64| -x),
-                Op::Powi(n) => unary!(|x: f64| powi(x, n)),
-                Op::Sqrt => unary!(f64::sqrt),
-                Op::Powf => binary!(f64::powf),
-                Op::Sin => unary!(f64::sin),
-                Op::Cos => unary!(f64::cos),
-                Op::Tan => unary!(f64::tan),
-                Op::Asin => unary!(f64::asin),
-                Op::Acos => unary!(f64::acos),
-                Op::Atan => unary!(f64::atan),
-                Op::Exp => unary!(f64::exp),
-                Op::Ln => unary!(f64::ln),
-                Op::Abs => unary!(f64::abs),
-                Op::Sign => unary!(sign),
-                Op::Atan2 => binary!(f64::atan2),
-                Op::Min => binary!(f64::min),
-                Op::Max => binary!(f64::max),
-                Op::Select => {
-                    let c = &self.c[s..e];
-                    for (j, ((&x, &y), &z)) in (s..e).zip(a.iter().zip(b).zip(c)) {
-                        let v =
-                            Op::Select.eval(regs[x as usize], regs[y as usize], regs[z as usize]);
-                        regs[base + j] = v;
-                    }
-                }
-            }
+        let small = (!self.idx16.is_empty())
+            .then(|| <&mut [f64; SMALL]>::try_from(&mut *regs).ok())
+            .flatten();
+        match small {
+            Some(r) => execute(r, &self.runs, &self.idx16, &self.signs),
+            None => execute(regs, &self.runs, &self.idx, &self.signs),
         }
     }
 
@@ -295,7 +607,7 @@ impl Program {
     /// [`Program::run`]. `work` is the register file, made on first use.
     pub fn eval(&self, inputs: &Inputs<'_>, work: &mut Vec<f64>, out: &mut [f64]) {
         if work.len() != self.len() {
-            work.resize(self.len(), f64::NAN);
+            work.resize(self.len(), 0.0);
         }
         let at = self.consts_at as usize;
         work[at..at + self.consts.len()].copy_from_slice(&self.consts);
@@ -303,67 +615,4 @@ impl Program {
         self.load_state(work, inputs.t, inputs.q, inputs.qd);
         self.run(work, out);
     }
-}
-
-/// The order in which the program performs the instructions: runs of one
-/// operation, each as long as the dependencies allow. Repeatedly, the
-/// operation with the most instructions ready is taken, and its run goes
-/// on while instructions of that operation become ready (the next step of
-/// a chain of sums joins the run of the sum before it).
-fn schedule(tape: &Tape) -> Vec<u32> {
-    let n = tape.instrs.len();
-    let mut pending = vec![0u32; n];
-    let mut users: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (k, ins) in tape.instrs.iter().enumerate() {
-        for o in ins.operands() {
-            if let Operand::Slot(j) = *o {
-                // An instruction reading one value twice waits for it once
-                // per read, and is released once per read.
-                pending[k] += 1;
-                users[j as usize].push(k as u32);
-            }
-        }
-    }
-    // Ready instructions by operation, in tape order within each.
-    let mut kinds: Vec<Op> = Vec::new();
-    let mut ready: Vec<std::collections::VecDeque<u32>> = Vec::new();
-    let kind_of = |op: Op,
-                   kinds: &mut Vec<Op>,
-                   ready: &mut Vec<std::collections::VecDeque<u32>>| {
-        match kinds.iter().position(|&k| k == op) {
-            Some(i) => i,
-            None => {
-                kinds.push(op);
-                ready.push(Default::default());
-                kinds.len() - 1
-            }
-        }
-    };
-    for (k, ins) in tape.instrs.iter().enumerate() {
-        if pending[k] == 0 {
-            let i = kind_of(ins.op, &mut kinds, &mut ready);
-            ready[i].push_back(k as u32);
-        }
-    }
-    let mut order = Vec::with_capacity(n);
-    while order.len() < n {
-        // The operation with the most ready instructions (the first such).
-        let Some(i) = (0..kinds.len())
-            .filter(|&i| !ready[i].is_empty())
-            .max_by_key(|&i| (ready[i].len(), std::cmp::Reverse(i)))
-        else {
-            break;
-        };
-        while let Some(k) = ready[i].pop_front() {
-            order.push(k);
-            for &u in &users[k as usize] {
-                pending[u as usize] -= 1;
-                if pending[u as usize] == 0 {
-                    let j = kind_of(tape.instrs[u as usize].op, &mut kinds, &mut ready);
-                    ready[j].push_back(u);
-                }
-            }
-        }
-    }
-    order
 }
