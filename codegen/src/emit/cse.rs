@@ -21,9 +21,13 @@
 //! of them.
 
 use crate::cas::{Cas, Id, Node, SymKind};
+use rustc_hash::FxHashMap;
+
 use crate::tape::{Bind, Instr, Op, Operand, Power, Prec, Stmt, Tape};
 
+use super::count::is_reciprocal;
 use super::render::{digits, Name, Render};
+use super::share::{self, Key};
 
 /// Width of emitted body lines at most, indentation included: below
 /// prettyplease's margin (89 columns), so that it would keep each on one line.
@@ -160,6 +164,8 @@ enum Factor {
     Num(Id),
     /// A denominator `base ^ exponent` (exponent positive).
     Den(Id, f64),
+    /// A factor shared with other products ([`super::share`]).
+    Pair(u32),
 }
 
 /// Builds the tape of one body.
@@ -181,6 +187,15 @@ struct Builder<'a> {
     stmts: Vec<(Operand, Bind)>,
     /// Nodes bound so far.
     binds: u32,
+    /// The products whose factors are shared with others: each one's
+    /// numerator factors, `factors[range]`.
+    shared: FxHashMap<Id, (u32, u32)>,
+    factors: Vec<Factor>,
+    /// The shared pairs, their values once made, and the name of the first
+    /// (`x<pair_base + k>`, past every node id).
+    pairs: Vec<(Factor, Factor)>,
+    pair_value: Vec<Option<Operand>>,
+    pair_base: u32,
     outputs: usize,
     buf: String,
 }
@@ -220,9 +235,15 @@ pub(crate) fn build(
         slot_node: Vec::with_capacity(2 * order.len()),
         stmts: Vec::with_capacity(order.len()),
         binds: 0,
+        shared: FxHashMap::default(),
+        factors: Vec::new(),
+        pairs: Vec::new(),
+        pair_value: Vec::new(),
+        pair_base: cas.len() as u32,
         outputs: roots.len(),
         buf: String::with_capacity(128),
     };
+    b.share_factors(&order);
     for &id in &order {
         if b.is_atomic(id) {
             continue;
@@ -589,21 +610,98 @@ impl<'a> Builder<'a> {
     }
 
     /// The factors of product `id`: the numerator factors (coefficients by
-    /// their magnitude), and whether it has denominators.
+    /// their magnitude, shared pairs in their place), and whether it has
+    /// denominators.
     fn numerators(&self, id: Id) -> (Vec<Factor>, bool) {
         let Node::Mul(fs) = self.cas().node(id) else {
             return (vec![Factor::Num(id)], false);
         };
+        let den = fs
+            .iter()
+            .any(|&f| matches!(self.factor_kind(f), Factor::Den(..)));
+        if let Some(&(a, b)) = self.shared.get(&id) {
+            return (self.factors[a as usize..b as usize].to_vec(), den);
+        }
         let mut num = Vec::with_capacity(fs.len());
-        let mut den = false;
         for &f in fs.iter() {
             match self.factor_kind(f) {
-                Factor::Skip => {}
-                Factor::Den(..) => den = true,
+                Factor::Skip | Factor::Den(..) => {}
                 k => num.push(k),
             }
         }
         (num, den)
+    }
+
+    /// Shares the common factors of the body's products ([`share`]). A
+    /// product with a reciprocal factor used once is left as it is: whether
+    /// that factor is a denominator depends on whether it gets a name.
+    fn share_factors(&mut self, order: &[Id]) {
+        let cas = self.cx.cas;
+        let mut ids = Vec::new();
+        let mut products = Vec::new();
+        for &id in order {
+            let Node::Mul(fs) = cas.node(id) else {
+                continue;
+            };
+            if hoisted(self.hoist, id).is_some() {
+                continue;
+            }
+            let stable = fs.iter().all(|&f| {
+                !is_reciprocal(cas, f)
+                    || hoisted(self.hoist, f).is_some()
+                    || self.sc.uses[f.index()] >= 2
+            });
+            if !stable {
+                continue;
+            }
+            let keys: Vec<Key> = (fs.iter())
+                .filter_map(|&f| match cas.as_const(f) {
+                    Some(-1.0) => None,
+                    Some(v) => Some(Key::Num(v.abs().to_bits())),
+                    None => Some(Key::Node(f.0)),
+                })
+                .collect();
+            if keys.len() >= 2 {
+                ids.push(id);
+                products.push(keys);
+            }
+        }
+        let shared = share::share(products);
+        if shared.pairs.is_empty() {
+            return;
+        }
+        let factor = |k: Key| match k {
+            Key::Node(f) => Factor::Num(Id(f)),
+            Key::Num(b) => Factor::Abs(f64::from_bits(b)),
+            Key::Pair(v) => Factor::Pair(v),
+        };
+        self.pairs = shared
+            .pairs
+            .iter()
+            .map(|&(a, b)| (factor(a), factor(b)))
+            .collect();
+        self.pair_value = vec![None; self.pairs.len()];
+        for (id, keys) in ids.into_iter().zip(shared.products) {
+            if keys.iter().any(|k| matches!(k, Key::Pair(_))) {
+                let a = self.factors.len() as u32;
+                self.factors.extend(keys.into_iter().map(factor));
+                self.shared.insert(id, (a, self.factors.len() as u32));
+            }
+        }
+    }
+
+    /// The value of shared pair `v`: a `let` made where it is first used.
+    fn pair(&mut self, v: u32) -> Operand {
+        if let Some(o) = self.pair_value[v as usize] {
+            return o;
+        }
+        let (a, b) = self.pairs[v as usize];
+        let x = self.factor(a);
+        let y = self.factor(b);
+        let s = self.bin(Op::Mul, x, y);
+        self.commit(s, Bind::Let(self.pair_base + v));
+        self.pair_value[v as usize] = Some(s);
+        s
     }
 
     /// The operand of a numerator factor.
@@ -611,6 +709,7 @@ impl<'a> Builder<'a> {
         match k {
             Factor::Abs(v) => Operand::Const(v),
             Factor::Num(f) => self.lower(f),
+            Factor::Pair(v) => self.pair(v),
             Factor::Skip | Factor::Den(..) => Operand::Const(1.0),
         }
     }
@@ -651,14 +750,19 @@ impl<'a> Builder<'a> {
             None => (None, 0),
         };
         let mut den = false;
-        for &f in fs.iter() {
-            let k = match self.factor_kind(f) {
-                Factor::Skip => continue,
-                Factor::Den(..) => {
-                    den = true;
-                    continue;
-                }
-                k => k,
+        let shared = self.shared.get(&id).copied();
+        let n = shared.map_or(fs.len(), |(a, b)| (b - a) as usize);
+        for k in 0..n {
+            let k = match shared {
+                Some((a, _)) => self.factors[a as usize + k],
+                None => match self.factor_kind(fs[k]) {
+                    Factor::Skip => continue,
+                    Factor::Den(..) => {
+                        den = true;
+                        continue;
+                    }
+                    k => k,
+                },
             };
             if skip > 0 {
                 skip -= 1;
@@ -672,6 +776,11 @@ impl<'a> Builder<'a> {
                 None => x,
                 Some(a) => self.bin(Op::Mul, a, x),
             });
+        }
+        if shared.is_some() {
+            den = fs
+                .iter()
+                .any(|&f| matches!(self.factor_kind(f), Factor::Den(..)));
         }
         let mut acc = acc.unwrap_or(Operand::Const(if neg_first { -1.0 } else { 1.0 }));
         if den {
@@ -704,11 +813,20 @@ impl<'a> Builder<'a> {
         };
         match cas.node(id) {
             Node::Mul(fs) => {
+                let shared = self
+                    .shared
+                    .get(&id)
+                    .map(|&(a, b)| &self.factors[a as usize..b as usize]);
                 for &f in fs.iter() {
                     match self.factor_kind(f) {
                         Factor::Den(b, _) => push(b),
-                        Factor::Num(f) => push(f),
+                        Factor::Num(f) if shared.is_none() => push(f),
                         _ => {}
+                    }
+                }
+                for &k in shared.unwrap_or(&[]) {
+                    if let Factor::Num(f) = k {
+                        push(f);
                     }
                 }
             }
@@ -753,7 +871,16 @@ impl<'a> Builder<'a> {
             }
         }
         let v = self.own(id);
-        self.commit(v, Bind::Let(id.0));
+        self.name(id, v);
+    }
+
+    /// Binds `id` to its value `v` with a `let`, unless `v` has a name
+    /// already (a product that is one shared pair is that pair).
+    fn name(&mut self, id: Id, v: Operand) {
+        let named = matches!(v, Operand::Slot(k) if self.names[k as usize] != Name::Inline);
+        if !named {
+            self.commit(v, Bind::Let(id.0));
+        }
         self.bind(id, v);
     }
 
@@ -786,8 +913,7 @@ impl<'a> Builder<'a> {
             _ => {
                 // Not splittable: one long line.
                 let v = self.own(id);
-                self.commit(v, Bind::Let(id.0));
-                self.bind(id, v);
+                self.name(id, v);
                 return;
             }
         }
@@ -811,7 +937,9 @@ impl<'a> Builder<'a> {
                     .multiply(&num, (from, to), acc, false)
                     .unwrap_or(Operand::Const(1.0)),
             };
-            self.commit(v, Bind::Part(id.0, part as u32));
+            if !matches!(v, Operand::Slot(k) if self.names[k as usize] != Name::Inline) {
+                self.commit(v, Bind::Part(id.0, part as u32));
+            }
             acc = Some(v);
             from = to;
         }
@@ -827,8 +955,7 @@ impl<'a> Builder<'a> {
                 }
             }
         };
-        self.commit(v, Bind::Let(id.0));
-        self.bind(id, v);
+        self.name(id, v);
     }
 
     /// Stores root `k` (or returns it, `tail`), binding it first if the

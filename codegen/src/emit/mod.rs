@@ -32,6 +32,7 @@ mod items;
 mod model;
 mod pieces;
 mod render;
+mod share;
 
 use std::fmt::Write as _;
 
@@ -70,6 +71,9 @@ pub struct ModelTapes {
     /// Per phase, the tape of every [`Function`], indexed by
     /// [`Function::index`].
     pub phases: Vec<Vec<Tape>>,
+    /// The CAS node of each precomputed value (`Operand::Pre(k)` is
+    /// `precomputed[k]`).
+    pub precomputed: Vec<Id>,
 }
 
 impl ModelTapes {
@@ -290,7 +294,11 @@ pub fn tapes(cas: &Cas, m: &GenModel) -> ModelTapes {
     for (spec, t) in plan.specs.iter().zip(rest) {
         phases[spec.phase].push(t);
     }
-    ModelTapes { precompute, phases }
+    ModelTapes {
+        precompute,
+        phases,
+        precomputed: plan.hoisted.clone(),
+    }
 }
 
 /// Emits the module of one model with the default options; returns the
