@@ -8,6 +8,9 @@
 //! * `lower`: `codegen::lower::lower` of the parsed spec (the derivation);
 //! * `emit`: `codegen::emit::emit_model` (the tapes of CSE, operation
 //!   counts, the bodies and the items around them written as text);
+//! * `spec_model_load`: `launcher::spec_model::load`, a model ready to run
+//!   on its tapes without a rebuild (read + parse + lower + tapes + the
+//!   interpreter's programs);
 //! * `format_whole_output`: for comparison, what formatting the whole
 //!   output with `syn` + `prettyplease` would cost (parse the text, unparse),
 //!   the way emission worked before bodies were written as text.
@@ -73,6 +76,11 @@ fn bench(c: &mut Criterion) {
                     &lowered.model,
                 ))
             })
+        });
+        // A model ready to run from the spec file: read, derive, the tapes
+        // and their programs (`launcher::spec_model::load`).
+        g.bench_function("spec_model_load", |b| {
+            b.iter(|| black_box(launcher::spec_model::load(black_box(&path)).unwrap()))
         });
         g.bench_function("format_whole_output", |b| {
             b.iter(|| {

@@ -1,7 +1,9 @@
 //! One evaluation of the generated launcher functions in the phase `ramp`
 //! at a realistic state (the middle of the rocket's travel in a default
 //! launch): `A + S` (`mass_matrix_rhs`), `dV/dq` (`potential_gradient`) and
-//! the two Jacobians of `S` (`rhs_jacobian_q` + `rhs_jacobian_qd`).
+//! the two Jacobians of `S` (`rhs_jacobian_q` + `rhs_jacobian_qd`); and
+//! A + S of the same spec derived in-process and run on its tapes
+//! (`spec_model_*`, `launcher::spec_model`).
 //!
 //! `cargo bench --bench model_eval`
 
@@ -27,6 +29,26 @@ fn bench(c: &mut Criterion) {
             m.mass_matrix_rhs(black_box(t), black_box(&q), black_box(&qd), &mut a, &mut s);
             black_box((&a, &s));
         })
+    });
+    // The same A + S on the tape interpreter (the spec derived in-process,
+    // `launcher::spec_model`): bit for bit the numbers above.
+    let spec = launcher::spec_model::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("model-spec/launcher.toml"),
+    )
+    .expect("the launcher spec loads");
+    let mut sm = spec.sized::<N>().expect("5 coordinates");
+    sm.set_phase(PHASE_RAMP);
+    g.bench_function("spec_model_mass_matrix_rhs", |b| {
+        let mut a = [[0.0; N]; N];
+        let mut s = [0.0; N];
+        b.iter(|| {
+            sm.mass_matrix_rhs(black_box(t), black_box(&q), black_box(&qd), &mut a, &mut s);
+            black_box((&a, &s));
+        })
+    });
+    g.bench_function("spec_model_derivative_incl_solve", |b| {
+        let y = launcher::core::State::new(q, qd);
+        b.iter(|| black_box(launcher::core::derivative(&sm, black_box(t), black_box(&y)).unwrap()))
     });
     g.bench_function("mass_matrix", |b| {
         let mut a = [[0.0; N]; N];

@@ -36,9 +36,17 @@
 //!
 //! [`with_spec_model!`] compiles its body once per `N` up to [`MAX_N`]
 //! (24): every generic function the body calls (the integrators, events,
-//! the equilibrium) is instantiated 24 times. BENCHMARKS.md gives the
-//! build time this costs. 24 covers the models of this project with room
-//! (the launcher has 5 coordinates, the 20-link chain on a cart 21); a
+//! the equilibrium) is instantiated 24 times. That costs build time, about
+//! 1.4 s of release build per size for a body that finds the equilibrium
+//! and runs `simulate` (`examples/spec_run.rs`: 3.3 s with one size, 11 s
+//! with 8, 37 s with 24, 48 s with 32, measured on the 2-core machine of
+//! BENCHMARKS.md under a load of about 5); the library itself instantiates
+//! nothing, only the callers of the macro pay, and a caller can list the
+//! sizes it needs (`with_spec_model!(model, [5 21], |m| ...)`). 24 covers
+//! the models of this project with room (the launcher has 5 coordinates,
+//! the 20-link chain on a cart 21). A model with fixed sizes was chosen
+//! over a dynamic-size one because the runtime's steppers, solve and
+//! records work on `[f64; N]` arrays (no allocation in the step loop); a
 //! larger spec loads and verifies (the slice interface of [`DynModel`]
 //! has no bound) but is not run by the macro, which returns `None`.
 //!
@@ -430,8 +438,16 @@ impl<const N: usize> Model<N> for SpecModel<N> {
 /// `N` from 1 to [`MAX_N`], so it may call generic code over `Model<N>`);
 /// evaluates to `Some` of the body's value, or `None` for a model of more
 /// than [`MAX_N`] coordinates.
+///
+/// `with_spec_model!(model, [1 2 3 5 21], |m| body)` compiles the body for
+/// the sizes listed only (see the [module documentation](self) for what
+/// each size costs in build time).
 #[macro_export]
 macro_rules! with_spec_model {
+    ($model:expr, [$($n:literal)*], |$m:ident| $body:expr) => {{
+        let model: $crate::spec_model::DynModel = $model;
+        $crate::with_spec_model!(@sizes model, $m, $body, $($n)*)
+    }};
     ($model:expr, |$m:ident| $body:expr) => {{
         let model: $crate::spec_model::DynModel = $model;
         $crate::with_spec_model!(@sizes model, $m, $body,

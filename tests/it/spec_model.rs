@@ -199,6 +199,17 @@ fn the_macro_runs_every_size_up_to_the_bound() {
     }
 }
 
+/// With a list of sizes, the macro runs those sizes only.
+#[test]
+fn the_macro_runs_the_sizes_it_is_given() {
+    for n in 1..=4 {
+        let dm =
+            spec_model::from_source(&masses(n), "masses.toml").unwrap_or_else(|e| panic!("{e}"));
+        let ran = launcher::with_spec_model!(dm, [2 4], |m| m.info().coordinates.len());
+        assert_eq!(ran, [2, 4].contains(&n).then_some(n), "{n} masses");
+    }
+}
+
 #[test]
 fn loading_a_bad_spec_names_the_place() {
     let e = spec_model::from_source(

@@ -7,8 +7,9 @@
 //! 1. [`cse`]: the nodes it needs become a [`Tape`], one flat list of
 //!    IEEE operations grouped into statements (a `let` per shared or long
 //!    subexpression, partial results of long sums and products, the
-//!    stores). Subexpressions of the parameters alone are computed once per
-//!    parameter set by `precompute` and read from the array `c`.
+//!    stores); products that have factors in common multiply them once
+//!    ([`share`]). Subexpressions of the parameters alone are computed once
+//!    per parameter set by `precompute` and read from the array `c`.
 //! 2. [`render`]: each statement of the tape becomes one line of text, every
 //!    line under prettyplease's margin, so that formatting the whole file
 //!    again changes nothing (tested).
