@@ -131,11 +131,12 @@ fn hoisted(hoist: &[u32], id: Id) -> Option<u32> {
     }
 }
 
-/// The inputs of the tapes of one model: the arena, the precomputed nodes,
-/// and which parameter each parameter symbol is.
+/// The inputs of the tapes of one model: the arena, which parameter each
+/// parameter symbol is, the shared factors of products.
 #[derive(Clone, Copy)]
 pub(crate) struct Context<'a> {
     pub cas: &'a Cas,
+    pub sharing: &'a Sharing,
     /// Dense by symbol index: the parameter's position or [`NONE`].
     pub param_index: &'a [u32],
     /// Parameter names, in spec order.
@@ -154,7 +155,7 @@ enum Mag {
 }
 
 /// How a factor of a product is written.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 enum Factor {
     /// The `-1` coefficient: only a sign.
     Skip,
@@ -166,6 +167,85 @@ enum Factor {
     Den(Id, f64),
     /// A factor shared with other products ([`super::share`]).
     Pair(u32),
+}
+
+/// The products of a model whose factors are shared with others
+/// ([`share`]): each one's numerator factors, `factors[range]`; the pairs,
+/// named `x<base + k>` (past every node id).
+#[derive(Debug, Default)]
+pub(crate) struct Sharing {
+    products: FxHashMap<Id, (u32, u32)>,
+    factors: Vec<Factor>,
+    pairs: Vec<(Factor, Factor)>,
+    base: u32,
+}
+
+impl Sharing {
+    /// The common factors of the products reachable from `roots`, not
+    /// descending into precomputed nodes. Found once per model: a pair that
+    /// a body uses once is a `let` read once there, which costs what the
+    /// multiplication inline costs. A product with a reciprocal factor that
+    /// is not precomputed is left as it is: whether that factor is written
+    /// as a denominator depends on the body.
+    pub(crate) fn new(cas: &Cas, hoist: &[u32], roots: &[Id]) -> Sharing {
+        let mut seen = vec![false; cas.len()];
+        let mut stack: Vec<Id> = roots.to_vec();
+        let mut muls = Vec::new();
+        while let Some(n) = stack.pop() {
+            if std::mem::replace(&mut seen[n.index()], true) || hoisted(hoist, n).is_some() {
+                continue;
+            }
+            if matches!(cas.node(n), Node::Mul(_)) {
+                muls.push(n);
+            }
+            cas.each_child(n, |c| stack.push(c));
+        }
+        muls.sort_unstable();
+        let mut ids = Vec::new();
+        let mut products = Vec::new();
+        for id in muls {
+            let Node::Mul(fs) = cas.node(id) else {
+                continue;
+            };
+            let stable =
+                (fs.iter()).all(|&f| !is_reciprocal(cas, f) || hoisted(hoist, f).is_some());
+            if !stable {
+                continue;
+            }
+            let keys: Vec<Key> = (fs.iter())
+                .filter_map(|&f| match cas.as_const(f) {
+                    Some(-1.0) => None,
+                    Some(v) => Some(Key::Num(v.abs().to_bits())),
+                    None => Some(Key::Node(f.0)),
+                })
+                .collect();
+            if keys.len() >= 2 {
+                ids.push(id);
+                products.push(keys);
+            }
+        }
+        let shared = share::share(products);
+        let factor = |k: Key| match k {
+            Key::Node(f) => Factor::Num(Id(f)),
+            Key::Num(b) => Factor::Abs(f64::from_bits(b)),
+            Key::Pair(v) => Factor::Pair(v),
+        };
+        let mut out = Sharing {
+            pairs: (shared.pairs.iter())
+                .map(|&(a, b)| (factor(a), factor(b)))
+                .collect(),
+            base: cas.len() as u32,
+            ..Sharing::default()
+        };
+        for (id, keys) in ids.into_iter().zip(shared.products) {
+            if keys.iter().any(|k| matches!(k, Key::Pair(_))) {
+                let a = out.factors.len() as u32;
+                out.factors.extend(keys.into_iter().map(factor));
+                out.products.insert(id, (a, out.factors.len() as u32));
+            }
+        }
+        out
+    }
 }
 
 /// Builds the tape of one body.
@@ -187,15 +267,8 @@ struct Builder<'a> {
     stmts: Vec<(Operand, Bind)>,
     /// Nodes bound so far.
     binds: u32,
-    /// The products whose factors are shared with others: each one's
-    /// numerator factors, `factors[range]`.
-    shared: FxHashMap<Id, (u32, u32)>,
-    factors: Vec<Factor>,
-    /// The shared pairs, their values once made, and the name of the first
-    /// (`x<pair_base + k>`, past every node id).
-    pairs: Vec<(Factor, Factor)>,
+    /// The value of each shared pair, once made in this body.
     pair_value: Vec<Option<Operand>>,
-    pair_base: u32,
     outputs: usize,
     buf: String,
 }
@@ -235,15 +308,10 @@ pub(crate) fn build(
         slot_node: Vec::with_capacity(2 * order.len()),
         stmts: Vec::with_capacity(order.len()),
         binds: 0,
-        shared: FxHashMap::default(),
-        factors: Vec::new(),
-        pairs: Vec::new(),
-        pair_value: Vec::new(),
-        pair_base: cas.len() as u32,
+        pair_value: vec![None; cx.sharing.pairs.len()],
         outputs: roots.len(),
         buf: String::with_capacity(128),
     };
-    b.share_factors(&order);
     for &id in &order {
         if b.is_atomic(id) {
             continue;
@@ -619,8 +687,11 @@ impl<'a> Builder<'a> {
         let den = fs
             .iter()
             .any(|&f| matches!(self.factor_kind(f), Factor::Den(..)));
-        if let Some(&(a, b)) = self.shared.get(&id) {
-            return (self.factors[a as usize..b as usize].to_vec(), den);
+        if let Some(&(a, b)) = self.cx.sharing.products.get(&id) {
+            return (
+                self.cx.sharing.factors[a as usize..b as usize].to_vec(),
+                den,
+            );
         }
         let mut num = Vec::with_capacity(fs.len());
         for &f in fs.iter() {
@@ -632,74 +703,16 @@ impl<'a> Builder<'a> {
         (num, den)
     }
 
-    /// Shares the common factors of the body's products ([`share`]). A
-    /// product with a reciprocal factor used once is left as it is: whether
-    /// that factor is a denominator depends on whether it gets a name.
-    fn share_factors(&mut self, order: &[Id]) {
-        let cas = self.cx.cas;
-        let mut ids = Vec::new();
-        let mut products = Vec::new();
-        for &id in order {
-            let Node::Mul(fs) = cas.node(id) else {
-                continue;
-            };
-            if hoisted(self.hoist, id).is_some() {
-                continue;
-            }
-            let stable = fs.iter().all(|&f| {
-                !is_reciprocal(cas, f)
-                    || hoisted(self.hoist, f).is_some()
-                    || self.sc.uses[f.index()] >= 2
-            });
-            if !stable {
-                continue;
-            }
-            let keys: Vec<Key> = (fs.iter())
-                .filter_map(|&f| match cas.as_const(f) {
-                    Some(-1.0) => None,
-                    Some(v) => Some(Key::Num(v.abs().to_bits())),
-                    None => Some(Key::Node(f.0)),
-                })
-                .collect();
-            if keys.len() >= 2 {
-                ids.push(id);
-                products.push(keys);
-            }
-        }
-        let shared = share::share(products);
-        if shared.pairs.is_empty() {
-            return;
-        }
-        let factor = |k: Key| match k {
-            Key::Node(f) => Factor::Num(Id(f)),
-            Key::Num(b) => Factor::Abs(f64::from_bits(b)),
-            Key::Pair(v) => Factor::Pair(v),
-        };
-        self.pairs = shared
-            .pairs
-            .iter()
-            .map(|&(a, b)| (factor(a), factor(b)))
-            .collect();
-        self.pair_value = vec![None; self.pairs.len()];
-        for (id, keys) in ids.into_iter().zip(shared.products) {
-            if keys.iter().any(|k| matches!(k, Key::Pair(_))) {
-                let a = self.factors.len() as u32;
-                self.factors.extend(keys.into_iter().map(factor));
-                self.shared.insert(id, (a, self.factors.len() as u32));
-            }
-        }
-    }
-
     /// The value of shared pair `v`: a `let` made where it is first used.
     fn pair(&mut self, v: u32) -> Operand {
         if let Some(o) = self.pair_value[v as usize] {
             return o;
         }
-        let (a, b) = self.pairs[v as usize];
+        let (a, b) = self.cx.sharing.pairs[v as usize];
         let x = self.factor(a);
         let y = self.factor(b);
         let s = self.bin(Op::Mul, x, y);
-        self.commit(s, Bind::Let(self.pair_base + v));
+        self.commit(s, Bind::Let(self.cx.sharing.base + v));
         self.pair_value[v as usize] = Some(s);
         s
     }
@@ -750,11 +763,11 @@ impl<'a> Builder<'a> {
             None => (None, 0),
         };
         let mut den = false;
-        let shared = self.shared.get(&id).copied();
+        let shared = self.cx.sharing.products.get(&id).copied();
         let n = shared.map_or(fs.len(), |(a, b)| (b - a) as usize);
         for k in 0..n {
             let k = match shared {
-                Some((a, _)) => self.factors[a as usize + k],
+                Some((a, _)) => self.cx.sharing.factors[a as usize + k],
                 None => match self.factor_kind(fs[k]) {
                     Factor::Skip => continue,
                     Factor::Den(..) => {
@@ -813,10 +826,9 @@ impl<'a> Builder<'a> {
         };
         match cas.node(id) {
             Node::Mul(fs) => {
-                let shared = self
-                    .shared
-                    .get(&id)
-                    .map(|&(a, b)| &self.factors[a as usize..b as usize]);
+                let sharing = self.cx.sharing;
+                let shared = (sharing.products.get(&id))
+                    .map(|&(a, b)| &sharing.factors[a as usize..b as usize]);
                 for &f in fs.iter() {
                     match self.factor_kind(f) {
                         Factor::Den(b, _) => push(b),

@@ -171,6 +171,7 @@ fn parameter_only(cas: &Cas, roots: &[Id]) -> (Vec<u32>, Vec<Id>) {
 /// positions, the roots of each body.
 struct Plan {
     hoist: Vec<u32>,
+    sharing: cse::Sharing,
     hoisted: Vec<Id>,
     param_index: Vec<u32>,
     params: Vec<String>,
@@ -223,8 +224,10 @@ impl Plan {
                 param_index[*s as usize] = k as u32;
             }
         }
+        let sharing = cse::Sharing::new(cas, &hoist, &all);
         Plan {
             hoist,
+            sharing,
             hoisted,
             param_index,
             params: m.params.iter().map(|p| p.name.clone()).collect(),
@@ -236,6 +239,7 @@ impl Plan {
     fn context<'a>(&'a self, cas: &'a Cas) -> Context<'a> {
         Context {
             cas,
+            sharing: &self.sharing,
             param_index: &self.param_index,
             params: &self.params,
         }
@@ -498,8 +502,10 @@ mod tests {
         for (k, p) in params.iter().enumerate() {
             param_index[cas.lookup_symbol(p).expect("symbol").0 as usize] = k as u32;
         }
+        let sharing = cse::Sharing::default();
         let cx = Context {
             cas,
+            sharing: &sharing,
             param_index: &param_index,
             params: &names,
         };

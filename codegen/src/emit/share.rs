@@ -41,21 +41,30 @@ pub(crate) struct Shared {
 /// pair.
 pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
     let mut products = products;
-    let mut count: FxHashMap<(Key, Key), i32> = FxHashMap::default();
-    let mut holders: FxHashMap<(Key, Key), Vec<u32>> = FxHashMap::default();
     let ordered = |a: Key, b: Key| if a < b { (a, b) } else { (b, a) };
+    // Pairs counted; only those in two products or more are followed.
+    let mut count: FxHashMap<(Key, Key), i32> = FxHashMap::default();
+    for fs in &products {
+        for i in 0..fs.len() {
+            for j in i + 1..fs.len() {
+                *count.entry(ordered(fs[i], fs[j])).or_default() += 1;
+            }
+        }
+    }
+    count.retain(|_, c| *c >= 2);
+    let mut holders: FxHashMap<(Key, Key), Vec<u32>> = FxHashMap::default();
     for (p, fs) in products.iter().enumerate() {
         for i in 0..fs.len() {
             for j in i + 1..fs.len() {
                 let k = ordered(fs[i], fs[j]);
-                *count.entry(k).or_default() += 1;
-                holders.entry(k).or_default().push(p as u32);
+                if count.contains_key(&k) {
+                    holders.entry(k).or_default().push(p as u32);
+                }
             }
         }
     }
     let mut heap: BinaryHeap<(i32, std::cmp::Reverse<(Key, Key)>)> = count
         .iter()
-        .filter(|(_, &c)| c >= 2)
         .map(|(&k, &c)| (c, std::cmp::Reverse(k)))
         .collect();
     let mut pairs = Vec::new();
@@ -77,15 +86,17 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
                 continue;
             };
             // The pairs of a and b with the other factors go; those of the
-            // new value come.
-            let others: Vec<Key> = (fs.iter().copied()).filter(|&f| f != a && f != b).collect();
-            for &o in &others {
+            // new value with them come.
+            for (m, &o) in fs.iter().enumerate() {
+                if m == i || m == j {
+                    continue;
+                }
                 for x in [a, b] {
-                    let e = count.entry(ordered(x, o)).or_default();
-                    *e -= 1;
-                    let e = *e;
-                    if e >= 2 {
-                        heap.push((e, std::cmp::Reverse(ordered(x, o))));
+                    if let Some(e) = count.get_mut(&ordered(x, o)) {
+                        *e -= 1;
+                        if *e >= 2 {
+                            heap.push((*e, std::cmp::Reverse(ordered(x, o))));
+                        }
                     }
                 }
                 let kv = ordered(v, o);
