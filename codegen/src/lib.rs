@@ -1,5 +1,7 @@
 //! From a model spec to generated Rust: the spec language, a small CAS,
-//! Lagrangian mechanics, common subexpression elimination and emission.
+//! Lagrangian mechanics, common subexpression elimination into instruction
+//! tapes, their Rust text, and their interpreter (bit for bit what the
+//! generated code computes).
 
 #![warn(missing_docs)]
 

@@ -18,7 +18,14 @@
 //! negative exponent); a `-1` coefficient is a negation, written in front
 //! of the product or of its first factor where the product opens a sum.
 //! These are the operations Rust performs for the text the renderer writes
-//! of them.
+//! of them. A product whose factors are shared with other products
+//! ([`Sharing`], found once per model by [`super::share`]) multiplies the
+//! shared pair's value, made as a `let` where a body first needs it.
+//!
+//! Each node's instructions are made once, in an arena, and reused where
+//! the node is written inline; at the end the instructions of each
+//! statement are copied out of the arena in order, so the tape holds
+//! exactly what the statements compute.
 
 use crate::cas::{Cas, Id, Node, SymKind};
 use rustc_hash::FxHashMap;

@@ -4,20 +4,20 @@
 //! Each generated function takes the parameters, the time and the state and
 //! writes into fixed-size arrays. Its body is made in two steps:
 //!
-//! 1. [`cse`]: the nodes it needs become a [`Tape`], one flat list of
+//! 1. `cse.rs`: the nodes it needs become a [`Tape`], one flat list of
 //!    IEEE operations grouped into statements (a `let` per shared or long
 //!    subexpression, partial results of long sums and products, the
 //!    stores); products that have factors in common multiply them once
-//!    ([`share`]). Subexpressions of the parameters alone are computed once
+//!    (`share.rs`). Subexpressions of the parameters alone are computed once
 //!    per parameter set by `precompute` and read from the array `c`.
-//! 2. [`render`]: each statement of the tape becomes one line of text, every
+//! 2. `render.rs`: each statement of the tape becomes one line of text, every
 //!    line under prettyplease's margin, so that formatting the whole file
 //!    again changes nothing (tested).
 //!
-//! The operation counts ([`count`]) are the costs of the tape's
+//! The operation counts (`count.rs`) are the costs of the tape's
 //! instructions; a function over [`EmitOptions::piece_ops`] operations is
-//! cut at statement boundaries into pieces ([`pieces`]) that share one CSE
-//! through an array; the items around the bodies ([`items`]) are written
+//! cut at statement boundaries into pieces (`pieces.rs`) that share one CSE
+//! through an array; the items around the bodies (`items.rs`) are written
 //! with the bodies spliced in. Only CAS nodes become code: parameter
 //! fields and string literals are the only places a spec's names appear,
 //! and those names are validated identifiers.
@@ -171,7 +171,11 @@ fn parameter_only(cas: &Cas, roots: &[Id]) -> (Vec<u32>, Vec<Id>) {
 /// positions, the roots of each body.
 struct Plan {
     hoist: Vec<u32>,
-    sharing: cse::Sharing,
+    /// The shared factors of `precompute` and of the phases' functions
+    /// (found once over every phase: a search costs about 4 M instructions
+    /// for the launcher, more than most bodies, and searching per phase
+    /// would save 5 of its 1,161 operations of A+S).
+    sharing: [cse::Sharing; 2],
     hoisted: Vec<Id>,
     param_index: Vec<u32>,
     params: Vec<String>,
@@ -224,7 +228,10 @@ impl Plan {
                 param_index[*s as usize] = k as u32;
             }
         }
-        let sharing = cse::Sharing::new(cas, &hoist, &all);
+        let sharing = [
+            cse::Sharing::new(cas, &[], &hoisted),
+            cse::Sharing::new(cas, &hoist, &all),
+        ];
         Plan {
             hoist,
             sharing,
@@ -236,10 +243,12 @@ impl Plan {
         }
     }
 
-    fn context<'a>(&'a self, cas: &'a Cas) -> Context<'a> {
+    /// The context of body `k` (0: `precompute`).
+    fn context<'a>(&'a self, cas: &'a Cas, k: usize) -> Context<'a> {
+        let sharing = &self.sharing[usize::from(k > 0)];
         Context {
             cas,
-            sharing: &self.sharing,
+            sharing,
             param_index: &self.param_index,
             params: &self.params,
         }
@@ -271,7 +280,7 @@ impl Plan {
         let (roots, stores, hoist) = self.body(k, n);
         let prefix = |j: usize| stores.prefix(j).len();
         let tape = cse::build(
-            self.context(cas),
+            self.context(cas, k),
             sc,
             hoist,
             roots,

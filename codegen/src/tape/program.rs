@@ -82,7 +82,9 @@ struct Run {
     dst: u32,
 }
 
-/// A tape compiled for evaluation (see the [module documentation](self)).
+/// A tape compiled for evaluation: chains of sums and products folded,
+/// the rest in runs of one kind, bit for bit what the tape computes (see
+/// `tape/program.rs` for how).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Program {
     dims: Dims,
@@ -511,7 +513,7 @@ impl Program {
         self.runs.len()
     }
 
-    /// Length of the register file ([`SMALL`] entries if the registers in
+    /// Length of the register file (65,536 entries if the registers in
     /// use fit, so that the loops need no bounds checks).
     pub fn len(&self) -> usize {
         (self.used as usize).max(if self.idx16.is_empty() { 0 } else { SMALL })
