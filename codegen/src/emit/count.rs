@@ -234,10 +234,16 @@ pub(crate) fn cost_table(cas: &Cas) -> Vec<OpCounts> {
 /// precomputation: every node counted as often as it occurs in the trees
 /// (occurrence counts over the DAG, parents first). A reciprocal that is a
 /// factor of a product is its denominator, divided by once for the
-/// product. `occ` is working memory (one entry per node of the arena).
-pub(crate) fn tree_ops(cas: &Cas, costs: &[OpCounts], roots: &[Id], occ: &mut [f64]) -> OpCounts {
-    let full = reachable_sorted(cas, roots);
-    for &id in &full {
+/// product. `full` are the nodes reachable from `roots`, in increasing id
+/// order; `occ` is working memory (one entry per node of the arena).
+pub(crate) fn tree_ops(
+    cas: &Cas,
+    costs: &[OpCounts],
+    roots: &[Id],
+    full: &[Id],
+    occ: &mut [f64],
+) -> OpCounts {
+    for &id in full {
         occ[id.index()] = 0.0;
     }
     for &r in roots {
@@ -258,21 +264,4 @@ pub(crate) fn tree_ops(cas: &Cas, costs: &[OpCounts], roots: &[Id], occ: &mut [f
     }
     before.divs -= in_products;
     before
-}
-
-/// The nodes reachable from `roots`, in increasing id order.
-fn reachable_sorted(cas: &Cas, roots: &[Id]) -> Vec<Id> {
-    let max = roots.iter().map(|r| r.index() + 1).max().unwrap_or(0);
-    let mut seen = vec![false; max];
-    let mut stack: Vec<Id> = roots.to_vec();
-    let mut out = Vec::new();
-    while let Some(n) = stack.pop() {
-        if std::mem::replace(&mut seen[n.index()], true) {
-            continue;
-        }
-        out.push(n);
-        cas.each_child(n, |c| stack.push(c));
-    }
-    out.sort_unstable();
-    out
 }

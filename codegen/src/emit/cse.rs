@@ -130,6 +130,20 @@ impl Scratch {
     }
 }
 
+impl Scratch {
+    /// The tree operations of `roots` ([`super::count::tree_ops`]), with
+    /// this scratch's working arrays.
+    pub(crate) fn tree_ops(
+        &mut self,
+        cas: &Cas,
+        costs: &[super::count::OpCounts],
+        roots: &[Id],
+    ) -> super::count::OpCounts {
+        let (_, full) = self.collect(cas, roots, &[]);
+        super::count::tree_ops(cas, costs, roots, &full, &mut self.occ)
+    }
+}
+
 /// The slot of a precomputed node in the model's `c` array.
 fn hoisted(hoist: &[u32], id: Id) -> Option<u32> {
     match hoist.get(id.index()) {
@@ -310,10 +324,10 @@ pub(crate) fn build(
         sc,
         stamp,
         indent,
-        arena: Vec::with_capacity(2 * order.len()),
-        names: Vec::with_capacity(2 * order.len()),
-        slot_node: Vec::with_capacity(2 * order.len()),
-        stmts: Vec::with_capacity(order.len()),
+        arena: Vec::with_capacity(4 * order.len()),
+        names: Vec::with_capacity(4 * order.len()),
+        slot_node: Vec::with_capacity(4 * order.len()),
+        stmts: Vec::with_capacity(order.len() + roots.len()),
         binds: 0,
         pair_value: vec![None; cx.sharing.pairs.len()],
         outputs: roots.len(),

@@ -185,7 +185,6 @@ struct Plan {
 
 impl Plan {
     /// The phase functions of `m`, in emission order.
-    #[cfg(test)]
     fn specs_of(m: &GenModel) -> Vec<FnSpec> {
         let mut specs = Vec::new();
         for (k, ph) in m.phases.iter().enumerate() {
@@ -228,10 +227,11 @@ impl Plan {
                 param_index[*s as usize] = k as u32;
             }
         }
-        let sharing = [
-            cse::Sharing::new(cas, &[], &hoisted),
-            cse::Sharing::new(cas, &hoist, &all),
-        ];
+        let sharing = rayon::join(
+            || cse::Sharing::new(cas, &[], &hoisted),
+            || cse::Sharing::new(cas, &hoist, &all),
+        );
+        let sharing = [sharing.0, sharing.1];
         Plan {
             hoist,
             sharing,
@@ -359,68 +359,67 @@ impl Bodies {
 pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, Stats) {
     use rayon::prelude::*;
 
-    let plan = Plan::new(cas, m);
+    let ((plan, costs), formatted) = rayon::join(
+        || rayon::join(|| Plan::new(cas, m), || count::cost_table(cas)),
+        // The items need only the number of precomputed values, found
+        // again here (cheap) so that they are written while the plan is
+        // made.
+        || {
+            let roots: Vec<Id> = (m.phases.iter())
+                .flat_map(|ph| Function::ALL.into_iter().flat_map(move |f| f.roots(ph)))
+                .collect();
+            let n_pre = parameter_only(cas, &roots).1.len();
+            items::items(m, n_pre, &Plan::specs_of(m))
+        },
+    );
     let n = m.coords.len();
     let n_pre = plan.hoisted.len();
-    let costs = count::cost_table(cas);
     let budget = opts.piece_ops as f64;
 
-    let (written, formatted) = rayon::join(
-        || {
-            (0..plan.specs.len() + 1)
-                .into_par_iter()
-                .map(|k| {
-                    let (before, tape, stores) = cse::with_scratch(cas.len(), |sc| {
-                        let (roots, _, _) = plan.body(k, n);
-                        let before = count::tree_ops(cas, &costs, roots, &mut sc.occ);
-                        let (tape, stores) = plan.tape(cas, k, n, sc);
-                        (before, tape, stores)
-                    });
-                    let after = OpCounts::of(&tape.instrs);
-                    let names = render::names_of(&tape);
-                    let r = Render {
-                        instrs: &tape.instrs,
-                        names: &names,
-                        params: &plan.params,
-                    };
-                    let indent = stores.indent();
-                    let mut text = String::with_capacity(48 * tape.stmts.len());
-                    if k == 0 {
-                        let _ = writeln!(text, "    let mut pre = [0.0; {n_pre}];");
-                    }
-                    render::statements(
-                        &r,
+    let written = (0..plan.specs.len() + 1)
+        .into_par_iter()
+        .map(|k| {
+            let (before, tape, stores) = cse::with_scratch(cas.len(), |sc| {
+                let (roots, _, _) = plan.body(k, n);
+                let before = sc.tree_ops(cas, &costs, roots);
+                let (tape, stores) = plan.tape(cas, k, n, sc);
+                (before, tape, stores)
+            });
+            let after = OpCounts::of(&tape.instrs);
+            let names = render::names_of(&tape);
+            let r = Render {
+                instrs: &tape.instrs,
+                names: &names,
+                params: &plan.params,
+            };
+            let indent = stores.indent();
+            let mut text = String::with_capacity(48 * tape.stmts.len());
+            if k == 0 {
+                let _ = writeln!(text, "    let mut pre = [0.0; {n_pre}];");
+            }
+            render::statements(&r, &tape, (0, tape.stmts.len()), &stores, indent, &mut text);
+            if k == 0 {
+                text.push_str("    pre\n");
+            }
+            let split = (k > 0 && !stores.tail())
+                .then(|| {
+                    let spec = &plan.specs[k - 1];
+                    let (params, call) = items::fn_params(spec.function, n, n_pre, spec.len, true);
+                    pieces::split(
                         &tape,
-                        (0, tape.stmts.len()),
+                        after.total(),
+                        &r,
                         &stores,
-                        indent,
-                        &mut text,
-                    );
-                    if k == 0 {
-                        text.push_str("    pre\n");
-                    }
-                    let split = (k > 0 && !stores.tail())
-                        .then(|| {
-                            let spec = &plan.specs[k - 1];
-                            let (params, call) =
-                                items::fn_params(spec.function, n, n_pre, spec.len, true);
-                            pieces::split(
-                                &tape,
-                                &r,
-                                &stores,
-                                budget,
-                                spec.function.name(),
-                                &params,
-                                call,
-                            )
-                        })
-                        .flatten();
-                    (before, after, text, split)
+                        budget,
+                        spec.function.name(),
+                        &params,
+                        call,
+                    )
                 })
-                .collect::<Vec<_>>()
-        },
-        || items::items(m, n_pre, &plan.specs),
-    );
+                .flatten();
+            (before, after, text, split)
+        })
+        .collect::<Vec<_>>();
 
     let mut stats = Stats::default();
     let mut bodies = Bodies {
@@ -524,7 +523,7 @@ mod tests {
             n: 1,
         };
         cse::with_scratch(cas.len(), |sc| {
-            let before = count::tree_ops(cas, &costs, roots, &mut sc.occ);
+            let before = sc.tree_ops(cas, &costs, roots);
             let prefix = |k: usize| stores.prefix(k).len();
             let tape = cse::build(cx, sc, &[], roots, &prefix, false, 8);
             let names = render::names_of(&tape);

@@ -45,14 +45,15 @@ pub(crate) fn signature(
     out.push('\n');
 }
 
-/// Cuts a body of more than `budget` operations into pieces of about
-/// `budget` each, at statement boundaries (never inside the partial
-/// results of one sum or product), keeping CSE across them: a value a
-/// later piece reads is stored in the array `w` where it is computed and
-/// read back where it is needed (slots are reused once no later piece
-/// reads them). `None` if the body fits in one piece.
+/// Cuts a body of more than `budget` operations (`total`: those of the
+/// whole tape) into pieces of about `budget` each, at statement boundaries
+/// (never inside the partial results of one sum or product), keeping CSE
+/// across them: a value a later piece reads is stored in the array `w`
+/// where it is computed and read back where it is needed (slots are reused
+/// once no later piece reads them). `None` if the body fits in one piece.
 pub(crate) fn split(
     tape: &Tape,
+    total: f64,
     r: &Render<'_>,
     stores: &dyn Stores,
     budget: f64,
@@ -60,13 +61,13 @@ pub(crate) fn split(
     params: &[String],
     call_args: &str,
 ) -> Option<Split> {
+    if total <= budget {
+        return None;
+    }
     let nst = tape.stmts.len();
     let costs: Vec<f64> = (0..nst)
         .map(|k| OpCounts::of(tape.stmt_instrs(k)).total())
         .collect();
-    if costs.iter().sum::<f64>() <= budget {
-        return None;
-    }
     let cont = |k: usize| matches!(tape.stmts[k].bind, Bind::Part(..));
     let mut segs: Vec<(usize, usize)> = Vec::new();
     let (mut start, mut run) = (0, 0.0);

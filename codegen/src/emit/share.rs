@@ -52,13 +52,16 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
         }
     }
     count.retain(|_, c| *c >= 2);
-    let mut holders: FxHashMap<(Key, Key), Vec<u32>> = FxHashMap::default();
+    let mut holders: FxHashMap<(Key, Key), Vec<u32>> =
+        FxHashMap::with_capacity_and_hasher(count.len(), Default::default());
     for (p, fs) in products.iter().enumerate() {
         for i in 0..fs.len() {
             for j in i + 1..fs.len() {
                 let k = ordered(fs[i], fs[j]);
-                if count.contains_key(&k) {
-                    holders.entry(k).or_default().push(p as u32);
+                if let Some(&c) = count.get(&k) {
+                    (holders.entry(k))
+                        .or_insert_with(|| Vec::with_capacity(c as usize))
+                        .push(p as u32);
                 }
             }
         }
