@@ -4,13 +4,16 @@
 
 mod bin;
 mod cli;
+mod cli_spec;
 mod common;
 mod compare;
-mod generated_vs_interpreter;
 mod launcher_terms;
 mod modes;
 mod paper;
 mod pieces;
+mod spec_model;
 mod study;
+mod tape_bit_exact;
+mod tape_vs_interpreter;
 mod textbook;
 mod verify;

@@ -2,7 +2,8 @@
 
 use std::collections::BTreeMap;
 
-use super::fxhash::FxHashMap;
+use hashbrown::HashTable;
+use rustc_hash::{FxHashMap, FxHasher};
 
 /// Handle of an expression node in a [`Cas`]. Children have smaller ids.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -76,27 +77,26 @@ impl Func {
         }
     }
 
-    /// Evaluates the function.
+    /// Evaluates the function (as the generated code does).
     pub fn apply(self, x: f64) -> f64 {
-        match self {
-            Func::Sin => x.sin(),
-            Func::Cos => x.cos(),
-            Func::Tan => x.tan(),
-            Func::Asin => x.asin(),
-            Func::Acos => x.acos(),
-            Func::Atan => x.atan(),
-            Func::Exp => x.exp(),
-            Func::Ln => x.ln(),
-            Func::Abs => x.abs(),
-            Func::Sign => {
-                if x > 0.0 {
-                    1.0
-                } else if x < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
+        crate::tape::Op::from(self).eval(x, 0.0, 0.0)
+    }
+}
+
+impl From<Func> for crate::tape::Op {
+    fn from(f: Func) -> Self {
+        use crate::tape::Op;
+        match f {
+            Func::Sin => Op::Sin,
+            Func::Cos => Op::Cos,
+            Func::Tan => Op::Tan,
+            Func::Asin => Op::Asin,
+            Func::Acos => Op::Acos,
+            Func::Atan => Op::Atan,
+            Func::Exp => Op::Exp,
+            Func::Ln => Op::Ln,
+            Func::Abs => Op::Abs,
+            Func::Sign => Op::Sign,
         }
     }
 }
@@ -184,10 +184,10 @@ pub struct Cas {
     /// per call (the constructors are reentrant: each call takes its own).
     pool_ids: Vec<Vec<Id>>,
     pool_pairs: Vec<Vec<(Id, f64)>>,
-    /// Hash-consing: a node's 64-bit hash to its id; the rare node whose
-    /// hash is already taken by another one is in `collide`.
-    memo: FxHashMap<u64, Id>,
-    collide: FxHashMap<Node, Id>,
+    /// Hash-consing: every node's id, by the node's hash (kept beside the
+    /// id, so that growing the table hashes nothing again). The table is
+    /// only looked up, never iterated.
+    memo: HashTable<(u64, Id)>,
     syms: Vec<SymData>,
     sym_index: FxHashMap<String, Sym>,
     pub(super) diff_memo: FxHashMap<(Id, Sym), Id>,
@@ -245,26 +245,19 @@ impl Cas {
     }
 
     fn intern(&mut self, node: Node) -> Id {
-        use std::hash::{Hash, Hasher};
-        let mut h = super::fxhash::FxHasher::default();
-        node.hash(&mut h);
-        let h = h.finish();
-        let id = Id(self.nodes.len() as u32);
-        match self.memo.entry(h) {
-            std::collections::hash_map::Entry::Occupied(e) => {
-                let other = *e.get();
-                if self.nodes[other.index()] == node {
-                    return other;
-                }
-                if let Some(&c) = self.collide.get(&node) {
-                    return c;
-                }
-                self.collide.insert(node.clone(), id);
-            }
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(id);
-            }
+        use std::hash::{Hash as _, Hasher as _};
+        let mut hasher = FxHasher::default();
+        node.hash(&mut hasher);
+        let h = hasher.finish();
+        let nodes = &self.nodes;
+        if let Some(&(_, id)) = self
+            .memo
+            .find(h, |&(hh, id)| hh == h && nodes[id.index()] == node)
+        {
+            return id;
         }
+        let id = Id(self.nodes.len() as u32);
+        self.memo.insert_unique(h, (h, id), |&(hh, _)| hh);
         let mask = match &node {
             Node::Const(_) => 0,
             Node::Sym(x) => Self::sym_bit(*x),
@@ -662,11 +655,7 @@ impl Cas {
         let ev = self.as_const(exponent);
         let bv = self.as_const(base);
         if let (Some(b), Some(e)) = (bv, ev) {
-            let r = if e.fract() == 0.0 && e.abs() < 64.0 {
-                b.powi(e as i32)
-            } else {
-                b.powf(e)
-            };
+            let r = crate::tape::Power::eval(b, e);
             if r.is_finite() {
                 return self.num(r);
             }
