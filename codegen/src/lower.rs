@@ -47,7 +47,7 @@ struct PhaseCtx<'p> {
 }
 
 fn err(spec: &Spec, loc: Loc, msg: impl Into<String>) -> SpecError {
-    SpecError::new(&spec.file, loc, msg)
+    spec.error(loc, msg)
 }
 
 impl<'s> Lowerer<'s> {

@@ -601,6 +601,8 @@ pub struct Gravity {
     pub direction: Vec3,
     /// Where `[gravity]` is written.
     pub loc: Loc,
+    /// Where `direction` is written (`None`: the default).
+    pub direction_loc: Option<Loc>,
 }
 
 /// `[[spring]]`: `V = 1/2 * stiffness * (preload + deflection)^2`.
@@ -793,6 +795,8 @@ pub enum Place<'a> {
 pub struct Spec {
     /// File name as given to [`super::parse`] / [`super::load`].
     pub file: String,
+    /// The spec's text, for the source lines of later errors.
+    pub text: String,
     /// Model name: `[model] name`, or the file stem made into an identifier.
     pub name: Name,
     /// `[model] description`.
@@ -920,8 +924,9 @@ impl Spec {
         chain
     }
 
-    /// An error at `loc` in this spec's file, for later stages.
+    /// An error at `loc` in this spec's file, for later stages (with the
+    /// spec's text, so that it shows the source line).
     pub fn error(&self, loc: Loc, message: impl Into<String>) -> SpecError {
-        SpecError::new(&self.file, loc, message)
+        SpecError::new(&self.file, loc, message).with_source(&self.text)
     }
 }

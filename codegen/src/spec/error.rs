@@ -1,36 +1,50 @@
-//! Located errors and the helpers that make their messages useful.
+//! Located errors, every error of a file at once, and the helpers that make
+//! their messages useful.
+//!
+//! A [`SpecError`] holds one or more [`Diagnostic`]s, each at a 1-based line
+//! and column with a message, an optional label under the caret and an
+//! optional help line. Displayed, each diagnostic starts with the line
+//! `file:line:col: message` (what the build and the program print first),
+//! followed by the source line with a caret under the offending text and the
+//! help line, as rustc does:
+//!
+//! ```text
+//! t.toml:12:9: unknown symbol `m_rr` in the mass of body `bob` (did you mean `m_r`?)
+//!    |
+//! 12 | mass = "m_rr"
+//!    |         ^^^^ not a parameter, definition or coordinate
+//!    |
+//!    = help: declare it under `[parameters]`, `[definitions]` or `[coordinates]`
+//! ```
+
+use std::cell::RefCell;
+use std::fmt;
+use std::ops::Range;
+
+use codespan_reporting::diagnostic::{Diagnostic as CsDiagnostic, Label};
+use codespan_reporting::files::SimpleFile;
+use codespan_reporting::term::{self, Chars, Config};
 
 use super::ast::Loc;
 
-/// An error in a spec file, at a 1-based line and column.
-///
-/// Displays as `file:line:col: message`; the message says what was found and
-/// what was expected.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{file}:{line}:{col}: {message}")]
-pub struct SpecError {
-    /// File name as given to [`super::parse`] or [`super::load`].
-    pub file: String,
+/// One located problem in a spec.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Diagnostic {
     /// 1-based line.
     pub line: usize,
     /// 1-based column, in characters.
     pub col: usize,
-    /// What was found and what was expected.
+    /// What was found and what was expected (one line).
     pub message: String,
+    /// A short text shown under the caret, if any.
+    pub label: Option<String>,
+    /// How to fix it, shown as `= help: ...`, if there is more to say than
+    /// the message does.
+    pub help: Option<String>,
 }
 
-impl SpecError {
-    /// Creates an error at `loc` in `file`.
-    pub fn new(file: &str, loc: Loc, message: impl Into<String>) -> Self {
-        SpecError {
-            file: file.to_string(),
-            line: loc.line,
-            col: loc.col,
-            message: message.into(),
-        }
-    }
-
-    /// The location of the error.
+impl Diagnostic {
+    /// The location of the diagnostic.
     pub fn loc(&self) -> Loc {
         Loc {
             line: self.line,
@@ -39,11 +53,320 @@ impl SpecError {
     }
 }
 
-/// The source text with a line index, to turn byte offsets into locations.
+/// Every error found in a spec file (at least one), in file order.
+///
+/// `line`, `col` and `message` are those of the first diagnostic; the
+/// display starts with `file:line:col: message` for it, then shows the source
+/// line with a caret and the help, then the same for every further
+/// diagnostic, and ends with the number of errors when there are several.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SpecError {
+    /// File name as given to [`super::parse`] or [`super::load`].
+    pub file: String,
+    /// 1-based line of the first error.
+    pub line: usize,
+    /// 1-based column of the first error, in characters.
+    pub col: usize,
+    /// The message of the first error.
+    pub message: String,
+    /// Every error, the first one included, in file order.
+    pub diagnostics: Vec<Diagnostic>,
+    /// The spec text, when known, for the source lines in the display.
+    source: Option<String>,
+}
+
+impl std::error::Error for SpecError {}
+
+impl SpecError {
+    /// Creates an error at `loc` in `file`.
+    pub fn new(file: &str, loc: Loc, message: impl Into<String>) -> Self {
+        let message = message.into();
+        SpecError {
+            file: file.to_string(),
+            line: loc.line,
+            col: loc.col,
+            message: message.clone(),
+            diagnostics: vec![Diagnostic {
+                line: loc.line,
+                col: loc.col,
+                message,
+                label: None,
+                help: None,
+            }],
+            source: None,
+        }
+    }
+
+    /// An error that was already reported to a collector: it carries no
+    /// diagnostic of its own and only stops the item being read.
+    pub(crate) fn reported(file: &str) -> Self {
+        SpecError {
+            file: file.to_string(),
+            line: 1,
+            col: 1,
+            message: String::new(),
+            diagnostics: Vec::new(),
+            source: None,
+        }
+    }
+
+    /// Sets the help line of the last diagnostic.
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        if let Some(d) = self.diagnostics.last_mut() {
+            d.help = Some(help.into());
+        }
+        self
+    }
+
+    /// Sets the label under the caret of the last diagnostic.
+    pub fn with_label(mut self, label: impl Into<String>) -> Self {
+        if let Some(d) = self.diagnostics.last_mut() {
+            d.label = Some(label.into());
+        }
+        self
+    }
+
+    /// Attaches the spec text, so that the display shows the source lines.
+    pub fn with_source(mut self, text: &str) -> Self {
+        self.source = Some(text.to_string());
+        self
+    }
+
+    /// The location of the first error.
+    pub fn loc(&self) -> Loc {
+        Loc {
+            line: self.line,
+            col: self.col,
+        }
+    }
+
+    /// Number of errors.
+    pub fn count(&self) -> usize {
+        self.diagnostics.len()
+    }
+
+    /// `file:line:col: message` of every error, one per line, without the
+    /// source lines.
+    pub fn summary(&self) -> String {
+        self.diagnostics
+            .iter()
+            .map(|d| format!("{}:{}:{}: {}", self.file, d.line, d.col, d.message))
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    /// All the errors of `errors` (of one file) as one, in file order, the
+    /// same error reported twice kept once; `None` when there are none.
+    pub fn merge(errors: Vec<SpecError>) -> Option<SpecError> {
+        let mut file = None;
+        let mut source = None;
+        let mut all: Vec<Diagnostic> = Vec::new();
+        for e in errors {
+            file.get_or_insert(e.file);
+            if source.is_none() {
+                source = e.source;
+            }
+            for d in e.diagnostics {
+                if !all.contains(&d) {
+                    all.push(d);
+                }
+            }
+        }
+        all.sort_by_key(|d| (d.line, d.col));
+        let first = all.first()?.clone();
+        Some(SpecError {
+            file: file.unwrap_or_default(),
+            line: first.line,
+            col: first.col,
+            message: first.message,
+            diagnostics: all,
+            source,
+        })
+    }
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, d) in self.diagnostics.iter().enumerate() {
+            if i > 0 {
+                f.write_str("\n\n")?;
+            }
+            write!(f, "{}:{}:{}: {}", self.file, d.line, d.col, d.message)?;
+            let snippet = self
+                .source
+                .as_deref()
+                .and_then(|text| render_snippet(text, &self.file, d));
+            match (snippet, &d.help) {
+                (Some(s), _) => write!(f, "\n{s}")?,
+                (None, Some(h)) => write!(f, "\n  = help: {h}")?,
+                (None, None) => {}
+            }
+        }
+        if self.diagnostics.len() > 1 {
+            write!(f, "\n\n{}: {} errors", self.file, self.diagnostics.len())?;
+        }
+        Ok(())
+    }
+}
+
+/// Characters that must not reach a terminal raw: controls other than tab
+/// and newline, and the bidirectional controls that reorder what is shown.
+pub(crate) fn is_unprintable(c: char) -> bool {
+    (c.is_control() && c != '\t' && c != '\n') || is_bidi_control(c)
+}
+
+/// The bidirectional formatting characters (rustc refuses them in comments
+/// and literals: they can make source text read differently than it parses).
+pub(crate) fn is_bidi_control(c: char) -> bool {
+    matches!(
+        c,
+        '\u{061C}' | '\u{200E}' | '\u{200F}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}'
+    )
+}
+
+/// `text` with every unprintable character replaced by a printable one of
+/// the same length in bytes and in characters (`\r` before `\n` kept), so
+/// that offsets and columns stay the same.
+fn printable(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\r' && chars.peek() == Some(&'\n') {
+            out.push(c);
+        } else if is_unprintable(c) {
+            out.push(match c.len_utf8() {
+                1 => '?',
+                2 => '\u{00BF}',
+                3 => '\u{FFFD}',
+                _ => '\u{1F5F5}',
+            });
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Byte offset of a 1-based line and column (in characters) in `text`.
+fn offset_of(text: &str, line: usize, col: usize) -> Option<usize> {
+    let mut start = 0;
+    for _ in 1..line {
+        start += text[start..].find('\n')? + 1;
+    }
+    let line_text = &text[start..];
+    let line_end = line_text.find('\n').unwrap_or(line_text.len());
+    let mut off = start;
+    for (i, (b, _)) in line_text[..line_end]
+        .char_indices()
+        .chain(std::iter::once((line_end, ' ')))
+        .enumerate()
+    {
+        off = start + b;
+        if i + 1 == col {
+            break;
+        }
+    }
+    Some(off)
+}
+
+/// The span the caret goes under: the name, number or quoted string that
+/// starts at `off`, else the one character there.
+fn span_at(text: &str, off: usize) -> Range<usize> {
+    let rest = &text[off..];
+    let line = &rest[..rest.find('\n').unwrap_or(rest.len())];
+    let Some(c) = line.chars().next() else {
+        return off..off;
+    };
+    let word = |ch: char| ch.is_ascii_alphanumeric() || ch == '_' || ch == '.';
+    let len = if word(c) {
+        line.find(|ch: char| !word(ch)).unwrap_or(line.len())
+    } else if c == '"' || c == '\'' {
+        line[1..].find(c).map_or(1, |i| i + 2)
+    } else {
+        c.len_utf8()
+    };
+    off..off + len
+}
+
+/// The source line of `d` with a caret under its span, its label and its
+/// help, in rustc's layout (without the first line, which the caller writes).
+fn render_snippet(text: &str, file: &str, d: &Diagnostic) -> Option<String> {
+    let shown = printable(text);
+    let off = offset_of(&shown, d.line, d.col)?;
+    let span = span_at(&shown, off);
+    let files = SimpleFile::new(file, shown.as_str());
+    let mut label = Label::primary((), span);
+    if let Some(l) = &d.label {
+        label = label.with_message(l);
+    }
+    let mut cs = CsDiagnostic::error()
+        .with_message(&d.message)
+        .with_label(label);
+    if let Some(h) = &d.help {
+        cs = cs.with_notes(vec![format!("help: {h}")]);
+    }
+    let config = Config {
+        chars: Chars::ascii(),
+        ..Config::default()
+    };
+    let out = term::emit_into_string(&config, &files, &cs).ok()?;
+    // Drop the header (`error: message`) and the locus line (`--> file:l:c`):
+    // the first line the caller writes says both.
+    let body: Vec<&str> = out.lines().skip(2).collect();
+    Some(body.join("\n").trim_end().to_string())
+}
+
+/// The errors of one file, collected while reading it so that every error is
+/// reported, not only the first.
+pub(crate) struct Collector {
+    errors: RefCell<Vec<SpecError>>,
+}
+
+impl Collector {
+    pub fn new() -> Self {
+        Collector {
+            errors: RefCell::new(Vec::new()),
+        }
+    }
+
+    /// Records `e` (an already-reported error adds nothing).
+    pub fn report(&self, e: SpecError) {
+        if !e.diagnostics.is_empty() {
+            self.errors.borrow_mut().push(e);
+        }
+    }
+
+    /// Records the error of `r`, if any, and returns its value.
+    pub fn ok<T>(&self, r: Result<T, SpecError>) -> Option<T> {
+        match r {
+            Ok(v) => Some(v),
+            Err(e) => {
+                self.report(e);
+                None
+            }
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.errors.borrow().is_empty()
+    }
+
+    /// Every recorded error as one, with `text` for the source lines.
+    pub fn finish(&self, text: &str) -> Result<(), SpecError> {
+        match SpecError::merge(self.errors.take()) {
+            None => Ok(()),
+            Some(e) => Err(e.with_source(text)),
+        }
+    }
+}
+
+/// The source text with a line index, to turn byte offsets into locations,
+/// and the errors found so far.
 pub(crate) struct Source<'a> {
     pub text: &'a str,
     pub file: &'a str,
     line_starts: Vec<usize>,
+    pub errors: Collector,
 }
 
 impl<'a> Source<'a> {
@@ -58,6 +381,7 @@ impl<'a> Source<'a> {
             text,
             file,
             line_starts,
+            errors: Collector::new(),
         }
     }
 
@@ -79,34 +403,22 @@ impl<'a> Source<'a> {
     pub fn err(&self, loc: Loc, message: impl Into<String>) -> SpecError {
         SpecError::new(self.file, loc, message)
     }
+
+    /// Records `e` with the other errors of the file.
+    pub fn report(&self, e: SpecError) {
+        self.errors.report(e);
+    }
+
+    /// An error that stops the current item, already recorded.
+    pub fn reported(&self) -> SpecError {
+        SpecError::reported(self.file)
+    }
 }
 
 /// Edit distance (optimal string alignment: insertions, deletions,
 /// substitutions and transpositions of neighbours all cost 1).
 pub fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let (n, m) = (a.len(), b.len());
-    let mut d = vec![vec![0usize; m + 1]; n + 1];
-    for (i, row) in d.iter_mut().enumerate() {
-        row[0] = i;
-    }
-    for j in 0..=m {
-        d[0][j] = j;
-    }
-    for i in 1..=n {
-        for j in 1..=m {
-            let cost = usize::from(a[i - 1] != b[j - 1]);
-            let mut v = (d[i - 1][j] + 1)
-                .min(d[i][j - 1] + 1)
-                .min(d[i - 1][j - 1] + cost);
-            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
-                v = v.min(d[i - 2][j - 2] + 1);
-            }
-            d[i][j] = v;
-        }
-    }
-    d[n][m]
+    strsim::osa_distance(a, b)
 }
 
 /// The candidate closest to `word`, if it is close enough to be a likely typo
@@ -180,4 +492,52 @@ pub(crate) fn excerpt(s: &str) -> String {
         out.push('…');
     }
     out.escape_debug().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offsets_of_lines_and_columns() {
+        let t = "ab\ncdé f\n";
+        assert_eq!(offset_of(t, 1, 1), Some(0));
+        assert_eq!(offset_of(t, 2, 1), Some(3));
+        assert_eq!(offset_of(t, 2, 4), Some(7)); // after the two-byte é
+        assert_eq!(offset_of(t, 2, 6), Some(9)); // end of the line
+        assert_eq!(offset_of(t, 3, 1), Some(10));
+        assert_eq!(offset_of(t, 9, 1), None);
+    }
+
+    #[test]
+    fn spans_cover_names_numbers_and_strings() {
+        let t = "m = \"m_rr + 1\" # x\n";
+        assert_eq!(span_at(t, 0), 0..1);
+        assert_eq!(span_at(t, 4), 4..14);
+        assert_eq!(span_at(t, 5), 5..9);
+        assert_eq!(span_at(t, 2), 2..3);
+        assert_eq!(span_at(t, t.len()), t.len()..t.len());
+    }
+
+    #[test]
+    fn printable_keeps_offsets() {
+        let t = "a\u{202E}b\rc\r\n\u{85}d";
+        let p = printable(t);
+        assert_eq!(p.len(), t.len());
+        assert_eq!(p.chars().count(), t.chars().count());
+        assert_eq!(p, "a\u{FFFD}b?c\r\n\u{BF}d");
+    }
+
+    #[test]
+    fn display_shows_the_line_the_caret_and_the_help() {
+        let text = "[parameters]\nm = \"m_rr\"\n";
+        let e = SpecError::new("t.toml", Loc { line: 2, col: 6 }, "unknown symbol `m_rr`")
+            .with_label("not declared")
+            .with_help("declare it")
+            .with_source(text);
+        assert_eq!(
+            e.to_string(),
+            "t.toml:2:6: unknown symbol `m_rr`\n  |\n2 | m = \"m_rr\"\n  |      ^^^^ not declared\n  |\n  = help: declare it"
+        );
+    }
 }

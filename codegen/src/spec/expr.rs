@@ -14,7 +14,7 @@
 //! so `-x^2 = -(x^2)`, `2^3^2 = 2^(3^2)`, `2^-1` is allowed and `-a*b` is
 //! `(-a)*b`.
 
-use super::ast::{function_info, BinOp, Expr, ExprKind, Loc, FIELDS, FUNCTIONS};
+use super::ast::{function_info, BinOp, Expr, ExprKind, FunctionInfo, Loc, FIELDS, FUNCTIONS};
 use super::error::{excerpt, hint};
 
 /// A parse error at a location.
@@ -22,13 +22,37 @@ use super::error::{excerpt, hint};
 pub(crate) struct ExprError {
     pub loc: Loc,
     pub message: String,
+    /// How to fix it, when there is more to say than the message does.
+    pub help: Option<String>,
+}
+
+impl ExprError {
+    fn new(loc: Loc, message: impl Into<String>) -> Self {
+        ExprError {
+            loc,
+            message: message.into(),
+            help: None,
+        }
+    }
+
+    fn help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
 }
 
 /// Deepest nesting of parentheses, unary operators and right-associative
 /// powers the parser recurses into.
-const MAX_NESTING: usize = 200;
-/// Tallest tree accepted (long left-associative chains count too).
+const MAX_NESTING: usize = 100;
+/// Tallest tree accepted. A chain of sums or of products is not nesting: a
+/// chain of more than [`BALANCE_FROM`] operands is stored as a balanced tree,
+/// so `x1 + x2 + ... + x50000` is about 17 levels tall.
 const MAX_HEIGHT: usize = 256;
+/// Chains of up to this many operands keep the left-associative tree of the
+/// text (`a - b - c` is `(a - b) - c`); longer ones are balanced
+/// (`(x1 - x2) - (x3 + x4)` for `x1 - x2 - x3 - x4`): the same value, and the
+/// CAS flattens sums and products into one node either way.
+const BALANCE_FROM: usize = 32;
 
 #[derive(Debug, Clone, PartialEq)]
 enum Tok {
@@ -81,10 +105,7 @@ struct Lexer<'a, 'l> {
 
 impl Lexer<'_, '_> {
     fn err(&self, offset: usize, message: impl Into<String>) -> ExprError {
-        ExprError {
-            loc: (self.loc_of)(offset),
-            message: message.into(),
-        }
+        ExprError::new((self.loc_of)(offset), message)
     }
 
     fn char_at(&self, i: usize) -> Option<char> {
@@ -286,18 +307,17 @@ impl Parser<'_> {
     }
 
     fn err(&self, t: &Token, message: impl Into<String>) -> ExprError {
-        ExprError {
-            loc: self.loc(t),
-            message: message.into(),
-        }
+        ExprError::new(self.loc(t), message)
     }
 
     fn check_height(&self, h: usize, t: &Token) -> Result<(), ExprError> {
         if h > MAX_HEIGHT {
-            Err(self.err(
-                t,
-                format!("expression is too deeply nested (more than {MAX_HEIGHT} levels): split it into definitions"),
-            ))
+            Err(self
+                .err(
+                    t,
+                    format!("expression is too deeply nested (more than {MAX_HEIGHT} levels)"),
+                )
+                .help("split it into `[definitions]` that refer to each other"))
         } else {
             Ok(())
         }
@@ -307,10 +327,12 @@ impl Parser<'_> {
         self.nesting += 1;
         if self.nesting > MAX_NESTING {
             let t = self.peek().clone();
-            return Err(self.err(
-                &t,
-                format!("expression is too deeply nested (more than {MAX_NESTING} levels)"),
-            ));
+            return Err(self
+                .err(
+                    &t,
+                    format!("expression is too deeply nested (more than {MAX_NESTING} levels)"),
+                )
+                .help("split it into `[definitions]` that refer to each other"));
         }
         let r = self.expr_inner(min_bp);
         self.nesting -= 1;
@@ -320,6 +342,9 @@ impl Parser<'_> {
     fn expr_inner(&mut self, min_bp: u8) -> Result<Parsed, ExprError> {
         let (mut lhs, mut height) = self.prefix()?;
         let mut lhs_is_cmp = false;
+        // The operands of a chain of `+ -` or of `* /` at this level, applied
+        // to `lhs` when the chain ends.
+        let mut chain: Vec<Link> = Vec::new();
         loop {
             let t = self.peek().clone();
             let (op, lbp, rbp) = match t.tok {
@@ -333,42 +358,121 @@ impl Parser<'_> {
                 Tok::Slash => (BinOp::Div, 5, 6),
                 Tok::Pow => (BinOp::Pow, 9, 8),
                 Tok::RParen | Tok::Comma | Tok::Eof => break,
-                Tok::Dot => return Err(self.err(
-                    &t,
-                    "unexpected `.`: expected an operator (field access is written `body.field`)",
-                )),
-                Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
-                    return Err(self.err(
-                        &t,
-                        format!(
-                            "expected an operator, `,`, `)` or end of expression, found {} \
-                             (implicit multiplication is not supported: write `*`)",
-                            describe(&t)
-                        ),
-                    ))
+                Tok::Dot | Tok::Num(_) | Tok::Ident(_) | Tok::LParen => {
+                    return Err(self.no_operator(&t))
                 }
             };
             if lbp < min_bp {
                 break;
             }
+            let class = op_class(op);
+            if chain.first().is_some_and(|l| op_class(l.op) != class) {
+                (lhs, height) = self.close_chain(lhs, height, &mut chain, &t)?;
+            }
             if op.is_comparison() && (lhs_is_cmp || lhs.is_comparison()) {
-                return Err(self.err(
-                    &t,
-                    "comparisons cannot be chained: expected a single comparison such as `a < b` \
-                     as the condition of `if`",
-                ));
+                return Err(self.chained_comparison(&t));
             }
             self.bump();
             let (rhs, rh) = self.expr(rbp)?;
-            height = 1 + height.max(rh);
-            self.check_height(height, &t)?;
-            lhs = Expr::new(
-                ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
-                self.loc(&t),
-            );
-            lhs_is_cmp = op.is_comparison();
+            if class == Class::Other {
+                height = 1 + height.max(rh);
+                self.check_height(height, &t)?;
+                lhs = Expr::new(
+                    ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
+                    self.loc(&t),
+                );
+                lhs_is_cmp = op.is_comparison();
+            } else {
+                chain.push(Link {
+                    op,
+                    loc: self.loc(&t),
+                    expr: rhs,
+                    height: rh,
+                });
+                lhs_is_cmp = false;
+            }
         }
+        let end = self.peek().clone();
+        let (lhs, height) = self.close_chain(lhs, height, &mut chain, &end)?;
         Ok((lhs, height))
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_operator(&self, t: &Token) -> ExprError {
+        if t.tok == Tok::Dot {
+            return self.err(
+                t,
+                "unexpected `.`: expected an operator (field access is written `body.field`)",
+            );
+        }
+        self.err(
+            t,
+            format!(
+                "expected an operator, `,`, `)` or end of expression, found {} \
+                 (implicit multiplication is not supported: write `*`)",
+                describe(t)
+            ),
+        )
+        .help("write `*` between two factors")
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn chained_comparison(&self, t: &Token) -> ExprError {
+        self.err(
+            t,
+            "comparisons cannot be chained: expected a single comparison such as `a < b` \
+             as the condition of `if`",
+        )
+        .help("nest `if` for two conditions: `if(a < b, if(b < c, x, y), y)`")
+    }
+
+    /// Applies a chain of `+ -` or `* /` operands to `lhs`: left-associative
+    /// up to [`BALANCE_FROM`] operands, balanced beyond.
+    fn close_chain(
+        &self,
+        lhs: Expr,
+        height: usize,
+        chain: &mut Vec<Link>,
+        at: &Token,
+    ) -> Result<Parsed, ExprError> {
+        if chain.is_empty() {
+            return Ok((lhs, height));
+        }
+        let links = std::mem::take(chain);
+        let (e, h) = if links.len() < BALANCE_FROM {
+            let mut acc = (lhs, height);
+            for l in links {
+                let h = 1 + acc.1.max(l.height);
+                acc = (
+                    Expr::new(
+                        ExprKind::Binary(l.op, Box::new(acc.0), Box::new(l.expr)),
+                        l.loc,
+                    ),
+                    h,
+                );
+            }
+            acc
+        } else {
+            let class = op_class(links[0].op);
+            let mut terms: Vec<Term> = Vec::with_capacity(links.len() + 1);
+            terms.push(Term {
+                inverse: false,
+                loc: lhs.loc,
+                expr: lhs,
+                height,
+            });
+            terms.extend(links.into_iter().map(|l| Term {
+                inverse: matches!(l.op, BinOp::Sub | BinOp::Div),
+                loc: l.loc,
+                expr: l.expr,
+                height: l.height,
+            }));
+            balanced(terms, class)
+        };
+        self.check_height(h, at)?;
+        Ok((e, h))
     }
 
     fn prefix(&mut self) -> Result<Parsed, ExprError> {
@@ -382,12 +486,7 @@ impl Parser<'_> {
                     Tok::Dot => self.field(name, &t),
                     _ => {
                         if function_info(&name).is_some() {
-                            return Err(self.err(
-                                &t,
-                                format!(
-                                    "function `{name}` used without arguments: write `{name}(...)`"
-                                ),
-                            ));
+                            return Err(self.no_arguments(&name, &t));
                         }
                         Ok((Expr::ident(name, self.loc(&t)), 1))
                     }
@@ -397,14 +496,7 @@ impl Parser<'_> {
                 let inner = self.expr(0)?;
                 let close = self.peek().clone();
                 if close.tok != Tok::RParen {
-                    return Err(self.err(
-                        &close,
-                        format!(
-                            "expected `)` to close the `(` at column {}, found {}",
-                            self.loc(&t).col,
-                            describe(&close)
-                        ),
-                    ));
+                    return Err(self.unclosed_paren(&t, &close));
                 }
                 self.bump();
                 Ok(inner)
@@ -418,14 +510,43 @@ impl Parser<'_> {
             Tok::Eof if t.start == 0 || self.toks.len() == 1 => {
                 Err(self.err(&t, "empty expression: expected an expression"))
             }
-            _ => Err(self.err(
-                &t,
-                format!(
-                    "expected an expression (a number, a name, a call or `(`), found {}",
-                    describe(&t)
-                ),
-            )),
+            _ => Err(self.no_operand(&t)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_arguments(&self, name: &str, t: &Token) -> ExprError {
+        self.err(
+            t,
+            format!("function `{name}` used without arguments: write `{name}(...)`"),
+        )
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unclosed_paren(&self, open: &Token, close: &Token) -> ExprError {
+        self.err(
+            close,
+            format!(
+                "expected `)` to close the `(` at column {}, found {}",
+                self.loc(open).col,
+                describe(close)
+            ),
+        )
+        .help("every `(` needs a matching `)`")
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_operand(&self, t: &Token) -> ExprError {
+        self.err(
+            t,
+            format!(
+                "expected an expression (a number, a name, a call or `(`), found {}",
+                describe(t)
+            ),
+        )
     }
 
     fn field(&mut self, base: String, base_tok: &Token) -> Result<Parsed, ExprError> {
@@ -464,17 +585,13 @@ impl Parser<'_> {
         ))
     }
 
+    /// Parses the arguments of a call. The checks of the call are in
+    /// [`Parser::finish_call`], out of this recursive frame: the parser
+    /// recurses once per level of nesting, and small frames keep deep (but
+    /// allowed) nesting well inside a thread's stack.
     fn call(&mut self, name: String, name_tok: &Token) -> Result<Parsed, ExprError> {
         let Some(info) = function_info(&name) else {
-            let names: Vec<&str> = FUNCTIONS.iter().map(|f| f.name).collect();
-            return Err(self.err(
-                name_tok,
-                format!(
-                    "unknown function `{}`{}",
-                    excerpt(&name),
-                    hint(&name, "functions", &names)
-                ),
-            ));
+            return Err(self.unknown_function(&name, name_tok));
         };
         let open = self.bump();
         let mut args = Vec::new();
@@ -490,19 +607,50 @@ impl Parser<'_> {
                 match t.tok {
                     Tok::Comma => continue,
                     Tok::RParen => break,
-                    _ => {
-                        return Err(self.err(
-                            &t,
-                            format!(
-                                "expected `,` or `)` in the arguments of `{name}` (opened at column {}), found {}",
-                                self.loc(&open).col,
-                                describe(&t)
-                            ),
-                        ))
-                    }
+                    _ => return Err(self.bad_argument_separator(&name, &open, &t)),
                 }
             }
         }
+        self.finish_call(name, info, args, height, name_tok)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown_function(&self, name: &str, name_tok: &Token) -> ExprError {
+        let names: Vec<&str> = FUNCTIONS.iter().map(|f| f.name).collect();
+        self.err(
+            name_tok,
+            format!(
+                "unknown function `{}`{}",
+                excerpt(name),
+                hint(name, "functions", &names)
+            ),
+        )
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn bad_argument_separator(&self, name: &str, open: &Token, t: &Token) -> ExprError {
+        self.err(
+            t,
+            format!(
+                "expected `,` or `)` in the arguments of `{name}` (opened at column {}), found {}",
+                self.loc(open).col,
+                describe(t)
+            ),
+        )
+    }
+
+    /// Arity, `if` and `dot` checks of a parsed call, and its node.
+    #[inline(never)]
+    fn finish_call(
+        &self,
+        name: String,
+        info: &FunctionInfo,
+        mut args: Vec<Expr>,
+        height: usize,
+        name_tok: &Token,
+    ) -> Result<Parsed, ExprError> {
         let n = args.len();
         let ok = n >= info.min_args && info.max_args.is_none_or(|m| n <= m);
         if !ok {
@@ -522,14 +670,14 @@ impl Parser<'_> {
         self.check_height(height, name_tok)?;
         match name.as_str() {
             "if" if !args[0].is_comparison() => {
-                return Err(ExprError {
-                    loc: args[0].loc,
-                    message: format!(
+                return Err(ExprError::new(
+                    args[0].loc,
+                    format!(
                         "the condition of `if` must be a comparison (`a < b`, `a > b`, \
                          `a <= b` or `a >= b`), found `{}`",
                         excerpt(&args[0].to_string())
                     ),
-                });
+                ));
             }
             "dot" => {
                 let mut bad: Option<(Loc, &str)> = None;
@@ -563,10 +711,7 @@ impl Parser<'_> {
                     }
                 });
                 if let Some((loc, msg)) = bad {
-                    return Err(ExprError {
-                        loc,
-                        message: msg.to_string(),
-                    });
+                    return Err(ExprError::new(loc, msg));
                 }
             }
             _ => {}
@@ -584,19 +729,82 @@ impl Parser<'_> {
     }
 }
 
+/// One `op operand` of a chain.
+struct Link {
+    op: BinOp,
+    loc: Loc,
+    expr: Expr,
+    height: usize,
+}
+
+/// An operand of a chain with its sign (`-`) or inversion (`/`).
+struct Term {
+    inverse: bool,
+    loc: Loc,
+    expr: Expr,
+    height: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Class {
+    Sum,
+    Product,
+    Other,
+}
+
+fn op_class(op: BinOp) -> Class {
+    match op {
+        BinOp::Add | BinOp::Sub => Class::Sum,
+        BinOp::Mul | BinOp::Div => Class::Product,
+        _ => Class::Other,
+    }
+}
+
+/// A balanced tree for `t0 op1 t1 op2 t2 ...` (the first term is not
+/// inverted); the height of the tree is about log2 of the number of terms.
+fn balanced(mut terms: Vec<Term>, class: Class) -> Parsed {
+    if terms.len() == 1 {
+        let t = terms.pop().expect("one term");
+        return (t.expr, t.height);
+    }
+    let mid = terms.len() / 2;
+    let mut right = terms.split_off(mid);
+    // t0 ... + (s_mid t_mid + ...): with s_mid negative, the right half is
+    // subtracted with its signs flipped.
+    let inverse = right[0].inverse;
+    let loc = right[0].loc;
+    if inverse {
+        for t in &mut right {
+            t.inverse = !t.inverse;
+        }
+    }
+    let (l, lh) = balanced(terms, class);
+    let (r, rh) = balanced(right, class);
+    let op = match (class, inverse) {
+        (Class::Product, false) => BinOp::Mul,
+        (Class::Product, true) => BinOp::Div,
+        (_, false) => BinOp::Add,
+        (_, true) => BinOp::Sub,
+    };
+    (
+        Expr::new(ExprKind::Binary(op, Box::new(l), Box::new(r)), loc),
+        1 + lh.max(rh),
+    )
+}
+
 /// Reports the first comparison that is not the condition of an `if`.
 fn check_comparisons(e: &Expr, allowed: bool) -> Result<(), ExprError> {
     match &e.kind {
         ExprKind::Binary(op, a, b) => {
             if op.is_comparison() && !allowed {
-                return Err(ExprError {
-                    loc: e.loc,
-                    message: format!(
+                return Err(ExprError::new(
+                    e.loc,
+                    format!(
                         "comparison `{}` is only allowed as the condition of \
                          `if(condition, then, else)`",
                         op.symbol()
                     ),
-                });
+                ));
             }
             check_comparisons(a, false)?;
             check_comparisons(b, false)

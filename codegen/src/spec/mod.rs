@@ -46,25 +46,139 @@ mod validate;
 use std::path::Path;
 
 pub use ast::*;
-pub use error::{edit_distance, SpecError};
+pub use error::{edit_distance, Diagnostic, SpecError};
 
 use error::Source;
 
 /// Parses and validates the spec `source`; `file` is used in errors as given
 /// and its stem is the model name unless `[model] name` overrides it.
+///
+/// Every error of the file is reported, not only the first (a TOML syntax
+/// error stops the reading, so it is reported alone).
 pub fn parse(source: &str, file: &str) -> Result<Spec, SpecError> {
     let src = Source::new(source, file);
-    let root = toml::de::DeTable::parse(source).map_err(|e| {
-        let loc = src.loc(e.span().map_or(0, |s| s.start));
-        let msg = e.message().trim().replace('\n', " ");
-        src.err(loc, format!("TOML syntax error: {msg}"))
-    })?;
-    let raw = reader::Reader { src: &src }.read(root.get_ref())?;
+    let root = toml::de::DeTable::parse(source).map_err(|e| toml_error(&src, &e))?;
+    let raw = reader::Reader { src: &src }.read(root.get_ref());
     let name = raw
         .name
         .clone()
         .unwrap_or_else(|| Name::new(model_name_from_file(file), Loc::START));
-    validate::validate(raw, &src, name)
+    let spec = validate::validate(raw, &src, name);
+    src.errors.finish(source)?;
+    Ok(spec)
+}
+
+/// A TOML syntax error, located. A string left open is reported at its
+/// opening quote: the TOML parser finds the problem later, where the text
+/// after the quote ends (at the end of the line) or where the next string's
+/// opening quote closed it and the parser expected a comma.
+fn toml_error(src: &Source<'_>, e: &toml::de::Error) -> SpecError {
+    let off = e.span().map_or(0, |s| s.start);
+    let msg = e.message().trim().replace('\n', " ");
+    if let Some((quote, swallowed)) = unclosed_quote(src.text, off) {
+        let q = &src.text[quote..quote + 1];
+        let message = match swallowed {
+            None => format!(
+                "TOML syntax error: the string opened here with `{q}` is not closed on its line"
+            ),
+            Some(text) => format!(
+                "TOML syntax error: the string opened here with `{q}` is not closed: it runs on \
+                 into `{}` and ends at the opening quote of the next string",
+                error::excerpt(text.trim_start_matches(',').trim())
+            ),
+        };
+        return src
+            .err(src.loc(quote), message)
+            .with_label("string not closed")
+            .with_help(format!("close the string with `{q}` where its text ends"))
+            .with_source(src.text);
+    }
+    src.err(src.loc(off), format!("TOML syntax error: {msg}"))
+        .with_source(src.text)
+}
+
+/// A quote left open that explains a syntax error at `off`: a string still
+/// open at `off` on its line, or a string that closes just before `off` and
+/// swallowed a key (its text ends with `, key =`, as when the closing quote
+/// was forgotten and the next value's opening quote closed it). Returns the
+/// offset of the opening quote and, in the second case, the text swallowed.
+fn unclosed_quote(text: &str, off: usize) -> Option<(usize, Option<&str>)> {
+    let mut off = off.min(text.len());
+    while !text.is_char_boundary(off) {
+        off -= 1;
+    }
+    // An error at the start of a line may come from the line before, whose
+    // end the parser read as part of a string.
+    let line_start = text[..off].rfind('\n').map_or(0, |i| i + 1);
+    if line_start > 0 && text[line_start..off].trim().is_empty() {
+        if let Some(found @ (_, None)) = unclosed_on_line(text, line_start - 1) {
+            return Some(found);
+        }
+    }
+    unclosed_on_line(text, off)
+}
+
+/// [`unclosed_quote`] on the line of `off` alone.
+fn unclosed_on_line(text: &str, off: usize) -> Option<(usize, Option<&str>)> {
+    let start = text[..off].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line = &text[start..end];
+    let bytes = line.as_bytes();
+    let mut open: Option<(usize, u8)> = None;
+    let mut last_closed: Option<(usize, usize)> = None;
+    let mut i = 0;
+    while i < bytes.len() {
+        let b = bytes[i];
+        match open {
+            None => match b {
+                b'#' => break,
+                b'"' | b'\'' => {
+                    // A multi-line string may legitimately stay open.
+                    if line[i..].starts_with("\"\"\"") || line[i..].starts_with("\'\'\'") {
+                        return None;
+                    }
+                    open = Some((i, b));
+                }
+                _ => {}
+            },
+            Some((at, q)) => {
+                if q == b'"' && b == b'\\' {
+                    i += 1;
+                } else if b == q {
+                    open = None;
+                    if start + i < off {
+                        last_closed = Some((at, i));
+                    }
+                }
+            }
+        }
+        i += 1;
+    }
+    if let Some((at, _)) = open {
+        if start + at <= off {
+            return Some((start + at, None));
+        }
+    }
+    let (at, close) = last_closed?;
+    let between = text.get(start + close + 1..off)?;
+    let inner = &line[at + 1..close];
+    let swallowed_key = {
+        let t = inner.trim_end();
+        t.strip_suffix('=').is_some_and(|before| {
+            let before = before.trim_end();
+            let key_start = before
+                .char_indices()
+                .rev()
+                .find(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+                .map_or(0, |(k, c)| k + c.len_utf8());
+            key_start < before.len() && before[..key_start].trim_end().ends_with(',')
+        })
+    };
+    if !between.trim().is_empty() || !swallowed_key {
+        return None;
+    }
+    let comma = inner.rfind(',').unwrap_or(0);
+    Some((start + at, Some(&inner[comma..])))
 }
 
 /// Reads and parses the spec at `path` (the path, as given, names the file

@@ -4,12 +4,14 @@
 //! by `validate`.
 
 use std::borrow::Cow;
+use std::cell::Cell;
+use std::collections::BTreeSet;
 
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 use super::ast::*;
-use super::error::{excerpt, list_names, Source, SpecError};
+use super::error::{excerpt, is_bidi_control, list_names, Source, SpecError};
 use super::expr;
 
 type Val<'i> = Spanned<DeValue<'i>>;
@@ -135,6 +137,21 @@ struct Tab<'a, 'i> {
     table: &'a DeTable<'i>,
     loc: Loc,
     what: String,
+    /// Whether the table has an unknown key: a required key that is
+    /// missing is then not reported again (the unknown key is most likely
+    /// it, misspelt, and its error lists the keys expected).
+    has_unknown: Cell<bool>,
+}
+
+impl<'a, 'i> Tab<'a, 'i> {
+    fn new(table: &'a DeTable<'i>, loc: Loc, what: String) -> Self {
+        Tab {
+            table,
+            loc,
+            what,
+            has_unknown: Cell::new(false),
+        }
+    }
 }
 
 impl<'a, 'i> Tab<'a, 'i> {
@@ -177,6 +194,10 @@ pub(crate) struct Raw {
     pub events: Vec<Event>,
     pub phases: Vec<Phase>,
     pub outputs: Vec<Output>,
+    /// Names of the items left out because of an error.
+    pub broken: BTreeSet<String>,
+    /// Entries of `[coordinates]`, read or left out.
+    pub coordinate_entries: usize,
 }
 
 const SECTIONS: &[&str] = &[
@@ -244,15 +265,19 @@ impl<'s> Reader<'s> {
         None
     }
 
-    fn check_keys(&self, tab: &Tab<'_, '_>, allowed: &[&str]) -> Res<()> {
+    /// Reports every key of `tab` that is not in `allowed` (reading goes on:
+    /// an unknown key is ignored).
+    fn check_keys(&self, tab: &Tab<'_, '_>, allowed: &[&str]) {
         for (k, _) in entries(tab.table) {
             let key: &str = k.get_ref();
             if !allowed.contains(&key) {
-                let h = match super::error::closest(key, allowed) {
+                tab.has_unknown.set(true);
+                let suggestion = super::error::closest(key, allowed);
+                let h = match suggestion {
                     Some(c) => format!("did you mean `{c}`? "),
                     None => String::new(),
                 };
-                return Err(self.err(
+                let e = self.err(
                     self.key_loc(k),
                     format!(
                         "unknown key `{}` in {} ({h}expected one of: {})",
@@ -260,28 +285,33 @@ impl<'s> Reader<'s> {
                         tab.what,
                         list_names(allowed, 20)
                     ),
-                ));
+                );
+                self.src.report(match suggestion {
+                    Some(c) => e.with_label(format!("did you mean `{c}`?")),
+                    None => e.with_label("unknown key"),
+                });
             }
         }
-        Ok(())
     }
 
     fn req<'a, 'i>(&self, tab: &Tab<'a, 'i>, key: &str, expected: &str) -> Res<&'a Val<'i>> {
         tab.get(key).ok_or_else(|| {
+            if tab.has_unknown.get() {
+                // Probably misspelt: the unknown key's error lists the keys
+                // expected (and suggests this one when it is close).
+                return self.src.reported();
+            }
             self.err(
                 tab.loc,
                 format!("{} is missing `{key}` (expected {expected})", tab.what),
             )
+            .with_help(format!("add `{key} = ...` to {}", tab.what))
         })
     }
 
     fn as_table<'a, 'i>(&self, v: &'a Val<'i>, loc: Loc, what: String) -> Res<Tab<'a, 'i>> {
         match v.get_ref() {
-            DeValue::Table(t) => Ok(Tab {
-                table: t,
-                loc,
-                what,
-            }),
+            DeValue::Table(t) => Ok(Tab::new(t, loc, what)),
             other => Err(self.err(
                 self.val_loc(v),
                 format!("expected a table for {what}, found {}", type_name(other)),
@@ -299,10 +329,43 @@ impl<'s> Reader<'s> {
         }
     }
 
-    fn opt_string(&self, tab: &Tab<'_, '_>, key: &str) -> Res<Option<String>> {
-        tab.get(key)
-            .map(|v| self.string(v, &format!("`{key}` of {}", tab.what)))
-            .transpose()
+    /// Free text that reaches the generated code (a description, a unit):
+    /// a control character other than a tab or a newline, or a bidirectional
+    /// control, is reported at the character (rustc refuses them in the doc
+    /// comments and literals the text becomes).
+    fn opt_text(&self, tab: &Tab<'_, '_>, key: &str) -> Res<Option<String>> {
+        let Some(v) = tab.get(key) else {
+            return Ok(None);
+        };
+        let what = format!("`{key}` of {}", tab.what);
+        let s = self.string(v, &what)?;
+        if let Some((i, c)) = s
+            .char_indices()
+            .find(|&(_, c)| (c.is_control() && c != '\t' && c != '\n') || is_bidi_control(c))
+        {
+            let loc = match self.string_base(v, &s) {
+                Some(b) => self.loc(b + i),
+                None => self.val_loc(v),
+            };
+            let kind = if is_bidi_control(c) {
+                "bidirectional control character"
+            } else {
+                "control character"
+            };
+            self.src.report(
+                self.err(
+                    loc,
+                    format!(
+                        "{kind} U+{:04X} in {what}: descriptions and units become \
+                         comments and strings of the generated code, which cannot hold it",
+                        c as u32
+                    ),
+                )
+                .with_label(kind)
+                .with_help("remove it (a tab or a newline is allowed)"),
+            );
+        }
+        Ok(Some(s))
     }
 
     fn boolean(&self, v: &Val<'_>, what: &str) -> Res<bool> {
@@ -379,6 +442,8 @@ impl<'s> Reader<'s> {
         }
     }
 
+    /// An expression. A malformed one is reported and read as `0`, so that
+    /// the rest of the file is still checked.
     fn expr(&self, v: &Val<'_>, what: &str) -> Res<Expr> {
         match v.get_ref() {
             DeValue::String(s) => {
@@ -388,18 +453,31 @@ impl<'s> Reader<'s> {
                     Some(b) => self.loc(b + off),
                     None => self.loc(start),
                 };
-                expr::parse(s, &loc_of).map_err(|e| self.err(e.loc, format!("{} (in {what})", e.message)))
+                match expr::parse(s, &loc_of) {
+                    Ok(e) => Ok(e),
+                    Err(e) => {
+                        let mut err = self.err(e.loc, format!("{} (in {what})", e.message));
+                        if let Some(h) = e.help {
+                            err = err.with_help(h);
+                        }
+                        self.src.report(err);
+                        Ok(Expr::num(0.0, self.val_loc(v)))
+                    }
+                }
             }
             DeValue::Integer(_) | DeValue::Float(_) => {
                 Ok(Expr::num(self.number(v, what)?, self.val_loc(v)))
             }
-            other => Err(self.err(
-                self.val_loc(v),
-                format!(
-                    "expected an expression for {what} (a string such as \"2*m\", or a number), found {}",
-                    type_name(other)
-                ),
-            )),
+            other => {
+                self.src.report(self.err(
+                    self.val_loc(v),
+                    format!(
+                        "expected an expression for {what} (a string such as \"2*m\", or a number), found {}",
+                        type_name(other)
+                    ),
+                ));
+                Ok(Expr::num(0.0, self.val_loc(v)))
+            }
         }
     }
 
@@ -592,7 +670,7 @@ impl<'s> Reader<'s> {
         };
         let loc = self.val_loc(v);
         let t = self.as_table(v, loc, format!("`small_angle` of {}", tab.what))?;
-        self.check_keys(&t, &["coordinates", "order"])?;
+        self.check_keys(&t, &["coordinates", "order"]);
         let cv = self.req(&t, "coordinates", "an array of coordinate names")?;
         let coordinates = self.names(cv, &format!("`coordinates` of {}", t.what))?;
         if coordinates.is_empty() {
@@ -687,24 +765,21 @@ impl<'s> Reader<'s> {
         Ok(n)
     }
 
-    pub fn read(&self, root: &DeTable<'_>) -> Res<Raw> {
-        for (k, _) in entries(root) {
-            let key: &str = k.get_ref();
-            if !SECTIONS.contains(&key) {
-                return Err(self.err(
-                    self.key_loc(k),
-                    format!(
-                        "unknown section `{}` at the top level ({}expected one of: {})",
-                        excerpt(key),
-                        match super::error::closest(key, SECTIONS) {
-                            Some(c) => format!("did you mean `{c}`? "),
-                            None => String::new(),
-                        },
-                        list_names(SECTIONS, 20)
-                    ),
-                ));
-            }
+    /// The name of an array-of-tables item, if it has a readable one, for
+    /// items that fail to read (their name must not be reported as unknown
+    /// wherever it is used).
+    fn peek_name(&self, tab: &Tab<'_, '_>) -> Option<String> {
+        match tab.get("name").map(|v| v.get_ref()) {
+            Some(DeValue::String(s)) => Some(s.to_string()),
+            _ => None,
         }
+    }
+
+    /// Reads the whole document. Every error is reported to the source's
+    /// collector; an item with an error that stops it is left out and its
+    /// name is remembered in [`Raw::broken`], so that no reference to it is
+    /// reported again as unknown.
+    pub fn read(&self, root: &DeTable<'_>) -> Raw {
         let mut raw = Raw {
             name: None,
             description: None,
@@ -723,120 +798,156 @@ impl<'s> Reader<'s> {
             events: Vec::new(),
             phases: Vec::new(),
             outputs: Vec::new(),
+            broken: BTreeSet::new(),
+            coordinate_entries: 0,
         };
         for (k, v) in entries(root) {
-            match k.get_ref().as_ref() {
-                "model" => self.model(k, v, &mut raw)?,
-                "parameters" => {
-                    for (pk, pv) in self.section(k, v)? {
-                        raw.parameters.push(self.parameter(pk, pv)?);
-                    }
-                }
-                "definitions" => {
-                    for (dk, dv) in self.section(k, v)? {
-                        raw.definitions.push(self.definition(dk, dv)?);
-                    }
-                }
-                "coordinates" => {
-                    raw.coordinates_loc = Some(self.key_loc(k));
-                    for (ck, cv) in self.section(k, v)? {
-                        raw.coordinates.push(self.coordinate(ck, cv)?);
-                    }
-                }
-                "outputs" => {
-                    for (ok, ov) in self.section(k, v)? {
-                        raw.outputs.push(self.output(ok, ov)?);
-                    }
-                }
-                "gravity" => {
-                    let t = self.as_table(v, self.key_loc(k), "`[gravity]`".to_string())?;
-                    self.check_keys(&t, &["acceleration", "direction"])?;
-                    let a = self.req(&t, "acceleration", "an expression such as \"g\"")?;
-                    raw.gravity = Some(Gravity {
-                        acceleration: self.expr(a, "`acceleration` of `[gravity]`")?,
-                        direction: self.opt_vec3(&t, "direction", [0.0, 0.0, 1.0])?,
-                        loc: t.loc,
-                    });
-                }
-                "frame" => {
-                    for t in self.table_array(k, v)? {
-                        raw.frames.push(self.frame(t)?);
-                    }
-                }
-                "body" => {
-                    for t in self.table_array(k, v)? {
-                        raw.bodies.push(self.body(t)?);
-                    }
-                }
-                "spring" => {
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "stiffness", "deflection", "preload"])?;
-                        let name = self.item_name(&mut t, "spring")?;
-                        let s = self.req(&t, "stiffness", "an expression")?;
-                        let d = self.req(&t, "deflection", "an expression")?;
-                        raw.springs.push(Spring {
-                            stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
-                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
-                            preload: self.opt_expr(&t, "preload", 0.0)?,
-                            name,
-                        });
-                    }
-                }
-                "damper" => {
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "coefficient", "deflection"])?;
-                        let name = self.item_name(&mut t, "damper")?;
-                        let c = self.req(&t, "coefficient", "an expression")?;
-                        let d = self.req(&t, "deflection", "an expression")?;
-                        raw.dampers.push(Damper {
-                            coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
-                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
-                            name,
-                        });
-                    }
-                }
-                "potential" | "dissipation" => {
-                    let kind: &str = k.get_ref();
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "expr"])?;
-                        let name = self.item_name(&mut t, kind)?;
-                        let e = self.req(&t, "expr", "an expression")?;
-                        let expr = self.expr(e, &format!("`expr` of {}", t.what))?;
-                        if kind == "potential" {
-                            raw.potentials.push(Potential { name, expr });
-                        } else {
-                            raw.dissipations.push(Dissipation { name, expr });
-                        }
-                    }
-                }
-                "force" => {
-                    for t in self.table_array(k, v)? {
-                        raw.forces.push(self.force(t)?);
-                    }
-                }
-                "phase" => {
-                    for t in self.table_array(k, v)? {
-                        raw.phases.push(self.phase(t)?);
-                    }
-                }
-                "event" => {
-                    for t in self.table_array(k, v)? {
-                        raw.events.push(self.event(t)?);
-                    }
-                }
-                _ => {}
+            let key: &str = k.get_ref();
+            if !SECTIONS.contains(&key) {
+                let suggestion = super::error::closest(key, SECTIONS);
+                self.src.report(
+                    self.err(
+                        self.key_loc(k),
+                        format!(
+                            "unknown section `{}` at the top level ({}expected one of: {})",
+                            excerpt(key),
+                            match suggestion {
+                                Some(c) => format!("did you mean `{c}`? "),
+                                None => String::new(),
+                            },
+                            list_names(SECTIONS, 20)
+                        ),
+                    )
+                    .with_label(match suggestion {
+                        Some(c) => format!("did you mean `{c}`?"),
+                        None => "unknown section".to_string(),
+                    }),
+                );
+                continue;
+            }
+            if let Err(e) = self.section_into(k, v, &mut raw) {
+                self.src.report(e);
             }
         }
-        Ok(raw)
+        raw
+    }
+
+    /// Reads one top-level section into `raw`.
+    fn section_into(&self, k: &Key<'_>, v: &Val<'_>, raw: &mut Raw) -> Res<()> {
+        let errors = &self.src.errors;
+        // A keyed entry: its key is its name.
+        let keyed = |raw: &mut Raw, key: &Key<'_>, r: Res<()>| {
+            if let Err(e) = r {
+                errors.report(e);
+                raw.broken.insert(key.get_ref().to_string());
+            }
+        };
+        match k.get_ref().as_ref() {
+            "model" => self.model(k, v, raw)?,
+            "parameters" => {
+                for (pk, pv) in self.section(k, v)? {
+                    let r = self.parameter(pk, pv).map(|p| raw.parameters.push(p));
+                    keyed(raw, pk, r);
+                }
+            }
+            "definitions" => {
+                for (dk, dv) in self.section(k, v)? {
+                    let r = self.definition(dk, dv).map(|d| raw.definitions.push(d));
+                    keyed(raw, dk, r);
+                }
+            }
+            "coordinates" => {
+                raw.coordinates_loc = Some(self.key_loc(k));
+                for (ck, cv) in self.section(k, v)? {
+                    raw.coordinate_entries += 1;
+                    let r = self.coordinate(ck, cv).map(|c| raw.coordinates.push(c));
+                    keyed(raw, ck, r);
+                }
+            }
+            "outputs" => {
+                for (ok, ov) in self.section(k, v)? {
+                    let r = self.output(ok, ov).map(|o| raw.outputs.push(o));
+                    keyed(raw, ok, r);
+                }
+            }
+            "gravity" => {
+                let t = self.as_table(v, self.key_loc(k), "`[gravity]`".to_string())?;
+                self.check_keys(&t, &["acceleration", "direction"]);
+                let a = self.req(&t, "acceleration", "an expression such as \"g\"")?;
+                raw.gravity = Some(Gravity {
+                    acceleration: self.expr(a, "`acceleration` of `[gravity]`")?,
+                    direction: self.opt_vec3(&t, "direction", [0.0, 0.0, 1.0])?,
+                    loc: t.loc,
+                    direction_loc: t.get("direction").map(|d| self.val_loc(d)),
+                });
+            }
+            section => {
+                for mut t in self.table_array(k, v)? {
+                    let name = self.peek_name(&t);
+                    if let Err(e) = self.item(section, &mut t, raw) {
+                        errors.report(e);
+                        raw.broken.extend(name);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads one item of the array of tables `section`.
+    fn item(&self, section: &str, t: &mut Tab<'_, '_>, raw: &mut Raw) -> Res<()> {
+        match section {
+            "frame" => raw.frames.push(self.frame(t)?),
+            "body" => raw.bodies.push(self.body(t)?),
+            "spring" => {
+                self.check_keys(t, &["name", "stiffness", "deflection", "preload"]);
+                let name = self.item_name(t, "spring")?;
+                let s = self.req(t, "stiffness", "an expression")?;
+                let d = self.req(t, "deflection", "an expression")?;
+                raw.springs.push(Spring {
+                    stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
+                    deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                    preload: self.opt_expr(t, "preload", 0.0)?,
+                    name,
+                });
+            }
+            "damper" => {
+                self.check_keys(t, &["name", "coefficient", "deflection"]);
+                let name = self.item_name(t, "damper")?;
+                let c = self.req(t, "coefficient", "an expression")?;
+                let d = self.req(t, "deflection", "an expression")?;
+                raw.dampers.push(Damper {
+                    coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
+                    deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                    name,
+                });
+            }
+            "potential" | "dissipation" => {
+                self.check_keys(t, &["name", "expr"]);
+                let name = self.item_name(t, section)?;
+                let e = self.req(t, "expr", "an expression")?;
+                let expr = self.expr(e, &format!("`expr` of {}", t.what))?;
+                if section == "potential" {
+                    raw.potentials.push(Potential { name, expr });
+                } else {
+                    raw.dissipations.push(Dissipation { name, expr });
+                }
+            }
+            "force" => raw.forces.push(self.force(t)?),
+            "phase" => raw.phases.push(self.phase(t)?),
+            "event" => raw.events.push(self.event(t)?),
+            _ => {}
+        }
+        Ok(())
     }
 
     fn model(&self, k: &Key<'_>, v: &Val<'_>, raw: &mut Raw) -> Res<()> {
         let t = self.as_table(v, self.key_loc(k), "`[model]`".to_string())?;
-        self.check_keys(&t, &["name", "description"])?;
+        self.check_keys(&t, &["name", "description"]);
         if let Some(n) = t.get("name") {
             raw.name = Some(self.decl_name(self.name(n, "`name` of `[model]`")?)?);
         }
-        raw.description = self.opt_string(&t, "description")?;
+        raw.description = self.opt_text(&t, "description")?;
         Ok(())
     }
 
@@ -854,11 +965,7 @@ impl<'s> Reader<'s> {
             });
         }
         let t = match v.get_ref() {
-            DeValue::Table(t) => Tab {
-                table: t,
-                loc: name.loc,
-                what,
-            },
+            DeValue::Table(t) => Tab::new(t, name.loc, what),
             other => {
                 return Err(self.err(
                     self.val_loc(v),
@@ -869,13 +976,13 @@ impl<'s> Reader<'s> {
                 ))
             }
         };
-        self.check_keys(&t, &["value", "unit", "description", "range"])?;
+        self.check_keys(&t, &["value", "unit", "description", "range"]);
         let val = self.req(&t, "value", "a finite number")?;
         Ok(Parameter {
             value: self.number(val, &format!("`value` of {}", t.what))?,
             value_loc: self.val_loc(val),
-            unit: self.opt_string(&t, "unit")?,
-            description: self.opt_string(&t, "description")?,
+            unit: self.opt_text(&t, "unit")?,
+            description: self.opt_text(&t, "description")?,
             range: t
                 .get("range")
                 .map(|r| self.range(r, &format!("`range` of {}", t.what)))
@@ -889,17 +996,13 @@ impl<'s> Reader<'s> {
         let what = format!("definition `{}`", name.text);
         let (expr, unit, description) = match v.get_ref() {
             DeValue::Table(t) => {
-                let t = Tab {
-                    table: t,
-                    loc: name.loc,
-                    what,
-                };
-                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let t = Tab::new(t, name.loc, what);
+                self.check_keys(&t, &["expr", "unit", "description"]);
                 let e = self.req(&t, "expr", "an expression")?;
                 (
                     self.expr(e, &t.what)?,
-                    self.opt_string(&t, "unit")?,
-                    self.opt_string(&t, "description")?,
+                    self.opt_text(&t, "unit")?,
+                    self.opt_text(&t, "description")?,
                 )
             }
             _ => (self.expr(v, &what)?, None, None),
@@ -919,17 +1022,13 @@ impl<'s> Reader<'s> {
         let what = format!("output `{}`", name.text);
         let (expr, unit, description) = match v.get_ref() {
             DeValue::Table(t) => {
-                let t = Tab {
-                    table: t,
-                    loc: name.loc,
-                    what,
-                };
-                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let t = Tab::new(t, name.loc, what);
+                self.check_keys(&t, &["expr", "unit", "description"]);
                 let e = self.req(&t, "expr", "an expression")?;
                 (
                     self.expr(e, &t.what)?,
-                    self.opt_string(&t, "unit")?,
-                    self.opt_string(&t, "description")?,
+                    self.opt_text(&t, "unit")?,
+                    self.opt_text(&t, "description")?,
                 )
             }
             _ => (self.expr(v, &what)?, None, None),
@@ -955,7 +1054,7 @@ impl<'s> Reader<'s> {
                 "initial",
                 "rate_initial",
             ],
-        )?;
+        );
         let default = Range {
             lo: -1.0,
             hi: 1.0,
@@ -976,8 +1075,8 @@ impl<'s> Reader<'s> {
             }
         };
         Ok(Coordinate {
-            description: self.opt_string(&t, "description")?,
-            unit: self.opt_string(&t, "unit")?,
+            description: self.opt_text(&t, "description")?,
+            unit: self.opt_text(&t, "unit")?,
             range,
             rate_range,
             initial: num("initial")?,
@@ -986,9 +1085,9 @@ impl<'s> Reader<'s> {
         })
     }
 
-    fn frame(&self, mut t: Tab<'_, '_>) -> Res<Frame> {
+    fn frame(&self, t: &mut Tab<'_, '_>) -> Res<Frame> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "parent",
@@ -997,24 +1096,24 @@ impl<'s> Reader<'s> {
                 "matrix",
                 "small_angle",
             ],
-        )?;
-        let name = self.item_name(&mut t, "frame")?;
+        );
+        let name = self.item_name(t, "frame")?;
         let parent = match t.get("parent") {
             Some(p) => self.name(p, &format!("`parent` of {}", t.what))?,
             None => Name::new(GROUND, t.loc),
         };
         Ok(Frame {
-            origin: self.opt_vec3(&t, "origin", [0.0; 3])?,
-            rotation: self.rotation(&t)?,
-            small_angle: self.small_angle(&t)?,
+            origin: self.opt_vec3(t, "origin", [0.0; 3])?,
+            rotation: self.rotation(t)?,
+            small_angle: self.small_angle(t)?,
             name,
             parent,
         })
     }
 
-    fn body(&self, mut t: Tab<'_, '_>) -> Res<Body> {
+    fn body(&self, t: &mut Tab<'_, '_>) -> Res<Body> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "frame",
@@ -1025,13 +1124,13 @@ impl<'s> Reader<'s> {
                 "matrix",
                 "small_angle",
             ],
-        )?;
-        let name = self.item_name(&mut t, "body")?;
+        );
+        let name = self.item_name(t, "body")?;
         let frame = match t.get("frame") {
             Some(p) => self.name(p, &format!("`frame` of {}", t.what))?,
             None => Name::new(GROUND, t.loc),
         };
-        let m = self.req(&t, "mass", "an expression such as \"m\"")?;
+        let m = self.req(t, "mass", "an expression such as \"m\"")?;
         let mass = self.expr(m, &format!("`mass` of {}", t.what))?;
         let inertia = match t.get("inertia") {
             None => {
@@ -1047,7 +1146,7 @@ impl<'s> Reader<'s> {
             }
             Some(iv) => {
                 let it = self.as_table(iv, self.val_loc(iv), format!("`inertia` of {}", t.what))?;
-                self.check_keys(&it, &["xx", "yy", "zz", "xy", "xz", "yz"])?;
+                self.check_keys(&it, &["xx", "yy", "zz", "xy", "xz", "yz"]);
                 Inertia {
                     xx: self.opt_expr(&it, "xx", 0.0)?,
                     yy: self.opt_expr(&it, "yy", 0.0)?,
@@ -1059,9 +1158,9 @@ impl<'s> Reader<'s> {
             }
         };
         Ok(Body {
-            position: self.opt_vec3(&t, "position", [0.0; 3])?,
-            rotation: self.rotation(&t)?,
-            small_angle: self.small_angle(&t)?,
+            position: self.opt_vec3(t, "position", [0.0; 3])?,
+            rotation: self.rotation(t)?,
+            small_angle: self.small_angle(t)?,
             name,
             frame,
             mass,
@@ -1069,9 +1168,9 @@ impl<'s> Reader<'s> {
         })
     }
 
-    fn force(&self, mut t: Tab<'_, '_>) -> Res<Force> {
+    fn force(&self, t: &mut Tab<'_, '_>) -> Res<Force> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "coordinate",
@@ -1081,8 +1180,8 @@ impl<'s> Reader<'s> {
                 "vector",
                 "frame",
             ],
-        )?;
-        let name = self.item_name(&mut t, "force")?;
+        );
+        let name = self.item_name(t, "force")?;
         match (t.key("coordinate"), t.key("body")) {
             (Some(a), Some(b)) => {
                 let later = if a.span().start > b.span().start {
@@ -1121,9 +1220,9 @@ impl<'s> Reader<'s> {
                         ));
                     }
                 }
-                let c = self.req(&t, "coordinate", "a coordinate name")?;
+                let c = self.req(t, "coordinate", "a coordinate name")?;
                 let coordinate = self.name(c, &format!("`coordinate` of {}", t.what))?;
-                let v = self.req(&t, "value", "an expression")?;
+                let v = self.req(t, "value", "an expression")?;
                 let value = self.expr(v, &format!("`value` of {}", t.what))?;
                 Ok(Force {
                     name,
@@ -1141,11 +1240,11 @@ impl<'s> Reader<'s> {
                         ),
                     ));
                 }
-                let b = self.req(&t, "body", "a body name")?;
+                let b = self.req(t, "body", "a body name")?;
                 let body = self.name(b, &format!("`body` of {}", t.what))?;
-                let vv = self.req(&t, "vector", "an array of 3 expressions")?;
+                let vv = self.req(t, "vector", "an array of 3 expressions")?;
                 let vector = self.vec3(vv, &format!("`vector` of {}", t.what))?;
-                let point = self.opt_vec3(&t, "point", [0.0; 3])?;
+                let point = self.opt_vec3(t, "point", [0.0; 3])?;
                 let frame = match t.get("frame") {
                     Some(f) => self.name(f, &format!("`frame` of {}", t.what))?,
                     None => body.clone(),
@@ -1163,9 +1262,9 @@ impl<'s> Reader<'s> {
         }
     }
 
-    fn phase(&self, mut t: Tab<'_, '_>) -> Res<Phase> {
-        self.check_keys(&t, &["name", "description", "frozen", "substitute"])?;
-        let name = self.item_name(&mut t, "phase")?;
+    fn phase(&self, t: &mut Tab<'_, '_>) -> Res<Phase> {
+        self.check_keys(t, &["name", "description", "frozen", "substitute"]);
+        let name = self.item_name(t, "phase")?;
         let frozen = match t.get("frozen") {
             Some(f) => self.names(f, &format!("`frozen` of {}", t.what))?,
             None => Vec::new(),
@@ -1181,7 +1280,7 @@ impl<'s> Reader<'s> {
             }
         }
         Ok(Phase {
-            description: self.opt_string(&t, "description")?,
+            description: self.opt_text(t, "description")?,
             name,
             frozen,
             substitute,
@@ -1189,9 +1288,9 @@ impl<'s> Reader<'s> {
         })
     }
 
-    fn event(&self, mut t: Tab<'_, '_>) -> Res<Event> {
+    fn event(&self, t: &mut Tab<'_, '_>) -> Res<Event> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "description",
@@ -1201,10 +1300,10 @@ impl<'s> Reader<'s> {
                 "to",
                 "terminal",
             ],
-        )?;
-        let name = self.item_name(&mut t, "event")?;
+        );
+        let name = self.item_name(t, "event")?;
         let w = self.req(
-            &t,
+            t,
             "when",
             "an expression whose zero crossing fires the event",
         )?;
@@ -1236,7 +1335,7 @@ impl<'s> Reader<'s> {
                 .transpose()
         };
         Ok(Event {
-            description: self.opt_string(&t, "description")?,
+            description: self.opt_text(t, "description")?,
             when,
             direction,
             from: opt_name("from")?,

@@ -87,27 +87,33 @@ fn check_unique<'a>(
     src: &Source<'_>,
     names: impl Iterator<Item = (&'a Name, &'static str)>,
     namespace_note: &str,
-) -> Res<()> {
+) {
     let mut all: Vec<(&Name, &str)> = names.collect();
     all.sort_by_key(|(n, _)| n.loc);
     let mut seen: HashMap<&str, (&str, Loc)> = HashMap::new();
     for (n, what) in all {
         if let Some((first_what, first)) = seen.get(n.text.as_str()) {
-            return Err(src.err(
-                n.loc,
-                format!(
+            src.report(
+                src.err(
+                    n.loc,
+                    format!(
                     "duplicate name `{}`: already declared as {first_what} at {}{namespace_note}",
                     n.text,
                     line_of(*first)
                 ),
-            ));
+                )
+                .with_label("declared a second time here"),
+            );
+            continue;
         }
         seen.insert(&n.text, (what, n.loc));
     }
-    Ok(())
 }
 
-pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
+/// Checks the cross references of `raw`; every error is reported to the
+/// source's collector, and the spec is returned whatever they are (the
+/// caller discards it when there are errors).
+pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
     // Namespaces.
     check_unique(
         src,
@@ -117,7 +123,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
             .chain(raw.definitions.iter().map(|d| (&d.name, "a definition")))
             .chain(raw.coordinates.iter().map(|c| (&c.name, "a coordinate"))),
         " (parameters, definitions and coordinates share one namespace)",
-    )?;
+    );
     for n in raw
         .frames
         .iter()
@@ -125,10 +131,15 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
         .chain(raw.bodies.iter().map(|b| &b.name))
     {
         if n.text == GROUND {
-            return Err(src.err(
-                n.loc,
-                "`ground` is reserved: it is the implicit fixed frame and cannot be declared",
-            ));
+            src.report(
+                src.err(
+                    n.loc,
+                    "`ground` is reserved: it is the implicit fixed frame and cannot be declared",
+                )
+                .with_help(
+                    "choose another name; bodies and frames refer to the fixed frame as `ground`",
+                ),
+            );
         }
     }
     check_unique(
@@ -138,7 +149,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
             .map(|f| (&f.name, "a frame"))
             .chain(raw.bodies.iter().map(|b| (&b.name, "a body"))),
         " (frames and bodies share one namespace)",
-    )?;
+    );
     let sections: [(&str, Vec<&Name>); 8] = [
         ("a spring", raw.springs.iter().map(|x| &x.name).collect()),
         ("a damper", raw.dampers.iter().map(|x| &x.name).collect()),
@@ -156,7 +167,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
         ("an output", raw.outputs.iter().map(|x| &x.name).collect()),
     ];
     for (what, names) in &sections {
-        check_unique(src, names.iter().map(|n| (*n, *what)), "")?;
+        check_unique(src, names.iter().map(|n| (*n, *what)), "");
     }
 
     let mut symbols = HashMap::new();
@@ -188,18 +199,20 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
         symbol_names,
         flags: vec![Flags::default(); raw.definitions.len()],
     };
-    v.references()?;
+    v.references();
     let sites = v.sites();
     for s in &sites {
-        v.resolve(s.expr, &s.what)?;
+        v.resolve(s.expr, &s.what);
     }
-    let order = v.definitions()?;
+    let order = v.definitions();
     for s in &sites {
-        v.context(s.expr, s, false)?;
+        src.errors.ok(v.context(s.expr, s, false));
     }
-    v.phase_cycles()?;
-    if raw.coordinates.is_empty() {
-        return Err(src.err(
+    v.phase_cycles();
+    // Reported only alone: a file with other errors is often one being
+    // written, whose coordinates are still to come.
+    if raw.coordinate_entries == 0 && src.errors.is_empty() {
+        src.report(src.err(
             raw.coordinates_loc.unwrap_or(Loc::START),
             "a model needs at least one generalized coordinate: found none, expected a \
              `[coordinates]` entry such as `theta = { range = [-1.5, 1.5] }`",
@@ -225,6 +238,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
         events,
         mut phases,
         outputs,
+        ..
     } = raw;
     for (d, f) in definitions.iter_mut().zip(&flags) {
         d.uses_dot = f.dot.is_some();
@@ -239,8 +253,9 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
             implicit: true,
         });
     }
-    Ok(Spec {
+    Spec {
         file: src.file.to_string(),
+        text: src.text.to_string(),
         name,
         description,
         parameters,
@@ -258,12 +273,27 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Res<Spec> {
         events,
         phases,
         outputs,
-    })
+    }
 }
 
 impl<'a> V<'a> {
     fn err(&self, loc: Loc, msg: impl Into<String>) -> SpecError {
         self.src.err(loc, msg)
+    }
+
+    /// `e`, an error about the unknown name `name`, unless `name` is an item
+    /// left out because of an error of its own (already reported).
+    fn unknown(&self, name: &str, e: SpecError) -> SpecError {
+        if self.raw.broken.contains(name) {
+            self.src.reported()
+        } else {
+            e
+        }
+    }
+
+    /// Records the error of `r`, if any.
+    fn report(&self, r: Res<()>) {
+        self.src.errors.ok(r);
     }
 
     fn coordinate_names(&self) -> Vec<&'a str> {
@@ -299,12 +329,15 @@ impl<'a> V<'a> {
                     line_of(*l)
                 ),
             )),
-            None => Err(self.err(
-                n.loc,
-                format!(
-                    "unknown coordinate `{}` in {what}{}",
-                    excerpt(&n.text),
-                    hint(&n.text, "coordinates", &self.coordinate_names())
+            None => Err(self.unknown(
+                &n.text,
+                self.err(
+                    n.loc,
+                    format!(
+                        "unknown coordinate `{}` in {what}{}",
+                        excerpt(&n.text),
+                        hint(&n.text, "coordinates", &self.coordinate_names())
+                    ),
                 ),
             )),
         }
@@ -343,214 +376,238 @@ impl<'a> V<'a> {
         if let Some(s) = s {
             let what = format!("`small_angle` of {owner}");
             for c in &s.coordinates {
-                self.coordinate_ref(c, &what)?;
+                self.report(self.coordinate_ref(c, &what));
             }
             self.distinct(&s.coordinates, &what)?;
         }
         Ok(())
     }
 
-    fn references(&self) -> Res<()> {
+    fn references(&self) {
         let raw = self.raw;
         for (i, f) in raw.frames.iter().enumerate() {
-            let p = &f.parent;
-            let what = format!("frame `{}`", f.name.text);
-            if p.text != GROUND {
-                match self.places.get(p.text.as_str()) {
-                    Some((PlaceKind::Frame, j, l)) => {
-                        if *j == i {
-                            return Err(self.err(
-                                p.loc,
-                                format!("{what} cannot be its own parent: expected `ground` or a frame declared earlier"),
-                            ));
+            self.report((|| -> Res<()> {
+                let p = &f.parent;
+                let what = format!("frame `{}`", f.name.text);
+                if p.text != GROUND {
+                    match self.places.get(p.text.as_str()) {
+                        Some((PlaceKind::Frame, j, l)) => {
+                            if *j == i {
+                                return Err(self.err(
+                                    p.loc,
+                                    format!("{what} cannot be its own parent: expected `ground` or a frame declared earlier"),
+                                ));
+                            }
+                            if *j > i {
+                                return Err(self.err(
+                                    p.loc,
+                                    format!(
+                                        "parent `{}` of {what} is declared later (at {}): expected \
+                                         `ground` or a frame declared earlier",
+                                        p.text,
+                                        line_of(*l)
+                                    ),
+                                ));
+                            }
                         }
-                        if *j > i {
+                        Some((PlaceKind::Body, _, l)) => {
                             return Err(self.err(
                                 p.loc,
                                 format!(
-                                    "parent `{}` of {what} is declared later (at {}): expected \
+                                    "parent `{}` of {what} is a body (declared at {}): expected \
                                      `ground` or a frame declared earlier",
                                     p.text,
                                     line_of(*l)
                                 ),
-                            ));
-                        }
-                    }
-                    Some((PlaceKind::Body, _, l)) => {
-                        return Err(self.err(
-                            p.loc,
-                            format!(
-                                "parent `{}` of {what} is a body (declared at {}): expected \
-                                 `ground` or a frame declared earlier",
-                                p.text,
-                                line_of(*l)
-                            ),
-                        ))
-                    }
-                    None => {
-                        let earlier: Vec<&str> = std::iter::once(GROUND)
-                            .chain(raw.frames[..i].iter().map(|f| f.name.text.as_str()))
-                            .collect();
-                        return Err(self.err(
-                            p.loc,
-                            format!(
-                                "unknown parent frame `{}` of {what}{}",
-                                excerpt(&p.text),
-                                hint(&p.text, "frames", &earlier)
-                            ),
-                        ));
-                    }
-                }
-            }
-            self.small_angle(&f.small_angle, &what)?;
-        }
-        for b in &raw.bodies {
-            let what = format!("body `{}`", b.name.text);
-            let f = &b.frame;
-            if f.text != GROUND {
-                match self.places.get(f.text.as_str()) {
-                    Some((PlaceKind::Frame, _, _)) => {}
-                    Some((PlaceKind::Body, _, l)) => {
-                        return Err(self.err(
-                            f.loc,
-                            format!(
-                                "`frame` of {what} is `{}`, a body (declared at {}): expected \
-                                 `ground` or a frame",
-                                f.text,
-                                line_of(*l)
-                            ),
-                        ))
-                    }
-                    None => {
-                        return Err(self.err(
-                            f.loc,
-                            format!(
-                                "unknown frame `{}` for {what}{}",
-                                excerpt(&f.text),
-                                hint(&f.text, "frames", &self.place_names(true, false, true))
-                            ),
-                        ))
-                    }
-                }
-            }
-            self.small_angle(&b.small_angle, &what)?;
-        }
-        for force in &raw.forces {
-            let what = format!("force `{}`", force.name.text);
-            match &force.kind {
-                ForceKind::Coordinate { coordinate, .. } => {
-                    self.coordinate_ref(coordinate, &what)?;
-                }
-                ForceKind::Point { body, frame, .. } => {
-                    match self.places.get(body.text.as_str()) {
-                        Some((PlaceKind::Body, _, _)) => {}
-                        Some((PlaceKind::Frame, _, _)) => {
-                            return Err(self.err(
-                                body.loc,
-                                format!(
-                                "`body` of {what} is `{}`, a frame: a point force acts on a body",
-                                body.text
-                            ),
                             ))
                         }
                         None => {
-                            return Err(self.err(
-                                body.loc,
+                            let earlier: Vec<&str> = std::iter::once(GROUND)
+                                .chain(raw.frames[..i].iter().map(|f| f.name.text.as_str()))
+                                .collect();
+                            return Err(self.unknown(&p.text, self.err(
+                                p.loc,
                                 format!(
-                                    "unknown body `{}` in {what}{}",
-                                    excerpt(&body.text),
-                                    hint(
-                                        &body.text,
-                                        "bodies",
-                                        &self.place_names(false, true, false)
-                                    )
+                                    "unknown parent frame `{}` of {what}{}",
+                                    excerpt(&p.text),
+                                    hint(&p.text, "frames", &earlier)
+                                ),
+                            )));
+                        }
+                    }
+                }
+                self.small_angle(&f.small_angle, &what)?;
+                Ok(())
+            })());
+        }
+        for b in &raw.bodies {
+            self.report((|| -> Res<()> {
+                let what = format!("body `{}`", b.name.text);
+                let f = &b.frame;
+                if f.text != GROUND {
+                    match self.places.get(f.text.as_str()) {
+                        Some((PlaceKind::Frame, _, _)) => {}
+                        Some((PlaceKind::Body, _, l)) => {
+                            return Err(self.err(
+                                f.loc,
+                                format!(
+                                    "`frame` of {what} is `{}`, a body (declared at {}): expected \
+                                     `ground` or a frame",
+                                    f.text,
+                                    line_of(*l)
+                                ),
+                            ))
+                        }
+                        None => {
+                            return Err(self.unknown(
+                                &f.text,
+                                self.err(
+                                    f.loc,
+                                    format!(
+                                        "unknown frame `{}` for {what}{}",
+                                        excerpt(&f.text),
+                                        hint(
+                                            &f.text,
+                                            "frames",
+                                            &self.place_names(true, false, true)
+                                        )
+                                    ),
                                 ),
                             ))
                         }
                     }
-                    if frame.text != GROUND && !self.places.contains_key(frame.text.as_str()) {
-                        return Err(self.err(
-                            frame.loc,
-                            format!(
-                                "unknown frame `{}` for the vector of {what}: expected `ground`, \
-                                 a frame or a body{}",
-                                excerpt(&frame.text),
-                                hint(
-                                    &frame.text,
-                                    "frames and bodies",
-                                    &self.place_names(true, true, true)
-                                )
-                            ),
-                        ));
+                }
+                self.small_angle(&b.small_angle, &what)?;
+                Ok(())
+            })());
+        }
+        for force in &raw.forces {
+            self.report((|| -> Res<()> {
+                let what = format!("force `{}`", force.name.text);
+                match &force.kind {
+                    ForceKind::Coordinate { coordinate, .. } => {
+                        self.coordinate_ref(coordinate, &what)?;
+                    }
+                    ForceKind::Point { body, frame, .. } => {
+                        match self.places.get(body.text.as_str()) {
+                            Some((PlaceKind::Body, _, _)) => {}
+                            Some((PlaceKind::Frame, _, _)) => {
+                                return Err(self.err(
+                                    body.loc,
+                                    format!(
+                                    "`body` of {what} is `{}`, a frame: a point force acts on a body",
+                                    body.text
+                                ),
+                                ))
+                            }
+                            None => {
+                                return Err(self.unknown(&body.text, self.err(
+                                    body.loc,
+                                    format!(
+                                        "unknown body `{}` in {what}{}",
+                                        excerpt(&body.text),
+                                        hint(
+                                            &body.text,
+                                            "bodies",
+                                            &self.place_names(false, true, false)
+                                        )
+                                    ),
+                                )))
+                            }
+                        }
+                        if frame.text != GROUND && !self.places.contains_key(frame.text.as_str()) {
+                            return Err(self.unknown(&frame.text, self.err(
+                                frame.loc,
+                                format!(
+                                    "unknown frame `{}` for the vector of {what}: expected `ground`, \
+                                     a frame or a body{}",
+                                    excerpt(&frame.text),
+                                    hint(
+                                        &frame.text,
+                                        "frames and bodies",
+                                        &self.place_names(true, true, true)
+                                    )
+                                ),
+                            )));
+                        }
                     }
                 }
-            }
+                Ok(())
+            })());
         }
         for p in &raw.phases {
-            let what = format!("`frozen` of phase `{}`", p.name.text);
-            for c in &p.frozen {
-                self.coordinate_ref(c, &what)?;
-            }
-            self.distinct(&p.frozen, &what)?;
-            for s in &p.substitute {
-                let n = &s.name;
-                match self.symbols.get(n.text.as_str()) {
-                    Some((Kind::Parameter | Kind::Definition, _, _)) => {}
-                    Some((Kind::Coordinate, _, _)) => {
-                        return Err(self.err(
-                            n.loc,
-                            format!(
-                                "`{}` is a coordinate and cannot be substituted in phase `{}`: \
-                                 expected a parameter or a definition (list the coordinate in \
-                                 `frozen` to hold it fixed)",
-                                n.text, p.name.text
-                            ),
-                        ))
-                    }
-                    None => {
-                        let names: Vec<&str> = raw
-                            .parameters
-                            .iter()
-                            .map(|x| x.name.text.as_str())
-                            .chain(raw.definitions.iter().map(|x| x.name.text.as_str()))
-                            .collect();
-                        return Err(self.err(
-                            n.loc,
-                            format!(
-                                "unknown parameter or definition `{}` in `substitute` of phase `{}`{}",
-                                excerpt(&n.text),
-                                p.name.text,
-                                hint(&n.text, "parameters and definitions", &names)
-                            ),
-                        ));
+            self.report((|| -> Res<()> {
+                let what = format!("`frozen` of phase `{}`", p.name.text);
+                for c in &p.frozen {
+                    self.coordinate_ref(c, &what)?;
+                }
+                self.distinct(&p.frozen, &what)?;
+                for s in &p.substitute {
+                    let n = &s.name;
+                    match self.symbols.get(n.text.as_str()) {
+                        Some((Kind::Parameter | Kind::Definition, _, _)) => {}
+                        Some((Kind::Coordinate, _, _)) => {
+                            return Err(self.err(
+                                n.loc,
+                                format!(
+                                    "`{}` is a coordinate and cannot be substituted in phase `{}`: \
+                                     expected a parameter or a definition (list the coordinate in \
+                                     `frozen` to hold it fixed)",
+                                    n.text, p.name.text
+                                ),
+                            ))
+                        }
+                        None => {
+                            let names: Vec<&str> = raw
+                                .parameters
+                                .iter()
+                                .map(|x| x.name.text.as_str())
+                                .chain(raw.definitions.iter().map(|x| x.name.text.as_str()))
+                                .collect();
+                            return Err(self.unknown(&n.text, self.err(
+                                n.loc,
+                                format!(
+                                    "unknown parameter or definition `{}` in `substitute` of phase `{}`{}",
+                                    excerpt(&n.text),
+                                    p.name.text,
+                                    hint(&n.text, "parameters and definitions", &names)
+                                ),
+                            )));
+                        }
                     }
                 }
-            }
+                Ok(())
+            })());
         }
         for e in &raw.events {
-            for (key, n) in [("from", &e.from), ("to", &e.to)] {
-                if let Some(n) = n {
-                    let phases = self.phase_names();
-                    if !phases.contains(&n.text.as_str()) {
-                        let note = if raw.phases.is_empty() {
-                            " (a spec without `[[phase]]` has the single phase `main`)"
-                        } else {
-                            ""
-                        };
-                        return Err(self.err(
-                            n.loc,
-                            format!(
-                                "unknown phase `{}` in `{key}` of event `{}`{}{note}",
-                                excerpt(&n.text),
-                                e.name.text,
-                                hint(&n.text, "phases", &phases)
-                            ),
-                        ));
+            self.report((|| -> Res<()> {
+                for (key, n) in [("from", &e.from), ("to", &e.to)] {
+                    if let Some(n) = n {
+                        let phases = self.phase_names();
+                        if !phases.contains(&n.text.as_str()) {
+                            let note = if raw.phases.is_empty() {
+                                " (a spec without `[[phase]]` has the single phase `main`)"
+                            } else {
+                                ""
+                            };
+                            return Err(self.unknown(
+                                &n.text,
+                                self.err(
+                                    n.loc,
+                                    format!(
+                                        "unknown phase `{}` in `{key}` of event `{}`{}{note}",
+                                        excerpt(&n.text),
+                                        e.name.text,
+                                        hint(&n.text, "phases", &phases)
+                                    ),
+                                ),
+                            ));
+                        }
                     }
                 }
-            }
+                Ok(())
+            })());
         }
-        Ok(())
     }
 
     /// Every expression with its context, in file order.
@@ -684,84 +741,111 @@ impl<'a> V<'a> {
         out
     }
 
-    /// Every symbol and field base resolves.
-    fn resolve(&self, e: &Expr, what: &str) -> Res<()> {
-        let mut result = Ok(());
-        e.walk(&mut |n| {
-            if result.is_err() {
-                return;
-            }
-            match &n.kind {
-                ExprKind::Ident(s) => {
-                    if s == TIME || s == PI || self.symbols.contains_key(s.as_str()) {
-                        return;
-                    }
-                    let msg = match self.places.get(s.as_str()) {
-                        Some((k, _, _)) => format!(
+    /// Every symbol and field base resolves; each unknown name is reported
+    /// once per expression.
+    fn resolve(&self, e: &Expr, what: &str) {
+        let mut seen: Vec<&str> = Vec::new();
+        e.walk(&mut |n| match &n.kind {
+            ExprKind::Ident(s) => {
+                if s == TIME
+                    || s == PI
+                    || self.symbols.contains_key(s.as_str())
+                    || seen.contains(&s.as_str())
+                {
+                    return;
+                }
+                seen.push(s);
+                let (msg, help) = match self.places.get(s.as_str()) {
+                    Some((k, _, _)) => (
+                        format!(
                             "`{s}` in {what} is a {}, not a value: use one of its fields such as \
                              `{s}.x` (only in outputs and events)",
                             if *k == PlaceKind::Body { "body" } else { "frame" }
                         ),
-                        None if s == GROUND => format!(
-                            "`ground` in {what} is the fixed frame, not a value"
-                        ),
-                        None => format!(
+                        None,
+                    ),
+                    None if s == GROUND => (
+                        format!("`ground` in {what} is the fixed frame, not a value"),
+                        None,
+                    ),
+                    None => (
+                        format!(
                             "unknown symbol `{}` in {what}{}",
                             excerpt(s),
                             hint(s, "parameters, definitions and coordinates", &self.symbol_names)
                         ),
-                    };
-                    result = Err(self.err(n.loc, msg));
+                        Some(
+                            "a name in an expression is a parameter, a definition, a coordinate, \
+                             `t` or `pi`: declare it under `[parameters]`, `[definitions]` or \
+                             `[coordinates]`",
+                        ),
+                    ),
+                };
+                let mut err = self.err(n.loc, msg);
+                if let Some(h) = help {
+                    err = err.with_help(h).with_label("not declared");
                 }
-                ExprKind::Field(base, _) => {
-                    if self.places.contains_key(base.as_str()) {
-                        return;
-                    }
-                    let msg = if base == GROUND {
-                        format!("`ground` has no fields (in {what}): it is the fixed reference frame")
-                    } else {
-                        let extra = if self.symbols.contains_key(base.as_str()) {
-                            format!(" (`{base}` is a parameter, definition or coordinate, which have no fields)")
-                        } else {
-                            hint(base, "bodies and frames", &self.place_names(true, true, false))
-                        };
-                        format!(
-                            "unknown body or frame `{}` in field access in {what}{extra}",
-                            excerpt(base)
-                        )
-                    };
-                    result = Err(self.err(n.loc, msg));
-                }
-                _ => {}
+                self.src.report(self.unknown(s, err));
             }
+            ExprKind::Field(base, _) => {
+                if self.places.contains_key(base.as_str()) || seen.contains(&base.as_str()) {
+                    return;
+                }
+                seen.push(base);
+                let msg = if base == GROUND {
+                    format!("`ground` has no fields (in {what}): it is the fixed reference frame")
+                } else {
+                    let extra = if self.symbols.contains_key(base.as_str()) {
+                        format!(" (`{base}` is a parameter, definition or coordinate, which have no fields)")
+                    } else {
+                        hint(base, "bodies and frames", &self.place_names(true, true, false))
+                    };
+                    format!(
+                        "unknown body or frame `{}` in field access in {what}{extra}",
+                        excerpt(base)
+                    )
+                };
+                self.src.report(self.unknown(base, self.err(n.loc, msg)));
+            }
+            _ => {}
         });
-        result
     }
 
     /// Cycles, dependency order and the transitive `dot()`/field flags.
-    fn definitions(&mut self) -> Res<Vec<usize>> {
+    fn definitions(&mut self) -> Vec<usize> {
         let defs = &self.raw.definitions;
-        let deps: Vec<Vec<(usize, Loc)>> =
+        let mut deps: Vec<Vec<(usize, Loc)>> =
             defs.iter().map(|d| self.definition_refs(&d.expr)).collect();
-        let plain: Vec<Vec<usize>> = deps
-            .iter()
-            .map(|d| d.iter().map(|x| x.0).collect())
-            .collect();
-        let order = match order_or_cycle(&plain) {
-            Ok(o) => o,
-            Err(cycle) => {
-                let anchor = cycle
-                    .iter()
-                    .copied()
-                    .min_by_key(|&i| defs[i].name.loc)
-                    .unwrap_or(0);
-                let names = cycle_names(&cycle, anchor, |i| defs[i].name.text.clone());
-                let msg = if cycle.len() == 1 {
-                    format!("definition `{}` refers to itself", defs[anchor].name.text)
-                } else {
-                    format!("cycle in definitions: {names}")
-                };
-                return Err(self.err(defs[anchor].name.loc, msg));
+        // Every cycle is reported, then broken at the edge that closes it, so
+        // that the other definitions are still checked.
+        let order = loop {
+            let plain: Vec<Vec<usize>> = deps
+                .iter()
+                .map(|d| d.iter().map(|x| x.0).collect())
+                .collect();
+            match order_or_cycle(&plain) {
+                Ok(o) => break o,
+                Err(cycle) => {
+                    let anchor = cycle
+                        .iter()
+                        .copied()
+                        .min_by_key(|&i| defs[i].name.loc)
+                        .unwrap_or(0);
+                    let names = cycle_names(&cycle, anchor, |i| defs[i].name.text.clone());
+                    let msg = if cycle.len() == 1 {
+                        format!("definition `{}` refers to itself", defs[anchor].name.text)
+                    } else {
+                        format!("cycle in definitions: {names}")
+                    };
+                    self.src
+                        .report(self.err(defs[anchor].name.loc, msg).with_help(
+                            "a definition cannot depend on itself, directly or through others",
+                        ));
+                    let (Some(&last), Some(&first)) = (cycle.last(), cycle.first()) else {
+                        break Vec::new();
+                    };
+                    deps[last].retain(|&(j, _)| j != first);
+                }
             }
         };
         for &i in &order {
@@ -786,7 +870,7 @@ impl<'a> V<'a> {
             }
             self.flags[i] = f;
         }
-        Ok(order)
+        order
     }
 
     /// Definitions an expression refers to, with the location of each use.
@@ -920,7 +1004,7 @@ impl<'a> V<'a> {
 
     /// With a phase's substitutions in place, definitions (and substituted
     /// parameters) must still be free of cycles.
-    fn phase_cycles(&self) -> Res<()> {
+    fn phase_cycles(&self) {
         let raw = self.raw;
         let nd = raw.definitions.len();
         for p in &raw.phases {
@@ -1003,10 +1087,9 @@ impl<'a> V<'a> {
                         cycle_names(&cycle, anchor, text)
                     )
                 };
-                return Err(self.err(loc, msg));
+                self.src.report(self.err(loc, msg));
             }
         }
-        Ok(())
     }
 }
 

@@ -277,6 +277,10 @@ fn locations() {
     let e = s.error(s.bodies[0].mass.loc, "mass matrix is singular");
     assert_eq!(
         e.to_string(),
+        "model-spec/some_model.toml:7:11: mass matrix is singular\n  |\n7 | mass = \"2 * m\"\n  |           ^"
+    );
+    assert_eq!(
+        e.summary(),
         "model-spec/some_model.toml:7:11: mass matrix is singular"
     );
 }

@@ -16,8 +16,8 @@ fn check_err(src: &str, line: usize, col: usize, fragment: &str) {
                 "expected an error at {line}:{col} containing {fragment:?}\n     got {e}\nsource:\n{src}"
             );
             assert_eq!(
-                e.to_string(),
-                format!("t.toml:{}:{}: {}", e.line, e.col, e.message)
+                e.to_string().lines().next(),
+                Some(format!("t.toml:{}:{}: {}", e.line, e.col, e.message).as_str())
             );
         }
     }
@@ -315,8 +315,25 @@ fn expression_syntax() {
         8,
         "expected a field name after `b.`",
     );
-    check_err(&output(&"(".repeat(300)), 9, 206, "too deeply nested");
-    check_err(&output(&["q"; 300].join("+")), 9, 517, "too deeply nested");
+    check_err(&output(&"(".repeat(300)), 9, 106, "too deeply nested");
+    // A long flat sum or product is not nesting.
+    check_ok(&output(&["q"; 300].join("+")));
+    check_ok(&output(&["q"; 300].join("*")));
+    check_ok(&output(&["q"; 30_000].join(" - ")));
+    // Real nesting is: 100 levels of parentheses, calls or unary minus.
+    check_ok(&output(&format!("{}q{}", "(".repeat(99), ")".repeat(99))));
+    check_err(
+        &output(&format!("{}q", "-".repeat(300))),
+        9,
+        106,
+        "too deeply nested",
+    );
+    check_err(
+        &output(&format!("{}q{}", "sin(".repeat(300), ")".repeat(300))),
+        9,
+        406,
+        "too deeply nested",
+    );
 }
 
 #[test]
@@ -1237,5 +1254,86 @@ fn load_reports_missing_files() {
         e.to_string()
             .starts_with("/nonexistent/dir/x.toml:1:1: cannot read the spec"),
         "{e}"
+    );
+}
+
+#[test]
+fn every_error_of_a_file_is_reported_in_file_order() {
+    let src = "[parameters]\nm = { vlaue = 1.0 }\nl = 1.0\n[coordinates]\ntheta = {}\n\
+               [[frame]]\nname = \"arm\"\nrotation = [[\"y\", \"thetta\"]]\n[[body]]\nname = \"bob\"\n\
+               frame = \"arm\"\nmass = \"m\"\nposition = [\"0\", \"0\", \"l*2x\"]\n[outputs]\no = \"q + q\"\n";
+    let e = spec::parse(src, "t.toml").expect_err("four mistakes");
+    let found: Vec<(usize, usize)> = e.diagnostics.iter().map(|d| (d.line, d.col)).collect();
+    // The misspelt key, the misspelt coordinate, the implicit product and
+    // the unknown `q` (once, though written twice); not `m`, whose
+    // declaration is the broken one.
+    assert_eq!(found, [(2, 7), (8, 20), (13, 27), (15, 6)], "{e}");
+    assert_eq!(e.count(), 4);
+    assert!(e.diagnostics[0].message.contains("unknown key `vlaue`"));
+    assert!(e.diagnostics[1].message.contains("did you mean `theta`?"));
+    assert!(e.diagnostics[2].message.contains("implicit multiplication"));
+    assert!(e.diagnostics[3].message.contains("unknown symbol `q`"));
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("t.toml:2:7: unknown key `vlaue`"),
+        "{shown}"
+    );
+    assert!(shown.ends_with("t.toml: 4 errors"), "{shown}");
+    // Four errors, each with its first line, and the count.
+    let heads = shown.lines().filter(|l| l.starts_with("t.toml:")).count();
+    assert_eq!(heads, 5, "{shown}");
+}
+
+#[test]
+fn the_display_shows_the_line_a_caret_and_the_help() {
+    let e = spec::parse(&output("q + m_rr"), "t.toml").expect_err("unknown");
+    assert_eq!(
+        e.to_string(),
+        "t.toml:9:10: unknown symbol `m_rr` in output `o` (did you mean `m_r`?)\n  \
+         |\n9 | o = \"q + m_rr\"\n  |          ^^^^ not declared\n  |\n  = help: a name in an \
+         expression is a parameter, a definition, a coordinate, `t` or `pi`: declare it \
+         under `[parameters]`, `[definitions]` or `[coordinates]`"
+    );
+}
+
+#[test]
+fn definition_cycles_are_all_reported() {
+    let src = with("[definitions]\na = \"b\"\nb = \"a\"\nc = \"d + 1\"\nd = \"c\"\ne = \"e\"\n");
+    let e = spec::parse(&src, "t.toml").expect_err("three cycles");
+    let msgs: Vec<&str> = e.diagnostics.iter().map(|d| d.message.as_str()).collect();
+    assert_eq!(
+        msgs,
+        [
+            "cycle in definitions: a -> b -> a",
+            "cycle in definitions: c -> d -> c",
+            "definition `e` refers to itself"
+        ]
+    );
+}
+
+#[test]
+fn an_unclosed_quote_is_reported_at_the_quote() {
+    // The next string's opening quote closes it: the parser then misses a
+    // comma after `description = `.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg, description = \"mass\" }\n",
+        2,
+        27,
+        "the string opened here with `\"` is not closed: it runs on into `description =`",
+    );
+    // Open at the end of the line: the parser notices on the next line.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg }\nl = 1.0\n",
+        2,
+        27,
+        "is not closed on its line",
+    );
+    check_err("[parameters]\nm = 'kg\n", 2, 5, "is not closed on its line");
+    // A real missing comma stays one.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg\" description = \"x\" }\n",
+        2,
+        32,
+        "missing comma",
     );
 }

@@ -274,3 +274,71 @@ proptest! {
         }
     }
 }
+
+/// Value of an expression of numbers and `+ - * /`.
+fn value(e: &Expr) -> f64 {
+    match &e.kind {
+        ExprKind::Num(v) => *v,
+        ExprKind::Neg(a) => -value(a),
+        ExprKind::Binary(op, a, b) => {
+            let (a, b) = (value(a), value(b));
+            match op {
+                BinOp::Add => a + b,
+                BinOp::Sub => a - b,
+                BinOp::Mul => a * b,
+                BinOp::Div => a / b,
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+}
+
+fn height(e: &Expr) -> usize {
+    1 + e.children().iter().map(|c| height(c)).max().unwrap_or(0)
+}
+
+#[test]
+fn long_flat_chains_are_balanced_not_nested() {
+    // 30,000 terms with both signs: more than 100,000 characters.
+    let terms: Vec<String> = (1..=30_000).map(|i| format!("{}", i % 7)).collect();
+    let mut text = terms[0].clone();
+    let mut expected = (1 % 7) as f64;
+    for (i, t) in terms.iter().enumerate().skip(1) {
+        let minus = i % 3 == 0;
+        text.push_str(if minus { " - " } else { " + " });
+        text.push_str(t);
+        expected += if minus { -1.0 } else { 1.0 } * t.parse::<f64>().unwrap();
+    }
+    assert!(text.len() > 100_000);
+    let e = parse_expression(&text).expect("a flat sum parses");
+    assert_eq!(value(&e), expected, "the balanced tree keeps every sign");
+    assert!(height(&e) <= 17, "height {}", height(&e));
+    // Products and quotients: 2 * 3 / 2 * 3 / 2 ... with powers of two.
+    let mut text = String::from("1");
+    let mut expected = 1.0f64;
+    for i in 0..20_000 {
+        let (op, x) = if i % 2 == 0 { ("*", 4.0) } else { ("/", 2.0) };
+        text.push_str(&format!(" {op} {x}"));
+        expected = if op == "*" {
+            expected * x
+        } else {
+            expected / x
+        };
+        if i % 1000 == 999 {
+            // Stay in range: divide back to 1 now and then.
+            text.push_str(&format!(" / {expected}"));
+            expected = 1.0;
+        }
+    }
+    let e = parse_expression(&text).expect("a flat product parses");
+    assert_eq!(value(&e), expected);
+    assert!(height(&e) <= 17);
+    // Short chains keep the tree of the text.
+    parses_as("a - b - c - d", "(((a - b) - c) - d)");
+    // Nesting is still bounded, at the place it exceeds the bound.
+    let deep = format!("{}x{}", "(".repeat(150), ")".repeat(150));
+    let err = parse_expression(&deep).expect_err("too deep");
+    assert!(err.message.contains("too deeply nested"), "{err}");
+    assert_eq!(err.col, 101);
+}

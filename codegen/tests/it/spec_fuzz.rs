@@ -13,24 +13,36 @@ const CORPUS: &[&str] = &[
 
 fn check(src: &str) -> Result<(), TestCaseError> {
     if let Err(e) = spec::parse(src, "fuzz.toml") {
+        prop_assert!(!e.diagnostics.is_empty());
+        prop_assert_eq!(
+            (e.line, e.col),
+            (e.diagnostics[0].line, e.diagnostics[0].col)
+        );
         let lines = src.split('\n').count();
-        prop_assert!(
-            e.line >= 1 && e.line <= lines,
-            "{} (input has {} lines)",
-            e,
-            lines
-        );
-        let line_len = src
-            .split('\n')
-            .nth(e.line - 1)
-            .map_or(0, |l| l.chars().count());
-        prop_assert!(
-            e.col >= 1 && e.col <= line_len + 1,
-            "{} (line has {} chars)",
-            e,
-            line_len
-        );
-        prop_assert!(!e.message.is_empty());
+        for d in &e.diagnostics {
+            prop_assert!(
+                d.line >= 1 && d.line <= lines,
+                "{} (input has {} lines)",
+                e.summary(),
+                lines
+            );
+            let line_len = src
+                .split('\n')
+                .nth(d.line - 1)
+                .map_or(0, |l| l.chars().count());
+            prop_assert!(
+                d.col >= 1 && d.col <= line_len + 1,
+                "{} (line has {} chars)",
+                e.summary(),
+                line_len
+            );
+            prop_assert!(!d.message.is_empty());
+        }
+        // The display (source lines, carets) never panics, and its first
+        // line is the first error.
+        let shown = e.to_string();
+        let head = format!("fuzz.toml:{}:{}: ", e.line, e.col);
+        prop_assert!(shown.starts_with(&head), "{}", shown);
     }
     Ok(())
 }
