@@ -3,6 +3,12 @@
 //! them all. Nothing is written outside `OUT_DIR`; a file is rewritten only
 //! when its content changes, and the output is byte-identical for the same
 //! specs.
+//!
+//! Nothing from a spec's file name reaches the generated code unchecked: a
+//! spec file must be named `[A-Za-z_][A-Za-z0-9_]*.toml`, and the model
+//! names must be distinct and not `models` or `launcher_pieces` (files of
+//! their own in `OUT_DIR`). Each such problem fails the build with a message
+//! naming the file.
 
 use std::path::{Path, PathBuf};
 
@@ -28,6 +34,13 @@ fn main() {
     let mut names: Vec<String> = Vec::new();
     let mut sources: Vec<String> = Vec::new();
     for path in &specs {
+        // The file name reaches generated code (the `include_str!` path
+        // below, the header of the model's module): only plain names.
+        if let Some(problem) = codegen::spec::file_name_problem(path) {
+            eprintln!("error: {problem}");
+            failed = true;
+            continue;
+        }
         let label = format!(
             "model-spec/{}",
             path.file_name()
@@ -37,6 +50,16 @@ fn main() {
         match codegen::lower::generate(path, &label) {
             Ok((code, _stats, lowered)) => {
                 let name = &lowered.model.name;
+                let taken: Vec<(&str, &str)> = names
+                    .iter()
+                    .zip(&sources)
+                    .map(|(n, l)| (n.as_str(), l.as_str()))
+                    .collect();
+                if let Some(problem) = codegen::spec::model_name_problem(name, &taken) {
+                    eprintln!("error: {label}: {problem}");
+                    failed = true;
+                    continue;
+                }
                 names.push(name.clone());
                 sources.push(label.clone());
                 let file = out_dir.join(format!("{name}.rs"));

@@ -203,6 +203,64 @@ pub fn name_problem(name: &str) -> Option<String> {
     reader::name_problem(name)
 }
 
+/// Why the file name of the spec at `path` cannot name a built-in model,
+/// or `None` when it can: it must be a plain identifier followed by `.toml`
+/// (`[A-Za-z_][A-Za-z0-9_]*.toml`), because it reaches generated Rust code
+/// (an `include_str!` path, a module's header comment). The reason quotes
+/// the name escaped, so it is safe to print.
+pub fn file_name_problem(path: &Path) -> Option<String> {
+    let shown = path.display().to_string().escape_debug().to_string();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let Some(name) = name else {
+        return Some(format!("`{shown}` has no file name"));
+    };
+    let Some(stem) = name.strip_suffix(".toml") else {
+        return Some(format!("spec file `{shown}` does not end in `.toml`"));
+    };
+    let mut chars = stem.chars();
+    let plain = chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !plain {
+        return Some(format!(
+            "spec file `{shown}`: its name is not a plain identifier followed by `.toml` \
+             ([A-Za-z_][A-Za-z0-9_]*.toml), and it reaches the generated code: rename the \
+             file (the model's name can also be set with `[model] name`)"
+        ));
+    }
+    None
+}
+
+/// Why `name` cannot be the name of one more built-in model, or `None` when
+/// it can; `taken` lists the models already built (name, spec file). Each
+/// model becomes `OUT_DIR/<name>.rs` and the module
+/// `launcher::models::<name>`, beside `models.rs` (the index of the models)
+/// and `launcher_pieces.rs` (the launcher cut into pieces for a test): those
+/// two names are reserved, and no two models may share a name.
+pub fn model_name_problem(name: &str, taken: &[(&str, &str)]) -> Option<String> {
+    let reserved = match name {
+        "models" => Some("OUT_DIR/models.rs is the index of every model"),
+        "launcher_pieces" => {
+            Some("OUT_DIR/launcher_pieces.rs holds the launcher cut into pieces for a test")
+        }
+        _ => None,
+    };
+    if let Some(why) = reserved {
+        return Some(format!(
+            "the model name `{name}` is reserved ({why}): rename the file or set another \
+             `[model] name`"
+        ));
+    }
+    taken.iter().find(|(n, _)| *n == name).map(|(_, file)| {
+        format!(
+            "the model name `{name}` is already the name of {file}: every model needs its own \
+             name (it becomes the module `launcher::models::{name}`); rename one of the files \
+             or set another `[model] name`"
+        )
+    })
+}
+
 /// The file stem of `file` made into a valid model name.
 fn model_name_from_file(file: &str) -> String {
     let stem = Path::new(file)

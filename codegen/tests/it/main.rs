@@ -9,6 +9,7 @@ mod determinism;
 mod formulations;
 mod mass_check;
 mod paper_frames;
+mod pipeline_fuzz;
 mod spec_ast;
 mod spec_errors;
 mod spec_expr;

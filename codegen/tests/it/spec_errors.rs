@@ -1337,3 +1337,83 @@ fn an_unclosed_quote_is_reported_at_the_quote() {
         "missing comma",
     );
 }
+
+#[test]
+fn text_that_would_break_the_generated_code_is_refused_where_it_is() {
+    // Raw in the file: located at the character.
+    check_err(
+        "[parameters]\nm = { value = 1, description = \"left \u{202E}right\" }\n",
+        2,
+        38,
+        "bidirectional control character U+202E in `description` of parameter `m`",
+    );
+    check_err(
+        "[coordinates]\nq = { unit = \"m\u{2066}\" }\n",
+        2,
+        16,
+        "bidirectional control character U+2066 in `unit` of coordinate `q`",
+    );
+    // Escaped in the file: located at the string.
+    check_err(
+        &with("[outputs]\no = { expr = \"q\", description = \"a\\rb\" }"),
+        9,
+        33,
+        "control character U+000D in `description` of output `o`",
+    );
+    check_err(
+        &with("[model]\ndescription = \"x\\u0000\""),
+        9,
+        15,
+        "control character U+0000 in `description` of `[model]`",
+    );
+    // Tabs, newlines, quotes, backslashes and non-ASCII are fine.
+    check_ok(&with(
+        "[model]\ndescription = \"a\\tb\\nc \\\"q\\\" \\\\ °é 🚀 */ /* {}\"",
+    ));
+}
+
+#[test]
+fn spec_file_names_must_be_plain() {
+    use std::path::Path;
+    assert_eq!(
+        spec::file_name_problem(Path::new("model-spec/my_model2.toml")),
+        None
+    );
+    for bad in [
+        "model-spec/q\", compile_error!(\"INJECTED\"), \".toml",
+        "model-spec/two\nlines.toml",
+        "model-spec/my-model.toml",
+        "model-spec/2d.toml",
+        "model-spec/.toml",
+    ] {
+        let p = spec::file_name_problem(Path::new(bad)).expect(bad);
+        assert!(p.contains("is not a plain identifier"), "{p}");
+        assert!(!p.contains('\n'), "the name is shown escaped: {p}");
+    }
+    assert!(spec::file_name_problem(Path::new("model-spec/m.txt"))
+        .expect("not toml")
+        .contains("does not end in `.toml`"));
+    assert_eq!(
+        spec::file_name_problem(Path::new("model-spec/q\".toml")).unwrap(),
+        "spec file `model-spec/q\\\".toml`: its name is not a plain identifier followed by \
+         `.toml` ([A-Za-z_][A-Za-z0-9_]*.toml), and it reaches the generated code: rename the \
+         file (the model's name can also be set with `[model] name`)"
+    );
+}
+
+#[test]
+fn model_names_must_be_free() {
+    let taken = [("pendulum", "model-spec/pendulum.toml")];
+    assert_eq!(spec::model_name_problem("cart_pole", &taken), None);
+    let dup = spec::model_name_problem("pendulum", &taken).expect("taken");
+    assert!(
+        dup.starts_with(
+            "the model name `pendulum` is already the name of model-spec/pendulum.toml"
+        ),
+        "{dup}"
+    );
+    for reserved in ["models", "launcher_pieces"] {
+        let p = spec::model_name_problem(reserved, &[]).expect(reserved);
+        assert!(p.contains("is reserved"), "{p}");
+    }
+}

@@ -303,7 +303,7 @@ fn long_flat_chains_are_balanced_not_nested() {
     // 30,000 terms with both signs: more than 100,000 characters.
     let terms: Vec<String> = (1..=30_000).map(|i| format!("{}", i % 7)).collect();
     let mut text = terms[0].clone();
-    let mut expected = (1 % 7) as f64;
+    let mut expected = 1.0;
     for (i, t) in terms.iter().enumerate().skip(1) {
         let minus = i % 3 == 0;
         text.push_str(if minus { " - " } else { " + " });
