@@ -14,6 +14,10 @@ use crate::mechanics::{
 use crate::spec::SpecError;
 use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
 
+mod physics;
+
+pub use physics::{At, PhaseTerms};
+
 /// A model lowered into one CAS arena.
 #[derive(Debug, Clone)]
 pub struct Lowered {
@@ -27,6 +31,34 @@ pub struct Lowered {
     pub model: GenModel,
     /// Per phase: the kinematics of frames and bodies.
     pub kinematics: Vec<Kinematics>,
+    /// Per phase: the expressions of the physics checks (masses, inertias,
+    /// gravity, the mass matrix); see [`Lowered::check_physics`].
+    pub physics: Vec<PhaseTerms>,
+}
+
+impl Lowered {
+    /// The physics checks of every phase at `at`: every mass finite and not
+    /// negative, every inertia tensor one a body can have (moments not
+    /// negative, the triangle inequalities, positive semi-definite about
+    /// every axis), the gravity direction a unit vector, and the mass matrix
+    /// positive definite on the coordinates a phase does not freeze. Each
+    /// error is located at the mistake (a body's mass, an inertia entry,
+    /// `direction`, a coordinate) and says the value it has; a singular mass
+    /// matrix names the combination of coordinates that moves no mass.
+    ///
+    /// Lowering runs them with the default parameters at the spec's start
+    /// state; a run can call them again with its own parameter values
+    /// (`spec` must be the spec this model was lowered from).
+    pub fn check_physics(&self, spec: &Spec, at: &At<'_>) -> Result<(), SpecError> {
+        physics::check(
+            spec,
+            &self.cas,
+            &self.params,
+            &self.state,
+            &self.physics,
+            at,
+        )
+    }
 }
 
 struct Lowerer<'s> {
@@ -410,75 +442,14 @@ impl<'s> Lowerer<'s> {
         Ok((Rotation::Matrix(out), p))
     }
 
-    /// The mass matrix must be positive definite at the spec's initial
-    /// state with the default parameters: a negative mass or inertia, or a
-    /// kinetic energy that does not cover every coordinate, fails the build
-    /// here instead of the run.
-    fn check_mass_matrix_at_start(
-        &self,
-        eq: &mechanics::Equations,
-        phase: &ast::Phase,
-    ) -> Result<(), SpecError> {
-        let spec = self.spec;
-        let mut values: BTreeMap<Sym, f64> = BTreeMap::new();
-        for p in &spec.parameters {
-            values.insert(self.params[&p.name.text], p.value);
-        }
-        for (i, c) in spec.coordinates.iter().enumerate() {
-            values.insert(self.state.coords[i], c.initial);
-            values.insert(self.state.rates[i], 0.0);
-        }
-        values.insert(self.state.time, 0.0);
-        let env = |s: Sym| values.get(&s).copied().unwrap_or(0.0);
-        let n = spec.coordinates.len();
-        let roots: Vec<Id> = eq.mass.iter().flatten().copied().collect();
-        let a = self.cas.eval_many(&roots, &env);
-        // Cholesky; the first non-positive pivot names the coordinate.
-        let mut l = vec![0.0; n * n];
-        for j in 0..n {
-            let mut d = a[j * n + j];
-            for k in 0..j {
-                d -= l[j * n + k] * l[j * n + k];
-            }
-            if d.is_nan() || d <= 0.0 || !d.is_finite() {
-                let c = &spec.coordinates[j];
-                let in_phase = if phase.implicit {
-                    String::new()
-                } else {
-                    format!(" in phase `{}`", phase.name.text)
-                };
-                let what = if d == 0.0 {
-                    "singular"
-                } else {
-                    "not positive definite"
-                };
-                return Err(err(
-                    spec,
-                    c.name.loc,
-                    format!(
-                        "the mass matrix is {what}{in_phase} at the initial state with the default parameters (pivot {d:e} at coordinate `{}`): check the masses and inertias of the bodies that move with it",
-                        c.name.text
-                    ),
-                ));
-            }
-            let djj = d.sqrt();
-            l[j * n + j] = djj;
-            for i in j + 1..n {
-                let mut v = a[i * n + j];
-                for k in 0..j {
-                    v -= l[i * n + k] * l[j * n + k];
-                }
-                l[i * n + j] = v / djj;
-            }
-        }
-        Ok(())
-    }
-
     fn place_frame(&self, name: &str) -> Option<usize> {
         self.spec.frames.iter().position(|f| f.name.text == name)
     }
 
-    fn phase(&mut self, phase: &ast::Phase) -> Result<(PhaseGen, Kinematics), SpecError> {
+    fn phase(
+        &mut self,
+        phase: &ast::Phase,
+    ) -> Result<(PhaseGen, Kinematics, PhaseTerms), SpecError> {
         let spec = self.spec;
         let mut cx = PhaseCtx {
             phase,
@@ -624,7 +595,13 @@ impl<'s> Lowerer<'s> {
         let eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
             .map_err(mech)?;
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
-        self.check_mass_matrix_at_start(&eq, phase)?;
+        let terms = PhaseTerms {
+            phase: spec.phase_index(&phase.name.text).unwrap_or(0),
+            bodies: sys.bodies.iter().map(|b| (b.mass, b.inertia)).collect(),
+            gravity: sys.gravity,
+            mass: eq.mass.clone(),
+            frozen: sys.frozen.clone(),
+        };
         cx.kin = Some(kin.clone());
         let mut outputs = Vec::with_capacity(spec.outputs.len());
         for o in &spec.outputs {
@@ -644,6 +621,7 @@ impl<'s> Lowerer<'s> {
                 events,
             },
             kin,
+            terms,
         ))
     }
 }
@@ -734,10 +712,12 @@ pub fn lower_with(
     };
     let mut phases = Vec::with_capacity(spec.phases.len());
     let mut kins = Vec::with_capacity(spec.phases.len());
+    let mut physics = Vec::with_capacity(spec.phases.len());
     for ph in &spec.phases {
-        let (p, k) = lw.phase(ph)?;
+        let (p, k, t) = lw.phase(ph)?;
         phases.push(p);
         kins.push(k);
+        physics.push(t);
     }
     let text = |s: &Option<String>| s.clone().unwrap_or_default();
     let model = GenModel {
@@ -794,13 +774,27 @@ pub fn lower_with(
             .collect(),
         phases,
     };
-    Ok(Lowered {
+    let lowered = Lowered {
         cas: lw.cas,
         state: lw.state,
         params: param_syms,
         model,
         kinematics: kins,
-    })
+        physics,
+    };
+    // Physics that is wrong fails the build, located where it is written.
+    let defaults: Vec<f64> = spec.parameters.iter().map(|p| p.value).collect();
+    let q: Vec<f64> = spec.coordinates.iter().map(|c| c.initial).collect();
+    lowered.check_physics(
+        spec,
+        &At {
+            params: &defaults,
+            q: &q,
+            t: 0.0,
+            wording: "with the default parameters",
+        },
+    )?;
+    Ok(lowered)
 }
 
 /// Loads, lowers and emits one spec file; returns the generated source and

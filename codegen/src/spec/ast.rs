@@ -410,6 +410,45 @@ pub struct Range {
     pub loc: Loc,
 }
 
+/// Bounds a parameter's value must keep, declared in the spec (`positive =
+/// true`, `min = 0`, `max = 1`; `min` and `max` are inclusive). The default
+/// value and the sampling range are checked against them when the spec is
+/// read; [`Spec::check_parameter`] checks any other value (a run's `--set`,
+/// a parameter file).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Bounds {
+    /// Smallest value allowed.
+    pub min: Option<f64>,
+    /// Largest value allowed.
+    pub max: Option<f64>,
+    /// Whether the value must be above zero.
+    pub positive: bool,
+}
+
+impl Bounds {
+    /// Whether nothing is declared.
+    pub fn is_unbounded(&self) -> bool {
+        self.min.is_none() && self.max.is_none() && !self.positive
+    }
+
+    /// Why `value` breaks the bounds ("it must be positive"), or `None`.
+    pub fn problem(&self, value: f64) -> Option<String> {
+        if !value.is_finite() {
+            return Some("it must be a finite number".to_string());
+        }
+        if self.positive && value <= 0.0 {
+            return Some("it must be positive (`positive = true`)".to_string());
+        }
+        if let Some(lo) = self.min.filter(|&lo| value < lo) {
+            return Some(format!("it must be at least {lo} (`min = {lo}`)"));
+        }
+        if let Some(hi) = self.max.filter(|&hi| value > hi) {
+            return Some(format!("it must be at most {hi} (`max = {hi}`)"));
+        }
+        None
+    }
+}
+
 /// `[parameters]` entry: a named number that can be changed at run time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
@@ -425,6 +464,8 @@ pub struct Parameter {
     pub description: Option<String>,
     /// Optional range for random sampling.
     pub range: Option<Range>,
+    /// Bounds the value must keep (default: none).
+    pub bounds: Bounds,
 }
 
 /// `[definitions]` entry: a named expression.
@@ -922,6 +963,60 @@ impl Spec {
         }
         chain.reverse();
         chain
+    }
+
+    /// Whether `value` may be given to the parameter `name` (a run's
+    /// `--set`, a parameter file): the name must be a parameter, not a
+    /// definition or a coordinate, and the value finite and within the
+    /// parameter's [`Bounds`]. The error says which and what to do.
+    pub fn check_parameter(&self, name: &str, value: f64) -> Result<(), String> {
+        match self.symbol(name) {
+            Some(Symbol::Parameter(p)) => match p.bounds.problem(value) {
+                None => Ok(()),
+                Some(problem) => Err(format!(
+                    "`{name}` = {value} is refused: {problem}, as declared at {}:{}",
+                    self.file, p.name.loc.line
+                )),
+            },
+            Some(Symbol::Definition(d)) => {
+                let uses: Vec<&str> = d
+                    .expr
+                    .symbols()
+                    .into_iter()
+                    .filter(|s| self.parameter(s).is_some())
+                    .collect();
+                let hint = if uses.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; set the parameters it is made of: {}",
+                        super::error::list_names(&uses, 10)
+                    )
+                };
+                Err(format!(
+                    "`{name}` is a definition (`{name} = {}`, {}:{}), not a parameter: it cannot \
+                     be set{hint}",
+                    super::error::excerpt(&d.expr.to_string()),
+                    self.file,
+                    d.name.loc.line
+                ))
+            }
+            Some(Symbol::Coordinate(_)) => Err(format!(
+                "`{name}` is a coordinate, not a parameter: its value at the start of a run is \
+                 a start state (the coordinate's `start`), not a parameter"
+            )),
+            Some(Symbol::Time) | Some(Symbol::Pi) => Err(format!(
+                "`{name}` is built in, not a parameter: it cannot be set"
+            )),
+            None => {
+                let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
+                Err(format!(
+                    "unknown parameter `{}`{}",
+                    super::error::excerpt(name),
+                    super::error::hint(name, "parameters", &names)
+                ))
+            }
+        }
     }
 
     /// An error at `loc` in this spec's file, for later stages (with the

@@ -278,8 +278,11 @@ fn span_at(text: &str, off: usize) -> Range<usize> {
         return off..off;
     };
     let word = |ch: char| ch.is_ascii_alphanumeric() || ch == '_' || ch == '.';
-    let len = if word(c) {
-        line.find(|ch: char| !word(ch)).unwrap_or(line.len())
+    let signed = (c == '-' || c == '+') && line[1..].starts_with(|d: char| d.is_ascii_digit());
+    let len = if word(c) || signed {
+        1 + line[1..]
+            .find(|ch: char| !word(ch))
+            .unwrap_or(line.len() - 1)
     } else if c == '"' || c == '\'' {
         line[1..].find(c).map_or(1, |i| i + 2)
     } else {

@@ -962,6 +962,7 @@ impl<'s> Reader<'s> {
                 unit: None,
                 description: None,
                 range: None,
+                bounds: Bounds::default(),
             });
         }
         let t = match v.get_ref() {
@@ -976,17 +977,99 @@ impl<'s> Reader<'s> {
                 ))
             }
         };
-        self.check_keys(&t, &["value", "unit", "description", "range"]);
+        self.check_keys(
+            &t,
+            &[
+                "value",
+                "unit",
+                "description",
+                "range",
+                "positive",
+                "min",
+                "max",
+            ],
+        );
         let val = self.req(&t, "value", "a finite number")?;
+        let value = self.number(val, &format!("`value` of {}", t.what))?;
+        let range = t
+            .get("range")
+            .map(|r| self.range(r, &format!("`range` of {}", t.what)))
+            .transpose()?;
+        let bound = |key: &str| -> Res<Option<(f64, Loc)>> {
+            t.get(key)
+                .map(|b| {
+                    Ok((
+                        self.number(b, &format!("`{key}` of {}", t.what))?,
+                        self.val_loc(b),
+                    ))
+                })
+                .transpose()
+        };
+        let min = bound("min")?;
+        let max = bound("max")?;
+        let positive = match t.get("positive") {
+            Some(b) => Some((
+                self.boolean(b, &format!("`positive` of {}", t.what))?,
+                self.val_loc(b),
+            )),
+            None => None,
+        };
+        let bounds = Bounds {
+            min: min.map(|b| b.0),
+            max: max.map(|b| b.0),
+            positive: positive.is_some_and(|p| p.0),
+        };
+        if let (Some((lo, _)), Some((hi, at))) = (min, max) {
+            if lo > hi {
+                return Err(self.err(
+                    at,
+                    format!("`max` = {hi} of {} is below its `min` = {lo}", t.what),
+                ));
+            }
+        }
+        // The default must keep the bounds; so must the sampling range, or
+        // `verify` would try values the model refuses.
+        if let Some(problem) = bounds.problem(value) {
+            let anchor = positive
+                .filter(|p| p.0 && value <= 0.0)
+                .map(|p| p.1)
+                .or_else(|| min.filter(|m| value < m.0).map(|m| m.1))
+                .or_else(|| max.filter(|m| value > m.0).map(|m| m.1));
+            let mut e = self
+                .err(
+                    self.val_loc(val),
+                    format!("the default value of {} is {value}, but {problem}", t.what),
+                )
+                .with_label("out of bounds");
+            if let Some(a) = anchor.filter(|a| a.line != self.val_loc(val).line) {
+                e = e.with_help(format!(
+                    "the bound is declared at line {}: change the value or the bound",
+                    a.line
+                ));
+            }
+            self.src.report(e);
+        }
+        if let Some(r) = &range {
+            for (end, x) in [("lower", r.lo), ("upper", r.hi)] {
+                if let Some(problem) = bounds.problem(x) {
+                    self.src.report(self.err(
+                        r.loc,
+                        format!(
+                            "the {end} end {x} of the sampling `range` of {} is out of its \
+                             bounds: {problem}",
+                            t.what
+                        ),
+                    ));
+                }
+            }
+        }
         Ok(Parameter {
-            value: self.number(val, &format!("`value` of {}", t.what))?,
+            value,
             value_loc: self.val_loc(val),
             unit: self.opt_text(&t, "unit")?,
             description: self.opt_text(&t, "description")?,
-            range: t
-                .get("range")
-                .map(|r| self.range(r, &format!("`range` of {}", t.what)))
-                .transpose()?,
+            range,
+            bounds,
             name,
         })
     }

@@ -9,6 +9,9 @@ use super::reader::Raw;
 
 type Res<T> = Result<T, SpecError>;
 
+/// Largest constant exponent (in magnitude) of a power of a varying base.
+const MAX_EXPONENT: f64 = 64.0;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
     Parameter,
@@ -203,6 +206,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
     let sites = v.sites();
     for s in &sites {
         v.resolve(s.expr, &s.what);
+        v.powers(s.expr, &s.what);
     }
     let order = v.definitions();
     for s in &sites {
@@ -808,6 +812,39 @@ impl<'a> V<'a> {
                 self.src.report(self.unknown(base, self.err(n.loc, msg)));
             }
             _ => {}
+        });
+    }
+
+    /// Powers of a varying base with a huge constant exponent: `x^100000`
+    /// overflows for |x| just above 1 and vanishes just below, so it is no
+    /// physical term but a slip (`x^10` meant, or `x*1e5`).
+    fn powers(&self, e: &Expr, what: &str) {
+        e.walk(&mut |n| {
+            let ExprKind::Binary(BinOp::Pow, base, exp) = &n.kind else {
+                return;
+            };
+            let Some(k) = exp.as_num() else { return };
+            if base.as_num().is_some() || k.abs() <= MAX_EXPONENT {
+                return;
+            }
+            // |x|^k overflows f64 above exp(709.78 / |k|) and underflows to 0
+            // below exp(-745.13 / |k|) (the other way round for k < 0).
+            let high = (f64::MAX.ln() / k.abs()).exp();
+            let low = ((f64::MIN_POSITIVE * f64::EPSILON).ln() / k.abs()).exp();
+            self.src.report(
+                self.err(
+                    n.loc,
+                    format!(
+                        "exponent {k} in {what} is too large: `{}` is infinite or 0 unless \
+                         |{}| is between {low:.6} and {high:.6} (at most {MAX_EXPONENT} in \
+                         magnitude is accepted)",
+                        excerpt(&n.to_string()),
+                        excerpt(&base.to_string()),
+                    ),
+                )
+                .with_label("exponent too large")
+                .with_help("a power this large is almost always a slip: check the exponent"),
+            );
         });
     }
 

@@ -380,17 +380,17 @@ name = "body_c"
 frame = "c"
 mass = "m"
 position = ["0.1", "0.2", "0.3"]
-inertia = { xx = "1", yy = "2", zz = "3", xz = "0.2" }
+inertia = { xx = "1.5", yy = "2", zz = "3", xz = "0.2" }
 [[body]]
 name = "body_d"
 frame = "d"
 mass = "m"
 position = ["0.2", "0", "0"]
 rotation = [["z", "q"], ["z", "r"]]
-inertia = { xx = "1", yy = "2", zz = "3", yz = "0.1" }
+inertia = { xx = "1.5", yy = "2", zz = "3", yz = "0.1" }
 [gravity]
 acceleration = "g"
-direction = ["0.3", "0", "1"]
+direction = ["0.6", "0", "0.8"]
 "#;
 
 type M3 = [[f64; 3]; 3];

@@ -1100,7 +1100,7 @@ fn numbers_and_ranges() {
 
 #[test]
 fn unknown_keys_and_sections() {
-    check_err("[parameters]\nm = { vlaue = 1 }", 2, 7, "unknown key `vlaue` in parameter `m` (did you mean `value`? expected one of: `value`, `unit`, `description`, `range`)");
+    check_err("[parameters]\nm = { vlaue = 1 }", 2, 7, "unknown key `vlaue` in parameter `m` (did you mean `value`? expected one of: `value`, `unit`, `description`, `range`, `positive`, `min`, `max`)");
     check_err(
         "[bodies]\nx = 1",
         1,
