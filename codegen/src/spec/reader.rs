@@ -884,6 +884,10 @@ impl<'s> Reader<'s> {
             section => {
                 for mut t in self.table_array(k, v)? {
                     let name = self.peek_name(&t);
+                    if let Some(n) = name.as_deref().filter(|n| name_problem(n).is_none()) {
+                        // Messages name the item from the start.
+                        t.what = format!("{section} `{n}`");
+                    }
                     if let Err(e) = self.item(section, &mut t, raw) {
                         errors.report(e);
                         raw.broken.extend(name);

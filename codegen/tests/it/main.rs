@@ -7,6 +7,7 @@ mod cas_props;
 mod cas_unit;
 mod determinism;
 mod formulations;
+mod golden;
 mod mass_check;
 mod paper_frames;
 mod pipeline_fuzz;
