@@ -178,7 +178,7 @@ fn chain_spec(n: usize, frames: Frames) -> String {
         let _ = writeln!(
             w,
             "th_{k} = {{ description = \"angle of rod {k} {what}\", unit = \"rad\", \
-             range = [-1.0, 1.0], rate_range = [-2.0, 2.0], initial = {:.3} }}",
+             range = [-1.0, 1.0], rate_range = [-2.0, 2.0], guess = {:.3} }}",
             0.1 / k as f64
         );
     }

@@ -34,6 +34,10 @@ pub struct Lowered {
     /// Per phase: the expressions of the physics checks (masses, inertias,
     /// gravity, the mass matrix); see [`Lowered::check_physics`].
     pub physics: Vec<PhaseTerms>,
+    /// Where a run starts, as the spec says: the coordinates with a start
+    /// value, the guesses of the equilibrium search for the others, the
+    /// rates (see [`ast::Coordinate`] for the rule).
+    pub start: ast::StartState,
 }
 
 impl Lowered {
@@ -781,10 +785,11 @@ pub fn lower_with(
         model,
         kinematics: kins,
         physics,
+        start: spec.start_state(),
     };
     // Physics that is wrong fails the build, located where it is written.
     let defaults: Vec<f64> = spec.parameters.iter().map(|p| p.value).collect();
-    let q: Vec<f64> = spec.coordinates.iter().map(|c| c.initial).collect();
+    let q = lowered.start.search_from();
     lowered.check_physics(
         spec,
         &At {

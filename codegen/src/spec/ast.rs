@@ -488,6 +488,14 @@ pub struct Definition {
 }
 
 /// `[coordinates]` entry: a generalized coordinate.
+///
+/// Where a run starts: a coordinate with `start` starts at that value; the
+/// others start at the static equilibrium of the first phase, found by
+/// Newton's method from their `guess` with the started and the frozen
+/// coordinates held. Every coordinate starts with its `start_rate` (default
+/// 0). A coordinate frozen in the first phase is held at its `start` (or its
+/// `guess`) and starts at rest: a `start_rate` on it is an error. See
+/// [`Spec::start_state`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Coordinate {
     /// Name.
@@ -500,10 +508,103 @@ pub struct Coordinate {
     pub range: Range,
     /// Range of rates for random sampling (default `[-1, 1]`).
     pub rate_range: Range,
-    /// Initial value (default 0).
+    /// Starting guess of the static-equilibrium search (default 0); not
+    /// where the run starts (that is `start`).
+    pub guess: f64,
+    /// Value at t = 0, if given; `None`: the static equilibrium.
+    pub start: Option<f64>,
+    /// Where `start` is written.
+    pub start_loc: Option<Loc>,
+    /// Rate at t = 0 (default 0).
+    pub start_rate: f64,
+    /// Where `start_rate` is written.
+    pub start_rate_loc: Option<Loc>,
+    /// Where the equilibrium search starts: `start` if given, else `guess`
+    /// (kept under its former name for the code that reads it).
     pub initial: f64,
-    /// Initial rate (default 0).
+    /// The same as `start_rate` (kept under its former name).
     pub rate_initial: f64,
+}
+
+/// Where a run starts, from the spec (see [`Coordinate`] for the rule).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartState {
+    /// Per coordinate, in spec order: the value at t = 0 if the spec (or the
+    /// run, through [`StartState::set`]) gives one; `None` for a coordinate
+    /// that starts at the static equilibrium.
+    pub q: Vec<Option<f64>>,
+    /// Per coordinate: the starting guess of the equilibrium search.
+    pub guess: Vec<f64>,
+    /// Per coordinate: the rate at t = 0.
+    pub qd: Vec<f64>,
+    /// Per coordinate: whether the first phase freezes it (held at its start
+    /// or guess, rate 0).
+    pub frozen: Vec<bool>,
+    /// Coordinate names, for [`StartState::set`].
+    pub names: Vec<String>,
+}
+
+impl StartState {
+    /// Per coordinate: whether the static-equilibrium search holds it fixed
+    /// (it has a start value, or the first phase freezes it).
+    pub fn held(&self) -> Vec<bool> {
+        self.q
+            .iter()
+            .zip(&self.frozen)
+            .map(|(q, f)| q.is_some() || *f)
+            .collect()
+    }
+
+    /// Where the equilibrium search starts: the start values where given,
+    /// the guesses elsewhere. With [`StartState::held`], the search finds
+    /// the start positions: the held coordinates stay, the others move to
+    /// the equilibrium.
+    pub fn search_from(&self) -> Vec<f64> {
+        self.q
+            .iter()
+            .zip(&self.guess)
+            .map(|(q, g)| q.unwrap_or(*g))
+            .collect()
+    }
+
+    /// Whether any coordinate has a start value (else the run starts at the
+    /// static equilibrium in every coordinate).
+    pub fn is_displaced(&self) -> bool {
+        self.q.iter().any(Option::is_some)
+    }
+
+    /// Sets the start value (`rate == false`) or the start rate (`rate ==
+    /// true`) of the coordinate `name` for a run (`--initial NAME=V`,
+    /// `--initial-rate NAME=V`), checked: the name must be a coordinate, the
+    /// value finite, and a coordinate frozen in the first phase cannot be
+    /// given a rate.
+    pub fn set(&mut self, name: &str, value: f64, rate: bool) -> Result<(), String> {
+        let names: Vec<&str> = self.names.iter().map(String::as_str).collect();
+        let Some(i) = self.names.iter().position(|n| n == name) else {
+            return Err(format!(
+                "unknown coordinate `{}`{}",
+                super::error::excerpt(name),
+                super::error::hint(name, "coordinates", &names)
+            ));
+        };
+        if !value.is_finite() {
+            return Err(format!(
+                "the start of `{name}` must be a finite number, found {value}"
+            ));
+        }
+        if rate {
+            if self.frozen[i] && value != 0.0 {
+                return Err(format!(
+                    "`{name}` is frozen in the first phase: it starts at rest (rate 0) and \
+                     stays so until that phase ends"
+                ));
+            }
+            self.qd[i] = value;
+        } else {
+            self.q[i] = Some(value);
+        }
+        Ok(())
+    }
 }
 
 /// A vector of three expressions.
@@ -942,6 +1043,27 @@ impl Spec {
     /// Index of the phase called `name`.
     pub fn phase_index(&self, name: &str) -> Option<usize> {
         self.phases.iter().position(|p| p.name.text == name)
+    }
+
+    /// Where a run starts, as the spec says (see [`Coordinate`] for the
+    /// rule).
+    pub fn start_state(&self) -> StartState {
+        let first = self.phases.first();
+        StartState {
+            q: self.coordinates.iter().map(|c| c.start).collect(),
+            guess: self.coordinates.iter().map(|c| c.guess).collect(),
+            qd: self.coordinates.iter().map(|c| c.start_rate).collect(),
+            frozen: self
+                .coordinates
+                .iter()
+                .map(|c| first.is_some_and(|p| p.is_frozen(&c.name.text)))
+                .collect(),
+            names: self
+                .coordinates
+                .iter()
+                .map(|c| c.name.text.clone())
+                .collect(),
+        }
     }
 
     /// The definitions in dependency order: each after the ones it uses.

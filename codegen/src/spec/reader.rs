@@ -1131,17 +1131,64 @@ impl<'s> Reader<'s> {
     fn coordinate(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Coordinate> {
         let name = self.decl_name(self.key_name(k))?;
         let t = self.as_table(v, name.loc, format!("coordinate `{}`", name.text))?;
-        self.check_keys(
-            &t,
-            &[
-                "description",
-                "unit",
-                "range",
-                "rate_range",
-                "initial",
-                "rate_initial",
-            ],
-        );
+        // The former names, which read as "where the run starts" but were
+        // not: a located error says what to write instead.
+        for (old, new) in [("initial", "guess"), ("rate_initial", "start_rate")] {
+            if let Some(key) = t.key(old) {
+                let text = t
+                    .get(old)
+                    .and_then(|x| self.src.text.get(x.span()))
+                    .unwrap_or("0");
+                let help = if old == "initial" {
+                    format!(
+                        "write `guess = {text}` for the starting guess of the equilibrium \
+                         search, or `start = {text}` to start the run there"
+                    )
+                } else {
+                    format!("write `start_rate = {text}`")
+                };
+                self.src.report(
+                    self.err(
+                        self.key_loc(key),
+                        format!(
+                            "`{old}` of {} is now called `{new}`{}",
+                            t.what,
+                            if old == "initial" {
+                                ": it was only the starting guess of the static-equilibrium \
+                                 search, not where the run starts (that is `start`)"
+                            } else {
+                                ": the rate at t = 0"
+                            }
+                        ),
+                    )
+                    .with_label("former name")
+                    .with_help(help),
+                );
+            }
+        }
+        let keys = [
+            "description",
+            "unit",
+            "range",
+            "rate_range",
+            "guess",
+            "start",
+            "start_rate",
+        ];
+        let unknown_keys: Vec<(&Key<'_>, &Val<'_>)> = entries(t.table)
+            .into_iter()
+            .filter(|(k, _)| !matches!(k.get_ref().as_ref(), "initial" | "rate_initial"))
+            .collect();
+        if unknown_keys.len() != t.table.len() {
+            // Checked above; the other keys as usual.
+            let mut rest = DeTable::new();
+            for (k, v) in unknown_keys {
+                rest.insert(k.clone(), v.clone());
+            }
+            self.check_keys(&Tab::new(&rest, t.loc, t.what.clone()), &keys);
+        } else {
+            self.check_keys(&t, &keys);
+        }
         let default = Range {
             lo: -1.0,
             hi: 1.0,
@@ -1155,19 +1202,31 @@ impl<'s> Reader<'s> {
             Some(r) => self.range(r, &format!("`rate_range` of {}", t.what))?,
             None => default,
         };
-        let num = |key: &str| -> Res<f64> {
-            match t.get(key) {
-                Some(x) => self.number(x, &format!("`{key}` of {}", t.what)),
-                None => Ok(0.0),
-            }
+        let num = |key: &str| -> Res<Option<(f64, Loc)>> {
+            t.get(key)
+                .map(|x| {
+                    Ok((
+                        self.number(x, &format!("`{key}` of {}", t.what))?,
+                        self.val_loc(x),
+                    ))
+                })
+                .transpose()
         };
+        let guess = num("guess")?.map_or(0.0, |g| g.0);
+        let start = num("start")?;
+        let start_rate = num("start_rate")?;
         Ok(Coordinate {
             description: self.opt_text(&t, "description")?,
             unit: self.opt_text(&t, "unit")?,
             range,
             rate_range,
-            initial: num("initial")?,
-            rate_initial: num("rate_initial")?,
+            guess,
+            start: start.map(|s| s.0),
+            start_loc: start.map(|s| s.1),
+            start_rate: start_rate.map_or(0.0, |r| r.0),
+            start_rate_loc: start_rate.map(|r| r.1),
+            initial: start.map_or(guess, |s| s.0),
+            rate_initial: start_rate.map_or(0.0, |r| r.0),
             name,
         })
     }

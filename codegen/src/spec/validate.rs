@@ -203,6 +203,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
         flags: vec![Flags::default(); raw.definitions.len()],
     };
     v.references();
+    v.start_rates();
     let sites = v.sites();
     for s in &sites {
         v.resolve(s.expr, &s.what);
@@ -611,6 +612,35 @@ impl<'a> V<'a> {
                 }
                 Ok(())
             })());
+        }
+    }
+
+    /// A coordinate frozen in the first phase starts at rest: a non-zero
+    /// `start_rate` on it cannot hold.
+    fn start_rates(&self) {
+        let Some(first) = self.raw.phases.first() else {
+            return;
+        };
+        for c in &self.raw.coordinates {
+            let (Some(loc), true) = (c.start_rate_loc, c.start_rate != 0.0) else {
+                continue;
+            };
+            if first.is_frozen(&c.name.text) {
+                self.src.report(
+                    self.err(
+                        loc,
+                        format!(
+                            "coordinate `{}` has `start_rate = {}`, but the first phase `{}` \
+                             freezes it: a frozen coordinate starts at rest (rate 0) and stays \
+                             so until the phase ends",
+                            c.name.text, c.start_rate, first.name.text
+                        ),
+                    )
+                    .with_help(
+                        "remove `start_rate`, or let the first phase leave the coordinate free",
+                    ),
+                );
+            }
         }
     }
 

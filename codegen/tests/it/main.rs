@@ -16,3 +16,4 @@ mod spec_errors;
 mod spec_expr;
 mod spec_fuzz;
 mod spec_textbook;
+mod start_state;

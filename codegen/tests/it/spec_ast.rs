@@ -198,6 +198,7 @@ acceleration = 9.81
         (-1.0, 1.0, -1.0, 1.0)
     );
     assert_eq!((q.initial, q.rate_initial), (0.0, 0.0));
+    assert_eq!((q.guess, q.start, q.start_rate), (0.0, None, 0.0));
     let f = &s.frames[0];
     assert_eq!(f.parent.text, "ground");
     assert!(f.origin.iter().all(|e| e.as_num() == Some(0.0)));
@@ -336,7 +337,7 @@ k1 = { expr = "2*EI/l^3", unit = "N/m", description = "bending stiffness of the 
 F_p = { expr = "min(k_thrust*t, F_max)", unit = "N" }
 [coordinates]
 z_C = {}
-theta = { description = "pitch", unit = "rad", range = [-1.5, 1.5], rate_range = [-3.0, 3.0], initial = 0.1, rate_initial = 0.0 }
+theta = { description = "pitch", unit = "rad", range = [-1.5, 1.5], rate_range = [-3.0, 3.0], guess = 0.1, start_rate = 0.0 }
 phi = {}
 xi = {}
 u = {}

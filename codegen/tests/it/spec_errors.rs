@@ -1079,10 +1079,10 @@ fn numbers_and_ranges() {
         "`rate_range` of coordinate `q`",
     );
     check_err(
-        "[coordinates]\nq = { initial = \"0\" }",
+        "[coordinates]\nq = { guess = \"0\" }",
         2,
-        17,
-        "expected a number for `initial` of coordinate `q`",
+        15,
+        "expected a number for `guess` of coordinate `q`",
     );
     check_err(
         "[coordinates]\nq = 1",
