@@ -446,6 +446,137 @@ impl<'s> Lowerer<'s> {
         Ok((Rotation::Matrix(out), p))
     }
 
+    /// A point of a body, a frame or the ground, in ground coordinates.
+    fn endpoint(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        kin: &Kinematics,
+        end: &ast::Endpoint,
+    ) -> Result<Vec3, SpecError> {
+        let point = self.vec3(cx, &end.point)?;
+        let pose = if let Some(k) = self.spec.body_index(&end.place.text) {
+            &kin.bodies[k]
+        } else if let Some(k) = self.place_frame(&end.place.text) {
+            &kin.frames[k]
+        } else {
+            return Ok(point); // ground
+        };
+        let arm = mechanics::mat_vec(&mut self.cas, &pose.rot, &point);
+        Ok(mechanics::vec_add(&mut self.cas, &pose.pos, &arm))
+    }
+
+    /// Springs and dampers between two points, and drag: terms of V, R and
+    /// point forces from the positions and velocities of body points.
+    fn two_point_elements(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        kin: &Kinematics,
+        sys: &mut System,
+    ) -> Result<(), SpecError> {
+        let spec = self.spec;
+        for s in &spec.springs {
+            let ast::Stretch::Between(ends) = &s.stretch else {
+                continue;
+            };
+            let k = self.expr(cx, &s.stiffness)?;
+            let rest = self.expr(cx, &s.rest_length)?;
+            let preload = self.expr(cx, &s.preload)?;
+            let a = self.endpoint(cx, kin, &ends[0])?;
+            let b = self.endpoint(cx, kin, &ends[1])?;
+            let cas = &mut self.cas;
+            let d = [
+                cas.sub(b[0], a[0]),
+                cas.sub(b[1], a[1]),
+                cas.sub(b[2], a[2]),
+            ];
+            let d2 = mechanics::dot(cas, &d, &d);
+            let length = cas.sqrt(d2);
+            // V = 1/2 k (L - L0)^2 + F0 (L - L0); with L0 = 0 the first term
+            // is 1/2 k d.d, free of the square root.
+            let elastic = if cas.is_const(rest, 0.0) {
+                cas.product(&[k, d2])
+            } else {
+                let e = cas.sub(length, rest);
+                let e2 = cas.powi(e, 2);
+                cas.product(&[k, e2])
+            };
+            let elastic = cas.scale(0.5, elastic);
+            let e = cas.sub(length, rest);
+            let pre = cas.mul(preload, e);
+            sys.potentials.push(cas.add(elastic, pre));
+        }
+        for dm in &spec.dampers {
+            let ast::Stretch::Between(ends) = &dm.stretch else {
+                continue;
+            };
+            let c = self.expr(cx, &dm.coefficient)?;
+            let a = self.endpoint(cx, kin, &ends[0])?;
+            let b = self.endpoint(cx, kin, &ends[1])?;
+            let what = format!("damper `{}`", dm.name.text);
+            let cas = &mut self.cas;
+            let d = [
+                cas.sub(b[0], a[0]),
+                cas.sub(b[1], a[1]),
+                cas.sub(b[2], a[2]),
+            ];
+            let st = &self.state;
+            let v = mechanics::velocity(cas, st, &d, &what)
+                .map_err(|e| err(spec, dm.name.loc, e.to_string()))?;
+            // R = 1/2 c L'^2 with L' = d.d' / L.
+            let num = mechanics::dot(cas, &d, &v);
+            let d2 = mechanics::dot(cas, &d, &d);
+            let num2 = cas.powi(num, 2);
+            let r = cas.div(num2, d2);
+            let r = cas.mul(c, r);
+            sys.dissipations.push(cas.scale(0.5, r));
+        }
+        for dr in &spec.drags {
+            let Some(body) = spec.body_index(&dr.body.text) else {
+                continue;
+            };
+            let c = self.expr(cx, &dr.coefficient)?;
+            let point = self.vec3(cx, &dr.point)?;
+            let wind = self.vec3(cx, &dr.wind)?;
+            let what = format!("drag `{}`", dr.name.text);
+            let pose = &kin.bodies[body];
+            let cas = &mut self.cas;
+            let arm = mechanics::mat_vec(cas, &pose.rot, &point);
+            let p = mechanics::vec_add(cas, &pose.pos, &arm);
+            let st = &self.state;
+            let v = mechanics::velocity(cas, st, &p, &what)
+                .map_err(|e| err(spec, dr.name.loc, e.to_string()))?;
+            let rel = [
+                cas.sub(v[0], wind[0]),
+                cas.sub(v[1], wind[1]),
+                cas.sub(v[2], wind[2]),
+            ];
+            let factor = match dr.law {
+                ast::DragLaw::Linear => c,
+                ast::DragLaw::Quadratic => {
+                    // |v| as if(v.v > 0, sqrt(v.v), 0): the same value, and
+                    // derivatives that stay finite in still air (those of
+                    // sqrt(v.v) are 0/0 there).
+                    let vv = mechanics::dot(cas, &rel, &rel);
+                    let root = cas.sqrt(vv);
+                    let zero = cas.zero();
+                    let speed = cas.if_pos(vv, root, zero);
+                    cas.mul(c, speed)
+                }
+            };
+            let vector = rel.map(|x| {
+                let f = cas.mul(factor, x);
+                cas.neg(f)
+            });
+            sys.point_forces.push(PointForce {
+                body,
+                point,
+                vector,
+                frame: VectorFrame::Ground,
+            });
+        }
+        Ok(())
+    }
+
     fn place_frame(&self, name: &str) -> Option<usize> {
         self.spec.frames.iter().position(|f| f.name.text == name)
     }
@@ -511,8 +642,12 @@ impl<'s> Lowerer<'s> {
             sys.gravity = Some((a, d));
         }
         for s in &spec.springs {
+            // Two-point springs need the kinematics: below.
+            let ast::Stretch::Deflection(deflection) = &s.stretch else {
+                continue;
+            };
             let k = self.expr(&mut cx, &s.stiffness)?;
-            let d = self.expr(&mut cx, &s.deflection)?;
+            let d = self.expr(&mut cx, deflection)?;
             let p = self.expr(&mut cx, &s.preload)?;
             let cas = &mut self.cas;
             let x = cas.add(p, d);
@@ -525,8 +660,11 @@ impl<'s> Lowerer<'s> {
             sys.potentials.push(e);
         }
         for d in &spec.dampers {
+            let ast::Stretch::Deflection(deflection) = &d.stretch else {
+                continue;
+            };
             let b = self.expr(&mut cx, &d.coefficient)?;
-            let x = self.expr(&mut cx, &d.deflection)?;
+            let x = self.expr(&mut cx, deflection)?;
             let st = &self.state;
             let xd = self
                 .cas
@@ -593,6 +731,7 @@ impl<'s> Lowerer<'s> {
         }
         let mech = |e: mechanics::MechanicsError| err(spec, phase.name.loc, e.to_string());
         let kin = mechanics::kinematics(&mut self.cas, &self.state, &sys).map_err(mech)?;
+        self.two_point_elements(&mut cx, &kin, &mut sys)?;
         let formulation = self
             .formulation
             .unwrap_or_else(|| mechanics::Formulation::for_system(&self.cas, &self.state, &sys));

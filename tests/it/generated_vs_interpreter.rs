@@ -30,9 +30,10 @@ const SAMPLES: usize = 40;
 const PARAM_SETS: usize = 4;
 
 /// The specs this test knows, by model name.
-const COVERED: [&str; 5] = [
+const COVERED: [&str; 6] = [
     "cart_pole",
     "double_pendulum",
+    "elastic_pendulum",
     "launcher",
     "pendulum",
     "spring_mass_damper",
@@ -346,6 +347,15 @@ fn cart_pole_generated_equals_interpreter() {
         &lower_model("cart_pole"),
         models::cart_pole::Model::new(),
         104,
+    );
+}
+
+#[test]
+fn elastic_pendulum_generated_equals_interpreter() {
+    compare(
+        &lower_model("elastic_pendulum"),
+        models::elastic_pendulum::Model::new(),
+        106,
     );
 }
 

@@ -10,7 +10,9 @@
 
 use crate::common::*;
 use launcher::core::Model;
-use launcher::models::{cart_pole, double_pendulum, pendulum, spring_mass_damper};
+use launcher::models::{
+    cart_pole, double_pendulum, elastic_pendulum, pendulum, spring_mass_damper,
+};
 
 /// Samples per model.
 const SAMPLES: usize = 300;
@@ -341,6 +343,99 @@ fn cart_pole_matches_textbook() {
     }
 }
 
+/// Elastic pendulum in a wind (`model-spec/elastic_pendulum.toml`): a
+/// two-point spring with rest length and preload and a two-point dashpot
+/// between the mount `(0, 0, -h)` and the bob `(x, 0, z)`, a push `P` along
+/// the x axis of a frame turned by `alpha` about y, quadratic drag relative
+/// to a wind `w` along x. With `u = z + h`, `L = |(x, u)|`, `n = (x, u) / L`,
+/// `L' = n.v`, the tension `f = k (L - L0) + F0`, the air velocity
+/// `r = (x' - w, z')` and `s = |r|`:
+///
+/// ```text
+/// A = m I
+/// S = Q - c L' n - grad V,  Q = (P cos alpha, -P sin alpha) - c_d s r
+/// grad V = f n - (0, m g),  d2V/dq2 = k n n^T + f/L (I - n n^T)
+/// dS/dq = -c (n (P v)^T + L' P) / L - d2V/dq2,  P = I - n n^T
+/// dS/dq' = -c_d (s I + r r^T / s) - c n n^T
+/// ```
+#[test]
+fn elastic_pendulum_matches_textbook() {
+    let mut rng = Rng::new(5);
+    let mut model = elastic_pendulum::Model::new();
+    for _ in 0..SAMPLES {
+        let p = random_params(
+            &mut model,
+            &mut rng,
+            &[
+                ("m", 0.5, 2.0),
+                ("g", 1.0, 20.0),
+                ("h", 0.0, 0.5),
+                ("k", 10.0, 100.0),
+                ("L0", 0.5, 1.5),
+                ("F0", -5.0, 5.0),
+                ("c", 0.0, 2.0),
+                ("P", -3.0, 3.0),
+                ("alpha", -1.0, 1.0),
+                ("c_d", 0.0, 0.5),
+                ("w", -2.0, 2.0),
+            ],
+        );
+        let (m, g, h, k, l0, f0, c, push, alpha, cd, wind) = (
+            p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
+        );
+        let (q, qd) = random_state(&model, &mut rng);
+        let t = rng.uniform(0.0, 10.0);
+        let (x, z) = (q[0], q[1]);
+        let v = [qd[0], qd[1]];
+        let u = z + h;
+        let len = (x * x + u * u).sqrt();
+        let n = [x / len, u / len];
+        let ld = n[0] * v[0] + n[1] * v[1];
+        let f = k * (len - l0) + f0;
+        let r = [v[0] - wind, v[1]];
+        let sp = (r[0] * r[0] + r[1] * r[1]).sqrt();
+        let q_forces = [
+            push * alpha.cos() - cd * sp * r[0],
+            -push * alpha.sin() - cd * sp * r[1],
+        ];
+        let grad = [f * n[0], f * n[1] - m * g];
+        let id = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+        let perp = |i: usize, j: usize| id(i, j) - n[i] * n[j];
+        let pv = [
+            perp(0, 0) * v[0] + perp(0, 1) * v[1],
+            perp(1, 0) * v[0] + perp(1, 1) * v[1],
+        ];
+        let hess = |i: usize, j: usize| k * n[i] * n[j] + f / len * perp(i, j);
+        let jq = |i: usize, j: usize| -c * (n[i] * pv[j] + ld * perp(i, j)) / len - hess(i, j);
+        let jqd = |i: usize, j: usize| -cd * (sp * id(i, j) + r[i] * r[j] / sp) - c * n[i] * n[j];
+        let tb = Textbook::<2> {
+            a: [[m, 0.0], [0.0, m]],
+            s: [
+                q_forces[0] - c * ld * n[0] - grad[0],
+                q_forces[1] - c * ld * n[1] - grad[1],
+            ],
+            t: 0.5 * m * (v[0] * v[0] + v[1] * v[1]),
+            v: -m * g * z + 0.5 * k * (len - l0).powi(2) + f0 * (len - l0),
+            r: 0.5 * c * ld * ld,
+            q_forces,
+            grad,
+            hess: [[hess(0, 0), hess(0, 1)], [hess(1, 0), hess(1, 1)]],
+            jq: [[jq(0, 0), jq(0, 1)], [jq(1, 0), jq(1, 1)]],
+            jqd: [[jqd(0, 0), jqd(0, 1)], [jqd(1, 0), jqd(1, 1)]],
+            outputs: vec![len, f, sp],
+            events: vec![],
+            scale: m * g * (1.0 + z.abs())
+                + k * len * (len + l0)
+                + f0.abs() * (1.0 + len)
+                + c * (1.0 + ld * ld)
+                + push.abs()
+                + cd * (1.0 + sp * sp)
+                + m * (v[0] * v[0] + v[1] * v[1]),
+        };
+        check(&model, t, &q, &qd, &tb);
+    }
+}
+
 /// `set_param` rejects a name the model does not have, says which names it
 /// has, and leaves the parameters untouched; `param` returns `None` for it.
 #[test]
@@ -381,6 +476,7 @@ fn set_param_rejects_unknown_names() {
     reject(spring_mass_damper::Model::new());
     reject(double_pendulum::Model::new());
     reject(cart_pole::Model::new());
+    reject(elastic_pendulum::Model::new());
     // Case matters: cart_pole has both `M` and `m`.
     let mut cp = cart_pole::Model::new();
     cp.set_param("M", 3.0).unwrap();

@@ -747,28 +747,83 @@ pub struct Gravity {
     pub direction_loc: Option<Loc>,
 }
 
-/// `[[spring]]`: `V = 1/2 * stiffness * (preload + deflection)^2`.
+/// One end of a two-point element: a point of a body, a frame or the
+/// ground.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Endpoint {
+    /// The body, frame or `ground` the point belongs to.
+    pub place: Name,
+    /// The point in the axes of `place`, relative to its centre (a body) or
+    /// origin (a frame, the ground); positional.
+    pub point: Vec3,
+}
+
+/// What a spring or damper stretches.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stretch {
+    /// `deflection = "..."`: an expression of the coordinates.
+    Deflection(Expr),
+    /// `between = [A, B]`: the distance between two points.
+    Between(Box<[Endpoint; 2]>),
+}
+
+/// `[[spring]]`. With `deflection = d`:
+/// `V = 1/2 * stiffness * (preload + d)^2` (`preload` is a deflection).
+/// With `between = [A, B]` and `L` the distance of the two points:
+/// `V = 1/2 * stiffness * (L - rest_length)^2 + preload * (L - rest_length)`
+/// (`preload` is the tension at the rest length, a force).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spring {
     /// Name.
     pub name: Name,
     /// Stiffness.
     pub stiffness: Expr,
-    /// Deflection.
-    pub deflection: Expr,
-    /// Preload (default 0).
+    /// What it stretches.
+    pub stretch: Stretch,
+    /// Preload (default 0): a deflection for `deflection`, a force for
+    /// `between`.
     pub preload: Expr,
+    /// Rest length of a two-point spring (default 0).
+    pub rest_length: Expr,
 }
 
-/// `[[damper]]`: `R = 1/2 * coefficient * (d/dt deflection)^2`.
+/// `[[damper]]`: `R = 1/2 * coefficient * (d/dt stretch)^2`, the stretch a
+/// deflection or the distance between two points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Damper {
     /// Name.
     pub name: Name,
     /// Damping coefficient.
     pub coefficient: Expr,
-    /// Deflection (positional; the damper differentiates it).
-    pub deflection: Expr,
+    /// What it stretches (positional; the damper differentiates it).
+    pub stretch: Stretch,
+}
+
+/// How drag grows with the air speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DragLaw {
+    /// `F = -coefficient * |v| * v` (default; `coefficient` = 1/2 rho c_d A).
+    Quadratic,
+    /// `F = -coefficient * v`.
+    Linear,
+}
+
+/// `[[drag]]`: aerodynamic drag on a point of a body, from the point's
+/// velocity relative to the air, as a force in ground axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drag {
+    /// Name.
+    pub name: Name,
+    /// The body.
+    pub body: Name,
+    /// The point, in body axes relative to the centre (default the centre).
+    pub point: Vec3,
+    /// The coefficient (may use `dot()`).
+    pub coefficient: Expr,
+    /// Quadratic or linear.
+    pub law: DragLaw,
+    /// Velocity of the air in ground axes (default still air; positional).
+    pub wind: Vec3,
 }
 
 /// `[[potential]]`: a free-form potential energy term.
@@ -967,6 +1022,8 @@ pub struct Spec {
     pub dissipations: Vec<Dissipation>,
     /// Forces.
     pub forces: Vec<Force>,
+    /// Aerodynamic drags.
+    pub drags: Vec<Drag>,
     /// Events, in file order.
     pub events: Vec<Event>,
     /// Phases, in file order; never empty (an implicit `main` is added to a
@@ -1038,6 +1095,11 @@ impl Spec {
     /// The body called `name`.
     pub fn body(&self, name: &str) -> Option<&Body> {
         self.bodies.iter().find(|p| p.name.text == name)
+    }
+
+    /// Index of the body called `name`.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|p| p.name.text == name)
     }
 
     /// Index of the phase called `name`.

@@ -191,6 +191,7 @@ pub(crate) struct Raw {
     pub potentials: Vec<Potential>,
     pub dissipations: Vec<Dissipation>,
     pub forces: Vec<Force>,
+    pub drags: Vec<Drag>,
     pub events: Vec<Event>,
     pub phases: Vec<Phase>,
     pub outputs: Vec<Output>,
@@ -213,6 +214,7 @@ const SECTIONS: &[&str] = &[
     "potential",
     "dissipation",
     "force",
+    "drag",
     "phase",
     "event",
     "outputs",
@@ -795,6 +797,7 @@ impl<'s> Reader<'s> {
             potentials: Vec::new(),
             dissipations: Vec::new(),
             forces: Vec::new(),
+            drags: Vec::new(),
             events: Vec::new(),
             phases: Vec::new(),
             outputs: Vec::new(),
@@ -904,28 +907,52 @@ impl<'s> Reader<'s> {
             "frame" => raw.frames.push(self.frame(t)?),
             "body" => raw.bodies.push(self.body(t)?),
             "spring" => {
-                self.check_keys(t, &["name", "stiffness", "deflection", "preload"]);
+                self.check_keys(
+                    t,
+                    &[
+                        "name",
+                        "stiffness",
+                        "deflection",
+                        "between",
+                        "rest_length",
+                        "preload",
+                    ],
+                );
                 let name = self.item_name(t, "spring")?;
                 let s = self.req(t, "stiffness", "an expression")?;
-                let d = self.req(t, "deflection", "an expression")?;
+                let stretch = self.stretch(t)?;
+                if let (Stretch::Deflection(_), Some(k)) = (&stretch, t.key("rest_length")) {
+                    return Err(self
+                        .err(
+                            self.key_loc(k),
+                            format!(
+                                "`rest_length` belongs to springs `between` two points; {} \
+                                 stretches by its `deflection`",
+                                t.what
+                            ),
+                        )
+                        .with_help("fold the rest length into the deflection, or use `preload`"));
+                }
                 raw.springs.push(Spring {
                     stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
-                    deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                    stretch,
                     preload: self.opt_expr(t, "preload", 0.0)?,
+                    rest_length: self.opt_expr(t, "rest_length", 0.0)?,
                     name,
                 });
             }
             "damper" => {
-                self.check_keys(t, &["name", "coefficient", "deflection"]);
+                self.check_keys(t, &["name", "coefficient", "deflection", "between"]);
                 let name = self.item_name(t, "damper")?;
                 let c = self.req(t, "coefficient", "an expression")?;
-                let d = self.req(t, "deflection", "an expression")?;
+                let stretch = self.stretch(t)?;
                 raw.dampers.push(Damper {
                     coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
-                    deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
+                    stretch,
                     name,
                 });
             }
+            "drag" => raw.drags.push(self.drag(t)?),
             "potential" | "dissipation" => {
                 self.check_keys(t, &["name", "expr"]);
                 let name = self.item_name(t, section)?;
@@ -1406,6 +1433,134 @@ impl<'s> Reader<'s> {
                 })
             }
         }
+    }
+
+    /// `deflection = "..."` or `between = [A, B]`, exactly one.
+    fn stretch(&self, t: &Tab<'_, '_>) -> Res<Stretch> {
+        match (t.key("deflection"), t.key("between")) {
+            (Some(a), Some(b)) => {
+                let later = if a.span().start > b.span().start {
+                    a
+                } else {
+                    b
+                };
+                Err(self.err(
+                    self.key_loc(later),
+                    format!(
+                        "{} has both `deflection` and `between`: it stretches either by an \
+                         expression of the coordinates or by the distance of two points",
+                        t.what
+                    ),
+                ))
+            }
+            (None, None) => Err(self
+                .err(
+                    t.loc,
+                    format!(
+                        "{} needs `deflection = \"...\"` (an expression of the coordinates) or \
+                         `between = [A, B]` (two points of bodies, frames or the ground)",
+                        t.what
+                    ),
+                )
+                .with_help(
+                    "for instance `between = [\"ground\", { at = \"bob\", point = [0, 0, 0] }]`",
+                )),
+            (Some(_), None) => {
+                let d = self.req(t, "deflection", "an expression")?;
+                Ok(Stretch::Deflection(
+                    self.expr(d, &format!("`deflection` of {}", t.what))?,
+                ))
+            }
+            (None, Some(_)) => {
+                let v = self.req(t, "between", "two points")?;
+                let what = format!("`between` of {}", t.what);
+                let ends = self.array(v, &what, "an array of two points")?;
+                if ends.len() != 2 {
+                    return Err(self
+                        .err(
+                            self.val_loc(v),
+                            format!("expected two points for {what}, found {}", ends.len()),
+                        )
+                        .with_help(
+                            "each point is a body, frame or `ground` by name (its centre or \
+                             origin), or `{ at = \"bob\", point = [x, y, z] }`",
+                        ));
+                }
+                let a = self.endpoint(&ends[0], &format!("the first point of {what}"))?;
+                let b = self.endpoint(&ends[1], &format!("the second point of {what}"))?;
+                Ok(Stretch::Between(Box::new([a, b])))
+            }
+        }
+    }
+
+    /// A point of a body, a frame or the ground: `"bob"` (its centre or
+    /// origin) or `{ at = "bob", point = [x, y, z] }`.
+    fn endpoint(&self, v: &Val<'_>, what: &str) -> Res<Endpoint> {
+        match v.get_ref() {
+            DeValue::String(_) => {
+                let place = self.name(v, what)?;
+                let loc = place.loc;
+                Ok(Endpoint {
+                    place,
+                    point: [0.0, 0.0, 0.0].map(|x| Expr::num(x, loc)),
+                })
+            }
+            DeValue::Table(_) => {
+                let t = self.as_table(v, self.val_loc(v), what.to_string())?;
+                self.check_keys(&t, &["at", "point"]);
+                let at = self.req(&t, "at", "a body, a frame or `ground`")?;
+                let place = self.name(at, &format!("`at` of {what}"))?;
+                Ok(Endpoint {
+                    place,
+                    point: self.opt_vec3(&t, "point", [0.0; 3])?,
+                })
+            }
+            other => Err(self.err(
+                self.val_loc(v),
+                format!(
+                    "expected a body, frame or `ground` (a string) or a table such as \
+                     {{ at = \"bob\", point = [0, 0, 1] }} for {what}, found {}",
+                    type_name(other)
+                ),
+            )),
+        }
+    }
+
+    fn drag(&self, t: &mut Tab<'_, '_>) -> Res<Drag> {
+        self.check_keys(t, &["name", "body", "point", "coefficient", "law", "wind"]);
+        let name = self.item_name(t, "drag")?;
+        let b = self.req(t, "body", "a body name")?;
+        let body = self.name(b, &format!("`body` of {}", t.what))?;
+        let c = self.req(t, "coefficient", "an expression such as \"rho*c_d*A/2\"")?;
+        let coefficient = self.expr(c, &format!("`coefficient` of {}", t.what))?;
+        let law = match t.get("law") {
+            None => DragLaw::Quadratic,
+            Some(l) => {
+                let n = self.name(l, &format!("`law` of {}", t.what))?;
+                match n.text.as_str() {
+                    "quadratic" => DragLaw::Quadratic,
+                    "linear" => DragLaw::Linear,
+                    other => {
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "expected `quadratic` or `linear` for `law` of {}, found `{}`",
+                                t.what,
+                                excerpt(other)
+                            ),
+                        ))
+                    }
+                }
+            }
+        };
+        Ok(Drag {
+            point: self.opt_vec3(t, "point", [0.0; 3])?,
+            wind: self.opt_vec3(t, "wind", [0.0; 3])?,
+            name,
+            body,
+            coefficient,
+            law,
+        })
     }
 
     fn phase(&self, t: &mut Tab<'_, '_>) -> Res<Phase> {

@@ -153,7 +153,8 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
             .chain(raw.bodies.iter().map(|b| (&b.name, "a body"))),
         " (frames and bodies share one namespace)",
     );
-    let sections: [(&str, Vec<&Name>); 8] = [
+    let sections: [(&str, Vec<&Name>); 9] = [
+        ("a drag", raw.drags.iter().map(|x| &x.name).collect()),
         ("a spring", raw.springs.iter().map(|x| &x.name).collect()),
         ("a damper", raw.dampers.iter().map(|x| &x.name).collect()),
         (
@@ -240,6 +241,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
         potentials,
         dissipations,
         forces,
+        drags,
         events,
         mut phases,
         outputs,
@@ -275,6 +277,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
         potentials,
         dissipations,
         forces,
+        drags,
         events,
         phases,
         outputs,
@@ -540,6 +543,23 @@ impl<'a> V<'a> {
                 Ok(())
             })());
         }
+        for (what, ends) in raw
+            .springs
+            .iter()
+            .map(|s| (format!("spring `{}`", s.name.text), &s.stretch))
+            .chain(
+                raw.dampers
+                    .iter()
+                    .map(|d| (format!("damper `{}`", d.name.text), &d.stretch)),
+            )
+        {
+            if let Stretch::Between(ends) = ends {
+                self.report(self.endpoints(ends, &what));
+            }
+        }
+        for d in &raw.drags {
+            self.report(self.drag_body(d));
+        }
         for p in &raw.phases {
             self.report((|| -> Res<()> {
                 let what = format!("`frozen` of phase `{}`", p.name.text);
@@ -612,6 +632,72 @@ impl<'a> V<'a> {
                 }
                 Ok(())
             })());
+        }
+    }
+
+    /// The two ends of a two-point element exist and are on different bodies
+    /// or frames (two points of one rigid place never change their distance).
+    fn endpoints(&self, ends: &[Endpoint; 2], what: &str) -> Res<()> {
+        for (k, end) in ends.iter().enumerate() {
+            let p = &end.place;
+            if p.text != GROUND && !self.places.contains_key(p.text.as_str()) {
+                return Err(self.unknown(
+                    &p.text,
+                    self.err(
+                        p.loc,
+                        format!(
+                            "unknown body or frame `{}` for the {} point of {what}{}",
+                            excerpt(&p.text),
+                            ["first", "second"][k],
+                            hint(
+                                &p.text,
+                                "bodies and frames",
+                                &self.place_names(true, true, true)
+                            )
+                        ),
+                    ),
+                ));
+            }
+        }
+        let (a, b) = (&ends[0].place, &ends[1].place);
+        if a.text == b.text {
+            return Err(self
+                .err(
+                    b.loc,
+                    format!(
+                        "both points of {what} are on `{}`: their distance never changes, so \
+                         {what} would do nothing",
+                        a.text
+                    ),
+                )
+                .with_help("put the other point on another body, a frame or `ground`"));
+        }
+        Ok(())
+    }
+
+    fn drag_body(&self, d: &Drag) -> Res<()> {
+        let b = &d.body;
+        match self.places.get(b.text.as_str()) {
+            Some((PlaceKind::Body, _, _)) => Ok(()),
+            Some((PlaceKind::Frame, _, _)) => Err(self.err(
+                b.loc,
+                format!(
+                    "`body` of drag `{}` is `{}`, a frame: drag acts on a point of a body",
+                    d.name.text, b.text
+                ),
+            )),
+            None => Err(self.unknown(
+                &b.text,
+                self.err(
+                    b.loc,
+                    format!(
+                        "unknown body `{}` in drag `{}`{}",
+                        excerpt(&b.text),
+                        d.name.text,
+                        hint(&b.text, "bodies", &self.place_names(false, true, false))
+                    ),
+                ),
+            )),
         }
     }
 
@@ -712,20 +798,53 @@ impl<'a> V<'a> {
                 add(e, "the gravity direction".to_string(), Positional);
             }
         }
+        let stretch = |add: &mut dyn FnMut(&'a Expr, String, Allow),
+                       s: &'a Stretch,
+                       o: &str,
+                       note: &str| match s {
+            Stretch::Deflection(d) => add(d, format!("the deflection of {o}{note}"), Positional),
+            Stretch::Between(ends) => {
+                for (k, end) in ends.iter().enumerate() {
+                    for e in &end.point {
+                        add(
+                            e,
+                            format!("the {} point of {o}", ["first", "second"][k]),
+                            Positional,
+                        );
+                    }
+                }
+            }
+        };
         for s in &raw.springs {
             let o = format!("spring `{}`", s.name.text);
             add(&s.stiffness, format!("the stiffness of {o}"), Positional);
-            add(&s.deflection, format!("the deflection of {o}"), Positional);
+            stretch(&mut add, &s.stretch, &o, "");
             add(&s.preload, format!("the preload of {o}"), Positional);
+            add(
+                &s.rest_length,
+                format!("the rest length of {o}"),
+                Positional,
+            );
         }
         for d in &raw.dampers {
             let o = format!("damper `{}`", d.name.text);
             add(&d.coefficient, format!("the coefficient of {o}"), Velocity);
-            add(
-                &d.deflection,
-                format!("the deflection of {o} (the damper differentiates it itself)"),
-                Positional,
+            stretch(
+                &mut add,
+                &d.stretch,
+                &o,
+                " (the damper differentiates it itself)",
             );
+        }
+        for d in &raw.drags {
+            let o = format!("drag `{}`", d.name.text);
+            add(&d.coefficient, format!("the coefficient of {o}"), Velocity);
+            for e in &d.point {
+                add(e, format!("the point of {o}"), Positional);
+            }
+            for e in &d.wind {
+                add(e, format!("the wind of {o}"), Positional);
+            }
         }
         for p in &raw.potentials {
             add(&p.expr, format!("potential `{}`", p.name.text), Positional);
@@ -999,10 +1118,18 @@ impl<'a> V<'a> {
                     } else {
                         field_note
                     };
-                    return Err(self.err(
+                    let mut err = self.err(
                         e.loc,
                         format!("field access `{b}.{f}` is not allowed in {what}: {why}"),
-                    ));
+                    );
+                    if what.starts_with("the deflection of") {
+                        err = err.with_help(
+                            "a spring or damper between points of bodies is written \
+                             `between = [\"ground\", { at = \"bob\", point = [0, 0, 0] }]` \
+                             instead of `deflection`",
+                        );
+                    }
+                    return Err(err);
                 }
                 Ok(())
             }

@@ -17,3 +17,4 @@ mod spec_expr;
 mod spec_fuzz;
 mod spec_textbook;
 mod start_state;
+mod two_point;

@@ -1192,7 +1192,7 @@ fn unknown_keys_and_sections() {
         &with("[[damper]]\nname = \"d\"\ncoefficient = 1"),
         8,
         1,
-        "damper `d` is missing `deflection`",
+        "damper `d` needs `deflection = \"...\"` (an expression of the coordinates) or `between = [A, B]`",
     );
     check_err(
         &with("[[potential]]\nname = \"p\""),

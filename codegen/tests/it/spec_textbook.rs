@@ -59,7 +59,10 @@ fn spring_mass_damper_loads() {
     assert_eq!(s.name.text, "spring_mass_damper");
     assert!(s.gravity.is_none());
     assert_eq!(s.springs[0].stiffness.to_string(), "k");
-    assert_eq!(s.springs[0].deflection.to_string(), "x");
+    match &s.springs[0].stretch {
+        spec::Stretch::Deflection(d) => assert_eq!(d.to_string(), "x"),
+        other => panic!("a coordinate spring, found {other:?}"),
+    }
     assert_eq!(s.springs[0].preload.as_num(), Some(0.0));
     assert_eq!(s.dampers[0].coefficient.to_string(), "c");
     let ForceKind::Coordinate { coordinate, value } = &s.forces[0].kind else {
