@@ -344,6 +344,10 @@ impl<'s> Lowerer<'s> {
                     _ => w[2],
                 }
             }
+            // In the body's (frame's) own axes.
+            "wx_body" => pose.omega_body[0],
+            "wy_body" => pose.omega_body[1],
+            "wz_body" => pose.omega_body[2],
             "pitch" => {
                 // Elevation of the x axis above the horizontal (z down).
                 let ex2 = cas.powi(r[0][0], 2);

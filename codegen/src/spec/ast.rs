@@ -197,13 +197,23 @@ pub fn function_info(name: &str) -> Option<&'static FunctionInfo> {
 /// The fields of a body or frame usable as `B.f` in outputs, events and the
 /// definitions they use.
 ///
-/// * `x y z`: position of the body centre (frame origin) in ground coordinates;
-/// * `vx vy vz`: its velocity in ground coordinates;
-/// * `wx wy wz`: angular velocity of its axes in ground coordinates;
+/// * `x y z`: position of the body centre (frame origin), ground axes;
+/// * `vx vy vz`: its velocity, ground axes;
+/// * `wx wy wz`: angular velocity of its axes, in ground axes;
+/// * `wx_body wy_body wz_body`: the same angular velocity in its own axes
+///   (what a gyroscope on it reads; the kinetic energy of a body is
+///   `1/2 w_body . J w_body` with its inertia `J` about its centre);
 /// * `pitch yaw roll`: attitude of its axes relative to ground.
 pub const FIELDS: &[&str] = &[
-    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "pitch", "yaw", "roll",
+    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "wx_body", "wy_body", "wz_body", "pitch",
+    "yaw", "roll",
 ];
+
+/// Whether a field is a velocity (which `dot()` cannot differentiate: it
+/// would need accelerations).
+pub fn is_velocity_field(field: &str) -> bool {
+    !matches!(field, "x" | "y" | "z" | "pitch" | "yaw" | "roll")
+}
 
 /// Name of time in expressions.
 pub const TIME: &str = "t";

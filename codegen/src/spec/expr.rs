@@ -14,7 +14,9 @@
 //! so `-x^2 = -(x^2)`, `2^3^2 = 2^(3^2)`, `2^-1` is allowed and `-a*b` is
 //! `(-a)*b`.
 
-use super::ast::{function_info, BinOp, Expr, ExprKind, FunctionInfo, Loc, FIELDS, FUNCTIONS};
+use super::ast::{
+    function_info, is_velocity_field, BinOp, Expr, ExprKind, FunctionInfo, Loc, FIELDS, FUNCTIONS,
+};
 use super::error::{excerpt, hint};
 
 /// A parse error at a location.
@@ -694,15 +696,10 @@ impl Parser<'_> {
                         }
                         // Positions and attitudes differentiate; velocity
                         // fields would need accelerations.
-                        ExprKind::Field(_, f)
-                            if !matches!(
-                                f.as_str(),
-                                "x" | "y" | "z" | "pitch" | "yaw" | "roll"
-                            ) =>
-                        {
+                        ExprKind::Field(_, f) if is_velocity_field(f) => {
                             bad = Some((
                                 e.loc,
-                                "`dot()` of a velocity field (`vx` ... `wz`) is not available: \
+                                "`dot()` of a velocity field (`vx` ... `wz`, `wx_body` ...) is not available: \
                                  it would need accelerations; `dot()` takes positions and \
                                  attitudes (`x` `y` `z` `pitch` `yaw` `roll`)",
                             ))

@@ -67,11 +67,6 @@ struct Flags {
     vel_field: Option<Loc>,
 }
 
-/// Whether `field` is a velocity (which `dot()` cannot differentiate).
-fn is_velocity_field(field: &str) -> bool {
-    !matches!(field, "x" | "y" | "z" | "pitch" | "yaw" | "roll")
-}
-
 struct V<'a> {
     src: &'a Source<'a>,
     raw: &'a Raw,
