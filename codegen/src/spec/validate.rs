@@ -9,6 +9,11 @@ use super::reader::Raw;
 
 type Res<T> = Result<T, SpecError>;
 
+/// Deepest nesting of an expression through the definitions (and phase
+/// substitutes) it uses: lowering recurses once per level, so this bounds
+/// its stack (2 levels per definition in a chain `d1 = "d2 + q"`).
+const MAX_DEPTH_THROUGH_DEFINITIONS: usize = 256;
+
 /// Largest constant exponent (in magnitude) of a power of a varying base.
 const MAX_EXPONENT: f64 = 64.0;
 
@@ -210,6 +215,9 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
         src.errors.ok(v.context(s.expr, s, false));
     }
     v.phase_cycles();
+    if src.errors.is_empty() {
+        v.nesting_through_definitions(&sites);
+    }
     // Reported only alone: a file with other errors is often one being
     // written, whose coordinates are still to come.
     if raw.coordinate_entries == 0 && src.errors.is_empty() {
@@ -1191,6 +1199,126 @@ impl<'a> V<'a> {
         }
     }
 
+    /// The depth of every expression counted through the definitions and
+    /// substitutes it uses, per phase, within [`MAX_DEPTH_THROUGH_DEFINITIONS`]
+    /// (lowering recurses that deep). A chain that is too deep is reported
+    /// once, at the definition where it first exceeds the bound.
+    fn nesting_through_definitions(&self, sites: &[Site<'a>]) {
+        let raw = self.raw;
+        let phases: Vec<Option<&Phase>> = if raw.phases.is_empty() {
+            vec![None]
+        } else {
+            raw.phases.iter().map(Some).collect()
+        };
+        let mut reported: Vec<Loc> = Vec::new();
+        for ph in phases {
+            // Nodes: the names with an expression in this phase.
+            let mut names: Vec<(&str, &Expr, Loc)> = Vec::new();
+            for d in &raw.definitions {
+                let e = ph
+                    .and_then(|p| p.substitution(&d.name.text))
+                    .unwrap_or(&d.expr);
+                names.push((&d.name.text, e, d.name.loc));
+            }
+            if let Some(p) = ph {
+                for sub in &p.substitute {
+                    if matches!(
+                        self.symbols.get(sub.name.text.as_str()),
+                        Some((Kind::Parameter, _, _))
+                    ) {
+                        names.push((&sub.name.text, &sub.expr, sub.name.loc));
+                    }
+                }
+            }
+            let index: HashMap<&str, usize> =
+                names.iter().enumerate().map(|(i, n)| (n.0, i)).collect();
+            let deps: Vec<Vec<usize>> = names
+                .iter()
+                .map(|(_, e, _)| {
+                    let mut out: Vec<usize> = Vec::new();
+                    e.walk(&mut |n| {
+                        if let ExprKind::Ident(s) = &n.kind {
+                            if let Some(&j) = index.get(s.as_str()) {
+                                if !out.contains(&j) {
+                                    out.push(j);
+                                }
+                            }
+                        }
+                    });
+                    out
+                })
+                .collect();
+            let Ok(order) = order_or_cycle(&deps) else {
+                continue; // reported as a cycle
+            };
+            let mut depth = vec![0usize; names.len()];
+            let mut too_deep = vec![false; names.len()];
+            for &i in &order {
+                depth[i] = nested_depth(names[i].1, &|s| index.get(s).map(|&j| depth[j]));
+                if depth[i] > MAX_DEPTH_THROUGH_DEFINITIONS {
+                    too_deep[i] = true;
+                    let inherited = deps[i].iter().any(|&j| too_deep[j]);
+                    let loc = names[i].2;
+                    if !inherited && !reported.contains(&loc) {
+                        reported.push(loc);
+                        // The deepest chain below it, for the message.
+                        let mut chain = vec![names[i].0];
+                        let mut cur = i;
+                        while let Some(&next) = deps[cur].iter().max_by_key(|&&j| depth[j]) {
+                            chain.push(names[next].0);
+                            cur = next;
+                            if chain.len() > names.len() {
+                                break;
+                            }
+                        }
+                        let shown = if chain.len() > 4 {
+                            format!(
+                                "{} -> {} -> ... -> {} ({} names)",
+                                chain[0],
+                                chain[1],
+                                chain[chain.len() - 1],
+                                chain.len()
+                            )
+                        } else {
+                            chain.join(" -> ")
+                        };
+                        self.src.report(
+                            self.err(
+                                loc,
+                                format!(
+                                    "`{}` nests too deeply through the definitions it uses \
+                                     (more than {MAX_DEPTH_THROUGH_DEFINITIONS} levels: {shown})",
+                                    names[i].0
+                                ),
+                            )
+                            .with_help("write the chain as fewer, larger definitions"),
+                        );
+                    }
+                }
+            }
+            if too_deep.iter().any(|&t| t) {
+                continue;
+            }
+            for site in sites {
+                if site.what.starts_with("definition ") {
+                    continue;
+                }
+                let d = nested_depth(site.expr, &|s| index.get(s).map(|&j| depth[j]));
+                if d > MAX_DEPTH_THROUGH_DEFINITIONS && !reported.contains(&site.expr.loc) {
+                    reported.push(site.expr.loc);
+                    self.src.report(self.err(
+                        site.expr.loc,
+                        format!(
+                            "{} nests too deeply through the definitions it uses (more than \
+                             {MAX_DEPTH_THROUGH_DEFINITIONS} levels)",
+                            site.what
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+
     /// With a phase's substitutions in place, definitions (and substituted
     /// parameters) must still be free of cycles.
     fn phase_cycles(&self) {
@@ -1319,6 +1447,22 @@ fn order_or_cycle(deps: &[Vec<usize>]) -> Result<Vec<usize>, Vec<usize>> {
         }
     }
     Ok(order)
+}
+
+/// Height of `e`, a name with an expression counting as the height at its
+/// place plus that expression's depth (`depth_of`).
+fn nested_depth(e: &Expr, depth_of: &dyn Fn(&str) -> Option<usize>) -> usize {
+    let own = match &e.kind {
+        ExprKind::Ident(s) => depth_of(s).unwrap_or(0),
+        _ => 0,
+    };
+    1 + e
+        .children()
+        .iter()
+        .map(|c| nested_depth(c, depth_of))
+        .max()
+        .unwrap_or(0)
+        .max(own)
 }
 
 /// `a -> b -> c -> a`, starting at `anchor`.

@@ -11,6 +11,7 @@ mod formulations;
 mod golden;
 mod mass_check;
 mod paper_frames;
+mod param_bounds;
 mod pipeline_fuzz;
 mod spec_ast;
 mod spec_errors;

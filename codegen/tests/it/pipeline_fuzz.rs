@@ -252,22 +252,32 @@ fn model() -> impl Strategy<Value = String> {
             prop::collection::vec((expr(n, false), expr(n, true)), 0..=2),
             prop::collection::vec(expr(n, true), 0..=3),
             (any::<bool>(), text(), expr(n, false)),
+            (
+                prop::collection::vec((any::<bool>(), expr(n, false), expr(n, false)), 0..=2),
+                prop::option::of((any::<bool>(), expr(n, false))),
+                prop::collection::vec(prop::option::of(-1.0..1.0f64), n),
+            ),
         )
             .prop_map(
-                move |(params, cdesc, frames, bodies, gravity, energy, outputs, phases)| {
+                move |(params, cdesc, frames, bodies, gravity, energy, outputs, phases, extra)| {
+                    let (links, drag, starts) = extra;
                     let mut s = String::from("[model]\ndescription = ");
                     s.push_str(&toml_str(&params[0].1));
                     s.push_str("\n[parameters]\n");
                     for (i, (v, d, u)) in params.iter().enumerate() {
                         s.push_str(&format!(
-                            "p{i} = {{ value = {v}, description = {}, unit = {} }}\n",
+                            "p{i} = {{ value = {v}, positive = true, description = {}, unit = {} }}\n",
                             toml_str(d),
                             toml_str(u)
                         ));
                     }
                     s.push_str("[coordinates]\n");
                     for (i, d) in cdesc.iter().enumerate() {
-                        s.push_str(&format!("q{i} = {{ description = {} }}\n", toml_str(d)));
+                        let start = starts[i].map_or(String::new(), |x| format!(", start = {x}"));
+                        s.push_str(&format!(
+                            "q{i} = {{ description = {}{start} }}\n",
+                            toml_str(d)
+                        ));
                     }
                     let axes = ["x", "y", "z"];
                     for (k, (axis, origin, angle)) in frames.iter().enumerate() {
@@ -302,6 +312,31 @@ fn model() -> impl Strategy<Value = String> {
                     if gravity {
                         s.push_str("[gravity]\nacceleration = \"p2\"\n");
                     }
+                    // Springs and dampers between points, drag.
+                    for (k, (spring, pa, pb)) in links.iter().enumerate() {
+                        let other = if frames.is_empty() { "ground".to_string() } else { format!("f{}", k % frames.len()) };
+                        let ends = format!(
+                            "between = [{{ at = \"{other}\", point = [{}, 0, \"1\"] }}, {{ at = \"b0\", point = [0, {}, 0] }}]",
+                            toml_str(pa),
+                            toml_str(pb)
+                        );
+                        if *spring {
+                            s.push_str(&format!(
+                                "[[spring]]\nname = \"s{k}\"\n{ends}\nstiffness = \"p1\"\nrest_length = \"p3\"\npreload = \"p0\"\n"
+                            ));
+                        } else {
+                            s.push_str(&format!(
+                                "[[damper]]\nname = \"d{k}\"\n{ends}\ncoefficient = \"p3\"\n"
+                            ));
+                        }
+                    }
+                    if let Some((quadratic, wind)) = &drag {
+                        s.push_str(&format!(
+                            "[[drag]]\nname = \"air\"\nbody = \"b0\"\npoint = [0, 0, \"0.5\"]\ncoefficient = \"p3\"\nlaw = \"{}\"\nwind = [{}, 0, 0]\n",
+                            if *quadratic { "quadratic" } else { "linear" },
+                            toml_str(wind)
+                        ));
+                    }
                     for (k, (pot, dis)) in energy.iter().enumerate() {
                         s.push_str(&format!(
                             "[[potential]]\nname = \"v{k}\"\nexpr = {}\n[[dissipation]]\nname = \"r{k}\"\nexpr = {}\n",
@@ -322,6 +357,7 @@ fn model() -> impl Strategy<Value = String> {
                                 toml_str(&params[k % 4].2)
                             ));
                         }
+                        s.push_str("spin = \"b0.wx_body + b0.wz\"\n");
                     }
                     let (with_phases, pdesc, when) = phases;
                     if with_phases {

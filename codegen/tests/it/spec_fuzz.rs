@@ -240,6 +240,30 @@ fn pathological_inputs() {
     ] {
         let _ = spec::parse(&src, "p.toml");
     }
-    let s = spec::parse(&many_defs, "p.toml").unwrap();
-    assert_eq!(s.definition_order.first(), Some(&3000));
+    // A chain of 3000 definitions is refused once, where it first gets too
+    // deep (lowering would recurse through all of it); a chain of 100 is
+    // fine, and lowers.
+    let e = spec::parse(&many_defs, "p.toml").expect_err("too deep");
+    assert_eq!(e.count(), 1, "{}", e.summary());
+    assert!(
+        e.message
+            .starts_with("`d2872` nests too deeply through the definitions it uses"),
+        "{}",
+        e.summary()
+    );
+    let short: String = std::iter::once(
+        "[parameters]\nm = 1.0\n[coordinates]\nq = {}\n[[body]]\nname = \"b\"\nmass = \"m\"\n\
+         position = [\"q\", \"0\", \"0\"]\n[[potential]]\nname = \"v\"\nexpr = \"d0\"\n[definitions]\n"
+            .to_string(),
+    )
+    .chain((0..100).map(|i| format!("d{i} = \"d{} + q\"\n", i + 1)))
+    .chain(std::iter::once("d100 = \"q\"\n".to_string()))
+    .collect();
+    let s = spec::parse(&short, "p.toml").unwrap();
+    assert_eq!(s.definition_order.first(), Some(&100));
+    let low = codegen::lower::lower(&s, "p.toml").expect("lowers");
+    // V = d0 = 101 q.
+    let v = low.model.phases[0].eq.potential;
+    let q = low.cas.lookup_symbol("q").unwrap();
+    assert_eq!(low.cas.eval(v, &|x| if x == q { 2.0 } else { 1.0 }), 202.0);
 }
