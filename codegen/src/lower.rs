@@ -60,6 +60,7 @@ impl Lowered {
             &self.params,
             &self.state,
             &self.physics,
+            &self.kinematics,
             at,
         )
     }

@@ -10,7 +10,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::cas::{Cas, Id, Sym, SymKind};
-use crate::mechanics::{Mat3, State, Vec3};
+use crate::mechanics::{Kinematics, Mat3, State, Vec3};
 use crate::spec::{Loc, Spec, SpecError};
 
 /// The expressions the physics checks evaluate, for one phase.
@@ -50,6 +50,7 @@ const TOL: f64 = 1e-9;
 struct Checker<'a> {
     spec: &'a Spec,
     cas: &'a Cas,
+    state: &'a State,
     values: BTreeMap<Sym, f64>,
     wording: &'a str,
 }
@@ -301,7 +302,33 @@ impl Checker<'_> {
     /// The mass matrix is positive definite on the coordinates that are not
     /// frozen; when it is singular, the error says along which combination
     /// of coordinates no mass moves (the null vector).
-    fn mass_matrix(&self, terms: &PhaseTerms, out: &mut Vec<SpecError>) {
+    /// The bodies that move (change position or attitude) when the free
+    /// coordinates move along `v` from the state checked.
+    fn moving_bodies(&self, kin: &Kinematics, free: &[usize], v: &[f64]) -> Vec<usize> {
+        let roots: Vec<Id> = kin
+            .bodies
+            .iter()
+            .flat_map(|p| p.pos.iter().chain(p.rot.iter().flatten()).copied())
+            .collect();
+        let at = |step: f64| {
+            let mut values = self.values.clone();
+            for (x, &i) in free.iter().enumerate() {
+                if let Some(&s) = self.state.coords.get(i) {
+                    let q = values.get(&s).copied().unwrap_or(0.0);
+                    values.insert(s, q + step * v[x]);
+                }
+            }
+            self.cas
+                .eval_many(&roots, &|s| values.get(&s).copied().unwrap_or(0.0))
+        };
+        let h = 1e-6;
+        let (a, b) = (at(-h), at(h));
+        (0..kin.bodies.len())
+            .filter(|&k| (12 * k..12 * k + 12).any(|i| ((b[i] - a[i]) / (2.0 * h)).abs() > 1e-6))
+            .collect()
+    }
+
+    fn mass_matrix(&self, terms: &PhaseTerms, kin: &Kinematics, out: &mut Vec<SpecError>) {
         let free: Vec<usize> = (0..terms.mass.len())
             .filter(|i| !terms.frozen.contains(i))
             .collect();
@@ -373,6 +400,51 @@ impl Checker<'_> {
                 continue;
             };
             let names: Vec<&str> = moving.iter().map(|&x| coord(x).name.as_str()).collect();
+            // The bodies this moves: when they all lack a mass, the mistake
+            // is there.
+            let bodies = self.moving_bodies(kin, &free, &v);
+            let masses = self.eval(
+                &bodies
+                    .iter()
+                    .map(|&k| terms.bodies[k].0)
+                    .collect::<Vec<_>>(),
+            );
+            if !bodies.is_empty() && masses.iter().all(|&m| m == 0.0) {
+                let k = bodies[0];
+                let body = &self.spec.bodies[k];
+                let others = if bodies.len() > 1 {
+                    let list: Vec<String> = bodies[1..]
+                        .iter()
+                        .map(|&j| format!("`{}`", self.spec.bodies[j].name.text))
+                        .collect();
+                    format!(" (as are {}, which move with it)", list.join(", "))
+                } else {
+                    String::new()
+                };
+                let what = if names.len() == 1 {
+                    format!("the rate of `{}`", names[0])
+                } else {
+                    format!("moving {}", proportion(&names, &moving, &v))
+                };
+                out.push(
+                    self.err(
+                        body.mass.loc,
+                        format!(
+                            "the mass of body `{}` is `{}` = 0{ph} {}{}{others}: the mass \
+                             matrix is singular, because {what} moves this body and no mass",
+                            body.name.text,
+                            body.mass,
+                            self.wording,
+                            self.inputs(terms.bodies[k].0),
+                        ),
+                    )
+                    .with_label("= 0")
+                    .with_help(
+                        "give the body a mass, or freeze the coordinates that only it follows",
+                    ),
+                );
+                continue;
+            }
             let msg = if moving.len() == 1 {
                 format!(
                     "the mass matrix{ph} is singular {at}: the rate of coordinate `{}` moves no \
@@ -597,6 +669,7 @@ pub(crate) fn check(
     params: &[Sym],
     state: &State,
     terms: &[PhaseTerms],
+    kinematics: &[Kinematics],
     at: &At<'_>,
 ) -> Result<(), SpecError> {
     let mut values = BTreeMap::new();
@@ -613,17 +686,18 @@ pub(crate) fn check(
     let c = Checker {
         spec,
         cas,
+        state,
         values,
         wording: at.wording,
     };
     let mut out = Vec::new();
     let mut reported: BTreeSet<(usize, usize)> = BTreeSet::new();
-    for t in terms {
+    for (t, kin) in terms.iter().zip(kinematics) {
         let mut found = Vec::new();
         let bodies_ok = c.bodies(t, &mut found);
         c.gravity(t, &mut found);
         if bodies_ok && found.is_empty() {
-            c.mass_matrix(t, &mut found);
+            c.mass_matrix(t, kin, &mut found);
         }
         // One error per place: a negative mass fails in every phase.
         for e in found {

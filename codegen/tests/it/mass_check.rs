@@ -70,10 +70,14 @@ fn an_infinite_mass_names_the_parameters_it_comes_from() {
 }
 
 #[test]
-fn a_coordinate_without_inertia_is_rejected() {
-    let msg = messages(&CART.replace("MASS", "0.0")).join("\n");
-    assert!(msg.contains("singular"), "{msg}");
-    assert!(msg.contains("`theta`"), "{msg}");
+fn a_zero_mass_that_leaves_a_coordinate_without_inertia_is_reported_at_the_mass() {
+    assert_eq!(
+        messages(&CART.replace("MASS", "0.0")),
+        [
+            "m.toml:23:9: the mass of body `bob` is `m` = 0 with the default parameters: the mass \
+          matrix is singular, because the rate of `theta` moves this body and no mass"
+        ]
+    );
 }
 
 #[test]
