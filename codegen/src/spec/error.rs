@@ -291,11 +291,44 @@ fn span_at(text: &str, off: usize) -> Range<usize> {
     off..off + len
 }
 
+/// Longest source line shown whole; a longer one is cut around the caret.
+const SHOWN_LINE: usize = 120;
+
+/// The text to render for an error at `line`:`col` of `text`: the other
+/// lines emptied (only the error's line is shown, and the line numbers stay),
+/// the error's line cut to [`SHOWN_LINE`] characters around the column with
+/// `...` at the cuts; and the offset of the error in it.
+fn window(text: &str, line: usize, col: usize) -> Option<(String, usize)> {
+    let full = offset_of(text, line, col)?;
+    let start = full - text[..full].rfind('\n').map_or(full, |i| full - i - 1);
+    let end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let chars: Vec<char> = text[start..end].chars().collect();
+    let mut shown = "\n".repeat(line - 1);
+    let at = col - 1;
+    if chars.len() <= SHOWN_LINE {
+        let off = shown.len() + (full - start);
+        shown.push_str(&text[start..end]);
+        return Some((shown, off));
+    }
+    let from = at.saturating_sub(SHOWN_LINE / 2);
+    let to = (from + SHOWN_LINE).min(chars.len());
+    let from = to.saturating_sub(SHOWN_LINE);
+    if from > 0 {
+        shown.push_str("...");
+    }
+    let before: String = chars[from..at.min(chars.len())].iter().collect();
+    let off = shown.len() + before.len();
+    shown.extend(&chars[from..to]);
+    if to < chars.len() {
+        shown.push_str("...");
+    }
+    Some((shown, off))
+}
+
 /// The source line of `d` with a caret under its span, its label and its
 /// help, in rustc's layout (without the first line, which the caller writes).
 fn render_snippet(text: &str, file: &str, d: &Diagnostic) -> Option<String> {
-    let shown = printable(text);
-    let off = offset_of(&shown, d.line, d.col)?;
+    let (shown, off) = window(&printable(text), d.line, d.col)?;
     let span = span_at(&shown, off);
     let files = SimpleFile::new(file, shown.as_str());
     let mut label = Label::primary((), span);
@@ -510,6 +543,22 @@ mod tests {
         assert_eq!(offset_of(t, 2, 6), Some(9)); // end of the line
         assert_eq!(offset_of(t, 3, 1), Some(10));
         assert_eq!(offset_of(t, 9, 1), None);
+    }
+
+    #[test]
+    fn long_lines_are_cut_around_the_caret() {
+        let long = format!("o = \"{}x{}\"\n", "a+".repeat(500), "+b".repeat(500));
+        let text = format!("[outputs]\n{long}");
+        let col = 6 + 1000;
+        let (shown, off) = window(&text, 2, col).unwrap();
+        let line = shown.lines().nth(1).unwrap();
+        assert!(line.starts_with("...") && line.ends_with("..."), "{line}");
+        assert_eq!(line.chars().count(), SHOWN_LINE + 6);
+        assert_eq!(&shown[off..off + 1], "x");
+        // Short lines are shown whole, the others emptied.
+        let (shown, off) = window("a = 1\nb = 2\n", 2, 5).unwrap();
+        assert_eq!(shown, "\nb = 2");
+        assert_eq!(&shown[off..], "2");
     }
 
     #[test]
