@@ -620,7 +620,7 @@ pub fn derive(
 
 /// Forms T, V, R and Q and derives Lagrange's equations with the given
 /// formulation. [`Formulation::Jacobian`] on a system it does not hold for
-/// gives wrong equations: use [`derive`] unless comparing the two.
+/// gives wrong equations: use [`derive()`] unless comparing the two.
 pub fn derive_with(
     cas: &mut Cas,
     st: &State,
