@@ -14,6 +14,10 @@ use crate::mechanics::{
 use crate::spec::SpecError;
 use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
 
+mod physics;
+
+pub use physics::{At, PhaseTerms};
+
 /// A model lowered into one CAS arena.
 #[derive(Debug, Clone)]
 pub struct Lowered {
@@ -27,6 +31,39 @@ pub struct Lowered {
     pub model: GenModel,
     /// Per phase: the kinematics of frames and bodies.
     pub kinematics: Vec<Kinematics>,
+    /// Per phase: the expressions of the physics checks (masses, inertias,
+    /// gravity, the mass matrix); see [`Lowered::check_physics`].
+    pub physics: Vec<PhaseTerms>,
+    /// Where a run starts, as the spec says: the coordinates with a start
+    /// value, the guesses of the equilibrium search for the others, the
+    /// rates (see [`ast::Coordinate`] for the rule).
+    pub start: ast::StartState,
+}
+
+impl Lowered {
+    /// The physics checks of every phase at `at`: every mass finite and not
+    /// negative, every inertia tensor one a body can have (moments not
+    /// negative, the triangle inequalities, positive semi-definite about
+    /// every axis), the gravity direction a unit vector, and the mass matrix
+    /// positive definite on the coordinates a phase does not freeze. Each
+    /// error is located at the mistake (a body's mass, an inertia entry,
+    /// `direction`, a coordinate) and says the value it has; a singular mass
+    /// matrix names the combination of coordinates that moves no mass.
+    ///
+    /// Lowering runs them with the default parameters at the spec's start
+    /// state; a run can call them again with its own parameter values
+    /// (`spec` must be the spec this model was lowered from).
+    pub fn check_physics(&self, spec: &Spec, at: &At<'_>) -> Result<(), SpecError> {
+        physics::check(
+            spec,
+            &self.cas,
+            &self.params,
+            &self.state,
+            &self.physics,
+            &self.kinematics,
+            at,
+        )
+    }
 }
 
 struct Lowerer<'s> {
@@ -47,7 +84,7 @@ struct PhaseCtx<'p> {
 }
 
 fn err(spec: &Spec, loc: Loc, msg: impl Into<String>) -> SpecError {
-    SpecError::new(&spec.file, loc, msg)
+    spec.error(loc, msg)
 }
 
 impl<'s> Lowerer<'s> {
@@ -308,6 +345,10 @@ impl<'s> Lowerer<'s> {
                     _ => w[2],
                 }
             }
+            // In the body's (frame's) own axes.
+            "wx_body" => pose.omega_body[0],
+            "wy_body" => pose.omega_body[1],
+            "wz_body" => pose.omega_body[2],
             "pitch" => {
                 // Elevation of the x axis above the horizontal (z down).
                 let ex2 = cas.powi(r[0][0], 2);
@@ -410,66 +451,133 @@ impl<'s> Lowerer<'s> {
         Ok((Rotation::Matrix(out), p))
     }
 
-    /// The mass matrix must be positive definite at the spec's initial
-    /// state with the default parameters: a negative mass or inertia, or a
-    /// kinetic energy that does not cover every coordinate, fails the build
-    /// here instead of the run.
-    fn check_mass_matrix_at_start(
-        &self,
-        eq: &mechanics::Equations,
-        phase: &ast::Phase,
+    /// A point of a body, a frame or the ground, in ground coordinates.
+    fn endpoint(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        kin: &Kinematics,
+        end: &ast::Endpoint,
+    ) -> Result<Vec3, SpecError> {
+        let point = self.vec3(cx, &end.point)?;
+        let pose = if let Some(k) = self.spec.body_index(&end.place.text) {
+            &kin.bodies[k]
+        } else if let Some(k) = self.place_frame(&end.place.text) {
+            &kin.frames[k]
+        } else {
+            return Ok(point); // ground
+        };
+        let arm = mechanics::mat_vec(&mut self.cas, &pose.rot, &point);
+        Ok(mechanics::vec_add(&mut self.cas, &pose.pos, &arm))
+    }
+
+    /// Springs and dampers between two points, and drag: terms of V, R and
+    /// point forces from the positions and velocities of body points.
+    fn two_point_elements(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        kin: &Kinematics,
+        sys: &mut System,
     ) -> Result<(), SpecError> {
         let spec = self.spec;
-        let mut values: BTreeMap<Sym, f64> = BTreeMap::new();
-        for p in &spec.parameters {
-            values.insert(self.params[&p.name.text], p.value);
+        for s in &spec.springs {
+            let ast::Stretch::Between(ends) = &s.stretch else {
+                continue;
+            };
+            let k = self.expr(cx, &s.stiffness)?;
+            let rest = self.expr(cx, &s.rest_length)?;
+            let preload = self.expr(cx, &s.preload)?;
+            let a = self.endpoint(cx, kin, &ends[0])?;
+            let b = self.endpoint(cx, kin, &ends[1])?;
+            let cas = &mut self.cas;
+            let d = [
+                cas.sub(b[0], a[0]),
+                cas.sub(b[1], a[1]),
+                cas.sub(b[2], a[2]),
+            ];
+            let d2 = mechanics::dot(cas, &d, &d);
+            let length = cas.sqrt(d2);
+            // V = 1/2 k (L - L0)^2 + F0 (L - L0); with L0 = 0 the first term
+            // is 1/2 k d.d, free of the square root.
+            let elastic = if cas.is_const(rest, 0.0) {
+                cas.product(&[k, d2])
+            } else {
+                let e = cas.sub(length, rest);
+                let e2 = cas.powi(e, 2);
+                cas.product(&[k, e2])
+            };
+            let elastic = cas.scale(0.5, elastic);
+            let e = cas.sub(length, rest);
+            let pre = cas.mul(preload, e);
+            sys.potentials.push(cas.add(elastic, pre));
         }
-        for (i, c) in spec.coordinates.iter().enumerate() {
-            values.insert(self.state.coords[i], c.initial);
-            values.insert(self.state.rates[i], 0.0);
+        for dm in &spec.dampers {
+            let ast::Stretch::Between(ends) = &dm.stretch else {
+                continue;
+            };
+            let c = self.expr(cx, &dm.coefficient)?;
+            let a = self.endpoint(cx, kin, &ends[0])?;
+            let b = self.endpoint(cx, kin, &ends[1])?;
+            let what = format!("damper `{}`", dm.name.text);
+            let cas = &mut self.cas;
+            let d = [
+                cas.sub(b[0], a[0]),
+                cas.sub(b[1], a[1]),
+                cas.sub(b[2], a[2]),
+            ];
+            let st = &self.state;
+            let v = mechanics::velocity(cas, st, &d, &what)
+                .map_err(|e| err(spec, dm.name.loc, e.to_string()))?;
+            // R = 1/2 c L'^2 with L' = d.d' / L.
+            let num = mechanics::dot(cas, &d, &v);
+            let d2 = mechanics::dot(cas, &d, &d);
+            let num2 = cas.powi(num, 2);
+            let r = cas.div(num2, d2);
+            let r = cas.mul(c, r);
+            sys.dissipations.push(cas.scale(0.5, r));
         }
-        values.insert(self.state.time, 0.0);
-        let env = |s: Sym| values.get(&s).copied().unwrap_or(0.0);
-        let n = spec.coordinates.len();
-        let roots: Vec<Id> = eq.mass.iter().flatten().copied().collect();
-        let a = self.cas.eval_many(&roots, &env);
-        // Cholesky; the first non-positive pivot names the coordinate.
-        let mut l = vec![0.0; n * n];
-        for j in 0..n {
-            let mut d = a[j * n + j];
-            for k in 0..j {
-                d -= l[j * n + k] * l[j * n + k];
-            }
-            if d.is_nan() || d <= 0.0 || !d.is_finite() {
-                let c = &spec.coordinates[j];
-                let in_phase = if phase.implicit {
-                    String::new()
-                } else {
-                    format!(" in phase `{}`", phase.name.text)
-                };
-                let what = if d == 0.0 {
-                    "singular"
-                } else {
-                    "not positive definite"
-                };
-                return Err(err(
-                    spec,
-                    c.name.loc,
-                    format!(
-                        "the mass matrix is {what}{in_phase} at the initial state with the default parameters (pivot {d:e} at coordinate `{}`): check the masses and inertias of the bodies that move with it",
-                        c.name.text
-                    ),
-                ));
-            }
-            let djj = d.sqrt();
-            l[j * n + j] = djj;
-            for i in j + 1..n {
-                let mut v = a[i * n + j];
-                for k in 0..j {
-                    v -= l[i * n + k] * l[j * n + k];
+        for dr in &spec.drags {
+            let Some(body) = spec.body_index(&dr.body.text) else {
+                continue;
+            };
+            let c = self.expr(cx, &dr.coefficient)?;
+            let point = self.vec3(cx, &dr.point)?;
+            let wind = self.vec3(cx, &dr.wind)?;
+            let what = format!("drag `{}`", dr.name.text);
+            let pose = &kin.bodies[body];
+            let cas = &mut self.cas;
+            let arm = mechanics::mat_vec(cas, &pose.rot, &point);
+            let p = mechanics::vec_add(cas, &pose.pos, &arm);
+            let st = &self.state;
+            let v = mechanics::velocity(cas, st, &p, &what)
+                .map_err(|e| err(spec, dr.name.loc, e.to_string()))?;
+            let rel = [
+                cas.sub(v[0], wind[0]),
+                cas.sub(v[1], wind[1]),
+                cas.sub(v[2], wind[2]),
+            ];
+            let factor = match dr.law {
+                ast::DragLaw::Linear => c,
+                ast::DragLaw::Quadratic => {
+                    // |v| as if(v.v > 0, sqrt(v.v), 0): the same value, and
+                    // derivatives that stay finite in still air (those of
+                    // sqrt(v.v) are 0/0 there).
+                    let vv = mechanics::dot(cas, &rel, &rel);
+                    let root = cas.sqrt(vv);
+                    let zero = cas.zero();
+                    let speed = cas.if_pos(vv, root, zero);
+                    cas.mul(c, speed)
                 }
-                l[i * n + j] = v / djj;
-            }
+            };
+            let vector = rel.map(|x| {
+                let f = cas.mul(factor, x);
+                cas.neg(f)
+            });
+            sys.point_forces.push(PointForce {
+                body,
+                point,
+                vector,
+                frame: VectorFrame::Ground,
+            });
         }
         Ok(())
     }
@@ -478,7 +586,10 @@ impl<'s> Lowerer<'s> {
         self.spec.frames.iter().position(|f| f.name.text == name)
     }
 
-    fn phase(&mut self, phase: &ast::Phase) -> Result<(PhaseGen, Kinematics), SpecError> {
+    fn phase(
+        &mut self,
+        phase: &ast::Phase,
+    ) -> Result<(PhaseGen, Kinematics, PhaseTerms), SpecError> {
         let spec = self.spec;
         let mut cx = PhaseCtx {
             phase,
@@ -536,8 +647,12 @@ impl<'s> Lowerer<'s> {
             sys.gravity = Some((a, d));
         }
         for s in &spec.springs {
+            // Two-point springs need the kinematics: below.
+            let ast::Stretch::Deflection(deflection) = &s.stretch else {
+                continue;
+            };
             let k = self.expr(&mut cx, &s.stiffness)?;
-            let d = self.expr(&mut cx, &s.deflection)?;
+            let d = self.expr(&mut cx, deflection)?;
             let p = self.expr(&mut cx, &s.preload)?;
             let cas = &mut self.cas;
             let x = cas.add(p, d);
@@ -550,8 +665,11 @@ impl<'s> Lowerer<'s> {
             sys.potentials.push(e);
         }
         for d in &spec.dampers {
+            let ast::Stretch::Deflection(deflection) = &d.stretch else {
+                continue;
+            };
             let b = self.expr(&mut cx, &d.coefficient)?;
-            let x = self.expr(&mut cx, &d.deflection)?;
+            let x = self.expr(&mut cx, deflection)?;
             let st = &self.state;
             let xd = self
                 .cas
@@ -618,13 +736,20 @@ impl<'s> Lowerer<'s> {
         }
         let mech = |e: mechanics::MechanicsError| err(spec, phase.name.loc, e.to_string());
         let kin = mechanics::kinematics(&mut self.cas, &self.state, &sys).map_err(mech)?;
+        self.two_point_elements(&mut cx, &kin, &mut sys)?;
         let formulation = self
             .formulation
             .unwrap_or_else(|| mechanics::Formulation::for_system(&self.cas, &self.state, &sys));
         let eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
             .map_err(mech)?;
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
-        self.check_mass_matrix_at_start(&eq, phase)?;
+        let terms = PhaseTerms {
+            phase: spec.phase_index(&phase.name.text).unwrap_or(0),
+            bodies: sys.bodies.iter().map(|b| (b.mass, b.inertia)).collect(),
+            gravity: sys.gravity,
+            mass: eq.mass.clone(),
+            frozen: sys.frozen.clone(),
+        };
         cx.kin = Some(kin.clone());
         let mut outputs = Vec::with_capacity(spec.outputs.len());
         for o in &spec.outputs {
@@ -644,6 +769,7 @@ impl<'s> Lowerer<'s> {
                 events,
             },
             kin,
+            terms,
         ))
     }
 }
@@ -734,10 +860,12 @@ pub fn lower_with(
     };
     let mut phases = Vec::with_capacity(spec.phases.len());
     let mut kins = Vec::with_capacity(spec.phases.len());
+    let mut physics = Vec::with_capacity(spec.phases.len());
     for ph in &spec.phases {
-        let (p, k) = lw.phase(ph)?;
+        let (p, k, t) = lw.phase(ph)?;
         phases.push(p);
         kins.push(k);
+        physics.push(t);
     }
     let text = |s: &Option<String>| s.clone().unwrap_or_default();
     let model = GenModel {
@@ -794,13 +922,28 @@ pub fn lower_with(
             .collect(),
         phases,
     };
-    Ok(Lowered {
+    let lowered = Lowered {
         cas: lw.cas,
         state: lw.state,
         params: param_syms,
         model,
         kinematics: kins,
-    })
+        physics,
+        start: spec.start_state(),
+    };
+    // Physics that is wrong fails the build, located where it is written.
+    let defaults: Vec<f64> = spec.parameters.iter().map(|p| p.value).collect();
+    let q = lowered.start.search_from();
+    lowered.check_physics(
+        spec,
+        &At {
+            params: &defaults,
+            q: &q,
+            t: 0.0,
+            wording: "with the default parameters",
+        },
+    )?;
+    Ok(lowered)
 }
 
 /// Loads, lowers and emits one spec file; returns the generated source and

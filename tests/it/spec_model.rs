@@ -162,7 +162,7 @@ fn masses(n: usize) -> String {
         "[model]\nname = \"masses\"\n\n[parameters]\nm = { value = 1.0 }\nk = { value = 4.0 }\n\n[coordinates]\n",
     );
     for i in 1..=n {
-        let _ = writeln!(s, "x_{i} = {{ range = [-1.0, 1.0], initial = 0.0{i} }}");
+        let _ = writeln!(s, "x_{i} = {{ range = [-1.0, 1.0], start = 0.0{i} }}");
     }
     for i in 1..=n {
         let _ = write!(

@@ -197,13 +197,23 @@ pub fn function_info(name: &str) -> Option<&'static FunctionInfo> {
 /// The fields of a body or frame usable as `B.f` in outputs, events and the
 /// definitions they use.
 ///
-/// * `x y z`: position of the body centre (frame origin) in ground coordinates;
-/// * `vx vy vz`: its velocity in ground coordinates;
-/// * `wx wy wz`: angular velocity of its axes in ground coordinates;
+/// * `x y z`: position of the body centre (frame origin), ground axes;
+/// * `vx vy vz`: its velocity, ground axes;
+/// * `wx wy wz`: angular velocity of its axes, in ground axes;
+/// * `wx_body wy_body wz_body`: the same angular velocity in its own axes
+///   (what a gyroscope on it reads; the kinetic energy of a body is
+///   `1/2 w_body . J w_body` with its inertia `J` about its centre);
 /// * `pitch yaw roll`: attitude of its axes relative to ground.
 pub const FIELDS: &[&str] = &[
-    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "pitch", "yaw", "roll",
+    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "wx_body", "wy_body", "wz_body", "pitch",
+    "yaw", "roll",
 ];
+
+/// Whether a field is a velocity (which `dot()` cannot differentiate: it
+/// would need accelerations).
+pub fn is_velocity_field(field: &str) -> bool {
+    !matches!(field, "x" | "y" | "z" | "pitch" | "yaw" | "roll")
+}
 
 /// Name of time in expressions.
 pub const TIME: &str = "t";
@@ -410,6 +420,45 @@ pub struct Range {
     pub loc: Loc,
 }
 
+/// Bounds a parameter's value must keep, declared in the spec (`positive =
+/// true`, `min = 0`, `max = 1`; `min` and `max` are inclusive). The default
+/// value and the sampling range are checked against them when the spec is
+/// read; [`Spec::check_parameter`] checks any other value (a run's `--set`,
+/// a parameter file).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Bounds {
+    /// Smallest value allowed.
+    pub min: Option<f64>,
+    /// Largest value allowed.
+    pub max: Option<f64>,
+    /// Whether the value must be above zero.
+    pub positive: bool,
+}
+
+impl Bounds {
+    /// Whether nothing is declared.
+    pub fn is_unbounded(&self) -> bool {
+        self.min.is_none() && self.max.is_none() && !self.positive
+    }
+
+    /// Why `value` breaks the bounds ("it must be positive"), or `None`.
+    pub fn problem(&self, value: f64) -> Option<String> {
+        if !value.is_finite() {
+            return Some("it must be a finite number".to_string());
+        }
+        if self.positive && value <= 0.0 {
+            return Some("it must be positive (`positive = true`)".to_string());
+        }
+        if let Some(lo) = self.min.filter(|&lo| value < lo) {
+            return Some(format!("it must be at least {lo} (`min = {lo}`)"));
+        }
+        if let Some(hi) = self.max.filter(|&hi| value > hi) {
+            return Some(format!("it must be at most {hi} (`max = {hi}`)"));
+        }
+        None
+    }
+}
+
 /// `[parameters]` entry: a named number that can be changed at run time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
@@ -425,6 +474,8 @@ pub struct Parameter {
     pub description: Option<String>,
     /// Optional range for random sampling.
     pub range: Option<Range>,
+    /// Bounds the value must keep (default: none).
+    pub bounds: Bounds,
 }
 
 /// `[definitions]` entry: a named expression.
@@ -447,6 +498,14 @@ pub struct Definition {
 }
 
 /// `[coordinates]` entry: a generalized coordinate.
+///
+/// Where a run starts: a coordinate with `start` starts at that value; the
+/// others start at the static equilibrium of the first phase, found by
+/// Newton's method from their `guess` with the started and the frozen
+/// coordinates held. Every coordinate starts with its `start_rate` (default
+/// 0). A coordinate frozen in the first phase is held at its `start` (or its
+/// `guess`) and starts at rest: a `start_rate` on it is an error. See
+/// [`Spec::start_state`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Coordinate {
     /// Name.
@@ -459,10 +518,103 @@ pub struct Coordinate {
     pub range: Range,
     /// Range of rates for random sampling (default `[-1, 1]`).
     pub rate_range: Range,
-    /// Initial value (default 0).
+    /// Starting guess of the static-equilibrium search (default 0); not
+    /// where the run starts (that is `start`).
+    pub guess: f64,
+    /// Value at t = 0, if given; `None`: the static equilibrium.
+    pub start: Option<f64>,
+    /// Where `start` is written.
+    pub start_loc: Option<Loc>,
+    /// Rate at t = 0 (default 0).
+    pub start_rate: f64,
+    /// Where `start_rate` is written.
+    pub start_rate_loc: Option<Loc>,
+    /// Where the equilibrium search starts: `start` if given, else `guess`
+    /// (kept under its former name for the code that reads it).
     pub initial: f64,
-    /// Initial rate (default 0).
+    /// The same as `start_rate` (kept under its former name).
     pub rate_initial: f64,
+}
+
+/// Where a run starts, from the spec (see [`Coordinate`] for the rule).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartState {
+    /// Per coordinate, in spec order: the value at t = 0 if the spec (or the
+    /// run, through [`StartState::set`]) gives one; `None` for a coordinate
+    /// that starts at the static equilibrium.
+    pub q: Vec<Option<f64>>,
+    /// Per coordinate: the starting guess of the equilibrium search.
+    pub guess: Vec<f64>,
+    /// Per coordinate: the rate at t = 0.
+    pub qd: Vec<f64>,
+    /// Per coordinate: whether the first phase freezes it (held at its start
+    /// or guess, rate 0).
+    pub frozen: Vec<bool>,
+    /// Coordinate names, for [`StartState::set`].
+    pub names: Vec<String>,
+}
+
+impl StartState {
+    /// Per coordinate: whether the static-equilibrium search holds it fixed
+    /// (it has a start value, or the first phase freezes it).
+    pub fn held(&self) -> Vec<bool> {
+        self.q
+            .iter()
+            .zip(&self.frozen)
+            .map(|(q, f)| q.is_some() || *f)
+            .collect()
+    }
+
+    /// Where the equilibrium search starts: the start values where given,
+    /// the guesses elsewhere. With [`StartState::held`], the search finds
+    /// the start positions: the held coordinates stay, the others move to
+    /// the equilibrium.
+    pub fn search_from(&self) -> Vec<f64> {
+        self.q
+            .iter()
+            .zip(&self.guess)
+            .map(|(q, g)| q.unwrap_or(*g))
+            .collect()
+    }
+
+    /// Whether any coordinate has a start value (else the run starts at the
+    /// static equilibrium in every coordinate).
+    pub fn is_displaced(&self) -> bool {
+        self.q.iter().any(Option::is_some)
+    }
+
+    /// Sets the start value (`rate == false`) or the start rate (`rate ==
+    /// true`) of the coordinate `name` for a run (`--initial NAME=V`,
+    /// `--initial-rate NAME=V`), checked: the name must be a coordinate, the
+    /// value finite, and a coordinate frozen in the first phase cannot be
+    /// given a rate.
+    pub fn set(&mut self, name: &str, value: f64, rate: bool) -> Result<(), String> {
+        let names: Vec<&str> = self.names.iter().map(String::as_str).collect();
+        let Some(i) = self.names.iter().position(|n| n == name) else {
+            return Err(format!(
+                "unknown coordinate `{}`{}",
+                super::error::excerpt(name),
+                super::error::hint(name, "coordinates", &names)
+            ));
+        };
+        if !value.is_finite() {
+            return Err(format!(
+                "the start of `{name}` must be a finite number, found {value}"
+            ));
+        }
+        if rate {
+            if self.frozen[i] && value != 0.0 {
+                return Err(format!(
+                    "`{name}` is frozen in the first phase: it starts at rest (rate 0) and \
+                     stays so until that phase ends"
+                ));
+            }
+            self.qd[i] = value;
+        } else {
+            self.q[i] = Some(value);
+        }
+        Ok(())
+    }
 }
 
 /// A vector of three expressions.
@@ -601,30 +753,87 @@ pub struct Gravity {
     pub direction: Vec3,
     /// Where `[gravity]` is written.
     pub loc: Loc,
+    /// Where `direction` is written (`None`: the default).
+    pub direction_loc: Option<Loc>,
 }
 
-/// `[[spring]]`: `V = 1/2 * stiffness * (preload + deflection)^2`.
+/// One end of a two-point element: a point of a body, a frame or the
+/// ground.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Endpoint {
+    /// The body, frame or `ground` the point belongs to.
+    pub place: Name,
+    /// The point in the axes of `place`, relative to its centre (a body) or
+    /// origin (a frame, the ground); positional.
+    pub point: Vec3,
+}
+
+/// What a spring or damper stretches.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stretch {
+    /// `deflection = "..."`: an expression of the coordinates.
+    Deflection(Expr),
+    /// `between = [A, B]`: the distance between two points.
+    Between(Box<[Endpoint; 2]>),
+}
+
+/// `[[spring]]`. With `deflection = d`:
+/// `V = 1/2 * stiffness * (preload + d)^2` (`preload` is a deflection).
+/// With `between = [A, B]` and `L` the distance of the two points:
+/// `V = 1/2 * stiffness * (L - rest_length)^2 + preload * (L - rest_length)`
+/// (`preload` is the tension at the rest length, a force).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spring {
     /// Name.
     pub name: Name,
     /// Stiffness.
     pub stiffness: Expr,
-    /// Deflection.
-    pub deflection: Expr,
-    /// Preload (default 0).
+    /// What it stretches.
+    pub stretch: Stretch,
+    /// Preload (default 0): a deflection for `deflection`, a force for
+    /// `between`.
     pub preload: Expr,
+    /// Rest length of a two-point spring (default 0).
+    pub rest_length: Expr,
 }
 
-/// `[[damper]]`: `R = 1/2 * coefficient * (d/dt deflection)^2`.
+/// `[[damper]]`: `R = 1/2 * coefficient * (d/dt stretch)^2`, the stretch a
+/// deflection or the distance between two points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Damper {
     /// Name.
     pub name: Name,
     /// Damping coefficient.
     pub coefficient: Expr,
-    /// Deflection (positional; the damper differentiates it).
-    pub deflection: Expr,
+    /// What it stretches (positional; the damper differentiates it).
+    pub stretch: Stretch,
+}
+
+/// How drag grows with the air speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DragLaw {
+    /// `F = -coefficient * |v| * v` (default; `coefficient` = 1/2 rho c_d A).
+    Quadratic,
+    /// `F = -coefficient * v`.
+    Linear,
+}
+
+/// `[[drag]]`: aerodynamic drag on a point of a body, from the point's
+/// velocity relative to the air, as a force in ground axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drag {
+    /// Name.
+    pub name: Name,
+    /// The body.
+    pub body: Name,
+    /// The point, in body axes relative to the centre (default the centre).
+    pub point: Vec3,
+    /// The coefficient (may use `dot()`).
+    pub coefficient: Expr,
+    /// Quadratic or linear.
+    pub law: DragLaw,
+    /// Velocity of the air in ground axes (default still air; positional).
+    pub wind: Vec3,
 }
 
 /// `[[potential]]`: a free-form potential energy term.
@@ -793,6 +1002,8 @@ pub enum Place<'a> {
 pub struct Spec {
     /// File name as given to [`super::parse`] / [`super::load`].
     pub file: String,
+    /// The spec's text, for the source lines of later errors.
+    pub text: String,
     /// Model name: `[model] name`, or the file stem made into an identifier.
     pub name: Name,
     /// `[model] description`.
@@ -821,6 +1032,8 @@ pub struct Spec {
     pub dissipations: Vec<Dissipation>,
     /// Forces.
     pub forces: Vec<Force>,
+    /// Aerodynamic drags.
+    pub drags: Vec<Drag>,
     /// Events, in file order.
     pub events: Vec<Event>,
     /// Phases, in file order; never empty (an implicit `main` is added to a
@@ -894,9 +1107,35 @@ impl Spec {
         self.bodies.iter().find(|p| p.name.text == name)
     }
 
+    /// Index of the body called `name`.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|p| p.name.text == name)
+    }
+
     /// Index of the phase called `name`.
     pub fn phase_index(&self, name: &str) -> Option<usize> {
         self.phases.iter().position(|p| p.name.text == name)
+    }
+
+    /// Where a run starts, as the spec says (see [`Coordinate`] for the
+    /// rule).
+    pub fn start_state(&self) -> StartState {
+        let first = self.phases.first();
+        StartState {
+            q: self.coordinates.iter().map(|c| c.start).collect(),
+            guess: self.coordinates.iter().map(|c| c.guess).collect(),
+            qd: self.coordinates.iter().map(|c| c.start_rate).collect(),
+            frozen: self
+                .coordinates
+                .iter()
+                .map(|c| first.is_some_and(|p| p.is_frozen(&c.name.text)))
+                .collect(),
+            names: self
+                .coordinates
+                .iter()
+                .map(|c| c.name.text.clone())
+                .collect(),
+        }
     }
 
     /// The definitions in dependency order: each after the ones it uses.
@@ -920,8 +1159,63 @@ impl Spec {
         chain
     }
 
-    /// An error at `loc` in this spec's file, for later stages.
+    /// Whether `value` may be given to the parameter `name` (a run's
+    /// `--set`, a parameter file): the name must be a parameter, not a
+    /// definition or a coordinate, and the value finite and within the
+    /// parameter's [`Bounds`]. The error says which and what to do.
+    pub fn check_parameter(&self, name: &str, value: f64) -> Result<(), String> {
+        match self.symbol(name) {
+            Some(Symbol::Parameter(p)) => match p.bounds.problem(value) {
+                None => Ok(()),
+                Some(problem) => Err(format!(
+                    "`{name}` = {value} is refused: {problem}, as declared at {}:{}",
+                    self.file, p.name.loc.line
+                )),
+            },
+            Some(Symbol::Definition(d)) => {
+                let uses: Vec<&str> = d
+                    .expr
+                    .symbols()
+                    .into_iter()
+                    .filter(|s| self.parameter(s).is_some())
+                    .collect();
+                let hint = if uses.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; set the parameters it is made of: {}",
+                        super::error::list_names(&uses, 10)
+                    )
+                };
+                Err(format!(
+                    "`{name}` is a definition (`{name} = {}`, {}:{}), not a parameter: it cannot \
+                     be set{hint}",
+                    super::error::excerpt(&d.expr.to_string()),
+                    self.file,
+                    d.name.loc.line
+                ))
+            }
+            Some(Symbol::Coordinate(_)) => Err(format!(
+                "`{name}` is a coordinate, not a parameter: its value at the start of a run is \
+                 a start state (the coordinate's `start`), not a parameter"
+            )),
+            Some(Symbol::Time) | Some(Symbol::Pi) => Err(format!(
+                "`{name}` is built in, not a parameter: it cannot be set"
+            )),
+            None => {
+                let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
+                Err(format!(
+                    "unknown parameter `{}`{}",
+                    super::error::excerpt(name),
+                    super::error::hint(name, "parameters", &names)
+                ))
+            }
+        }
+    }
+
+    /// An error at `loc` in this spec's file, for later stages (with the
+    /// spec's text, so that it shows the source line).
     pub fn error(&self, loc: Loc, message: impl Into<String>) -> SpecError {
-        SpecError::new(&self.file, loc, message)
+        SpecError::new(&self.file, loc, message).with_source(&self.text)
     }
 }

@@ -4,12 +4,14 @@
 //! by `validate`.
 
 use std::borrow::Cow;
+use std::cell::Cell;
+use std::collections::BTreeSet;
 
 use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 use super::ast::*;
-use super::error::{excerpt, list_names, Source, SpecError};
+use super::error::{excerpt, is_bidi_control, list_names, Source, SpecError};
 use super::expr;
 
 type Val<'i> = Spanned<DeValue<'i>>;
@@ -135,6 +137,21 @@ struct Tab<'a, 'i> {
     table: &'a DeTable<'i>,
     loc: Loc,
     what: String,
+    /// Whether the table has an unknown key: a required key that is
+    /// missing is then not reported again (the unknown key is most likely
+    /// it, misspelt, and its error lists the keys expected).
+    has_unknown: Cell<bool>,
+}
+
+impl<'a, 'i> Tab<'a, 'i> {
+    fn new(table: &'a DeTable<'i>, loc: Loc, what: String) -> Self {
+        Tab {
+            table,
+            loc,
+            what,
+            has_unknown: Cell::new(false),
+        }
+    }
 }
 
 impl<'a, 'i> Tab<'a, 'i> {
@@ -174,9 +191,14 @@ pub(crate) struct Raw {
     pub potentials: Vec<Potential>,
     pub dissipations: Vec<Dissipation>,
     pub forces: Vec<Force>,
+    pub drags: Vec<Drag>,
     pub events: Vec<Event>,
     pub phases: Vec<Phase>,
     pub outputs: Vec<Output>,
+    /// Names of the items left out because of an error.
+    pub broken: BTreeSet<String>,
+    /// Entries of `[coordinates]`, read or left out.
+    pub coordinate_entries: usize,
 }
 
 const SECTIONS: &[&str] = &[
@@ -192,6 +214,7 @@ const SECTIONS: &[&str] = &[
     "potential",
     "dissipation",
     "force",
+    "drag",
     "phase",
     "event",
     "outputs",
@@ -244,15 +267,19 @@ impl<'s> Reader<'s> {
         None
     }
 
-    fn check_keys(&self, tab: &Tab<'_, '_>, allowed: &[&str]) -> Res<()> {
+    /// Reports every key of `tab` that is not in `allowed` (reading goes on:
+    /// an unknown key is ignored).
+    fn check_keys(&self, tab: &Tab<'_, '_>, allowed: &[&str]) {
         for (k, _) in entries(tab.table) {
             let key: &str = k.get_ref();
             if !allowed.contains(&key) {
-                let h = match super::error::closest(key, allowed) {
+                tab.has_unknown.set(true);
+                let suggestion = super::error::closest(key, allowed);
+                let h = match suggestion {
                     Some(c) => format!("did you mean `{c}`? "),
                     None => String::new(),
                 };
-                return Err(self.err(
+                let e = self.err(
                     self.key_loc(k),
                     format!(
                         "unknown key `{}` in {} ({h}expected one of: {})",
@@ -260,28 +287,33 @@ impl<'s> Reader<'s> {
                         tab.what,
                         list_names(allowed, 20)
                     ),
-                ));
+                );
+                self.src.report(match suggestion {
+                    Some(c) => e.with_label(format!("did you mean `{c}`?")),
+                    None => e.with_label("unknown key"),
+                });
             }
         }
-        Ok(())
     }
 
     fn req<'a, 'i>(&self, tab: &Tab<'a, 'i>, key: &str, expected: &str) -> Res<&'a Val<'i>> {
         tab.get(key).ok_or_else(|| {
+            if tab.has_unknown.get() {
+                // Probably misspelt: the unknown key's error lists the keys
+                // expected (and suggests this one when it is close).
+                return self.src.reported();
+            }
             self.err(
                 tab.loc,
                 format!("{} is missing `{key}` (expected {expected})", tab.what),
             )
+            .with_help(format!("add `{key} = ...` to {}", tab.what))
         })
     }
 
     fn as_table<'a, 'i>(&self, v: &'a Val<'i>, loc: Loc, what: String) -> Res<Tab<'a, 'i>> {
         match v.get_ref() {
-            DeValue::Table(t) => Ok(Tab {
-                table: t,
-                loc,
-                what,
-            }),
+            DeValue::Table(t) => Ok(Tab::new(t, loc, what)),
             other => Err(self.err(
                 self.val_loc(v),
                 format!("expected a table for {what}, found {}", type_name(other)),
@@ -299,10 +331,43 @@ impl<'s> Reader<'s> {
         }
     }
 
-    fn opt_string(&self, tab: &Tab<'_, '_>, key: &str) -> Res<Option<String>> {
-        tab.get(key)
-            .map(|v| self.string(v, &format!("`{key}` of {}", tab.what)))
-            .transpose()
+    /// Free text that reaches the generated code (a description, a unit):
+    /// a control character other than a tab or a newline, or a bidirectional
+    /// control, is reported at the character (rustc refuses them in the doc
+    /// comments and literals the text becomes).
+    fn opt_text(&self, tab: &Tab<'_, '_>, key: &str) -> Res<Option<String>> {
+        let Some(v) = tab.get(key) else {
+            return Ok(None);
+        };
+        let what = format!("`{key}` of {}", tab.what);
+        let s = self.string(v, &what)?;
+        if let Some((i, c)) = s
+            .char_indices()
+            .find(|&(_, c)| (c.is_control() && c != '\t' && c != '\n') || is_bidi_control(c))
+        {
+            let loc = match self.string_base(v, &s) {
+                Some(b) => self.loc(b + i),
+                None => self.val_loc(v),
+            };
+            let kind = if is_bidi_control(c) {
+                "bidirectional control character"
+            } else {
+                "control character"
+            };
+            self.src.report(
+                self.err(
+                    loc,
+                    format!(
+                        "{kind} U+{:04X} in {what}: descriptions and units become \
+                         comments and strings of the generated code, which cannot hold it",
+                        c as u32
+                    ),
+                )
+                .with_label(kind)
+                .with_help("remove it (a tab or a newline is allowed)"),
+            );
+        }
+        Ok(Some(s))
     }
 
     fn boolean(&self, v: &Val<'_>, what: &str) -> Res<bool> {
@@ -379,6 +444,8 @@ impl<'s> Reader<'s> {
         }
     }
 
+    /// An expression. A malformed one is reported and read as `0`, so that
+    /// the rest of the file is still checked.
     fn expr(&self, v: &Val<'_>, what: &str) -> Res<Expr> {
         match v.get_ref() {
             DeValue::String(s) => {
@@ -388,18 +455,31 @@ impl<'s> Reader<'s> {
                     Some(b) => self.loc(b + off),
                     None => self.loc(start),
                 };
-                expr::parse(s, &loc_of).map_err(|e| self.err(e.loc, format!("{} (in {what})", e.message)))
+                match expr::parse(s, &loc_of) {
+                    Ok(e) => Ok(e),
+                    Err(e) => {
+                        let mut err = self.err(e.loc, format!("{} (in {what})", e.message));
+                        if let Some(h) = e.help {
+                            err = err.with_help(h);
+                        }
+                        self.src.report(err);
+                        Ok(Expr::num(0.0, self.val_loc(v)))
+                    }
+                }
             }
             DeValue::Integer(_) | DeValue::Float(_) => {
                 Ok(Expr::num(self.number(v, what)?, self.val_loc(v)))
             }
-            other => Err(self.err(
-                self.val_loc(v),
-                format!(
-                    "expected an expression for {what} (a string such as \"2*m\", or a number), found {}",
-                    type_name(other)
-                ),
-            )),
+            other => {
+                self.src.report(self.err(
+                    self.val_loc(v),
+                    format!(
+                        "expected an expression for {what} (a string such as \"2*m\", or a number), found {}",
+                        type_name(other)
+                    ),
+                ));
+                Ok(Expr::num(0.0, self.val_loc(v)))
+            }
         }
     }
 
@@ -592,7 +672,7 @@ impl<'s> Reader<'s> {
         };
         let loc = self.val_loc(v);
         let t = self.as_table(v, loc, format!("`small_angle` of {}", tab.what))?;
-        self.check_keys(&t, &["coordinates", "order"])?;
+        self.check_keys(&t, &["coordinates", "order"]);
         let cv = self.req(&t, "coordinates", "an array of coordinate names")?;
         let coordinates = self.names(cv, &format!("`coordinates` of {}", t.what))?;
         if coordinates.is_empty() {
@@ -687,24 +767,21 @@ impl<'s> Reader<'s> {
         Ok(n)
     }
 
-    pub fn read(&self, root: &DeTable<'_>) -> Res<Raw> {
-        for (k, _) in entries(root) {
-            let key: &str = k.get_ref();
-            if !SECTIONS.contains(&key) {
-                return Err(self.err(
-                    self.key_loc(k),
-                    format!(
-                        "unknown section `{}` at the top level ({}expected one of: {})",
-                        excerpt(key),
-                        match super::error::closest(key, SECTIONS) {
-                            Some(c) => format!("did you mean `{c}`? "),
-                            None => String::new(),
-                        },
-                        list_names(SECTIONS, 20)
-                    ),
-                ));
-            }
+    /// The name of an array-of-tables item, if it has a readable one, for
+    /// items that fail to read (their name must not be reported as unknown
+    /// wherever it is used).
+    fn peek_name(&self, tab: &Tab<'_, '_>) -> Option<String> {
+        match tab.get("name").map(|v| v.get_ref()) {
+            Some(DeValue::String(s)) => Some(s.to_string()),
+            _ => None,
         }
+    }
+
+    /// Reads the whole document. Every error is reported to the source's
+    /// collector; an item with an error that stops it is left out and its
+    /// name is remembered in [`Raw::broken`], so that no reference to it is
+    /// reported again as unknown.
+    pub fn read(&self, root: &DeTable<'_>) -> Raw {
         let mut raw = Raw {
             name: None,
             description: None,
@@ -720,123 +797,188 @@ impl<'s> Reader<'s> {
             potentials: Vec::new(),
             dissipations: Vec::new(),
             forces: Vec::new(),
+            drags: Vec::new(),
             events: Vec::new(),
             phases: Vec::new(),
             outputs: Vec::new(),
+            broken: BTreeSet::new(),
+            coordinate_entries: 0,
         };
         for (k, v) in entries(root) {
-            match k.get_ref().as_ref() {
-                "model" => self.model(k, v, &mut raw)?,
-                "parameters" => {
-                    for (pk, pv) in self.section(k, v)? {
-                        raw.parameters.push(self.parameter(pk, pv)?);
-                    }
-                }
-                "definitions" => {
-                    for (dk, dv) in self.section(k, v)? {
-                        raw.definitions.push(self.definition(dk, dv)?);
-                    }
-                }
-                "coordinates" => {
-                    raw.coordinates_loc = Some(self.key_loc(k));
-                    for (ck, cv) in self.section(k, v)? {
-                        raw.coordinates.push(self.coordinate(ck, cv)?);
-                    }
-                }
-                "outputs" => {
-                    for (ok, ov) in self.section(k, v)? {
-                        raw.outputs.push(self.output(ok, ov)?);
-                    }
-                }
-                "gravity" => {
-                    let t = self.as_table(v, self.key_loc(k), "`[gravity]`".to_string())?;
-                    self.check_keys(&t, &["acceleration", "direction"])?;
-                    let a = self.req(&t, "acceleration", "an expression such as \"g\"")?;
-                    raw.gravity = Some(Gravity {
-                        acceleration: self.expr(a, "`acceleration` of `[gravity]`")?,
-                        direction: self.opt_vec3(&t, "direction", [0.0, 0.0, 1.0])?,
-                        loc: t.loc,
-                    });
-                }
-                "frame" => {
-                    for t in self.table_array(k, v)? {
-                        raw.frames.push(self.frame(t)?);
-                    }
-                }
-                "body" => {
-                    for t in self.table_array(k, v)? {
-                        raw.bodies.push(self.body(t)?);
-                    }
-                }
-                "spring" => {
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "stiffness", "deflection", "preload"])?;
-                        let name = self.item_name(&mut t, "spring")?;
-                        let s = self.req(&t, "stiffness", "an expression")?;
-                        let d = self.req(&t, "deflection", "an expression")?;
-                        raw.springs.push(Spring {
-                            stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
-                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
-                            preload: self.opt_expr(&t, "preload", 0.0)?,
-                            name,
-                        });
-                    }
-                }
-                "damper" => {
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "coefficient", "deflection"])?;
-                        let name = self.item_name(&mut t, "damper")?;
-                        let c = self.req(&t, "coefficient", "an expression")?;
-                        let d = self.req(&t, "deflection", "an expression")?;
-                        raw.dampers.push(Damper {
-                            coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
-                            deflection: self.expr(d, &format!("`deflection` of {}", t.what))?,
-                            name,
-                        });
-                    }
-                }
-                "potential" | "dissipation" => {
-                    let kind: &str = k.get_ref();
-                    for mut t in self.table_array(k, v)? {
-                        self.check_keys(&t, &["name", "expr"])?;
-                        let name = self.item_name(&mut t, kind)?;
-                        let e = self.req(&t, "expr", "an expression")?;
-                        let expr = self.expr(e, &format!("`expr` of {}", t.what))?;
-                        if kind == "potential" {
-                            raw.potentials.push(Potential { name, expr });
-                        } else {
-                            raw.dissipations.push(Dissipation { name, expr });
-                        }
-                    }
-                }
-                "force" => {
-                    for t in self.table_array(k, v)? {
-                        raw.forces.push(self.force(t)?);
-                    }
-                }
-                "phase" => {
-                    for t in self.table_array(k, v)? {
-                        raw.phases.push(self.phase(t)?);
-                    }
-                }
-                "event" => {
-                    for t in self.table_array(k, v)? {
-                        raw.events.push(self.event(t)?);
-                    }
-                }
-                _ => {}
+            let key: &str = k.get_ref();
+            if !SECTIONS.contains(&key) {
+                let suggestion = super::error::closest(key, SECTIONS);
+                self.src.report(
+                    self.err(
+                        self.key_loc(k),
+                        format!(
+                            "unknown section `{}` at the top level ({}expected one of: {})",
+                            excerpt(key),
+                            match suggestion {
+                                Some(c) => format!("did you mean `{c}`? "),
+                                None => String::new(),
+                            },
+                            list_names(SECTIONS, 20)
+                        ),
+                    )
+                    .with_label(match suggestion {
+                        Some(c) => format!("did you mean `{c}`?"),
+                        None => "unknown section".to_string(),
+                    }),
+                );
+                continue;
+            }
+            if let Err(e) = self.section_into(k, v, &mut raw) {
+                self.src.report(e);
             }
         }
-        Ok(raw)
+        raw
+    }
+
+    /// Reads one top-level section into `raw`.
+    fn section_into(&self, k: &Key<'_>, v: &Val<'_>, raw: &mut Raw) -> Res<()> {
+        let errors = &self.src.errors;
+        // A keyed entry: its key is its name.
+        let keyed = |raw: &mut Raw, key: &Key<'_>, r: Res<()>| {
+            if let Err(e) = r {
+                errors.report(e);
+                raw.broken.insert(key.get_ref().to_string());
+            }
+        };
+        match k.get_ref().as_ref() {
+            "model" => self.model(k, v, raw)?,
+            "parameters" => {
+                for (pk, pv) in self.section(k, v)? {
+                    let r = self.parameter(pk, pv).map(|p| raw.parameters.push(p));
+                    keyed(raw, pk, r);
+                }
+            }
+            "definitions" => {
+                for (dk, dv) in self.section(k, v)? {
+                    let r = self.definition(dk, dv).map(|d| raw.definitions.push(d));
+                    keyed(raw, dk, r);
+                }
+            }
+            "coordinates" => {
+                raw.coordinates_loc = Some(self.key_loc(k));
+                for (ck, cv) in self.section(k, v)? {
+                    raw.coordinate_entries += 1;
+                    let r = self.coordinate(ck, cv).map(|c| raw.coordinates.push(c));
+                    keyed(raw, ck, r);
+                }
+            }
+            "outputs" => {
+                for (ok, ov) in self.section(k, v)? {
+                    let r = self.output(ok, ov).map(|o| raw.outputs.push(o));
+                    keyed(raw, ok, r);
+                }
+            }
+            "gravity" => {
+                let t = self.as_table(v, self.key_loc(k), "`[gravity]`".to_string())?;
+                self.check_keys(&t, &["acceleration", "direction"]);
+                let a = self.req(&t, "acceleration", "an expression such as \"g\"")?;
+                raw.gravity = Some(Gravity {
+                    acceleration: self.expr(a, "`acceleration` of `[gravity]`")?,
+                    direction: self.opt_vec3(&t, "direction", [0.0, 0.0, 1.0])?,
+                    loc: t.loc,
+                    direction_loc: t.get("direction").map(|d| self.val_loc(d)),
+                });
+            }
+            section => {
+                for mut t in self.table_array(k, v)? {
+                    let name = self.peek_name(&t);
+                    if let Some(n) = name.as_deref().filter(|n| name_problem(n).is_none()) {
+                        // Messages name the item from the start.
+                        t.what = format!("{section} `{n}`");
+                    }
+                    if let Err(e) = self.item(section, &mut t, raw) {
+                        errors.report(e);
+                        raw.broken.extend(name);
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads one item of the array of tables `section`.
+    fn item(&self, section: &str, t: &mut Tab<'_, '_>, raw: &mut Raw) -> Res<()> {
+        match section {
+            "frame" => raw.frames.push(self.frame(t)?),
+            "body" => raw.bodies.push(self.body(t)?),
+            "spring" => {
+                self.check_keys(
+                    t,
+                    &[
+                        "name",
+                        "stiffness",
+                        "deflection",
+                        "between",
+                        "rest_length",
+                        "preload",
+                    ],
+                );
+                let name = self.item_name(t, "spring")?;
+                let s = self.req(t, "stiffness", "an expression")?;
+                let stretch = self.stretch(t)?;
+                if let (Stretch::Deflection(_), Some(k)) = (&stretch, t.key("rest_length")) {
+                    return Err(self
+                        .err(
+                            self.key_loc(k),
+                            format!(
+                                "`rest_length` belongs to springs `between` two points; {} \
+                                 stretches by its `deflection`",
+                                t.what
+                            ),
+                        )
+                        .with_help("fold the rest length into the deflection, or use `preload`"));
+                }
+                raw.springs.push(Spring {
+                    stiffness: self.expr(s, &format!("`stiffness` of {}", t.what))?,
+                    stretch,
+                    preload: self.opt_expr(t, "preload", 0.0)?,
+                    rest_length: self.opt_expr(t, "rest_length", 0.0)?,
+                    name,
+                });
+            }
+            "damper" => {
+                self.check_keys(t, &["name", "coefficient", "deflection", "between"]);
+                let name = self.item_name(t, "damper")?;
+                let c = self.req(t, "coefficient", "an expression")?;
+                let stretch = self.stretch(t)?;
+                raw.dampers.push(Damper {
+                    coefficient: self.expr(c, &format!("`coefficient` of {}", t.what))?,
+                    stretch,
+                    name,
+                });
+            }
+            "drag" => raw.drags.push(self.drag(t)?),
+            "potential" | "dissipation" => {
+                self.check_keys(t, &["name", "expr"]);
+                let name = self.item_name(t, section)?;
+                let e = self.req(t, "expr", "an expression")?;
+                let expr = self.expr(e, &format!("`expr` of {}", t.what))?;
+                if section == "potential" {
+                    raw.potentials.push(Potential { name, expr });
+                } else {
+                    raw.dissipations.push(Dissipation { name, expr });
+                }
+            }
+            "force" => raw.forces.push(self.force(t)?),
+            "phase" => raw.phases.push(self.phase(t)?),
+            "event" => raw.events.push(self.event(t)?),
+            _ => {}
+        }
+        Ok(())
     }
 
     fn model(&self, k: &Key<'_>, v: &Val<'_>, raw: &mut Raw) -> Res<()> {
         let t = self.as_table(v, self.key_loc(k), "`[model]`".to_string())?;
-        self.check_keys(&t, &["name", "description"])?;
+        self.check_keys(&t, &["name", "description"]);
         if let Some(n) = t.get("name") {
             raw.name = Some(self.decl_name(self.name(n, "`name` of `[model]`")?)?);
         }
-        raw.description = self.opt_string(&t, "description")?;
+        raw.description = self.opt_text(&t, "description")?;
         Ok(())
     }
 
@@ -851,14 +993,11 @@ impl<'s> Reader<'s> {
                 unit: None,
                 description: None,
                 range: None,
+                bounds: Bounds::default(),
             });
         }
         let t = match v.get_ref() {
-            DeValue::Table(t) => Tab {
-                table: t,
-                loc: name.loc,
-                what,
-            },
+            DeValue::Table(t) => Tab::new(t, name.loc, what),
             other => {
                 return Err(self.err(
                     self.val_loc(v),
@@ -869,17 +1008,99 @@ impl<'s> Reader<'s> {
                 ))
             }
         };
-        self.check_keys(&t, &["value", "unit", "description", "range"])?;
+        self.check_keys(
+            &t,
+            &[
+                "value",
+                "unit",
+                "description",
+                "range",
+                "positive",
+                "min",
+                "max",
+            ],
+        );
         let val = self.req(&t, "value", "a finite number")?;
+        let value = self.number(val, &format!("`value` of {}", t.what))?;
+        let range = t
+            .get("range")
+            .map(|r| self.range(r, &format!("`range` of {}", t.what)))
+            .transpose()?;
+        let bound = |key: &str| -> Res<Option<(f64, Loc)>> {
+            t.get(key)
+                .map(|b| {
+                    Ok((
+                        self.number(b, &format!("`{key}` of {}", t.what))?,
+                        self.val_loc(b),
+                    ))
+                })
+                .transpose()
+        };
+        let min = bound("min")?;
+        let max = bound("max")?;
+        let positive = match t.get("positive") {
+            Some(b) => Some((
+                self.boolean(b, &format!("`positive` of {}", t.what))?,
+                self.val_loc(b),
+            )),
+            None => None,
+        };
+        let bounds = Bounds {
+            min: min.map(|b| b.0),
+            max: max.map(|b| b.0),
+            positive: positive.is_some_and(|p| p.0),
+        };
+        if let (Some((lo, _)), Some((hi, at))) = (min, max) {
+            if lo > hi {
+                return Err(self.err(
+                    at,
+                    format!("`max` = {hi} of {} is below its `min` = {lo}", t.what),
+                ));
+            }
+        }
+        // The default must keep the bounds; so must the sampling range, or
+        // `verify` would try values the model refuses.
+        if let Some(problem) = bounds.problem(value) {
+            let anchor = positive
+                .filter(|p| p.0 && value <= 0.0)
+                .map(|p| p.1)
+                .or_else(|| min.filter(|m| value < m.0).map(|m| m.1))
+                .or_else(|| max.filter(|m| value > m.0).map(|m| m.1));
+            let mut e = self
+                .err(
+                    self.val_loc(val),
+                    format!("the default value of {} is {value}, but {problem}", t.what),
+                )
+                .with_label("out of bounds");
+            if let Some(a) = anchor.filter(|a| a.line != self.val_loc(val).line) {
+                e = e.with_help(format!(
+                    "the bound is declared at line {}: change the value or the bound",
+                    a.line
+                ));
+            }
+            self.src.report(e);
+        }
+        if let Some(r) = &range {
+            for (end, x) in [("lower", r.lo), ("upper", r.hi)] {
+                if let Some(problem) = bounds.problem(x) {
+                    self.src.report(self.err(
+                        r.loc,
+                        format!(
+                            "the {end} end {x} of the sampling `range` of {} is out of its \
+                             bounds: {problem}",
+                            t.what
+                        ),
+                    ));
+                }
+            }
+        }
         Ok(Parameter {
-            value: self.number(val, &format!("`value` of {}", t.what))?,
+            value,
             value_loc: self.val_loc(val),
-            unit: self.opt_string(&t, "unit")?,
-            description: self.opt_string(&t, "description")?,
-            range: t
-                .get("range")
-                .map(|r| self.range(r, &format!("`range` of {}", t.what)))
-                .transpose()?,
+            unit: self.opt_text(&t, "unit")?,
+            description: self.opt_text(&t, "description")?,
+            range,
+            bounds,
             name,
         })
     }
@@ -889,17 +1110,13 @@ impl<'s> Reader<'s> {
         let what = format!("definition `{}`", name.text);
         let (expr, unit, description) = match v.get_ref() {
             DeValue::Table(t) => {
-                let t = Tab {
-                    table: t,
-                    loc: name.loc,
-                    what,
-                };
-                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let t = Tab::new(t, name.loc, what);
+                self.check_keys(&t, &["expr", "unit", "description"]);
                 let e = self.req(&t, "expr", "an expression")?;
                 (
                     self.expr(e, &t.what)?,
-                    self.opt_string(&t, "unit")?,
-                    self.opt_string(&t, "description")?,
+                    self.opt_text(&t, "unit")?,
+                    self.opt_text(&t, "description")?,
                 )
             }
             _ => (self.expr(v, &what)?, None, None),
@@ -919,17 +1136,13 @@ impl<'s> Reader<'s> {
         let what = format!("output `{}`", name.text);
         let (expr, unit, description) = match v.get_ref() {
             DeValue::Table(t) => {
-                let t = Tab {
-                    table: t,
-                    loc: name.loc,
-                    what,
-                };
-                self.check_keys(&t, &["expr", "unit", "description"])?;
+                let t = Tab::new(t, name.loc, what);
+                self.check_keys(&t, &["expr", "unit", "description"]);
                 let e = self.req(&t, "expr", "an expression")?;
                 (
                     self.expr(e, &t.what)?,
-                    self.opt_string(&t, "unit")?,
-                    self.opt_string(&t, "description")?,
+                    self.opt_text(&t, "unit")?,
+                    self.opt_text(&t, "description")?,
                 )
             }
             _ => (self.expr(v, &what)?, None, None),
@@ -945,17 +1158,64 @@ impl<'s> Reader<'s> {
     fn coordinate(&self, k: &Key<'_>, v: &Val<'_>) -> Res<Coordinate> {
         let name = self.decl_name(self.key_name(k))?;
         let t = self.as_table(v, name.loc, format!("coordinate `{}`", name.text))?;
-        self.check_keys(
-            &t,
-            &[
-                "description",
-                "unit",
-                "range",
-                "rate_range",
-                "initial",
-                "rate_initial",
-            ],
-        )?;
+        // The former names, which read as "where the run starts" but were
+        // not: a located error says what to write instead.
+        for (old, new) in [("initial", "guess"), ("rate_initial", "start_rate")] {
+            if let Some(key) = t.key(old) {
+                let text = t
+                    .get(old)
+                    .and_then(|x| self.src.text.get(x.span()))
+                    .unwrap_or("0");
+                let help = if old == "initial" {
+                    format!(
+                        "write `guess = {text}` for the starting guess of the equilibrium \
+                         search, or `start = {text}` to start the run there"
+                    )
+                } else {
+                    format!("write `start_rate = {text}`")
+                };
+                self.src.report(
+                    self.err(
+                        self.key_loc(key),
+                        format!(
+                            "`{old}` of {} is now called `{new}`{}",
+                            t.what,
+                            if old == "initial" {
+                                ": it was only the starting guess of the static-equilibrium \
+                                 search, not where the run starts (that is `start`)"
+                            } else {
+                                ": the rate at t = 0"
+                            }
+                        ),
+                    )
+                    .with_label("former name")
+                    .with_help(help),
+                );
+            }
+        }
+        let keys = [
+            "description",
+            "unit",
+            "range",
+            "rate_range",
+            "guess",
+            "start",
+            "start_rate",
+        ];
+        let unknown_keys: Vec<(&Key<'_>, &Val<'_>)> = entries(t.table)
+            .into_iter()
+            .filter(|(k, _)| !matches!(k.get_ref().as_ref(), "initial" | "rate_initial"))
+            .collect();
+        if unknown_keys.len() != t.table.len() {
+            // Checked above; the other keys as usual.
+            let mut rest = DeTable::new();
+            for (k, v) in unknown_keys {
+                rest.insert(k.clone(), v.clone());
+            }
+            self.check_keys(&Tab::new(&rest, t.loc, t.what.clone()), &keys);
+        } else {
+            self.check_keys(&t, &keys);
+        }
         let default = Range {
             lo: -1.0,
             hi: 1.0,
@@ -969,26 +1229,38 @@ impl<'s> Reader<'s> {
             Some(r) => self.range(r, &format!("`rate_range` of {}", t.what))?,
             None => default,
         };
-        let num = |key: &str| -> Res<f64> {
-            match t.get(key) {
-                Some(x) => self.number(x, &format!("`{key}` of {}", t.what)),
-                None => Ok(0.0),
-            }
+        let num = |key: &str| -> Res<Option<(f64, Loc)>> {
+            t.get(key)
+                .map(|x| {
+                    Ok((
+                        self.number(x, &format!("`{key}` of {}", t.what))?,
+                        self.val_loc(x),
+                    ))
+                })
+                .transpose()
         };
+        let guess = num("guess")?.map_or(0.0, |g| g.0);
+        let start = num("start")?;
+        let start_rate = num("start_rate")?;
         Ok(Coordinate {
-            description: self.opt_string(&t, "description")?,
-            unit: self.opt_string(&t, "unit")?,
+            description: self.opt_text(&t, "description")?,
+            unit: self.opt_text(&t, "unit")?,
             range,
             rate_range,
-            initial: num("initial")?,
-            rate_initial: num("rate_initial")?,
+            guess,
+            start: start.map(|s| s.0),
+            start_loc: start.map(|s| s.1),
+            start_rate: start_rate.map_or(0.0, |r| r.0),
+            start_rate_loc: start_rate.map(|r| r.1),
+            initial: start.map_or(guess, |s| s.0),
+            rate_initial: start_rate.map_or(0.0, |r| r.0),
             name,
         })
     }
 
-    fn frame(&self, mut t: Tab<'_, '_>) -> Res<Frame> {
+    fn frame(&self, t: &mut Tab<'_, '_>) -> Res<Frame> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "parent",
@@ -997,24 +1269,24 @@ impl<'s> Reader<'s> {
                 "matrix",
                 "small_angle",
             ],
-        )?;
-        let name = self.item_name(&mut t, "frame")?;
+        );
+        let name = self.item_name(t, "frame")?;
         let parent = match t.get("parent") {
             Some(p) => self.name(p, &format!("`parent` of {}", t.what))?,
             None => Name::new(GROUND, t.loc),
         };
         Ok(Frame {
-            origin: self.opt_vec3(&t, "origin", [0.0; 3])?,
-            rotation: self.rotation(&t)?,
-            small_angle: self.small_angle(&t)?,
+            origin: self.opt_vec3(t, "origin", [0.0; 3])?,
+            rotation: self.rotation(t)?,
+            small_angle: self.small_angle(t)?,
             name,
             parent,
         })
     }
 
-    fn body(&self, mut t: Tab<'_, '_>) -> Res<Body> {
+    fn body(&self, t: &mut Tab<'_, '_>) -> Res<Body> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "frame",
@@ -1025,13 +1297,13 @@ impl<'s> Reader<'s> {
                 "matrix",
                 "small_angle",
             ],
-        )?;
-        let name = self.item_name(&mut t, "body")?;
+        );
+        let name = self.item_name(t, "body")?;
         let frame = match t.get("frame") {
             Some(p) => self.name(p, &format!("`frame` of {}", t.what))?,
             None => Name::new(GROUND, t.loc),
         };
-        let m = self.req(&t, "mass", "an expression such as \"m\"")?;
+        let m = self.req(t, "mass", "an expression such as \"m\"")?;
         let mass = self.expr(m, &format!("`mass` of {}", t.what))?;
         let inertia = match t.get("inertia") {
             None => {
@@ -1047,7 +1319,7 @@ impl<'s> Reader<'s> {
             }
             Some(iv) => {
                 let it = self.as_table(iv, self.val_loc(iv), format!("`inertia` of {}", t.what))?;
-                self.check_keys(&it, &["xx", "yy", "zz", "xy", "xz", "yz"])?;
+                self.check_keys(&it, &["xx", "yy", "zz", "xy", "xz", "yz"]);
                 Inertia {
                     xx: self.opt_expr(&it, "xx", 0.0)?,
                     yy: self.opt_expr(&it, "yy", 0.0)?,
@@ -1059,9 +1331,9 @@ impl<'s> Reader<'s> {
             }
         };
         Ok(Body {
-            position: self.opt_vec3(&t, "position", [0.0; 3])?,
-            rotation: self.rotation(&t)?,
-            small_angle: self.small_angle(&t)?,
+            position: self.opt_vec3(t, "position", [0.0; 3])?,
+            rotation: self.rotation(t)?,
+            small_angle: self.small_angle(t)?,
             name,
             frame,
             mass,
@@ -1069,9 +1341,9 @@ impl<'s> Reader<'s> {
         })
     }
 
-    fn force(&self, mut t: Tab<'_, '_>) -> Res<Force> {
+    fn force(&self, t: &mut Tab<'_, '_>) -> Res<Force> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "coordinate",
@@ -1081,8 +1353,8 @@ impl<'s> Reader<'s> {
                 "vector",
                 "frame",
             ],
-        )?;
-        let name = self.item_name(&mut t, "force")?;
+        );
+        let name = self.item_name(t, "force")?;
         match (t.key("coordinate"), t.key("body")) {
             (Some(a), Some(b)) => {
                 let later = if a.span().start > b.span().start {
@@ -1121,9 +1393,9 @@ impl<'s> Reader<'s> {
                         ));
                     }
                 }
-                let c = self.req(&t, "coordinate", "a coordinate name")?;
+                let c = self.req(t, "coordinate", "a coordinate name")?;
                 let coordinate = self.name(c, &format!("`coordinate` of {}", t.what))?;
-                let v = self.req(&t, "value", "an expression")?;
+                let v = self.req(t, "value", "an expression")?;
                 let value = self.expr(v, &format!("`value` of {}", t.what))?;
                 Ok(Force {
                     name,
@@ -1141,11 +1413,11 @@ impl<'s> Reader<'s> {
                         ),
                     ));
                 }
-                let b = self.req(&t, "body", "a body name")?;
+                let b = self.req(t, "body", "a body name")?;
                 let body = self.name(b, &format!("`body` of {}", t.what))?;
-                let vv = self.req(&t, "vector", "an array of 3 expressions")?;
+                let vv = self.req(t, "vector", "an array of 3 expressions")?;
                 let vector = self.vec3(vv, &format!("`vector` of {}", t.what))?;
-                let point = self.opt_vec3(&t, "point", [0.0; 3])?;
+                let point = self.opt_vec3(t, "point", [0.0; 3])?;
                 let frame = match t.get("frame") {
                     Some(f) => self.name(f, &format!("`frame` of {}", t.what))?,
                     None => body.clone(),
@@ -1163,9 +1435,137 @@ impl<'s> Reader<'s> {
         }
     }
 
-    fn phase(&self, mut t: Tab<'_, '_>) -> Res<Phase> {
-        self.check_keys(&t, &["name", "description", "frozen", "substitute"])?;
-        let name = self.item_name(&mut t, "phase")?;
+    /// `deflection = "..."` or `between = [A, B]`, exactly one.
+    fn stretch(&self, t: &Tab<'_, '_>) -> Res<Stretch> {
+        match (t.key("deflection"), t.key("between")) {
+            (Some(a), Some(b)) => {
+                let later = if a.span().start > b.span().start {
+                    a
+                } else {
+                    b
+                };
+                Err(self.err(
+                    self.key_loc(later),
+                    format!(
+                        "{} has both `deflection` and `between`: it stretches either by an \
+                         expression of the coordinates or by the distance of two points",
+                        t.what
+                    ),
+                ))
+            }
+            (None, None) => Err(self
+                .err(
+                    t.loc,
+                    format!(
+                        "{} needs `deflection = \"...\"` (an expression of the coordinates) or \
+                         `between = [A, B]` (two points of bodies, frames or the ground)",
+                        t.what
+                    ),
+                )
+                .with_help(
+                    "for instance `between = [\"ground\", { at = \"bob\", point = [0, 0, 0] }]`",
+                )),
+            (Some(_), None) => {
+                let d = self.req(t, "deflection", "an expression")?;
+                Ok(Stretch::Deflection(
+                    self.expr(d, &format!("`deflection` of {}", t.what))?,
+                ))
+            }
+            (None, Some(_)) => {
+                let v = self.req(t, "between", "two points")?;
+                let what = format!("`between` of {}", t.what);
+                let ends = self.array(v, &what, "an array of two points")?;
+                if ends.len() != 2 {
+                    return Err(self
+                        .err(
+                            self.val_loc(v),
+                            format!("expected two points for {what}, found {}", ends.len()),
+                        )
+                        .with_help(
+                            "each point is a body, frame or `ground` by name (its centre or \
+                             origin), or `{ at = \"bob\", point = [x, y, z] }`",
+                        ));
+                }
+                let a = self.endpoint(&ends[0], &format!("the first point of {what}"))?;
+                let b = self.endpoint(&ends[1], &format!("the second point of {what}"))?;
+                Ok(Stretch::Between(Box::new([a, b])))
+            }
+        }
+    }
+
+    /// A point of a body, a frame or the ground: `"bob"` (its centre or
+    /// origin) or `{ at = "bob", point = [x, y, z] }`.
+    fn endpoint(&self, v: &Val<'_>, what: &str) -> Res<Endpoint> {
+        match v.get_ref() {
+            DeValue::String(_) => {
+                let place = self.name(v, what)?;
+                let loc = place.loc;
+                Ok(Endpoint {
+                    place,
+                    point: [0.0, 0.0, 0.0].map(|x| Expr::num(x, loc)),
+                })
+            }
+            DeValue::Table(_) => {
+                let t = self.as_table(v, self.val_loc(v), what.to_string())?;
+                self.check_keys(&t, &["at", "point"]);
+                let at = self.req(&t, "at", "a body, a frame or `ground`")?;
+                let place = self.name(at, &format!("`at` of {what}"))?;
+                Ok(Endpoint {
+                    place,
+                    point: self.opt_vec3(&t, "point", [0.0; 3])?,
+                })
+            }
+            other => Err(self.err(
+                self.val_loc(v),
+                format!(
+                    "expected a body, frame or `ground` (a string) or a table such as \
+                     {{ at = \"bob\", point = [0, 0, 1] }} for {what}, found {}",
+                    type_name(other)
+                ),
+            )),
+        }
+    }
+
+    fn drag(&self, t: &mut Tab<'_, '_>) -> Res<Drag> {
+        self.check_keys(t, &["name", "body", "point", "coefficient", "law", "wind"]);
+        let name = self.item_name(t, "drag")?;
+        let b = self.req(t, "body", "a body name")?;
+        let body = self.name(b, &format!("`body` of {}", t.what))?;
+        let c = self.req(t, "coefficient", "an expression such as \"rho*c_d*A/2\"")?;
+        let coefficient = self.expr(c, &format!("`coefficient` of {}", t.what))?;
+        let law = match t.get("law") {
+            None => DragLaw::Quadratic,
+            Some(l) => {
+                let n = self.name(l, &format!("`law` of {}", t.what))?;
+                match n.text.as_str() {
+                    "quadratic" => DragLaw::Quadratic,
+                    "linear" => DragLaw::Linear,
+                    other => {
+                        return Err(self.err(
+                            n.loc,
+                            format!(
+                                "expected `quadratic` or `linear` for `law` of {}, found `{}`",
+                                t.what,
+                                excerpt(other)
+                            ),
+                        ))
+                    }
+                }
+            }
+        };
+        Ok(Drag {
+            point: self.opt_vec3(t, "point", [0.0; 3])?,
+            wind: self.opt_vec3(t, "wind", [0.0; 3])?,
+            name,
+            body,
+            coefficient,
+            law,
+        })
+    }
+
+    fn phase(&self, t: &mut Tab<'_, '_>) -> Res<Phase> {
+        self.check_keys(t, &["name", "description", "frozen", "substitute"]);
+        let name = self.item_name(t, "phase")?;
         let frozen = match t.get("frozen") {
             Some(f) => self.names(f, &format!("`frozen` of {}", t.what))?,
             None => Vec::new(),
@@ -1181,7 +1581,7 @@ impl<'s> Reader<'s> {
             }
         }
         Ok(Phase {
-            description: self.opt_string(&t, "description")?,
+            description: self.opt_text(t, "description")?,
             name,
             frozen,
             substitute,
@@ -1189,9 +1589,9 @@ impl<'s> Reader<'s> {
         })
     }
 
-    fn event(&self, mut t: Tab<'_, '_>) -> Res<Event> {
+    fn event(&self, t: &mut Tab<'_, '_>) -> Res<Event> {
         self.check_keys(
-            &t,
+            t,
             &[
                 "name",
                 "description",
@@ -1201,10 +1601,10 @@ impl<'s> Reader<'s> {
                 "to",
                 "terminal",
             ],
-        )?;
-        let name = self.item_name(&mut t, "event")?;
+        );
+        let name = self.item_name(t, "event")?;
         let w = self.req(
-            &t,
+            t,
             "when",
             "an expression whose zero crossing fires the event",
         )?;
@@ -1236,7 +1636,7 @@ impl<'s> Reader<'s> {
                 .transpose()
         };
         Ok(Event {
-            description: self.opt_string(&t, "description")?,
+            description: self.opt_text(t, "description")?,
             when,
             direction,
             from: opt_name("from")?,

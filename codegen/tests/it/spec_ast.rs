@@ -198,6 +198,7 @@ acceleration = 9.81
         (-1.0, 1.0, -1.0, 1.0)
     );
     assert_eq!((q.initial, q.rate_initial), (0.0, 0.0));
+    assert_eq!((q.guess, q.start, q.start_rate), (0.0, None, 0.0));
     let f = &s.frames[0];
     assert_eq!(f.parent.text, "ground");
     assert!(f.origin.iter().all(|e| e.as_num() == Some(0.0)));
@@ -277,6 +278,10 @@ fn locations() {
     let e = s.error(s.bodies[0].mass.loc, "mass matrix is singular");
     assert_eq!(
         e.to_string(),
+        "model-spec/some_model.toml:7:11: mass matrix is singular\n  |\n7 | mass = \"2 * m\"\n  |           ^"
+    );
+    assert_eq!(
+        e.summary(),
         "model-spec/some_model.toml:7:11: mass matrix is singular"
     );
 }
@@ -332,7 +337,7 @@ k1 = { expr = "2*EI/l^3", unit = "N/m", description = "bending stiffness of the 
 F_p = { expr = "min(k_thrust*t, F_max)", unit = "N" }
 [coordinates]
 z_C = {}
-theta = { description = "pitch", unit = "rad", range = [-1.5, 1.5], rate_range = [-3.0, 3.0], initial = 0.1, rate_initial = 0.0 }
+theta = { description = "pitch", unit = "rad", range = [-1.5, 1.5], rate_range = [-3.0, 3.0], guess = 0.1, start_rate = 0.0 }
 phi = {}
 xi = {}
 u = {}

@@ -16,8 +16,8 @@ fn check_err(src: &str, line: usize, col: usize, fragment: &str) {
                 "expected an error at {line}:{col} containing {fragment:?}\n     got {e}\nsource:\n{src}"
             );
             assert_eq!(
-                e.to_string(),
-                format!("t.toml:{}:{}: {}", e.line, e.col, e.message)
+                e.to_string().lines().next(),
+                Some(format!("t.toml:{}:{}: {}", e.line, e.col, e.message).as_str())
             );
         }
     }
@@ -315,8 +315,25 @@ fn expression_syntax() {
         8,
         "expected a field name after `b.`",
     );
-    check_err(&output(&"(".repeat(300)), 9, 206, "too deeply nested");
-    check_err(&output(&["q"; 300].join("+")), 9, 517, "too deeply nested");
+    check_err(&output(&"(".repeat(300)), 9, 106, "too deeply nested");
+    // A long flat sum or product is not nesting.
+    check_ok(&output(&["q"; 300].join("+")));
+    check_ok(&output(&["q"; 300].join("*")));
+    check_ok(&output(&["q"; 30_000].join(" - ")));
+    // Real nesting is: 100 levels of parentheses, calls or unary minus.
+    check_ok(&output(&format!("{}q{}", "(".repeat(99), ")".repeat(99))));
+    check_err(
+        &output(&format!("{}q", "-".repeat(300))),
+        9,
+        106,
+        "too deeply nested",
+    );
+    check_err(
+        &output(&format!("{}q{}", "sin(".repeat(300), ")".repeat(300))),
+        9,
+        406,
+        "too deeply nested",
+    );
 }
 
 #[test]
@@ -1062,10 +1079,10 @@ fn numbers_and_ranges() {
         "`rate_range` of coordinate `q`",
     );
     check_err(
-        "[coordinates]\nq = { initial = \"0\" }",
+        "[coordinates]\nq = { guess = \"0\" }",
         2,
-        17,
-        "expected a number for `initial` of coordinate `q`",
+        15,
+        "expected a number for `guess` of coordinate `q`",
     );
     check_err(
         "[coordinates]\nq = 1",
@@ -1083,7 +1100,7 @@ fn numbers_and_ranges() {
 
 #[test]
 fn unknown_keys_and_sections() {
-    check_err("[parameters]\nm = { vlaue = 1 }", 2, 7, "unknown key `vlaue` in parameter `m` (did you mean `value`? expected one of: `value`, `unit`, `description`, `range`)");
+    check_err("[parameters]\nm = { vlaue = 1 }", 2, 7, "unknown key `vlaue` in parameter `m` (did you mean `value`? expected one of: `value`, `unit`, `description`, `range`, `positive`, `min`, `max`)");
     check_err(
         "[bodies]\nx = 1",
         1,
@@ -1175,7 +1192,7 @@ fn unknown_keys_and_sections() {
         &with("[[damper]]\nname = \"d\"\ncoefficient = 1"),
         8,
         1,
-        "damper `d` is missing `deflection`",
+        "damper `d` needs `deflection = \"...\"` (an expression of the coordinates) or `between = [A, B]`",
     );
     check_err(
         &with("[[potential]]\nname = \"p\""),
@@ -1238,4 +1255,165 @@ fn load_reports_missing_files() {
             .starts_with("/nonexistent/dir/x.toml:1:1: cannot read the spec"),
         "{e}"
     );
+}
+
+#[test]
+fn every_error_of_a_file_is_reported_in_file_order() {
+    let src = "[parameters]\nm = { vlaue = 1.0 }\nl = 1.0\n[coordinates]\ntheta = {}\n\
+               [[frame]]\nname = \"arm\"\nrotation = [[\"y\", \"thetta\"]]\n[[body]]\nname = \"bob\"\n\
+               frame = \"arm\"\nmass = \"m\"\nposition = [\"0\", \"0\", \"l*2x\"]\n[outputs]\no = \"q + q\"\n";
+    let e = spec::parse(src, "t.toml").expect_err("four mistakes");
+    let found: Vec<(usize, usize)> = e.diagnostics.iter().map(|d| (d.line, d.col)).collect();
+    // The misspelt key, the misspelt coordinate, the implicit product and
+    // the unknown `q` (once, though written twice); not `m`, whose
+    // declaration is the broken one.
+    assert_eq!(found, [(2, 7), (8, 20), (13, 27), (15, 6)], "{e}");
+    assert_eq!(e.count(), 4);
+    assert!(e.diagnostics[0].message.contains("unknown key `vlaue`"));
+    assert!(e.diagnostics[1].message.contains("did you mean `theta`?"));
+    assert!(e.diagnostics[2].message.contains("implicit multiplication"));
+    assert!(e.diagnostics[3].message.contains("unknown symbol `q`"));
+    let shown = e.to_string();
+    assert!(
+        shown.starts_with("t.toml:2:7: unknown key `vlaue`"),
+        "{shown}"
+    );
+    assert!(shown.ends_with("t.toml: 4 errors"), "{shown}");
+    // Four errors, each with its first line, and the count.
+    let heads = shown.lines().filter(|l| l.starts_with("t.toml:")).count();
+    assert_eq!(heads, 5, "{shown}");
+}
+
+#[test]
+fn the_display_shows_the_line_a_caret_and_the_help() {
+    let e = spec::parse(&output("q + m_rr"), "t.toml").expect_err("unknown");
+    assert_eq!(
+        e.to_string(),
+        "t.toml:9:10: unknown symbol `m_rr` in output `o` (did you mean `m_r`?)\n  \
+         |\n9 | o = \"q + m_rr\"\n  |          ^^^^ not declared\n  |\n  = help: a name in an \
+         expression is a parameter, a definition, a coordinate, `t` or `pi`: declare it \
+         under `[parameters]`, `[definitions]` or `[coordinates]`"
+    );
+}
+
+#[test]
+fn definition_cycles_are_all_reported() {
+    let src = with("[definitions]\na = \"b\"\nb = \"a\"\nc = \"d + 1\"\nd = \"c\"\ne = \"e\"\n");
+    let e = spec::parse(&src, "t.toml").expect_err("three cycles");
+    let msgs: Vec<&str> = e.diagnostics.iter().map(|d| d.message.as_str()).collect();
+    assert_eq!(
+        msgs,
+        [
+            "cycle in definitions: a -> b -> a",
+            "cycle in definitions: c -> d -> c",
+            "definition `e` refers to itself"
+        ]
+    );
+}
+
+#[test]
+fn an_unclosed_quote_is_reported_at_the_quote() {
+    // The next string's opening quote closes it: the parser then misses a
+    // comma after `description = `.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg, description = \"mass\" }\n",
+        2,
+        27,
+        "the string opened here with `\"` is not closed: it runs on into `description =`",
+    );
+    // Open at the end of the line: the parser notices on the next line.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg }\nl = 1.0\n",
+        2,
+        27,
+        "is not closed on its line",
+    );
+    check_err("[parameters]\nm = 'kg\n", 2, 5, "is not closed on its line");
+    // A real missing comma stays one.
+    check_err(
+        "[parameters]\nm = { value = 1.0, unit = \"kg\" description = \"x\" }\n",
+        2,
+        32,
+        "missing comma",
+    );
+}
+
+#[test]
+fn text_that_would_break_the_generated_code_is_refused_where_it_is() {
+    // Raw in the file: located at the character.
+    check_err(
+        "[parameters]\nm = { value = 1, description = \"left \u{202E}right\" }\n",
+        2,
+        38,
+        "bidirectional control character U+202E in `description` of parameter `m`",
+    );
+    check_err(
+        "[coordinates]\nq = { unit = \"m\u{2066}\" }\n",
+        2,
+        16,
+        "bidirectional control character U+2066 in `unit` of coordinate `q`",
+    );
+    // Escaped in the file: located at the string.
+    check_err(
+        &with("[outputs]\no = { expr = \"q\", description = \"a\\rb\" }"),
+        9,
+        33,
+        "control character U+000D in `description` of output `o`",
+    );
+    check_err(
+        &with("[model]\ndescription = \"x\\u0000\""),
+        9,
+        15,
+        "control character U+0000 in `description` of `[model]`",
+    );
+    // Tabs, newlines, quotes, backslashes and non-ASCII are fine.
+    check_ok(&with(
+        "[model]\ndescription = \"a\\tb\\nc \\\"q\\\" \\\\ °é 🚀 */ /* {}\"",
+    ));
+}
+
+#[test]
+fn spec_file_names_must_be_plain() {
+    use std::path::Path;
+    assert_eq!(
+        spec::file_name_problem(Path::new("model-spec/my_model2.toml")),
+        None
+    );
+    for bad in [
+        "model-spec/q\", compile_error!(\"INJECTED\"), \".toml",
+        "model-spec/two\nlines.toml",
+        "model-spec/my-model.toml",
+        "model-spec/2d.toml",
+        "model-spec/.toml",
+    ] {
+        let p = spec::file_name_problem(Path::new(bad)).expect(bad);
+        assert!(p.contains("is not a plain identifier"), "{p}");
+        assert!(!p.contains('\n'), "the name is shown escaped: {p}");
+    }
+    assert!(spec::file_name_problem(Path::new("model-spec/m.txt"))
+        .expect("not toml")
+        .contains("does not end in `.toml`"));
+    assert_eq!(
+        spec::file_name_problem(Path::new("model-spec/q\".toml")).unwrap(),
+        "spec file `model-spec/q\\\".toml`: its name is not a plain identifier followed by \
+         `.toml` ([A-Za-z_][A-Za-z0-9_]*.toml), and it reaches the generated code: rename the \
+         file (the model's name can also be set with `[model] name`)"
+    );
+}
+
+#[test]
+fn model_names_must_be_free() {
+    let taken = [("pendulum", "model-spec/pendulum.toml")];
+    assert_eq!(spec::model_name_problem("cart_pole", &taken), None);
+    let dup = spec::model_name_problem("pendulum", &taken).expect("taken");
+    assert!(
+        dup.starts_with(
+            "the model name `pendulum` is already the name of model-spec/pendulum.toml"
+        ),
+        "{dup}"
+    );
+    for reserved in ["models", "launcher_pieces"] {
+        let p = spec::model_name_problem(reserved, &[]).expect(reserved);
+        assert!(p.contains("is reserved"), "{p}");
+    }
 }

@@ -13,24 +13,36 @@ const CORPUS: &[&str] = &[
 
 fn check(src: &str) -> Result<(), TestCaseError> {
     if let Err(e) = spec::parse(src, "fuzz.toml") {
+        prop_assert!(!e.diagnostics.is_empty());
+        prop_assert_eq!(
+            (e.line, e.col),
+            (e.diagnostics[0].line, e.diagnostics[0].col)
+        );
         let lines = src.split('\n').count();
-        prop_assert!(
-            e.line >= 1 && e.line <= lines,
-            "{} (input has {} lines)",
-            e,
-            lines
-        );
-        let line_len = src
-            .split('\n')
-            .nth(e.line - 1)
-            .map_or(0, |l| l.chars().count());
-        prop_assert!(
-            e.col >= 1 && e.col <= line_len + 1,
-            "{} (line has {} chars)",
-            e,
-            line_len
-        );
-        prop_assert!(!e.message.is_empty());
+        for d in &e.diagnostics {
+            prop_assert!(
+                d.line >= 1 && d.line <= lines,
+                "{} (input has {} lines)",
+                e.summary(),
+                lines
+            );
+            let line_len = src
+                .split('\n')
+                .nth(d.line - 1)
+                .map_or(0, |l| l.chars().count());
+            prop_assert!(
+                d.col >= 1 && d.col <= line_len + 1,
+                "{} (line has {} chars)",
+                e.summary(),
+                line_len
+            );
+            prop_assert!(!d.message.is_empty());
+        }
+        // The display (source lines, carets) never panics, and its first
+        // line is the first error.
+        let shown = e.to_string();
+        let head = format!("fuzz.toml:{}:{}: ", e.line, e.col);
+        prop_assert!(shown.starts_with(&head), "{}", shown);
     }
     Ok(())
 }
@@ -228,6 +240,30 @@ fn pathological_inputs() {
     ] {
         let _ = spec::parse(&src, "p.toml");
     }
-    let s = spec::parse(&many_defs, "p.toml").unwrap();
-    assert_eq!(s.definition_order.first(), Some(&3000));
+    // A chain of 3000 definitions is refused once, where it first gets too
+    // deep (lowering would recurse through all of it); a chain of 100 is
+    // fine, and lowers.
+    let e = spec::parse(&many_defs, "p.toml").expect_err("too deep");
+    assert_eq!(e.count(), 1, "{}", e.summary());
+    assert!(
+        e.message
+            .starts_with("`d2872` nests too deeply through the definitions it uses"),
+        "{}",
+        e.summary()
+    );
+    let short: String = std::iter::once(
+        "[parameters]\nm = 1.0\n[coordinates]\nq = {}\n[[body]]\nname = \"b\"\nmass = \"m\"\n\
+         position = [\"q\", \"0\", \"0\"]\n[[potential]]\nname = \"v\"\nexpr = \"d0\"\n[definitions]\n"
+            .to_string(),
+    )
+    .chain((0..100).map(|i| format!("d{i} = \"d{} + q\"\n", i + 1)))
+    .chain(std::iter::once("d100 = \"q\"\n".to_string()))
+    .collect();
+    let s = spec::parse(&short, "p.toml").unwrap();
+    assert_eq!(s.definition_order.first(), Some(&100));
+    let low = codegen::lower::lower(&s, "p.toml").expect("lowers");
+    // V = d0 = 101 q.
+    let v = low.model.phases[0].eq.potential;
+    let q = low.cas.lookup_symbol("q").unwrap();
+    assert_eq!(low.cas.eval(v, &|x| if x == q { 2.0 } else { 1.0 }), 202.0);
 }
