@@ -523,6 +523,7 @@ fn info_of(gm: &GenModel) -> &'static ModelInfo {
                     description: s(&c.description),
                     range: c.range,
                     rate_range: c.rate_range,
+                    start: c.start,
                 })
                 .collect(),
         ),

@@ -892,6 +892,7 @@ pub fn lower_with(
                 range: (c.range.lo, c.range.hi),
                 rate_range: (c.rate_range.lo, c.rate_range.hi),
                 initial: c.initial,
+                start: c.start,
                 rate_initial: c.rate_initial,
             })
             .collect(),

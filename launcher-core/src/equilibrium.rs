@@ -23,7 +23,10 @@
 //! Coordinates frozen in the model's current phase stay where the guess put
 //! them: their gradient entry and Newton step are forced to zero and their
 //! Hessian rows and columns to the identity (the contract already says so;
-//! the solver does not rely on it).
+//! the solver does not rely on it). [`equilibrium_holding`] holds more
+//! coordinates the same way: those a run starts at a given value (a spec's
+//! `start`, `launcher simulate --initial`), so that the others settle
+//! around them.
 //!
 //! # What is measured
 //!
@@ -118,12 +121,18 @@ pub enum EquilibriumError<const N: usize> {
     },
 }
 
-fn gradient<const N: usize, M: Model<N> + ?Sized>(model: &M, t: f64, q: &[f64; N]) -> [f64; N] {
+/// The potential gradient at `q`, zero along the `fixed` coordinates.
+fn gradient<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64; N],
+    fixed: &[bool; N],
+) -> [f64; N] {
     let mut g = [0.0; N];
     model.potential_gradient(t, q, &mut g);
-    for &i in frozen_coordinates(model) {
-        if i < N {
-            g[i] = 0.0;
+    for (gi, &f) in g.iter_mut().zip(fixed) {
+        if f {
+            *gi = 0.0;
         }
     }
     g
@@ -138,23 +147,22 @@ fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// The Hessian at `q` with identity rows and columns for `frozen`.
+/// The Hessian at `q` with identity rows and columns for the `fixed`
+/// coordinates.
 fn hessian<const N: usize, M: Model<N> + ?Sized>(
     model: &M,
     t: f64,
     q: &[f64; N],
-    frozen: &[usize],
+    fixed: &[bool; N],
 ) -> [[f64; N]; N] {
     let mut h = [[0.0; N]; N];
     model.potential_hessian(t, q, &mut h);
-    for &i in frozen {
-        if i < N {
-            for j in 0..N {
-                h[i][j] = 0.0;
-                h[j][i] = 0.0;
-            }
-            h[i][i] = 1.0;
+    for i in (0..N).filter(|&i| fixed[i]) {
+        for j in 0..N {
+            h[i][j] = 0.0;
+            h[j][i] = 0.0;
         }
+        h[i][i] = 1.0;
     }
     h
 }
@@ -194,13 +202,33 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
     q_guess: &[f64; N],
     options: &EquilibriumOptions,
 ) -> Result<Equilibrium<N>, EquilibriumError<N>> {
+    equilibrium_holding(model, t, q_guess, &[false; N], options)
+}
+
+/// [`equilibrium`] with the coordinates where `held` is true kept at their
+/// guessed values as well as the frozen ones: the rest of the model in
+/// equilibrium around them (the potential gradient along a held coordinate
+/// is not zero there; the residual leaves it out).
+pub fn equilibrium_holding<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    t: f64,
+    q_guess: &[f64; N],
+    held: &[bool; N],
+    options: &EquilibriumOptions,
+) -> Result<Equilibrium<N>, EquilibriumError<N>> {
     let (tol, rtol) = (options.tol, options.rtol);
     if !(tol.is_finite() && rtol.is_finite() && tol >= 0.0 && rtol >= 0.0) {
         return Err(EquilibriumError::InvalidTolerance { tol, rtol });
     }
-    let frozen = frozen_coordinates(model);
+    let mut fixed = *held;
+    for &i in frozen_coordinates(model) {
+        if i < N {
+            fixed[i] = true;
+        }
+    }
+    let fixed = &fixed;
     let mut q = *q_guess;
-    let mut g = gradient(model, t, &q);
+    let mut g = gradient(model, t, &q, fixed);
     if !q.iter().chain(g.iter()).all(|v| v.is_finite()) {
         return Err(EquilibriumError::NonFinite { q });
     }
@@ -214,7 +242,7 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
                 residual: r,
             });
         }
-        let h = hessian(model, t, &q, frozen);
+        let h = hessian(model, t, &q, fixed);
         let minus_g: [f64; N] = std::array::from_fn(|i| -g[i]);
         let step = if options.allow_unstable {
             solve_linear(&h, &minus_g).map(|(x, _)| x)
@@ -228,9 +256,9 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
                 q,
             });
         };
-        for &i in frozen {
-            if i < N {
-                dq[i] = 0.0;
+        for (d, &f) in dq.iter_mut().zip(fixed) {
+            if f {
+                *d = 0.0;
             }
         }
         // Merit: V while it can resolve the decrease, else |g|.
@@ -243,7 +271,7 @@ pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
         let mut accepted = None;
         for _ in 0..=options.max_halvings {
             let q_try: [f64; N] = std::array::from_fn(|i| q[i] + alpha * dq[i]);
-            let g_try = gradient(model, t, &q_try);
+            let g_try = gradient(model, t, &q_try, fixed);
             let ok = if use_energy {
                 let v = model.potential_energy(t, &q_try);
                 v.is_finite() && v <= v0 + 1e-4 * alpha * slope

@@ -7,10 +7,21 @@
 //! model's initial rates (or the caller's), and runs [`crate::run`] with
 //! the rest state as the reference of displacements. Nothing in it knows
 //! what the model is.
+//!
+//! # Where a run starts
+//!
+//! A coordinate with a start value (a spec's `start`, [`CoordInfo::start`],
+//! or [`LaunchOptions::with_start`]) is held there while the others settle
+//! into the static equilibrium around it ([`rest_state_holding`]); a run
+//! with no start values starts at rest in equilibrium. Every coordinate
+//! starts with its start rate (the spec's `start_rate`, or
+//! [`LaunchOptions::with_start_rate`]; default 0), except that a
+//! coordinate frozen in the phase of the start has none: a rate given to
+//! it is an error ([`LaunchError::RateOfFrozen`]), not silently dropped.
 
-use crate::equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
+use crate::equilibrium::{equilibrium_holding, Equilibrium, EquilibriumError, EquilibriumOptions};
 use crate::error::SimError;
-use crate::model::{Model, ModelInfo};
+use crate::model::{frozen_coordinates, CoordInfo, Model, ModelInfo};
 use crate::observe::{Observer, Outcome};
 use crate::simulate::{run_with_reference, SimOptions};
 use crate::state::State;
@@ -30,6 +41,9 @@ pub struct LaunchOptions<const N: usize> {
     /// Rates at the start; `None` for the model's [`Model::initial_state`]
     /// (zero unless the spec says otherwise).
     pub rates: Option<[f64; N]>,
+    /// The coordinates held at their guess while the others settle; `None`
+    /// for those with a start value in the model ([`CoordInfo::start`]).
+    pub held: Option<[bool; N]>,
     /// Tolerances of the equilibrium (see [`rest_state`]).
     pub equilibrium: EquilibriumOptions,
 }
@@ -44,16 +58,61 @@ impl<const N: usize> LaunchOptions<N> {
             phase: 0,
             guess: None,
             rates: None,
+            held: None,
             equilibrium: EquilibriumOptions::default(),
         }
     }
+
+    /// Starts coordinate `i` at `q` (held there while the others settle),
+    /// the others where the options or the model say. `model` supplies the
+    /// guesses and start values not yet given.
+    #[must_use]
+    pub fn with_start<M: Model<N> + ?Sized>(mut self, model: &M, i: usize, q: f64) -> Self {
+        let mut guess = self.guess.unwrap_or_else(|| model.initial_state().0);
+        let mut held = self.held.unwrap_or_else(|| started(model.info()));
+        if i < N {
+            guess[i] = q;
+            held[i] = true;
+        }
+        self.guess = Some(guess);
+        self.held = Some(held);
+        self
+    }
+
+    /// Starts coordinate `i` with rate `qd`, the others with the rates the
+    /// options or the model say.
+    #[must_use]
+    pub fn with_start_rate<M: Model<N> + ?Sized>(mut self, model: &M, i: usize, qd: f64) -> Self {
+        let mut rates = self.rates.unwrap_or_else(|| model.initial_state().1);
+        if i < N {
+            rates[i] = qd;
+        }
+        self.rates = Some(rates);
+        self
+    }
+}
+
+/// Which coordinates of `info` have a start value.
+fn started<const N: usize>(info: &ModelInfo) -> [bool; N] {
+    std::array::from_fn(|i| {
+        info.coordinates
+            .get(i)
+            .is_some_and(|c: &CoordInfo| c.start.is_some())
+    })
 }
 
 /// What a launch found besides what its observer kept.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Launch<const N: usize> {
-    /// The rest state the run started from.
+    /// The static equilibrium: where the run started, or, for a run with
+    /// held start values, the equilibrium searched from the start with
+    /// nothing held (the stationary point nearest the start, else the
+    /// minimum reached from it, else the start itself): the reference of
+    /// displacements either way.
     pub rest: Equilibrium<N>,
+    /// Where the run started (equal to `rest.q` unless coordinates were
+    /// held at start values).
+    pub start: [f64; N],
     /// The rates it started with.
     pub rates: [f64; N],
     /// How the run ended.
@@ -86,6 +145,19 @@ pub enum LaunchError<const N: usize> {
     /// An option out of its range (before anything ran).
     #[error("{0}")]
     Options(SimError<N>),
+    /// A start rate on a coordinate that the phase of the start freezes.
+    #[error(
+        "coordinate `{coordinate}` is frozen in phase `{phase}`, where the run starts, so it \
+         starts at rest: it cannot have the start rate {rate}"
+    )]
+    RateOfFrozen {
+        /// The coordinate's name.
+        coordinate: &'static str,
+        /// The phase's name.
+        phase: &'static str,
+        /// The rate given.
+        rate: f64,
+    },
     /// The run from the rest state failed.
     #[error("integration failed: {source}")]
     Run {
@@ -115,12 +187,24 @@ pub fn rest_state<const N: usize, M: Model<N> + ?Sized>(
     guess: &[f64; N],
     options: &EquilibriumOptions,
 ) -> Result<Equilibrium<N>, EquilibriumError<N>> {
+    rest_state_holding(model, t, guess, &[false; N], options)
+}
+
+/// [`rest_state`] with the coordinates where `held` is true kept at their
+/// guess ([`equilibrium_holding`]): where a run with start values starts.
+pub fn rest_state_holding<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    t: f64,
+    guess: &[f64; N],
+    held: &[bool; N],
+    options: &EquilibriumOptions,
+) -> Result<Equilibrium<N>, EquilibriumError<N>> {
     let tight = EquilibriumOptions {
         tol: 0.0,
         rtol: 0.0,
         ..*options
     };
-    match equilibrium(model, t, guess, &tight) {
+    match equilibrium_holding(model, t, guess, held, &tight) {
         Ok(e) => Ok(e),
         Err(EquilibriumError::NotConverged {
             iterations,
@@ -131,7 +215,7 @@ pub fn rest_state<const N: usize, M: Model<N> + ?Sized>(
             iterations,
             residual,
         }),
-        Err(_) => equilibrium(model, t, guess, options),
+        Err(_) => equilibrium_holding(model, t, guess, held, options),
     }
 }
 
@@ -160,18 +244,46 @@ pub fn launch<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
     let (q_init, qd_init) = model.initial_state();
     let guess = options.guess.unwrap_or(q_init);
     let rates = options.rates.unwrap_or(qd_init);
-    let rest = rest_state(&*model, options.t0, &guess, &options.equilibrium).map_err(|source| {
-        LaunchError::Equilibrium {
+    let phase_name = info.phases.get(options.phase).map_or("main", |p| p.name);
+    if let Some(&i) = frozen_coordinates(&*model)
+        .iter()
+        .find(|&&i| i < N && rates[i] != 0.0)
+    {
+        return Err(LaunchError::RateOfFrozen {
+            coordinate: info.coordinates.get(i).map_or("?", |c| c.name),
+            phase: phase_name,
+            rate: rates[i],
+        });
+    }
+    let held = options.held.unwrap_or_else(|| started(info));
+    let rest = rest_state_holding(&*model, options.t0, &guess, &held, &options.equilibrium)
+        .map_err(|source| LaunchError::Equilibrium {
             model: info.name,
             phase: info.phases.get(options.phase).map_or("main", |p| p.name),
             source,
-        }
-    })?;
-    let y0 = State::new(rest.q, rates);
+        })?;
+    let start = rest.q;
+    // The reference of displacements: the equilibrium with nothing held,
+    // the stationary point nearest the start (an upright pendulum started
+    // near the top rests at the top), else the minimum of the potential
+    // reached from the start, else the start itself.
+    let rest = if held.iter().any(|&h| h) {
+        let nearest = EquilibriumOptions {
+            allow_unstable: true,
+            ..options.equilibrium
+        };
+        rest_state(&*model, options.t0, &start, &nearest)
+            .or_else(|_| rest_state(&*model, options.t0, &start, &options.equilibrium))
+            .unwrap_or(rest)
+    } else {
+        rest
+    };
+    let y0 = State::new(start, rates);
     let outcome = run_with_reference(model, options.t0, y0, &rest.q, &options.sim, observer)
         .map_err(|source| LaunchError::Run { rest, source })?;
     Ok(Launch {
         rest,
+        start,
         rates,
         outcome,
     })

@@ -40,7 +40,7 @@
 //!     params: &[],
 //!     coordinates: &[CoordInfo {
 //!         name: "x", unit: "m", description: "height",
-//!         range: (-1.0, 1.0), rate_range: (-1.0, 1.0),
+//!         range: (-1.0, 1.0), rate_range: (-1.0, 1.0), start: None,
 //!     }],
 //!     outputs: &[OutputInfo { name: "spring_force", unit: "N", description: "" }],
 //!     events: &[EventInfo {
@@ -127,10 +127,14 @@ pub mod summary;
 pub mod trace;
 
 pub use dopri5::{Dopri5, Dopri5Options};
-pub use equilibrium::{equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions};
+pub use equilibrium::{
+    equilibrium, equilibrium_holding, Equilibrium, EquilibriumError, EquilibriumOptions,
+};
 pub use error::{OutOfRange, Quantity, SimError};
 pub use events::EventLocator;
-pub use launch::{final_phase, launch, rest_state, Launch, LaunchError, LaunchOptions};
+pub use launch::{
+    final_phase, launch, rest_state, rest_state_holding, Launch, LaunchError, LaunchOptions,
+};
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::*;
 pub use modes::{damped_modes, DampedMode, DampedModes, ModeKind, ModesError};

@@ -65,7 +65,8 @@
 //! static INFO: ModelInfo = ModelInfo {
 //!     name: "damped", description: "", params: &[],
 //!     coordinates: &[CoordInfo { name: "x", unit: "m", description: "",
-//!                                range: (-1.0, 1.0), rate_range: (-5.0, 5.0) }],
+//!                                range: (-1.0, 1.0), rate_range: (-5.0, 5.0),
+//!                                start: None }],
 //!     outputs: &[], events: &[],
 //!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
 //! };

@@ -99,6 +99,20 @@ pub struct SimulateArgs {
     /// Model to run (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     pub model: String,
+    /// A spec file to derive and run in-process instead of a built-in
+    /// model (no rebuild; up to 24 coordinates).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
+    pub spec: Option<PathBuf>,
+    /// Start a coordinate at a value, `NAME=VALUE` (repeatable): it is held
+    /// there while the others settle into the static equilibrium (wins over
+    /// the spec's `start`).
+    #[arg(long = "initial", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub initial: Vec<Assignment>,
+    /// Start a coordinate with a rate, `NAME=VALUE` (repeatable; wins over
+    /// the spec's `start_rate`; not for a coordinate frozen where the run
+    /// starts).
+    #[arg(long = "initial-rate", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub initial_rate: Vec<Assignment>,
     /// Set a parameter, `NAME=VALUE` (repeatable; applied after --params,
     /// later ones win).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
@@ -399,6 +413,14 @@ pub struct StudyArgs {
     /// Model to study (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     pub model: String,
+    /// Start a coordinate of every launch at a value, `NAME=VALUE`
+    /// (repeatable; held there while the others settle into equilibrium).
+    #[arg(long = "initial", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub initial: Vec<Assignment>,
+    /// Start a coordinate of every launch with a rate, `NAME=VALUE`
+    /// (repeatable).
+    #[arg(long = "initial-rate", value_name = "NAME=VALUE", value_parser = parse_assignment)]
+    pub initial_rate: Vec<Assignment>,
     /// Set a parameter of every launch, `NAME=VALUE` (repeatable; applied
     /// after --params).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]

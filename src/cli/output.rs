@@ -274,12 +274,21 @@ struct RunInfo {
     warnings: Vec<String>,
 }
 
+/// Where the run started: the rest state unless coordinates were held at
+/// start values (`--initial`, a spec's `start`).
+#[derive(Debug, Serialize)]
+struct StartState {
+    q: Named,
+    qd: Named,
+}
+
 #[derive(Debug, Serialize)]
 struct Summary {
     model: &'static str,
     description: &'static str,
     parameters: Vec<Param>,
     rest: Rest,
+    start: StartState,
     natural_frequencies_hz: Option<Vec<f64>>,
     natural_frequencies_error: Option<String>,
     run: RunInfo,
@@ -361,6 +370,10 @@ pub fn write_json<const N: usize>(
             newton_iterations: run.rest.iterations,
             residual: run.rest.residual,
             initial_rates: Named::of(coords(), &run.qd0),
+        },
+        start: StartState {
+            q: Named::of(coords(), &run.start),
+            qd: Named::of(coords(), &run.qd0),
         },
         natural_frequencies_hz: freqs,
         natural_frequencies_error: freq_err,

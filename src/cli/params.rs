@@ -1,7 +1,12 @@
 //! Parameter values from a TOML file and from `--set`, checked against the
-//! model's parameter names before anything runs.
+//! model's parameter names and the bounds its spec declares (`positive`,
+//! `min`, `max`) before anything runs; start values of coordinates from
+//! `--initial` and `--initial-rate`.
 
 use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use codegen::spec::Spec;
 
 use anyhow::{anyhow, bail, Context, Result};
 use launcher::core::ModelInfo;
@@ -48,6 +53,7 @@ pub fn parse_params(text: &str, file: &str, info: &ModelInfo) -> Result<Vec<Sett
         let key_at = at(key.span().start);
         check_name(&name, info).map_err(|e| anyhow!("{key_at}: {e}"))?;
         let value_at = at(value.span().start);
+        let bounded = |v: f64| check_value(&name, v, info).map_err(|e| anyhow!("{value_at}: {e}"));
         let number = match value.get_ref() {
             DeValue::Integer(i) => {
                 let digits = i.as_str().replace('_', "");
@@ -66,7 +72,10 @@ pub fn parse_params(text: &str, file: &str, info: &ModelInfo) -> Result<Vec<Sett
             ),
         };
         match number {
-            Some(v) if v.is_finite() => out.push(Setting { name, value: v }),
+            Some(v) if v.is_finite() => {
+                bounded(v)?;
+                out.push(Setting { name, value: v });
+            }
             _ => bail!("{value_at}: parameter `{name}` must be a finite number"),
         }
     }
@@ -77,7 +86,9 @@ pub fn parse_params(text: &str, file: &str, info: &ModelInfo) -> Result<Vec<Sett
 pub fn check_assignments(sets: &[Assignment], info: &ModelInfo) -> Result<Vec<Setting>> {
     sets.iter()
         .map(|a| {
-            check_name(&a.name, info).map_err(|e| anyhow!("--set {}={}: {e}", a.name, a.value))?;
+            check_name(&a.name, info)
+                .and_then(|()| check_value(&a.name, a.value, info))
+                .map_err(|e| anyhow!("--set {}={}: {e}", a.name, a.value))?;
             Ok(Setting {
                 name: a.name.clone(),
                 value: a.value,
@@ -86,11 +97,59 @@ pub fn check_assignments(sets: &[Assignment], info: &ModelInfo) -> Result<Vec<Se
         .collect()
 }
 
+/// The specs of models made at run time (`--spec`), by the address of
+/// their description.
+static RUN_TIME_SPECS: OnceLock<Mutex<Vec<RunTimeSpec>>> = OnceLock::new();
+
+/// The address of a model's description and its spec.
+type RunTimeSpec = (usize, Arc<Spec>);
+
+/// Makes `spec` the spec of the model described by `info` for the checks
+/// of parameter values (a model derived from a spec file at run time).
+pub fn register_spec(info: &'static ModelInfo, spec: Spec) {
+    let key = std::ptr::from_ref(info) as usize;
+    let mut specs = RUN_TIME_SPECS
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    specs.retain(|(k, _)| *k != key);
+    specs.push((key, Arc::new(spec)));
+}
+
+/// The spec of the model `info` describes: one registered with
+/// [`register_spec`], or the embedded spec of a built-in model.
+fn spec_of(info: &ModelInfo) -> Option<Arc<Spec>> {
+    let key = std::ptr::from_ref(info) as usize;
+    if let Some(specs) = RUN_TIME_SPECS.get() {
+        let specs = specs.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, s)) = specs.iter().find(|(k, _)| *k == key) {
+            return Some(Arc::clone(s));
+        }
+    }
+    let (_, label, source) = launcher::models::SPECS.iter().find(|s| s.0 == info.name)?;
+    codegen::spec::parse(source, label).ok().map(Arc::new)
+}
+
+/// `Ok` if `value` may be given to the parameter `name` (its spec's
+/// bounds: `positive`, `min`, `max`); else what the spec declares.
+pub fn check_value(name: &str, value: f64, info: &ModelInfo) -> std::result::Result<(), String> {
+    match spec_of(info) {
+        Some(spec) => spec.check_parameter(name, value),
+        None => Ok(()),
+    }
+}
+
 /// `Ok` if `name` is a parameter of the model, else a message with the
-/// closest name and the list of known ones.
+/// closest name and the list of known ones (or, for a definition or a
+/// coordinate of the spec, why it cannot be set).
 pub fn check_name(name: &str, info: &ModelInfo) -> std::result::Result<(), String> {
     if info.params.iter().any(|p| p.name == name) {
         return Ok(());
+    }
+    if let Some(spec) = spec_of(info) {
+        if spec.parameter(name).is_none() && spec.symbol(name).is_some() {
+            return spec.check_parameter(name, 0.0);
+        }
     }
     let names: Vec<&str> = info.params.iter().map(|p| p.name).collect();
     Err(format!(
@@ -125,6 +184,33 @@ pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
         }
         _ => String::new(),
     }
+}
+
+/// Checks `--initial` (or `--initial-rate`, named by `option`) against the
+/// coordinates of `info`: the index and value of each, in order.
+pub fn check_starts(
+    option: &str,
+    starts: &[Assignment],
+    info: &ModelInfo,
+) -> Result<Vec<(usize, f64)>> {
+    starts
+        .iter()
+        .map(|a| {
+            let names: Vec<&str> = info.coordinates.iter().map(|c| c.name).collect();
+            match names.iter().position(|&c| c == a.name) {
+                Some(i) => Ok((i, a.value)),
+                None => bail!(
+                    "{option} {}={}: unknown coordinate `{}` of model `{}`{}; its coordinates: {}",
+                    a.name,
+                    a.value,
+                    a.name,
+                    info.name,
+                    did_you_mean(&a.name, &names),
+                    names.join(", ")
+                ),
+            }
+        })
+        .collect()
 }
 
 /// 1-based line and column (in characters) of byte `offset` in `text`.

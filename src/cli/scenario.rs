@@ -9,10 +9,11 @@ use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
+use launcher::core::modes::is_rigid_body;
 use launcher::core::{
-    launch, natural_frequencies, End, Equilibrium, Integrator, LaunchError, LaunchOptions, Model,
-    ModelInfo, Notice, Observer, Outcome, OutputGrid, Row, SimError, SimOptions, StopReason,
-    Summary, Traces,
+    launch, linearize, natural_frequencies, End, Equilibrium, Integrator, LaunchError,
+    LaunchOptions, Model, ModelInfo, Notice, Observer, Outcome, OutputGrid, Row, SimError,
+    SimOptions, StopReason, Summary, Traces,
 };
 
 use super::params::Setting;
@@ -70,6 +71,11 @@ pub struct Scenario {
     pub output_dt: f64,
     /// When to stop.
     pub end: EndRule,
+    /// Coordinates started at a value (index, value), held there while the
+    /// others settle; later ones win.
+    pub starts: Vec<(usize, f64)>,
+    /// Coordinates started with a rate (index, rate).
+    pub start_rates: Vec<(usize, f64)>,
 }
 
 impl Scenario {
@@ -110,8 +116,11 @@ pub struct Run<const N: usize> {
     pub info: &'static ModelInfo,
     /// Every parameter's value in the run (in spec order).
     pub params: Vec<(&'static str, f64)>,
-    /// The static equilibrium (start of the run).
+    /// The static equilibrium (the reference of displacements; the start
+    /// of the run unless coordinates were held at start values).
     pub rest: Equilibrium<N>,
+    /// Where the run started.
+    pub start: [f64; N],
     /// Initial rates.
     pub qd0: [f64; N],
     /// Natural frequencies at rest [Hz], or why they could not be found.
@@ -137,6 +146,28 @@ pub struct Run<const N: usize> {
 
 pub use launcher::core::final_phase;
 
+/// The natural frequencies in Hz of the model's current phase at its static
+/// equilibrium (sorted; exactly 0 for a rigid-body mode, negative for a
+/// statically unstable shape).
+fn frequencies_at_rest<const N: usize, M: Model<N> + ?Sized>(
+    model: &M,
+    rest: &[f64; N],
+) -> std::result::Result<Vec<f64>, String> {
+    let modes = linearize(model, 0.0, rest)
+        .modes()
+        .map_err(|e| e.to_string())?;
+    let w2_max = modes
+        .eigenvalues
+        .iter()
+        .fold(0.0_f64, |m, w| m.max(w.abs()));
+    Ok(modes
+        .eigenvalues
+        .iter()
+        .zip(&modes.frequencies_hz)
+        .map(|(&w2, &f)| if is_rigid_body(w2, w2_max) { 0.0 } else { f })
+        .collect())
+}
+
 /// Runs the scenario on `model`, handing the rows also to `sink` (the CSV
 /// writer), and keeps the summary and the plot traces (the model is left
 /// in the phase the run ended in).
@@ -159,7 +190,13 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
     let sim = SimOptions::new(sc.method.integrator(), 0.0)
         .with_end(sc.end(info))
         .with_output(OutputGrid::Uniform { dt: sc.output_dt });
-    let options = LaunchOptions::new(sim);
+    let mut options = LaunchOptions::new(sim);
+    for &(i, q) in &sc.starts {
+        options = options.with_start(&*model, i, q);
+    }
+    for &(i, qd) in &sc.start_rates {
+        options = options.with_start_rate(&*model, i, qd);
+    }
     let started = Instant::now();
     let mut summary = Summary::new();
     let mut traces = Traces::default();
@@ -188,8 +225,7 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
     // is); the model goes back to the phase the run ended in.
     let end_phase = model.phase();
     model.set_phase(0);
-    let frequencies_hz =
-        natural_frequencies(&*model, 0.0, &launched.rest.q).map_err(|e| e.to_string());
+    let frequencies_hz = frequencies_at_rest(&*model, &launched.rest.q);
     model.set_phase(end_phase);
 
     let phase_name = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
@@ -244,6 +280,7 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
         info,
         params,
         rest: launched.rest,
+        start: launched.start,
         qd0: launched.rates,
         frequencies_hz,
         outcome,

@@ -9,7 +9,7 @@ use launcher::core::Model;
 use super::args::{Method as MethodArg, SimulateArgs};
 use super::outdir::{self, Staging};
 use super::output::{self, CsvRows};
-use super::params::{check_assignments, read_params_file};
+use super::params::{check_assignments, check_starts, read_params_file, register_spec};
 use super::scenario::{self, EndRule, Method, Scenario};
 use super::{find_spec, plot, table};
 
@@ -26,9 +26,33 @@ const BYTES_PER_FIELD: f64 = 20.0;
 
 /// Runs `simulate`; returns the text to print.
 pub fn simulate(args: &SimulateArgs) -> Result<String> {
+    if let Some(path) = &args.spec {
+        let model = load_spec(path)?;
+        let n = model.dim();
+        return launcher::with_spec_model!(model, |m| simulate_model(m, args)).with_context(
+            || {
+                format!(
+                    "{}: the model has {n} coordinates; a spec runs in-process with at most {}",
+                    path.display(),
+                    launcher::spec_model::MAX_N
+                )
+            },
+        )?;
+    }
     find_spec(&args.model)?;
     launcher::with_model!(args.model.as_str(), |m| simulate_model(m, args))
         .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
+}
+
+/// Derives the spec file `path` in-process, its spec kept for the checks
+/// of parameter values.
+pub fn load_spec(path: &std::path::Path) -> Result<launcher::spec_model::DynModel> {
+    let spec = codegen::spec::load(path)?;
+    let lowered = codegen::lower::lower(&spec, &path.display().to_string())?;
+    let compiled = launcher::spec_model::Compiled::new(lowered);
+    let model = launcher::spec_model::DynModel::new(std::sync::Arc::new(compiled));
+    register_spec(model.info(), spec);
+    Ok(model)
 }
 
 /// The integration method from the options.
@@ -71,6 +95,8 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
         settings.extend(read_params_file(path, info)?);
     }
     settings.extend(check_assignments(&args.set, info)?);
+    let starts = check_starts("--initial", &args.initial, info)?;
+    let start_rates = check_starts("--initial-rate", &args.initial_rate, info)?;
     let end = match args.t_end {
         Some(t) => EndRule::At(t),
         None => EndRule::FreeTime {
@@ -83,6 +109,8 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
         method,
         output_dt: args.output_dt,
         end,
+        starts,
+        start_rates,
     };
     let rows = sc.max_grid_rows(info);
     if rows > args.max_rows as f64 {

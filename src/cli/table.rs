@@ -86,9 +86,38 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
         info.phases.first().map_or("main", |p| p.name),
         rest.join(", ")
     );
+    if run.start != run.rest.q || run.qd0.iter().any(|&v| v != 0.0) {
+        let start: Vec<String> = info
+            .coordinates
+            .iter()
+            .zip(run.start.iter().zip(&run.qd0))
+            .map(|(c, (q, qd))| {
+                let rate = if *qd == 0.0 {
+                    String::new()
+                } else {
+                    format!(" (rate {} {}/s)", num(*qd), c.unit)
+                };
+                format!("{} = {} {}{rate}", c.name, num(*q), c.unit)
+                    .trim_end()
+                    .to_string()
+            })
+            .collect();
+        let _ = writeln!(out, "start: {}", start.join(", "));
+    }
     match &run.frequencies_hz {
         Ok(f) => {
-            let f: Vec<String> = f.iter().map(|v| num(*v)).collect();
+            let f: Vec<String> = f
+                .iter()
+                .map(|&v| {
+                    if v == 0.0 {
+                        "0 (rigid-body mode)".to_string()
+                    } else if v < 0.0 {
+                        format!("{} (statically unstable)", num(v))
+                    } else {
+                        num(v)
+                    }
+                })
+                .collect();
             let _ = writeln!(out, "natural frequencies at rest [Hz]: {}", f.join(", "));
         }
         Err(e) => {

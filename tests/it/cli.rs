@@ -755,14 +755,14 @@ fn a_diverging_run_says_so_with_the_fastest_mode() {
 
 #[test]
 fn an_event_past_its_threshold_at_the_start_is_named() {
-    // With a negative rocket mass the thrust exceeds the "weight" at t = 0:
-    // `release` can never rise through zero.
+    // With the ramp pointing down the weight component pushes the rocket
+    // out beyond friction at t = 0: `release` can never rise through zero.
     let s = Scratch::new("threshold");
     let o = launcher(
         s.path(),
         &[
             "--set",
-            "m_r=-66",
+            "alpha=-0.5",
             "--max-time",
             "0.5",
             "--no-plots",

@@ -12,6 +12,7 @@ mod modes;
 mod paper;
 mod pieces;
 mod spec_model;
+mod start_and_spec;
 mod study;
 mod tape_bit_exact;
 mod tape_vs_interpreter;

@@ -182,7 +182,8 @@ fn step_response_sensitivities(m: f64, k: f64, c: f64) -> HashMap<&'static str, 
 #[test]
 fn sensitivity_of_a_step_response_peak_matches_its_derivative() {
     let dir = Scratch::new("sensitivity");
-    // w = 0: the drive F0 cos(w t) is a step from rest at x = 0.
+    // w = 0: the drive F0 cos(w t) is a step from rest at x = 0 (the spec
+    // starts displaced; --initial starts it at rest).
     let out = launcher(
         dir.path(),
         &[
@@ -191,6 +192,8 @@ fn sensitivity_of_a_step_response_peak_matches_its_derivative() {
             "spring_mass_damper",
             "--set",
             "w=0",
+            "--initial",
+            "x=0",
             "--free-time",
             "3",
             "--out",

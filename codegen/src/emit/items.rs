@@ -418,7 +418,11 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
             it.line(12, &format!("description: {},", string(&c.description)));
             it.tuple_field(12, "range", (number(c.range.0), number(c.range.1)), false);
             let r = c.rate_range;
-            it.tuple_field(12, "rate_range", (number(r.0), number(r.1)), true);
+            it.tuple_field(12, "rate_range", (number(r.0), number(r.1)), false);
+            match c.start {
+                Some(v) => it.line(12, &format!("start: Some({}),", number(v))),
+                None => it.line(12, "start: None,"),
+            }
         },
     );
     list(

@@ -30,8 +30,12 @@ pub struct CoordMeta {
     pub range: (f64, f64),
     /// Sampling range of the rate.
     pub rate_range: (f64, f64),
-    /// Initial value (a guess for the equilibrium).
+    /// Where the equilibrium search starts: the start value if the spec
+    /// gives one, else the guess.
     pub initial: f64,
+    /// The spec's start value: a run starts the coordinate there, held
+    /// while the others settle (`None`: at the static equilibrium).
+    pub start: Option<f64>,
     /// Initial rate.
     pub rate_initial: f64,
 }

@@ -223,6 +223,7 @@ static PUSHED_INFO: ModelInfo = ModelInfo {
     coordinates: &[launcher_core::CoordInfo {
         range: (-1.0, 1.0),
         rate_range: (-1e4, 1e4),
+        start: None,
         ..coord("x")
     }],
     outputs: &[],

@@ -1,6 +1,6 @@
 //! Static equilibrium by Newton's method against closed forms.
 
-use crate::support::{Block, CartPendulum, SpringPendulum};
+use crate::support::{self, Block, CartPendulum, SpringPendulum};
 use launcher_core::{
     equilibrium, simulate, EquilibriumError, EquilibriumOptions, Integrator, Model, SimOptions,
 };
@@ -145,4 +145,72 @@ fn iteration_limit_reports_the_residual() {
         equilibrium(&sp, 0.0, &[1.0, 0.0], &bad),
         Err(EquilibriumError::InvalidTolerance { .. })
     ));
+}
+
+/// A held coordinate stays at its guess and the others settle around it:
+/// the spring pendulum held at `theta` stretches to `k (r - l0) = m g cos
+/// theta` (the radial balance), whatever the tangential force left over.
+#[test]
+fn a_held_coordinate_stays_and_the_others_settle() {
+    use launcher_core::equilibrium_holding;
+    let (m, k, l0, g) = (2.0, 50.0, 1.0, 9.81);
+    let sp = SpringPendulum::new(m, k, l0, g, 0.0);
+    let theta = 0.5_f64;
+    let eq = equilibrium_holding(
+        &sp,
+        0.0,
+        &[l0, theta],
+        &[false, true],
+        &EquilibriumOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(eq.q[1], theta, "held exactly");
+    let r = l0 + m * g * theta.cos() / k;
+    assert!((eq.q[0] - r).abs() < 1e-12, "{} vs {r}", eq.q[0]);
+    // The residual leaves the held coordinate out: its gradient is not 0.
+    let mut grad = [0.0; 2];
+    sp.potential_gradient(0.0, &eq.q, &mut grad);
+    assert!(grad[1].abs() > 1.0 && eq.residual < 1e-9, "{grad:?}");
+}
+
+/// A launch with a start value holds it while the others settle, starts
+/// there, and measures displacements from the equilibrium with nothing
+/// held; a rate on a coordinate frozen where the run starts is refused.
+#[test]
+fn a_launch_starts_where_it_is_told() {
+    use launcher_core::{launch, LaunchError, LaunchOptions, Record};
+    let (m, k, l0, g) = (2.0, 50.0, 1.0, 9.81);
+    let mut sp = SpringPendulum::new(m, k, l0, g, 0.0);
+    let sim = SimOptions::new(Integrator::dopri5(1e-10, 1e-12), 0.5);
+    let options = LaunchOptions::new(sim)
+        .with_start(&sp, 1, 0.3)
+        .with_start_rate(&sp, 1, -0.2);
+    let mut record = Record::<2>::new(&support::SPRING_PENDULUM_INFO);
+    let l = launch(&mut sp, &options, &mut record).unwrap();
+    assert_eq!(l.start[1], 0.3);
+    assert!((l.start[0] - (l0 + m * g * 0.3f64.cos() / k)).abs() < 1e-12);
+    assert_eq!(l.rates, [0.0, -0.2]);
+    let hanging = l0 + m * g / k;
+    assert!((l.rest.q[0] - hanging).abs() < 1e-12 && l.rest.q[1].abs() < 1e-12);
+    assert_eq!(record.q[0], l.start);
+    assert_eq!(record.qd[0], [0.0, -0.2]);
+    // Energy conserved from the start.
+    let e0 = sp.energy(&record.q[0], &record.qd[0]);
+    let last = record.len() - 1;
+    let e1 = sp.energy(&record.q[last], &record.qd[last]);
+    assert!((e1 - e0).abs() < 1e-7 * e0.abs(), "{e0} -> {e1}");
+
+    // Phase `radial` freezes theta: no start rate for it there.
+    let mut options = LaunchOptions::new(sim).with_start_rate(&sp, 1, 1.0);
+    options.phase = 1;
+    match launch(
+        &mut sp,
+        &options,
+        &mut Record::<2>::new(&support::SPRING_PENDULUM_INFO),
+    ) {
+        Err(LaunchError::RateOfFrozen {
+            coordinate, phase, ..
+        }) => assert_eq!((coordinate, phase), ("theta", "radial")),
+        other => panic!("{other:?}"),
+    }
 }

@@ -16,6 +16,7 @@ pub const fn coord(name: &'static str) -> CoordInfo {
         description: "",
         range: (-1.0, 1.0),
         rate_range: (-1.0, 1.0),
+        start: None,
     }
 }
 

@@ -31,6 +31,7 @@ const fn coord(name: &'static str) -> CoordInfo {
         description: "",
         range: (-1.0, 1.0),
         rate_range: (-1.0, 1.0),
+        start: None,
     }
 }
 

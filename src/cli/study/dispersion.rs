@@ -140,7 +140,7 @@ fn dispersion_model<const N: usize, M: Model<N> + Clone + Send>(
                 .iter()
                 .map(|s| (s.name.as_str(), sample(s, seed, k as u64)))
                 .collect();
-            let r = measure(m, &setup.sim, &plan, &quantities, &draws)
+            let r = measure(m, &setup.sim, &setup.starts, &plan, &quantities, &draws)
                 .with_context(|| format!("sample {k} (seed {seed})"))?;
             Ok((draws.iter().map(|d| d.1).collect::<Vec<f64>>(), r))
         },

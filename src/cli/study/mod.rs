@@ -37,7 +37,7 @@ use rayon::prelude::*;
 use super::args::StudyArgs;
 use super::modes::{apply, settings};
 use super::outdir;
-use super::params::check_name;
+use super::params::{check_name, check_starts};
 use probe::{Plan, Probe};
 use quantity::{Catalogue, Quantity};
 
@@ -51,6 +51,32 @@ pub struct Setup<M> {
     pub catalogue: Catalogue,
     /// The integration and end options of each launch.
     pub sim: SimOptions,
+    /// Where each launch starts (`--initial`, `--initial-rate`).
+    pub starts: Starts,
+}
+
+/// Start values and rates of coordinates (index, value), from `--initial`
+/// and `--initial-rate`.
+#[derive(Debug, Clone, Default)]
+pub struct Starts {
+    /// Coordinates held at a start value while the others settle.
+    pub q: Vec<(usize, f64)>,
+    /// Coordinates started with a rate.
+    pub qd: Vec<(usize, f64)>,
+}
+
+impl Starts {
+    /// The launch options of `model` with these starts.
+    fn options<const N: usize, M: Model<N>>(&self, model: &M, sim: SimOptions) -> LaunchOptions<N> {
+        let mut options = LaunchOptions::new(sim);
+        for &(i, q) in &self.q {
+            options = options.with_start(model, i, q);
+        }
+        for &(i, qd) in &self.qd {
+            options = options.with_start_rate(model, i, qd);
+        }
+        options
+    }
 }
 
 impl<M> Setup<M> {
@@ -79,11 +105,16 @@ impl<M> Setup<M> {
             .with_end(end)
             .with_output(OutputGrid::Uniform { dt: args.output_dt });
         sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))?;
+        let starts = Starts {
+            q: check_starts("--initial", &args.initial, info)?,
+            qd: check_starts("--initial-rate", &args.initial_rate, info)?,
+        };
         Ok(Self {
             model,
             info,
             catalogue: quantity::catalogue(info),
             sim,
+            starts,
         })
     }
 
@@ -121,6 +152,7 @@ pub struct Measured {
 pub fn measure<const N: usize, M: Model<N>>(
     model: &mut M,
     sim: &SimOptions,
+    starts: &Starts,
     plan: &Plan,
     quantities: &[Quantity],
     overrides: &[(&str, f64)],
@@ -136,7 +168,7 @@ pub fn measure<const N: usize, M: Model<N>>(
         model.set_param(name, *value).map_err(|e| anyhow!("{e}"))?;
     }
     let mut probe = Probe::<N>::new(plan);
-    let options = LaunchOptions::<N>::new(*sim);
+    let options = starts.options(&*model, *sim);
     launch(model, &options, &mut probe)
         .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
     if probe.interrupted {

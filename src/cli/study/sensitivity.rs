@@ -206,7 +206,7 @@ fn sensitivity_model<const N: usize, M: Model<N> + Clone + Send>(
                     .map(|(n, v)| (n.as_str(), v * (1.0 + job.sign * steps[job.step])))
                     .collect(),
             };
-            measure(m, &setup.sim, &plan, &quantities, &over)
+            measure(m, &setup.sim, &setup.starts, &plan, &quantities, &over)
         },
     )?;
     let base: Vec<f64> = results[0].values.iter().map(|v| v.0).collect();

@@ -204,7 +204,7 @@ fn sweep_model<const N: usize, M: Model<N> + Clone + Send>(
             if let (Some(n), Some(b)) = (yn, b) {
                 over.push((n, b));
             }
-            measure(m, &setup.sim, &plan, &quantities, &over)
+            measure(m, &setup.sim, &setup.starts, &plan, &quantities, &over)
         },
     )?;
 
