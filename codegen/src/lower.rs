@@ -5,7 +5,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use crate::cas::{Cas, Func, Id, Sym, SymKind};
 use crate::emit::{
-    CoordMeta, EventDirection, EventMeta, GenModel, OutputMeta, ParamMeta, PhaseGen,
+    CoordMeta, EventDirection, EventMeta, GenModel, GroupsMeta, OutputMeta, ParamMeta, PhaseGen,
+    PhaseMeta,
 };
 use crate::mechanics::{
     self, Axis, BodyDef, FrameDef, Kinematics, Mat3, PointForce, Rotation, State, System, Vec3,
@@ -14,6 +15,7 @@ use crate::mechanics::{
 use crate::spec::SpecError;
 use crate::spec::{self as ast, BinOp, Expr, ExprKind, Loc, Spec};
 
+mod groups;
 mod physics;
 
 pub use physics::{At, PhaseTerms};
@@ -54,6 +56,13 @@ impl Lowered {
     /// state; a run can call them again with its own parameter values
     /// (`spec` must be the spec this model was lowered from).
     pub fn check_physics(&self, spec: &Spec, at: &At<'_>) -> Result<(), SpecError> {
+        // The switches of a spec with groups, not given: as at the start.
+        let mut all: Vec<f64> = at.params.to_vec();
+        all.extend(self.model.params.iter().skip(all.len()).map(|p| p.default));
+        let at = &At {
+            params: &all,
+            ..*at
+        };
         physics::check(
             spec,
             &self.cas,
@@ -77,6 +86,9 @@ struct Lowerer<'s> {
 /// Per-phase lowering context.
 struct PhaseCtx<'p> {
     phase: &'p ast::Phase,
+    /// In a spec with groups: every phase with its switch (the phase's own
+    /// substitutions are then not used: see `groups`).
+    grouped: &'p [(Id, &'p ast::Phase)],
     defs: BTreeMap<String, Id>,
     /// Definitions being lowered (cycle guard; the validator rejects cycles).
     active: BTreeSet<String>,
@@ -123,6 +135,9 @@ impl<'s> Lowerer<'s> {
     }
 
     fn ident(&mut self, cx: &mut PhaseCtx<'_>, name: &str, loc: Loc) -> Result<Id, SpecError> {
+        if !cx.grouped.is_empty() {
+            return self.switched_ident(cx, name, loc);
+        }
         // A phase's substitution wins over everything it names.
         if let Some(sub) = cx.phase.substitution(name) {
             if let Some(&id) = cx.defs.get(name) {
@@ -141,6 +156,61 @@ impl<'s> Lowerer<'s> {
             cx.defs.insert(name.to_string(), id);
             return Ok(id);
         }
+        self.plain_ident(cx, name, loc, name)
+    }
+
+    /// In a spec with groups: a name the phases substitute, blended by
+    /// their switches (`groups`); any other name as it is.
+    fn switched_ident(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        name: &str,
+        loc: Loc,
+    ) -> Result<Id, SpecError> {
+        let subs: Vec<(Id, Expr)> = cx
+            .grouped
+            .iter()
+            .filter_map(|(s, p)| p.substitution(name).map(|e| (*s, e.clone())))
+            .collect();
+        if subs.is_empty() {
+            return self.plain_ident(cx, name, loc, name);
+        }
+        if let Some(&id) = cx.defs.get(name) {
+            return Ok(id);
+        }
+        if !cx.active.insert(name.to_string()) {
+            return Err(err(
+                self.spec,
+                loc,
+                format!("`{name}` is defined in terms of itself"),
+            ));
+        }
+        let plain = self.plain_ident(cx, name, loc, &format!("{name} (plain)"))?;
+        let one = self.cas.one();
+        let mut rest = vec![one];
+        let mut terms = Vec::new();
+        for (s, e) in &subs {
+            rest.push(self.cas.neg(*s));
+            let v = self.expr(cx, e)?;
+            terms.push(self.cas.mul(*s, v));
+        }
+        let rest = self.cas.sum(&rest);
+        terms.push(self.cas.mul(rest, plain));
+        let id = self.cas.sum(&terms);
+        cx.active.remove(name);
+        cx.defs.insert(name.to_string(), id);
+        Ok(id)
+    }
+
+    /// A name without substitution; a definition's value is kept under
+    /// `key`.
+    fn plain_ident(
+        &mut self,
+        cx: &mut PhaseCtx<'_>,
+        name: &str,
+        loc: Loc,
+        key: &str,
+    ) -> Result<Id, SpecError> {
         match self.spec.symbol(name) {
             Some(ast::Symbol::Time) => Ok(self.cas.sym(self.state.time)),
             Some(ast::Symbol::Pi) => Ok(self.cas.num(std::f64::consts::PI)),
@@ -153,10 +223,10 @@ impl<'s> Lowerer<'s> {
                 Ok(self.cas.sym(self.state.coords[i]))
             }
             Some(ast::Symbol::Definition(d)) => {
-                if let Some(&id) = cx.defs.get(name) {
+                if let Some(&id) = cx.defs.get(key) {
                     return Ok(id);
                 }
-                if !cx.active.insert(name.to_string()) {
+                if !cx.active.insert(key.to_string()) {
                     return Err(err(
                         self.spec,
                         loc,
@@ -165,8 +235,8 @@ impl<'s> Lowerer<'s> {
                 }
                 let e = d.expr.clone();
                 let id = self.expr(cx, &e)?;
-                cx.active.remove(name);
-                cx.defs.insert(name.to_string(), id);
+                cx.active.remove(key);
+                cx.defs.insert(key.to_string(), id);
                 Ok(id)
             }
             None => Err(err(self.spec, loc, format!("unknown symbol `{name}`"))),
@@ -589,10 +659,13 @@ impl<'s> Lowerer<'s> {
     fn phase(
         &mut self,
         phase: &ast::Phase,
+        grouped: &[(Id, &ast::Phase)],
+        moving: &[Option<Id>],
     ) -> Result<(PhaseGen, Kinematics, PhaseTerms), SpecError> {
         let spec = self.spec;
         let mut cx = PhaseCtx {
             phase,
+            grouped,
             defs: BTreeMap::new(),
             active: BTreeSet::new(),
             kin: None,
@@ -605,11 +678,15 @@ impl<'s> Lowerer<'s> {
             dissipations: Vec::new(),
             coordinate_forces: Vec::new(),
             point_forces: Vec::new(),
-            frozen: phase
-                .frozen
-                .iter()
-                .filter_map(|n| spec.coordinate_index(&n.text))
-                .collect(),
+            frozen: if grouped.is_empty() {
+                phase
+                    .frozen
+                    .iter()
+                    .filter_map(|n| spec.coordinate_index(&n.text))
+                    .collect()
+            } else {
+                BTreeSet::new()
+            },
         };
         for f in &spec.frames {
             let origin = self.vec3(&mut cx, &f.origin)?;
@@ -740,8 +817,11 @@ impl<'s> Lowerer<'s> {
         let formulation = self
             .formulation
             .unwrap_or_else(|| mechanics::Formulation::for_system(&self.cas, &self.state, &sys));
-        let eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
+        let mut eq = mechanics::derive_with(&mut self.cas, &self.state, &sys, &kin, formulation)
             .map_err(mech)?;
+        if !grouped.is_empty() {
+            eq = groups::switch_frozen(&mut self.cas, &self.state, eq, moving);
+        }
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
         let terms = PhaseTerms {
             phase: spec.phase_index(&phase.name.text).unwrap_or(0),
@@ -759,10 +839,21 @@ impl<'s> Lowerer<'s> {
         for e in &spec.events {
             events.push(self.expr(&mut cx, &e.when)?);
         }
+        let (name, description) = if grouped.is_empty() {
+            (
+                phase.name.text.clone(),
+                phase.description.clone().unwrap_or_default(),
+            )
+        } else {
+            (
+                "switched".to_string(),
+                "every combination of the groups' phases, through the switches".to_string(),
+            )
+        };
         Ok((
             PhaseGen {
-                name: phase.name.text.clone(),
-                description: phase.description.clone().unwrap_or_default(),
+                name,
+                description,
                 frozen: sys.frozen.iter().copied().collect(),
                 eq,
                 outputs,
@@ -861,13 +952,92 @@ pub fn lower_with(
     let mut phases = Vec::with_capacity(spec.phases.len());
     let mut kins = Vec::with_capacity(spec.phases.len());
     let mut physics = Vec::with_capacity(spec.phases.len());
-    for ph in &spec.phases {
-        let (p, k, t) = lw.phase(ph)?;
+    let text = |s: &Option<String>| s.clone().unwrap_or_default();
+    let mut switch_params = Vec::new();
+    let mut groups_meta = None;
+    if spec.is_grouped() {
+        // One set of equations, written with the switches (see `groups`).
+        let groups = spec.groups();
+        let initial = spec.initial_phases();
+        let mut group_of = vec![0; spec.phases.len()];
+        for (g, members) in groups.iter().enumerate() {
+            for &p in members {
+                group_of[p] = g;
+            }
+        }
+        let mut grouped = Vec::with_capacity(spec.phases.len());
+        for (i, ph) in spec.phases.iter().enumerate() {
+            let name = spec.switch_name(i);
+            let s = lw.cas.symbol(&name, SymKind::Param);
+            lw.params.insert(name.clone(), s);
+            param_syms.push(s);
+            let group = match &ph.group {
+                Some(g) => format!("group `{}`", g.text),
+                None => "the phases without a group".to_string(),
+            };
+            switch_params.push(ParamMeta {
+                name,
+                default: if initial.contains(&i) { 1.0 } else { 0.0 },
+                unit: String::new(),
+                description: format!(
+                    "switch of phase `{}` ({group}): 1 while it is current, 0 otherwise (set by the events)",
+                    ph.name.text
+                ),
+            });
+            let sw = lw.cas.sym(s);
+            grouped.push((sw, ph));
+        }
+        let one = lw.cas.one();
+        let moving: Vec<Option<Id>> = spec
+            .coordinates
+            .iter()
+            .map(|c| {
+                let mut factors = Vec::new();
+                for members in &groups {
+                    let mut terms = vec![one];
+                    for &p in members {
+                        if spec.phases[p].is_frozen(&c.name.text) {
+                            terms.push(lw.cas.neg(grouped[p].0));
+                        }
+                    }
+                    if terms.len() > 1 {
+                        factors.push(lw.cas.sum(&terms));
+                    }
+                }
+                (!factors.is_empty()).then(|| lw.cas.product(&factors))
+            })
+            .collect();
+        let (p, k, t) = lw.phase(&spec.phases[0], &grouped, &moving)?;
         phases.push(p);
         kins.push(k);
         physics.push(t);
+        groups_meta = Some(GroupsMeta {
+            phases: spec
+                .phases
+                .iter()
+                .map(|ph| PhaseMeta {
+                    name: ph.name.text.clone(),
+                    description: text(&ph.description),
+                    frozen: spec
+                        .coordinates
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, c)| ph.is_frozen(&c.name.text))
+                        .map(|(i, _)| i)
+                        .collect(),
+                })
+                .collect(),
+            group: group_of,
+            switch: switch_params.iter().map(|p| p.name.clone()).collect(),
+        });
+    } else {
+        for ph in &spec.phases {
+            let (p, k, t) = lw.phase(ph, &[], &[])?;
+            phases.push(p);
+            kins.push(k);
+            physics.push(t);
+        }
     }
-    let text = |s: &Option<String>| s.clone().unwrap_or_default();
     let model = GenModel {
         name: spec.name.text.clone(),
         description: text(&spec.description),
@@ -881,6 +1051,7 @@ pub fn lower_with(
                 unit: text(&p.unit),
                 description: text(&p.description),
             })
+            .chain(switch_params)
             .collect(),
         coords: spec
             .coordinates
@@ -921,6 +1092,7 @@ pub fn lower_with(
             })
             .collect(),
         phases,
+        groups: groups_meta,
     };
     let lowered = Lowered {
         cas: lw.cas,

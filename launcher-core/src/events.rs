@@ -235,12 +235,11 @@ impl EventLocator {
         model.events(t1, &y1.q, &y1.qd, &mut self.g_new);
         self.evaluations += 1;
         let infos = model.info().events;
-        let phase = model.phase();
         let tol = self.tol.max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
         let mut best: Option<(f64, usize)> = None;
         for i in 0..self.g_cur.len() {
             let ev = &infos[i];
-            if !is_watched(ev, phase) || !crossed(ev.direction, self.g_cur[i], self.g_new[i]) {
+            if !model.watches(i) || !crossed(ev.direction, self.g_cur[i], self.g_new[i]) {
                 continue;
             }
             let g_tmp = &mut self.g_tmp;
@@ -274,7 +273,7 @@ impl EventLocator {
         for i in 0..self.g_cur.len() {
             let ev = &infos[i];
             if i != index
-                && is_watched(ev, phase)
+                && model.watches(i)
                 && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
             {
                 self.fired.push(i);

@@ -223,6 +223,36 @@ pub trait Model<const N: usize> {
     fn set_phase(&mut self, phase: usize) {
         let _ = phase;
     }
+    /// Whether event `event` (an index in `info().events`) is watched now.
+    /// Default: its `from_phase` is the current phase, or it has none. A
+    /// model whose phases form groups (see [`crate::groups`]) watches an
+    /// event while its `from_phase` is the current phase of its group.
+    fn watches(&self, event: usize) -> bool {
+        self.info()
+            .events
+            .get(event)
+            .is_some_and(|e| e.from_phase.is_none_or(|p| p == self.phase()))
+    }
+    /// Applies the transition of event `event`, which has just fired.
+    /// Default: if it is watched and has a `to_phase`,
+    /// [`set_phase`](Model::set_phase) to it. A model with groups of phases
+    /// moves the event's group only.
+    fn fire(&mut self, event: usize) {
+        if self.watches(event) {
+            if let Some(p) = self.info().events.get(event).and_then(|e| e.to_phase) {
+                self.set_phase(p);
+            }
+        }
+    }
+    /// The coordinates frozen now, ascending. Default: those of the current
+    /// phase in `info().phases` (none if the index is out of range). A model
+    /// with groups of phases: those frozen by any group's current phase.
+    fn frozen(&self) -> &[usize] {
+        self.info()
+            .phases
+            .get(self.phase())
+            .map_or(&[][..], |p| p.frozen)
+    }
 
     /// Mass matrix `A(q)` (symmetric).
     fn mass_matrix(&self, t: f64, q: &[f64; N], a: &mut [[f64; N]; N]);
@@ -405,6 +435,15 @@ impl<const N: usize, M: Model<N> + ?Sized> Model<N> for &mut M {
     fn set_phase(&mut self, phase: usize) {
         (**self).set_phase(phase)
     }
+    fn watches(&self, event: usize) -> bool {
+        (**self).watches(event)
+    }
+    fn fire(&mut self, event: usize) {
+        (**self).fire(event)
+    }
+    fn frozen(&self) -> &[usize] {
+        (**self).frozen()
+    }
     fn mass_matrix(&self, t: f64, q: &[f64; N], a: &mut [[f64; N]; N]) {
         (**self).mass_matrix(t, q, a)
     }
@@ -456,12 +495,9 @@ impl<const N: usize, M: Model<N> + ?Sized> Model<N> for &mut M {
     }
 }
 
-/// Indices of the coordinates frozen in the model's current phase (empty if
-/// the phase index is out of range or the model declares no phases).
-pub fn frozen_coordinates<const N: usize, M: Model<N> + ?Sized>(model: &M) -> &'static [usize] {
-    model
-        .info()
-        .phases
-        .get(model.phase())
-        .map_or(&[][..], |p| p.frozen)
+/// Indices of the coordinates frozen now ([`Model::frozen`]: those of the
+/// current phase, empty if the phase index is out of range or the model
+/// declares no phases).
+pub fn frozen_coordinates<const N: usize, M: Model<N> + ?Sized>(model: &M) -> &[usize] {
+    model.frozen()
 }

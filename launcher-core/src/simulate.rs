@@ -107,7 +107,7 @@ use std::ops::ControlFlow;
 
 use crate::dopri5::{Dopri5, Dopri5Options};
 use crate::error::{Quantity, SimError};
-use crate::events::{is_watched, DEFAULT_EVENT_TOLERANCE};
+use crate::events::DEFAULT_EVENT_TOLERANCE;
 use crate::model::{Direction, Model, ModelInfo};
 use crate::observe::{
     EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
@@ -545,7 +545,7 @@ impl<const N: usize> Driver<N> {
         let values = st.event_values();
         for (i, ev) in model.info().events.iter().enumerate() {
             let newly = match from {
-                None => is_watched(ev, phase),
+                None => model.watches(i),
                 Some(old) => ev.from_phase == Some(phase) && old != phase,
             };
             let Some(&g) = values.get(i) else { continue };

@@ -17,7 +17,7 @@
 //! pre-event state and outputs in the old phase, then the post-event state.
 
 use crate::error::{OutOfRange, SimError};
-use crate::events::{is_watched, EventLocator};
+use crate::events::EventLocator;
 use crate::model::Model;
 use crate::ode::{check_times, derivative, zero_frozen_rates};
 use crate::state::State;
@@ -214,15 +214,9 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
             return Ok(());
         }
         self.pending = false;
-        let info = self.model.info();
         for k in 0..self.events.fired().len() {
             let i = self.events.fired()[k];
-            let ev = &info.events[i];
-            if is_watched(ev, self.model.phase()) {
-                if let Some(p) = ev.to_phase {
-                    self.model.set_phase(p);
-                }
-            }
+            self.model.fire(i);
         }
         zero_frozen_rates(&self.model, &mut self.y);
         let y = self.y;

@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 use proc_macro2::Literal;
 
 use super::function::Function;
-use super::model::{EventDirection, GenModel};
+use super::model::{EventDirection, GenModel, GroupsMeta};
 use super::pieces::signature;
 
 /// prettyplease's margin.
@@ -451,14 +451,25 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
         it.line(12, &format!("to_phase: {},", opt(e.to)));
         it.line(12, &format!("terminal: {},", e.terminal));
     });
-    list(&mut it, "phases", m.phases.len(), "PhaseInfo", &|it, k| {
-        let p = &m.phases[k];
-        it.line(12, &format!("name: {},", string(&p.name)));
-        it.line(12, &format!("description: {},", string(&p.description)));
-        let fr: Vec<String> = p.frozen.iter().map(|k| k.to_string()).collect();
+    let phases: Vec<(&str, &str, &[usize])> = match &m.groups {
+        Some(g) => (g.phases.iter())
+            .map(|p| (p.name.as_str(), p.description.as_str(), &p.frozen[..]))
+            .collect(),
+        None => (m.phases.iter())
+            .map(|p| (p.name.as_str(), p.description.as_str(), &p.frozen[..]))
+            .collect(),
+    };
+    list(&mut it, "phases", phases.len(), "PhaseInfo", &|it, k| {
+        let (name, description, frozen) = phases[k];
+        it.line(12, &format!("name: {},", string(name)));
+        it.line(12, &format!("description: {},", string(description)));
+        let fr: Vec<String> = frozen.iter().map(|k| k.to_string()).collect();
         it.int_array(12, "frozen: &", &fr, ",", 0);
     });
     it.line(0, "};");
+    if let Some(g) = &m.groups {
+        groups_items(&mut it, g);
+    }
     it.line(0, "/// Initial guess of the coordinates, from the spec.");
     let init: Vec<String> = m.coords.iter().map(|c| number(c.initial)).collect();
     it.array(
@@ -487,7 +498,12 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
     );
     it.line(4, "__body!(0);");
     it.line(0, "}");
-    it.o.push_str(&MODEL_ITEMS.replace("{n_pre}", &n_pre.to_string()));
+    let model_items = MODEL_ITEMS.replace("{n_pre}", &n_pre.to_string());
+    if m.groups.is_some() {
+        it.o.push_str(&grouped_model_items(&model_items, m.groups.as_ref()));
+    } else {
+        it.o.push_str(&model_items);
+    }
 
     // Phase modules.
     for (k, _) in m.phases.iter().enumerate() {
@@ -524,7 +540,12 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
 
     // The trait impl: dispatch on the phase.
     it.line(0, &format!("impl ::launcher_core::Model<{n}> for Model {{"));
-    it.o.push_str(&TRAIT_HEAD.replace("{n}", &n.to_string()));
+    let head = TRAIT_HEAD.replace("{n}", &n.to_string());
+    if m.groups.is_some() {
+        it.o.push_str(&grouped_trait_head(&head));
+    } else {
+        it.o.push_str(&head);
+    }
     let nph = m.phases.len();
     for f in Function::ALL {
         if f.inline() {
@@ -558,6 +579,103 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
     it.line(0, "}");
     it.o
 }
+
+/// `GROUPS`, the groups of a model's phases.
+fn groups_items(it: &mut Items, g: &GroupsMeta) {
+    it.line(0, "/// The groups of the phases: one phase machine per group.");
+    it.line(
+        0,
+        "pub static GROUPS: ::launcher_core::PhaseGroups = ::launcher_core::PhaseGroups {",
+    );
+    let group: Vec<String> = g.group.iter().map(|k| k.to_string()).collect();
+    it.int_array(4, "group: &", &group, ",", 0);
+    let switch: Vec<String> = g.switch.iter().map(|s| string(s)).collect();
+    it.int_array(4, "switch: &", &switch, ",", 0);
+    it.line(0, "};");
+}
+
+/// The model of a spec with groups: [`MODEL_ITEMS`] with the state of the
+/// groups, whose switches it writes into the parameters.
+fn grouped_model_items(items: &str, g: Option<&GroupsMeta>) -> String {
+    // Where `phase` starts: the phase of the group furthest behind with
+    // every group in its first phase (`launcher_core::GroupState::phase`).
+    let start = g.map_or(0, |g| {
+        let ahead = |p: usize| (p + 1..g.group.len()).filter(|&q| g.group[q] == g.group[p]).count();
+        let mut best = (0, 0);
+        for p in 0..g.group.len() {
+            let first = !g.group[..p].contains(&g.group[p]);
+            if first && ahead(p) >= best.0 {
+                best = (ahead(p), p);
+            }
+        }
+        best.1
+    });
+    let out = items
+        .replace(
+            "    pub phase: usize,\n}",
+            "    pub phase: usize,\n    /// The current phase of every group.\n    \
+             groups: ::launcher_core::GroupState,\n}",
+        )
+        .replace(
+            "            phase: 0,\n",
+            &format!(
+                "            phase: {start},\n            groups: ::launcher_core::GroupState::new(\
+                 &INFO, &GROUPS),\n"
+            ),
+        )
+        .replace(
+            "        self.pre = precompute(&params);\n        self.params = params;\n",
+            "        self.params = params;\n        self.write_switches();\n",
+        );
+    out + GROUPED_MODEL_SYNC
+}
+
+/// The trait methods of a model with groups: [`TRAIT_HEAD`] with the
+/// switches kept as the groups' state says, and the phase methods of
+/// `launcher_core::groups`.
+fn grouped_trait_head(head: &str) -> String {
+    head.replace(
+        "        self.params.set(name, value)?;\n        self.pre = precompute(&self.params);\n",
+        "        self.params.set(name, value)?;\n        self.write_switches();\n",
+    )
+    .replace(
+        "    fn set_phase(&mut self, phase: usize) {\n        self.phase = phase;\n    }\n",
+        GROUPED_PHASE_METHODS,
+    )
+}
+
+/// The methods of a model with groups that write its switches.
+const GROUPED_MODEL_SYNC: &str = "impl Model {
+    /// Writes every phase's switch from the state of the groups (1 for the
+    /// current phases, 0 for the others), then the precomputed values.
+    fn write_switches(&mut self) {
+        for (name, value) in self.groups.switches(&GROUPS) {
+            let _ = self.params.set(name, value);
+        }
+        self.pre = precompute(&self.params);
+    }
+}
+";
+
+/// The phase methods of a model with groups.
+const GROUPED_PHASE_METHODS: &str = "    fn set_phase(&mut self, phase: usize) {
+        self.groups.reset(&INFO, &GROUPS, phase);
+        self.phase = self.groups.phase(&GROUPS);
+        self.write_switches();
+    }
+    fn watches(&self, event: usize) -> bool {
+        self.groups.watches(&INFO, event)
+    }
+    fn fire(&mut self, event: usize) {
+        if self.groups.fire(&INFO, &GROUPS, event).is_some() {
+            self.phase = self.groups.phase(&GROUPS);
+            self.write_switches();
+        }
+    }
+    fn frozen(&self) -> &[usize] {
+        self.groups.frozen()
+    }
+";
 
 /// The head of `Params::set`, up to its match arms.
 const SET_HEAD: &str = "    pub fn set(

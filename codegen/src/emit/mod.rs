@@ -42,7 +42,10 @@ use crate::tape::Tape;
 
 pub use count::{FunctionStats, OpCounts, Stats, CALL_NAMES};
 pub use function::{Function, Target};
-pub use model::{CoordMeta, EventDirection, EventMeta, GenModel, OutputMeta, ParamMeta, PhaseGen};
+pub use model::{
+    CoordMeta, EventDirection, EventMeta, GenModel, GroupsMeta, OutputMeta, ParamMeta, PhaseGen,
+    PhaseMeta,
+};
 
 use cse::{Context, NONE};
 use items::FnSpec;

@@ -109,6 +109,32 @@ pub struct GenModel {
     pub outputs: Vec<OutputMeta>,
     /// Events.
     pub events: Vec<EventMeta>,
-    /// Phases (at least one).
+    /// Phases (at least one): their equations. A model with groups has one
+    /// set of equations for all its phases, written with their switches.
     pub phases: Vec<PhaseGen>,
+    /// The phases of a spec whose phases form groups; `None` otherwise.
+    pub groups: Option<GroupsMeta>,
+}
+
+/// A phase as the runtime lists it.
+#[derive(Debug, Clone)]
+pub struct PhaseMeta {
+    /// Identifier.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Frozen coordinates.
+    pub frozen: Vec<usize>,
+}
+
+/// The phases of a model whose phases form groups (one phase machine per
+/// group; see `launcher_core::groups`).
+#[derive(Debug, Clone)]
+pub struct GroupsMeta {
+    /// Every phase, in spec order.
+    pub phases: Vec<PhaseMeta>,
+    /// Per phase: its group.
+    pub group: Vec<usize>,
+    /// Per phase: its switch parameter.
+    pub switch: Vec<String>,
 }

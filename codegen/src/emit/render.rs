@@ -222,6 +222,25 @@ impl Render<'_> {
         }
     }
 
+    /// Writes the receiver of a method call: a number literal with its
+    /// type (`0.0_f64.max(x)`: `0.0.max(x)` leaves the float type open).
+    fn receiver<S: Sink>(&self, s: &mut S, a: Operand) {
+        match a {
+            Operand::Const(v) if v.is_finite() => {
+                let paren = v < 0.0;
+                if paren {
+                    s.str("(");
+                }
+                s.number(v);
+                s.str("_f64");
+                if paren {
+                    s.str(")");
+                }
+            }
+            _ => self.expr(s, a, Prec::Atom),
+        }
+    }
+
     /// Writes one instruction at its own binding strength.
     pub fn instr<S: Sink>(&self, s: &mut S, ins: &Instr) {
         let [a, b, c] = ins.args;
@@ -236,13 +255,13 @@ impl Render<'_> {
                 self.expr(s, a, Prec::Unary);
             }
             Syntax::Method(name) => {
-                self.expr(s, a, Prec::Atom);
+                self.receiver(s, a);
                 s.str(".");
                 s.str(name);
                 s.str("()");
             }
             Syntax::Method2(name) => {
-                self.expr(s, a, Prec::Atom);
+                self.receiver(s, a);
                 s.str(".");
                 s.str(name);
                 s.str("(");
@@ -250,7 +269,7 @@ impl Render<'_> {
                 s.str(")");
             }
             Syntax::Powi(n) => {
-                self.expr(s, a, Prec::Atom);
+                self.receiver(s, a);
                 s.str(".powi(");
                 s.u32(n);
                 s.str(")");

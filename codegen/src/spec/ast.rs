@@ -941,6 +941,9 @@ pub struct Phase {
     pub substitute: Vec<Substitution>,
     /// Whether this is the implicit phase `main` of a spec without phases.
     pub implicit: bool,
+    /// The group (phase machine) the phase belongs to; `None`: the group of
+    /// the phases that name none.
+    pub group: Option<Name>,
 }
 
 impl Phase {
@@ -1117,10 +1120,52 @@ impl Spec {
         self.phases.iter().position(|p| p.name.text == name)
     }
 
+    /// Whether some phase names a `group`: the phases then form one phase
+    /// machine per group, each in one of its phases at any time (see
+    /// [`Spec::groups`]).
+    pub fn is_grouped(&self) -> bool {
+        self.phases.iter().any(|p| p.group.is_some())
+    }
+
+    /// The groups of phases, in the order of their first phase: each
+    /// group's phases (indices in `phases`, file order; the first is where
+    /// the group starts). The phases that name no group form one group.
+    pub fn groups(&self) -> Vec<Vec<usize>> {
+        let mut keys: Vec<Option<&str>> = Vec::new();
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (i, p) in self.phases.iter().enumerate() {
+            let key = p.group.as_ref().map(|g| g.text.as_str());
+            match keys.iter().position(|k| *k == key) {
+                Some(g) => groups[g].push(i),
+                None => {
+                    keys.push(key);
+                    groups.push(vec![i]);
+                }
+            }
+        }
+        groups
+    }
+
+    /// The phases current at the start: the first phase of every group
+    /// (only the first phase in a spec without groups).
+    pub fn initial_phases(&self) -> Vec<usize> {
+        if self.is_grouped() {
+            self.groups().iter().map(|g| g[0]).collect()
+        } else {
+            vec![0]
+        }
+    }
+
+    /// The name of the switch of phase `phase` in a grouped spec: the
+    /// parameter that is 1 while the phase is current and 0 otherwise.
+    pub fn switch_name(&self, phase: usize) -> String {
+        format!("in_{}", self.phases[phase].name.text)
+    }
+
     /// Where a run starts, as the spec says (see [`Coordinate`] for the
     /// rule).
     pub fn start_state(&self) -> StartState {
-        let first = self.phases.first();
+        let initial = self.initial_phases();
         StartState {
             q: self.coordinates.iter().map(|c| c.start).collect(),
             guess: self.coordinates.iter().map(|c| c.guess).collect(),
@@ -1128,7 +1173,11 @@ impl Spec {
             frozen: self
                 .coordinates
                 .iter()
-                .map(|c| first.is_some_and(|p| p.is_frozen(&c.name.text)))
+                .map(|c| {
+                    initial
+                        .iter()
+                        .any(|&p| self.phases[p].is_frozen(&c.name.text))
+                })
                 .collect(),
             names: self
                 .coordinates

@@ -1564,7 +1564,7 @@ impl<'s> Reader<'s> {
     }
 
     fn phase(&self, t: &mut Tab<'_, '_>) -> Res<Phase> {
-        self.check_keys(t, &["name", "description", "frozen", "substitute"]);
+        self.check_keys(t, &["name", "description", "frozen", "substitute", "group"]);
         let name = self.item_name(t, "phase")?;
         let frozen = match t.get("frozen") {
             Some(f) => self.names(f, &format!("`frozen` of {}", t.what))?,
@@ -1586,6 +1586,10 @@ impl<'s> Reader<'s> {
             frozen,
             substitute,
             implicit: false,
+            group: t
+                .get("group")
+                .map(|v| self.name(v, &format!("`group` of {}", t.what)))
+                .transpose()?,
         })
     }
 

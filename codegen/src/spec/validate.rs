@@ -1,7 +1,7 @@
 //! Cross-reference checks: namespaces, references, symbol resolution,
 //! definition cycles and order, and where `dot()` and fields may appear.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::ast::*;
 use super::error::{excerpt, hint, Source, SpecError};
@@ -205,6 +205,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
     };
     v.references();
     v.start_rates();
+    v.phase_groups();
     let sites = v.sites();
     for s in &sites {
         v.resolve(s.expr, &s.what);
@@ -261,6 +262,7 @@ pub(crate) fn validate(raw: Raw, src: &Source<'_>, name: Name) -> Spec {
             frozen: Vec::new(),
             substitute: Vec::new(),
             implicit: true,
+            group: None,
         });
     }
     Spec {
@@ -704,17 +706,106 @@ impl<'a> V<'a> {
         }
     }
 
-    /// A coordinate frozen in the first phase starts at rest: a non-zero
+    /// The phases of a spec with groups: an event stays within one group, a
+    /// name is substituted by the phases of one group only, and the switch
+    /// parameter of each phase (`in_<phase>`) is a name still free.
+    fn phase_groups(&self) {
+        let raw = self.raw;
+        if !raw.phases.iter().any(|p| p.group.is_some()) {
+            return;
+        }
+        let group = |name: &str| {
+            raw.phases
+                .iter()
+                .find(|p| p.name.text == name)
+                .map(|p| p.group.as_ref().map(|g| g.text.as_str()))
+        };
+        let shown = |g: Option<Option<&str>>| match g.flatten() {
+            Some(g) => format!("group `{g}`"),
+            None => "the phases without a group".to_string(),
+        };
+        for e in &raw.events {
+            let (Some(from), Some(to)) = (&e.from, &e.to) else {
+                continue;
+            };
+            let (gf, gt) = (group(&from.text), group(&to.text));
+            if gf.is_some() && gt.is_some() && gf != gt {
+                self.src.report(
+                    self.err(
+                        to.loc,
+                        format!(
+                            "event `{}` goes from phase `{}` ({}) to phase `{}` ({}): \
+                             expected a phase of the same group",
+                            e.name.text,
+                            from.text,
+                            shown(gf),
+                            to.text,
+                            shown(gt)
+                        ),
+                    )
+                    .with_help(
+                        "each group is its own phase machine: an event moves one group \
+                         from one of its phases to another",
+                    ),
+                );
+            }
+        }
+        let mut owner: BTreeMap<&str, (&Phase, Option<&str>)> = BTreeMap::new();
+        for p in &raw.phases {
+            let g = p.group.as_ref().map(|g| g.text.as_str());
+            for s in &p.substitute {
+                match owner.get(s.name.text.as_str()) {
+                    Some((q, h)) if *h != g => self.src.report(self.err(
+                        s.name.loc,
+                        format!(
+                            "`{}` is substituted in phase `{}` ({}) and in phase `{}` ({}): \
+                             expected the phases of one group only (declare a definition per \
+                             group and substitute each in its own group)",
+                            s.name.text,
+                            p.name.text,
+                            shown(Some(g)),
+                            q.name.text,
+                            shown(Some(*h))
+                        ),
+                    )),
+                    Some(_) => {}
+                    None => {
+                        owner.insert(s.name.text.as_str(), (p, g));
+                    }
+                }
+            }
+            let switch = format!("in_{}", p.name.text);
+            if self.symbols.contains_key(switch.as_str()) {
+                self.src.report(self.err(
+                    p.name.loc,
+                    format!(
+                        "phase `{}` of a spec with groups has the switch parameter `{switch}`, \
+                         but `{switch}` is already declared: expected a name still free",
+                        p.name.text
+                    ),
+                ));
+            }
+        }
+    }
+
+    /// A coordinate frozen in a first phase starts at rest: a non-zero
     /// `start_rate` on it cannot hold.
     fn start_rates(&self) {
-        let Some(first) = self.raw.phases.first() else {
-            return;
-        };
+        let grouped = self.raw.phases.iter().any(|p| p.group.is_some());
+        let mut seen: Vec<Option<&str>> = Vec::new();
+        let mut initial: Vec<&Phase> = Vec::new();
+        for p in &self.raw.phases {
+            let g = p.group.as_ref().map(|g| g.text.as_str());
+            if !seen.contains(&g) && (grouped || initial.is_empty()) {
+                seen.push(g);
+                initial.push(p);
+            }
+        }
         for c in &self.raw.coordinates {
             let (Some(loc), true) = (c.start_rate_loc, c.start_rate != 0.0) else {
                 continue;
             };
-            if first.is_frozen(&c.name.text) {
+            if let Some(first) = initial.iter().find(|p| p.is_frozen(&c.name.text)) {
                 self.src.report(
                     self.err(
                         loc,
