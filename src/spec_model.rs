@@ -75,8 +75,8 @@ use codegen::lower::Lowered;
 use codegen::spec::SpecError;
 use codegen::tape::{Dims, Program};
 use launcher_core::{
-    CoordInfo, Direction, EventInfo, Model, ModelInfo, OutputInfo, ParamInfo, PhaseInfo,
-    UnknownParameter,
+    CoordInfo, Direction, EventInfo, GroupState, Model, ModelInfo, OutputInfo, ParamInfo,
+    PhaseGroups, PhaseInfo, UnknownParameter,
 };
 
 /// The largest number of coordinates [`with_spec_model!`] runs.
@@ -93,6 +93,8 @@ pub struct Compiled {
     precompute: Program,
     /// Per phase, the program of every [`Function`] (by its index).
     programs: Vec<Vec<Program>>,
+    /// The groups of the phases, for a spec whose phases form groups.
+    groups: Option<&'static PhaseGroups>,
     initial_q: Vec<f64>,
     initial_qd: Vec<f64>,
 }
@@ -121,6 +123,16 @@ impl Compiled {
         let gm = &lowered.model;
         Compiled {
             info: info_of(gm),
+            groups: gm.groups.as_ref().map(|g| {
+                &*Box::leak(Box::new(PhaseGroups {
+                    group: Box::leak(g.group.clone().into_boxed_slice()),
+                    switch: leak_slice(
+                        (g.switch.iter())
+                            .map(|n| &*Box::leak(n.clone().into_boxed_str()))
+                            .collect(),
+                    ),
+                }))
+            }),
             dims,
             tapes,
             precompute,
@@ -184,6 +196,11 @@ pub struct DynModel {
     params: Vec<f64>,
     pre: Vec<f64>,
     phase: usize,
+    /// The phase whose programs run (0 for a spec with groups, whose one set
+    /// of equations reads the switches).
+    equations: usize,
+    /// The current phase of every group, for a spec with groups.
+    groups: Option<Box<GroupState>>,
     regs: RefCell<Vec<Vec<Vec<f64>>>>,
 }
 
@@ -194,6 +211,8 @@ impl Clone for DynModel {
             params: self.params.clone(),
             pre: self.pre.clone(),
             phase: self.phase,
+            equations: self.equations,
+            groups: self.groups.clone(),
             regs: RefCell::new(self.regs.borrow().clone()),
         }
     }
@@ -213,14 +232,30 @@ impl DynModel {
             compiled,
             params,
             phase: 0,
+            equations: 0,
+            groups: None,
             regs: RefCell::new(regs),
         };
+        if let Some(g) = m.compiled.groups {
+            let state = GroupState::new(m.compiled.info, g);
+            m.phase = state.phase(g);
+            m.groups = Some(Box::new(state));
+        }
         m.refresh();
         m
     }
 
-    /// Recomputes the precomputed values and reloads every register file.
+    /// Recomputes the precomputed values and reloads every register file
+    /// (after writing the switches of a spec with groups from their state).
     fn refresh(&mut self) {
+        if let (Some(g), Some(state)) = (self.compiled.groups, &self.groups) {
+            let params = &self.compiled.info.params;
+            for (name, value) in state.switches(g) {
+                if let Some(k) = params.iter().position(|p| p.name == name) {
+                    self.params[k] = value;
+                }
+            }
+        }
         let c = &self.compiled;
         let mut regs = c.precompute.registers();
         c.precompute.load_params(&mut regs, &self.params, &[]);
@@ -287,7 +322,54 @@ impl DynModel {
     /// Switches to phase `phase` (out-of-range values are clamped to the
     /// last phase).
     pub fn set_phase(&mut self, phase: usize) {
-        self.phase = phase.min(self.compiled.programs.len() - 1);
+        match (self.compiled.groups, &mut self.groups) {
+            // Every group back to its first phase, then `phase`'s group to it.
+            (Some(g), Some(state)) => {
+                state.reset(self.compiled.info, g, phase);
+                self.phase = state.phase(g);
+                self.refresh();
+            }
+            _ => {
+                self.phase = phase.min(self.compiled.programs.len() - 1);
+                self.equations = self.phase;
+            }
+        }
+    }
+
+    /// Whether event `event` is watched now (see [`Model::watches`]).
+    pub fn watches(&self, event: usize) -> bool {
+        match &self.groups {
+            Some(state) => state.watches(self.compiled.info, event),
+            None => (self.info().events.get(event))
+                .is_some_and(|e| e.from_phase.is_none_or(|p| p == self.phase)),
+        }
+    }
+
+    /// Applies the transition of event `event` (see [`Model::fire`]).
+    pub fn fire(&mut self, event: usize) {
+        match (self.compiled.groups, &mut self.groups) {
+            (Some(g), Some(state)) => {
+                if state.fire(self.compiled.info, g, event).is_some() {
+                    self.phase = state.phase(g);
+                    self.refresh();
+                }
+            }
+            _ => {
+                if self.watches(event) {
+                    if let Some(p) = self.info().events.get(event).and_then(|e| e.to_phase) {
+                        self.set_phase(p);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The coordinates frozen now (see [`Model::frozen`]).
+    pub fn frozen(&self) -> &[usize] {
+        match &self.groups {
+            Some(state) => state.frozen(),
+            None => (self.info().phases.get(self.phase)).map_or(&[][..], |p| p.frozen),
+        }
     }
 
     /// The spec's initial coordinates and rates.
@@ -313,9 +395,9 @@ impl DynModel {
         qd: &[f64],
         read: impl FnOnce(&Program, &[f64]) -> R,
     ) -> R {
-        let p = self.compiled.program(self.phase, f);
+        let p = self.compiled.program(self.equations, f);
         let mut files = self.regs.borrow_mut();
-        let r = &mut files[self.phase][f.index()];
+        let r = &mut files[self.equations][f.index()];
         p.load_time(r, t);
         p.load_q(r, q);
         if f.reads_rates() {
@@ -374,6 +456,15 @@ impl<const N: usize> Model<N> for SpecModel<N> {
     }
     fn set_phase(&mut self, phase: usize) {
         self.0.set_phase(phase)
+    }
+    fn watches(&self, event: usize) -> bool {
+        self.0.watches(event)
+    }
+    fn fire(&mut self, event: usize) {
+        self.0.fire(event)
+    }
+    fn frozen(&self) -> &[usize] {
+        self.0.frozen()
     }
     fn mass_matrix(&self, t: f64, q: &[f64; N], a: &mut [[f64; N]; N]) {
         let f = Function::MassMatrix;
@@ -489,7 +580,13 @@ fn info_of(gm: &GenModel) -> &'static ModelInfo {
             gm.phases
                 .iter()
                 .map(|p| (&p.name, &p.description, &p.frozen))
-                .collect::<Vec<_>>()
+                .collect::<Vec<_>>(),
+            gm.groups.as_ref().map(|g| {
+                let phases: Vec<_> = (g.phases.iter())
+                    .map(|p| (&p.name, &p.description, &p.frozen))
+                    .collect();
+                (phases, &g.group, &g.switch)
+            })
         )
     );
     let mut infos = INFOS
@@ -553,16 +650,22 @@ fn info_of(gm: &GenModel) -> &'static ModelInfo {
                 })
                 .collect(),
         ),
-        phases: leak_slice(
-            gm.phases
-                .iter()
+        phases: leak_slice(match &gm.groups {
+            Some(g) => (g.phases.iter())
                 .map(|p| PhaseInfo {
                     name: s(&p.name),
                     description: s(&p.description),
                     frozen: Box::leak(p.frozen.clone().into_boxed_slice()),
                 })
                 .collect(),
-        ),
+            None => (gm.phases.iter())
+                .map(|p| PhaseInfo {
+                    name: s(&p.name),
+                    description: s(&p.description),
+                    frozen: Box::leak(p.frozen.clone().into_boxed_slice()),
+                })
+                .collect(),
+        }),
     }));
     infos.insert(key, info);
     info

@@ -272,9 +272,7 @@ impl EventLocator {
         self.fired.push(index);
         for i in 0..self.g_cur.len() {
             let ev = &infos[i];
-            if i != index
-                && model.watches(i)
-                && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
+            if i != index && model.watches(i) && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
             {
                 self.fired.push(i);
             }

@@ -100,13 +100,23 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
         for e in &run.summary.events {
             let f = &e.event;
             let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
+            // The event's own transition (in a model with groups of phases,
+            // that of its group; the model's phase is that of the group
+            // furthest behind).
+            let (before, after) = match info.events.get(f.index) {
+                Some(ev) if !f.terminal => (
+                    ev.from_phase.unwrap_or(f.phase_before),
+                    ev.to_phase.unwrap_or(f.phase_after),
+                ),
+                _ => (f.phase_before, f.phase_after),
+            };
             let _ = writeln!(
                 out,
                 "  {:<14} t = {:>10.6} s   {} -> {}",
                 f.name,
                 f.t,
-                phase(f.phase_before),
-                phase(f.phase_after)
+                phase(before),
+                phase(after)
             );
         }
     }

@@ -582,7 +582,10 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
 
 /// `GROUPS`, the groups of a model's phases.
 fn groups_items(it: &mut Items, g: &GroupsMeta) {
-    it.line(0, "/// The groups of the phases: one phase machine per group.");
+    it.line(
+        0,
+        "/// The groups of the phases: one phase machine per group.",
+    );
     it.line(
         0,
         "pub static GROUPS: ::launcher_core::PhaseGroups = ::launcher_core::PhaseGroups {",
@@ -600,7 +603,11 @@ fn grouped_model_items(items: &str, g: Option<&GroupsMeta>) -> String {
     // Where `phase` starts: the phase of the group furthest behind with
     // every group in its first phase (`launcher_core::GroupState::phase`).
     let start = g.map_or(0, |g| {
-        let ahead = |p: usize| (p + 1..g.group.len()).filter(|&q| g.group[q] == g.group[p]).count();
+        let ahead = |p: usize| {
+            (p + 1..g.group.len())
+                .filter(|&q| g.group[q] == g.group[p])
+                .count()
+        };
         let mut best = (0, 0);
         for p in 0..g.group.len() {
             let first = !g.group[..p].contains(&g.group[p]);

@@ -28,7 +28,12 @@ use crate::mechanics::{Equations, State};
 
 /// The per-phase frozen rule applied with the factors `g` (`None`: a
 /// coordinate no phase freezes).
-pub(crate) fn switch_frozen(cas: &mut Cas, st: &State, eq: Equations, g: &[Option<Id>]) -> Equations {
+pub(crate) fn switch_frozen(
+    cas: &mut Cas,
+    st: &State,
+    eq: Equations,
+    g: &[Option<Id>],
+) -> Equations {
     let n = st.coords.len();
     let one = cas.one();
     let zero = cas.zero();
