@@ -3,6 +3,7 @@
 //! One test binary per crate: every module below was a test file of its own.
 
 mod bin;
+mod burst;
 mod cli;
 mod cli_spec;
 mod common;
