@@ -111,6 +111,7 @@ pub mod dopri5;
 pub mod equilibrium;
 pub mod error;
 pub mod events;
+pub mod groups;
 pub mod launch;
 pub mod linearize;
 pub mod model;
@@ -132,6 +133,7 @@ pub use equilibrium::{
 };
 pub use error::{OutOfRange, Quantity, SimError};
 pub use events::EventLocator;
+pub use groups::{GroupState, PhaseGroups};
 pub use launch::{
     final_phase, launch, rest_state, rest_state_holding, Launch, LaunchError, LaunchOptions,
 };
