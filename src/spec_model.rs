@@ -319,6 +319,12 @@ impl DynModel {
         self.phase
     }
 
+    /// Index of the set of equations in use: the current phase's, or, for
+    /// a model whose phases form groups, the one set they share.
+    pub fn equation_set(&self) -> usize {
+        self.equations
+    }
+
     /// Switches to phase `phase` (out-of-range values are clamped to the
     /// last phase).
     pub fn set_phase(&mut self, phase: usize) {

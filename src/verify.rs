@@ -142,6 +142,9 @@ pub struct VerifyOptions {
     pub energy_tol: f64,
     /// Relative tolerance of [`DISSIPATION_NONNEGATIVE`].
     pub dissipation_tol: f64,
+    /// Show a progress bar of the samples on stderr when it is a terminal
+    /// (nothing is drawn otherwise); default false.
+    pub progress: bool,
 }
 
 impl Default for VerifyOptions {
@@ -156,6 +159,7 @@ impl Default for VerifyOptions {
             difference_tol: 1e-6,
             energy_tol: 1e-9,
             dissipation_tol: 1e-9,
+            progress: false,
         }
     }
 }
@@ -317,7 +321,12 @@ pub fn verify_model<const N: usize, M: Model<N>>(
     ];
     let theirs = [
         names(gm.coords.iter().map(|c| c.name.as_str())),
-        names(gm.phases.iter().map(|c| c.name.as_str())),
+        match &gm.groups {
+            // Phases in groups share one set of equations: the model lists
+            // the phases, the spec's equations are the set.
+            Some(groups) => names(groups.phases.iter().map(|c| c.name.as_str())),
+            None => names(gm.phases.iter().map(|c| c.name.as_str())),
+        },
         names(gm.params.iter().map(|c| c.name.as_str())),
         names(gm.outputs.iter().map(|c| c.name.as_str())),
         names(gm.events.iter().map(|c| c.name.as_str())),
@@ -652,7 +661,7 @@ impl Tapes {
         };
         let (mut v, mut mag) = (Vec::new(), Vec::new());
         for f in ORDER {
-            let tape = tapes.get(m.phase(), f);
+            let tape = tapes.get(m.equation_set(), f);
             let (mut a, mut b) = (vec![f64::NAN; tape.outputs], vec![f64::NAN; tape.outputs]);
             tape.eval_with_magnitude(&inputs, &mut a, &mut b);
             v.extend(a);
@@ -663,7 +672,7 @@ impl Tapes {
 
     fn eval(&self, f: Function, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
         let m = &self.model;
-        let len = m.compiled().tapes().get(m.phase(), f).outputs;
+        let len = m.compiled().tapes().get(m.equation_set(), f).outputs;
         let mut out = vec![f64::NAN; len];
         m.eval(f, s.t, q, qd, &mut out);
         out
@@ -808,6 +817,21 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     let index = |name: &str| CHECKS.iter().position(|&c| c == name).unwrap_or(0);
     let [sym, pd, gen_tape, tape_interp, jac, en, dis] = CHECKS.map(index);
     let mut checks = Vec::new();
+    let total = opts.samples as u64 * gm.phases.len() as u64;
+    let bar = if opts.progress {
+        indicatif::ProgressBar::with_draw_target(
+            Some(total),
+            indicatif::ProgressDrawTarget::stderr(),
+        )
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "verify {msg} [{bar:40}] {pos}/{len} samples, {elapsed} (eta {eta})",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(gm.name.clone());
     for (pi, (phase, pr)) in gm.phases.iter().zip(&roots).enumerate() {
         if let Some(g) = gen.as_deref_mut() {
             g.set_phase(pi);
@@ -820,12 +844,21 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
             slots,
         };
         let at = pr.at;
-        let free: Vec<usize> = (0..n).filter(|i| !phase.frozen.contains(i)).collect();
+        // Phases in groups share one set of equations: the coordinates
+        // frozen are those of the groups' state the phase was set to.
+        let frozen: Vec<usize> = match &gm.groups {
+            Some(_) => tapes.model.frozen().to_vec(),
+            None => phase.frozen.clone(),
+        };
+        let free: Vec<usize> = (0..n).filter(|i| !frozen.contains(i)).collect();
         let mut res = CHECKS.map(|c| CheckResult::new(c, &phase.name, None));
         res[en].note.clone_from(&pr.time_dependent);
         res[en].skipped = pr.time_dependent.is_some();
         let mut rng = Rng::new(opts.seed ^ (pi as u64).wrapping_mul(0xA076_1D64_78BD_642F));
-        for _ in 0..opts.samples {
+        for sample in 0..opts.samples {
+            if sample % 64 == 0 {
+                bar.set_position((pi * opts.samples + sample) as u64);
+            }
             let mut p: Vec<f64> = gm.params.iter().map(|p| p.default).collect();
             let mut shown = Vec::new();
             for &(k, lo, hi) in &sampled {
@@ -842,7 +875,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 .iter()
                 .map(|c| rng.uniform(c.rate_range))
                 .collect();
-            for &f in &phase.frozen {
+            for &f in &frozen {
                 qd[f] = 0.0;
             }
             let s = Sample {
@@ -906,6 +939,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 .filter(|c| c.name != GENERATED_EQUALS_TAPE || gen.is_some()),
         );
     }
+    bar.finish_and_clear();
     let coordinates = gm.coords.iter().map(|c| c.name.clone()).collect();
     Report {
         model: gm.name.clone(),

@@ -49,6 +49,7 @@ pub fn verify(args: &VerifyArgs) -> Result<String> {
     let base = VerifyOptions {
         samples: args.samples as usize,
         seed: args.seed,
+        progress: true,
         ..VerifyOptions::default()
     };
     let mut out = String::new();

@@ -69,13 +69,21 @@ fn all<const N: usize, M: Model<N>>(m: &M, t: f64, q: &[f64; N], qd: &[f64; N]) 
 }
 
 fn compare<const N: usize, M: Model<N>>(dm: DynModel, mut compiled: M, seed: u64) {
+    // The switches of phases in groups follow the groups' state, not
+    // set_param: they are left alone.
+    let switches: Vec<String> =
+        (dm.compiled().lowered().model.groups.as_ref()).map_or_else(Vec::new, |g| g.switch.clone());
     let mut sm = dm.sized::<N>().expect("the spec model has N coordinates");
     assert_eq!(sm.info(), compiled.info(), "the descriptions");
     assert_eq!(sm.initial_state(), compiled.initial_state());
     let mut rng = Rng::new(seed);
     let info = compiled.info();
     for set in 0..3 {
-        for p in info.params {
+        for p in info
+            .params
+            .iter()
+            .filter(|p| !switches.iter().any(|s| s == p.name))
+        {
             let v = match (set, p.default) {
                 (0, d) => d,
                 (_, 0.0) => rng.unit(),
@@ -88,7 +96,9 @@ fn compare<const N: usize, M: Model<N>>(dm: DynModel, mut compiled: M, seed: u64
         for phase in 0..info.phases.len() {
             compiled.set_phase(phase);
             sm.set_phase(phase);
-            assert_eq!(sm.phase(), phase);
+            // For phases in groups, the phase reported is the group furthest
+            // behind: the same rule in both.
+            assert_eq!(sm.phase(), compiled.phase());
             for _ in 0..20 {
                 let (q, qd) = random_state(&compiled, &mut rng);
                 let t = rng.uniform(0.0, 0.2);

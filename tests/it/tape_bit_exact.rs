@@ -122,8 +122,15 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> us
     let mut work = Vec::new();
     let mut compared = 0;
     for set in 0..PARAM_SETS {
+        // The switches of phases in groups follow the groups' state (set
+        // with the phase below, all groups in their first phase): they
+        // keep their defaults, which are that state.
+        let switch = |name: &str| {
+            (lw.model.groups.as_ref()).is_some_and(|g| g.switch.iter().any(|s| s == name))
+        };
         let params: Vec<f64> = (lw.model.params.iter())
             .map(|p| match (set, p.default) {
+                _ if switch(&p.name) => p.default,
                 (0, d) => d,
                 (_, 0.0) => rng.unit(),
                 (_, d) => d * rng.uniform(0.8, 1.2),

@@ -29,11 +29,15 @@ const SAMPLES: usize = 40;
 const PARAM_SETS: usize = 4;
 
 /// The specs this test knows, by model name.
-const COVERED: [&str; 6] = [
+const COVERED: [&str; 7] = [
     "cart_pole",
     "double_pendulum",
     "elastic_pendulum",
     "launcher",
+    // Phases in groups, one set of equations: its tapes against the CAS
+    // interpreter in `launcher verify` (`verify.rs`, every built-in model),
+    // against the compiled code in `tape_bit_exact.rs`.
+    "launcher_burst",
     "pendulum",
     "spring_mass_damper",
 ];
