@@ -4,7 +4,86 @@
 //! `model-spec/` by the `codegen` crate; the runtime that integrates them is
 //! `launcher-core`, re-exported as [`core`]. [`spec_model`] runs any spec
 //! without a rebuild: derived in-process and evaluated on its tapes, bit for
-//! bit what the generated code of the same spec computes.
+//! bit what the generated code of the same spec computes. [`verify`] holds
+//! the checks of `launcher verify`.
+//!
+//! Another crate uses it as a library with
+//!
+//! ```toml
+//! [dependencies]
+//! launcher = { path = "../launcher" }  # or { git = "..." }: the root of this repository
+//! ```
+//!
+//! (the runtime comes with it as `launcher::core`; a crate that names its
+//! types directly adds `launcher-core = { path = "../launcher/launcher-core" }`).
+//! `examples/launch.rs` is such a program: `cargo run --release --example
+//! launch -- b_cil=2e5`.
+//!
+//! # A launch
+//!
+//! Each generated model is a module: `Params` (the parameters, public
+//! fields), `INFO` (names, units, phases, events), `Model` (implements
+//! [`core::Model`]) and the equations of each phase as plain functions
+//! (`phase0::mass_matrix`, ...). A launch sets parameters by name, finds
+//! the rest state and integrates through the events; an observer such as
+//! [`core::Summary`] keeps what is wanted of the rows (here: peaks and
+//! events, no rows).
+//!
+//! ```
+//! use launcher::core::{
+//!     final_phase, launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
+//! };
+//! use launcher::models::launcher as lm;
+//!
+//! let mut m = lm::Model::new();
+//! m.set_param("b_cil", 2e5)?; // the hydro-cylinder's damping [N s/m]
+//! let free = final_phase(m.info()).unwrap(); // the phase after the exit
+//! let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
+//!     .with_end(End::AfterPhase { phase: free, after: 1.0, max_wait: 60.0 })
+//!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
+//! let mut summary = Summary::new();
+//! let run = launch(&mut m, &LaunchOptions::new(sim), &mut summary)?;
+//!
+//! let exit = summary.find_event("exit").unwrap();
+//! let u = lm::INFO.coordinates.iter().position(|c| c.name == "u").unwrap();
+//! // The largest tip deflection from rest, and when.
+//! let (peak, t_peak) = summary.coordinates[u].unwrap().peak_abs();
+//! assert!(exit.event.t > 0.1 && exit.event.t < 0.13);
+//! assert!(t_peak > exit.event.t && peak > 0.01 && peak < 0.05);
+//! assert_eq!(run.outcome.t, exit.event.t + 1.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # The equations without the runtime
+//!
+//! The mass matrix `A(q)` and the right-hand side `S(q, q', t)` of
+//! `A q'' = S` are functions of a state, for an integrator of one's own.
+//! For the driven spring-mass-damper, `A = m` and
+//! `S = F0 cos(w t) - k x - c x'`:
+//!
+//! ```
+//! use launcher::core::Model;
+//! use launcher::models::spring_mass_damper as smd;
+//!
+//! let mut m = smd::Model::new();
+//! m.set_param("k", 40.0)?;
+//! let p = *m.params(); // m = 1, k = 40, c = 0.5, F0 = 1, w = 2
+//! let (t, q, qd) = (0.3, [0.05], [-0.2]);
+//! let (mut a, mut s) = ([[0.0; smd::N]; smd::N], [0.0; smd::N]);
+//! m.mass_matrix_rhs(t, &q, &qd, &mut a, &mut s);
+//! assert_eq!(a, [[p.m]]);
+//! let expected = p.F0 * (p.w * t).cos() - p.k * q[0] - p.c * qd[0];
+//! assert!((s[0] - expected).abs() < 1e-15);
+//!
+//! // The same through the phase functions, with the precomputed values.
+//! let pre = smd::precompute(&p);
+//! let mut a0 = [[0.0; smd::N]; smd::N];
+//! smd::phase0::mass_matrix(&p, &pre, t, &q, &mut a0);
+//! assert_eq!(a0, a);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+#![warn(missing_docs)]
 
 pub use launcher_core as core;
 
@@ -14,8 +93,7 @@ pub use launcher_core as core;
     clippy::pedantic,
     non_snake_case,
     unused_variables,
-    unused_parens,
-    missing_docs
+    unused_parens
 )]
 #[macro_use]
 pub mod models {

@@ -7,7 +7,7 @@
 //! [`Program`]; the result, a [`DynModel`], knows its number of
 //! coordinates at run time. `launcher_core` works on fixed-size arrays,
 //! `Model<N>` for a constant `N`, so a [`DynModel`] becomes a
-//! [`SpecModel<N>`] for its own `N`: [`with_spec_model!`] does this for
+//! [`SpecModel<N>`] for its own `N`: [`with_spec_model!`](crate::with_spec_model) does this for
 //! every `N` from 1 to [`MAX_N`], running its body with the right one (the
 //! body's value must have one type for every `N`).
 //!
@@ -34,7 +34,7 @@
 //!
 //! # The bound on `N`, and what it costs
 //!
-//! [`with_spec_model!`] compiles its body once per `N` up to [`MAX_N`]
+//! [`with_spec_model!`](crate::with_spec_model) compiles its body once per `N` up to [`MAX_N`]
 //! (24): every generic function the body calls (the integrators, events,
 //! the equilibrium) is instantiated 24 times. That costs build time, about
 //! 1.4 s of release build per size for a body that finds the equilibrium
@@ -79,7 +79,7 @@ use launcher_core::{
     UnknownParameter,
 };
 
-/// The largest number of coordinates [`with_spec_model!`] runs.
+/// The largest number of coordinates [`with_spec_model!`](crate::with_spec_model) runs.
 pub const MAX_N: usize = 24;
 
 /// What a loaded spec is, shared by every model made from it: its

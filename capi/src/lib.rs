@@ -71,11 +71,11 @@ pub struct LauncherLaunchOptions {
     pub rtol: f64,
     /// Absolute tolerance.
     pub atol: f64,
-    /// Interval of the output rows [s].
+    /// Interval of the output rows \[s\].
     pub output_dt: f64,
-    /// Time run after entering the last phase [s].
+    /// Time run after entering the last phase \[s\].
     pub free_time: f64,
-    /// Longest wait for the last phase [s].
+    /// Longest wait for the last phase \[s\].
     pub max_time: f64,
 }
 
@@ -107,9 +107,9 @@ impl From<LauncherLaunchOptions> for LaunchOptions {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LauncherSummary {
-    /// End time [s].
+    /// End time \[s\].
     pub t_end: f64,
-    /// Time the model entered its last phase [s] (NaN if it did not).
+    /// Time the model entered its last phase \[s\] (NaN if it did not).
     pub t_transition: f64,
     /// Index of the event that entered it (`SIZE_MAX` if none).
     pub transition_event: usize,
@@ -133,15 +133,15 @@ pub struct LauncherPeak {
     pub rest: f64,
     /// Largest absolute value.
     pub peak_abs: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_peak: f64,
     /// Smallest value.
     pub min: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_min: f64,
     /// Largest value.
     pub max: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_max: f64,
 }
 
@@ -153,7 +153,7 @@ pub struct LauncherEvent {
     pub name: *const c_char,
     /// Index in the model's events.
     pub index: usize,
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// Phase before.
     pub phase_before: usize,

@@ -34,12 +34,12 @@ pub struct LaunchOptions {
     pub rtol: f64,
     /// Absolute tolerance (default `1e-12`).
     pub atol: f64,
-    /// Interval of the output rows [s] (default `1e-3`).
+    /// Interval of the output rows \[s\] (default `1e-3`).
     pub output_dt: f64,
-    /// Time run after the model enters its last phase [s]; for a model
+    /// Time run after the model enters its last phase \[s\]; for a model
     /// without phase changes, the length of the run (default 1).
     pub free_time: f64,
-    /// Longest time to wait for the last phase [s] (default 60).
+    /// Longest time to wait for the last phase \[s\] (default 60).
     pub max_time: f64,
 }
 
@@ -91,7 +91,7 @@ pub struct LaunchEvent {
     pub index: usize,
     /// Name of the event.
     pub name: &'static str,
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// Phase before.
     pub phase_before: usize,
@@ -108,15 +108,15 @@ pub struct Peak {
     pub rest: f64,
     /// Largest absolute value.
     pub peak_abs: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_peak: f64,
     /// Smallest value.
     pub min: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_min: f64,
     /// Largest value.
     pub max: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_max: f64,
 }
 
@@ -168,9 +168,9 @@ pub struct Launch {
     pub rest_residual: f64,
     /// Outputs at rest (t = 0, rates zero, first phase).
     pub rest_outputs: Vec<f64>,
-    /// Natural frequencies at rest [Hz], or why they could not be found.
+    /// Natural frequencies at rest \[Hz\], or why they could not be found.
     pub frequencies_hz: Result<Vec<f64>, String>,
-    /// Time of each row [s].
+    /// Time of each row \[s\].
     pub times: Vec<f64>,
     /// Coordinates of each row (raw, not displacements).
     pub q: Vec<f64>,
@@ -184,7 +184,7 @@ pub struct Launch {
     pub events: Vec<LaunchEvent>,
     /// The model's last phase, if some event leads into it.
     pub final_phase: Option<usize>,
-    /// End time of the run [s].
+    /// End time of the run \[s\].
     pub t_end: f64,
     /// How the end was chosen, in words.
     pub end_rule: String,

@@ -55,7 +55,7 @@ pub const FREE_TIME: &str = "launch.free_time";
 pub const STOP_AFTER_FREE_TIME: &str = "launch.stop_after_free_time";
 /// Name of the phase variable.
 pub const PHASE: &str = "phase";
-/// Default of `launch.free_time` [s], as `launcher simulate --free-time`.
+/// Default of `launch.free_time` \[s\], as `launcher simulate --free-time`.
 pub const DEFAULT_FREE_TIME: f64 = 1.0;
 
 /// The value references of a model's variables.

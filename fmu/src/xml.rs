@@ -11,11 +11,11 @@ use crate::vars::{nominal, Kind, Layout, DEFAULT_FREE_TIME};
 /// The default experiment written into the description.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Experiment {
-    /// End of the default run [s].
+    /// End of the default run \[s\].
     pub stop_time: f64,
     /// Relative tolerance.
     pub tolerance: f64,
-    /// Output interval [s].
+    /// Output interval \[s\].
     pub step_size: f64,
 }
 

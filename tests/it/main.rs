@@ -8,6 +8,7 @@ mod cli_spec;
 mod common;
 mod compare;
 mod launcher_terms;
+mod library;
 mod modes;
 mod paper;
 mod pieces;

@@ -90,6 +90,35 @@ impl Function {
         }
     }
 
+    /// The doc line of the generated phase function (its arguments: `p` the
+    /// parameters, `c` the values `precompute` made of them, then `t`, `q`,
+    /// `qd` and the output).
+    pub fn doc(self) -> &'static str {
+        match self {
+            Function::MassMatrix => "The mass matrix `A(q)`, into `a`.",
+            Function::Rhs => "The right-hand side `S(q, q', t)` of `A q'' = S`, into `s`.",
+            Function::MassMatrixRhs => "`A(q)` into `a` and `S(q, q', t)` into `s`, in one pass.",
+            Function::PotentialGradient => {
+                "The gradient `dV/dq` of the potential energy, into `g`."
+            }
+            Function::PotentialHessian => {
+                "The Hessian `d2V/dq2` of the potential energy, into `j`."
+            }
+            Function::RhsJacobianQ => "The Jacobian `dS/dq` of the right-hand side, into `j`.",
+            Function::RhsJacobianQd => "The Jacobian `dS/dq'` of the right-hand side, into `j`.",
+            Function::KineticEnergy => "The kinetic energy `T`.",
+            Function::PotentialEnergy => "The potential energy `V`.",
+            Function::Dissipation => "The Rayleigh dissipation function `R`.",
+            Function::GeneralizedForces => "The generalized forces `Q`, into `f`.",
+            Function::Outputs => {
+                "The named outputs, into `out` (left as it is if shorter than the outputs)."
+            }
+            Function::Events => {
+                "The event functions, into `out` (left as it is if shorter than the events)."
+            }
+        }
+    }
+
     /// The function called `name`.
     pub fn from_name(name: &str) -> Option<Function> {
         Function::ALL.into_iter().find(|f| f.name() == name)

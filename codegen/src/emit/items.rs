@@ -291,7 +291,7 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
             let text = if p.unit.is_empty() {
                 p.description.clone()
             } else {
-                format!("{} [{}]", p.description, p.unit)
+                format!("{} \\[{}\\]", p.description, p.unit)
             };
             doc(&mut it.o, 4, &text);
             it.line(4, &format!("pub {}: f64,", p.name));
@@ -496,6 +496,7 @@ pub(crate) fn items(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> String {
         it.line(4, "use super::Params;");
         for (idx, spec) in specs.iter().enumerate().filter(|(_, s)| s.phase == k) {
             it.line(4, &format!("__pieces!({});", idx + 1));
+            it.line(4, &format!("/// {}", spec.function.doc()));
             if spec.function.inline() {
                 it.line(4, "#[inline]");
             }
