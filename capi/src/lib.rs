@@ -199,7 +199,7 @@ impl From<Error> for CError {
             | Error::UnknownParameter { .. }
             | Error::UnknownSeries { .. } => LAUNCHER_ERR_UNKNOWN_NAME,
             Error::Length { .. } => LAUNCHER_ERR_LENGTH,
-            Error::Invalid { .. } => LAUNCHER_ERR_INVALID,
+            Error::Invalid { .. } | Error::Spec(_) => LAUNCHER_ERR_INVALID,
             Error::Equilibrium { .. } | Error::Numeric(_) => LAUNCHER_ERR_NUMERIC,
         };
         Self::new(code, e.to_string())

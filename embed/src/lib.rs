@@ -7,9 +7,9 @@
 //! known at compile time. A C caller, a Python program or an FMU importer
 //! sees a model with `n` coordinates at run time; [`DynModel`] is that view:
 //! slices instead of arrays, a length check on every call, errors instead of
-//! panics. [`Typed`] implements it for any `Model<N>`, so a model that is
-//! not generated at build time (a spec read at run time, say) plugs in the
-//! same way: `Box::new(Typed::new(model))`.
+//! panics. [`Typed`] implements it for any `Model<N>` that is [`Send`] and
+//! [`Sync`]; a spec read at run time plugs in through [`spec`]
+//! (`spec::from_source(text, "my_model.toml")`), derived in-process.
 //!
 //! Everything that integrates (the launch scenario, the stages of a
 //! co-simulation step) is generic code over `Model<N>` reached through the
@@ -36,6 +36,7 @@
 #![warn(missing_docs)]
 
 pub mod launch;
+pub mod spec;
 
 use launcher_core::{
     equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions, Model, ModelInfo, State,
@@ -104,6 +105,11 @@ pub enum Error {
         /// What the solver reported.
         message: String,
     },
+    /// A spec read at run time could not be derived (every error of the
+    /// text, each as `file:line:col: message`), or has more coordinates
+    /// than run.
+    #[error("{0}")]
+    Spec(String),
     /// Evaluating or integrating the model failed (a NaN, a singular mass
     /// matrix, a step-size underflow, too many steps).
     #[error("{0}")]

@@ -170,6 +170,7 @@ extern "C" fn fmi3SetDebugLogging(
 fn instantiate(
     name: *const c_char,
     token: *const c_char,
+    resource_path: *const c_char,
     logging_on: bool,
     env: *mut c_void,
     log: Option<LogFn>,
@@ -181,8 +182,17 @@ fn instantiate(
         let name = unsafe { text(name, "instanceName") }?;
         // SAFETY: as above.
         let token = unsafe { text(token, "instantiationToken") }?;
-        let mut inst =
-            Instance::new(name, token, interface).map_err(|f| format!("{name}: {}", f.message))?;
+        // The resources folder, if the importer gives one (null otherwise).
+        let resources = if resource_path.is_null() {
+            None
+        } else {
+            // SAFETY: as above.
+            Some(std::path::Path::new(unsafe {
+                text(resource_path, "resourcePath")
+            }?))
+        };
+        let mut inst = Instance::with_resources(name, token, interface, resources)
+            .map_err(|f| format!("{name}: {}", f.message))?;
         inst.early_return_allowed = early_return_allowed;
         Ok::<_, String>(Box::new(Handle {
             inst,
@@ -209,7 +219,7 @@ fn instantiate(
 extern "C" fn fmi3InstantiateModelExchange(
     instance_name: *const c_char,
     instantiation_token: *const c_char,
-    _resource_path: *const c_char,
+    resource_path: *const c_char,
     _visible: bool,
     logging_on: bool,
     instance_environment: *mut c_void,
@@ -218,6 +228,7 @@ extern "C" fn fmi3InstantiateModelExchange(
     instantiate(
         instance_name,
         instantiation_token,
+        resource_path,
         logging_on,
         instance_environment,
         log_message,
@@ -230,7 +241,7 @@ extern "C" fn fmi3InstantiateModelExchange(
 extern "C" fn fmi3InstantiateCoSimulation(
     instance_name: *const c_char,
     instantiation_token: *const c_char,
-    _resource_path: *const c_char,
+    resource_path: *const c_char,
     _visible: bool,
     logging_on: bool,
     event_mode_used: bool,
@@ -256,6 +267,7 @@ extern "C" fn fmi3InstantiateCoSimulation(
     instantiate(
         instance_name,
         instantiation_token,
+        resource_path,
         logging_on,
         instance_environment,
         log_message,

@@ -28,7 +28,12 @@
 
 use launcher_core::events::{crossed, is_watched};
 use launcher_embed::launch::final_phase;
-use launcher_embed::{builtin, AdvanceOptions, AdvanceStop, DynModel};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use launcher::spec_model::{self, Compiled};
+use launcher_embed::{builtin, spec, AdvanceOptions, AdvanceStop, DynModel};
 
 use crate::vars::{nominal, Kind, Layout, DEFAULT_FREE_TIME};
 
@@ -125,14 +130,110 @@ pub struct StepResult {
 /// the description says about it, so that a `modelDescription.xml` written
 /// for another version of the model is refused.
 pub fn instantiation_token(model: &dyn DynModel) -> String {
-    // FNV-1a, 64 bits: stable across builds and platforms.
     let text = format!("{}:{:?}", env!("CARGO_PKG_VERSION"), model.info());
+    format!(
+        "{{launcher-fmu/{}/{:016x}}}",
+        model.info().name,
+        fnv1a(&text)
+    )
+}
+
+/// The instantiation token of a model derived from the spec `text`: its
+/// name and a hash of the description and of the spec text (the equations
+/// are in the text, not in the description).
+pub fn spec_instantiation_token(model: &dyn DynModel, text: &str) -> String {
+    let all = format!("{}:{:?}:{text}", env!("CARGO_PKG_VERSION"), model.info());
+    format!(
+        "{{launcher-fmu/spec/{}/{:016x}}}",
+        model.info().name,
+        fnv1a(&all)
+    )
+}
+
+/// FNV-1a, 64 bits: stable across builds and platforms.
+fn fnv1a(text: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
-    format!("{{launcher-fmu/{}/{h:016x}}}", model.info().name)
+    h
+}
+
+/// Where a spec FMU keeps its spec: `resources/<model>.toml` (the file
+/// stem is the model's name, as for the file it was packed from).
+pub fn spec_resource(model: &str) -> String {
+    format!("{model}.toml")
+}
+
+/// The derivations of the spec FMUs instantiated in this process, by
+/// token: an instance after the first, and every reset, reuse it.
+fn derived() -> &'static Mutex<HashMap<String, Arc<Compiled>>> {
+    static DERIVED: OnceLock<Mutex<HashMap<String, Arc<Compiled>>>> = OnceLock::new();
+    DERIVED.get_or_init(Default::default)
+}
+
+/// A fresh model for `token`: a built-in model, or the spec in the FMU's
+/// `resources` folder, derived in-process (once per process).
+fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
+    let Some(rest) = token.strip_prefix("{launcher-fmu/") else {
+        return fail(format!(
+            "instantiation token `{token}` was not written by launcher-fmu"
+        ));
+    };
+    let Some(rest) = rest.strip_prefix("spec/") else {
+        let model_name = rest.split('/').next().unwrap_or_default();
+        let model = builtin(model_name).map_err(to_fail)?;
+        let expected = instantiation_token(&*model);
+        if token != expected {
+            return fail(format!(
+                "instantiation token `{token}` does not match this binary's model \
+                 `{model_name}` ({expected}): the modelDescription.xml was written for \
+                 another version of the model"
+            ));
+        }
+        return Ok(model);
+    };
+    let fresh = |c: &Arc<Compiled>| spec::model(spec_model::DynModel::new(c.clone()));
+    if let Some(c) = derived()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get(token)
+    {
+        return fresh(c).map_err(to_fail);
+    }
+    let model_name = rest.split('/').next().unwrap_or_default();
+    let Some(dir) = resources else {
+        return fail(format!(
+            "the model `{model_name}` is derived from its spec in the FMU's resources folder, \
+             and the importer gave no resource path"
+        ));
+    };
+    let path = dir.join(spec_resource(model_name));
+    let text = std::fs::read_to_string(&path).map_err(|e| Fail {
+        status: Status::Error,
+        message: format!("cannot read the spec {}: {e}", path.display()),
+    })?;
+    let label = format!("resources/{}", spec_resource(model_name));
+    let loaded = spec_model::from_source(&text, &label).map_err(|e| Fail {
+        status: Status::Error,
+        message: e.to_string(),
+    })?;
+    let compiled = loaded.compiled().clone();
+    let model = spec::model(loaded).map_err(to_fail)?;
+    let expected = spec_instantiation_token(&*model, &text);
+    if token != expected {
+        return fail(format!(
+            "instantiation token `{token}` does not match the spec {} ({expected}): the \
+             modelDescription.xml was written for another spec",
+            path.display()
+        ));
+    }
+    derived()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(token.to_string(), compiled);
+    Ok(model)
 }
 
 /// Default relative tolerance of co-simulation without an importer's
@@ -180,31 +281,29 @@ pub struct Instance {
     h_hint: Option<f64>,
     /// Initialization Mode: the initial state needs computing.
     init_pending: bool,
+    /// The instantiation token (for a reset).
+    token: String,
+    /// The FMU's resources folder, if the importer gave it.
+    resources: Option<PathBuf>,
 }
 
 impl Instance {
-    /// A new instance of the model named in `token`, which must be the
-    /// token of that model's description.
+    /// A new instance of the built-in model named in `token`, which must be
+    /// the token of that model's description.
     pub fn new(name: &str, token: &str, interface: Interface) -> Res<Self> {
-        let model_name = token
-            .strip_prefix("{launcher-fmu/")
-            .and_then(|s| s.split('/').next())
-            .ok_or_else(|| Fail {
-                status: Status::Error,
-                message: format!("instantiation token `{token}` was not written by launcher-fmu"),
-            })?;
-        let model = builtin(model_name).map_err(|e| Fail {
-            status: Status::Error,
-            message: e.to_string(),
-        })?;
-        let expected = instantiation_token(&*model);
-        if token != expected {
-            return fail(format!(
-                "instantiation token `{token}` does not match this binary's model \
-                 `{model_name}` ({expected}): the modelDescription.xml was written for \
-                 another version of the model"
-            ));
-        }
+        Self::with_resources(name, token, interface, None)
+    }
+
+    /// A new instance of the model of `token`: a built-in model, or (for
+    /// the token of a spec FMU) the spec in `resources` (the FMU's
+    /// resources folder), derived in-process.
+    pub fn with_resources(
+        name: &str,
+        token: &str,
+        interface: Interface,
+        resources: Option<&Path>,
+    ) -> Res<Self> {
+        let model = model_for(token, resources)?;
         let info = model.info();
         let layout = Layout::new(info);
         let n = model.n();
@@ -237,6 +336,8 @@ impl Instance {
             h_hint: None,
             init_pending: false,
             model,
+            token: token.to_string(),
+            resources: resources.map(Path::to_path_buf),
         })
     }
 
@@ -559,10 +660,11 @@ impl Instance {
     /// `fmi3Reset`: back to the state after instantiation (start values and
     /// parameters to their defaults).
     pub fn reset(&mut self) -> Res<()> {
-        let fresh = Self::new(
+        let fresh = Self::with_resources(
             &self.name,
-            &instantiation_token(&*self.model),
+            &self.token,
             self.interface,
+            self.resources.as_deref(),
         )?;
         let early = self.early_return_allowed;
         *self = fresh;

@@ -9,6 +9,12 @@
 //! FMU: the description ([`xml`]), the library under
 //! `binaries/<platform>/<model>.so`, zipped ([`zip`]).
 //!
+//! Any spec file becomes an FMU the same way ([`package_spec`]): the spec
+//! goes into the FMU as `resources/<model>.toml`, its token says so, and
+//! the library derives the spec from there at instantiation
+//! (`launcher::spec_model`, once per process), evaluating its instruction
+//! tapes; the same library serves built-in and spec models.
+//!
 //! * [`vars`]: the variables and their value references.
 //! * [`instance`]: one instance, the FMI state machine in safe Rust: Model
 //!   Exchange (states `q, q'`, the event functions as event indicators,
@@ -27,7 +33,7 @@ pub mod zip;
 
 use launcher_embed::{DynModel, LaunchOptions};
 
-pub use instance::instantiation_token;
+pub use instance::{instantiation_token, spec_instantiation_token};
 
 /// The FMI platform tuple of this build (`x86_64-linux`, ...), if FMI names
 /// one for it.
@@ -64,6 +70,48 @@ pub fn default_experiment(model: &mut dyn DynModel) -> Option<xml::Experiment> {
 /// Returns the archive and the `modelDescription.xml` in it.
 pub fn package(name: &str, library: &[u8]) -> Result<(Vec<u8>, String), String> {
     let mut model = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
+    let token = instantiation_token(&*model);
+    // The description's start values are the defaults the library starts
+    // from: take them from a fresh model.
+    let fresh = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
+    pack(&mut *model, &*fresh, &token, library, None)
+}
+
+/// The FMU of the model of the spec `text` (read from `label`, which
+/// names it in errors and whose file stem is the model's name unless the
+/// spec sets `[model] name`), as zip bytes with `library` as its binary.
+/// The spec goes into the FMU as `resources/<model>.toml`; the library
+/// derives it from there when the importer instantiates the FMU, the same
+/// derivation as `launcher verify --spec` and bit for bit the generated
+/// code of the spec. Returns the model's name, the archive and its
+/// `modelDescription.xml`.
+/// A spec error is every error of the text, each as `label:line:col`.
+pub fn package_spec(
+    text: &str,
+    label: &str,
+    library: &[u8],
+) -> Result<(String, Vec<u8>, String), String> {
+    let derive = || launcher_embed::spec::from_source(text, label).map_err(|e| e.to_string());
+    let mut model = derive()?;
+    let token = instance::spec_instantiation_token(&*model, text);
+    let fresh = derive()?;
+    let resource = format!("resources/{}", instance::spec_resource(model.info().name));
+    let name = model.info().name.to_string();
+    let resource = Some((resource.as_str(), text.as_bytes()));
+    let (archive, description) = pack(&mut *model, &*fresh, &token, library, resource)?;
+    Ok((name, archive, description))
+}
+
+/// The archive of `model` under `token`: its description (start values from
+/// `fresh`), `library` as the binary, and the `resource` file if any.
+fn pack(
+    model: &mut dyn DynModel,
+    fresh: &dyn DynModel,
+    token: &str,
+    library: &[u8],
+    resource: Option<(&str, &[u8])>,
+) -> Result<(Vec<u8>, String), String> {
+    let name = model.info().name;
     let layout = vars::Layout::new(model.info());
     if let Some(dup) = layout.duplicate_name() {
         return Err(format!(
@@ -72,16 +120,14 @@ pub fn package(name: &str, library: &[u8]) -> Result<(Vec<u8>, String), String> 
         ));
     }
     let platform = platform().ok_or("no FMI platform tuple for this operating system")?;
-    let token = instantiation_token(&*model);
-    let experiment = default_experiment(&mut *model);
-    // The description's start values are the defaults the library starts
-    // from: take them from a fresh model.
-    let fresh = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
-    let description = xml::model_description(&*fresh, &token, experiment);
+    let experiment = default_experiment(model);
+    let description = xml::model_description(fresh, token, experiment);
     let binary = format!("binaries/{platform}/{name}{}", std::env::consts::DLL_SUFFIX);
-    let archive = zip::archive(&[
+    let mut files = vec![
         ("modelDescription.xml", description.as_bytes()),
         (binary.as_str(), library),
-    ])?;
+    ];
+    files.extend(resource);
+    let archive = zip::archive(&files)?;
     Ok((archive, description))
 }

@@ -1,7 +1,9 @@
-//! `launcher-fmu`: packs the FMI 3.0 FMU of a built-in model.
+//! `launcher-fmu`: packs the FMI 3.0 FMU of a built-in model, or of any
+//! spec file (derived by the FMU's library when it is instantiated).
 //!
 //! ```sh
 //! cargo run --release -p launcher-fmu -- --model launcher --out fmu/
+//! cargo run --release -p launcher-fmu -- --spec my_model.toml --out fmu/
 //! ```
 //!
 //! The FMU's binary is this package's shared library, which cargo builds
@@ -20,6 +22,10 @@ struct Args {
     /// Built-in model to pack (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     model: String,
+    /// A spec file to pack instead of a built-in model: `<NAME>.fmu` for
+    /// the spec's model name (its file stem unless `[model] name` is set).
+    #[arg(long, value_name = "FILE", conflicts_with = "model")]
+    spec: Option<PathBuf>,
     /// Folder to write `<MODEL>.fmu` into (created if missing).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -61,11 +67,23 @@ fn run(args: &Args) -> Result<String> {
             lib.display()
         )
     })?;
-    let (archive, description) =
-        launcher_fmu::package(&args.model, &library).map_err(anyhow::Error::msg)?;
+    let (name, (archive, description)) = match &args.spec {
+        None => (
+            args.model.clone(),
+            launcher_fmu::package(&args.model, &library).map_err(anyhow::Error::msg)?,
+        ),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("--spec {}: cannot read the file", path.display()))?;
+            let label = path.display().to_string();
+            let (name, archive, description) =
+                launcher_fmu::package_spec(&text, &label, &library).map_err(anyhow::Error::msg)?;
+            (name, (archive, description))
+        }
+    };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("--out {}: cannot create the folder", args.out.display()))?;
-    let dest = args.out.join(format!("{}.fmu", args.model));
+    let dest = args.out.join(format!("{name}.fmu"));
     write_atomically(&dest, &archive)?;
     let variables = description.matches("valueReference=\"").count()
         - description.matches("<Output ").count()

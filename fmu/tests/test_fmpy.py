@@ -178,3 +178,89 @@ def test_pendulum_swings_with_the_exact_period(tmp_path_factory):
     np.testing.assert_allclose(crossings, [0.25 * period, 1.25 * period], atol=2e-6)
     # Energy: the amplitude stays theta0 (c = 0, undamped).
     assert np.abs(th).max() == pytest.approx(theta0, rel=1e-6)
+
+
+def pack_spec(tmp_path_factory, spec, name):
+    """<name>.fmu of the spec file `spec`, packed by `launcher-fmu --spec`."""
+    exe = os.environ.get("LAUNCHER_FMU_PROGRAM", str(ROOT / "target" / "debug" / "launcher-fmu"))
+    if not os.path.exists(exe):
+        pytest.fail(f"{exe} is missing: build it with `cargo build -p launcher-fmu`")
+    out = tmp_path_factory.mktemp("fmu-spec")
+    subprocess.run([exe, "--spec", str(spec), "--out", str(out)], check=True)
+    return str(out / f"{name}.fmu")
+
+
+def driven_oscillator(t, m, k, c, F0, w, x0, v0):
+    """x(t) of m x'' + c x' + k x = F0 cos(w t), x(0) = x0, x'(0) = v0,
+    underdamped: the steady response A cos(w t) + B sin(w t) and the
+    decaying free oscillation that meets the initial state."""
+    d = (k - m * w * w) ** 2 + (c * w) ** 2
+    a, b = F0 * (k - m * w * w) / d, F0 * c * w / d
+    wn = np.sqrt(k / m)
+    zeta = c / (2 * np.sqrt(k * m))
+    wd = wn * np.sqrt(1 - zeta * zeta)
+    c1 = x0 - a
+    c2 = (v0 - b * w + zeta * wn * c1) / wd
+    free = np.exp(-zeta * wn * t) * (c1 * np.cos(wd * t) + c2 * np.sin(wd * t))
+    return a * np.cos(w * t) + b * np.sin(w * t) + free
+
+
+@pytest.fixture(scope="module")
+def stiff_fmu(tmp_path_factory):
+    """The spring-mass-damper's spec, stiffer (k = 40 instead of 10) and
+    under a name of its own: no built-in model is this one, so the FMU's
+    library must derive it from the spec in its resources."""
+    text = (ROOT / "model-spec" / "spring_mass_damper.toml").read_text()
+    stiff = text.replace("k = { value = 10.0,", "k = { value = 40.0,")
+    assert stiff != text
+    spec = tmp_path_factory.mktemp("spec") / "stiff_oscillator.toml"
+    spec.write_text(stiff)
+    return pack_spec(tmp_path_factory, spec, "stiff_oscillator")
+
+
+def run_oscillator(fmu, kind, stop=6.0, **start):
+    values = {"launch.from_rest": False, "launch.free_time": stop, "x": 0.1, "der(x)": -0.3}
+    values.update(start)
+    return fmpy.simulate_fmu(
+        fmu,
+        fmi_type=kind,
+        relative_tolerance=1e-10,
+        output_interval=1e-2,
+        start_values=values,
+        stop_time=stop + 1.0,
+        output=["x", "der(x)", "outputs.spring_force"],
+    )
+
+
+def test_spec_fmu_is_valid_and_carries_its_spec(stiff_fmu):
+    assert validate_fmu(stiff_fmu) == []
+    with zipfile.ZipFile(stiff_fmu) as z:
+        assert "resources/stiff_oscillator.toml" in z.namelist()
+    md = fmpy.read_model_description(stiff_fmu)
+    assert md.modelName == "stiff_oscillator"
+    assert md.numberOfContinuousStates == 2
+    assert float({v.name: v for v in md.modelVariables}["k"].start) == 40.0
+
+
+@pytest.mark.parametrize("kind", ["ModelExchange", "CoSimulation"])
+def test_spec_fmu_follows_the_closed_form_of_the_driven_oscillator(stiff_fmu, kind):
+    r = run_oscillator(stiff_fmu, kind, c=0.8)
+    t = r["time"]
+    assert t[-1] == pytest.approx(6.0, abs=1e-12)
+    want = driven_oscillator(t, m=1.0, k=40.0, c=0.8, F0=1.0, w=2.0, x0=0.1, v0=-0.3)
+    np.testing.assert_allclose(r["x"], want, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(r["outputs.spring_force"], -40.0 * r["x"], rtol=1e-15, atol=0)
+
+
+def test_spec_fmu_of_a_shipped_spec_runs_as_the_built_in_fmu(tmp_path_factory):
+    """The same spec packed by --spec (its tapes, derived at instantiation)
+    and by --model (its generated code): the tapes compute what the code
+    computes to the last bit, so Co-Simulation gives the same numbers."""
+    spec = ROOT / "model-spec" / "spring_mass_damper.toml"
+    derived = pack_spec(tmp_path_factory, spec, "spring_mass_damper")
+    built_in = pack(tmp_path_factory, "spring_mass_damper")
+    a = run_oscillator(derived, "CoSimulation", stop=3.0)
+    b = run_oscillator(built_in, "CoSimulation", stop=3.0)
+    assert len(a) == len(b) > 300
+    for name in ["time", "x", "der(x)", "outputs.spring_force"]:
+        np.testing.assert_array_equal(a[name], b[name])

@@ -31,7 +31,9 @@ fn py_err(e: Error) -> PyErr {
         Error::UnknownModel { .. }
         | Error::UnknownParameter { .. }
         | Error::UnknownSeries { .. } => PyKeyError::new_err(e.to_string()),
-        Error::Length { .. } | Error::Invalid { .. } => PyValueError::new_err(e.to_string()),
+        Error::Length { .. } | Error::Invalid { .. } | Error::Spec(_) => {
+            PyValueError::new_err(e.to_string())
+        }
         Error::Equilibrium { .. } | Error::Numeric(_) => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -3,3 +3,4 @@
 
 mod dyn_model;
 mod launch;
+mod spec;
