@@ -9,6 +9,7 @@ mod cli_spec;
 mod common;
 mod compare;
 mod launcher_terms;
+mod library;
 mod modes;
 mod paper;
 mod pieces;
