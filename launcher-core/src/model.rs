@@ -47,7 +47,7 @@ pub struct CoordInfo {
     /// Range of rates used when a verifier samples random states.
     pub rate_range: (f64, f64),
     /// Where a run starts this coordinate (held there while the others
-    /// settle into equilibrium, see [`crate::launch`]), or `None` to start
+    /// settle into equilibrium, see [`crate::launch()`]), or `None` to start
     /// it at the static equilibrium.
     pub start: Option<f64>,
 }
