@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use codegen::spec::Spec;
 
 use anyhow::{anyhow, bail, Context, Result};
-use launcher::core::ModelInfo;
+use launcher::core::{LaunchOptions, Model, ModelInfo, SimOptions};
 use toml::de::{DeTable, DeValue};
 
 use super::args::Assignment;
@@ -186,9 +186,46 @@ pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
     }
 }
 
+/// Start values and rates of coordinates (index, value), from `--initial`
+/// and `--initial-rate`.
+#[derive(Debug, Clone, Default)]
+pub struct Starts {
+    /// Coordinates held at a start value while the others settle.
+    pub q: Vec<(usize, f64)>,
+    /// Coordinates started with a rate.
+    pub qd: Vec<(usize, f64)>,
+}
+
+impl Starts {
+    /// `--initial` and `--initial-rate`, checked against the coordinates
+    /// of `info`.
+    pub fn new(initial: &[Assignment], rates: &[Assignment], info: &ModelInfo) -> Result<Self> {
+        Ok(Self {
+            q: check_starts("--initial", initial, info)?,
+            qd: check_starts("--initial-rate", rates, info)?,
+        })
+    }
+
+    /// The launch options of `model` with these starts.
+    pub fn options<const N: usize, M: Model<N>>(
+        &self,
+        model: &M,
+        sim: SimOptions,
+    ) -> LaunchOptions<N> {
+        let mut options = LaunchOptions::new(sim);
+        for &(i, q) in &self.q {
+            options = options.with_start(model, i, q);
+        }
+        for &(i, qd) in &self.qd {
+            options = options.with_start_rate(model, i, qd);
+        }
+        options
+    }
+}
+
 /// Checks `--initial` (or `--initial-rate`, named by `option`) against the
 /// coordinates of `info`: the index and value of each, in order.
-pub fn check_starts(
+fn check_starts(
     option: &str,
     starts: &[Assignment],
     info: &ModelInfo,

@@ -14,6 +14,9 @@ use std::path::Path;
 
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use launcher::core::EventSnapshot;
 
 use super::scenario::Run;
 
@@ -205,25 +208,35 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
         .map_err(|e| err(&e))?;
 
     let marker = RGBColor(200, 60, 40);
-    for (k, e) in events.iter().enumerate() {
-        let t = e.event.t;
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(t, y0), (t, y1)],
-                6,
-                4,
-                marker.stroke_width(1),
-            ))
-            .map_err(|e| err(&e))?;
+    for (k, &(ta, tb, ref names)) in coincident(events, (t1 - t0) * 0.005).iter().enumerate() {
+        for &t in [ta, tb].iter().take(if ta == tb { 1 } else { 2 }) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(t, y0), (t, y1)],
+                    6,
+                    4,
+                    marker.stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?;
+        }
         // Stagger the labels of events close in time.
         let y = y1 - (y1 - y0) * (0.03 + 0.06 * (k % 3) as f64);
-        let label = format!("{} ({:.4} s)", e.event.name, t);
+        let (a, b) = (format!("{ta:.4}"), format!("{tb:.4}"));
+        let when = if a == b { a } else { format!("{a} to {b}") };
+        let label = format!("{} ({when} s)", names.join(", "));
+        // Beside the marker, on its left in the right part of the plot so
+        // that the label stays inside.
+        let font = ("sans-serif", 17).into_font().color(&marker);
+        let (x, font) = if tb > t0 + 0.6 * (t1 - t0) {
+            (
+                ta - (t1 - t0) * 0.008,
+                font.pos(Pos::new(HPos::Right, VPos::Top)),
+            )
+        } else {
+            (tb + (t1 - t0) * 0.008, font)
+        };
         chart
-            .draw_series(std::iter::once(Text::new(
-                label,
-                (t + (t1 - t0) * 0.008, y),
-                ("sans-serif", 17).into_font().color(&marker),
-            )))
+            .draw_series(std::iter::once(Text::new(label, (x, y), font)))
             .map_err(|e| err(&e))?;
     }
     if lo == 0.0 && hi == 0.0 {
@@ -243,4 +256,25 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
         .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// The events in groups of those within `gap` of the one before (events
+/// that fire together, like rockets ignited at once): per group the first
+/// and last time and the names, one label each.
+fn coincident<const N: usize>(
+    events: &[EventSnapshot<N>],
+    gap: f64,
+) -> Vec<(f64, f64, Vec<&'static str>)> {
+    let mut groups: Vec<(f64, f64, Vec<&'static str>)> = Vec::new();
+    for e in events {
+        let t = e.event.t;
+        match groups.last_mut() {
+            Some((_, last, names)) if t - *last <= gap => {
+                *last = t;
+                names.push(e.event.name);
+            }
+            _ => groups.push((t, t, vec![e.event.name])),
+        }
+    }
+    groups
 }

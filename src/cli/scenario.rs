@@ -11,12 +11,12 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Result};
 use launcher::core::modes::is_rigid_body;
 use launcher::core::{
-    launch, linearize, natural_frequencies, End, Equilibrium, Integrator, LaunchError,
-    LaunchOptions, Model, ModelInfo, Notice, Observer, Outcome, OutputGrid, Row, SimError,
-    SimOptions, StopReason, Summary, Traces,
+    launch, linearize, natural_frequencies, End, Equilibrium, Integrator, LaunchError, Model,
+    ModelInfo, Notice, Observer, Outcome, OutputGrid, Row, SimError, SimOptions, StopReason,
+    Summary, Traces,
 };
 
-use super::params::Setting;
+use super::params::{Setting, Starts};
 use super::table::num;
 
 /// Integration method and its settings.
@@ -71,11 +71,9 @@ pub struct Scenario {
     pub output_dt: f64,
     /// When to stop.
     pub end: EndRule,
-    /// Coordinates started at a value (index, value), held there while the
-    /// others settle; later ones win.
-    pub starts: Vec<(usize, f64)>,
-    /// Coordinates started with a rate (index, rate).
-    pub start_rates: Vec<(usize, f64)>,
+    /// Where the run starts (`--initial`, `--initial-rate`; later ones
+    /// win).
+    pub starts: Starts,
 }
 
 impl Scenario {
@@ -190,13 +188,7 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
     let sim = SimOptions::new(sc.method.integrator(), 0.0)
         .with_end(sc.end(info))
         .with_output(OutputGrid::Uniform { dt: sc.output_dt });
-    let mut options = LaunchOptions::new(sim);
-    for &(i, q) in &sc.starts {
-        options = options.with_start(&*model, i, q);
-    }
-    for &(i, qd) in &sc.start_rates {
-        options = options.with_start_rate(&*model, i, qd);
-    }
+    let options = sc.starts.options(&*model, sim);
     let started = Instant::now();
     let mut summary = Summary::new();
     let mut traces = Traces::default();

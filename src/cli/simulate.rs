@@ -9,7 +9,7 @@ use launcher::core::Model;
 use super::args::{Method as MethodArg, SimulateArgs};
 use super::outdir::{self, Staging};
 use super::output::{self, CsvRows};
-use super::params::{check_assignments, check_starts, read_params_file, register_spec};
+use super::params::{check_assignments, read_params_file, register_spec, Starts};
 use super::scenario::{self, EndRule, Method, Scenario};
 use super::{find_spec, plot, table};
 
@@ -95,8 +95,7 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
         settings.extend(read_params_file(path, info)?);
     }
     settings.extend(check_assignments(&args.set, info)?);
-    let starts = check_starts("--initial", &args.initial, info)?;
-    let start_rates = check_starts("--initial-rate", &args.initial_rate, info)?;
+    let starts = Starts::new(&args.initial, &args.initial_rate, info)?;
     let end = match args.t_end {
         Some(t) => EndRule::At(t),
         None => EndRule::FreeTime {
@@ -110,7 +109,6 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
         output_dt: args.output_dt,
         end,
         starts,
-        start_rates,
     };
     let rows = sc.max_grid_rows(info);
     if rows > args.max_rows as f64 {

@@ -29,15 +29,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{anyhow, bail, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use launcher::core::{
-    final_phase, launch, End, Envelope, Integrator, LaunchOptions, Model, ModelInfo, OutputGrid,
-    SimOptions,
+    final_phase, launch, End, Envelope, Integrator, Model, ModelInfo, OutputGrid, SimOptions,
 };
 use rayon::prelude::*;
 
 use super::args::StudyArgs;
 use super::modes::{apply, settings};
 use super::outdir;
-use super::params::{check_name, check_starts};
+use super::params::{check_name, Starts};
 use probe::{Plan, Probe};
 use quantity::{Catalogue, Quantity};
 
@@ -53,30 +52,6 @@ pub struct Setup<M> {
     pub sim: SimOptions,
     /// Where each launch starts (`--initial`, `--initial-rate`).
     pub starts: Starts,
-}
-
-/// Start values and rates of coordinates (index, value), from `--initial`
-/// and `--initial-rate`.
-#[derive(Debug, Clone, Default)]
-pub struct Starts {
-    /// Coordinates held at a start value while the others settle.
-    pub q: Vec<(usize, f64)>,
-    /// Coordinates started with a rate.
-    pub qd: Vec<(usize, f64)>,
-}
-
-impl Starts {
-    /// The launch options of `model` with these starts.
-    fn options<const N: usize, M: Model<N>>(&self, model: &M, sim: SimOptions) -> LaunchOptions<N> {
-        let mut options = LaunchOptions::new(sim);
-        for &(i, q) in &self.q {
-            options = options.with_start(model, i, q);
-        }
-        for &(i, qd) in &self.qd {
-            options = options.with_start_rate(model, i, qd);
-        }
-        options
-    }
 }
 
 impl<M> Setup<M> {
@@ -105,10 +80,7 @@ impl<M> Setup<M> {
             .with_end(end)
             .with_output(OutputGrid::Uniform { dt: args.output_dt });
         sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))?;
-        let starts = Starts {
-            q: check_starts("--initial", &args.initial, info)?,
-            qd: check_starts("--initial-rate", &args.initial_rate, info)?,
-        };
+        let starts = Starts::new(&args.initial, &args.initial_rate, info)?;
         Ok(Self {
             model,
             info,
