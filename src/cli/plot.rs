@@ -16,8 +16,6 @@ use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use launcher::core::EventSnapshot;
-
 use super::scenario::Run;
 
 /// One figure: a coordinate from rest against time.
@@ -151,7 +149,23 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
         .points()
         .map(|(t, q)| (t, (q - rest) * fig.scale))
         .collect();
-    let (t0, t1) = run.traces.span.unwrap_or((0.0, 1.0));
+    let events: Vec<(f64, &'static str)> = (run.summary.events.iter())
+        .map(|e| (e.event.t, e.event.name))
+        .collect();
+    chart(fig, &points, run.traces.span, &events, path)
+}
+
+/// Draws the curve `points` of `fig` over the time span `span`, with a
+/// marker at each of the `events` (time, name), into the SVG file `path`.
+/// Not generic over the model's size: compiled once.
+fn chart(
+    fig: &Figure,
+    points: &[(f64, f64)],
+    span: Option<(f64, f64)>,
+    events: &[(f64, &'static str)],
+    path: &Path,
+) -> Result<()> {
+    let (t0, t1) = span.unwrap_or((0.0, 1.0));
     let (t0, t1) = if t1 > t0 { (t0, t1) } else { (t0, t0 + 1.0) };
     let (lo, hi) = points
         .iter()
@@ -160,7 +174,6 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
             (a.min(p.1), b.max(p.1))
         });
     let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 0.0) };
-    let events = &run.summary.events;
     let (y0, y1) = padded(lo.min(0.0), hi.max(0.0), !events.is_empty());
     let err = |e: &dyn std::fmt::Display| anyhow!("cannot draw `{}`: {e}", path.display());
 
@@ -250,7 +263,7 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
     }
     chart
         .draw_series(LineSeries::new(
-            points.into_iter().filter(|p| p.1.is_finite()),
+            points.iter().copied().filter(|p| p.1.is_finite()),
             BLUE.stroke_width(2),
         ))
         .map_err(|e| err(&e))?;
@@ -258,22 +271,18 @@ pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<(
     Ok(())
 }
 
-/// The events in groups of those within `gap` of the one before (events
-/// that fire together, like rockets ignited at once): per group the first
-/// and last time and the names, one label each.
-fn coincident<const N: usize>(
-    events: &[EventSnapshot<N>],
-    gap: f64,
-) -> Vec<(f64, f64, Vec<&'static str>)> {
+/// The events (time, name) in groups of those within `gap` of the one
+/// before (events that fire together, like rockets ignited at once): per
+/// group the first and last time and the names, one label each.
+fn coincident(events: &[(f64, &'static str)], gap: f64) -> Vec<(f64, f64, Vec<&'static str>)> {
     let mut groups: Vec<(f64, f64, Vec<&'static str>)> = Vec::new();
-    for e in events {
-        let t = e.event.t;
+    for &(t, name) in events {
         match groups.last_mut() {
             Some((_, last, names)) if t - *last <= gap => {
                 *last = t;
-                names.push(e.event.name);
+                names.push(name);
             }
-            _ => groups.push((t, t, vec![e.event.name])),
+            _ => groups.push((t, t, vec![name])),
         }
     }
     groups
