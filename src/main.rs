@@ -3,7 +3,8 @@
 //! models and their parameters. Run `launcher --help`.
 //!
 //! Errors end here: a message on stderr and exit code 1 (clap's usage
-//! errors exit with 2).
+//! errors exit with 2; a run interrupted by SIGINT or SIGTERM, after it has
+//! cleaned up, with 130 or 143).
 
 mod cli;
 
@@ -29,7 +30,8 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            // An interrupted run exits as shells report a signal's end.
+            ExitCode::from(cli::outdir::interrupt_status().unwrap_or(1))
         }
     }
 }

@@ -59,6 +59,15 @@ pub fn interrupted() -> Option<&'static str> {
     }
 }
 
+/// The exit status of a program that a signal interrupted: 128 plus the
+/// signal's number, as shells report it (130 for SIGINT, 143 for SIGTERM).
+pub fn interrupt_status() -> Option<u8> {
+    match SIGNAL.load(Ordering::Relaxed) {
+        0 => None,
+        s => u8::try_from(128 + s).ok(),
+    }
+}
+
 /// Fails if a signal interrupted the program.
 pub fn check_interrupt() -> Result<()> {
     match interrupted() {

@@ -680,6 +680,9 @@ fn an_interrupted_run_leaves_nothing_behind() {
         let before = std::fs::read(s.path().join("out/timeseries.csv")).unwrap();
         let o = interrupted_run(s.path(), signal);
         assert!(!o.status.success(), "SIG{signal}: the run succeeded");
+        // Cleaned up, then ended as shells report the signal: 128 + its number.
+        let status = if signal == "INT" { 130 } else { 143 };
+        assert_eq!(o.status.code(), Some(status), "SIG{signal}");
         let err = stderr(&o);
         assert!(
             err.contains(&format!("interrupted by SIG{signal}")),
