@@ -281,6 +281,10 @@ pub struct ModesArgs {
     /// Model to analyse (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     pub model: String,
+    /// A spec file to derive and analyse in-process instead of a built-in
+    /// model (no rebuild; up to 24 coordinates).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
+    pub spec: Option<PathBuf>,
     /// Set a parameter, `NAME=VALUE` (repeatable; applied after --params).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
     pub set: Vec<Assignment>,
@@ -332,6 +336,10 @@ pub struct CompareArgs {
     /// Model to simulate (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     pub model: String,
+    /// A spec file to derive and simulate in-process instead of a
+    /// built-in model (no rebuild; up to 24 coordinates).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
+    pub spec: Option<PathBuf>,
     /// Set a parameter of the simulated launch, `NAME=VALUE` (repeatable;
     /// applied after --params).
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment)]
@@ -413,6 +421,10 @@ pub struct StudyArgs {
     /// Model to study (see `launcher models`).
     #[arg(long, default_value = "launcher")]
     pub model: String,
+    /// A spec file to derive and study in-process instead of a built-in
+    /// model (no rebuild; up to 24 coordinates).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
+    pub spec: Option<PathBuf>,
     /// Start a coordinate of every launch at a value, `NAME=VALUE`
     /// (repeatable; held there while the others settle into equilibrium).
     #[arg(long = "initial", value_name = "NAME=VALUE", value_parser = parse_assignment)]

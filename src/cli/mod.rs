@@ -1,5 +1,38 @@
 //! The modules of the `launcher` program.
 
+/// Runs `$body` with `$m` bound to the model a command names: the spec file
+/// `$spec` derived in-process if it is `Some`, else the built-in model
+/// `$name`; evaluates to the body's value, with an error for an unknown
+/// model or a spec of more coordinates than an in-process model has.
+///
+/// The body is compiled once per built-in model and once per size of an
+/// in-process model (`launcher::with_spec_model!`).
+macro_rules! with_chosen_model {
+    ($name:expr, $spec:expr, |$m:ident| $body:expr) => {{
+        let spec: Option<&std::path::Path> = $spec;
+        let name: &str = $name;
+        match spec {
+            Some(path) => {
+                let model = $crate::cli::simulate::load_spec(path)?;
+                let n = model.dim();
+                anyhow::Context::with_context(launcher::with_spec_model!(model, |$m| $body), || {
+                    format!(
+                        "{}: the model has {n} coordinates; a spec runs in-process with at most {}",
+                        path.display(),
+                        launcher::spec_model::MAX_N
+                    )
+                })?
+            }
+            None => {
+                $crate::cli::find_spec(name)?;
+                anyhow::Context::with_context(launcher::with_model!(name, |$m| $body), || {
+                    format!("model `{name}` is not compiled into this program")
+                })?
+            }
+        }
+    }};
+}
+
 pub mod args;
 pub mod compare;
 pub mod info;

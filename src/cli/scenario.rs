@@ -193,11 +193,10 @@ pub fn run<const N: usize, M: Model<N>, O: Observer<N>>(
     let mut summary = Summary::new();
     let mut traces = Traces::default();
     let mut notices = Notices::default();
-    let result = launch(
-        model,
-        &options,
-        &mut (sink, &mut summary, &mut traces, &mut notices),
-    );
+    // Through `dyn`: one instantiation of the driver per model for every command.
+    let mut observers = (sink, &mut summary, &mut traces, &mut notices);
+    let observer: &mut dyn Observer<N> = &mut observers;
+    let result = launch(model, &options, observer);
     let wall = started.elapsed();
     let launched = match result {
         Ok(l) => l,

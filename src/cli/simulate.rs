@@ -3,7 +3,7 @@
 //! the summary and the plots, moves the folder into place and prints the
 //! table.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use launcher::core::Model;
 
 use super::args::{Method as MethodArg, SimulateArgs};
@@ -11,7 +11,7 @@ use super::outdir::{self, Staging};
 use super::output::{self, CsvRows};
 use super::params::{check_assignments, read_params_file, register_spec, Starts};
 use super::scenario::{self, EndRule, Method, Scenario};
-use super::{find_spec, plot, table};
+use super::{plot, table};
 
 /// Default step of RK4 [s].
 const RK4_STEP: f64 = 1e-5;
@@ -26,22 +26,9 @@ const BYTES_PER_FIELD: f64 = 20.0;
 
 /// Runs `simulate`; returns the text to print.
 pub fn simulate(args: &SimulateArgs) -> Result<String> {
-    if let Some(path) = &args.spec {
-        let model = load_spec(path)?;
-        let n = model.dim();
-        return launcher::with_spec_model!(model, |m| simulate_model(m, args)).with_context(
-            || {
-                format!(
-                    "{}: the model has {n} coordinates; a spec runs in-process with at most {}",
-                    path.display(),
-                    launcher::spec_model::MAX_N
-                )
-            },
-        )?;
-    }
-    find_spec(&args.model)?;
-    launcher::with_model!(args.model.as_str(), |m| simulate_model(m, args))
-        .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
+    with_chosen_model!(&args.model, args.spec.as_deref(), |m| simulate_model(
+        m, args
+    ))
 }
 
 /// Derives the spec file `path` in-process, its spec kept for the checks

@@ -300,3 +300,131 @@ fn a_rigid_body_mode_is_named() {
         "{out}"
     );
 }
+
+/// Every file in `dir`, by name, with its bytes.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+/// `modes`, `compare` and the three studies on the launcher's spec file,
+/// derived in-process, write what they write for the built-in launcher,
+/// byte for byte, and print the same text.
+#[test]
+fn analyses_of_the_spec_equal_the_builtin_launcher() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let spec = spec_path("launcher");
+    let shots: Vec<String> = (1..=3)
+        .map(|i| {
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("docs/compare-example/shot_{i}.csv"))
+                .display()
+                .to_string()
+        })
+        .collect();
+    let shots: Vec<&str> = shots.iter().map(String::as_str).collect();
+    let commands: Vec<(&str, Vec<&str>)> = vec![
+        ("modes", vec!["modes", "--set", "m_r=60"]),
+        ("compare", [&["compare"][..], &shots].concat()),
+        ("sweep", vec!["sweep", "b_cil", "--range", "1e5:3e5:2"]),
+        (
+            "sensitivity",
+            vec!["sensitivity", "--param", "m_r", "--param", "e_R"],
+        ),
+        ("dispersion", vec!["dispersion", "--samples", "3"]),
+    ];
+    for (name, args) in commands {
+        let run = |label: &str, extra: &[&str]| {
+            let out = format!("{name}-{label}");
+            let mut all: Vec<&str> = args.clone();
+            all.extend_from_slice(extra);
+            all.extend_from_slice(&["--no-plots", "--out", &out]);
+            let text = ok(&launcher(d, &all));
+            (text.replace(&out, "OUT"), files(&d.join(&out)))
+        };
+        let builtin = run("builtin", &[]);
+        let from_spec = run("spec", &["--spec", &spec]);
+        assert!(!builtin.1.is_empty(), "{name} wrote no files");
+        assert_eq!(builtin.0, from_spec.0, "{name}: printed text differs");
+        for ((f, a), (g, b)) in builtin.1.iter().zip(&from_spec.1) {
+            assert_eq!(f, g, "{name}: file lists differ");
+            assert!(a == b, "{name}: {f} differs");
+        }
+        assert_eq!(
+            builtin.1.len(),
+            from_spec.1.len(),
+            "{name}: file lists differ"
+        );
+    }
+}
+
+/// A spec that is no built-in model, analysed without a rebuild: the
+/// spring-mass-damper made stiffer and undamped has its one mode at
+/// `sqrt(k/m) / (2 pi)`, while the built-in model keeps its own.
+#[test]
+fn an_edited_spec_is_analysed_without_a_rebuild() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let source = std::fs::read_to_string(spec_path("spring_mass_damper")).unwrap();
+    let edited = source
+        .replace("k = { value = 10.0,", "k = { value = 400.0,")
+        .replace("[5.0, 20.0]", "[100.0, 800.0]")
+        .replace("c = { value = 0.5,", "c = { value = 0.0,");
+    assert_ne!(edited, source);
+    std::fs::write(d.join("stiff.toml"), &edited).unwrap();
+    ok(&launcher(
+        d,
+        &["modes", "--spec", "stiff.toml", "--no-plots", "--out", "m"],
+    ));
+    let modes = std::fs::read_to_string(d.join("m/modes.csv")).unwrap();
+    let row: Vec<&str> = modes.lines().nth(1).unwrap().split(',').collect();
+    let f: f64 = row[2].parse().unwrap();
+    let exact = 20.0 / std::f64::consts::TAU;
+    assert!(
+        (f - exact).abs() < 1e-12 * exact,
+        "f_n = {f}, expected {exact}"
+    );
+    assert_eq!(
+        row[4].parse::<f64>().unwrap(),
+        0.0,
+        "zeta of an undamped spring"
+    );
+    // The built-in model of the same name keeps its own stiffness.
+    ok(&launcher(
+        d,
+        &[
+            "modes",
+            "--model",
+            "spring_mass_damper",
+            "--no-plots",
+            "--out",
+            "b",
+        ],
+    ));
+    let builtin = std::fs::read_to_string(d.join("b/modes.csv")).unwrap();
+    let fb: f64 = builtin
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let exact = 10f64.sqrt() / std::f64::consts::TAU;
+    assert!(
+        (fb - exact).abs() < 1e-12 * exact,
+        "f_n = {fb}, expected {exact}"
+    );
+}

@@ -18,12 +18,11 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use launcher::core::{
-    launch, Integrator, LaunchOptions, Model, ModelInfo, OutputGrid, Record, SimOptions,
+    launch, Integrator, LaunchOptions, Model, ModelInfo, Observer, OutputGrid, Record, SimOptions,
 };
 use serde::Serialize;
 
 use super::args::{Band, CompareArgs};
-use super::find_spec;
 use super::modes::{apply, exact, num, settings};
 use super::outdir::{self, Staging};
 use super::params::{did_you_mean, Setting};
@@ -36,44 +35,57 @@ const MAX_GRID: usize = 2_000_000;
 /// Most rows of the simulated launch's record.
 const MAX_SIM_ROWS: f64 = 200_000.0;
 
-/// A simulated launch: the rest state it starts from and its record.
-pub struct Launch<const N: usize> {
-    /// Coordinates at rest.
-    pub rest: [f64; N],
-    /// Outputs at rest (rates zero, t = 0, first phase).
-    pub rest_outputs: Vec<f64>,
-    /// The run.
-    pub record: Record<N>,
+/// The simulated signal: one series of a launch, on the launch's rows.
+pub struct Simulated {
+    /// Times of the rows [s].
+    pub times: Vec<f64>,
+    /// The series at those times, as computed.
+    pub values: Vec<f64>,
+    /// Its value at rest (rates zero, t = 0, first phase).
+    pub rest: f64,
+    /// The events of the launch: (name, time).
+    pub events: Vec<(&'static str, f64)>,
 }
 
-/// The launch scenario from rest to `t_end` with rows every `dt`: the one
-/// place where `compare` runs the model (the static equilibrium in the
-/// first phase, then DOPRI5 at rtol 1e-9, atol 1e-12 with events, as
-/// `simulate` does by default).
-pub fn simulated_launch<const N: usize, M: Model<N>>(
+/// The launch scenario from rest to `t_end` with rows every `dt`, and its
+/// series `series`: the one place where `compare` runs the model (the
+/// static equilibrium in the first phase, then DOPRI5 at rtol 1e-9, atol
+/// 1e-12 with events, as `simulate` does by default). The only part of
+/// `compare` compiled once per model and size.
+fn simulate_series<const N: usize, M: Model<N>>(
     model: &mut M,
     settings: &[Setting],
     t_end: f64,
     dt: f64,
-) -> Result<Launch<N>> {
+    series: Series,
+) -> Result<Simulated> {
     let info = model.info();
     apply(model, settings)?;
     let options = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), t_end)
         .with_output(OutputGrid::Uniform { dt });
     let mut record = Record::new(info);
-    let launched = launch(model, &LaunchOptions::new(options), &mut record)
+    // Through `dyn`: one instantiation of the driver per model for every command.
+    let observer: &mut dyn Observer<N> = &mut record;
+    let launched = launch(model, &LaunchOptions::new(options), observer)
         .map_err(|e| anyhow!("the simulated launch failed: {e}"))?;
     let rest = launched.rest;
-    // The outputs at rest, in the first phase (where the rest state is).
-    let end_phase = model.phase();
-    model.set_phase(0);
-    let mut rest_outputs = vec![0.0; info.outputs.len()];
-    model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
-    model.set_phase(end_phase);
-    Ok(Launch {
-        rest: rest.q,
-        rest_outputs,
-        record,
+    let (values, rest) = match series {
+        Series::Output(j) => {
+            // The outputs at rest, in the first phase (where the rest state is).
+            let end_phase = model.phase();
+            model.set_phase(0);
+            let mut rest_outputs = vec![0.0; info.outputs.len()];
+            model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
+            model.set_phase(end_phase);
+            (record.output_series(j).collect(), rest_outputs[j])
+        }
+        Series::Coordinate(i) => (record.q.iter().map(|q| q[i]).collect(), rest.q[i]),
+    };
+    Ok(Simulated {
+        events: record.events.iter().map(|e| (e.name, e.t)).collect(),
+        times: record.times,
+        values,
+        rest,
     })
 }
 
@@ -114,13 +126,28 @@ pub struct Comparison {
 
 /// Runs `compare`; returns the text to print.
 pub fn compare(args: &CompareArgs) -> Result<String> {
-    find_spec(&args.model)?;
-    launcher::with_model!(args.model.as_str(), |m| compare_model(m, args))
-        .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
+    with_chosen_model!(&args.model, args.spec.as_deref(), |m| compare_model(
+        m, args
+    ))
 }
 
 fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) -> Result<String> {
     let info = model.info();
+    compare_with(info, args, &mut |settings, t_end, dt, series| {
+        simulate_series(&mut model, settings, t_end, dt, series)
+    })
+}
+
+/// The simulated launch of `compare`: (settings, end time, row interval,
+/// series) to the series.
+type SimulateSeries<'a> = dyn FnMut(&[Setting], f64, f64, Series) -> Result<Simulated> + 'a;
+
+/// `compare` on the model described by `info`, which `simulate` launches.
+fn compare_with(
+    info: &'static ModelInfo,
+    args: &CompareArgs,
+    simulate: &mut SimulateSeries<'_>,
+) -> Result<String> {
     // Every check of the input before anything runs or is written.
     let settings = settings(args.params.as_deref(), &args.set, info)?;
     let curves = args
@@ -235,7 +262,7 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
     // MAX_SIM_ROWS rows however long the measurements are).
     let t_end = grid.time(grid.len - 1).max(t1);
     let sim_dt = (dt / 4.0).min(1e-3).max(t_end / MAX_SIM_ROWS);
-    let launch = simulated_launch(&mut model, &settings, t_end.max(sim_dt), sim_dt)?;
+    let sim = simulate(&settings, t_end.max(sim_dt), sim_dt, series)?;
     let times = grid.times();
     let resampled: Vec<Vec<f64>> = curves
         .iter()
@@ -248,20 +275,15 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
         })
         .collect();
     let simulated: Vec<f64> = {
-        let r = &launch.record;
-        let (values, rest): (Vec<f64>, f64) = match series {
-            Series::Output(j) => (r.output_series(j).collect(), launch.rest_outputs[j]),
-            Series::Coordinate(i) => (r.q.iter().map(|q| q[i]).collect(), launch.rest[i]),
-        };
-        let base = if args.absolute { 0.0 } else { rest };
+        let base = if args.absolute { 0.0 } else { sim.rest };
         times
             .iter()
             .map(|&x| {
                 // At rest until the launch starts at t = 0.
                 let v = if x <= 0.0 {
-                    rest
+                    sim.rest
                 } else {
-                    interpolate(&r.times, &values, x)
+                    interpolate(&sim.times, &sim.values, x)
                 };
                 (v - base) * to_display
             })
@@ -274,7 +296,6 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
     };
     let inside = measured_inside(&resampled, &sp, &band_sigma);
     let dev = deviation(&grid, &sp, &simulated, &band_sigma);
-    let events = launch.record.events.iter().map(|e| (e.name, e.t)).collect();
     let cmp = Comparison {
         model: info.name,
         signal,
@@ -290,7 +311,7 @@ fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) 
         measured_inside: inside,
         simulated,
         deviation: dev,
-        events,
+        events: sim.events,
     };
 
     let mut staging = Staging::new(&args.out, args.force)?;

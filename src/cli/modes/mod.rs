@@ -20,7 +20,6 @@ use launcher::core::{
 };
 
 use super::args::ModesArgs;
-use super::find_spec;
 use super::outdir::{self, Staging};
 use super::params::{check_assignments, did_you_mean, read_params_file, Setting};
 
@@ -97,9 +96,7 @@ pub struct Analysis<const N: usize> {
 
 /// Runs `modes`; returns the text to print.
 pub fn modes(args: &ModesArgs) -> Result<String> {
-    find_spec(&args.model)?;
-    launcher::with_model!(args.model.as_str(), |m| modes_model(m, args))
-        .with_context(|| format!("model `{}` is not compiled into this program", args.model))?
+    with_chosen_model!(&args.model, args.spec.as_deref(), |m| modes_model(m, args))
 }
 
 fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> Result<String> {

@@ -17,16 +17,15 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Context, Result};
-use launcher::core::{final_phase, Model};
+use launcher::core::final_phase;
 
 use super::plot::{self, Hist};
 use super::probe::Plan;
 use super::quantity::Quantity;
 use super::scatter::{read_scatter_file, sample, Dist, Scatter};
 use super::stats::{correlation, mean_sd, percentile, sorted_finite, Histogram};
-use super::{cell, check_param, column, display_unit, field, measure, num, run_jobs, write, Setup};
+use super::{cell, check_param, column, display_unit, field, num, run_jobs, write, Setup};
 use crate::cli::args::DispersionArgs;
-use crate::cli::find_spec;
 use crate::cli::outdir::{self, Staging};
 
 /// The percentiles reported.
@@ -34,15 +33,9 @@ const PERCENTILES: [f64; 7] = [1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0];
 
 /// Runs `dispersion`; returns the text to print.
 pub fn dispersion(args: &DispersionArgs) -> Result<String> {
-    find_spec(&args.study.model)?;
-    launcher::with_model!(args.study.model.as_str(), |m| dispersion_model(m, args)).with_context(
-        || {
-            format!(
-                "model `{}` is not compiled into this program",
-                args.study.model
-            )
-        },
-    )?
+    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
+        dispersion_model(super::erase(m), args)
+    })
 }
 
 /// Statistics of one series of values.
@@ -80,10 +73,7 @@ impl Stat {
     }
 }
 
-fn dispersion_model<const N: usize, M: Model<N> + Clone + Send>(
-    model: M,
-    args: &DispersionArgs,
-) -> Result<String> {
+fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
     let info = setup.info;
     let cat = &setup.catalogue;
@@ -140,7 +130,8 @@ fn dispersion_model<const N: usize, M: Model<N> + Clone + Send>(
                 .iter()
                 .map(|s| (s.name.as_str(), sample(s, seed, k as u64)))
                 .collect();
-            let r = measure(m, &setup.sim, &setup.starts, &plan, &quantities, &draws)
+            let r = m
+                .measure(&setup.sim, &setup.starts, &plan, &quantities, &draws)
                 .with_context(|| format!("sample {k} (seed {seed})"))?;
             Ok((draws.iter().map(|d| d.1).collect::<Vec<f64>>(), r))
         },

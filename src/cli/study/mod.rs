@@ -11,8 +11,9 @@
 //! its job's place, and every reduction afterwards runs in job order, so
 //! the output is the same, bit for bit, whatever the number of threads.
 //!
-//! The code is generic over the model (`M: Model<N> + Clone + Send`); what
-//! it knows of the launcher is in [`quantity::catalogue`].
+//! The studies see the model as a [`Subject`], its type and number of
+//! coordinates erased, so that their code is compiled once; what they know
+//! of the launcher is in [`quantity::catalogue`].
 
 pub mod dispersion;
 mod plot;
@@ -29,21 +30,123 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{anyhow, bail, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use launcher::core::{
-    final_phase, launch, End, Envelope, Integrator, Model, ModelInfo, OutputGrid, SimOptions,
+    final_phase, launch, End, Envelope, Integrator, Model, ModelInfo, Observer, OutputGrid,
+    SimOptions,
 };
 use rayon::prelude::*;
 
 use super::args::StudyArgs;
-use super::modes::{apply, settings};
+use super::modes::settings;
 use super::outdir;
 use super::params::{check_name, Starts};
 use probe::{Plan, Probe};
 use quantity::{Catalogue, Quantity};
 
+/// A model as the studies launch it, its type and number of coordinates
+/// erased: the study code is compiled once, and only the launch itself
+/// ([`Sized::measure`]) once per model type and size (which a spec run
+/// in-process has 24 of).
+pub trait Subject: Send {
+    /// The model's description.
+    fn info(&self) -> &'static ModelInfo;
+    /// The value of parameter `name`.
+    fn param(&self, name: &str) -> Option<f64>;
+    /// Sets parameter `name`.
+    fn set_param(&mut self, name: &str, value: f64) -> Result<()>;
+    /// Checks the integration options for this model.
+    fn validate(&self, sim: &SimOptions) -> Result<()>;
+    /// Launches the model with `overrides` set on top of its parameters
+    /// and measures `quantities`.
+    fn measure(
+        &mut self,
+        sim: &SimOptions,
+        starts: &Starts,
+        plan: &Plan,
+        quantities: &[Quantity],
+        overrides: &[(&str, f64)],
+    ) -> Result<Measured>;
+    /// A copy of the model, parameters included.
+    fn boxed(&self) -> Box<dyn Subject>;
+}
+
+impl Clone for Box<dyn Subject> {
+    fn clone(&self) -> Self {
+        self.boxed()
+    }
+}
+
+/// A [`Model<N>`] as a [`Subject`].
+pub struct Sized<const N: usize, M>(pub M);
+
+/// `model` as a [`Subject`].
+pub fn erase<const N: usize, M>(model: M) -> Box<dyn Subject>
+where
+    M: Model<N> + Clone + Send + 'static,
+{
+    Box::new(Sized::<N, M>(model))
+}
+
+impl<const N: usize, M> Subject for Sized<N, M>
+where
+    M: Model<N> + Clone + Send + 'static,
+{
+    fn info(&self) -> &'static ModelInfo {
+        self.0.info()
+    }
+    fn param(&self, name: &str) -> Option<f64> {
+        self.0.param(name)
+    }
+    fn set_param(&mut self, name: &str, value: f64) -> Result<()> {
+        self.0.set_param(name, value).map_err(|e| anyhow!("{e}"))
+    }
+    fn validate(&self, sim: &SimOptions) -> Result<()> {
+        sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))
+    }
+    fn measure(
+        &mut self,
+        sim: &SimOptions,
+        starts: &Starts,
+        plan: &Plan,
+        quantities: &[Quantity],
+        overrides: &[(&str, f64)],
+    ) -> Result<Measured> {
+        let model = &mut self.0;
+        let describe = || {
+            overrides
+                .iter()
+                .map(|(n, v)| format!("{n} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for (name, value) in overrides {
+            model.set_param(name, *value).map_err(|e| anyhow!("{e}"))?;
+        }
+        let mut probe = Probe::<N>::new(plan);
+        let options = starts.options(&*model, *sim);
+        // Through `dyn`: one instantiation of the driver per model for every command.
+        let observer: &mut dyn Observer<N> = &mut probe;
+        launch(model, &options, observer)
+            .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
+        if probe.interrupted {
+            outdir::check_interrupt()?;
+        }
+        let entered = plan.final_phase.is_none() || probe.entry.is_some();
+        Ok(Measured {
+            values: quantities.iter().map(|q| probe.measure(q)).collect(),
+            traces: std::mem::take(&mut probe.traces),
+            entered,
+            t_entry: probe.entry.as_ref().map(|e| e.t),
+        })
+    }
+    fn boxed(&self) -> Box<dyn Subject> {
+        Box::new(Sized::<N, M>(self.0.clone()))
+    }
+}
+
 /// What every launch of a study shares.
-pub struct Setup<M> {
+pub struct Setup {
     /// The model with the settings of `--params` and `--set` applied.
-    pub model: M,
+    pub model: Box<dyn Subject>,
     /// Its description.
     pub info: &'static ModelInfo,
     /// The model's quantities and the studies' defaults.
@@ -54,15 +157,13 @@ pub struct Setup<M> {
     pub starts: Starts,
 }
 
-impl<M> Setup<M> {
+impl Setup {
     /// Checks `args` against the model and applies the parameter settings.
-    pub fn new<const N: usize>(mut model: M, args: &StudyArgs) -> Result<Self>
-    where
-        M: Model<N>,
-    {
+    pub fn new(mut model: Box<dyn Subject>, args: &StudyArgs) -> Result<Self> {
         let info = model.info();
-        let settings = settings(args.params.as_deref(), &args.set, info)?;
-        apply(&mut model, &settings)?;
+        for s in settings(args.params.as_deref(), &args.set, info)? {
+            model.set_param(&s.name, s.value)?;
+        }
         let end = match final_phase(info) {
             Some(phase) => End::AfterPhase {
                 phase,
@@ -79,7 +180,7 @@ impl<M> Setup<M> {
         let sim = SimOptions::new(Integrator::dopri5(args.rtol, args.atol), 0.0)
             .with_end(end)
             .with_output(OutputGrid::Uniform { dt: args.output_dt });
-        sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))?;
+        model.validate(&sim)?;
         let starts = Starts::new(&args.initial, &args.initial_rate, info)?;
         Ok(Self {
             model,
@@ -91,10 +192,7 @@ impl<M> Setup<M> {
     }
 
     /// The value of parameter `name` in the study's base model.
-    pub fn param<const N: usize>(&self, name: &str) -> f64
-    where
-        M: Model<N>,
-    {
+    pub fn param(&self, name: &str) -> f64 {
         self.model.param(name).unwrap_or(f64::NAN)
     }
 }
@@ -117,42 +215,6 @@ pub struct Measured {
     pub entered: bool,
     /// Time of the event into the last phase, if it fired.
     pub t_entry: Option<f64>,
-}
-
-/// Launches `model` with `overrides` set on top of its parameters and
-/// measures `quantities`.
-pub fn measure<const N: usize, M: Model<N>>(
-    model: &mut M,
-    sim: &SimOptions,
-    starts: &Starts,
-    plan: &Plan,
-    quantities: &[Quantity],
-    overrides: &[(&str, f64)],
-) -> Result<Measured> {
-    let describe = || {
-        overrides
-            .iter()
-            .map(|(n, v)| format!("{n} = {v}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    for (name, value) in overrides {
-        model.set_param(name, *value).map_err(|e| anyhow!("{e}"))?;
-    }
-    let mut probe = Probe::<N>::new(plan);
-    let options = starts.options(&*model, *sim);
-    launch(model, &options, &mut probe)
-        .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
-    if probe.interrupted {
-        outdir::check_interrupt()?;
-    }
-    let entered = plan.final_phase.is_none() || probe.entry.is_some();
-    Ok(Measured {
-        values: quantities.iter().map(|q| probe.measure(q)).collect(),
-        traces: std::mem::take(&mut probe.traces),
-        entered,
-        t_entry: probe.entry.as_ref().map(|e| e.t),
-    })
 }
 
 /// Runs `f` on a copy of `model` for every job, in parallel on `threads`

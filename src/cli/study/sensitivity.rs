@@ -22,28 +22,21 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{anyhow, bail, Context, Result};
-use launcher::core::{final_phase, Model, ParamInfo};
+use anyhow::{anyhow, bail, Result};
+use launcher::core::{final_phase, ParamInfo};
 
 use super::plot::{self, Bars};
 use super::probe::Plan;
 use super::quantity::Quantity;
-use super::{cell, check_param, display_unit, field, measure, num, run_jobs, write, Setup};
+use super::{cell, check_param, display_unit, field, num, run_jobs, write, Setup};
 use crate::cli::args::{relative_step, SensitivityArgs};
-use crate::cli::find_spec;
 use crate::cli::outdir::{self, Staging};
 
 /// Runs `sensitivity`; returns the text to print.
 pub fn sensitivity(args: &SensitivityArgs) -> Result<String> {
-    find_spec(&args.study.model)?;
-    launcher::with_model!(args.study.model.as_str(), |m| sensitivity_model(m, args)).with_context(
-        || {
-            format!(
-                "model `{}` is not compiled into this program",
-                args.study.model
-            )
-        },
-    )?
+    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
+        sensitivity_model(super::erase(m), args)
+    })
 }
 
 /// Whether a parameter is a switch (see the module docs).
@@ -91,10 +84,7 @@ impl Entry {
     }
 }
 
-fn sensitivity_model<const N: usize, M: Model<N> + Clone + Send>(
-    model: M,
-    args: &SensitivityArgs,
-) -> Result<String> {
+fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
     let info = setup.info;
     let cat = &setup.catalogue;
@@ -206,7 +196,7 @@ fn sensitivity_model<const N: usize, M: Model<N> + Clone + Send>(
                     .map(|(n, v)| (n.as_str(), v * (1.0 + job.sign * steps[job.step])))
                     .collect(),
             };
-            measure(m, &setup.sim, &setup.starts, &plan, &quantities, &over)
+            m.measure(&setup.sim, &setup.starts, &plan, &quantities, &over)
         },
     )?;
     let base: Vec<f64> = results[0].values.iter().map(|v| v.0).collect();

@@ -20,19 +20,17 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{bail, Context, Result};
-use launcher::core::{final_phase, Model};
+use anyhow::{bail, Result};
+use launcher::core::final_phase;
 
 use super::plot::{self, Curve, Heat, Panel};
 use super::probe::Plan;
 use super::quantity::{Measure, Quantity, Series};
 use super::stats::{line_fit, LineFit};
 use super::{
-    cell, check_param, column, display_unit, field, measure, num, run_jobs, values, write,
-    Measured, Setup,
+    cell, check_param, column, display_unit, field, num, run_jobs, values, write, Measured, Setup,
 };
 use crate::cli::args::{Fit, SweepArgs};
-use crate::cli::find_spec;
 use crate::cli::outdir::{self, Staging};
 
 /// Total trace buckets per traced series over all launches.
@@ -40,15 +38,9 @@ const TRACE_BUDGET: usize = 16_384;
 
 /// Runs `sweep`; returns the text to print.
 pub fn sweep(args: &SweepArgs) -> Result<String> {
-    find_spec(&args.study.model)?;
-    launcher::with_model!(args.study.model.as_str(), |m| sweep_model(m, args)).with_context(
-        || {
-            format!(
-                "model `{}` is not compiled into this program",
-                args.study.model
-            )
-        },
-    )?
+    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
+        sweep_model(super::erase(m), args)
+    })
 }
 
 /// A swept parameter and its values.
@@ -110,10 +102,7 @@ impl Axis {
     }
 }
 
-fn sweep_model<const N: usize, M: Model<N> + Clone + Send>(
-    model: M,
-    args: &SweepArgs,
-) -> Result<String> {
+fn sweep_model(model: Box<dyn super::Subject>, args: &SweepArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
     let info = setup.info;
     // Every check of the input before anything runs or is written.
@@ -204,7 +193,7 @@ fn sweep_model<const N: usize, M: Model<N> + Clone + Send>(
             if let (Some(n), Some(b)) = (yn, b) {
                 over.push((n, b));
             }
-            measure(m, &setup.sim, &setup.starts, &plan, &quantities, &over)
+            m.measure(&setup.sim, &setup.starts, &plan, &quantities, &over)
         },
     )?;
 
