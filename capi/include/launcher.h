@@ -115,6 +115,14 @@ const char *launcher_model_name(size_t index);
 /* Creates the model `name` (default parameters, first phase) in *out; free
  * it with launcher_model_free (NULL is ignored). */
 int launcher_model_new(const char *name, launcher_model **out);
+
+/* Derives the spec `text` (the TOML of a model spec) in-process and creates
+ * its model (default parameters, first phase) in *out, with no code
+ * generated or compiled; `label` names the text in error messages, which
+ * give every error as `label:line:col: message` (LAUNCHER_ERR_INVALID). The
+ * model computes what the generated code of the same spec computes, bit for
+ * bit. Free it with launcher_model_free. */
+int launcher_model_from_spec(const char *text, const char *label, launcher_model **out);
 void launcher_model_free(launcher_model *model);
 
 int launcher_model_sizes(const launcher_model *model, launcher_sizes *out);

@@ -134,6 +134,26 @@ extern "C" fn launcher_model_new(name: *const c_char, out: *mut *mut LauncherMod
 }
 
 #[unsafe(no_mangle)]
+extern "C" fn launcher_model_from_spec(
+    text: *const c_char,
+    label: *const c_char,
+    out: *mut *mut LauncherModel,
+) -> c_int {
+    guard(|| {
+        if out.is_null() {
+            return Err(null_arg("out"));
+        }
+        // SAFETY: header contract (module docs).
+        let text = unsafe { self::text(text, "text") }?;
+        // SAFETY: header contract (module docs).
+        let label = unsafe { self::text(label, "label") }?;
+        let m = Box::new(LauncherModel::from_spec(text, label)?);
+        // SAFETY: `out` is non-null and writable (header contract).
+        unsafe { put(out, Box::into_raw(m), "out") }
+    })
+}
+
+#[unsafe(no_mangle)]
 extern "C" fn launcher_model_free(model: *mut LauncherModel) {
     if model.is_null() {
         return;

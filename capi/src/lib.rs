@@ -239,7 +239,15 @@ fn model_names() -> &'static [CString] {
 
 impl LauncherModel {
     fn new(name: &str) -> CResult<Self> {
-        let inner = launcher_embed::builtin(name)?;
+        Ok(Self::of(launcher_embed::builtin(name)?))
+    }
+
+    /// The spec `text` derived in-process (`label` names it in errors).
+    fn from_spec(text: &str, label: &str) -> CResult<Self> {
+        Ok(Self::of(launcher_embed::spec::from_source(text, label)?))
+    }
+
+    fn of(inner: Box<dyn launcher_embed::DynModel>) -> Self {
         let info = inner.info();
         let names = [
             c_names(info.coordinates.iter().map(|c| c.name)),
@@ -248,7 +256,7 @@ impl LauncherModel {
             c_names(info.phases.iter().map(|p| p.name)),
             c_names(info.events.iter().map(|e| e.name)),
         ];
-        Ok(Self { inner, names })
+        Self { inner, names }
     }
 
     fn sizes(&self) -> LauncherSizes {

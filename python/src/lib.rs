@@ -109,6 +109,28 @@ impl Model {
         })
     }
 
+    /// The model of a spec file, derived in-process (no code generated or
+    /// compiled; what the generated code of the same spec computes, bit for
+    /// bit). A malformed spec raises ValueError with every error as
+    /// `file:line:col: message`.
+    #[staticmethod]
+    fn from_spec(path: std::path::PathBuf) -> PyResult<Self> {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| PyValueError::new_err(format!("cannot read `{}`: {e}", path.display())))?;
+        Self::from_source(&text, &path.display().to_string())
+    }
+
+    /// The model of the spec `text`, derived in-process; `label` names the
+    /// text in error messages (its file stem is the model's name unless
+    /// the spec sets `[model] name`).
+    #[staticmethod]
+    #[pyo3(signature = (text, label = "spec.toml"))]
+    fn from_source(text: &str, label: &str) -> PyResult<Self> {
+        Ok(Self {
+            inner: launcher_embed::spec::from_source(text, label).map_err(py_err)?,
+        })
+    }
+
     /// Model name.
     #[getter]
     fn name(&self) -> &'static str {

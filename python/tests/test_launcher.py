@@ -1,6 +1,7 @@
 """The Python module against the physics of the model and its own summary."""
 
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import pytest
 import launcher
 
 RNG = np.random.default_rng(12)
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def random_state(m):
@@ -150,3 +152,54 @@ def test_stiffer_damping_lowers_the_tip_deflection():
         for b in (1.5e5, 3e5)
     ]
     assert peaks[1] < peaks[0]
+
+
+SPRING = """
+[model]
+description = "mass on a spring"
+[parameters]
+m = { value = 2.0 }
+k = { value = 50.0 }
+c = { value = 0.3 }
+[coordinates]
+x = { range = [-1.0, 1.0], rate_range = [-2.0, 2.0] }
+[[frame]]
+name = "slider"
+parent = "ground"
+origin = ["x", "0", "0"]
+[[body]]
+name = "mass"
+frame = "slider"
+mass = "m"
+[[spring]]
+name = "spring"
+stiffness = "k"
+deflection = "x"
+[[damper]]
+name = "dashpot"
+coefficient = "c"
+deflection = "x"
+"""
+
+
+def test_a_spec_runs_without_a_rebuild(tmp_path):
+    path = tmp_path / "spring.toml"
+    path.write_text(SPRING)
+    m = launcher.Model.from_spec(str(path))
+    assert m.name == "spring" and m.n == 1
+    m["k"] = 80.0
+    A, S = m.mass_matrix_rhs([0.1], [0.5], t=0.0)
+    assert A[0, 0] == 2.0
+    assert S[0] == pytest.approx(-80.0 * 0.1 - 0.3 * 0.5, rel=1e-15)
+    # The shipped launcher spec gives the built-in model's numbers bit for bit.
+    spec = launcher.Model.from_source(
+        open(ROOT / "model-spec" / "launcher.toml").read(), "launcher.toml")
+    builtin = launcher.Model()
+    for phase in ["held", "ramp", "free"]:
+        spec.phase = builtin.phase = phase
+        q, qd = random_state(builtin)
+        a1, s1 = spec.mass_matrix_rhs(q, qd, t=0.05)
+        a2, s2 = builtin.mass_matrix_rhs(q, qd, t=0.05)
+        assert np.array_equal(a1, a2) and np.array_equal(s1, s2)
+    with pytest.raises(ValueError, match=r"bad\.toml:2:"):
+        launcher.Model.from_source("[parameters]\nm = { value = }\n", "bad.toml")

@@ -136,6 +136,36 @@ int main(void) {
     CHECK(launcher_model_get_phase(m, &phase));
     printf("phase_after_run %zu\n", phase);
 
+    /* A spec derived at run time, with no code generated: a mass on a
+     * spring and a dashpot, m x'' = -k x - c x'. */
+    static const char spec[] =
+        "[model]\ndescription = \"mass on a spring\"\n"
+        "[parameters]\nm = { value = 2.0 }\nk = { value = 50.0 }\nc = { value = 0.3 }\n"
+        "[coordinates]\nx = { range = [-1.0, 1.0], rate_range = [-2.0, 2.0] }\n"
+        "[[frame]]\nname = \"slider\"\nparent = \"ground\"\norigin = [\"x\", \"0\", \"0\"]\n"
+        "[[body]]\nname = \"mass\"\nframe = \"slider\"\nmass = \"m\"\n"
+        "[[spring]]\nname = \"spring\"\nstiffness = \"k\"\ndeflection = \"x\"\n"
+        "[[damper]]\nname = \"dashpot\"\ncoefficient = \"c\"\ndeflection = \"x\"\n";
+    launcher_model *sm = NULL;
+    CHECK(launcher_model_from_spec(spec, "spring.toml", &sm));
+    launcher_sizes ss;
+    CHECK(launcher_model_sizes(sm, &ss));
+    EXPECT(ss.n_coordinates == 1 && ss.n_parameters == 3);
+    CHECK(launcher_model_set_param(sm, "k", 80.0));
+    const double sq[1] = {0.1}, sqd[1] = {0.5};
+    double sa[1], ssv[1];
+    CHECK(launcher_model_mass_matrix_rhs(sm, 0.0, 1, sq, sqd, sa, ssv));
+    print_array("spec_A", sa, 1);
+    print_array("spec_S", ssv, 1);
+    launcher_model_free(sm);
+    sm = NULL;
+    EXPECT(launcher_model_from_spec("[parameters]\nm = { value = }\n", "bad.toml", &sm) ==
+           LAUNCHER_ERR_INVALID);
+    EXPECT(sm == NULL);
+    printf("spec_error %s\n",
+           strstr(launcher_last_error(), "bad.toml:2:") != NULL ? "located" : "unlocated");
+    EXPECT(launcher_model_from_spec(NULL, "x.toml", &sm) == LAUNCHER_ERR_NULL);
+
     free(times);
     free(tip);
     launcher_run_free(run);

@@ -168,4 +168,18 @@ fn a_c_program_gets_the_numbers_of_the_rust_run() {
     assert_eq!(floats(&c["series_peak_u"]), [u.peak_abs, u.t_peak]);
     assert_eq!(floats(&c["rest"]), run.rest);
     assert_eq!(c["phase_after_run"], ["2"]);
+
+    // The spec derived at run time: A = m, S = -k x - c x' at k = 80.
+    assert_eq!(floats(&c["spec_A"]), [2.0]);
+    let s = floats(&c["spec_S"])[0];
+    let exact = -80.0 * 0.1 - 0.3 * 0.5;
+    assert!(
+        (s - exact).abs() <= 4.0 * f64::EPSILON * 8.15,
+        "S = {s}, expected {exact}"
+    );
+    assert_eq!(
+        c["spec_error"],
+        ["located"],
+        "the error names the label, line and column"
+    );
 }
