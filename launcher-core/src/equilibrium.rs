@@ -19,6 +19,10 @@
 //!   step (Cholesky, falling back to LU, see [`crate::solve`]) with a line
 //!   search that decreases the Euclidean norm of the gradient. It converges
 //!   to the stationary point near the guess, a saddle or maximum included.
+//!   A coordinate on which the potential does not depend where the step
+//!   starts (its gradient entry and Hessian row exactly zero: a cart on a
+//!   level track) keeps its value for that step, so that such a coordinate
+//!   does not make the Newton system singular.
 //!
 //! Coordinates frozen in the model's current phase stay where the guess put
 //! them: their gradient entry and Newton step are forced to zero and their
@@ -167,6 +171,23 @@ fn hessian<const N: usize, M: Model<N> + ?Sized>(
     h
 }
 
+/// Holds for one Newton step the coordinates on which the potential does
+/// not depend at `q` (gradient entry and Hessian row exactly zero, such as
+/// the position of a cart on a level track): their Hessian rows and
+/// columns become the identity, so the step leaves them where they are
+/// instead of making `H` singular. Where `V` depends on a coordinate, even
+/// weakly, it takes part as before.
+fn hold_idle<const N: usize>(h: &mut [[f64; N]; N], g: &[f64; N]) {
+    for i in 0..N {
+        if g[i] == 0.0 && h[i].iter().all(|&v| v == 0.0) {
+            for j in 0..N {
+                h[j][i] = 0.0;
+            }
+            h[i][i] = 1.0;
+        }
+    }
+}
+
 /// Solves `(H + mu I) dq = -g` with the smallest `mu` in `0, s 1e-8,
 /// s 1e-7, ...` (`s` the largest diagonal magnitude) for which Cholesky
 /// succeeds: a descent direction for `V`.
@@ -242,9 +263,10 @@ pub fn equilibrium_holding<const N: usize, M: Model<N> + ?Sized>(
                 residual: r,
             });
         }
-        let h = hessian(model, t, &q, fixed);
+        let mut h = hessian(model, t, &q, fixed);
         let minus_g: [f64; N] = std::array::from_fn(|i| -g[i]);
         let step = if options.allow_unstable {
+            hold_idle(&mut h, &g);
             solve_linear(&h, &minus_g).map(|(x, _)| x)
         } else {
             descent_step(&h, &minus_g)

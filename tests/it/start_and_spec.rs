@@ -280,24 +280,47 @@ fn parameter_values_are_checked_against_the_spec() {
     assert!(e.contains("`m_r` = 0 is refused"), "{e}");
 }
 
-/// A free coordinate's natural frequency is reported as a rigid-body mode.
+/// A free coordinate's natural frequency is reported as a rigid-body mode,
+/// and displacements are measured from the stationary point nearest the
+/// start although the cart's position does not enter the potential: the
+/// pole started near the top (the spec's `theta = 0.05`) from the upright
+/// position, unstable; started near the bottom, from the hanging one.
 #[test]
 fn a_rigid_body_mode_is_named() {
     let dir = tempfile::tempdir().unwrap();
-    let out = ok(&launcher(
-        dir.path(),
-        &[
-            "simulate",
-            "--model",
-            "cart_pole",
-            "--no-plots",
-            "--out",
-            "o",
-        ],
-    ));
+    let run = |out: &str, extra: &[&str]| {
+        let mut args = vec!["simulate", "--model", "cart_pole", "--t-end", "0.5"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--no-plots", "--out", out]);
+        let text = ok(&launcher(dir.path(), &args));
+        let rest = json(&dir.path().join(out).join("summary.json"))["rest"]["q"].clone();
+        (
+            text,
+            rest["x"].as_f64().unwrap(),
+            rest["theta"].as_f64().unwrap(),
+        )
+    };
+    let (text, x, theta) = run("top", &[]);
     assert!(
-        out.contains("natural frequencies at rest [Hz]: 0 (rigid-body mode), "),
-        "{out}"
+        text.contains(
+            "natural frequencies at rest [Hz]: -0.63246 (statically unstable), 0 (rigid-body mode)"
+        ),
+        "{text}"
+    );
+    assert_eq!(x, 0.0, "the cart stays where it starts");
+    assert!(
+        theta.abs() < 1e-12,
+        "rest theta = {theta}, expected upright"
+    );
+    let (text, x, theta) = run("bottom", &["--initial", "theta=3.0"]);
+    assert!(
+        text.contains("natural frequencies at rest [Hz]: 0 (rigid-body mode), 0.63246"),
+        "{text}"
+    );
+    assert_eq!(x, 0.0);
+    assert!(
+        (theta - std::f64::consts::PI).abs() < 1e-12,
+        "rest theta = {theta}"
     );
 }
 

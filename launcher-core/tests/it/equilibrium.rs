@@ -94,19 +94,18 @@ fn unstable_equilibria_only_on_request() {
 }
 
 #[test]
-fn no_stiffness_means_a_singular_hessian_for_plain_newton() {
+fn a_coordinate_without_potential_stays_where_it_is() {
     // The sliding block has no potential in x: no isolated equilibrium.
+    // Plain Newton holds x (gradient and Hessian row zero) instead of
+    // failing on the singular Hessian, and finds the oscillator's rest.
     let block = Block::new();
     let plain = EquilibriumOptions {
         allow_unstable: true,
         ..EquilibriumOptions::default()
     };
-    match equilibrium(&block, 0.0, &[0.0, 0.3], &plain) {
-        Err(EquilibriumError::SingularHessian { residual, .. }) => {
-            assert!((residual - 25.0 * 0.3).abs() < 1e-12)
-        }
-        other => panic!("expected a singular Hessian, got {other:?}"),
-    }
+    let eq = equilibrium(&block, 0.0, &[0.7, 0.3], &plain).unwrap();
+    assert_eq!(eq.q[0], 0.7);
+    assert!(eq.q[1].abs() < 1e-10, "{:?}", eq.q);
     // The minimizer shifts the Hessian: x has no force and stays put.
     let eq = equilibrium(&block, 0.0, &[0.5, 0.3], &EquilibriumOptions::default()).unwrap();
     assert_eq!(eq.q[0], 0.5);
