@@ -109,7 +109,7 @@ impl ModeKind {
 
 /// One mode of the damped linearization.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DampedMode<const N: usize> {
+pub struct DampedMode {
     /// Kind of motion.
     pub kind: ModeKind,
     /// Eigenvalue `s` in 1/s; the one with `Im s > 0` of an oscillatory
@@ -117,14 +117,14 @@ pub struct DampedMode<const N: usize> {
     pub eigenvalue: Complex<f64>,
     /// Shape over all `N` coordinates (zero in frozen ones), unit modal
     /// mass, the dominant coordinate's component real and positive.
-    pub shape: [Complex<f64>; N],
+    pub shape: Vec<Complex<f64>>,
     /// Shares of the modal kinetic energy per coordinate,
     /// `A_ii |x_i|^2 / sum_j A_jj |x_j|^2` (sum 1; zero in frozen ones).
-    pub kinetic_share: [f64; N],
+    pub kinetic_share: Vec<f64>,
     /// Shares of the modal strain energy per coordinate,
     /// `K_ii |x_i|^2 / sum_j K_jj |x_j|^2` (sum 1); `None` for a rigid-body
     /// mode, or when that sum is not positive.
-    pub strain_share: Option<[f64; N]>,
+    pub strain_share: Option<Vec<f64>>,
     /// Index of the coordinate with the largest kinetic-energy share (the
     /// first of equal ones).
     pub dominant: usize,
@@ -132,7 +132,7 @@ pub struct DampedMode<const N: usize> {
     pub residual: f64,
 }
 
-impl<const N: usize> DampedMode<N> {
+impl DampedMode {
     /// Natural frequency `|s| / (2 pi)` in Hz of an oscillatory mode, 0 for a
     /// rigid-body mode, `None` for a non-oscillatory one.
     pub fn natural_frequency_hz(&self) -> Option<f64> {
@@ -165,7 +165,7 @@ impl<const N: usize> DampedMode<N> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DampedModes<const N: usize> {
     /// Rigid-body modes first, then the others by increasing `|s|`.
-    pub modes: Vec<DampedMode<N>>,
+    pub modes: Vec<DampedMode>,
     /// The undamped problem `K x = w^2 A x` ([`Linearization::modes`]).
     pub undamped: Modes<N>,
     /// How many of `undamped`'s eigenvalues count as zero (rigid-body).
@@ -332,36 +332,58 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
     let a = DMatrix::from_fn(m, m, |r, col| lin.mass[free[r]][free[col]]);
     let k = DMatrix::from_fn(m, m, |r, col| lin.stiffness[free[r]][free[col]]);
     let cm = DMatrix::from_fn(m, m, |r, col| lin.damping[free[r]][free[col]]);
+    let shapes: Vec<&[f64]> = undamped.shapes.iter().map(|x| &x[..]).collect();
+    let (modes, undamped_rigid) =
+        modes_of(N, &free, [&a, &cm, &k], &undamped.eigenvalues, &shapes)?;
+    Ok(DampedModes {
+        modes,
+        undamped,
+        undamped_rigid,
+        free,
+    })
+}
+
+/// The damped modes of `A x'' + C x' + K x = 0` with `[a, cm, k]` over the
+/// `free` coordinates of `n`, given the undamped problem's eigenvalues and
+/// shapes (over all `n`): the modes and how many undamped eigenvalues count
+/// as rigid-body. Not generic over the size, so compiled once.
+fn modes_of(
+    n: usize,
+    free: &[usize],
+    [a, cm, k]: [&DMatrix<f64>; 3],
+    undamped_eigenvalues: &[f64],
+    undamped_shapes: &[&[f64]],
+) -> Result<(Vec<DampedMode>, usize), ModesError> {
+    let m = free.len();
     if cm.iter().any(|v| !v.is_finite()) {
         return Err(ModesError::NonFiniteDamping);
     }
-    let w2_max = undamped
-        .eigenvalues
+    let w2_max = undamped_eigenvalues
         .iter()
         .fold(0f64, |x, w| x.max(w.abs()));
     // Zero eigenvalues follow the negative (unstable) ones in the sorted
     // list; take them wherever they are.
-    let rigid_idx: Vec<usize> = (0..undamped.eigenvalues.len())
-        .filter(|&i| is_rigid_body(undamped.eigenvalues[i], w2_max))
+    let rigid_idx: Vec<usize> = (0..undamped_eigenvalues.len())
+        .filter(|&i| is_rigid_body(undamped_eigenvalues[i], w2_max))
         .collect();
 
     let mut modes = Vec::new();
-    let share = |x: &CVec, mat: &DMatrix<f64>| -> Option<[f64; N]> {
+    let share = |x: &CVec, mat: &DMatrix<f64>| -> Option<Vec<f64>> {
         let parts: Vec<f64> = (0..m).map(|r| mat[(r, r)] * x[r].norm_sqr()).collect();
         let total: f64 = parts.iter().sum();
         if !(total > 0.0 && total.is_finite()) {
             return None;
         }
-        let mut out = [0.0; N];
+        let mut out = vec![0.0; n];
         for (r, &coord) in free.iter().enumerate() {
             out[coord] = parts[r] / total;
         }
         Some(out)
     };
-    let finish = |kind: ModeKind, s: Complex<f64>, x: CVec, res: f64| -> DampedMode<N> {
+    let finish = |kind: ModeKind, s: Complex<f64>, x: CVec, res: f64| -> DampedMode {
         // Unit modal mass, then the dominant coordinate's component real
         // and positive.
-        let ax = real_to_complex(&a) * &x;
+        let ax = real_to_complex(a) * &x;
         let mass = x.dotc(&ax).re;
         let mut x = if mass > 0.0 { x / c(mass.sqrt()) } else { x };
         // Components below rounding of a unit-modal-mass shape are noise
@@ -372,7 +394,7 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
                 *z = c(0.0);
             }
         }
-        let kinetic = share(&x, &a).unwrap_or([0.0; N]);
+        let kinetic = share(&x, a).unwrap_or_else(|| vec![0.0; n]);
         // The first of equal largest shares.
         let dominant = free
             .iter()
@@ -395,9 +417,9 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
         let strain = if kind == ModeKind::RigidBody {
             None
         } else {
-            share(&x, &k)
+            share(&x, k)
         };
-        let mut shape = [c(0.0); N];
+        let mut shape = vec![c(0.0); n];
         for (r, &coord) in free.iter().enumerate() {
             shape[coord] = x[r];
         }
@@ -417,23 +439,18 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
     for &i in &rigid_idx {
         let x: CVec = free
             .iter()
-            .map(|&coord| c(undamped.shapes[i][coord]))
+            .map(|&coord| c(undamped_shapes[i][coord]))
             .collect::<Vec<_>>()
             .into();
-        let r = residual(&a, &cm, &k, c(0.0), &x);
+        let r = residual(a, cm, k, c(0.0), &x);
         modes.push(finish(ModeKind::RigidBody, c(0.0), x, r));
     }
     if m == 0 {
-        return Ok(DampedModes {
-            modes,
-            undamped,
-            undamped_rigid: rigid_idx.len(),
-            free,
-        });
+        return Ok((modes, rigid_idx.len()));
     }
 
     // The companion matrix on the time scale g.
-    let (na, nk, nc) = (fro(&a), fro(&k), fro(&cm));
+    let (na, nk, nc) = (fro(a), fro(k), fro(cm));
     let g = if nk > 0.0 {
         (nk / na).sqrt()
     } else if nc > 0.0 {
@@ -442,8 +459,8 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
         1.0
     };
     let chol = Cholesky::new(a.clone()).ok_or(LinearizeError::MassNotPositiveDefinite)?;
-    let ak = chol.solve(&k) / (g * g);
-    let ac = chol.solve(&cm) / g;
+    let ak = chol.solve(k) / (g * g);
+    let ac = chol.solve(cm) / g;
     let mut b = DMatrix::zeros(2 * m, 2 * m);
     for r in 0..m {
         b[(r, m + r)] = 1.0;
@@ -473,8 +490,8 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
             continue; // the conjugate of an oscillatory mode taken already
         }
         let s0 = if real { c(s0.re) } else { s0 };
-        let x0 = null_vector(q_matrix(&a, &cm, &k, s0));
-        let (mut s, x) = refine(&a, &cm, &k, s0, x0);
+        let x0 = null_vector(q_matrix(a, cm, k, s0));
+        let (mut s, x) = refine(a, cm, k, s0, x0);
         if real {
             s.im = 0.0;
         }
@@ -487,7 +504,7 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
         } else {
             ModeKind::Oscillatory
         };
-        let r = residual(&a, &cm, &k, s, &x);
+        let r = residual(a, cm, k, s, &x);
         modes.push(finish(kind, s, x, r));
     }
     modes.sort_by(|p, q| {
@@ -495,10 +512,5 @@ pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedMode
             .cmp(&(q.kind != ModeKind::RigidBody))
             .then(p.eigenvalue.norm().total_cmp(&q.eigenvalue.norm()))
     });
-    Ok(DampedModes {
-        modes,
-        undamped,
-        undamped_rigid: rigid_idx.len(),
-        free,
-    })
+    Ok((modes, rigid_idx.len()))
 }

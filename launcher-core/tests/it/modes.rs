@@ -37,7 +37,7 @@ fn close(what: &str, got: f64, want: f64, tol: f64) {
 fn apply<const N: usize>(
     l: &Linearization<N>,
     s: Complex<f64>,
-    x: &[Complex<f64>; N],
+    x: &[Complex<f64>],
 ) -> [Complex<f64>; N] {
     std::array::from_fn(|r| {
         if l.frozen.contains(&r) {
@@ -147,7 +147,7 @@ fn proportionally_damped_chain_matches_the_closed_form() {
         close("share 1", mode.kinetic_share[0], m1 * x1 * x1, 1e-12);
         close("share 2", mode.kinetic_share[1], m2 * x2 * x2, 1e-12);
         // Strain-energy shares: K_ii x_i^2 / sum_j K_jj x_j^2.
-        let strain = mode.strain_share.unwrap();
+        let strain = mode.strain_share.as_ref().unwrap();
         let (s1, s2) = ((k1 + k2) * x1 * x1, k2 * x2 * x2);
         close("strain share", strain[0], s1 / (s1 + s2), 1e-12);
     }

@@ -16,7 +16,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use launcher::core::{
-    linearize, rest_state, DampedModes, Equilibrium, EquilibriumOptions, ModeKind, Model, ModelInfo,
+    linearize, rest_state, DampedMode, EquilibriumOptions, ModeKind, Model, ModelInfo,
 };
 
 use super::args::ModesArgs;
@@ -81,17 +81,23 @@ pub fn exact(v: f64) -> String {
 }
 
 /// The linearization and its modes at the rest state of one phase.
-pub struct Analysis<const N: usize> {
+pub struct Analysis {
     /// The model's description.
     pub info: &'static ModelInfo,
     /// Index of the phase.
     pub phase: usize,
-    /// The rest state.
-    pub rest: Equilibrium<N>,
+    /// The rest state: the coordinates.
+    pub rest_q: Vec<f64>,
+    /// The rest state's residual (max-norm of the potential gradient).
+    pub rest_residual: f64,
     /// Outputs at rest (rates zero, t = 0).
     pub rest_outputs: Vec<f64>,
-    /// The modes.
-    pub modes: DampedModes<N>,
+    /// The modes, rigid-body modes first.
+    pub modes: Vec<DampedMode>,
+    /// The undamped problem's eigenvalues `w^2`.
+    pub undamped_eigenvalues: Vec<f64>,
+    /// Indices of the free coordinates.
+    pub free: Vec<usize>,
 }
 
 /// Runs `modes`; returns the text to print.
@@ -190,7 +196,7 @@ pub fn analyse<const N: usize, M: Model<N>>(
     settings: &[Setting],
     phase: usize,
     guess: &[f64; N],
-) -> Result<Analysis<N>> {
+) -> Result<Analysis> {
     let info = model.info();
     apply(model, settings)?;
     model.set_phase(phase);
@@ -214,9 +220,12 @@ pub fn analyse<const N: usize, M: Model<N>>(
     Ok(Analysis {
         info,
         phase,
-        rest,
+        rest_q: rest.q.to_vec(),
+        rest_residual: rest.residual,
         rest_outputs,
-        modes,
+        modes: modes.modes,
+        undamped_eigenvalues: modes.undamped.eigenvalues,
+        free: modes.free,
     })
 }
 
@@ -251,7 +260,7 @@ fn unbalanced<const N: usize, M: Model<N> + ?Sized>(model: &M, guess: &[f64; N])
 }
 
 /// The text that `modes` prints.
-pub fn report<const N: usize>(an: &Analysis<N>) -> String {
+pub fn report(an: &Analysis) -> String {
     let info = an.info;
     let mut out = String::new();
     let phase = &info.phases[an.phase.min(info.phases.len() - 1)];
@@ -260,7 +269,7 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
         .iter()
         .map(|&i| {
             let c = &info.coordinates[i];
-            format!("{} = {} {}", c.name, num(an.rest.q[i]), c.unit)
+            format!("{} = {} {}", c.name, num(an.rest_q[i]), c.unit)
         })
         .collect();
     let _ = writeln!(
@@ -277,16 +286,16 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
     let rest: Vec<String> = info
         .coordinates
         .iter()
-        .zip(&an.rest.q)
+        .zip(&an.rest_q)
         .map(|(c, v)| format!("{} = {} {}", c.name, num(*v), c.unit))
         .collect();
     let _ = writeln!(
         out,
         "rest: {} (equilibrium residual {:.1e})",
         rest.join(", "),
-        an.rest.residual
+        an.rest_residual
     );
-    let free = &an.modes.free;
+    let free = &an.free;
     let _ = writeln!(
         out,
         "\nmodes of A x'' + C x' + K x = 0, from (s^2 A + s C + K) x = 0; f_n = |s|/2pi, \
@@ -301,7 +310,7 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
         let _ = write!(head, " {:>7}", info.coordinates[i].name);
     }
     let _ = writeln!(out, "{head}  dominant");
-    for (k, m) in an.modes.modes.iter().enumerate() {
+    for (k, m) in an.modes.iter().enumerate() {
         let opt = |v: Option<f64>, prec: usize| match v {
             None => "-".to_string(),
             Some(0.0) => "0".to_string(),
@@ -341,7 +350,7 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
         }
         let _ = writeln!(out, "{line}");
     }
-    let w2 = &an.modes.undamped.eigenvalues;
+    let w2 = &an.undamped_eigenvalues;
     let w2_max = w2.iter().fold(0f64, |a, b| a.max(b.abs()));
     let undamped: Vec<String> = w2
         .iter()
@@ -358,18 +367,13 @@ pub fn report<const N: usize>(an: &Analysis<N>) -> String {
         "undamped natural frequencies (K x = w^2 A x) [Hz]: {}",
         undamped.join(", ")
     );
-    let worst = an
-        .modes
-        .modes
-        .iter()
-        .map(|m| m.residual)
-        .fold(0f64, f64::max);
+    let worst = an.modes.iter().map(|m| m.residual).fold(0f64, f64::max);
     let _ = writeln!(out, "largest relative residual of a mode: {worst:.1e}");
     out
 }
 
 /// The header and rows of `modes.csv`.
-fn write_modes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> {
+fn write_modes_csv(an: &Analysis, path: &Path) -> Result<()> {
     let info = an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
@@ -387,15 +391,15 @@ fn write_modes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
     ]
     .map(String::from)
     .to_vec();
-    for &i in &an.modes.free {
+    for &i in &an.free {
         header.push(format!("kinetic_share_{}", info.coordinates[i].name));
     }
-    for &i in &an.modes.free {
+    for &i in &an.free {
         header.push(format!("strain_share_{}", info.coordinates[i].name));
     }
     w.write_record(&header)?;
     let opt = |v: Option<f64>| v.map_or(String::new(), exact);
-    for (k, m) in an.modes.modes.iter().enumerate() {
+    for (k, m) in an.modes.iter().enumerate() {
         let mut row = vec![
             (k + 1).to_string(),
             m.kind.describe().to_string(),
@@ -408,11 +412,15 @@ fn write_modes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
             info.coordinates[m.dominant].name.to_string(),
             exact(m.residual),
         ];
-        for &i in &an.modes.free {
+        for &i in &an.free {
             row.push(exact(m.kinetic_share[i]));
         }
-        for &i in &an.modes.free {
-            row.push(m.strain_share.map_or(String::new(), |s| exact(s[i])));
+        for &i in &an.free {
+            row.push(
+                m.strain_share
+                    .as_ref()
+                    .map_or(String::new(), |s| exact(s[i])),
+            );
         }
         w.write_record(&row)?;
     }
@@ -422,7 +430,7 @@ fn write_modes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> 
 }
 
 /// `mode_shapes.csv`: one row per mode and coordinate.
-fn write_shapes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> {
+fn write_shapes_csv(an: &Analysis, path: &Path) -> Result<()> {
     let info = an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
@@ -437,8 +445,8 @@ fn write_shapes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()>
         "kinetic_share",
         "strain_share",
     ])?;
-    for (k, m) in an.modes.modes.iter().enumerate() {
-        for &i in &an.modes.free {
+    for (k, m) in an.modes.iter().enumerate() {
+        for &i in &an.free {
             let z = m.shape[i];
             let c = &info.coordinates[i];
             w.write_record([
@@ -454,7 +462,9 @@ fn write_shapes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()>
                     0.0
                 }),
                 exact(m.kinetic_share[i]),
-                m.strain_share.map_or(String::new(), |s| exact(s[i])),
+                m.strain_share
+                    .as_ref()
+                    .map_or(String::new(), |s| exact(s[i])),
             ])?;
         }
     }
@@ -464,12 +474,12 @@ fn write_shapes_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()>
 }
 
 /// `rest.csv`: the rest state and every output there.
-fn write_rest_csv<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> {
+fn write_rest_csv(an: &Analysis, path: &Path) -> Result<()> {
     let info = an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
     w.write_record(["kind", "name", "value", "unit", "description"])?;
-    for (c, v) in info.coordinates.iter().zip(&an.rest.q) {
+    for (c, v) in info.coordinates.iter().zip(&an.rest_q) {
         w.write_record(["coordinate", c.name, &exact(*v), c.unit, c.description])?;
     }
     for (o, v) in info.outputs.iter().zip(&an.rest_outputs) {

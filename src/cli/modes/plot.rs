@@ -18,10 +18,10 @@ const WITH: RGBColor = RGBColor(40, 90, 180);
 const AGAINST: RGBColor = RGBColor(210, 100, 30);
 
 /// Draws the mode shapes of `an` into the SVG file `path`.
-pub fn draw_shapes<const N: usize>(an: &Analysis<N>, path: &Path) -> Result<()> {
+pub fn draw_shapes(an: &Analysis, path: &Path) -> Result<()> {
     let info = an.info;
-    let free = &an.modes.free;
-    let modes = &an.modes.modes;
+    let free = &an.free;
+    let modes = &an.modes;
     let shown = modes.len().min(MAX_PANELS);
     let cols = if shown > 1 { 2 } else { 1 };
     let rows = shown.div_ceil(cols).max(1);
