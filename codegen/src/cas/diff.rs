@@ -22,7 +22,7 @@ impl Cas {
     }
 
     fn diff_uncached(&mut self, id: Id, s: Sym) -> Id {
-        match self.node(id).clone() {
+        match *self.node(id) {
             Node::Const(_) => self.zero(),
             Node::Sym(x) => {
                 if x == s {
@@ -31,43 +31,56 @@ impl Cas {
                     self.zero()
                 }
             }
-            Node::Add(ts) => {
-                let ds: Vec<Id> = ts.iter().map(|&t| self.diff(t, s)).collect();
-                self.sum(&ds)
+            Node::Add(_) => {
+                let mut ds = self.children_in_pool(id);
+                for k in 0..ds.len() {
+                    ds[k] = self.diff(ds[k], s);
+                }
+                let r = self.sum(&ds);
+                self.return_to_pool(ds);
+                r
             }
-            Node::Mul(fs) => {
+            Node::Mul(_) => {
                 // Product rule, skipping factors whose derivative is zero.
-                let mut terms = Vec::new();
+                let fs = self.children_in_pool(id);
+                let mut terms = self.children_in_pool(Id(u32::MAX));
+                let mut parts = self.children_in_pool(Id(u32::MAX));
                 for (k, &f) in fs.iter().enumerate() {
                     let df = self.diff(f, s);
                     if self.is_const(df, 0.0) {
                         continue;
                     }
-                    let mut parts: Vec<Id> = Vec::with_capacity(fs.len());
-                    for (j, &g) in fs.iter().enumerate() {
-                        parts.push(if j == k { df } else { g });
-                    }
+                    parts.clear();
+                    parts.extend_from_slice(&fs);
+                    parts[k] = df;
                     terms.push(self.product(&parts));
                 }
-                self.sum(&terms)
+                let r = self.sum(&terms);
+                self.return_to_pool(parts);
+                self.return_to_pool(terms);
+                self.return_to_pool(fs);
+                r
             }
             Node::Pow(b, e) => {
                 let db = self.diff(b, s);
                 let de = self.diff(e, s);
-                let mut terms = Vec::new();
+                let mut terms = [id; 2];
+                let mut n = 0;
                 if !self.is_const(db, 0.0) {
                     // e * b^(e-1) * db
                     let m1 = self.num(-1.0);
                     let em1 = self.add(e, m1);
                     let p = self.pow(b, em1);
-                    terms.push(self.product(&[e, p, db]));
+                    terms[n] = self.product(&[e, p, db]);
+                    n += 1;
                 }
                 if !self.is_const(de, 0.0) {
                     // b^e * ln(b) * de
                     let lb = self.func(Func::Ln, b);
-                    terms.push(self.product(&[id, lb, de]));
+                    terms[n] = self.product(&[id, lb, de]);
+                    n += 1;
                 }
-                self.sum(&terms)
+                self.sum(&terms[..n])
             }
             Node::Func(f, a) => {
                 let da = self.diff(a, s);

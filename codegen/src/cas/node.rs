@@ -244,11 +244,37 @@ impl Cas {
         self.syms[s.0 as usize].kind
     }
 
-    fn intern(&mut self, node: Node) -> Id {
+    /// The hash of a node in the hash-consing table. Sums and products hash
+    /// their tag and children as [`Cas::list_hash`] does, so that a list can
+    /// be looked up before it is boxed.
+    fn node_hash(node: &Node) -> u64 {
         use std::hash::{Hash as _, Hasher as _};
+        match node {
+            Node::Add(ts) => Self::list_hash(false, ts),
+            Node::Mul(fs) => Self::list_hash(true, fs),
+            _ => {
+                let mut hasher = FxHasher::default();
+                node.hash(&mut hasher);
+                hasher.finish()
+            }
+        }
+    }
+
+    fn list_hash(mul: bool, ids: &[Id]) -> u64 {
+        use std::hash::Hasher as _;
         let mut hasher = FxHasher::default();
-        node.hash(&mut hasher);
-        let h = hasher.finish();
+        hasher.write_u8(if mul { 0xd } else { 0xa });
+        hasher.write_usize(ids.len());
+        for id in ids {
+            hasher.write_u32(id.0);
+        }
+        hasher.finish()
+    }
+
+    /// A node other than a sum or a product, hash-consed.
+    fn intern(&mut self, node: Node) -> Id {
+        debug_assert!(!matches!(node, Node::Add(_) | Node::Mul(_)));
+        let h = Self::node_hash(&node);
         let nodes = &self.nodes;
         if let Some(&(_, id)) = self
             .memo
@@ -256,8 +282,6 @@ impl Cas {
         {
             return id;
         }
-        let id = Id(self.nodes.len() as u32);
-        self.memo.insert_unique(h, (h, id), |&(hh, _)| hh);
         let mask = match &node {
             Node::Const(_) => 0,
             Node::Sym(x) => Self::sym_bit(*x),
@@ -268,6 +292,38 @@ impl Cas {
                 m
             }
         };
+        self.push_node(h, node, mask)
+    }
+
+    /// The sum (`mul` false) or product of `ids`, hash-consed: the list is
+    /// boxed only for a node that is new.
+    fn intern_list(&mut self, mul: bool, ids: &[Id]) -> Id {
+        let h = Self::list_hash(mul, ids);
+        let nodes = &self.nodes;
+        if let Some(&(_, id)) = self.memo.find(h, |&(hh, id)| {
+            hh == h
+                && match &nodes[id.index()] {
+                    Node::Add(ts) => !mul && **ts == *ids,
+                    Node::Mul(fs) => mul && **fs == *ids,
+                    _ => false,
+                }
+        }) {
+            return id;
+        }
+        let masks = &self.sym_mask;
+        let mask = ids.iter().fold(0, |m, c| m | masks[c.index()]);
+        let list: Box<[Id]> = ids.into();
+        let node = if mul {
+            Node::Mul(list)
+        } else {
+            Node::Add(list)
+        };
+        self.push_node(h, node, mask)
+    }
+
+    fn push_node(&mut self, h: u64, node: Node, mask: u64) -> Id {
+        let id = Id(self.nodes.len() as u32);
+        self.memo.insert_unique(h, (h, id), |&(hh, _)| hh);
         self.nodes.push(node);
         self.sym_mask.push(mask);
         id
@@ -379,17 +435,20 @@ impl Cas {
                     return (1.0, t);
                 };
                 let c = self.as_const(fs[k]).unwrap_or(1.0);
-                let rest: Vec<Id> = fs
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != k)
-                    .map(|(_, &f)| f)
-                    .collect();
+                let mut rest = self.pool_ids.pop().unwrap_or_default();
+                rest.clear();
+                rest.extend(
+                    fs.iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != k)
+                        .map(|(_, &f)| f),
+                );
                 let r = if rest.len() == 1 {
                     rest[0]
                 } else {
-                    self.intern(Node::Mul(rest.into_boxed_slice()))
+                    self.intern_list(true, &rest)
                 };
+                self.give_ids(rest);
                 (c, r)
             }
             _ => (1.0, t),
@@ -477,6 +536,23 @@ impl Cas {
         }
     }
 
+    /// The children of a sum or product `id` in a working vector of the
+    /// pool (empty for any other node, or for an id past the arena); hand
+    /// it back with [`Cas::return_to_pool`].
+    pub(super) fn children_in_pool(&mut self, id: Id) -> Vec<Id> {
+        let mut v = self.pool_ids.pop().unwrap_or_default();
+        v.clear();
+        if let Some(Node::Add(ts) | Node::Mul(ts)) = self.nodes.get(id.index()) {
+            v.extend_from_slice(ts);
+        }
+        v
+    }
+
+    /// Hands a working vector back to the pool.
+    pub(super) fn return_to_pool(&mut self, v: Vec<Id>) {
+        self.give_ids(v);
+    }
+
     fn take_ids(&mut self) -> Vec<Id> {
         let mut v = self.pool_ids.pop().unwrap_or_default();
         v.clear();
@@ -533,7 +609,7 @@ impl Cas {
         if collected.len() >= 2 {
             self.pythagoras(&mut collected);
         }
-        let mut out: Vec<Id> = Vec::with_capacity(collected.len() + 1);
+        let mut out = self.take_ids();
         for k in 0..collected.len() {
             let (rest, c) = collected[k];
             if c == 0.0 {
@@ -555,11 +631,14 @@ impl Cas {
         if constant != 0.0 || out.is_empty() {
             out.push(self.num(constant));
         }
-        if out.len() == 1 {
-            return out[0];
-        }
-        out.sort_unstable();
-        self.intern(Node::Add(out.into_boxed_slice()))
+        let r = if out.len() == 1 {
+            out[0]
+        } else {
+            out.sort_unstable();
+            self.intern_list(false, &out)
+        };
+        self.give_ids(out);
+        r
     }
 
     /// A product of any number of factors, simplified: nested products
@@ -603,7 +682,7 @@ impl Cas {
             self.give_ids(others);
             return self.zero();
         }
-        let mut out: Vec<Id> = Vec::with_capacity(collected.len() + others.len() + 1);
+        let mut out = self.take_ids();
         for k in 0..collected.len() {
             let (base, e) = collected[k];
             if e == 0.0 {
@@ -618,8 +697,8 @@ impl Cas {
             {
                 // `pow` may fold to a constant or a product (x^a)^b, and a
                 // base may itself be a product ((x y)^(1/2) squared).
-                match self.nodes[p.index()].clone() {
-                    Node::Const(b) => coeff *= f64::from_bits(b),
+                match &self.nodes[p.index()] {
+                    Node::Const(b) => coeff *= f64::from_bits(*b),
                     Node::Mul(fs) => {
                         for f in fs.iter() {
                             if let Some(c) = self.as_const(*f) {
@@ -637,17 +716,21 @@ impl Cas {
         out.extend_from_slice(&others);
         self.give_ids(others);
         if coeff == 0.0 {
+            self.give_ids(out);
             return self.zero();
         }
         if coeff != 1.0 || out.is_empty() {
             out.push(self.num(coeff));
         }
-        if out.len() == 1 {
-            return out[0];
-        }
-        out.sort_unstable();
-        // A product of a constant and a sum stays a product: no expansion.
-        self.intern(Node::Mul(out.into_boxed_slice()))
+        let r = if out.len() == 1 {
+            out[0]
+        } else {
+            out.sort_unstable();
+            // A product of a constant and a sum stays a product: no expansion.
+            self.intern_list(true, &out)
+        };
+        self.give_ids(out);
+        r
     }
 
     /// `base ^ exponent`, simplified.
@@ -678,9 +761,9 @@ impl Cas {
         }
         if let Some(e) = ev {
             let integer = e.fract() == 0.0;
-            match self.nodes[base.index()].clone() {
+            match &self.nodes[base.index()] {
                 // (x^a)^n = x^(a n) for integer n.
-                Node::Pow(b, a) if integer => {
+                &Node::Pow(b, a) if integer => {
                     if let Some(av) = self.as_const(a) {
                         let ne = self.num(av * e);
                         return self.pow(b, ne);
@@ -688,14 +771,16 @@ impl Cas {
                 }
                 // (c x y)^n = c^n x^n y^n for integer n.
                 Node::Mul(fs) if integer => {
-                    let parts: Vec<Id> = fs
-                        .iter()
-                        .map(|&f| {
-                            let ee = self.num(e);
-                            self.pow(f, ee)
-                        })
-                        .collect();
-                    return self.product(&parts);
+                    let mut parts = self.pool_ids.pop().unwrap_or_default();
+                    parts.clear();
+                    parts.extend_from_slice(fs);
+                    for k in 0..parts.len() {
+                        let ee = self.num(e);
+                        parts[k] = self.pow(parts[k], ee);
+                    }
+                    let r = self.product(&parts);
+                    self.give_ids(parts);
+                    return r;
                 }
                 _ => {}
             }
@@ -723,7 +808,7 @@ impl Cas {
                 return self.num(r);
             }
         }
-        match (f, self.nodes[a.index()].clone()) {
+        match (f, &self.nodes[a.index()]) {
             (Func::Abs, Node::Func(Func::Abs, _)) => return a,
             (Func::Sign, Node::Func(Func::Sign, _)) => return a,
             _ => {}
@@ -805,15 +890,19 @@ impl Cas {
     /// Rebuilds `node` with its children mapped by `f`, through the
     /// simplifying constructors.
     pub fn rebuild(&mut self, id: Id, f: &mut impl FnMut(&mut Cas, Id) -> Id) -> Id {
-        match self.nodes[id.index()].clone() {
+        match self.nodes[id.index()] {
             Node::Const(_) | Node::Sym(_) => id,
-            Node::Add(ts) => {
-                let v: Vec<Id> = ts.iter().map(|&t| f(self, t)).collect();
-                self.sum(&v)
-            }
-            Node::Mul(ts) => {
-                let v: Vec<Id> = ts.iter().map(|&t| f(self, t)).collect();
-                self.product(&v)
+            Node::Add(ref ts) | Node::Mul(ref ts) => {
+                let mul = matches!(self.nodes[id.index()], Node::Mul(_));
+                let mut v = self.pool_ids.pop().unwrap_or_default();
+                v.clear();
+                v.extend_from_slice(ts);
+                for k in 0..v.len() {
+                    v[k] = f(self, v[k]);
+                }
+                let r = if mul { self.product(&v) } else { self.sum(&v) };
+                self.give_ids(v);
+                r
             }
             Node::Pow(a, b) => {
                 let (a, b) = (f(self, a), f(self, b));
@@ -885,7 +974,7 @@ impl Cas {
                 Node::Sym(s) => {
                     out.insert(*s);
                 }
-                _ => stack.extend(self.children(n)),
+                _ => self.each_child(n, |c| stack.push(c)),
             }
         }
         out
@@ -901,7 +990,7 @@ impl Cas {
             if std::mem::replace(&mut seen[n.index()], true) {
                 continue;
             }
-            stack.extend(self.children(n));
+            self.each_child(n, |c| stack.push(c));
         }
         seen.iter()
             .enumerate()
