@@ -223,7 +223,8 @@ impl Sharing {
         }
         muls.sort_unstable();
         let mut ids = Vec::new();
-        let mut products = Vec::new();
+        let mut keys: Vec<Key> = Vec::new();
+        let mut ends: Vec<u32> = Vec::new();
         for id in muls {
             let Node::Mul(fs) = cas.node(id) else {
                 continue;
@@ -233,19 +234,20 @@ impl Sharing {
             if !stable {
                 continue;
             }
-            let keys: Vec<Key> = (fs.iter())
-                .filter_map(|&f| match cas.as_const(f) {
-                    Some(-1.0) => None,
-                    Some(v) => Some(Key::Num(v.abs().to_bits())),
-                    None => Some(Key::Node(f.0)),
-                })
-                .collect();
-            if keys.len() >= 2 {
+            let start = keys.len();
+            keys.extend((fs.iter()).filter_map(|&f| match cas.as_const(f) {
+                Some(-1.0) => None,
+                Some(v) => Some(Key::Num(v.abs().to_bits())),
+                None => Some(Key::Node(f.0)),
+            }));
+            if keys.len() - start >= 2 {
                 ids.push(id);
-                products.push(keys);
+                ends.push(keys.len() as u32);
+            } else {
+                keys.truncate(start);
             }
         }
-        let shared = share::share(products);
+        let shared = share::share(&keys, &ends);
         let factor = |k: Key| match k {
             Key::Node(f) => Factor::Num(Id(f)),
             Key::Num(b) => Factor::Abs(f64::from_bits(b)),
@@ -258,10 +260,11 @@ impl Sharing {
             base: cas.len() as u32,
             ..Sharing::default()
         };
-        for (id, keys) in ids.into_iter().zip(shared.products) {
+        for (p, id) in ids.into_iter().enumerate() {
+            let keys = shared.product(p);
             if keys.iter().any(|k| matches!(k, Key::Pair(_))) {
                 let a = out.factors.len() as u32;
-                out.factors.extend(keys.into_iter().map(factor));
+                out.factors.extend(keys.iter().map(|&k| factor(k)));
                 out.products.insert(id, (a, out.factors.len() as u32));
             }
         }

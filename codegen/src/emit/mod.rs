@@ -203,6 +203,18 @@ impl Plan {
     }
 
     fn new(cas: &Cas, m: &GenModel) -> Plan {
+        Self::new_with(cas, m, |_| ()).0
+    }
+
+    /// The plan, and what `beside` computes from the roots of every body
+    /// (body 0 `precompute`, body `k + 1` the function `specs[k]`) while the
+    /// shared factors of the phases' functions, the longest part of the
+    /// plan, are searched.
+    fn new_with<R: Send>(
+        cas: &Cas,
+        m: &GenModel,
+        beside: impl FnOnce(&[&[Id]]) -> R + Send,
+    ) -> (Plan, R) {
         let mut specs = Vec::new();
         let mut roots = Vec::new();
         for (k, ph) in m.phases.iter().enumerate() {
@@ -230,20 +242,26 @@ impl Plan {
                 param_index[*s as usize] = k as u32;
             }
         }
-        let sharing = rayon::join(
-            || cse::Sharing::new(cas, &[], &hoisted),
+        let (phases, (pre, beside)) = rayon::join(
             || cse::Sharing::new(cas, &hoist, &all),
+            || {
+                let pre = cse::Sharing::new(cas, &[], &hoisted);
+                let bodies: Vec<&[Id]> = std::iter::once(hoisted.as_slice())
+                    .chain(roots.iter().map(Vec::as_slice))
+                    .collect();
+                (pre, beside(&bodies))
+            },
         );
-        let sharing = [sharing.0, sharing.1];
-        Plan {
+        let plan = Plan {
             hoist,
-            sharing,
+            sharing: [pre, phases],
             hoisted,
             param_index,
             params: m.params.iter().map(|p| p.name.clone()).collect(),
             specs,
             roots,
-        }
+        };
+        (plan, beside)
     }
 
     /// The context of body `k` (0: `precompute`).
@@ -362,8 +380,16 @@ impl Bodies {
 pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, Stats) {
     use rayon::prelude::*;
 
-    let ((plan, costs), formatted) = rayon::join(
-        || rayon::join(|| Plan::new(cas, m), || count::cost_table(cas)),
+    // The operation counts without CSE need no plan: they are counted
+    // while the shared factors are searched.
+    let tree_ops = |bodies: &[&[Id]]| {
+        let costs = count::cost_table(cas);
+        (bodies.par_iter())
+            .map(|roots| cse::with_scratch(cas.len(), |sc| sc.tree_ops(cas, &costs, roots)))
+            .collect::<Vec<OpCounts>>()
+    };
+    let ((plan, befores), formatted) = rayon::join(
+        || Plan::new_with(cas, m, tree_ops),
         // The items need only the number of precomputed values, found
         // again here (cheap) so that they are written while the plan is
         // made.
@@ -382,12 +408,8 @@ pub fn emit_model_with(cas: &Cas, m: &GenModel, opts: &EmitOptions) -> (String, 
     let written = (0..plan.specs.len() + 1)
         .into_par_iter()
         .map(|k| {
-            let (before, tape, stores) = cse::with_scratch(cas.len(), |sc| {
-                let (roots, _, _) = plan.body(k, n);
-                let before = sc.tree_ops(cas, &costs, roots);
-                let (tape, stores) = plan.tape(cas, k, n, sc);
-                (before, tape, stores)
-            });
+            let before = befores[k];
+            let (tape, stores) = cse::with_scratch(cas.len(), |sc| plan.tape(cas, k, n, sc));
             let after = OpCounts::of(&tape.instrs);
             let names = render::names_of(&tape);
             let r = Render {

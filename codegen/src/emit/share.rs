@@ -32,40 +32,87 @@ pub(crate) enum Key {
 pub(crate) struct Shared {
     /// Pair `k` is `pairs[k].0 * pairs[k].1`.
     pub pairs: Vec<(Key, Key)>,
-    /// Per product (in the order given), its factors.
-    pub products: Vec<Vec<Key>>,
+    /// The factors of every product, one after the other.
+    pub factors: Vec<Key>,
+    /// Per product (in the order given), the end of its factors in
+    /// `factors`.
+    pub ends: Vec<u32>,
+}
+
+impl Shared {
+    /// The factors of product `p`.
+    pub fn product(&self, p: usize) -> &[Key] {
+        let start = if p == 0 { 0 } else { self.ends[p - 1] };
+        &self.factors[start as usize..self.ends[p] as usize]
+    }
 }
 
 /// No factor (a removed one).
 const GONE: u32 = u32::MAX;
 
-/// The factors of `products` with their common pairs shared (see the
-/// [module documentation](self)). Deterministic: ties go to the smaller
-/// pair.
-pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
+/// The factors of the products with their common pairs shared (see the
+/// [module documentation](self)); product `p` has the factors
+/// `keys[ends[p - 1]..ends[p]]` (from 0 for the first). Deterministic: ties
+/// go to the smaller pair.
+pub(crate) fn share(keys: &[Key], ends: &[u32]) -> Shared {
     // Every factor gets a code, in the order of the keys (so that codes
     // compare as keys do); the pairs get the codes after them. The
     // products are one flat array of codes; a factor taken into a pair
-    // becomes GONE.
-    let mut keys: Vec<Key> = products.iter().flatten().copied().collect();
-    keys.sort_unstable();
-    keys.dedup();
-    let code = |k: &Key| keys.binary_search(k).unwrap_or(0) as u32;
-    let mut flat: Vec<u32> = Vec::with_capacity(products.iter().map(Vec::len).sum());
-    let mut bounds: Vec<(u32, u32)> = Vec::with_capacity(products.len());
-    for fs in &products {
-        let start = flat.len() as u32;
-        flat.extend(fs.iter().map(code));
-        bounds.push((start, flat.len() as u32));
+    // becomes GONE. Nodes are coded through a table by id, the few other
+    // keys by a sorted list after them.
+    let max_node = (keys.iter())
+        .filter_map(|k| match k {
+            Key::Node(f) => Some(*f as usize + 1),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0);
+    let mut node_code = vec![GONE; max_node];
+    let mut others: Vec<Key> = Vec::new();
+    for k in keys {
+        match k {
+            Key::Node(f) => node_code[*f as usize] = 0,
+            k => others.push(*k),
+        }
     }
-    drop(products);
-    let base = keys.len() as u32;
+    others.sort_unstable();
+    others.dedup();
+    let mut coded: Vec<Key> = Vec::with_capacity(max_node.min(keys.len()) + others.len());
+    for (f, c) in node_code.iter_mut().enumerate() {
+        if *c != GONE {
+            *c = coded.len() as u32;
+            coded.push(Key::Node(f as u32));
+        }
+    }
+    let n_nodes = coded.len() as u32;
+    coded.extend_from_slice(&others);
+    let code = |k: &Key| match k {
+        Key::Node(f) => node_code[*f as usize],
+        k => n_nodes + others.binary_search(k).unwrap_or(0) as u32,
+    };
+    let mut flat: Vec<u32> = keys.iter().map(code).collect();
+    let mut bounds: Vec<(u32, u32)> = Vec::with_capacity(ends.len());
+    let mut start = 0;
+    for &e in ends {
+        bounds.push((start, e));
+        start = e;
+    }
+    let base = coded.len() as u32;
     let pair = |a: u32, b: u32| -> u64 {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
         (u64::from(lo) << 32) | u64::from(hi)
     };
-    // Pairs counted; only those in two products or more are followed.
-    let mut count: FxHashMap<u64, i32> = FxHashMap::default();
+    // Pairs counted; only those in two products or more are followed. The
+    // factors of a product are distinct, so a pair's count is the number of
+    // products that hold it.
+    let n_pairs: usize = (bounds.iter())
+        .map(|&(s, e)| {
+            let n = (e - s) as usize;
+            n * n.saturating_sub(1) / 2
+        })
+        .sum();
+    let mut count: FxHashMap<u64, i32> =
+        FxHashMap::with_capacity_and_hasher(n_pairs, Default::default());
     for &(s, e) in &bounds {
         let fs = &flat[s as usize..e as usize];
         for i in 0..fs.len() {
@@ -75,16 +122,23 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
         }
     }
     count.retain(|_, c| *c >= 2);
-    let mut holders: FxHashMap<u64, Vec<u32>> =
+    // The products that hold each pair counted twice or more, one run of
+    // `holders` per pair: `runs[pair] = (start, filled)`.
+    let mut runs: FxHashMap<u64, (u32, u32)> =
         FxHashMap::with_capacity_and_hasher(count.len(), Default::default());
+    let mut total = 0u32;
+    for (&k, &c) in &count {
+        runs.insert(k, (total, 0));
+        total += c as u32;
+    }
+    let mut holders = vec![0u32; total as usize];
     for (p, &(s, e)) in bounds.iter().enumerate() {
         let fs = &flat[s as usize..e as usize];
         for i in 0..fs.len() {
             for j in i + 1..fs.len() {
-                if let Some(&c) = count.get(&pair(fs[i], fs[j])) {
-                    (holders.entry(pair(fs[i], fs[j])))
-                        .or_insert_with(|| Vec::with_capacity(c as usize))
-                        .push(p as u32);
+                if let Some((start, filled)) = runs.get_mut(&pair(fs[i], fs[j])) {
+                    holders[(*start + *filled) as usize] = p as u32;
+                    *filled += 1;
                 }
             }
         }
@@ -97,6 +151,7 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
     // The products each pair went into (some may have lost it since): the
     // products that hold a pair of a pair are among them.
     let mut within: Vec<Vec<u32>> = Vec::new();
+    let mut candidates: Vec<u32> = Vec::new();
     while let Some((c, std::cmp::Reverse(k))) = heap.pop() {
         // Entries are pushed again when counts change; a stale one is
         // skipped.
@@ -106,13 +161,14 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
         let v = base + pairs.len() as u32;
         let (a, b) = ((k >> 32) as u32, k as u32);
         pairs.push((a, b));
-        let candidates = if b >= base {
-            within[(b - base) as usize].clone()
-        } else {
-            holders.remove(&k).unwrap_or_default()
-        };
+        candidates.clear();
+        if b >= base {
+            candidates.extend_from_slice(&within[(b - base) as usize]);
+        } else if let Some(&(start, filled)) = runs.get(&k) {
+            candidates.extend_from_slice(&holders[start as usize..(start + filled) as usize]);
+        }
         let mut went = Vec::with_capacity(candidates.len());
-        for p in candidates {
+        for &p in &candidates {
             let (s, e) = bounds[p as usize];
             let fs = &mut flat[s as usize..e as usize];
             let (Some(i), Some(j)) = (
@@ -163,21 +219,25 @@ pub(crate) fn share(products: Vec<Vec<Key>>) -> Shared {
     }
     let key = |c: u32| {
         if c < base {
-            keys[c as usize]
+            coded[c as usize]
         } else {
             Key::Pair(c - base)
         }
     };
+    let mut factors = Vec::with_capacity(flat.len());
+    let mut out_ends = Vec::with_capacity(bounds.len());
+    for &(s, e) in &bounds {
+        factors.extend(
+            (flat[s as usize..e as usize].iter())
+                .filter(|&&c| c != GONE)
+                .map(|&c| key(c)),
+        );
+        out_ends.push(factors.len() as u32);
+    }
     Shared {
         pairs: pairs.iter().map(|&(a, b)| (key(a), key(b))).collect(),
-        products: (bounds.iter())
-            .map(|&(s, e)| {
-                (flat[s as usize..e as usize].iter())
-                    .filter(|&&c| c != GONE)
-                    .map(|&c| key(c))
-                    .collect()
-            })
-            .collect(),
+        factors,
+        ends: out_ends,
     }
 }
 
@@ -189,20 +249,29 @@ mod tests {
     fn shared_pairs_and_pairs_of_pairs() {
         let n = Key::Node;
         // a b c x, a b c y, a b z: (a, b) in three, then (ab, c) in two.
-        let s = share(vec![
+        let products = [
             vec![n(1), n(2), n(3), n(10)],
             vec![n(1), n(2), n(3), n(11)],
             vec![n(1), n(2), n(12)],
             vec![n(4), n(5)],
-        ]);
+        ];
+        let keys: Vec<Key> = products.iter().flatten().copied().collect();
+        let ends: Vec<u32> = (products.iter())
+            .scan(0, |end, p| {
+                *end += p.len() as u32;
+                Some(*end)
+            })
+            .collect();
+        let s = share(&keys, &ends);
         assert_eq!(s.pairs, [(n(1), n(2)), (n(3), Key::Pair(0))]);
+        let rewritten: Vec<&[Key]> = (0..products.len()).map(|p| s.product(p)).collect();
         assert_eq!(
-            s.products,
+            rewritten,
             [
-                vec![Key::Pair(1), n(10)],
-                vec![Key::Pair(1), n(11)],
-                vec![Key::Pair(0), n(12)],
-                vec![n(4), n(5)],
+                &[Key::Pair(1), n(10)][..],
+                &[Key::Pair(1), n(11)],
+                &[Key::Pair(0), n(12)],
+                &[n(4), n(5)],
             ]
         );
     }
