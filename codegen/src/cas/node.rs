@@ -121,6 +121,7 @@ fn merge_sorted(v: &mut Vec<(Id, f64)>) {
 }
 
 /// Calls `f` on each child of `node`, in order.
+#[inline]
 fn node_children(node: &Node, mut f: impl FnMut(Id)) {
     match node {
         Node::Const(_) | Node::Sym(_) => {}
@@ -883,6 +884,7 @@ impl Cas {
     }
 
     /// Calls `f` on each child of a node, in order, without allocating.
+    #[inline]
     pub fn each_child(&self, id: Id, f: impl FnMut(Id)) {
         node_children(&self.nodes[id.index()], f);
     }
@@ -944,6 +946,10 @@ impl Cas {
         map: &BTreeMap<Sym, Id>,
         memo: &mut FxHashMap<Id, Id>,
     ) -> Id {
+        // A node that depends on none of the symbols is its own image.
+        if !map.keys().any(|&s| self.may_depend_on(id, s)) {
+            return id;
+        }
         if let Some(&r) = memo.get(&id) {
             return r;
         }

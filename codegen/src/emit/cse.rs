@@ -125,7 +125,18 @@ impl Scratch {
             cas.each_child(n, |c| stack.push(c));
         }
         self.stack = stack;
-        out.sort_unstable();
+        // Increasing id order: a scan of the marks where the nodes are a
+        // good part of the arena, else a sort (the same list either way).
+        if out.len() * 8 >= cas.len() {
+            out.clear();
+            let mark = &self.mark[..cas.len()];
+            out.extend(
+                (mark.iter().enumerate())
+                    .filter_map(|(i, &m)| (m == stamp).then_some(Id(i as u32))),
+            );
+        } else {
+            out.sort_unstable();
+        }
         (stamp, out)
     }
 }

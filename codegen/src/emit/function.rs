@@ -203,18 +203,45 @@ impl Function {
     /// before the value (`a[1][2] = `, `out[3] = `); empty for a scalar
     /// function, whose value is returned.
     pub fn store_prefix(self, k: usize, n: usize) -> String {
+        let mut s = String::new();
+        self.write_store_prefix(k, n, &mut s);
+        s
+    }
+
+    /// Appends [`Function::store_prefix`] to `out`.
+    pub fn write_store_prefix(self, k: usize, n: usize, out: &mut String) {
+        let index = |out: &mut String, i: usize| {
+            out.push('[');
+            out.push_str(itoa::Buffer::new().format(i));
+            out.push(']');
+        };
         let mut k = k;
         for t in self.targets() {
             match *t {
-                Target::Matrix(a) if k < n * n => return format!("{a}[{}][{}] = ", k / n, k % n),
+                Target::Matrix(a) if k < n * n => {
+                    out.push_str(a);
+                    index(out, k / n);
+                    index(out, k % n);
+                    out.push_str(" = ");
+                    return;
+                }
                 Target::Matrix(_) => k -= n * n,
-                Target::Vector(v) if k < n => return format!("{v}[{k}] = "),
+                Target::Vector(v) if k < n => {
+                    out.push_str(v);
+                    index(out, k);
+                    out.push_str(" = ");
+                    return;
+                }
                 Target::Vector(_) => k -= n,
-                Target::Named => return format!("out[{k}] = "),
-                Target::Scalar => return String::new(),
+                Target::Named => {
+                    out.push_str("out");
+                    index(out, k);
+                    out.push_str(" = ");
+                    return;
+                }
+                Target::Scalar => return,
             }
         }
-        String::new()
     }
 }
 

@@ -106,10 +106,14 @@ struct BodyStores {
 }
 
 impl Stores for BodyStores {
-    fn prefix(&self, k: usize) -> String {
+    fn write_prefix(&self, k: usize, out: &mut String) {
         match self.body {
-            Body::Precompute => format!("pre[{k}] = "),
-            Body::Phase(f) => f.store_prefix(k, self.n),
+            Body::Precompute => {
+                out.push_str("pre[");
+                render::push_u32(out, k as u32);
+                out.push_str("] = ");
+            }
+            Body::Phase(f) => f.write_store_prefix(k, self.n, out),
         }
     }
     fn tail(&self) -> bool {
@@ -299,7 +303,13 @@ impl Plan {
 
     fn tape(&self, cas: &Cas, k: usize, n: usize, sc: &mut cse::Scratch) -> (Tape, BodyStores) {
         let (roots, stores, hoist) = self.body(k, n);
-        let prefix = |j: usize| stores.prefix(j).len();
+        let buf = std::cell::RefCell::new(String::new());
+        let prefix = |j: usize| {
+            let mut b = buf.borrow_mut();
+            b.clear();
+            stores.write_prefix(j, &mut b);
+            b.len()
+        };
         let tape = cse::build(
             self.context(cas, k),
             sc,
@@ -549,7 +559,11 @@ mod tests {
         };
         cse::with_scratch(cas.len(), |sc| {
             let before = sc.tree_ops(cas, &costs, roots);
-            let prefix = |k: usize| stores.prefix(k).len();
+            let prefix = |k: usize| {
+                let mut b = String::new();
+                stores.write_prefix(k, &mut b);
+                b.len()
+            };
             let tape = cse::build(cx, sc, &[], roots, &prefix, false, 8);
             let names = render::names_of(&tape);
             let r = Render {

@@ -312,7 +312,7 @@ impl Render<'_> {
 pub(crate) trait Stores {
     /// The text before stored value `k` (`a[0][1] = `); empty for the
     /// returned value of a scalar function.
-    fn prefix(&self, k: usize) -> String;
+    fn write_prefix(&self, k: usize, out: &mut String);
     /// Whether the body ends in its value instead of storing it.
     fn tail(&self) -> bool;
 }
@@ -343,7 +343,7 @@ pub(crate) fn statement(
             push_u32(out, j);
             out.push_str(" = ");
         }
-        Bind::Store(j) => out.push_str(&stores.prefix(j as usize)),
+        Bind::Store(j) => stores.write_prefix(j as usize, out),
     }
     match (st.bind, st.value) {
         // The value the statement names is written out here.

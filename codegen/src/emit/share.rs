@@ -153,10 +153,17 @@ pub(crate) fn share(keys: &[Key], ends: &[u32]) -> Shared {
     let mut within: Vec<Vec<u32>> = Vec::new();
     let mut candidates: Vec<u32> = Vec::new();
     while let Some((c, std::cmp::Reverse(k))) = heap.pop() {
-        // Entries are pushed again when counts change; a stale one is
-        // skipped.
-        if count.get(&k).copied() != Some(c) || c < 2 {
-            continue;
+        // An entry is pushed when a count grows; one whose count has
+        // shrunk since is pushed again with its count (so every pair keeps
+        // an entry at least as large as its count, and the largest entry
+        // whose count is current is the pair in the most products).
+        match count.get(&k).copied() {
+            Some(now) if now == c && c >= 2 => {}
+            Some(now) if now < c && now >= 2 => {
+                heap.push((now, std::cmp::Reverse(k)));
+                continue;
+            }
+            _ => continue,
         }
         let v = base + pairs.len() as u32;
         let (a, b) = ((k >> 32) as u32, k as u32);
@@ -186,9 +193,6 @@ pub(crate) fn share(keys: &[Key], ends: &[u32]) -> Shared {
                 for x in [a, b] {
                     if let Some(e) = count.get_mut(&pair(x, o)) {
                         *e -= 1;
-                        if *e >= 2 {
-                            heap.push((*e, std::cmp::Reverse(pair(x, o))));
-                        }
                     }
                 }
                 let kv = pair(v, o);
