@@ -19,9 +19,34 @@
 //! are drawn uniformly in their range at every sample. The model's parameters
 //! and phase are restored afterwards.
 //!
+//! A model whose phases form groups (a spec whose `[[phase]]` tables name a
+//! `group`) has one set of equations for every combination of the groups'
+//! phases, written with the switch parameters `in_<phase>`
+//! ([`launcher_core::groups`]). At every sample a group state is drawn too:
+//! each group in one of its phases, uniformly, from a generator of its own
+//! seeded by [`VerifyOptions::seed`] (the same seed gives the same states,
+//! and drawing them leaves the other draws as they are). Every
+//! side compared is put in that state: the generated model and the model
+//! of the tapes through [`Model::set_phase`] and [`Model::fire`] (the
+//! fewest events that take each group there from its first phase), the CAS
+//! interpreter through the switches (1 for the current phases, 0 for the
+//! others). The coordinates frozen are those the state's phases freeze:
+//! their rates are zero and their Jacobian columns skipped. A phase that no
+//! chain of its group's events enters is entered by `set_phase`, which puts
+//! every other group back in its first phase: the first group (in spec
+//! order) that draws such a phase is put there, a later one stays in its
+//! first phase. [`group_states`] lists the states a verification samples,
+//! the report the distinct ones ([`Report::group_states`]), and a failure
+//! names the state of its worst sample ([`Failure::phases`]). The states
+//! are sampled, not enumerated: the 200 samples of the default options see
+//! 76 of the 3^4 = 81 states of the burst of four rockets (74 with the seed
+//! 1 of `launcher verify`), every phase of every rocket and all four gone
+//! among them.
+//!
 //! # Checks
 //!
-//! Each check runs per phase and reports the sample at which it failed worst.
+//! Each check runs per phase (for a model with groups, once over the group
+//! states sampled) and reports the sample at which it failed worst.
 //!
 //! - [`MASS_MATRIX_SYMMETRIC`]: `|A_ij - A_ji| <= 1e-12 max(|A_ij|, sqrt(|A_ii A_jj|))`.
 //! - [`MASS_MATRIX_POSITIVE_DEFINITE`]: the Cholesky decomposition of `A`
@@ -77,7 +102,7 @@
 use std::fmt;
 
 use codegen::cas::{Cas, Id, Sym};
-use codegen::emit::Function;
+use codegen::emit::{Function, GenModel};
 use codegen::lower::Lowered;
 use codegen::spec::Spec;
 use codegen::tape::Inputs;
@@ -195,6 +220,10 @@ pub struct Failure {
     pub t: f64,
     /// Values of the sampled parameters (empty when none is sampled).
     pub params: Vec<(String, f64)>,
+    /// For a model whose phases form groups, the group state of the
+    /// sample: the current phase of every group, by group (empty for a
+    /// model without groups).
+    pub phases: Vec<String>,
     /// What was compared: expected, found, difference, tolerance (and for
     /// the mass matrix its smallest eigenvalue).
     pub detail: String,
@@ -234,6 +263,20 @@ pub struct Report {
     pub coordinates: Vec<String>,
     /// Every check in every phase.
     pub checks: Vec<CheckResult>,
+    /// For a model whose phases form groups, the group states sampled;
+    /// `None` for a model without groups.
+    pub group_states: Option<GroupStates>,
+}
+
+/// The group states a verification of a model whose phases form groups
+/// sampled (see the [module documentation](self)).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GroupStates {
+    /// The distinct states sampled, each the current phase of every
+    /// group by group, in the order of the phases in the spec.
+    pub sampled: Vec<Vec<String>>,
+    /// Number of combinations of the groups' phases (saturating).
+    pub combinations: u128,
 }
 
 impl Report {
@@ -259,6 +302,14 @@ impl fmt::Display for Report {
             k => format!("{k} FAILED"),
         };
         writeln!(f, "{}: {} checks, {verdict}", self.model, self.checks.len())?;
+        if let Some(g) = &self.group_states {
+            writeln!(
+                f,
+                "group states: {} of {} combinations of the groups' phases sampled",
+                g.sampled.len(),
+                g.combinations
+            )?;
+        }
         let state = |v: &[f64]| {
             let named = self.coordinates.iter().zip(v);
             let named: Vec<String> = named.map(|(n, x)| format!("{n} = {x:.6e}")).collect();
@@ -281,6 +332,9 @@ impl fmt::Display for Report {
             writeln!(f)?;
             if let Some(w) = &c.worst {
                 writeln!(f, "    worst at t = {:.6e}", w.t)?;
+                if !w.phases.is_empty() {
+                    writeln!(f, "    in phases: {}", w.phases.join(", "))?;
+                }
                 writeln!(f, "    q  = {}", state(&w.q))?;
                 writeln!(f, "    q' = {}", state(&w.qd))?;
                 if !w.params.is_empty() {
@@ -352,6 +406,7 @@ pub fn verify_model<const N: usize, M: Model<N>>(
             model: gm.name.clone(),
             coordinates: vec![],
             checks: vec![c],
+            group_states: None,
         };
     }
     let saved: Vec<(&str, f64)> = info
@@ -401,6 +456,9 @@ struct Sample {
     p: Vec<f64>,
     /// The sampled parameters, by name.
     shown: Vec<(String, f64)>,
+    /// The group state, the current phase of every group by name (empty
+    /// for a model without groups).
+    phases: Vec<String>,
 }
 
 /// The functions of a model: generated (behind a trait object, so that
@@ -412,6 +470,7 @@ trait Funcs {
     fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64>;
     fn potential(&self, s: &Sample, q: &[f64]) -> f64;
     fn set_phase(&mut self, _phase: usize) {}
+    fn fire(&mut self, _event: usize) {}
     fn set_param(&mut self, _name: &str, _value: f64) {}
 }
 
@@ -475,6 +534,9 @@ impl<M: Model<N>, const N: usize> Funcs for Gen<'_, M, N> {
     }
     fn set_phase(&mut self, phase: usize) {
         self.0.set_phase(phase);
+    }
+    fn fire(&mut self, event: usize) {
+        self.0.fire(event);
     }
     fn set_param(&mut self, name: &str, value: f64) {
         let _ = self.0.set_param(name, value);
@@ -622,6 +684,10 @@ impl Rng {
     fn uniform(&mut self, (lo, hi): (f64, f64)) -> f64 {
         lo + (hi - lo) * self.0.random::<f64>()
     }
+    /// An index below `n`, uniformly.
+    fn index(&mut self, n: usize) -> usize {
+        self.0.random_range(0..n)
+    }
 }
 
 /// The tapes of the spec: values by the in-process model, magnitudes by
@@ -697,6 +763,9 @@ impl Funcs for Tapes {
     }
     fn set_phase(&mut self, phase: usize) {
         self.model.set_phase(phase);
+    }
+    fn fire(&mut self, event: usize) {
+        self.model.fire(event);
     }
     fn set_param(&mut self, name: &str, value: f64) {
         let _ = self.model.set_param(name, value);
@@ -775,13 +844,14 @@ impl CheckResult {
         if w.ratio > self.margin {
             self.margin = w.ratio;
             if let Some(detail) = w.detail {
-                let params = s.shown.clone();
+                let (params, phases) = (s.shown.clone(), s.phases.clone());
                 let (q, qd, t) = (s.q.clone(), s.qd.clone(), s.t);
                 self.worst = Some(Failure {
                     q,
                     qd,
                     t,
                     params,
+                    phases,
                     detail,
                 });
                 self.passed = false;
@@ -816,6 +886,13 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     let (wq, wqd) = (widths(|c| c.range), widths(|c| c.rate_range));
     let index = |name: &str| CHECKS.iter().position(|&c| c == name).unwrap_or(0);
     let [sym, pd, gen_tape, tape_interp, jac, en, dis] = CHECKS.map(index);
+    // A model whose phases form groups: the group state of every sample.
+    let plan = GroupPlan::new(gm);
+    let entries = plan.as_ref().map_or_else(Vec::new, |g| g.draw(opts));
+    // Per phase of the groups, its switch among the parameters.
+    let switches: Vec<Option<usize>> = (gm.groups.iter().flat_map(|g| &g.switch))
+        .map(position)
+        .collect();
     let mut checks = Vec::new();
     let total = opts.samples as u64 * gm.phases.len() as u64;
     let bar = if opts.progress {
@@ -844,13 +921,6 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
             slots,
         };
         let at = pr.at;
-        // Phases in groups share one set of equations: the coordinates
-        // frozen are those of the groups' state the phase was set to.
-        let frozen: Vec<usize> = match &gm.groups {
-            Some(_) => tapes.model.frozen().to_vec(),
-            None => phase.frozen.clone(),
-        };
-        let free: Vec<usize> = (0..n).filter(|i| !frozen.contains(i)).collect();
         let mut res = CHECKS.map(|c| CheckResult::new(c, &phase.name, None));
         res[en].note.clone_from(&pr.time_dependent);
         res[en].skipped = pr.time_dependent.is_some();
@@ -859,6 +929,23 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
             if sample % 64 == 0 {
                 bar.set_position((pi * opts.samples + sample) as u64);
             }
+            // Phases in groups share one set of equations: every side is
+            // put in the sample's group state, and the coordinates frozen
+            // are that state's.
+            let entry = entries.get(sample);
+            if let Some(e) = entry {
+                for f in [gen.as_deref_mut(), Some(&mut tapes as &mut dyn Funcs)]
+                    .into_iter()
+                    .flatten()
+                {
+                    f.set_phase(e.start);
+                    for &event in &e.fire {
+                        f.fire(event);
+                    }
+                }
+            }
+            let frozen = entry.map_or(&phase.frozen, |e| &e.frozen);
+            let free: Vec<usize> = (0..n).filter(|i| !frozen.contains(i)).collect();
             let mut p: Vec<f64> = gm.params.iter().map(|p| p.default).collect();
             let mut shown = Vec::new();
             for &(k, lo, hi) in &sampled {
@@ -869,13 +956,20 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 }
                 tapes.set_param(&gm.params[k].name, p[k]);
             }
+            if let Some(e) = entry {
+                for (ph, k) in switches.iter().enumerate() {
+                    if let Some(k) = *k {
+                        p[k] = if e.phases.contains(&ph) { 1.0 } else { 0.0 };
+                    }
+                }
+            }
             let q = gm.coords.iter().map(|c| rng.uniform(c.range)).collect();
             let mut qd: Vec<f64> = gm
                 .coords
                 .iter()
                 .map(|c| rng.uniform(c.rate_range))
                 .collect();
-            for &f in &frozen {
+            for &f in frozen {
                 qd[f] = 0.0;
             }
             let s = Sample {
@@ -884,6 +978,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                 qd,
                 p,
                 shown,
+                phases: entry.map_or_else(Vec::new, |e| plan_names(gm, &e.phases)),
             };
             let g = gen.as_deref();
             let funcs: &dyn Funcs = g.unwrap_or(&tapes);
@@ -941,10 +1036,153 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     }
     bar.finish_and_clear();
     let coordinates = gm.coords.iter().map(|c| c.name.clone()).collect();
+    let group_states = plan.map(|g| {
+        let distinct: std::collections::BTreeSet<&[usize]> =
+            entries.iter().map(|e| &e.phases[..]).collect();
+        GroupStates {
+            sampled: distinct.into_iter().map(|s| plan_names(gm, s)).collect(),
+            combinations: g.combinations(),
+        }
+    });
     Report {
         model: gm.name.clone(),
         coordinates,
         checks,
+        group_states,
+    }
+}
+
+/// The group states [`verify_model`] and [`verify_spec`] sample with
+/// `opts` (one per sample, in order; empty for a model without groups):
+/// each the current phase of every group, by group (see the [module
+/// documentation](self)).
+pub fn group_states(lowered: &Lowered, opts: &VerifyOptions) -> Vec<Vec<String>> {
+    let gm = &lowered.model;
+    GroupPlan::new(gm).map_or_else(Vec::new, |g| {
+        let entries = g.draw(opts);
+        entries.iter().map(|e| plan_names(gm, &e.phases)).collect()
+    })
+}
+
+/// The names of the phases `phases` of a model with groups.
+fn plan_names(gm: &GenModel, phases: &[usize]) -> Vec<String> {
+    let names = gm.groups.iter().flat_map(|g| &g.phases);
+    let names: Vec<&String> = names.map(|p| &p.name).collect();
+    phases.iter().map(|&p| names[p].clone()).collect()
+}
+
+/// Salt of the generator of the group states: a stream of its own, so that
+/// the states leave the other draws as they are.
+const GROUP_STREAM: u64 = 0x6a09_e667_f3bc_c909;
+
+/// How the group states of a model whose phases form groups are drawn and
+/// entered through [`Model::set_phase`] and [`Model::fire`].
+struct GroupPlan<'g> {
+    meta: &'g codegen::emit::GroupsMeta,
+    /// Per group, its phases in order (the first is where it starts).
+    members: Vec<Vec<usize>>,
+    /// Per phase, the events that take its group there from its first
+    /// phase (the fewest; `None` when no chain of events does).
+    paths: Vec<Option<Vec<usize>>>,
+}
+
+/// One sample's group state and how it is entered.
+struct Entry {
+    /// Per group, its current phase.
+    phases: Vec<usize>,
+    /// The phase to [`Model::set_phase`] to first.
+    start: usize,
+    /// The events to [`Model::fire`] then, in order.
+    fire: Vec<usize>,
+    /// The coordinates frozen in the state, ascending.
+    frozen: Vec<usize>,
+}
+
+impl<'g> GroupPlan<'g> {
+    fn new(gm: &'g GenModel) -> Option<Self> {
+        let meta = gm.groups.as_ref()?;
+        let count = meta.group.iter().map(|&g| g + 1).max().unwrap_or(0);
+        let mut members = vec![Vec::new(); count];
+        for (p, &g) in meta.group.iter().enumerate() {
+            members[g].push(p);
+        }
+        let mut paths: Vec<Option<Vec<usize>>> = vec![None; meta.group.len()];
+        for m in members.iter().filter(|m| !m.is_empty()) {
+            paths[m[0]] = Some(Vec::new());
+            let mut queue = std::collections::VecDeque::from([m[0]]);
+            while let Some(p) = queue.pop_front() {
+                let here = paths[p].clone().unwrap_or_default();
+                for (k, e) in gm.events.iter().enumerate() {
+                    // An event is watched while its `from` is current, or
+                    // always without one.
+                    let Some(to) =
+                        e.to.filter(|&to| meta.group.get(to) == Some(&meta.group[p]))
+                    else {
+                        continue;
+                    };
+                    if paths[to].is_none() && e.from.is_none_or(|f| f == p) {
+                        paths[to] = Some([&here[..], &[k]].concat());
+                        queue.push_back(to);
+                    }
+                }
+            }
+        }
+        Some(GroupPlan {
+            meta,
+            members,
+            paths,
+        })
+    }
+
+    /// Number of combinations of the groups' phases (saturating).
+    fn combinations(&self) -> u128 {
+        (self.members.iter()).fold(1u128, |c, m| c.saturating_mul(m.len() as u128))
+    }
+
+    /// The state of every sample: each group in one of its phases,
+    /// uniformly, entered as [`GroupPlan::enter`] says.
+    fn draw(&self, opts: &VerifyOptions) -> Vec<Entry> {
+        let mut rng = Rng::new(opts.seed ^ GROUP_STREAM);
+        (0..opts.samples)
+            .map(|_| {
+                let target: Vec<usize> = (self.members.iter())
+                    .map(|m| m[rng.index(m.len())])
+                    .collect();
+                self.enter(&target)
+            })
+            .collect()
+    }
+
+    /// How `target` (per group a phase) is entered: `set_phase` to the
+    /// first group's phase that no chain of events enters (every other
+    /// group then starts in its first phase; phase 0 when there is none),
+    /// then each other group's events. A later group whose phase no chain
+    /// of events enters stays in its first phase.
+    fn enter(&self, target: &[usize]) -> Entry {
+        let jump = (0..target.len()).find(|&g| self.paths[target[g]].is_none());
+        let mut phases = Vec::with_capacity(target.len());
+        let mut fire = Vec::new();
+        for (g, &p) in target.iter().enumerate() {
+            match &self.paths[p] {
+                _ if Some(g) == jump => phases.push(p),
+                Some(path) => {
+                    phases.push(p);
+                    fire.extend(path);
+                }
+                None => phases.push(self.members[g][0]),
+            }
+        }
+        let mut frozen: Vec<usize> = (phases.iter())
+            .flat_map(|&p| self.meta.phases[p].frozen.iter().copied())
+            .collect();
+        frozen.sort_unstable();
+        frozen.dedup();
+        Entry {
+            start: jump.map_or(0, |g| target[g]),
+            phases,
+            fire,
+            frozen,
+        }
     }
 }
 

@@ -175,3 +175,94 @@ fn an_off_axis_tube_rolls_the_chassis_by_the_geometry() {
         assert!((a[PHI] + b[PHI]).abs() < 1e-10, "{} {}", a[PHI], b[PHI]);
     }
 }
+
+/// The burst's source and its label in [`launcher::models::SPECS`].
+fn burst_spec() -> (&'static str, &'static str) {
+    let (_, path, source) = launcher::models::SPECS
+        .iter()
+        .find(|s| s.0 == "launcher_burst")
+        .expect("the burst is a built-in model");
+    (path, source)
+}
+
+/// `verify` checks the burst in the states of its four groups, not only
+/// with every rocket held: each rocket held, on the ramp and gone, and
+/// combinations such as rocket 1 gone with rocket 2 on the ramp.
+#[test]
+fn verify_covers_the_group_states_of_the_burst() {
+    let opts = launcher::verify::VerifyOptions::default();
+    let report = launcher::verify::verify_builtin("launcher_burst", &opts).unwrap();
+    assert!(report.passed(), "{report}");
+    let g = report.group_states.as_ref().expect("a model with groups");
+    assert_eq!(g.combinations, 81);
+    assert!(g.sampled.len() > 60, "{report}");
+    for k in 1..=4 {
+        for phase in ["held", "ramp", "free"] {
+            let name = format!("{phase}_{k}");
+            assert!(
+                g.sampled.iter().any(|s| s[k - 1] == name),
+                "{name} never sampled"
+            );
+        }
+    }
+    let has = |want: [&str; 2]| g.sampled.iter().any(|s| s[..2] == want);
+    assert!(has(["free_1", "ramp_2"]), "{report}");
+    let gone = ["free_1", "free_2", "free_3", "free_4"];
+    assert!(g.sampled.iter().any(|s| s == &gone), "{report}");
+    // Every check saw every sample, the generated code included.
+    for c in &report.checks {
+        assert_eq!(c.samples, opts.samples, "{c:?}");
+    }
+    let (path, source) = burst_spec();
+    let spec = codegen::spec::parse(source, path).unwrap();
+    let lowered = codegen::lower::lower(&spec, path).unwrap();
+    let states = launcher::verify::group_states(&lowered, &opts);
+    let mut distinct = states.clone();
+    distinct.sort();
+    distinct.dedup();
+    let mut sampled = g.sampled.clone();
+    sampled.sort();
+    assert_eq!(distinct, sampled);
+}
+
+/// The burst compiled from its spec, checked against the spec edited in
+/// one later phase (rocket 3 gone, 1 kg of it left behind): the generated
+/// code differs from the tapes exactly in the samples with rocket 3 gone,
+/// and the failure names that state.
+#[test]
+fn verify_compares_the_generated_burst_in_later_group_states() {
+    let (path, source) = burst_spec();
+    let edited = source.replacen(
+        r#"substitute = { m_rb_3 = "0","#,
+        r#"substitute = { m_rb_3 = "1","#,
+        1,
+    );
+    assert_ne!(edited, source);
+    let spec = codegen::spec::parse(&edited, path).unwrap_or_else(|e| panic!("{e}"));
+    let lowered = codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"));
+    let opts = launcher::verify::VerifyOptions {
+        samples: 60,
+        ..Default::default()
+    };
+    let mut m = bm::Model::new();
+    let report = launcher::verify::verify_model(&mut m, &lowered, &opts);
+    let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+    assert_eq!(
+        failed,
+        [launcher::verify::GENERATED_EQUALS_TAPE],
+        "{report}"
+    );
+    let c = (report.checks.iter())
+        .find(|c| c.name == launcher::verify::GENERATED_EQUALS_TAPE)
+        .unwrap();
+    let states = launcher::verify::group_states(&lowered, &opts);
+    let gone = states.iter().filter(|s| s[2] == "free_3").count();
+    assert!(gone > 0 && gone < opts.samples);
+    assert_eq!(c.failed, gone, "{report}");
+    let w = c.worst.as_ref().unwrap();
+    assert_eq!(w.phases.len(), 4);
+    assert_eq!(w.phases[2], "free_3", "{w:?}");
+    // The model's parameters and phase are restored.
+    assert_eq!(m.phase(), bm::Model::new().phase());
+    assert_eq!(m.frozen(), bm::Model::new().frozen());
+}

@@ -304,6 +304,251 @@ fn planted_defects_fail_their_checks() {
     );
 }
 
+/// Two carts on springs, each a group of phases: `a` held, then loose;
+/// `b` held, loose, then worn (its dashpot at half strength). The first
+/// group state, `held_a, held_b`, freezes both carts.
+const TWO_CARTS: &str = r#"
+[model]
+description = "Two carts, each a group of phases"
+
+[parameters]
+m_a = { value = 1.0, unit = "kg" }
+m_b = { value = 2.0, unit = "kg" }
+k = { value = 10.0, unit = "N/m" }
+c_b = { value = 0.5, unit = "N s/m" }
+
+[coordinates]
+x_a = { unit = "m", range = [-1.0, 1.0], rate_range = [-2.0, 2.0] }
+x_b = { unit = "m", range = [-1.0, 1.0], rate_range = [-2.0, 2.0] }
+
+[[frame]]
+name = "cart_a"
+origin = ["x_a", "0", "0"]
+
+[[frame]]
+name = "cart_b"
+origin = ["x_b", "0", "0"]
+
+[[body]]
+name = "a"
+frame = "cart_a"
+mass = "m_a"
+
+[[body]]
+name = "b"
+frame = "cart_b"
+mass = "m_b"
+
+[[spring]]
+name = "anchor"
+stiffness = "k"
+deflection = "x_a"
+
+[[spring]]
+name = "coupling"
+stiffness = "k"
+deflection = "x_b - x_a"
+
+[[damper]]
+name = "dashpot_b"
+coefficient = "c_b"
+deflection = "x_b"
+
+[[phase]]
+name = "held_a"
+group = "a"
+frozen = ["x_a"]
+
+[[phase]]
+name = "loose_a"
+group = "a"
+
+[[phase]]
+name = "held_b"
+group = "b"
+frozen = ["x_b"]
+
+[[phase]]
+name = "loose_b"
+group = "b"
+
+[[phase]]
+name = "worn_b"
+group = "b"
+substitute = { c_b = "0.25" }
+
+[[event]]
+name = "release_a"
+when = "t - 1"
+direction = "rising"
+from = "held_a"
+to = "loose_a"
+
+[[event]]
+name = "release_b"
+when = "t - 2"
+direction = "rising"
+from = "held_b"
+to = "loose_b"
+
+[[event]]
+name = "wear_b"
+when = "t - 3"
+direction = "rising"
+from = "loose_b"
+to = "worn_b"
+"#;
+
+fn lower_text(text: &str) -> Lowered {
+    let spec = codegen::spec::parse(text, "two_carts.toml").unwrap_or_else(|e| panic!("{e}"));
+    codegen::lower::lower(&spec, "two_carts.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `TWO_CARTS` with `worn_b`'s substitution replaced by `substitute`.
+fn worn_b(substitute: &str) -> String {
+    let edited = TWO_CARTS.replacen(r#"substitute = { c_b = "0.25" }"#, substitute, 1);
+    assert_ne!(edited, TWO_CARTS);
+    edited
+}
+
+/// The samples (of `opts`) in which group `b` is in `worn_b`.
+fn worn_samples(lowered: &Lowered, opts: &VerifyOptions) -> usize {
+    let states = verify::group_states(lowered, opts);
+    assert_eq!(states.len(), opts.samples);
+    states.iter().filter(|s| s[1] == "worn_b").count()
+}
+
+/// A model whose phases form groups is verified in every group state: the
+/// correct spec passes in all six, each group in each of its phases.
+#[test]
+fn a_grouped_spec_is_verified_in_every_group_state() {
+    let lowered = lower_text(TWO_CARTS);
+    let opts = VerifyOptions::default();
+    let report = verify::verify_spec(&lowered, &opts);
+    assert!(report.passed(), "{report}");
+    let g = report.group_states.as_ref().expect("a model with groups");
+    assert_eq!(g.combinations, 6);
+    let all: Vec<Vec<&str>> = ["held_a", "loose_a"]
+        .iter()
+        .flat_map(|a| ["held_b", "loose_b", "worn_b"].map(|b| vec![*a, b]))
+        .collect();
+    assert_eq!(g.sampled, all, "{report}");
+    assert!(
+        report.to_string().contains("group states: 6 of 6"),
+        "{report}"
+    );
+    // The same seed gives the same states, another seed others.
+    let states = verify::group_states(&lowered, &opts);
+    assert_eq!(states, verify::group_states(&lowered, &opts));
+    let other = VerifyOptions {
+        seed: opts.seed + 1,
+        ..opts.clone()
+    };
+    assert_ne!(states, verify::group_states(&lowered, &other));
+    // A model without groups has none.
+    let plain = lower_test_spec("damped_cart_pendulum.toml");
+    assert!(verify::group_states(&plain, &opts).is_empty());
+    assert_eq!(verify::verify_spec(&plain, &opts).group_states, None);
+}
+
+/// A phase no event enters is entered by `set_phase`, which puts every
+/// other group in its first phase: with one such phase every state is
+/// sampled, with two the state holding both is not (the `Model` trait
+/// cannot enter it), and what is sampled is what every side was set to
+/// (the tapes agree with the interpreter, which reads the switches of the
+/// state drawn).
+#[test]
+fn phases_no_event_enters_are_entered_by_set_phase() {
+    let event = |name: &str| {
+        let at = TWO_CARTS.find(&format!("name = \"{name}\"")).unwrap();
+        let start = TWO_CARTS[..at].rfind("[[event]]").unwrap();
+        let end = TWO_CARTS[at..]
+            .find("\n\n")
+            .map_or(TWO_CARTS.len(), |k| at + k);
+        &TWO_CARTS[start..end]
+    };
+    let opts = VerifyOptions::default();
+    let one = TWO_CARTS.replacen(event("wear_b"), "", 1);
+    let report = verify::verify_spec(&lower_text(&one), &opts);
+    assert!(report.passed(), "{report}");
+    let g = report.group_states.unwrap();
+    assert_eq!((g.sampled.len(), g.combinations), (6, 6));
+    let two = one.replacen(event("release_a"), "", 1);
+    let report = verify::verify_spec(&lower_text(&two), &opts);
+    assert!(report.passed(), "{report}");
+    let g = report.group_states.unwrap();
+    assert_eq!((g.sampled.len(), g.combinations), (5, 6));
+    assert!(!g.sampled.contains(&vec!["loose_a".into(), "worn_b".into()]));
+}
+
+/// A damper with the wrong sign in the last phase of group `b` only: the
+/// spec lowers (its physics is checked at the start, both carts held),
+/// and verify fails `dissipation_nonnegative` exactly at the samples with
+/// `b` in `worn_b`, naming that state. Sampling only the first group
+/// state (the switches at their defaults) would pass it.
+#[test]
+fn a_wrong_sign_damper_in_a_later_group_state_fails() {
+    let lowered = lower_text(&worn_b(r#"substitute = { c_b = "-0.25" }"#));
+    let opts = VerifyOptions::default();
+    let report = verify::verify_spec(&lowered, &opts);
+    eprintln!("{report}");
+    let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+    assert_eq!(failed, [verify::DISSIPATION_NONNEGATIVE], "{report}");
+    let c = check(&report, verify::DISSIPATION_NONNEGATIVE)[0];
+    let worn = worn_samples(&lowered, &opts);
+    assert!(worn > 0 && worn < opts.samples);
+    assert_eq!(c.failed, worn, "{report}");
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert_eq!(w.phases[1], "worn_b", "{w:?}");
+    assert!(
+        report
+            .to_string()
+            .contains(&format!("in phases: {}, worn_b", w.phases[0])),
+        "{report}"
+    );
+}
+
+/// A negative mass in the last phase of group `b` only: the mass matrix
+/// is indefinite exactly at the samples with `b` in `worn_b`.
+#[test]
+fn a_negative_mass_in_a_later_group_state_fails_positive_definite() {
+    let lowered = lower_text(&worn_b(r#"substitute = { m_b = "-2" }"#));
+    let opts = VerifyOptions::default();
+    let report = verify::verify_spec(&lowered, &opts);
+    eprintln!("{report}");
+    let c = check(&report, verify::MASS_MATRIX_POSITIVE_DEFINITE)[0];
+    assert_eq!(c.failed, worn_samples(&lowered, &opts), "{report}");
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert_eq!(w.phases[1], "worn_b", "{w:?}");
+    assert!(w.detail.contains("smallest eigenvalue -"), "{}", w.detail);
+    assert!(check(&report, verify::MASS_MATRIX_SYMMETRIC)[0].passed);
+}
+
+/// A wrong entry of `dS/dq'` planted with the factor of `worn_b`'s switch,
+/// so that it is wrong in that phase only: `jacobians_match_differences`
+/// fails exactly at the samples with `b` in `worn_b`.
+#[test]
+fn a_defect_in_a_later_group_state_fails_its_check() {
+    let mut lowered = lower_text(TWO_CARTS);
+    let k = (lowered.model.params.iter())
+        .position(|p| p.name == "in_worn_b")
+        .expect("the switch of `worn_b`");
+    let switch = lowered.cas.sym(lowered.params[k]);
+    let eq = &mut lowered.model.phases[0].eq;
+    let wrong = lowered.cas.scale(0.01, eq.rhs_jacobian_qd[1][1]);
+    let wrong = lowered.cas.mul(switch, wrong);
+    eq.rhs_jacobian_qd[1][1] = lowered.cas.add(eq.rhs_jacobian_qd[1][1], wrong);
+    let opts = VerifyOptions::default();
+    let report = verify::verify_spec(&lowered, &opts);
+    let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
+    assert_eq!(failed, [verify::JACOBIANS_MATCH_DIFFERENCES], "{report}");
+    let c = check(&report, verify::JACOBIANS_MATCH_DIFFERENCES)[0];
+    assert_eq!(c.failed, worn_samples(&lowered, &opts), "{report}");
+    let w = c.worst.as_ref().expect("a failing sample");
+    assert_eq!(w.phases[1], "worn_b", "{w:?}");
+    assert!(w.detail.contains("rhs_jacobian_qd[1][1]"), "{}", w.detail);
+}
+
 /// Every spec under `tests/specs/` is used by a test above.
 #[test]
 fn every_test_spec_is_used() {
