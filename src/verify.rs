@@ -37,11 +37,12 @@
 //! order) that draws such a phase is put there, a later one stays in its
 //! first phase. [`group_states`] lists the states a verification samples,
 //! the report the distinct ones ([`Report::group_states`]), and a failure
-//! names the state of its worst sample ([`Failure::phases`]). The states
-//! are sampled, not enumerated: the 200 samples of the default options see
-//! 76 of the 3^4 = 81 states of the burst of four rockets (74 with the seed
-//! 1 of `launcher verify`), every phase of every rocket and all four gone
-//! among them.
+//! names the state of its worst sample ([`Failure::phases`]). Where a model
+//! has no more combinations than samples, every combination is sampled, in
+//! rounds, each round in a random order of its own: the 200 samples of the
+//! default options see all 3^4 = 81 states of the burst of four rockets,
+//! each two or three times. A model with more combinations gets a state
+//! drawn at random at every sample.
 //!
 //! # Checks
 //!
@@ -1139,16 +1140,49 @@ impl<'g> GroupPlan<'g> {
         (self.members.iter()).fold(1u128, |c, m| c.saturating_mul(m.len() as u128))
     }
 
-    /// The state of every sample: each group in one of its phases,
-    /// uniformly, entered as [`GroupPlan::enter`] says.
+    /// The state of every sample, entered as [`GroupPlan::enter`] says:
+    /// where there are no more combinations than samples, every
+    /// combination in turn, each round in a random order of its own;
+    /// else each group in one of its phases, uniformly.
     fn draw(&self, opts: &VerifyOptions) -> Vec<Entry> {
         let mut rng = Rng::new(opts.seed ^ GROUP_STREAM);
+        let combinations = self.combinations();
+        if combinations >= 1 && combinations <= opts.samples as u128 {
+            let mut order: Vec<usize> = (0..combinations as usize).collect();
+            let mut out = Vec::with_capacity(opts.samples);
+            while out.len() < opts.samples {
+                // Fisher-Yates.
+                for i in (1..order.len()).rev() {
+                    order.swap(i, rng.index(i + 1));
+                }
+                let left = opts.samples - out.len();
+                out.extend(
+                    order
+                        .iter()
+                        .take(left)
+                        .map(|&k| self.enter(&self.decode(k))),
+                );
+            }
+            return out;
+        }
         (0..opts.samples)
             .map(|_| {
                 let target: Vec<usize> = (self.members.iter())
                     .map(|m| m[rng.index(m.len())])
                     .collect();
                 self.enter(&target)
+            })
+            .collect()
+    }
+
+    /// Combination `k` (below [`GroupPlan::combinations`]): per group a
+    /// phase, the first group's the fastest-varying digit.
+    fn decode(&self, mut k: usize) -> Vec<usize> {
+        (self.members.iter())
+            .map(|m| {
+                let p = m[k % m.len()];
+                k /= m.len();
+                p
             })
             .collect()
     }

@@ -185,9 +185,9 @@ fn burst_spec() -> (&'static str, &'static str) {
     (path, source)
 }
 
-/// `verify` checks the burst in the states of its four groups, not only
-/// with every rocket held: each rocket held, on the ramp and gone, and
-/// combinations such as rocket 1 gone with rocket 2 on the ramp.
+/// `verify` checks the burst in every state of its four groups, not only
+/// with every rocket held: the 200 samples go through all 81 combinations
+/// in rounds, each two or three times.
 #[test]
 fn verify_covers_the_group_states_of_the_burst() {
     let opts = launcher::verify::VerifyOptions::default();
@@ -195,7 +195,7 @@ fn verify_covers_the_group_states_of_the_burst() {
     assert!(report.passed(), "{report}");
     let g = report.group_states.as_ref().expect("a model with groups");
     assert_eq!(g.combinations, 81);
-    assert!(g.sampled.len() > 60, "{report}");
+    assert_eq!(g.sampled.len(), 81, "{report}");
     for k in 1..=4 {
         for phase in ["held", "ramp", "free"] {
             let name = format!("{phase}_{k}");
@@ -223,6 +223,10 @@ fn verify_covers_the_group_states_of_the_burst() {
     let mut sampled = g.sampled.clone();
     sampled.sort();
     assert_eq!(distinct, sampled);
+    for state in &distinct {
+        let times = states.iter().filter(|s| *s == state).count();
+        assert!((2..=3).contains(&times), "{state:?} sampled {times} times");
+    }
 }
 
 /// The burst compiled from its spec, checked against the spec edited in
