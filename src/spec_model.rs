@@ -201,19 +201,74 @@ pub struct DynModel {
     equations: usize,
     /// The current phase of every group, for a spec with groups.
     groups: Option<Box<GroupState>>,
-    regs: RefCell<Vec<Vec<Vec<f64>>>>,
+    regs: RefCell<Box<Files>>,
 }
 
+/// The register files of a [`DynModel`].
+#[derive(Debug)]
+struct Files {
+    /// Per phase, the file of every program (by [`Function`] index).
+    programs: Vec<Vec<Vec<f64>>>,
+    /// The file of the precomputation (made once: a parameter set runs it
+    /// again).
+    precompute: Vec<f64>,
+}
+
+impl Files {
+    /// A register file for every program of `compiled`, its constants in
+    /// place.
+    fn new(compiled: &Compiled) -> Files {
+        Files {
+            programs: (compiled.programs.iter())
+                .map(|ph| ph.iter().map(Program::registers).collect())
+                .collect(),
+            precompute: compiled.precompute.registers(),
+        }
+    }
+}
+
+/// A copy has register files of its own, made afresh rather than copied:
+/// a register file holds 65,536 entries when its registers fit 16-bit
+/// indices (512 KiB, of which a program touches a few pages), so copying
+/// the 39 files of the launcher would write 20 MB; fresh zeroed memory is
+/// only mapped where it is used. What a file holds between evaluations
+/// (constants, parameters, precomputed values) is loaded again.
 impl Clone for DynModel {
     fn clone(&self) -> Self {
-        DynModel {
+        let mut m = DynModel {
             compiled: self.compiled.clone(),
             params: self.params.clone(),
             pre: self.pre.clone(),
             phase: self.phase,
             equations: self.equations,
             groups: self.groups.clone(),
-            regs: RefCell::new(self.regs.borrow().clone()),
+            regs: RefCell::new(Box::new(Files::new(&self.compiled))),
+        };
+        m.refresh();
+        m
+    }
+
+    /// Becomes a copy of `source` in the register files it has (a model of
+    /// the same compiled spec): the parameters, precomputed values, phase
+    /// and groups copied, the files loaded again, nothing allocated. A
+    /// study that launches many copies of one model makes each job's copy
+    /// this way.
+    fn clone_from(&mut self, source: &Self) {
+        if !Arc::ptr_eq(&self.compiled, &source.compiled) {
+            *self = source.clone();
+            return;
+        }
+        self.params.clone_from(&source.params);
+        self.pre.clone_from(&source.pre);
+        self.phase = source.phase;
+        self.equations = source.equations;
+        self.groups.clone_from(&source.groups);
+        let c = &self.compiled;
+        let files = self.regs.get_mut();
+        for (ph, files) in c.programs.iter().zip(files.programs.iter_mut()) {
+            for (p, r) in ph.iter().zip(files.iter_mut()) {
+                p.load_params(r, &self.params, &self.pre);
+            }
         }
     }
 }
@@ -224,9 +279,7 @@ impl DynModel {
     pub fn new(compiled: Arc<Compiled>) -> DynModel {
         let params = compiled.lowered.model.params.iter();
         let params: Vec<f64> = params.map(|p| p.default).collect();
-        let regs = (compiled.programs.iter())
-            .map(|ph| ph.iter().map(Program::registers).collect())
-            .collect();
+        let regs = Box::new(Files::new(&compiled));
         let mut m = DynModel {
             pre: vec![0.0; compiled.dims.pre],
             compiled,
@@ -257,11 +310,11 @@ impl DynModel {
             }
         }
         let c = &self.compiled;
-        let mut regs = c.precompute.registers();
-        c.precompute.load_params(&mut regs, &self.params, &[]);
-        c.precompute.run(&mut regs, &mut self.pre);
         let files = self.regs.get_mut();
-        for (ph, files) in c.programs.iter().zip(files.iter_mut()) {
+        c.precompute
+            .load_params(&mut files.precompute, &self.params, &[]);
+        c.precompute.run(&mut files.precompute, &mut self.pre);
+        for (ph, files) in c.programs.iter().zip(files.programs.iter_mut()) {
             for (p, r) in ph.iter().zip(files.iter_mut()) {
                 p.load_params(r, &self.params, &self.pre);
             }
@@ -403,7 +456,7 @@ impl DynModel {
     ) -> R {
         let p = self.compiled.program(self.equations, f);
         let mut files = self.regs.borrow_mut();
-        let r = &mut files[self.equations][f.index()];
+        let r = &mut files.programs[self.equations][f.index()];
         p.load_time(r, t);
         p.load_q(r, q);
         if f.reads_rates() {
@@ -425,8 +478,17 @@ impl DynModel {
 }
 
 /// A [`DynModel`] with `N` coordinates: a [`launcher_core::Model<N>`].
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct SpecModel<const N: usize>(DynModel);
+
+impl<const N: usize> Clone for SpecModel<N> {
+    fn clone(&self) -> Self {
+        SpecModel(self.0.clone())
+    }
+    fn clone_from(&mut self, source: &Self) {
+        self.0.clone_from(&source.0);
+    }
+}
 
 impl<const N: usize> SpecModel<N> {
     /// The model with its size at run time.

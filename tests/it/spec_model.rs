@@ -234,3 +234,39 @@ fn loading_a_bad_spec_names_the_place() {
     let e = spec_model::load(&missing).unwrap_err().to_string();
     assert!(e.contains("no_such_spec.toml"), "{e}");
 }
+
+/// A copy made in place (`clone_from`, as the studies make each job's
+/// model) evaluates every function as a fresh copy does, bit for bit, in
+/// every phase, whatever the copy held before.
+#[test]
+fn a_copy_made_in_place_equals_a_fresh_copy() {
+    let dm = spec_model::load(&spec_path("launcher")).unwrap();
+    let mut template = dm.sized::<5>().unwrap();
+    template.set_param("m_r", 61.5).unwrap();
+    template.set_param("b_cil", 2.2e5).unwrap();
+    template.set_phase(1);
+    let mut copy = template.clone();
+    // The copy drifts: other parameters, another phase.
+    copy.set_param("m_r", 80.0).unwrap();
+    copy.set_param("EI", 1.0e6).unwrap();
+    copy.set_phase(2);
+    copy.clone_from(&template);
+    let fresh = template.clone();
+    assert_eq!(copy.phase(), 1);
+    assert_eq!(copy.param("m_r"), Some(61.5));
+    assert_eq!(copy.param("EI"), fresh.param("EI"));
+    let (q, qd) = (
+        [0.004, -0.01, 0.02, 0.7, 0.03],
+        [0.1, -0.2, 0.05, 12.0, -0.3],
+    );
+    for phase in 0..3 {
+        copy.set_phase(phase);
+        let mut f = fresh.clone();
+        f.set_phase(phase);
+        assert_same(
+            "all functions",
+            &all(&copy, 0.05, &q, &qd),
+            &all(&f, 0.05, &q, &qd),
+        );
+    }
+}

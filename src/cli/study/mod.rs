@@ -67,11 +67,22 @@ pub trait Subject: Send {
     ) -> Result<Measured>;
     /// A copy of the model, parameters included.
     fn boxed(&self) -> Box<dyn Subject>;
+    /// The model, for [`Subject::assign`].
+    fn as_any(&self) -> &dyn std::any::Any;
+    /// Becomes a copy of `source` in place (`Clone::clone_from`, which
+    /// for a spec model reuses its register files) if `source` is a model
+    /// of the same type; returns whether it was.
+    fn assign(&mut self, source: &dyn Subject) -> bool;
 }
 
 impl Clone for Box<dyn Subject> {
     fn clone(&self) -> Self {
         self.boxed()
+    }
+    fn clone_from(&mut self, source: &Self) {
+        if !self.assign(&**source) {
+            *self = source.boxed();
+        }
     }
 }
 
@@ -140,6 +151,18 @@ where
     }
     fn boxed(&self) -> Box<dyn Subject> {
         Box::new(Sized::<N, M>(self.0.clone()))
+    }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+    fn assign(&mut self, source: &dyn Subject) -> bool {
+        match source.as_any().downcast_ref::<Self>() {
+            Some(s) => {
+                self.0.clone_from(&s.0);
+                true
+            }
+            None => false,
+        }
     }
 }
 
@@ -217,7 +240,8 @@ pub struct Measured {
     pub t_entry: Option<f64>,
 }
 
-/// Runs `f` on a copy of `model` for every job, in parallel on `threads`
+/// Runs `f` on a copy of `model` for every job (one copy per thread, made
+/// the template again before each job with `Clone::clone_from`), in parallel on `threads`
 /// threads (default: every core), with a progress bar labelled `label` on
 /// a terminal. The results are in job order; the first error in job order
 /// is returned (the remaining jobs are skipped once one fails). An
@@ -251,12 +275,20 @@ where
     let (failed_flag, progress, work) = (&failed, &bar, &f);
     let results: Vec<Option<Result<T>>> = pool.install(move || {
         jobs.par_iter()
-            .map_with(first, |template, job| {
+            .map_with((first, None::<M>), |(template, copy), job| {
                 if failed_flag.load(Ordering::Relaxed) || outdir::interrupted().is_some() {
                     return None;
                 }
-                let mut m = template.clone();
-                let r = work(&mut m, job);
+                // Each job on a fresh copy of the template; the copy of the
+                // thread's previous job becomes it in place.
+                let m = match copy {
+                    Some(m) => {
+                        m.clone_from(template);
+                        m
+                    }
+                    None => copy.insert(template.clone()),
+                };
+                let r = work(m, job);
                 if r.is_err() {
                     failed_flag.store(true, Ordering::Relaxed);
                 }
