@@ -26,6 +26,7 @@ pub mod sweep;
 pub mod values;
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 
 use anyhow::{anyhow, bail, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -271,16 +272,24 @@ where
     }
     bar.set_message(label.to_string());
     let failed = AtomicBool::new(false);
-    let first = model.clone();
-    let (failed_flag, progress, work) = (&failed, &bar, &f);
+    // One template and one working copy per thread of the pool (so the
+    // models made are twice the threads, whatever the number of jobs and
+    // however rayon splits them): each job runs on the working copy made
+    // the template again in place.
+    let slots: Vec<Mutex<(M, Option<M>)>> = (0..pool.current_num_threads())
+        .map(|_| Mutex::new((model.clone(), None)))
+        .collect();
+    let (failed_flag, progress, work, slots) = (&failed, &bar, &f, &slots);
     let results: Vec<Option<Result<T>>> = pool.install(move || {
         jobs.par_iter()
-            .map_with((first, None::<M>), |(template, copy), job| {
+            .map(|job| {
                 if failed_flag.load(Ordering::Relaxed) || outdir::interrupted().is_some() {
                     return None;
                 }
-                // Each job on a fresh copy of the template; the copy of the
-                // thread's previous job becomes it in place.
+                let i = rayon::current_thread_index().unwrap_or(0) % slots.len();
+                // Only this thread takes its slot: never contended.
+                let mut slot = slots[i].lock().unwrap_or_else(|e| e.into_inner());
+                let (template, copy) = &mut *slot;
                 let m = match copy {
                     Some(m) => {
                         m.clone_from(template);
