@@ -229,10 +229,11 @@ impl Files {
 
 /// A copy has register files of its own, made afresh rather than copied:
 /// a register file holds 65,536 entries when its registers fit 16-bit
-/// indices (512 KiB, of which a program touches a few pages), so copying
-/// the 39 files of the launcher would write 20 MB; fresh zeroed memory is
-/// only mapped where it is used. What a file holds between evaluations
-/// (constants, parameters, precomputed values) is loaded again.
+/// indices (512 KiB, of which a program uses a few pages), so copying the
+/// 39 files of the launcher would write 20 MB, while a zeroed allocation
+/// fresh from the system is mapped only where it is used. What a file
+/// holds between evaluations (constants, parameters, precomputed values)
+/// is loaded again.
 impl Clone for DynModel {
     fn clone(&self) -> Self {
         let mut m = DynModel {
@@ -244,7 +245,7 @@ impl Clone for DynModel {
             groups: self.groups.clone(),
             regs: RefCell::new(Box::new(Files::new(&self.compiled))),
         };
-        m.refresh();
+        m.load_files();
         m
     }
 
@@ -263,13 +264,7 @@ impl Clone for DynModel {
         self.phase = source.phase;
         self.equations = source.equations;
         self.groups.clone_from(&source.groups);
-        let c = &self.compiled;
-        let files = self.regs.get_mut();
-        for (ph, files) in c.programs.iter().zip(files.programs.iter_mut()) {
-            for (p, r) in ph.iter().zip(files.iter_mut()) {
-                p.load_params(r, &self.params, &self.pre);
-            }
-        }
+        self.load_files();
     }
 }
 
@@ -314,7 +309,14 @@ impl DynModel {
         c.precompute
             .load_params(&mut files.precompute, &self.params, &[]);
         c.precompute.run(&mut files.precompute, &mut self.pre);
-        for (ph, files) in c.programs.iter().zip(files.programs.iter_mut()) {
+        self.load_files();
+    }
+
+    /// Loads the parameters and precomputed values into every program's
+    /// register file.
+    fn load_files(&mut self) {
+        let files = self.regs.get_mut();
+        for (ph, files) in self.compiled.programs.iter().zip(files.programs.iter_mut()) {
             for (p, r) in ph.iter().zip(files.iter_mut()) {
                 p.load_params(r, &self.params, &self.pre);
             }

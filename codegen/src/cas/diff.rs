@@ -37,14 +37,14 @@ impl Cas {
                     ds[k] = self.diff(ds[k], s);
                 }
                 let r = self.sum(&ds);
-                self.return_to_pool(ds);
+                self.give_ids(ds);
                 r
             }
             Node::Mul(_) => {
                 // Product rule, skipping factors whose derivative is zero.
                 let fs = self.children_in_pool(id);
-                let mut terms = self.children_in_pool(Id(u32::MAX));
-                let mut parts = self.children_in_pool(Id(u32::MAX));
+                let mut terms = self.take_ids();
+                let mut parts = self.take_ids();
                 for (k, &f) in fs.iter().enumerate() {
                     let df = self.diff(f, s);
                     if self.is_const(df, 0.0) {
@@ -56,9 +56,9 @@ impl Cas {
                     terms.push(self.product(&parts));
                 }
                 let r = self.sum(&terms);
-                self.return_to_pool(parts);
-                self.return_to_pool(terms);
-                self.return_to_pool(fs);
+                self.give_ids(parts);
+                self.give_ids(terms);
+                self.give_ids(fs);
                 r
             }
             Node::Pow(b, e) => {

@@ -538,29 +538,25 @@ impl Cas {
     }
 
     /// The children of a sum or product `id` in a working vector of the
-    /// pool (empty for any other node, or for an id past the arena); hand
-    /// it back with [`Cas::return_to_pool`].
+    /// pool (empty for any other node); hand it back with
+    /// [`Cas::give_ids`].
     pub(super) fn children_in_pool(&mut self, id: Id) -> Vec<Id> {
-        let mut v = self.pool_ids.pop().unwrap_or_default();
-        v.clear();
-        if let Some(Node::Add(ts) | Node::Mul(ts)) = self.nodes.get(id.index()) {
+        let mut v = self.take_ids();
+        if let Node::Add(ts) | Node::Mul(ts) = &self.nodes[id.index()] {
             v.extend_from_slice(ts);
         }
         v
     }
 
-    /// Hands a working vector back to the pool.
-    pub(super) fn return_to_pool(&mut self, v: Vec<Id>) {
-        self.give_ids(v);
-    }
-
-    fn take_ids(&mut self) -> Vec<Id> {
+    /// An empty working vector from the pool.
+    pub(super) fn take_ids(&mut self) -> Vec<Id> {
         let mut v = self.pool_ids.pop().unwrap_or_default();
         v.clear();
         v
     }
 
-    fn give_ids(&mut self, v: Vec<Id>) {
+    /// Hands a working vector back to the pool.
+    pub(super) fn give_ids(&mut self, v: Vec<Id>) {
         if self.pool_ids.len() < 32 {
             self.pool_ids.push(v);
         }

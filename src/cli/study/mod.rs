@@ -45,7 +45,7 @@ use quantity::{Catalogue, Quantity};
 
 /// A model as the studies launch it, its type and number of coordinates
 /// erased: the study code is compiled once, and only the launch itself
-/// ([`Sized::measure`]) once per model type and size (which a spec run
+/// ([`Fixed::measure`]) once per model type and size (which a spec run
 /// in-process has 24 of).
 pub trait Subject: Send {
     /// The model's description.
@@ -88,17 +88,17 @@ impl Clone for Box<dyn Subject> {
 }
 
 /// A [`Model<N>`] as a [`Subject`].
-pub struct Sized<const N: usize, M>(pub M);
+pub struct Fixed<const N: usize, M>(pub M);
 
 /// `model` as a [`Subject`].
 pub fn erase<const N: usize, M>(model: M) -> Box<dyn Subject>
 where
     M: Model<N> + Clone + Send + 'static,
 {
-    Box::new(Sized::<N, M>(model))
+    Box::new(Fixed::<N, M>(model))
 }
 
-impl<const N: usize, M> Subject for Sized<N, M>
+impl<const N: usize, M> Subject for Fixed<N, M>
 where
     M: Model<N> + Clone + Send + 'static,
 {
@@ -151,7 +151,7 @@ where
         })
     }
     fn boxed(&self) -> Box<dyn Subject> {
-        Box::new(Sized::<N, M>(self.0.clone()))
+        Box::new(Fixed::<N, M>(self.0.clone()))
     }
     fn as_any(&self) -> &dyn std::any::Any {
         self
