@@ -135,7 +135,7 @@ impl Dopri5Options {
     }
 
     /// Checks every option against its range.
-    pub fn validate<const N: usize>(&self) -> Result<(), SimError<N>> {
+    pub fn validate(&self) -> Result<(), SimError> {
         let (rtol, atol) = (self.rtol, self.atol);
         if !(rtol.is_finite() && atol.is_finite() && rtol >= 0.0 && atol >= 0.0)
             || (rtol == 0.0 && atol == 0.0)
@@ -175,40 +175,43 @@ impl Dopri5Options {
 }
 
 /// Coefficients of the continuous extension on one step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dense5<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense5 {
     /// Start of the step.
     pub t0: f64,
     /// Length of the step.
     pub h: f64,
     /// `rcont1..rcont5` of Hairer's code.
-    pub r: [State<N>; 5],
+    pub r: [State; 5],
 }
 
-impl<const N: usize> Dense5<N> {
-    /// Value at `t` (meaningful inside `[t0, t0 + h]`).
-    pub fn eval(&self, t: f64) -> State<N> {
+impl Dense5 {
+    /// Value at `t` (meaningful inside `[t0, t0 + h]`), into `out`.
+    pub fn eval(&self, t: f64, out: &mut State) {
         if self.h == 0.0 {
-            return self.r[0];
+            out.copy_from(&self.r[0]);
+            return;
         }
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let [r1, r2, r3, r4, r5] = &self.r;
-        let mut out = State::zeros();
-        for i in 0..N {
-            out.q[i] = r1.q[i] + th * (r2.q[i] + th1 * (r3.q[i] + th * (r4.q[i] + th1 * r5.q[i])));
-            out.qd[i] =
-                r1.qd[i] + th * (r2.qd[i] + th1 * (r3.qd[i] + th * (r4.qd[i] + th1 * r5.qd[i])));
+        let (r1, r2, r3, r4, r5) = (
+            r1.as_slice(),
+            r2.as_slice(),
+            r3.as_slice(),
+            r4.as_slice(),
+            r5.as_slice(),
+        );
+        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
+            *o = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
         }
-        out
     }
 }
 
-/// Adaptive Dormand-Prince 5(4) stepper owning its model (pass `&mut model`
-/// to keep the model).
+/// Adaptive Dormand-Prince 5(4) stepper on a borrowed model.
 #[derive(Debug)]
-pub struct Dopri5<M, const N: usize> {
-    core: Core<M, N>,
+pub struct Dopri5<'m> {
+    core: Core<'m>,
     opts: Dopri5Options,
     /// Step to try next.
     h: f64,
@@ -218,39 +221,50 @@ pub struct Dopri5<M, const N: usize> {
     rejected: bool,
     /// Whether the next step chooses its size afresh (after a transition).
     restart: bool,
-    dense: Dense5<N>,
+    dense: Dense5,
+    /// Stages `k2..k7` of the attempt.
+    k: [State; 6],
+    /// A stage's argument.
+    ys: State,
+    /// The candidate new state.
+    y_new: State,
+    /// The state of the last failed trial evaluation.
+    fail_y: State,
 }
 
-impl<M: Model<N>, const N: usize> Dopri5<M, N> {
+/// `out = y + a k`.
+#[inline]
+fn shifted(out: &mut State, y: &State, a: f64, k: &State) {
+    out.copy_from(y);
+    out.axpy(a, k);
+}
+
+impl<'m> Dopri5<'m> {
     /// A stepper from `(t0, y0)` with the stop time `t_stop`, events enabled.
     ///
     /// The rates of the coordinates frozen in the model's current phase are
     /// set to zero. Evaluates the derivative and event functions at `t0`,
     /// and, without `h_init`, one more derivative for the initial step (the
     /// same two evaluations are made after every event transition, the
-    /// second one at the next step).
+    /// second one at the next step). Allocates its buffers here, once.
     /// Errors: [`SimError::EndBeforeStart`], [`SimError::InvalidTolerance`],
-    /// [`SimError::InvalidStepSize`], [`SimError::InvalidOption`], or an
-    /// evaluation error.
+    /// [`SimError::InvalidStepSize`], [`SimError::InvalidOption`],
+    /// [`SimError::WrongDimension`], or an evaluation error.
     pub fn new(
-        model: M,
+        model: &'m mut Model,
         t0: f64,
-        y0: State<N>,
+        y0: &State,
         t_stop: f64,
         opts: Dopri5Options,
-    ) -> Result<Self, SimError<N>> {
-        opts.validate::<N>()?;
+    ) -> Result<Self, SimError> {
+        opts.validate()?;
         let core = Core::new(model, t0, y0, t_stop)?;
+        let n = core.y.dim();
+        let z = || State::zeros(n);
         let dense = Dense5 {
             t0,
             h: 0.0,
-            r: [
-                core.y,
-                State::zeros(),
-                State::zeros(),
-                State::zeros(),
-                State::zeros(),
-            ],
+            r: [core.y.clone(), z(), z(), z(), z()],
         };
         let mut s = Self {
             core,
@@ -260,6 +274,10 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
             rejected: false,
             restart: false,
             dense,
+            k: [z(), z(), z(), z(), z(), z()],
+            ys: z(),
+            y_new: z(),
+            fail_y: z(),
         };
         s.h = match opts.h_init {
             Some(h) => h.min(opts.h_max),
@@ -276,18 +294,18 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
 
     /// Hairer's `HINIT`: a step whose explicit-Euler error estimate matches
     /// the tolerance, at most 100 times the first guess and at most `h_max`.
-    fn initial_step(&mut self) -> Result<f64, SimError<N>> {
+    fn initial_step(&mut self) -> Result<f64, SimError> {
         let c = &mut self.core;
-        let (t, y, f0) = (c.t, c.y, c.dy);
+        let t = c.t;
         let (rtol, atol) = (self.opts.rtol, self.opts.atol);
         let span = c.stop - t;
         let hmax = self.opts.h_max.min(span);
         let mut dnf = 0.0;
         let mut dny = 0.0;
-        for i in 0..2 * N {
-            let sk = atol + rtol * y.get(i).abs();
-            dnf += (f0.get(i) / sk).powi(2);
-            dny += (y.get(i) / sk).powi(2);
+        for (&yi, &fi) in c.y.as_slice().iter().zip(c.dy.as_slice()) {
+            let sk = atol + rtol * yi.abs();
+            dnf += (fi / sk).powi(2);
+            dny += (yi / sk).powi(2);
         }
         let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
             1e-6
@@ -298,21 +316,24 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         // The explicit-Euler probe is a trial state too: if the model is not
         // defined there, probe closer (a quarter of the way each time).
         let h_min_scale = t.abs().max(c.stop.abs());
-        let f1 = loop {
-            match c.eval(t + h, &y.plus(h, &f0)) {
-                Ok(f1) => break f1,
+        let f1 = &mut self.k[0];
+        loop {
+            shifted(&mut self.ys, &c.y, h, &c.dy);
+            match c.eval(t + h, &self.ys, f1) {
+                Ok(()) => break,
                 Err(e) => {
+                    let failed_at = t + h;
                     h *= 0.25;
                     if 0.1 * h <= f64::EPSILON * h_min_scale {
-                        return Err(e);
+                        return Err(c.error_at(e, failed_at, &self.ys));
                     }
                 }
             }
-        };
+        }
         let mut der2 = 0.0;
-        for i in 0..2 * N {
-            let sk = atol + rtol * y.get(i).abs();
-            der2 += ((f1.get(i) - f0.get(i)) / sk).powi(2);
+        for ((&yi, &f0i), &f1i) in c.y.as_slice().iter().zip(c.dy.as_slice()).zip(f1.as_slice()) {
+            let sk = atol + rtol * yi.abs();
+            der2 += ((f1i - f0i) / sk).powi(2);
         }
         let der2 = der2.sqrt() / h;
         let der12 = der2.max(dnf.sqrt());
@@ -330,9 +351,8 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         let was = self.core.events.enabled();
         self.core.events.set_enabled(enabled);
         if enabled && !was {
-            self.core
-                .events
-                .reset(&self.core.model, self.core.t, &self.core.y);
+            let c = &mut self.core;
+            c.events.reset(c.model, c.t, &c.y);
         }
     }
 
@@ -352,16 +372,11 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         &self.opts
     }
 
-    /// Gives the model back.
-    pub fn into_model(self) -> M {
-        self.core.model
-    }
-
     /// Applies the pending transition, if any, and restarts the method at
     /// the event: the controller's history is dropped and the next step is
     /// chosen afresh (`HINIT`, at that step) from the state and derivative
     /// in the new phase.
-    fn transition(&mut self) -> Result<(), SimError<N>> {
+    fn transition(&mut self) -> Result<(), SimError> {
         if !self.core.pending {
             return Ok(());
         }
@@ -373,7 +388,7 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
     }
 
     /// The restart step after a transition, for the current stop time.
-    fn restart_step(&mut self) -> Result<(), SimError<N>> {
+    fn restart_step(&mut self) -> Result<(), SimError> {
         self.restart = false;
         let c = &self.core;
         let scale = c.t.abs().max(c.stop.abs());
@@ -387,58 +402,105 @@ impl<M: Model<N>, const N: usize> Dopri5<M, N> {
         Ok(())
     }
 
-    /// Stages 2 to 7 of the attempt `[t, t + h]` from `(y, k1)`, ending at
-    /// `t_new` (`t + h`, or the stop time exactly). Returns the
-    /// stages `k2..k7` and the candidate state, or the first evaluation
-    /// error.
-    fn attempt(
-        c: &mut Core<M, N>,
-        t: f64,
-        h: f64,
-        t_new: f64,
-        y: &State<N>,
-        k1: &State<N>,
-    ) -> Result<([State<N>; 6], State<N>), SimError<N>> {
-        let mut ys = *y;
-        ys.axpy(h * A21, k1);
-        let k2 = c.eval(t + C2 * h, &ys)?;
-        let mut ys = *y;
-        ys.axpy(h * A31, k1);
-        ys.axpy(h * A32, &k2);
-        let k3 = c.eval(t + C3 * h, &ys)?;
-        let mut ys = *y;
-        ys.axpy(h * A41, k1);
-        ys.axpy(h * A42, &k2);
-        ys.axpy(h * A43, &k3);
-        let k4 = c.eval(t + C4 * h, &ys)?;
-        let mut ys = *y;
-        ys.axpy(h * A51, k1);
-        ys.axpy(h * A52, &k2);
-        ys.axpy(h * A53, &k3);
-        ys.axpy(h * A54, &k4);
-        let k5 = c.eval(t + C5 * h, &ys)?;
-        let mut ys = *y;
-        ys.axpy(h * A61, k1);
-        ys.axpy(h * A62, &k2);
-        ys.axpy(h * A63, &k3);
-        ys.axpy(h * A64, &k4);
-        ys.axpy(h * A65, &k5);
-        let k6 = c.eval(t + h, &ys)?;
-        let mut y_new = *y;
-        y_new.axpy(h * A71, k1);
-        y_new.axpy(h * A73, &k3);
-        y_new.axpy(h * A74, &k4);
-        y_new.axpy(h * A75, &k5);
-        y_new.axpy(h * A76, &k6);
-        let k7 = c.eval(t_new, &y_new)?;
-        Ok(([k2, k3, k4, k5, k6, k7], y_new))
+    /// Stages 2 to 7 of the attempt `[t, t + h]` from `(y, k1)` (the core's
+    /// state and derivative), ending at `t_new` (`t + h`, or the stop time
+    /// exactly): the stages into `k`, the candidate state into `y_new`. On
+    /// a failed evaluation, its stage's state is left in `ys` and its time
+    /// returned with the error.
+    fn attempt(&mut self, t: f64, h: f64, t_new: f64) -> Result<(), (crate::EvalError, f64)> {
+        let c = &mut self.core;
+        let (y, k1) = (&c.y, &c.dy);
+        let [k2, k3, k4, k5, k6, k7] = &mut self.k;
+        let ys = &mut self.ys;
+        // The stage evaluations borrow the model alone.
+        let mut eval = |stats: &mut Stats, t: f64, ys: &State, k: &mut State| {
+            stats.rhs_evaluations += 1;
+            crate::ode::derivative(c.model, t, ys, k).map_err(|e| (e, t))
+        };
+        let stats = &mut c.stats;
+        shifted(ys, y, h * A21, k1);
+        eval(stats, t + C2 * h, ys, k2)?;
+        shifted(ys, y, h * A31, k1);
+        ys.axpy(h * A32, k2);
+        eval(stats, t + C3 * h, ys, k3)?;
+        shifted(ys, y, h * A41, k1);
+        ys.axpy(h * A42, k2);
+        ys.axpy(h * A43, k3);
+        eval(stats, t + C4 * h, ys, k4)?;
+        shifted(ys, y, h * A51, k1);
+        ys.axpy(h * A52, k2);
+        ys.axpy(h * A53, k3);
+        ys.axpy(h * A54, k4);
+        eval(stats, t + C5 * h, ys, k5)?;
+        shifted(ys, y, h * A61, k1);
+        ys.axpy(h * A62, k2);
+        ys.axpy(h * A63, k3);
+        ys.axpy(h * A64, k4);
+        ys.axpy(h * A65, k5);
+        eval(stats, t + h, ys, k6)?;
+        let y_new = &mut self.y_new;
+        shifted(y_new, y, h * A71, k1);
+        y_new.axpy(h * A73, k3);
+        y_new.axpy(h * A74, k4);
+        y_new.axpy(h * A75, k5);
+        y_new.axpy(h * A76, k6);
+        if let Err(e) = eval(stats, t_new, y_new, k7) {
+            ys.copy_from(y_new);
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// The continuous extension of the accepted step `[t, t + h]` from the
+    /// stages, into `dense`.
+    fn make_dense(&mut self, t: f64, h: f64) {
+        let y = self.core.y.as_slice();
+        let k1 = self.core.dy.as_slice();
+        let [_, k3, k4, k5, k6, k7] = &self.k;
+        let (k3, k4, k5, k6, k7) = (
+            k3.as_slice(),
+            k4.as_slice(),
+            k5.as_slice(),
+            k6.as_slice(),
+            k7.as_slice(),
+        );
+        let y_new = self.y_new.as_slice();
+        self.dense.t0 = t;
+        self.dense.h = h;
+        let [r1, r2, r3, r4, r5] = &mut self.dense.r;
+        r1.as_mut_slice().copy_from_slice(y);
+        let (r2, r3, r4, r5) = (
+            r2.as_mut_slice(),
+            r3.as_mut_slice(),
+            r4.as_mut_slice(),
+            r5.as_mut_slice(),
+        );
+        for i in 0..y.len() {
+            let ydiff = y_new[i] - y[i];
+            // As sums from zero, so that the signs of zeros are those of
+            // Hairer's code.
+            let mut bspl = 0.0;
+            bspl += h * k1[i];
+            bspl += -ydiff;
+            let mut r4i = ydiff + -h * k7[i];
+            r4i += -bspl;
+            let mut r5i = 0.0;
+            r5i += h * D1 * k1[i];
+            r5i += h * D3 * k3[i];
+            r5i += h * D4 * k4[i];
+            r5i += h * D5 * k5[i];
+            r5i += h * D6 * k6[i];
+            r5i += h * D7 * k7[i];
+            r2[i] = ydiff;
+            r3[i] = bspl;
+            r4[i] = r4i;
+            r5[i] = r5i;
+        }
     }
 }
 
-impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
-    type Model = M;
-
-    fn step(&mut self) -> Result<StepOutcome, SimError<N>> {
+impl Stepper for Dopri5<'_> {
+    fn step(&mut self) -> Result<StepOutcome, SimError> {
         if self.core.pending {
             self.transition()?;
         }
@@ -450,54 +512,63 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         }
         let o = self.opts;
         let expo1 = 0.2 - o.beta * 0.75;
-        let c = &mut self.core;
-        let t = c.t;
-        let y = c.y;
-        let k1 = c.dy;
-        let h_min_scale = t.abs().max(c.stop.abs());
-        // The evaluation error of the last failed attempt of this step.
-        let mut failure: Option<SimError<N>> = None;
+        let t = self.core.t;
+        let stop = self.core.stop;
+        let h_min_scale = t.abs().max(stop.abs());
+        // The evaluation error of the last failed attempt of this step, its
+        // time (its state is in `fail_y`).
+        let mut failure: Option<(crate::EvalError, f64)> = None;
         loop {
             let mut h = self.h.min(o.h_max);
             if 0.1 * h.abs() <= f64::EPSILON * h_min_scale || h.is_nan() || h <= 0.0 {
                 // Retrying smaller no longer helps: if the attempts failed in
                 // an evaluation, the solution itself has reached the failure,
                 // and that error says where.
-                return Err(failure.unwrap_or(SimError::StepSizeUnderflow { t, h }));
+                return Err(match failure {
+                    Some((e, tf)) => self.core.error_at(e, tf, &self.fail_y),
+                    None => SimError::StepSizeUnderflow { t, h },
+                });
             }
             let mut t_new = t + h;
-            if t + 1.01 * h >= c.stop {
-                h = c.stop - t;
-                t_new = c.stop;
+            if t + 1.01 * h >= stop {
+                h = stop - t;
+                t_new = stop;
             }
-            let ([_, k3, k4, k5, k6, k7], y_new) = match Self::attempt(c, t, h, t_new, &y, &k1) {
-                Ok(stages) => stages,
-                Err(e) => {
-                    // A trial stage outside the model's domain: too long a
-                    // step, not a failure of the solution.
-                    c.stats.rejected_steps += 1;
-                    self.rejected = true;
-                    self.h = 0.25 * h;
-                    failure = Some(e);
-                    continue;
+            if let Err((e, tf)) = self.attempt(t, h, t_new) {
+                // A trial stage outside the model's domain: too long a
+                // step, not a failure of the solution.
+                self.core.stats.rejected_steps += 1;
+                self.rejected = true;
+                self.h = 0.25 * h;
+                self.fail_y.copy_from(&self.ys);
+                failure = Some((e, tf));
+                continue;
+            }
+            let err = {
+                let y = self.core.y.as_slice();
+                let k1 = self.core.dy.as_slice();
+                let [_, k3, k4, k5, k6, k7] = &self.k;
+                let (k3, k4, k5, k6, k7) = (
+                    k3.as_slice(),
+                    k4.as_slice(),
+                    k5.as_slice(),
+                    k6.as_slice(),
+                    k7.as_slice(),
+                );
+                let y_new = self.y_new.as_slice();
+                let mut sum = 0.0;
+                for i in 0..y.len() {
+                    let e = h
+                        * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i]
+                            + E7 * k7[i]);
+                    let sk = o.atol + o.rtol * y[i].abs().max(y_new[i].abs());
+                    sum += (e / sk).powi(2);
                 }
-            };
-            let mut sum = 0.0;
-            for i in 0..2 * N {
-                let e = h
-                    * (E1 * k1.get(i)
-                        + E3 * k3.get(i)
-                        + E4 * k4.get(i)
-                        + E5 * k5.get(i)
-                        + E6 * k6.get(i)
-                        + E7 * k7.get(i));
-                let sk = o.atol + o.rtol * y.get(i).abs().max(y_new.get(i).abs());
-                sum += (e / sk).powi(2);
-            }
-            let err = if N == 0 {
-                0.0
-            } else {
-                (sum / (2 * N) as f64).sqrt()
+                if y.is_empty() {
+                    0.0
+                } else {
+                    (sum / y.len() as f64).sqrt()
+                }
             };
             let err = if err.is_nan() { f64::INFINITY } else { err };
             let fac11 = err.powf(expo1);
@@ -511,31 +582,17 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
                 self.err_old = err.max(1e-4);
                 self.rejected = false;
                 self.h = h_next;
-                let ydiff = State {
-                    q: std::array::from_fn(|i| y_new.q[i] - y.q[i]),
-                    qd: std::array::from_fn(|i| y_new.qd[i] - y.qd[i]),
-                };
-                let mut bspl = State::zeros();
-                bspl.axpy(h, &k1);
-                bspl.axpy(-1.0, &ydiff);
-                let mut r4 = ydiff.plus(-h, &k7);
-                r4.axpy(-1.0, &bspl);
-                let mut r5 = State::zeros();
-                r5.axpy(h * D1, &k1);
-                r5.axpy(h * D3, &k3);
-                r5.axpy(h * D4, &k4);
-                r5.axpy(h * D5, &k5);
-                r5.axpy(h * D6, &k6);
-                r5.axpy(h * D7, &k7);
-                self.dense = Dense5 {
-                    t0: t,
-                    h,
-                    r: [y, ydiff, bspl, r4, r5],
-                };
+                self.make_dense(t, h);
                 let dense = &self.dense;
-                return Ok(self.core.finish_step(t_new, y_new, k7, |s| dense.eval(s)));
+                let [_, _, _, _, _, k7] = &mut self.k;
+                return Ok(self.core.finish_step(
+                    t_new,
+                    &mut self.y_new,
+                    k7,
+                    |s, out: &mut State| dense.eval(s, out),
+                ));
             }
-            c.stats.rejected_steps += 1;
+            self.core.stats.rejected_steps += 1;
             self.rejected = true;
             self.h = h / (fac11 / o.safety).min(1.0 / o.fac_min);
         }
@@ -549,11 +606,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         self.core.stop
     }
 
-    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>> {
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError> {
         self.core.set_stop(t_stop)
     }
 
-    fn state(&self) -> &State<N> {
+    fn state(&self) -> &State {
         &self.core.y
     }
 
@@ -561,12 +618,13 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         (self.core.t_prev, self.core.t)
     }
 
-    fn interpolate(&self, t: f64) -> Result<State<N>, OutOfRange> {
+    fn interpolate(&self, t: f64, out: &mut State) -> Result<(), OutOfRange> {
         if self.core.check_range(t)? {
-            Ok(self.dense.eval(t))
+            self.dense.eval(t, out);
         } else {
-            Ok(self.core.y)
+            out.copy_from(&self.core.y);
         }
+        Ok(())
     }
 
     fn stats(&self) -> Stats {
@@ -585,7 +643,7 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         self.core.pending
     }
 
-    fn apply_pending_event(&mut self) -> Result<(), SimError<N>> {
+    fn apply_pending_event(&mut self) -> Result<(), SimError> {
         // The dynamics may jump at a transition, and the step size in hand
         // was proposed for the step that the event truncated: restart.
         self.transition()
@@ -599,7 +657,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Dopri5<M, N> {
         self.core.terminated
     }
 
-    fn model(&self) -> &M {
-        &self.core.model
+    fn model(&self) -> &Model {
+        self.core.model
+    }
+
+    fn model_mut(&mut self) -> &mut Model {
+        self.core.model
     }
 }

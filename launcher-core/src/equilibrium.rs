@@ -41,7 +41,7 @@
 //! (default 0) lets a large model ask for a reduction relative to its
 //! initial out-of-balance forces instead.
 
-use crate::model::{frozen_coordinates, Model};
+use crate::model::Model;
 use crate::solve::{solve_cholesky, solve_linear};
 
 /// Options of [`equilibrium`].
@@ -73,10 +73,10 @@ impl Default for EquilibriumOptions {
 }
 
 /// A static equilibrium found by [`equilibrium`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Equilibrium<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
     /// The equilibrium coordinates.
-    pub q: [f64; N],
+    pub q: Vec<f64>,
     /// Newton iterations taken.
     pub iterations: usize,
     /// Max-norm of the potential gradient at `q`.
@@ -85,7 +85,7 @@ pub struct Equilibrium<const N: usize> {
 
 /// Why [`equilibrium`] failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EquilibriumError<const N: usize> {
+pub enum EquilibriumError {
     /// Out of iterations, or the line search could not decrease the residual.
     #[error(
         "equilibrium not found after {iterations} iterations: residual {residual:e} (q = {q:?})"
@@ -96,7 +96,7 @@ pub enum EquilibriumError<const N: usize> {
         /// Max-norm of the gradient at the best point.
         residual: f64,
         /// The best point.
-        q: [f64; N],
+        q: Vec<f64>,
     },
     /// The Hessian could not be factored (no isolated equilibrium, e.g. a
     /// coordinate without stiffness).
@@ -107,13 +107,13 @@ pub enum EquilibriumError<const N: usize> {
         /// Max-norm of the gradient there.
         residual: f64,
         /// Where it happened.
-        q: [f64; N],
+        q: Vec<f64>,
     },
     /// The guess, or the gradient at the guess, is not finite.
     #[error("non-finite guess or gradient at the guess (q = {q:?})")]
     NonFinite {
         /// The guess.
-        q: [f64; N],
+        q: Vec<f64>,
     },
     /// A tolerance that is negative or not finite.
     #[error("invalid tolerances tol = {tol}, rtol = {rtol}")]
@@ -123,23 +123,54 @@ pub enum EquilibriumError<const N: usize> {
         /// Relative tolerance given.
         rtol: f64,
     },
+    /// A guess or a list of held coordinates of the wrong length.
+    #[error("the guess has {got} coordinates, the model {expected}")]
+    WrongDimension {
+        /// The model's number of coordinates.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
 }
 
-/// The potential gradient at `q`, zero along the `fixed` coordinates.
-fn gradient<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-    fixed: &[bool; N],
-) -> [f64; N] {
-    let mut g = [0.0; N];
-    model.potential_gradient(t, q, &mut g);
+/// The search's buffers, made once per call.
+struct Work {
+    n: usize,
+    g: Vec<f64>,
+    h: Vec<f64>,
+    hs: Vec<f64>,
+    minus_g: Vec<f64>,
+    dq: Vec<f64>,
+    q_try: Vec<f64>,
+    g_try: Vec<f64>,
+    solve: Vec<f64>,
+}
+
+impl Work {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            g: vec![0.0; n],
+            h: vec![0.0; n * n],
+            hs: vec![0.0; n * n],
+            minus_g: vec![0.0; n],
+            dq: vec![0.0; n],
+            q_try: vec![0.0; n],
+            g_try: vec![0.0; n],
+            solve: vec![0.0; n * n + n],
+        }
+    }
+}
+
+/// The potential gradient at `q` into `g`, zero along the `fixed`
+/// coordinates.
+fn gradient(model: &mut Model, t: f64, q: &[f64], fixed: &[bool], g: &mut [f64]) {
+    model.potential_gradient(t, q, g);
     for (gi, &f) in g.iter_mut().zip(fixed) {
         if f {
             *gi = 0.0;
         }
     }
-    g
 }
 
 fn max_norm(v: &[f64]) -> f64 {
@@ -151,24 +182,18 @@ fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// The Hessian at `q` with identity rows and columns for the `fixed`
-/// coordinates.
-fn hessian<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-    fixed: &[bool; N],
-) -> [[f64; N]; N] {
-    let mut h = [[0.0; N]; N];
-    model.potential_hessian(t, q, &mut h);
-    for i in (0..N).filter(|&i| fixed[i]) {
-        for j in 0..N {
-            h[i][j] = 0.0;
-            h[j][i] = 0.0;
+/// The Hessian at `q` into `h`, with identity rows and columns for the
+/// `fixed` coordinates.
+fn hessian(model: &mut Model, t: f64, q: &[f64], fixed: &[bool], h: &mut [f64]) {
+    let n = q.len();
+    model.potential_hessian(t, q, h);
+    for i in (0..n).filter(|&i| fixed[i]) {
+        for j in 0..n {
+            h[i * n + j] = 0.0;
+            h[j * n + i] = 0.0;
         }
-        h[i][i] = 1.0;
+        h[i * n + i] = 1.0;
     }
-    h
 }
 
 /// Holds for one Newton step the coordinates on which the potential does
@@ -177,13 +202,13 @@ fn hessian<const N: usize, M: Model<N> + ?Sized>(
 /// columns become the identity, so the step leaves them where they are
 /// instead of making `H` singular. Where `V` depends on a coordinate, even
 /// weakly, it takes part as before.
-fn hold_idle<const N: usize>(h: &mut [[f64; N]; N], g: &[f64; N]) {
-    for i in 0..N {
-        if g[i] == 0.0 && h[i].iter().all(|&v| v == 0.0) {
-            for j in 0..N {
-                h[j][i] = 0.0;
+fn hold_idle(n: usize, h: &mut [f64], g: &[f64]) {
+    for i in 0..n {
+        if g[i] == 0.0 && h[i * n..(i + 1) * n].iter().all(|&v| v == 0.0) {
+            for j in 0..n {
+                h[j * n + i] = 0.0;
             }
-            h[i][i] = 1.0;
+            h[i * n + i] = 1.0;
         }
     }
 }
@@ -191,25 +216,26 @@ fn hold_idle<const N: usize>(h: &mut [[f64; N]; N], g: &[f64; N]) {
 /// Solves `(H + mu I) dq = -g` with the smallest `mu` in `0, s 1e-8,
 /// s 1e-7, ...` (`s` the largest diagonal magnitude) for which Cholesky
 /// succeeds: a descent direction for `V`.
-fn descent_step<const N: usize>(h: &[[f64; N]; N], minus_g: &[f64; N]) -> Option<[f64; N]> {
-    if let Some(x) = solve_cholesky(h, minus_g) {
-        return Some(x);
+fn descent_step(w: &mut Work) -> bool {
+    let n = w.n;
+    if solve_cholesky(n, &w.h, &w.minus_g, &mut w.dq, &mut w.solve) {
+        return true;
     }
-    let scale = (0..N)
-        .fold(0.0_f64, |m, i| m.max(h[i][i].abs()))
+    let scale = (0..n)
+        .fold(0.0_f64, |m, i| m.max(w.h[i * n + i].abs()))
         .max(1e-300);
     let mut mu = scale * 1e-8;
     for _ in 0..40 {
-        let mut hs = *h;
-        for i in 0..N {
-            hs[i][i] += mu;
+        w.hs.copy_from_slice(&w.h);
+        for i in 0..n {
+            w.hs[i * n + i] += mu;
         }
-        if let Some(x) = solve_cholesky(&hs, minus_g) {
-            return Some(x);
+        if solve_cholesky(n, &w.hs, &w.minus_g, &mut w.dq, &mut w.solve) {
+            return true;
         }
         mu *= 10.0;
     }
-    None
+    false
 }
 
 /// Finds `q` with `dV/dq(t, q) = 0` near `q_guess`, in the model's current
@@ -217,43 +243,52 @@ fn descent_step<const N: usize>(h: &[[f64; N]; N], minus_g: &[f64; N]) -> Option
 ///
 /// See the module docs for the two strategies, what the residual measures
 /// and when it stops.
-pub fn equilibrium<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
+pub fn equilibrium(
+    model: &mut Model,
     t: f64,
-    q_guess: &[f64; N],
+    q_guess: &[f64],
     options: &EquilibriumOptions,
-) -> Result<Equilibrium<N>, EquilibriumError<N>> {
-    equilibrium_holding(model, t, q_guess, &[false; N], options)
+) -> Result<Equilibrium, EquilibriumError> {
+    let held = vec![false; model.dim()];
+    equilibrium_holding(model, t, q_guess, &held, options)
 }
 
 /// [`equilibrium`] with the coordinates where `held` is true kept at their
 /// guessed values as well as the frozen ones: the rest of the model in
 /// equilibrium around them (the potential gradient along a held coordinate
 /// is not zero there; the residual leaves it out).
-pub fn equilibrium_holding<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
+pub fn equilibrium_holding(
+    model: &mut Model,
     t: f64,
-    q_guess: &[f64; N],
-    held: &[bool; N],
+    q_guess: &[f64],
+    held: &[bool],
     options: &EquilibriumOptions,
-) -> Result<Equilibrium<N>, EquilibriumError<N>> {
+) -> Result<Equilibrium, EquilibriumError> {
     let (tol, rtol) = (options.tol, options.rtol);
     if !(tol.is_finite() && rtol.is_finite() && tol >= 0.0 && rtol >= 0.0) {
         return Err(EquilibriumError::InvalidTolerance { tol, rtol });
     }
-    let mut fixed = *held;
-    for &i in frozen_coordinates(model) {
-        if i < N {
-            fixed[i] = true;
+    let n = model.dim();
+    for len in [q_guess.len(), held.len()] {
+        if len != n {
+            return Err(EquilibriumError::WrongDimension {
+                expected: n,
+                got: len,
+            });
         }
     }
+    let mut fixed = held.to_vec();
+    for &i in model.frozen() {
+        fixed[i] = true;
+    }
     let fixed = &fixed;
-    let mut q = *q_guess;
-    let mut g = gradient(model, t, &q, fixed);
-    if !q.iter().chain(g.iter()).all(|v| v.is_finite()) {
+    let mut w = Work::new(n);
+    let mut q = q_guess.to_vec();
+    gradient(model, t, &q, fixed, &mut w.g);
+    if !q.iter().chain(w.g.iter()).all(|v| v.is_finite()) {
         return Err(EquilibriumError::NonFinite { q });
     }
-    let mut r = max_norm(&g);
+    let mut r = max_norm(&w.g);
     let target = tol + rtol * r;
     for it in 0..options.max_iterations {
         if r <= target {
@@ -263,60 +298,64 @@ pub fn equilibrium_holding<const N: usize, M: Model<N> + ?Sized>(
                 residual: r,
             });
         }
-        let mut h = hessian(model, t, &q, fixed);
-        let minus_g: [f64; N] = std::array::from_fn(|i| -g[i]);
-        let step = if options.allow_unstable {
-            hold_idle(&mut h, &g);
-            solve_linear(&h, &minus_g).map(|(x, _)| x)
+        hessian(model, t, &q, fixed, &mut w.h);
+        for i in 0..n {
+            w.minus_g[i] = -w.g[i];
+        }
+        let ok = if options.allow_unstable {
+            hold_idle(n, &mut w.h, &w.g);
+            solve_linear(n, &w.h, &w.minus_g, &mut w.dq, &mut w.solve).is_some()
         } else {
-            descent_step(&h, &minus_g)
+            descent_step(&mut w)
         };
-        let Some(mut dq) = step else {
+        if !ok {
             return Err(EquilibriumError::SingularHessian {
                 iterations: it,
                 residual: r,
                 q,
             });
-        };
-        for (d, &f) in dq.iter_mut().zip(fixed) {
+        }
+        for (d, &f) in w.dq.iter_mut().zip(fixed) {
             if f {
                 *d = 0.0;
             }
         }
         // Merit: V while it can resolve the decrease, else |g|.
-        let slope: f64 = (0..N).map(|i| g[i] * dq[i]).sum();
+        let slope: f64 = (0..n).map(|i| w.g[i] * w.dq[i]).sum();
         let v0 = model.potential_energy(t, &q);
         let use_energy =
             !options.allow_unstable && v0.is_finite() && -slope > 1e3 * f64::EPSILON * v0.abs();
-        let n0 = norm2(&g);
+        let n0 = norm2(&w.g);
         let mut alpha = 1.0;
-        let mut accepted = None;
+        let mut accepted = false;
         for _ in 0..=options.max_halvings {
-            let q_try: [f64; N] = std::array::from_fn(|i| q[i] + alpha * dq[i]);
-            let g_try = gradient(model, t, &q_try, fixed);
+            for i in 0..n {
+                w.q_try[i] = q[i] + alpha * w.dq[i];
+            }
+            gradient(model, t, &w.q_try, fixed, &mut w.g_try);
             let ok = if use_energy {
-                let v = model.potential_energy(t, &q_try);
+                let v = model.potential_energy(t, &w.q_try);
                 v.is_finite() && v <= v0 + 1e-4 * alpha * slope
             } else {
-                let n_try = norm2(&g_try);
+                let n_try = norm2(&w.g_try);
                 n_try.is_finite() && n_try <= (1.0 - 1e-4 * alpha) * n0
             };
-            if ok && g_try.iter().all(|v| v.is_finite()) {
-                accepted = Some((q_try, g_try));
+            if ok && w.g_try.iter().all(|v| v.is_finite()) {
+                accepted = true;
                 break;
             }
             alpha *= 0.5;
         }
-        let Some((q_new, g_new)) = accepted else {
+        if !accepted {
             return Err(EquilibriumError::NotConverged {
                 iterations: it,
                 residual: r,
                 q,
             });
-        };
-        q = q_new;
-        g = g_new;
-        r = max_norm(&g);
+        }
+        q.copy_from_slice(&w.q_try);
+        w.g.copy_from_slice(&w.g_try);
+        r = max_norm(&w.g);
     }
     if r <= target {
         Ok(Equilibrium {

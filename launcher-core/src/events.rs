@@ -4,8 +4,7 @@
 //! [`EventLocator::check`], which
 //!
 //! 1. evaluates the event functions (via [`Model::events`]) at `t1`;
-//! 2. for every event watched in the current phase (its `from_phase` is
-//!    `None` or the current phase) compares the sign at `t0` and `t1` in the
+//! 2. for every event the model watches now ([`Model::watches`]) compares the sign at `t0` and `t1` in the
 //!    event's [`Direction`];
 //! 3. for each that crossed, finds the crossing on the method's interpolant
 //!    with the Illinois variant of regula falsi ([`locate_crossing`]) to a
@@ -27,7 +26,8 @@
 //! Nothing here allocates after [`EventLocator::new`]: the buffers for the
 //! event values and the list of fired events are sized once.
 
-use crate::model::{Direction, EventInfo, Model};
+use crate::info::{Direction, EventInfo};
+use crate::model::Model;
 use crate::state::State;
 
 /// Default width of the final bracket of an event time, in seconds.
@@ -36,7 +36,9 @@ pub const DEFAULT_EVENT_TOLERANCE: f64 = 1e-12;
 /// Maximum iterations of the root finder.
 const MAX_ROOT_ITERATIONS: usize = 200;
 
-/// Whether `event` is watched in phase `phase`.
+/// Whether `event` is watched in phase `phase` of a model whose phases
+/// form no groups (see [`crate::PhaseMachine::watches`] for the rule of
+/// every model).
 pub fn is_watched(event: &EventInfo, phase: usize) -> bool {
     match event.from_phase {
         None => true,
@@ -125,15 +127,14 @@ pub fn locate_crossing<F: FnMut(f64) -> f64>(
     b
 }
 
-/// An event located inside a step.
+/// An event located inside a step; the state there is
+/// [`EventLocator::hit_state`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventHit<const N: usize> {
+pub struct EventHit {
     /// The event located first (smallest crossing time, then lowest index).
     pub index: usize,
     /// Time of the event.
     pub t: f64,
-    /// State at `t`, from the interpolant (before any transition).
-    pub state: State<N>,
 }
 
 /// Watches the event functions of a model from step to step.
@@ -145,20 +146,28 @@ pub struct EventLocator {
     g_new: Vec<f64>,
     g_tmp: Vec<f64>,
     fired: Vec<usize>,
+    /// The state at the last hit (from the interpolant, before any
+    /// transition).
+    hit: State,
+    /// Scratch of the interpolant.
+    y_tmp: State,
     evaluations: usize,
 }
 
 impl EventLocator {
-    /// A locator for `n` event functions, enabled, with the default
-    /// tolerance. Allocates its buffers here, once.
-    pub fn new(n: usize) -> Self {
+    /// A locator for `n_events` event functions of a model with `n`
+    /// coordinates, enabled, with the default tolerance. Allocates its
+    /// buffers here, once.
+    pub fn new(n_events: usize, n: usize) -> Self {
         Self {
             enabled: true,
             tol: DEFAULT_EVENT_TOLERANCE,
-            g_cur: vec![0.0; n],
-            g_new: vec![0.0; n],
-            g_tmp: vec![0.0; n],
-            fired: Vec::with_capacity(n),
+            g_cur: vec![0.0; n_events],
+            g_new: vec![0.0; n_events],
+            g_tmp: vec![0.0; n_events],
+            fired: Vec::with_capacity(n_events),
+            hit: State::zeros(n),
+            y_tmp: State::zeros(n),
             evaluations: 0,
         }
     }
@@ -203,50 +212,56 @@ impl EventLocator {
         &self.fired
     }
 
+    /// The state at the last hit.
+    pub fn hit_state(&self) -> &State {
+        &self.hit
+    }
+
     /// Takes the event values at `(t, y)` as the reference for the next step
     /// (at the start of a run and after a transition).
-    pub fn reset<const N: usize, M: Model<N> + ?Sized>(&mut self, model: &M, t: f64, y: &State<N>) {
+    pub fn reset(&mut self, model: &mut Model, t: f64, y: &State) {
         if !self.enabled || self.g_cur.is_empty() {
             return;
         }
-        model.events(t, &y.q, &y.qd, &mut self.g_cur);
+        model.events(t, y.q(), y.qd(), &mut self.g_cur);
         self.evaluations += 1;
     }
 
     /// Looks for events in the accepted step `[t0, t1]` ending in `y1`;
-    /// `interp` is the method's interpolant on that step. On a hit, fills
-    /// [`EventLocator::fired`] and returns the earliest event; the event
+    /// `interp(t, y)` writes the method's interpolant on that step into `y`.
+    /// On a hit, fills [`EventLocator::fired`] and
+    /// [`EventLocator::hit_state`] and returns the earliest event; the event
     /// values at the hit become the reference for the next step.
-    pub fn check<const N: usize, M, F>(
+    pub fn check<F>(
         &mut self,
-        model: &M,
+        model: &mut Model,
         t0: f64,
         t1: f64,
-        y1: &State<N>,
+        y1: &State,
         interp: &F,
-    ) -> Option<EventHit<N>>
+    ) -> Option<EventHit>
     where
-        M: Model<N> + ?Sized,
-        F: Fn(f64) -> State<N>,
+        F: Fn(f64, &mut State),
     {
         if !self.enabled || self.g_cur.is_empty() {
             return None;
         }
-        model.events(t1, &y1.q, &y1.qd, &mut self.g_new);
+        model.events(t1, y1.q(), y1.qd(), &mut self.g_new);
         self.evaluations += 1;
-        let infos = model.info().events;
         let tol = self.tol.max(4.0 * f64::EPSILON * t0.abs().max(t1.abs()));
         let mut best: Option<(f64, usize)> = None;
         for i in 0..self.g_cur.len() {
-            let ev = &infos[i];
-            if !model.watches(i) || !crossed(ev.direction, self.g_cur[i], self.g_new[i]) {
+            let direction = model.info().events[i].direction;
+            if !model.watches(i) || !crossed(direction, self.g_cur[i], self.g_new[i]) {
                 continue;
             }
             let g_tmp = &mut self.g_tmp;
+            let y_tmp = &mut self.y_tmp;
             let evaluations = &mut self.evaluations;
+            let model = &mut *model;
             let g = |t: f64| {
-                let y = interp(t);
-                model.events(t, &y.q, &y.qd, g_tmp);
+                interp(t, y_tmp);
+                model.events(t, y_tmp.q(), y_tmp.qd(), g_tmp);
                 *evaluations += 1;
                 g_tmp[i]
             };
@@ -259,30 +274,24 @@ impl EventLocator {
             std::mem::swap(&mut self.g_cur, &mut self.g_new);
             return None;
         };
-        let state = if t_hit >= t1 {
+        if t_hit >= t1 {
             self.g_tmp.copy_from_slice(&self.g_new);
-            *y1
+            self.hit.copy_from(y1);
         } else {
-            let y = interp(t_hit);
-            model.events(t_hit, &y.q, &y.qd, &mut self.g_tmp);
+            interp(t_hit, &mut self.hit);
+            model.events(t_hit, self.hit.q(), self.hit.qd(), &mut self.g_tmp);
             self.evaluations += 1;
-            y
-        };
+        }
         self.fired.clear();
         self.fired.push(index);
         for i in 0..self.g_cur.len() {
-            let ev = &infos[i];
-            if i != index && model.watches(i) && crossed(ev.direction, self.g_cur[i], self.g_tmp[i])
-            {
+            let direction = model.info().events[i].direction;
+            if i != index && model.watches(i) && crossed(direction, self.g_cur[i], self.g_tmp[i]) {
                 self.fired.push(i);
             }
         }
         std::mem::swap(&mut self.g_cur, &mut self.g_tmp);
-        Some(EventHit {
-            index,
-            t: t_hit,
-            state,
-        })
+        Some(EventHit { index, t: t_hit })
     }
 }
 

@@ -10,7 +10,7 @@
 //!
 //! # Where a run starts
 //!
-//! A coordinate with a start value (a spec's `start`, [`CoordInfo::start`],
+//! A coordinate with a start value (a spec's `start`, [`crate::CoordInfo::start`],
 //! or [`LaunchOptions::with_start`]) is held there while the others settle
 //! into the static equilibrium around it ([`rest_state_holding`]); a run
 //! with no start values starts at rest in equilibrium. Every coordinate
@@ -21,34 +21,35 @@
 
 use crate::equilibrium::{equilibrium_holding, Equilibrium, EquilibriumError, EquilibriumOptions};
 use crate::error::SimError;
-use crate::model::{frozen_coordinates, CoordInfo, Model, ModelInfo};
+use crate::info::ModelInfo;
+use crate::model::Model;
 use crate::observe::{Observer, Outcome};
 use crate::simulate::{run_with_reference, SimOptions};
 use crate::state::State;
 
 /// Options of [`launch`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LaunchOptions<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchOptions {
     /// The run (integrator, end, grid, events, caps).
     pub sim: SimOptions,
     /// Start time (default 0).
     pub t0: f64,
     /// Phase of the rest state and of the start (default 0, the first).
     pub phase: usize,
-    /// Guess of the rest state; `None` for the model's
-    /// [`Model::initial_state`].
-    pub guess: Option<[f64; N]>,
-    /// Rates at the start; `None` for the model's [`Model::initial_state`]
-    /// (zero unless the spec says otherwise).
-    pub rates: Option<[f64; N]>,
+    /// Guess of the rest state; `None` for the model's guesses
+    /// ([`crate::CoordInfo::guess`]).
+    pub guess: Option<Vec<f64>>,
+    /// Rates at the start; `None` for the model's start rates (zero unless
+    /// the spec says otherwise).
+    pub rates: Option<Vec<f64>>,
     /// The coordinates held at their guess while the others settle; `None`
-    /// for those with a start value in the model ([`CoordInfo::start`]).
-    pub held: Option<[bool; N]>,
+    /// for those with a start value in the model ([`crate::CoordInfo::start`]).
+    pub held: Option<Vec<bool>>,
     /// Tolerances of the equilibrium (see [`rest_state`]).
     pub equilibrium: EquilibriumOptions,
 }
 
-impl<const N: usize> LaunchOptions<N> {
+impl LaunchOptions {
     /// A launch with `sim`, from rest in the first phase, from the model's
     /// own guess and initial rates.
     pub fn new(sim: SimOptions) -> Self {
@@ -67,10 +68,10 @@ impl<const N: usize> LaunchOptions<N> {
     /// the others where the options or the model say. `model` supplies the
     /// guesses and start values not yet given.
     #[must_use]
-    pub fn with_start<M: Model<N> + ?Sized>(mut self, model: &M, i: usize, q: f64) -> Self {
-        let mut guess = self.guess.unwrap_or_else(|| model.initial_state().0);
-        let mut held = self.held.unwrap_or_else(|| started(model.info()));
-        if i < N {
+    pub fn with_start(mut self, model: &Model, i: usize, q: f64) -> Self {
+        let mut guess = self.guess.take().unwrap_or_else(|| model.initial_state().0);
+        let mut held = self.held.take().unwrap_or_else(|| started(model.info()));
+        if i < guess.len() {
             guess[i] = q;
             held[i] = true;
         }
@@ -82,9 +83,9 @@ impl<const N: usize> LaunchOptions<N> {
     /// Starts coordinate `i` with rate `qd`, the others with the rates the
     /// options or the model say.
     #[must_use]
-    pub fn with_start_rate<M: Model<N> + ?Sized>(mut self, model: &M, i: usize, qd: f64) -> Self {
-        let mut rates = self.rates.unwrap_or_else(|| model.initial_state().1);
-        if i < N {
+    pub fn with_start_rate(mut self, model: &Model, i: usize, qd: f64) -> Self {
+        let mut rates = self.rates.take().unwrap_or_else(|| model.initial_state().1);
+        if i < rates.len() {
             rates[i] = qd;
         }
         self.rates = Some(rates);
@@ -93,50 +94,46 @@ impl<const N: usize> LaunchOptions<N> {
 }
 
 /// Which coordinates of `info` have a start value.
-fn started<const N: usize>(info: &ModelInfo) -> [bool; N] {
-    std::array::from_fn(|i| {
-        info.coordinates
-            .get(i)
-            .is_some_and(|c: &CoordInfo| c.start.is_some())
-    })
+fn started(info: &ModelInfo) -> Vec<bool> {
+    info.coordinates.iter().map(|c| c.start.is_some()).collect()
 }
 
 /// What a launch found besides what its observer kept.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Launch<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Launch {
     /// The static equilibrium: where the run started, or, for a run with
     /// held start values, the equilibrium searched from the start with
     /// nothing held (the stationary point nearest the start, else the
     /// minimum reached from it, else the start itself): the reference of
     /// displacements either way.
-    pub rest: Equilibrium<N>,
+    pub rest: Equilibrium,
     /// Where the run started (equal to `rest.q` unless coordinates were
     /// held at start values).
-    pub start: [f64; N],
+    pub start: Vec<f64>,
     /// The rates it started with.
-    pub rates: [f64; N],
+    pub rates: Vec<f64>,
     /// How the run ended.
-    pub outcome: Outcome<N>,
+    pub outcome: Outcome,
 }
 
 /// Why a launch failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum LaunchError<const N: usize> {
+pub enum LaunchError {
     /// No static equilibrium in the phase of the start.
     #[error("cannot find the static equilibrium of `{model}` in phase `{phase}`: {source}")]
     Equilibrium {
         /// The model's name.
-        model: &'static str,
+        model: String,
         /// The phase's name.
-        phase: &'static str,
+        phase: String,
         /// What the solver found.
-        source: EquilibriumError<N>,
+        source: EquilibriumError,
     },
     /// A phase index that the model does not have.
     #[error("the model `{model}` has no phase {phase} (it has {count})")]
     NoSuchPhase {
         /// The model's name.
-        model: &'static str,
+        model: String,
         /// The index asked for.
         phase: usize,
         /// How many phases the model has.
@@ -144,7 +141,7 @@ pub enum LaunchError<const N: usize> {
     },
     /// An option out of its range (before anything ran).
     #[error("{0}")]
-    Options(SimError<N>),
+    Options(SimError),
     /// A start rate on a coordinate that the phase of the start freezes.
     #[error(
         "coordinate `{coordinate}` is frozen in phase `{phase}`, where the run starts, so it \
@@ -152,9 +149,9 @@ pub enum LaunchError<const N: usize> {
     )]
     RateOfFrozen {
         /// The coordinate's name.
-        coordinate: &'static str,
+        coordinate: String,
         /// The phase's name.
-        phase: &'static str,
+        phase: String,
         /// The rate given.
         rate: f64,
     },
@@ -162,18 +159,16 @@ pub enum LaunchError<const N: usize> {
     #[error("integration failed: {source}")]
     Run {
         /// The rest state the run started from.
-        rest: Equilibrium<N>,
+        rest: Equilibrium,
         /// What stopped it.
-        source: SimError<N>,
+        source: Box<SimError>,
     },
 }
 
 /// The last phase of a model, if some event leads into it and a run does
-/// not start there: the phase a launch scenario waits for before it runs
-/// on for a given time ([`crate::End::AfterPhase`]).
+/// not start there ([`ModelInfo::final_phase`]).
 pub fn final_phase(info: &ModelInfo) -> Option<usize> {
-    let last = info.phases.len().checked_sub(1)?;
-    (last > 0 && info.events.iter().any(|e| e.to_phase == Some(last))).then_some(last)
+    info.final_phase()
 }
 
 /// The static equilibrium near `guess` in the model's current phase, as
@@ -181,24 +176,25 @@ pub fn final_phase(info: &ModelInfo) -> Option<usize> {
 /// rest state that is slightly off shows up as a spurious oscillation of
 /// the launch), accepted if its residual meets `options.tol`; if that fails
 /// in another way, `equilibrium` with `options` as given.
-pub fn rest_state<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
+pub fn rest_state(
+    model: &mut Model,
     t: f64,
-    guess: &[f64; N],
+    guess: &[f64],
     options: &EquilibriumOptions,
-) -> Result<Equilibrium<N>, EquilibriumError<N>> {
-    rest_state_holding(model, t, guess, &[false; N], options)
+) -> Result<Equilibrium, EquilibriumError> {
+    let held = vec![false; model.dim()];
+    rest_state_holding(model, t, guess, &held, options)
 }
 
 /// [`rest_state`] with the coordinates where `held` is true kept at their
 /// guess ([`equilibrium_holding`]): where a run with start values starts.
-pub fn rest_state_holding<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
+pub fn rest_state_holding(
+    model: &mut Model,
     t: f64,
-    guess: &[f64; N],
-    held: &[bool; N],
+    guess: &[f64],
+    held: &[bool],
     options: &EquilibriumOptions,
-) -> Result<Equilibrium<N>, EquilibriumError<N>> {
+) -> Result<Equilibrium, EquilibriumError> {
     let tight = EquilibriumOptions {
         tol: 0.0,
         rtol: 0.0,
@@ -222,47 +218,61 @@ pub fn rest_state_holding<const N: usize, M: Model<N> + ?Sized>(
 /// Sets `model` to `options.phase`, finds its rest state there
 /// ([`rest_state`]) and runs it from rest (see the module docs), handing
 /// the rows to `observer`. The model is left in the phase the run ended in.
-pub fn launch<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
-    model: &mut M,
-    options: &LaunchOptions<N>,
-    observer: &mut O,
-) -> Result<Launch<N>, LaunchError<N>> {
-    let info = model.info();
-    let count = info.phases.len().max(1);
+pub fn launch(
+    model: &mut Model,
+    options: &LaunchOptions,
+    observer: &mut dyn Observer,
+) -> Result<Launch, LaunchError> {
+    let count = model.info().phases.len().max(1);
+    let name = || model.info().name.clone();
     if options.phase >= count {
         return Err(LaunchError::NoSuchPhase {
-            model: info.name,
+            model: name(),
             phase: options.phase,
             count,
         });
     }
     options
         .sim
-        .validate::<N>(options.t0)
+        .validate(options.t0)
         .map_err(LaunchError::Options)?;
+    let n = model.dim();
+    for len in [
+        options.guess.as_ref().map(Vec::len),
+        options.rates.as_ref().map(Vec::len),
+        options.held.as_ref().map(Vec::len),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if len != n {
+            return Err(LaunchError::Options(SimError::WrongDimension {
+                expected: n,
+                got: len,
+            }));
+        }
+    }
     model.set_phase(options.phase);
     let (q_init, qd_init) = model.initial_state();
-    let guess = options.guess.unwrap_or(q_init);
-    let rates = options.rates.unwrap_or(qd_init);
-    let phase_name = info.phases.get(options.phase).map_or("main", |p| p.name);
-    if let Some(&i) = frozen_coordinates(&*model)
-        .iter()
-        .find(|&&i| i < N && rates[i] != 0.0)
-    {
+    let guess = options.guess.clone().unwrap_or(q_init);
+    let rates = options.rates.clone().unwrap_or(qd_init);
+    let info = model.shared_info().clone();
+    let phase_name = info.phase_name(options.phase).to_string();
+    if let Some(&i) = model.frozen().iter().find(|&&i| rates[i] != 0.0) {
         return Err(LaunchError::RateOfFrozen {
-            coordinate: info.coordinates.get(i).map_or("?", |c| c.name),
+            coordinate: info.coordinate_name(i).to_string(),
             phase: phase_name,
             rate: rates[i],
         });
     }
-    let held = options.held.unwrap_or_else(|| started(info));
-    let rest = rest_state_holding(&*model, options.t0, &guess, &held, &options.equilibrium)
+    let held = options.held.clone().unwrap_or_else(|| started(&info));
+    let rest = rest_state_holding(model, options.t0, &guess, &held, &options.equilibrium)
         .map_err(|source| LaunchError::Equilibrium {
-            model: info.name,
-            phase: info.phases.get(options.phase).map_or("main", |p| p.name),
+            model: info.name.clone(),
+            phase: phase_name.clone(),
             source,
         })?;
-    let start = rest.q;
+    let start = rest.q.clone();
     // The reference of displacements: the equilibrium with nothing held,
     // the stationary point nearest the start (an upright pendulum started
     // near the top rests at the top), else the minimum of the potential
@@ -272,15 +282,18 @@ pub fn launch<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
             allow_unstable: true,
             ..options.equilibrium
         };
-        rest_state(&*model, options.t0, &start, &nearest)
-            .or_else(|_| rest_state(&*model, options.t0, &start, &options.equilibrium))
+        rest_state(model, options.t0, &start, &nearest)
+            .or_else(|_| rest_state(model, options.t0, &start, &options.equilibrium))
             .unwrap_or(rest)
     } else {
         rest
     };
-    let y0 = State::new(start, rates);
-    let outcome = run_with_reference(model, options.t0, y0, &rest.q, &options.sim, observer)
-        .map_err(|source| LaunchError::Run { rest, source })?;
+    let y0 = State::new(&start, &rates);
+    let outcome = run_with_reference(model, options.t0, &y0, &rest.q, &options.sim, observer)
+        .map_err(|source| LaunchError::Run {
+            rest: rest.clone(),
+            source: Box::new(source),
+        })?;
     Ok(Launch {
         rest,
         start,

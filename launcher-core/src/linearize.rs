@@ -18,21 +18,21 @@
 
 use nalgebra::{linalg::Cholesky, DMatrix, SymmetricEigen};
 
-use crate::model::{frozen_coordinates, Model};
+use crate::model::Model;
 
 /// The matrices of the linearized equations at a state at rest.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Linearization<const N: usize> {
+pub struct Linearization {
     /// Time of the linearization.
     pub t: f64,
     /// Coordinates of the linearization (rates zero).
-    pub q: [f64; N],
+    pub q: Vec<f64>,
     /// Mass matrix `A(q)`.
-    pub mass: [[f64; N]; N],
+    pub mass: DMatrix<f64>,
     /// Stiffness matrix `K = -dS/dq` at `q' = 0`.
-    pub stiffness: [[f64; N]; N],
+    pub stiffness: DMatrix<f64>,
     /// Damping matrix `C = -dS/dq'` at `q' = 0`.
-    pub damping: [[f64; N]; N],
+    pub damping: DMatrix<f64>,
     /// Coordinates frozen in the phase of the linearization, excluded from
     /// the modal analysis.
     pub frozen: Vec<usize>,
@@ -40,16 +40,16 @@ pub struct Linearization<const N: usize> {
 
 /// Undamped modes of a [`Linearization`], sorted by increasing `w^2`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Modes<const N: usize> {
+pub struct Modes {
     /// Eigenvalues `w^2` in (rad/s)^2; negative ones mean an unstable
     /// (diverging) shape.
     pub eigenvalues: Vec<f64>,
     /// Natural frequencies `sqrt(w^2) / (2 pi)` in Hz; for a negative `w^2`
     /// the value is `-sqrt(-w^2) / (2 pi)`, negative to flag the divergence.
     pub frequencies_hz: Vec<f64>,
-    /// Mode shapes in all `N` coordinates (zero in the frozen ones),
+    /// Mode shapes in all `n` coordinates (zero in the frozen ones),
     /// normalized to unit modal mass `x^T A x = 1`.
-    pub shapes: Vec<[f64; N]>,
+    pub shapes: Vec<Vec<f64>>,
 }
 
 /// Why the modal analysis failed.
@@ -66,48 +66,45 @@ pub enum LinearizeError {
 
 /// Mass, stiffness and damping matrices of `model` at `(t, q, q' = 0)` in
 /// the model's current phase.
-pub fn linearize<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-) -> Linearization<N> {
-    let zero = [0.0; N];
-    let mut mass = [[0.0; N]; N];
-    model.mass_matrix(t, q, &mut mass);
-    let mut jq = [[0.0; N]; N];
-    model.rhs_jacobian_q(t, q, &zero, &mut jq);
-    let mut jqd = [[0.0; N]; N];
-    model.rhs_jacobian_qd(t, q, &zero, &mut jqd);
-    let neg = |j: [[f64; N]; N]| -> [[f64; N]; N] {
-        std::array::from_fn(|r| std::array::from_fn(|c| -j[r][c]))
-    };
+pub fn linearize(model: &mut Model, t: f64, q: &[f64]) -> Linearization {
+    let n = model.dim();
+    let zero = vec![0.0; n];
+    let mut buf = vec![0.0; n * n];
+    let matrix = |buf: &[f64], sign: f64| DMatrix::from_fn(n, n, |r, c| sign * buf[r * n + c]);
+    model.mass_matrix(t, q, &mut buf);
+    let mass = matrix(&buf, 1.0);
+    model.rhs_jacobian_q(t, q, &zero, &mut buf);
+    let stiffness = matrix(&buf, -1.0);
+    model.rhs_jacobian_qd(t, q, &zero, &mut buf);
+    let damping = matrix(&buf, -1.0);
     Linearization {
         t,
-        q: *q,
+        q: q.to_vec(),
         mass,
-        stiffness: neg(jq),
-        damping: neg(jqd),
-        frozen: frozen_coordinates(model)
-            .iter()
-            .copied()
-            .filter(|&i| i < N)
-            .collect(),
+        stiffness,
+        damping,
+        frozen: model.frozen().iter().copied().filter(|&i| i < n).collect(),
     }
 }
 
-impl<const N: usize> Linearization<N> {
+impl Linearization {
+    /// Number of coordinates.
+    pub fn dim(&self) -> usize {
+        self.q.len()
+    }
+
     /// Indices of the free coordinates, increasing.
     pub fn free(&self) -> Vec<usize> {
-        (0..N).filter(|i| !self.frozen.contains(i)).collect()
+        (0..self.dim()).filter(|i| !self.frozen.contains(i)).collect()
     }
 
     /// Solves `K x = w^2 A x` over the free coordinates.
-    pub fn modes(&self) -> Result<Modes<N>, LinearizeError> {
+    pub fn modes(&self) -> Result<Modes, LinearizeError> {
         let free = self.free();
         let m = free.len();
-        let a = DMatrix::from_fn(m, m, |r, c| self.mass[free[r]][free[c]]);
+        let a = DMatrix::from_fn(m, m, |r, c| self.mass[(free[r], free[c])]);
         let k = DMatrix::from_fn(m, m, |r, c| {
-            0.5 * (self.stiffness[free[r]][free[c]] + self.stiffness[free[c]][free[r]])
+            0.5 * (self.stiffness[(free[r], free[c])] + self.stiffness[(free[c], free[r])])
         });
         if a.iter().chain(k.iter()).any(|v| !v.is_finite()) {
             return Err(LinearizeError::NonFinite);
@@ -139,7 +136,7 @@ impl<const N: usize> Linearization<N> {
             let xs = lt
                 .solve_upper_triangular(&y)
                 .ok_or(LinearizeError::MassNotPositiveDefinite)?;
-            let mut shape = [0.0; N];
+            let mut shape = vec![0.0; self.dim()];
             for (r, &coord) in free.iter().enumerate() {
                 shape[coord] = xs[r];
             }
@@ -155,10 +152,6 @@ impl<const N: usize> Linearization<N> {
 
 /// Natural frequencies in Hz, sorted increasing, of `model` linearized at
 /// `(t, q, q' = 0)`, over the coordinates free in the current phase.
-pub fn natural_frequencies<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-) -> Result<Vec<f64>, LinearizeError> {
+pub fn natural_frequencies(model: &mut Model, t: f64, q: &[f64]) -> Result<Vec<f64>, LinearizeError> {
     Ok(linearize(model, t, q).modes()?.frequencies_hz)
 }

@@ -115,7 +115,7 @@ pub struct DampedMode {
     /// Eigenvalue `s` in 1/s; the one with `Im s > 0` of an oscillatory
     /// pair, exactly 0 for a rigid-body mode.
     pub eigenvalue: Complex<f64>,
-    /// Shape over all `N` coordinates (zero in frozen ones), unit modal
+    /// Shape over all `n` coordinates (zero in frozen ones), unit modal
     /// mass, the dominant coordinate's component real and positive.
     pub shape: Vec<Complex<f64>>,
     /// Shares of the modal kinetic energy per coordinate,
@@ -163,11 +163,11 @@ impl DampedMode {
 
 /// All modes of a linearization, with the undamped problem beside them.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DampedModes<const N: usize> {
+pub struct DampedModes {
     /// Rigid-body modes first, then the others by increasing `|s|`.
     pub modes: Vec<DampedMode>,
     /// The undamped problem `K x = w^2 A x` ([`Linearization::modes`]).
-    pub undamped: Modes<N>,
+    pub undamped: Modes,
     /// How many of `undamped`'s eigenvalues count as zero (rigid-body).
     pub undamped_rigid: usize,
     /// Indices of the free coordinates.
@@ -316,25 +316,25 @@ fn refine(
     (best.1, best.2)
 }
 
-impl<const N: usize> Linearization<N> {
+impl Linearization {
     /// The damped modes of `A x'' + C x' + K x = 0` over the free
     /// coordinates (see the [module docs](crate::modes)).
-    pub fn damped_modes(&self) -> Result<DampedModes<N>, ModesError> {
+    pub fn damped_modes(&self) -> Result<DampedModes, ModesError> {
         damped_modes(self)
     }
 }
 
 /// The damped modes of `lin` (see the [module docs](crate::modes)).
-pub fn damped_modes<const N: usize>(lin: &Linearization<N>) -> Result<DampedModes<N>, ModesError> {
+pub fn damped_modes(lin: &Linearization) -> Result<DampedModes, ModesError> {
     let undamped = lin.modes()?;
     let free = lin.free();
     let m = free.len();
-    let a = DMatrix::from_fn(m, m, |r, col| lin.mass[free[r]][free[col]]);
-    let k = DMatrix::from_fn(m, m, |r, col| lin.stiffness[free[r]][free[col]]);
-    let cm = DMatrix::from_fn(m, m, |r, col| lin.damping[free[r]][free[col]]);
+    let a = DMatrix::from_fn(m, m, |r, col| lin.mass[(free[r], free[col])]);
+    let k = DMatrix::from_fn(m, m, |r, col| lin.stiffness[(free[r], free[col])]);
+    let cm = DMatrix::from_fn(m, m, |r, col| lin.damping[(free[r], free[col])]);
     let shapes: Vec<&[f64]> = undamped.shapes.iter().map(|x| &x[..]).collect();
     let (modes, undamped_rigid) =
-        modes_of(N, &free, [&a, &cm, &k], &undamped.eigenvalues, &shapes)?;
+        modes_of(lin.dim(), &free, [&a, &cm, &k], &undamped.eigenvalues, &shapes)?;
     Ok(DampedModes {
         modes,
         undamped,

@@ -35,8 +35,7 @@
 
 use std::ops::ControlFlow;
 
-use crate::model::{Direction, ModelInfo};
-use crate::state::State;
+use crate::info::{Direction, ModelInfo};
 use crate::stepper::Stats;
 
 /// Why a row was made.
@@ -58,13 +57,13 @@ pub enum RowKind {
 
 /// One row of a run. Borrowed: an observer copies what it keeps.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Row<'a, const N: usize> {
+pub struct Row<'a> {
     /// Time.
     pub t: f64,
     /// Coordinates (raw, not displacements).
-    pub q: &'a [f64; N],
+    pub q: &'a [f64],
     /// Rates.
-    pub qd: &'a [f64; N],
+    pub qd: &'a [f64],
     /// Phase of the model at this row.
     pub phase: usize,
     /// The model's outputs at this row, in `info().outputs` order; empty if
@@ -76,40 +75,43 @@ pub struct Row<'a, const N: usize> {
 
 /// The start of a run, given to [`Observer::begin`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Start<'a, const N: usize> {
+pub struct Start<'a> {
     /// The model's description.
-    pub info: &'static ModelInfo,
+    pub info: &'a ModelInfo,
     /// Start time.
     pub t0: f64,
-    /// Initial state (rates of the coordinates frozen in the initial phase
+    /// Initial coordinates.
+    pub q: &'a [f64],
+    /// Initial rates (those of the coordinates frozen in the initial phase
     /// zeroed).
-    pub state: &'a State<N>,
+    pub qd: &'a [f64],
     /// Initial phase.
     pub phase: usize,
     /// The reference of displacements: the static equilibrium for a launch
     /// from rest ([`crate::launch()`]), the initial coordinates otherwise.
-    pub reference: &'a [f64; N],
+    pub reference: &'a [f64],
     /// The outputs at the reference, with zero rates, at `t0`, in the
     /// initial phase; empty if the observer needs no outputs at all.
     pub reference_outputs: &'a [f64],
 }
 
-/// An event that fired during the run.
+/// An event that fired during the run. Borrowed: an observer copies what
+/// it keeps ([`FiredEvent::to_owned`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FiredEvent<const N: usize> {
+pub struct FiredEvent<'a> {
     /// Index in `info().events`.
     pub index: usize,
     /// Name of the event.
-    pub name: &'static str,
+    pub name: &'a str,
     /// Time of the event.
     pub t: f64,
     /// Coordinates at the event (a transition does not change them).
-    pub q: [f64; N],
+    pub q: &'a [f64],
     /// Rates at the event, before the transition.
-    pub qd: [f64; N],
+    pub qd: &'a [f64],
     /// Rates after the transition (those of newly frozen coordinates
     /// zeroed); equal to `qd` for a terminal event.
-    pub qd_after: [f64; N],
+    pub qd_after: &'a [f64],
     /// Phase before the event.
     pub phase_before: usize,
     /// Phase after the transition (equal to `phase_before` for a terminal
@@ -119,11 +121,51 @@ pub struct FiredEvent<const N: usize> {
     pub terminal: bool,
 }
 
+impl FiredEvent<'_> {
+    /// The event, owned.
+    pub fn to_owned(&self) -> Event {
+        Event {
+            index: self.index,
+            name: self.name.to_string(),
+            t: self.t,
+            q: self.q.to_vec(),
+            qd: self.qd.to_vec(),
+            qd_after: self.qd_after.to_vec(),
+            phase_before: self.phase_before,
+            phase_after: self.phase_after,
+            terminal: self.terminal,
+        }
+    }
+}
+
+/// An event that fired, as an observer keeps it (see [`FiredEvent`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Index in `info().events`.
+    pub index: usize,
+    /// Name of the event.
+    pub name: String,
+    /// Time of the event.
+    pub t: f64,
+    /// Coordinates at the event.
+    pub q: Vec<f64>,
+    /// Rates at the event, before the transition.
+    pub qd: Vec<f64>,
+    /// Rates after the transition.
+    pub qd_after: Vec<f64>,
+    /// Phase before the event.
+    pub phase_before: usize,
+    /// Phase after the transition.
+    pub phase_after: usize,
+    /// Whether the event is terminal.
+    pub terminal: bool,
+}
+
 /// An event with the outputs around it, given to [`Observer::event`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventRow<'a, const N: usize> {
+pub struct EventRow<'a> {
     /// The event.
-    pub event: &'a FiredEvent<N>,
+    pub event: FiredEvent<'a>,
     /// Outputs at the event before the transition (old phase); empty if the
     /// observer needs no event outputs.
     pub outputs_before: &'a [f64],
@@ -163,8 +205,8 @@ impl Notice {
                 phase,
             } => {
                 let ev = info.events.get(event);
-                let name = ev.map_or("?", |e| e.name);
-                let phase = info.phases.get(phase).map_or("?", |p| p.name);
+                let name = ev.map_or("?", |e| e.name.as_str());
+                let phase = info.phase_name(phase);
                 let (side, way, back) = match ev.map(|e| e.direction) {
                     Some(Direction::Falling) => ("at or below", "falls through", "above"),
                     _ => ("at or above", "rises through", "below"),
@@ -196,14 +238,14 @@ pub enum StopReason {
 }
 
 /// How a run ended, returned by the driver and given to [`Observer::end`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Outcome<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
     /// Why the run stopped.
     pub stop: StopReason,
     /// Time reached.
     pub t: f64,
     /// State there (after the last transition).
-    pub state: State<N>,
+    pub state: crate::State,
     /// Phase there.
     pub phase: usize,
     /// When the model entered the phase watched by
@@ -221,7 +263,7 @@ pub struct Outcome<const N: usize> {
 
 /// Receives what a run makes (see the module docs). Only [`Observer::row`]
 /// is required.
-pub trait Observer<const N: usize> {
+pub trait Observer {
     /// Whether rows need the model's outputs (default `true`). Asked once,
     /// before the run.
     fn needs_outputs(&self) -> bool {
@@ -235,13 +277,13 @@ pub trait Observer<const N: usize> {
         self.needs_outputs()
     }
     /// The start of the run.
-    fn begin(&mut self, start: &Start<'_, N>) {
+    fn begin(&mut self, start: &Start<'_>) {
         let _ = start;
     }
     /// One row.
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()>;
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()>;
     /// One event that fired (after its transition was applied).
-    fn event(&mut self, event: &EventRow<'_, N>) -> ControlFlow<()> {
+    fn event(&mut self, event: &EventRow<'_>) -> ControlFlow<()> {
         let _ = event;
         ControlFlow::Continue(())
     }
@@ -256,35 +298,35 @@ pub trait Observer<const N: usize> {
         let _ = notice;
     }
     /// The end of a run that did not fail.
-    fn end(&mut self, outcome: &Outcome<N>) {
+    fn end(&mut self, outcome: &Outcome) {
         let _ = outcome;
     }
 }
 
 /// Keeps nothing: a run for its [`Outcome`] alone.
-impl<const N: usize> Observer<N> for () {
+impl Observer for () {
     fn needs_outputs(&self) -> bool {
         false
     }
-    fn row(&mut self, _row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, _row: &Row<'_>) -> ControlFlow<()> {
         ControlFlow::Continue(())
     }
 }
 
-impl<const N: usize, O: Observer<N> + ?Sized> Observer<N> for &mut O {
+impl<O: Observer + ?Sized> Observer for &mut O {
     fn needs_outputs(&self) -> bool {
         (**self).needs_outputs()
     }
     fn needs_event_outputs(&self) -> bool {
         (**self).needs_event_outputs()
     }
-    fn begin(&mut self, start: &Start<'_, N>) {
+    fn begin(&mut self, start: &Start<'_>) {
         (**self).begin(start)
     }
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
         (**self).row(row)
     }
-    fn event(&mut self, event: &EventRow<'_, N>) -> ControlFlow<()> {
+    fn event(&mut self, event: &EventRow<'_>) -> ControlFlow<()> {
         (**self).event(event)
     }
     fn step(&mut self, t: f64) -> ControlFlow<()> {
@@ -293,7 +335,7 @@ impl<const N: usize, O: Observer<N> + ?Sized> Observer<N> for &mut O {
     fn notice(&mut self, notice: &Notice) {
         (**self).notice(notice)
     }
-    fn end(&mut self, outcome: &Outcome<N>) {
+    fn end(&mut self, outcome: &Outcome) {
         (**self).end(outcome)
     }
 }
@@ -311,22 +353,22 @@ macro_rules! tuple_observer {
     ($($name:ident . $i:tt),+) => {
         /// Every call goes to each member in turn; the run stops if one of
         /// them asks.
-        impl<const N: usize, $($name: Observer<N>),+> Observer<N> for ($($name,)+) {
+        impl<$($name: Observer),+> Observer for ($($name,)+) {
             fn needs_outputs(&self) -> bool {
                 false $(|| self.$i.needs_outputs())+
             }
             fn needs_event_outputs(&self) -> bool {
                 false $(|| self.$i.needs_event_outputs())+
             }
-            fn begin(&mut self, start: &Start<'_, N>) {
+            fn begin(&mut self, start: &Start<'_>) {
                 $(self.$i.begin(start);)+
             }
-            fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+            fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
                 let flow = ControlFlow::Continue(());
                 $(let flow = both(flow, self.$i.row(row));)+
                 flow
             }
-            fn event(&mut self, event: &EventRow<'_, N>) -> ControlFlow<()> {
+            fn event(&mut self, event: &EventRow<'_>) -> ControlFlow<()> {
                 let flow = ControlFlow::Continue(());
                 $(let flow = both(flow, self.$i.event(event));)+
                 flow
@@ -339,7 +381,7 @@ macro_rules! tuple_observer {
             fn notice(&mut self, notice: &Notice) {
                 $(self.$i.notice(notice);)+
             }
-            fn end(&mut self, outcome: &Outcome<N>) {
+            fn end(&mut self, outcome: &Outcome) {
                 $(self.$i.end(outcome);)+
             }
         }

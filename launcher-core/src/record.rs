@@ -17,47 +17,52 @@
 //! left out when the transition changed nothing.
 
 use std::ops::ControlFlow;
+use std::sync::Arc;
 
-use crate::model::ModelInfo;
-use crate::observe::{EventRow, FiredEvent, Observer, Outcome, Row, RowKind, StopReason};
+use crate::info::ModelInfo;
+use crate::observe::{Event, EventRow, Observer, Outcome, Row, RowKind, StopReason};
 use crate::stepper::Stats;
 use crate::summary::Summary;
 
-/// Everything a run made, row by row.
+/// Everything a run made, row by row (the coordinates, rates and outputs
+/// of all rows flattened, row after row).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Record<const N: usize> {
-    /// Static description of the model that ran.
-    pub info: &'static ModelInfo,
+pub struct Record {
+    /// Description of the model that ran.
+    pub info: Arc<ModelInfo>,
+    /// Number of coordinates.
+    pub n: usize,
     /// Time of each row.
     pub times: Vec<f64>,
-    /// Coordinates of each row (raw, not displacements).
-    pub q: Vec<[f64; N]>,
-    /// Rates of each row.
-    pub qd: Vec<[f64; N]>,
-    /// Outputs, `n_outputs` per row, row after row.
+    /// Coordinates, `n` per row (raw, not displacements).
+    pub q: Vec<f64>,
+    /// Rates, `n` per row.
+    pub qd: Vec<f64>,
+    /// Outputs, `n_outputs` per row.
     pub outputs: Vec<f64>,
     /// Number of outputs per row (`info.outputs.len()`).
     pub n_outputs: usize,
     /// Phase of each row.
     pub phases: Vec<usize>,
     /// Events that fired, in order.
-    pub events: Vec<FiredEvent<N>>,
+    pub events: Vec<Event>,
     /// Work counters of the stepper.
     pub stats: Stats,
     /// Why the run stopped.
     pub stop: StopReason,
 }
 
-impl<const N: usize> Record<N> {
+impl Record {
     /// An empty record for a model described by `info`.
-    pub fn new(info: &'static ModelInfo) -> Self {
+    pub fn new(info: Arc<ModelInfo>) -> Self {
         Self {
+            n: info.dim(),
+            n_outputs: info.outputs.len(),
             info,
             times: Vec::new(),
             q: Vec::new(),
             qd: Vec::new(),
             outputs: Vec::new(),
-            n_outputs: info.outputs.len(),
             phases: Vec::new(),
             events: Vec::new(),
             stats: Stats::default(),
@@ -75,9 +80,29 @@ impl<const N: usize> Record<N> {
         self.times.is_empty()
     }
 
+    /// Coordinates of row `row`.
+    pub fn q_row(&self, row: usize) -> &[f64] {
+        &self.q[row * self.n..(row + 1) * self.n]
+    }
+
+    /// Rates of row `row`.
+    pub fn qd_row(&self, row: usize) -> &[f64] {
+        &self.qd[row * self.n..(row + 1) * self.n]
+    }
+
     /// Outputs of row `row`.
     pub fn output_row(&self, row: usize) -> &[f64] {
         &self.outputs[row * self.n_outputs..(row + 1) * self.n_outputs]
+    }
+
+    /// Coordinate `i` of every row.
+    pub fn coordinate(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
+        (0..self.len()).map(move |r| self.q[r * self.n + i])
+    }
+
+    /// Rate `i` of every row.
+    pub fn rate(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
+        (0..self.len()).map(move |r| self.qd[r * self.n + i])
     }
 
     /// Output `j` of every row.
@@ -85,39 +110,37 @@ impl<const N: usize> Record<N> {
         (0..self.len()).map(move |r| self.outputs[r * self.n_outputs + j])
     }
 
-    /// Coordinates minus `q_ref`, row by row.
-    pub fn displacements(&self, q_ref: &[f64; N]) -> Vec<[f64; N]> {
-        self.q
-            .iter()
-            .map(|q| std::array::from_fn(|i| q[i] - q_ref[i]))
-            .collect()
+    /// Coordinate `i` minus `q_ref[i]`, row by row.
+    pub fn displacement(&self, i: usize, q_ref: &[f64]) -> Vec<f64> {
+        self.coordinate(i).map(|v| v - q_ref[i]).collect()
     }
 
-    /// Time and coordinates of the last row.
-    pub fn last(&self) -> Option<(f64, &[f64; N], &[f64; N])> {
+    /// Time, coordinates and rates of the last row.
+    pub fn last(&self) -> Option<(f64, &[f64], &[f64])> {
         let n = self.len();
-        (n > 0).then(|| (self.times[n - 1], &self.q[n - 1], &self.qd[n - 1]))
+        (n > 0).then(|| (self.times[n - 1], self.q_row(n - 1), self.qd_row(n - 1)))
     }
 
     /// Extremes of each coordinate (minus `q_ref` if given), rate and output
     /// over the recorded rows, and the events (without their outputs).
-    pub fn summary(&self, q_ref: Option<&[f64; N]>) -> Summary<N> {
-        let mut s = Summary::with_reference(q_ref.copied().unwrap_or([0.0; N]), Vec::new());
+    pub fn summary(&self, q_ref: Option<&[f64]>) -> Summary {
+        let reference = q_ref.map_or_else(|| vec![0.0; self.n], <[f64]>::to_vec);
+        let mut s = Summary::with_reference(reference, Vec::new());
         for k in 0..self.len() {
             let _ = s.row(&Row {
                 t: self.times[k],
-                q: &self.q[k],
-                qd: &self.qd[k],
+                q: self.q_row(k),
+                qd: self.qd_row(k),
                 phase: self.phases[k],
                 outputs: self.output_row(k),
                 kind: RowKind::Grid,
             });
         }
         for e in &self.events {
-            let _ = s.event(&EventRow {
-                event: e,
-                outputs_before: &[],
-                outputs_after: &[],
+            s.events.push(crate::summary::EventSnapshot {
+                event: e.clone(),
+                outputs_before: Vec::new(),
+                outputs_after: Vec::new(),
             });
         }
         s
@@ -127,13 +150,18 @@ impl<const N: usize> Record<N> {
     pub fn row_at(&self, t: f64) -> Option<usize> {
         self.times.iter().position(|&s| s >= t)
     }
+
+    /// The first event called `name`.
+    pub fn find_event(&self, name: &str) -> Option<&Event> {
+        self.events.iter().find(|e| e.name == name)
+    }
 }
 
-impl<const N: usize> Observer<N> for Record<N> {
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+impl Observer for Record {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
         self.times.push(row.t);
-        self.q.push(*row.q);
-        self.qd.push(*row.qd);
+        self.q.extend_from_slice(row.q);
+        self.qd.extend_from_slice(row.qd);
         self.phases.push(row.phase);
         if row.outputs.len() == self.n_outputs {
             self.outputs.extend_from_slice(row.outputs);
@@ -144,12 +172,12 @@ impl<const N: usize> Observer<N> for Record<N> {
         ControlFlow::Continue(())
     }
 
-    fn event(&mut self, event: &EventRow<'_, N>) -> ControlFlow<()> {
-        self.events.push(*event.event);
+    fn event(&mut self, event: &EventRow<'_>) -> ControlFlow<()> {
+        self.events.push(event.event.to_owned());
         ControlFlow::Continue(())
     }
 
-    fn end(&mut self, outcome: &Outcome<N>) {
+    fn end(&mut self, outcome: &Outcome) {
         self.stats = outcome.stats;
         self.stop = outcome.stop;
     }

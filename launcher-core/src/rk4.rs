@@ -26,27 +26,28 @@ use crate::state::State;
 use crate::stepper::{Core, Stats, StepOutcome, Stepper};
 
 /// Cubic Hermite interpolant on one step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hermite<const N: usize> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hermite {
     /// Start of the step.
     pub t0: f64,
     /// Length of the step.
     pub h: f64,
     /// State at the start.
-    pub y0: State<N>,
+    pub y0: State,
     /// Derivative at the start.
-    pub f0: State<N>,
+    pub f0: State,
     /// State at the end.
-    pub y1: State<N>,
+    pub y1: State,
     /// Derivative at the end.
-    pub f1: State<N>,
+    pub f1: State,
 }
 
-impl<const N: usize> Hermite<N> {
-    /// Value at `t` (meaningful inside `[t0, t0 + h]`).
-    pub fn eval(&self, t: f64) -> State<N> {
+impl Hermite {
+    /// Value at `t` (meaningful inside `[t0, t0 + h]`), into `out`.
+    pub fn eval(&self, t: f64, out: &mut State) {
         if self.h == 0.0 {
-            return self.y0;
+            out.copy_from(&self.y0);
+            return;
         }
         let s = (t - self.t0) / self.h;
         let s1 = 1.0 - s;
@@ -55,52 +56,73 @@ impl<const N: usize> Hermite<N> {
         let h01 = s * s * (3.0 - 2.0 * s);
         let h10 = s * s1 * s1 * self.h;
         let h11 = -s * s * s1 * self.h;
-        let mut out = State::zeros();
-        for i in 0..N {
-            out.q[i] = self.y0.q[i]
-                + h01 * (self.y1.q[i] - self.y0.q[i])
-                + h10 * self.f0.q[i]
-                + h11 * self.f1.q[i];
-            out.qd[i] = self.y0.qd[i]
-                + h01 * (self.y1.qd[i] - self.y0.qd[i])
-                + h10 * self.f0.qd[i]
-                + h11 * self.f1.qd[i];
+        let (y0, f0, y1, f1) = (
+            self.y0.as_slice(),
+            self.f0.as_slice(),
+            self.y1.as_slice(),
+            self.f1.as_slice(),
+        );
+        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
+            *o = y0[i] + h01 * (y1[i] - y0[i]) + h10 * f0[i] + h11 * f1[i];
         }
-        out
     }
 }
 
-/// Fixed-step classical RK4 stepper owning its model (pass `&mut model`
-/// to keep the model).
+/// Fixed-step classical RK4 stepper on a borrowed model.
 #[derive(Debug)]
-pub struct Rk4<M, const N: usize> {
-    core: Core<M, N>,
+pub struct Rk4<'m> {
+    core: Core<'m>,
     h: f64,
-    dense: Hermite<N>,
+    dense: Hermite,
+    /// Stages and the new state (allocated once).
+    k2: State,
+    k3: State,
+    k4: State,
+    ys: State,
+    y_new: State,
+    f_new: State,
 }
 
-impl<M: Model<N>, const N: usize> Rk4<M, N> {
+impl<'m> Rk4<'m> {
     /// A stepper from `(t0, y0)` with step `h` and the stop time `t_stop`,
     /// events enabled.
     ///
     /// The rates of the coordinates frozen in the model's current phase are
     /// set to zero. Evaluates the derivative and the event functions at
     /// `t0`. Errors: [`SimError::EndBeforeStart`],
-    /// [`SimError::InvalidStepSize`], or an evaluation error at `t0`.
-    pub fn new(model: M, t0: f64, y0: State<N>, t_stop: f64, h: f64) -> Result<Self, SimError<N>> {
+    /// [`SimError::InvalidStepSize`], [`SimError::WrongDimension`], or an
+    /// evaluation error at `t0`.
+    pub fn new(
+        model: &'m mut Model,
+        t0: f64,
+        y0: &State,
+        t_stop: f64,
+        h: f64,
+    ) -> Result<Self, SimError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(SimError::InvalidStepSize { name: "h", h });
         }
         let core = Core::new(model, t0, y0, t_stop)?;
+        let n = core.y.dim();
         let dense = Hermite {
             t0,
             h: 0.0,
-            y0: core.y,
-            f0: core.dy,
-            y1: core.y,
-            f1: core.dy,
+            y0: core.y.clone(),
+            f0: core.dy.clone(),
+            y1: core.y.clone(),
+            f1: core.dy.clone(),
         };
-        Ok(Self { core, h, dense })
+        Ok(Self {
+            core,
+            h,
+            dense,
+            k2: State::zeros(n),
+            k3: State::zeros(n),
+            k4: State::zeros(n),
+            ys: State::zeros(n),
+            y_new: State::zeros(n),
+            f_new: State::zeros(n),
+        })
     }
 
     /// Turns event location on or off (on by default); turned on, the
@@ -109,9 +131,8 @@ impl<M: Model<N>, const N: usize> Rk4<M, N> {
         let was = self.core.events.enabled();
         self.core.events.set_enabled(enabled);
         if enabled && !was {
-            self.core
-                .events
-                .reset(&self.core.model, self.core.t, &self.core.y);
+            let c = &mut self.core;
+            c.events.reset(c.model, c.t, &c.y);
         }
     }
 
@@ -124,17 +145,10 @@ impl<M: Model<N>, const N: usize> Rk4<M, N> {
     pub fn h(&self) -> f64 {
         self.h
     }
-
-    /// Gives the model back.
-    pub fn into_model(self) -> M {
-        self.core.model
-    }
 }
 
-impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
-    type Model = M;
-
-    fn step(&mut self) -> Result<StepOutcome, SimError<N>> {
+impl Stepper for Rk4<'_> {
+    fn step(&mut self) -> Result<StepOutcome, SimError> {
         if let Some(outcome) = self.core.begin_step()? {
             return Ok(outcome);
         }
@@ -146,29 +160,55 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
             t_new = c.stop;
             h = t_new - t;
         }
-        let y = c.y;
-        let k1 = c.dy;
-        let k2 = c.eval(t + 0.5 * h, &y.plus(0.5 * h, &k1))?;
-        let k3 = c.eval(t + 0.5 * h, &y.plus(0.5 * h, &k2))?;
-        let k4 = c.eval(t_new, &y.plus(h, &k3))?;
-        let mut y_new = y;
-        for i in 0..N {
-            y_new.q[i] += h / 6.0 * (k1.q[i] + 2.0 * (k2.q[i] + k3.q[i]) + k4.q[i]);
-            y_new.qd[i] += h / 6.0 * (k1.qd[i] + 2.0 * (k2.qd[i] + k3.qd[i]) + k4.qd[i]);
+        // y + a k, into `ys`.
+        fn shifted(ys: &mut State, y: &State, a: f64, k: &State) {
+            ys.copy_from(y);
+            ys.axpy(a, k);
         }
-        let f_new = c.eval(t_new, &y_new)?;
-        self.dense = Hermite {
-            t0: t,
-            h,
-            y0: y,
-            f0: k1,
-            y1: y_new,
-            f1: f_new,
-        };
+        shifted(&mut self.ys, &c.y, 0.5 * h, &c.dy);
+        let t_mid = t + 0.5 * h;
+        if let Err(e) = c.eval(t_mid, &self.ys, &mut self.k2) {
+            return Err(c.error_at(e, t_mid, &self.ys));
+        }
+        shifted(&mut self.ys, &c.y, 0.5 * h, &self.k2);
+        if let Err(e) = c.eval(t_mid, &self.ys, &mut self.k3) {
+            return Err(c.error_at(e, t_mid, &self.ys));
+        }
+        shifted(&mut self.ys, &c.y, h, &self.k3);
+        if let Err(e) = c.eval(t_new, &self.ys, &mut self.k4) {
+            return Err(c.error_at(e, t_new, &self.ys));
+        }
+        {
+            let (y, k1, k2, k3, k4) = (
+                c.y.as_slice(),
+                c.dy.as_slice(),
+                self.k2.as_slice(),
+                self.k3.as_slice(),
+                self.k4.as_slice(),
+            );
+            for (i, o) in self.y_new.as_mut_slice().iter_mut().enumerate() {
+                let mut v = y[i];
+                v += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+                *o = v;
+            }
+        }
+        if let Err(e) = c.eval(t_new, &self.y_new, &mut self.f_new) {
+            return Err(c.error_at(e, t_new, &self.y_new));
+        }
+        let d = &mut self.dense;
+        d.t0 = t;
+        d.h = h;
+        d.y0.copy_from(&c.y);
+        d.f0.copy_from(&c.dy);
+        d.y1.copy_from(&self.y_new);
+        d.f1.copy_from(&self.f_new);
         let dense = &self.dense;
-        Ok(self
-            .core
-            .finish_step(t_new, y_new, f_new, |s| dense.eval(s)))
+        Ok(self.core.finish_step(
+            t_new,
+            &mut self.y_new,
+            &mut self.f_new,
+            |s, out: &mut State| dense.eval(s, out),
+        ))
     }
 
     fn t(&self) -> f64 {
@@ -179,11 +219,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         self.core.stop
     }
 
-    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>> {
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError> {
         self.core.set_stop(t_stop)
     }
 
-    fn state(&self) -> &State<N> {
+    fn state(&self) -> &State {
         &self.core.y
     }
 
@@ -191,12 +231,13 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         (self.core.t_prev, self.core.t)
     }
 
-    fn interpolate(&self, t: f64) -> Result<State<N>, OutOfRange> {
+    fn interpolate(&self, t: f64, out: &mut State) -> Result<(), OutOfRange> {
         if self.core.check_range(t)? {
-            Ok(self.dense.eval(t))
+            self.dense.eval(t, out);
         } else {
-            Ok(self.core.y)
+            out.copy_from(&self.core.y);
         }
+        Ok(())
     }
 
     fn stats(&self) -> Stats {
@@ -215,7 +256,7 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         self.core.pending
     }
 
-    fn apply_pending_event(&mut self) -> Result<(), SimError<N>> {
+    fn apply_pending_event(&mut self) -> Result<(), SimError> {
         self.core.apply_pending()
     }
 
@@ -227,7 +268,11 @@ impl<M: Model<N>, const N: usize> Stepper<N> for Rk4<M, N> {
         self.core.terminated
     }
 
-    fn model(&self) -> &M {
-        &self.core.model
+    fn model(&self) -> &Model {
+        self.core.model
+    }
+
+    fn model_mut(&mut self) -> &mut Model {
+        self.core.model
     }
 }

@@ -45,9 +45,9 @@
 //! The model is left in the phase the run ended in; set it back with
 //! [`Model::set_phase`] before another run if needed.
 //!
-//! The step loop never allocates: the steppers work on fixed-size arrays,
-//! the rows borrow the driver's buffers (allocated once per run: the output
-//! buffers and the event locator's), and what the observer does with a row
+//! The step loop never allocates: the steppers work in buffers made when
+//! they are, the rows borrow the driver's buffers (allocated once per run:
+//! the states and outputs around events, the grid's, the event locator's), and what the observer does with a row
 //! is its own affair ([`crate::Summary`] and [`crate::Traces`] do not
 //! allocate per row either).
 //!
@@ -59,37 +59,36 @@
 //! observer).
 //!
 //! ```
+//! use std::sync::{Arc, LazyLock};
 //! use launcher_core::*;
 //!
+//! #[derive(Clone)]
 //! struct Damped { c: f64 }
-//! static INFO: ModelInfo = ModelInfo {
-//!     name: "damped", description: "", params: &[],
-//!     coordinates: &[CoordInfo { name: "x", unit: "m", description: "",
-//!                                range: (-1.0, 1.0), rate_range: (-5.0, 5.0),
-//!                                start: None }],
-//!     outputs: &[], events: &[],
-//!     phases: &[PhaseInfo { name: "main", description: "", frozen: &[] }],
-//! };
-//! impl Model<1> for Damped {
-//!     fn info(&self) -> &'static ModelInfo { &INFO }
-//!     fn mass_matrix(&self, _: f64, _: &[f64; 1], a: &mut [[f64; 1]; 1]) { a[0][0] = 1.0 }
-//!     fn rhs(&self, _: f64, q: &[f64; 1], qd: &[f64; 1], s: &mut [f64; 1]) {
+//! static INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+//!     let mut info = ModelInfo::new("damped");
+//!     info.coordinates.push(CoordInfo { rate_range: (-5.0, 5.0), ..CoordInfo::new("x") });
+//!     Arc::new(info)
+//! });
+//! impl Equations for Damped {
+//!     fn info(&self) -> &Arc<ModelInfo> { &INFO }
+//!     fn mass_matrix(&mut self, _: f64, _: &[f64], a: &mut [f64]) { a[0] = 1.0 }
+//!     fn rhs(&mut self, _: f64, q: &[f64], qd: &[f64], s: &mut [f64]) {
 //!         s[0] = -4.0 * q[0] - self.c * qd[0]
 //!     }
-//!     fn potential_gradient(&self, _: f64, q: &[f64; 1], g: &mut [f64; 1]) { g[0] = 4.0 * q[0] }
-//!     fn potential_energy(&self, _: f64, q: &[f64; 1]) -> f64 { 2.0 * q[0] * q[0] }
-//!     fn dissipation(&self, _: f64, _: &[f64; 1], qd: &[f64; 1]) -> f64 { 0.5 * self.c * qd[0] * qd[0] }
-//!     fn generalized_forces(&self, _: f64, _: &[f64; 1], _: &[f64; 1], f: &mut [f64; 1]) { f[0] = 0.0 }
+//!     fn potential_gradient(&mut self, _: f64, q: &[f64], g: &mut [f64]) { g[0] = 4.0 * q[0] }
+//!     fn potential_energy(&mut self, _: f64, q: &[f64]) -> f64 { 2.0 * q[0] * q[0] }
+//!     fn dissipation(&mut self, _: f64, _: &[f64], qd: &[f64]) -> f64 { 0.5 * self.c * qd[0] * qd[0] }
+//!     fn generalized_forces(&mut self, _: f64, _: &[f64], _: &[f64], f: &mut [f64]) { f[0] = 0.0 }
 //! }
 //!
 //! let options = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 10.0)
 //!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
 //! let undershoot: Vec<f64> = (0..1000)
 //!     .map(|k| {
-//!         let mut model = Damped { c: 0.1 + 3.0 * k as f64 / 1000.0 };
+//!         let mut model = Model::new(Damped { c: 0.1 + 3.0 * k as f64 / 1000.0 });
 //!         let mut summary = Summary::without_outputs();
-//!         let start = State::new([1.0], [0.0]);
-//!         let outcome = run(&mut model, 0.0, start, &options, &mut summary).unwrap();
+//!         let start = State::new(&[1.0], &[0.0]);
+//!         let outcome = run(&mut model, 0.0, &start, &options, &mut summary).unwrap();
 //!         assert_eq!(outcome.stop, StopReason::EndTime);
 //!         // Displacements are from the initial state: the undershoot is
 //!         // the smallest x - 1, plus 1.
@@ -109,7 +108,8 @@ use std::ops::ControlFlow;
 use crate::dopri5::{Dopri5, Dopri5Options};
 use crate::error::{Quantity, SimError};
 use crate::events::DEFAULT_EVENT_TOLERANCE;
-use crate::model::{Direction, Model, ModelInfo};
+use crate::info::{Direction, ModelInfo};
+use crate::model::Model;
 use crate::observe::{
     EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
 };
@@ -249,18 +249,18 @@ impl SimOptions {
 
     /// Checks every option that does not depend on the model; `t0` is the
     /// start time.
-    pub fn validate<const N: usize>(&self, t0: f64) -> Result<(), SimError<N>> {
+    pub fn validate(&self, t0: f64) -> Result<(), SimError> {
         let bad = |name, value, expected| SimError::InvalidOption {
             name,
             value,
             expected,
         };
         match self.end {
-            End::At(t_end) => check_times::<N>(t0, t_end)?,
+            End::At(t_end) => check_times(t0, t_end)?,
             End::AfterPhase {
                 after, max_wait, ..
             } => {
-                check_times::<N>(t0, t0)?;
+                check_times(t0, t0)?;
                 if !(after.is_finite() && after >= 0.0) {
                     return Err(bad("after", after, "finite and >= 0"));
                 }
@@ -284,51 +284,65 @@ impl SimOptions {
     }
 }
 
-/// Integrates `model` from `(t0, y0)` and records the run in memory (see
-/// the module docs): [`run`] into a [`Record`].
+/// Integrates `model` from `(t0, (q0, qd0))` and records the run in memory
+/// (see the module docs): [`run`] into a [`Record`].
 ///
 /// Errors: every [`SimError`]: bad options before anything runs;
 /// non-finite values, a singular mass matrix, divergence, step-size
 /// underflow or too many steps while running.
-pub fn simulate<const N: usize, M: Model<N> + ?Sized>(
-    model: &mut M,
+pub fn simulate(
+    model: &mut Model,
     t0: f64,
-    q0: [f64; N],
-    qd0: [f64; N],
+    q0: &[f64],
+    qd0: &[f64],
     options: &SimOptions,
-) -> Result<Record<N>, SimError<N>> {
-    let mut record = Record::new(model.info());
-    run(model, t0, State::new(q0, qd0), options, &mut record)?;
+) -> Result<Record, SimError> {
+    let mut record = Record::new(model.shared_info().clone());
+    if q0.len() != model.dim() || qd0.len() != model.dim() {
+        return Err(SimError::WrongDimension {
+            expected: model.dim(),
+            got: q0.len().min(qd0.len()),
+        });
+    }
+    run(model, t0, &State::new(q0, qd0), options, &mut record)?;
     Ok(record)
 }
 
 /// Integrates `model` from `(t0, y0)` until `options.end` (or a terminal
 /// event, or the observer's asking), handing every row, event and notice
 /// to `observer` (see the module docs). The reference of displacements
-/// ([`Start::reference`]) is `y0.q`.
+/// ([`Start::reference`]) is `y0.q()`.
 ///
 /// Errors: as [`simulate`].
-pub fn run<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
-    model: &mut M,
+pub fn run(
+    model: &mut Model,
     t0: f64,
-    y0: State<N>,
+    y0: &State,
     options: &SimOptions,
-    observer: &mut O,
-) -> Result<Outcome<N>, SimError<N>> {
-    run_with_reference(model, t0, y0, &y0.q, options, observer)
+    observer: &mut dyn Observer,
+) -> Result<Outcome, SimError> {
+    let reference = y0.q().to_vec();
+    run_with_reference(model, t0, y0, &reference, options, observer)
 }
 
 /// [`run`] with `reference` as the reference of displacements (the static
 /// equilibrium, for [`crate::launch()`]).
-pub fn run_with_reference<const N: usize, M: Model<N> + ?Sized, O: Observer<N> + ?Sized>(
-    model: &mut M,
+pub fn run_with_reference(
+    model: &mut Model,
     t0: f64,
-    y0: State<N>,
-    reference: &[f64; N],
+    y0: &State,
+    reference: &[f64],
     options: &SimOptions,
-    observer: &mut O,
-) -> Result<Outcome<N>, SimError<N>> {
-    options.validate::<N>(t0)?;
+    observer: &mut dyn Observer,
+) -> Result<Outcome, SimError> {
+    options.validate(t0)?;
+    let n = model.dim();
+    if y0.dim() != n || reference.len() != n {
+        return Err(SimError::WrongDimension {
+            expected: n,
+            got: if y0.dim() != n { y0.dim() } else { reference.len() },
+        });
+    }
     let first_stop = match options.end {
         End::At(t_end) => t_end,
         End::AfterPhase {
@@ -337,17 +351,17 @@ pub fn run_with_reference<const N: usize, M: Model<N> + ?Sized, O: Observer<N> +
         End::AfterPhase { after, .. } => t0 + after,
     };
     let mut d = Driver::new(
-        &*model,
+        model,
         options,
         observer.needs_outputs(),
         observer.needs_outputs() || observer.needs_event_outputs(),
     );
     match options.integrator {
         Integrator::Rk4 { h } => {
-            let mut st = Rk4::new(&mut *model, t0, y0, first_stop, h)?;
+            let mut st = Rk4::new(model, t0, y0, first_stop, h)?;
             st.set_events_enabled(options.events);
             st.set_event_tolerance(options.event_tolerance);
-            d.start(&st, reference, observer);
+            d.start(&mut st, reference, observer);
             d.drive(&mut st, observer)
         }
         Integrator::Dopri5 {
@@ -363,36 +377,43 @@ pub fn run_with_reference<const N: usize, M: Model<N> + ?Sized, O: Observer<N> +
                 h_max,
                 ..Dopri5Options::default()
             };
-            let mut st = dopri5(&mut *model, t0, y0, first_stop, opts, options)?;
-            d.start(&st, reference, observer);
-            match d.drive(&mut st, observer) {
-                Err(SimError::StepSizeUnderflow { t, .. })
-                    if t == t0 && st.stats().steps == 0 && h_init.is_none() =>
-                {
-                    d.stats_before = st.stats();
-                    drop(st);
+            let first = {
+                let mut st = dopri5(model, t0, y0, first_stop, opts, options)?;
+                d.start(&mut st, reference, observer);
+                match d.drive(&mut st, observer) {
+                    Err(SimError::StepSizeUnderflow { t, .. })
+                        if t == t0 && st.stats().steps == 0 && h_init.is_none() =>
+                    {
+                        d.stats_before = st.stats();
+                        None
+                    }
+                    other => Some(other),
+                }
+            };
+            match first {
+                Some(result) => result,
+                None => {
                     let opts = Dopri5Options {
                         h_init: Some(FALLBACK_H_INIT.min(first_stop - t0)),
                         ..opts
                     };
-                    let mut st = dopri5(&mut *model, t0, y0, first_stop, opts, options)?;
+                    let mut st = dopri5(model, t0, y0, first_stop, opts, options)?;
                     d.drive(&mut st, observer)
                 }
-                other => other,
             }
         }
     }
 }
 
 /// A Dopri5 stepper with the event settings of `options`.
-fn dopri5<const N: usize, M: Model<N>>(
-    model: M,
+fn dopri5<'m>(
+    model: &'m mut Model,
     t0: f64,
-    y0: State<N>,
+    y0: &State,
     stop: f64,
     opts: Dopri5Options,
     options: &SimOptions,
-) -> Result<Dopri5<M, N>, SimError<N>> {
+) -> Result<Dopri5<'m>, SimError> {
     let mut st = Dopri5::new(model, t0, y0, stop, opts)?;
     st.set_events_enabled(options.events);
     st.set_event_tolerance(options.event_tolerance);
@@ -432,7 +453,7 @@ impl Bounds {
 }
 
 /// The driver's state during one run.
-struct Driver<const N: usize> {
+struct Driver {
     end: End,
     dt: Option<f64>,
     every_step: bool,
@@ -450,26 +471,28 @@ struct Driver<const N: usize> {
     entered: Option<f64>,
     /// Counters of an attempt that was retried.
     stats_before: Stats,
-    q_bounds: [Bounds; N],
-    qd_bounds: [Bounds; N],
+    q_bounds: Vec<Bounds>,
+    qd_bounds: Vec<Bounds>,
     check_divergence: bool,
+    /// The state of the row being made.
+    row_y: State,
+    /// The states just before and just after an event.
+    before: State,
+    after: State,
+    /// Zero rates (the reference's).
+    zeros: Vec<f64>,
     /// Outputs of the row being made, and around an event.
     out_row: Vec<f64>,
     out_before: Vec<f64>,
     out_after: Vec<f64>,
 }
 
-impl<const N: usize> Driver<N> {
-    fn new<M: Model<N> + ?Sized>(
-        model: &M,
-        options: &SimOptions,
-        outputs: bool,
-        event_outputs: bool,
-    ) -> Self {
+impl Driver {
+    fn new(model: &Model, options: &SimOptions, outputs: bool, event_outputs: bool) -> Self {
         let info = model.info();
+        let n = model.dim();
         let n_row = if outputs { info.outputs.len() } else { 0 };
         let n_event = if event_outputs { info.outputs.len() } else { 0 };
-        let coord = |i: usize| info.coordinates.get(i);
         let f = options.divergence;
         Self {
             end: options.end,
@@ -488,13 +511,17 @@ impl<const N: usize> Driver<N> {
             events: 0,
             entered: None,
             stats_before: Stats::default(),
-            q_bounds: std::array::from_fn(|i| {
-                Bounds::new(coord(i).map_or((-1.0, 1.0), |c| c.range), f)
-            }),
-            qd_bounds: std::array::from_fn(|i| {
-                Bounds::new(coord(i).map_or((-1.0, 1.0), |c| c.rate_range), f)
-            }),
+            q_bounds: (info.coordinates.iter())
+                .map(|c| Bounds::new(c.range, f))
+                .collect(),
+            qd_bounds: (info.coordinates.iter())
+                .map(|c| Bounds::new(c.rate_range, f))
+                .collect(),
             check_divergence: f.is_finite(),
+            row_y: State::zeros(n),
+            before: State::zeros(n),
+            after: State::zeros(n),
+            zeros: vec![0.0; n],
             out_row: vec![0.0; n_row],
             out_before: vec![0.0; n_event],
             out_after: vec![0.0; n_event],
@@ -502,45 +529,38 @@ impl<const N: usize> Driver<N> {
     }
 
     /// The initial row, `begin`, the notices at the start.
-    fn start<S: Stepper<N>, O: Observer<N> + ?Sized>(
-        &mut self,
-        st: &S,
-        reference: &[f64; N],
-        observer: &mut O,
-    ) {
-        let model = st.model();
-        let (t0, y0) = (st.t(), *st.state());
+    fn start<S: Stepper>(&mut self, st: &mut S, reference: &[f64], observer: &mut dyn Observer) {
+        let t0 = st.t();
+        self.row_y.copy_from(st.state());
         self.t0 = t0;
         if let End::AfterPhase { phase, .. } = self.end {
-            if model.phase() == phase {
+            if st.model().phase() == phase {
                 self.entered = Some(t0);
             }
         }
         if self.event_outputs {
-            model.outputs(t0, reference, &[0.0; N], &mut self.out_before);
+            st.model_mut()
+                .outputs(t0, reference, &self.zeros, &mut self.out_before);
         }
+        let model = st.model();
         observer.begin(&Start {
             info: model.info(),
             t0,
-            state: &y0,
+            q: self.row_y.q(),
+            qd: self.row_y.qd(),
             phase: model.phase(),
             reference,
             reference_outputs: &self.out_before,
         });
         self.notices(st, None, observer);
         // The initial row cannot stop the run: there is nothing to stop yet.
-        let _ = self.row(st, t0, &y0, RowKind::Start, observer);
+        let _ = self.row(st, t0, RowKind::Start, observer);
     }
 
     /// Notices for the events watched in the current phase (only those
     /// watched from it, after a transition from `from`) that are at or past
     /// their threshold.
-    fn notices<S: Stepper<N>, O: Observer<N> + ?Sized>(
-        &self,
-        st: &S,
-        from: Option<usize>,
-        observer: &mut O,
-    ) {
+    fn notices<S: Stepper>(&self, st: &S, from: Option<usize>, observer: &mut dyn Observer) {
         let model = st.model();
         let phase = model.phase();
         let values = st.event_values();
@@ -566,37 +586,36 @@ impl<const N: usize> Driver<N> {
         }
     }
 
-    /// Makes the row `(t, y)` in the model's current phase.
-    fn row<S: Stepper<N>, O: Observer<N> + ?Sized>(
+    /// Makes the row `(t, row_y)` in the model's current phase.
+    fn row<S: Stepper>(
         &mut self,
-        st: &S,
+        st: &mut S,
         t: f64,
-        y: &State<N>,
         kind: RowKind,
-        observer: &mut O,
+        observer: &mut dyn Observer,
     ) -> ControlFlow<()> {
-        let model = st.model();
         if self.outputs {
-            model.outputs(t, &y.q, &y.qd, &mut self.out_row);
+            st.model_mut()
+                .outputs(t, self.row_y.q(), self.row_y.qd(), &mut self.out_row);
         }
         self.last_t = t;
         self.rows += 1;
         observer.row(&Row {
             t,
-            q: &y.q,
-            qd: &y.qd,
-            phase: model.phase(),
+            q: self.row_y.q(),
+            qd: self.row_y.qd(),
+            phase: st.model().phase(),
             outputs: &self.out_row,
             kind,
         })
     }
 
     /// Grid rows in `(last row, up_to]` of the last step.
-    fn grid_rows<S: Stepper<N>, O: Observer<N> + ?Sized>(
+    fn grid_rows<S: Stepper>(
         &mut self,
-        st: &S,
+        st: &mut S,
         up_to: f64,
-        observer: &mut O,
+        observer: &mut dyn Observer,
     ) -> ControlFlow<()> {
         let Some(dt) = self.dt else {
             return ControlFlow::Continue(());
@@ -611,20 +630,16 @@ impl<const N: usize> Driver<N> {
                 continue;
             }
             // Grid points are inside the last step by construction.
-            let y = st.interpolate(tg).unwrap_or(*st.state());
-            self.row(st, tg, &y, RowKind::Grid, observer)?;
+            if st.interpolate(tg, &mut self.row_y).is_err() {
+                self.row_y.copy_from(st.state());
+            }
+            self.row(st, tg, RowKind::Grid, observer)?;
         }
     }
 
     /// The state `(t, q, qd)` has diverged if it is far outside the
     /// sampling ranges.
-    fn diverged(
-        &self,
-        info: &ModelInfo,
-        t: f64,
-        q: &[f64; N],
-        qd: &[f64; N],
-    ) -> Option<SimError<N>> {
+    fn diverged(&self, info: &ModelInfo, t: f64, q: &[f64], qd: &[f64]) -> Option<SimError> {
         if !self.check_divergence {
             return None;
         }
@@ -632,21 +647,21 @@ impl<const N: usize> Driver<N> {
             (Quantity::Position, q, &self.q_bounds),
             (Quantity::Rate, qd, &self.qd_bounds),
         ] {
-            for i in 0..N {
-                if !bounds[i].contains(values[i]) {
+            for (i, (&v, b)) in values.iter().zip(bounds).enumerate() {
+                if !b.contains(v) {
                     let c = info.coordinates.get(i);
                     return Some(SimError::Diverged {
                         t,
                         index: i,
-                        name: c.map_or("?", |c| c.name),
+                        name: info.coordinate_name(i).to_string(),
                         quantity,
-                        value: values[i],
+                        value: v,
                         range: c.map_or((-1.0, 1.0), |c| match quantity {
                             Quantity::Rate => c.rate_range,
                             _ => c.range,
                         }),
-                        q: *q,
-                        qd: *qd,
+                        q: q.to_vec(),
+                        qd: qd.to_vec(),
                     });
                 }
             }
@@ -656,24 +671,22 @@ impl<const N: usize> Driver<N> {
 
     /// An evaluation that failed (a singular mass matrix, a NaN) at a state
     /// far outside the sampling ranges is the end of a divergence: said so.
-    fn explain(&self, info: &ModelInfo, e: SimError<N>) -> SimError<N> {
-        let state = match &e {
-            SimError::SingularMassMatrix { t, q, qd } => Some((*t, q, qd)),
-            SimError::NonFinite { t, q, qd, .. } => Some((*t, q, qd)),
+    fn explain(&self, info: &ModelInfo, e: SimError) -> SimError {
+        let diverged = match &e {
+            SimError::SingularMassMatrix { t, q, qd } => self.diverged(info, *t, q, qd),
+            SimError::NonFinite { t, q, qd, .. } => self.diverged(info, *t, q, qd),
             _ => None,
         };
-        state
-            .and_then(|(t, q, qd)| self.diverged(info, t, q, qd))
-            .unwrap_or(e)
+        diverged.unwrap_or(e)
     }
 
-    fn outcome<S: Stepper<N>>(&self, st: &S, stop: StopReason) -> Outcome<N> {
+    fn outcome<S: Stepper>(&self, st: &S, stop: StopReason) -> Outcome {
         let s = st.stats();
         let b = self.stats_before;
         Outcome {
             stop,
             t: st.t(),
-            state: *st.state(),
+            state: st.state().clone(),
             phase: st.model().phase(),
             entered: self.entered,
             rows: self.rows,
@@ -688,29 +701,33 @@ impl<const N: usize> Driver<N> {
     }
 
     /// Steps `st` to the end, making the rows.
-    fn drive<S: Stepper<N>, O: Observer<N> + ?Sized>(
+    fn drive<S: Stepper>(
         &mut self,
         st: &mut S,
-        observer: &mut O,
-    ) -> Result<Outcome<N>, SimError<N>> {
+        observer: &mut dyn Observer,
+    ) -> Result<Outcome, SimError> {
         let stop = loop {
             let steps = st.stats().steps;
             if steps >= self.max_steps && !st.is_done() {
                 return Err(SimError::TooManySteps { t: st.t(), steps });
             }
-            let info = st.model().info();
-            let outcome = st.step().map_err(|e| self.explain(info, e))?;
-            let y = st.state();
-            if let Some(e) = self.diverged(info, st.t(), &y.q, &y.qd) {
-                return Err(e);
+            let outcome = match st.step() {
+                Ok(o) => o,
+                Err(e) => return Err(self.explain(st.model().info(), e)),
+            };
+            {
+                let y = st.state();
+                if let Some(e) = self.diverged(st.model().info(), st.t(), y.q(), y.qd()) {
+                    return Err(e);
+                }
             }
             let flow = match outcome {
                 StepOutcome::Step => {
                     let t = st.t();
                     match self.grid_rows(st, t, observer) {
                         ControlFlow::Continue(()) if self.every_step => {
-                            let y = *st.state();
-                            self.row(st, t, &y, RowKind::Step, observer)
+                            self.row_y.copy_from(st.state());
+                            self.row(st, t, RowKind::Step, observer)
                         }
                         flow => flow,
                     }
@@ -722,9 +739,9 @@ impl<const N: usize> Driver<N> {
                     }
                     let slack = 1e-9 * self.dt.unwrap_or(0.0);
                     if t > self.last_t + slack {
-                        let y = *st.state();
+                        self.row_y.copy_from(st.state());
                         // The last row: the run ends here anyway.
-                        let _ = self.row(st, t, &y, RowKind::End, observer);
+                        let _ = self.row(st, t, RowKind::End, observer);
                     }
                     break match self.end {
                         End::AfterPhase { .. } if self.entered.is_none() => StopReason::WaitExpired,
@@ -753,62 +770,67 @@ impl<const N: usize> Driver<N> {
     /// The rows and events of an event at `t`; applies the transition of a
     /// non-terminal one and moves the stop time when the watched phase is
     /// entered.
-    fn event<S: Stepper<N>, O: Observer<N> + ?Sized>(
+    fn event<S: Stepper>(
         &mut self,
         st: &mut S,
         t: f64,
         terminal: bool,
-        observer: &mut O,
-    ) -> Result<ControlFlow<()>, SimError<N>> {
+        observer: &mut dyn Observer,
+    ) -> Result<ControlFlow<()>, SimError> {
         if self.grid_rows(st, t, observer).is_break() {
             return Ok(ControlFlow::Break(()));
         }
-        let before = *st.state();
+        self.before.copy_from(st.state());
         let phase_before = st.model().phase();
-        if self.last_t != t
-            && self
-                .row(st, t, &before, RowKind::BeforeEvent, observer)
-                .is_break()
-        {
-            return Ok(ControlFlow::Break(()));
+        if self.last_t != t {
+            self.row_y.copy_from(&self.before);
+            if self.row(st, t, RowKind::BeforeEvent, observer).is_break() {
+                return Ok(ControlFlow::Break(()));
+            }
         }
         if self.event_outputs {
-            st.model()
-                .outputs(t, &before.q, &before.qd, &mut self.out_before);
+            st.model_mut().outputs(
+                t,
+                self.before.q(),
+                self.before.qd(),
+                &mut self.out_before,
+            );
         }
-        let info = st.model().info();
-        let after = if terminal {
+        if terminal {
             self.out_after.copy_from_slice(&self.out_before);
-            before
+            self.after.copy_from(&self.before);
         } else {
             st.apply_pending_event()?;
-            let after = *st.state();
+            self.after.copy_from(st.state());
             if self.event_outputs {
-                st.model()
-                    .outputs(t, &after.q, &after.qd, &mut self.out_after);
+                st.model_mut().outputs(
+                    t,
+                    self.after.q(),
+                    self.after.qd(),
+                    &mut self.out_after,
+                );
             }
-            after
-        };
+        }
         let phase_after = st.model().phase();
         let mut flow = ControlFlow::Continue(());
         // The list of fired events stays until the next step.
-        for k in 0..st.fired_events().len() {
-            let i = st.fired_events()[k];
+        let info = st.model().info();
+        for &i in st.fired_events() {
             let ev = &info.events[i];
             let event = FiredEvent {
                 index: i,
-                name: ev.name,
+                name: &ev.name,
                 t,
-                q: before.q,
-                qd: before.qd,
-                qd_after: after.qd,
+                q: self.before.q(),
+                qd: self.before.qd(),
+                qd_after: self.after.qd(),
                 phase_before,
                 phase_after,
                 terminal: ev.terminal,
             };
             self.events += 1;
             let f = observer.event(&EventRow {
-                event: &event,
+                event,
                 outputs_before: &self.out_before,
                 outputs_after: &self.out_after,
             });
@@ -819,12 +841,11 @@ impl<const N: usize> Driver<N> {
         if terminal || flow.is_break() {
             return Ok(flow);
         }
-        if (phase_after != phase_before || after != before)
-            && self
-                .row(st, t, &after, RowKind::AfterEvent, observer)
-                .is_break()
-        {
-            return Ok(ControlFlow::Break(()));
+        if phase_after != phase_before || self.after != self.before {
+            self.row_y.copy_from(&self.after);
+            if self.row(st, t, RowKind::AfterEvent, observer).is_break() {
+                return Ok(ControlFlow::Break(()));
+            }
         }
         if phase_after != phase_before {
             self.notices(st, Some(phase_before), observer);

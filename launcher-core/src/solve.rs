@@ -1,26 +1,24 @@
-//! Dense linear solves `A x = b` on fixed-size arrays (pure linear algebra:
-//! the model-dependent accelerations are in [`crate::ode`]).
+//! Dense linear solves `A x = b` (pure linear algebra: the model-dependent
+//! accelerations are in [`crate::model::accelerations_from`]).
+//!
+//! Matrices are `n * n` slices, row by row; every function works in a
+//! caller-provided workspace of `n * n + n` values and never allocates.
 //!
 //! The mass matrix of a mechanical system is symmetric positive definite, so
 //! the first choice is a Cholesky decomposition in its square-root-free form
-//! `A = L D L^T` (`L` unit lower triangular, `D` diagonal), written out for
-//! `[[f64; N]; N]`: it reads only the lower triangle, takes one division per
-//! row (the reciprocal of `d_i`, so that everything else multiplies) and no
-//! square root, and its loops have constant trip counts that the compiler
-//! unrolls for small `N`. When it fails (the matrix is not positive
-//! definite, or so badly conditioned that `min d_i / max d_i < N eps`, the
-//! squared ratio of the Cholesky factor's extreme diagonal entries) the
-//! solver falls back to an LU decomposition with partial pivoting.
+//! `A = L D L^T` (`L` unit lower triangular, `D` diagonal): it reads only
+//! the lower triangle, takes one division per row (the reciprocal of `d_i`,
+//! so that everything else multiplies) and no square root. When it fails
+//! (the matrix is not positive definite, or so badly conditioned that
+//! `min d_i / max d_i < n eps`, the squared ratio of the Cholesky factor's
+//! extreme diagonal entries) the solver falls back to an LU decomposition
+//! with partial pivoting.
 //!
-//! Both are written out here rather than taken from nalgebra: nalgebra's
-//! `LU` needs the bound `Const<N>: DimMin<Const<N>>`, which holds for every
-//! concrete `N` but cannot be proved for a generic `const N`, so it would
-//! leak into the signature of every generic function of the runtime, and
-//! its generic fixed-size `Cholesky` is slower on the launcher's 5 x 5
-//! system than the code here. Both work on copies of `[[f64; N]; N]` in
-//! place.
-//!
-//! Nothing here allocates: both decompositions work on values of fixed size.
+//! [`solve_linear_inline`] is always inlined: generated code calls it on
+//! its fixed-size arrays, so that `n` is a constant there and the loops
+//! unroll as they would on arrays, while a model whose size is known only
+//! at run time calls [`solve_linear`]. Both perform the same operations in
+//! the same order, so they agree bit for bit.
 
 /// Which decomposition solved the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,65 +33,89 @@ pub enum SolveMethod {
 /// (`min d_i / max d_i` of `L D L^T`), an estimate of the reciprocal
 /// condition number; below it the matrix is treated as numerically singular
 /// for Cholesky and LU is tried.
-#[inline]
+#[inline(always)]
 fn cholesky_rcond_limit(n: usize) -> f64 {
     (n.max(1) as f64) * f64::EPSILON
 }
 
-/// Solves `a x = b` with Cholesky, falling back to LU with partial pivoting.
+/// Solves `a x = b` with Cholesky, falling back to LU with partial pivoting
+/// (`work`: `n * n + n` values).
 ///
-/// Returns the solution and the method that produced it, or `None` if both
-/// decompositions fail or the solution is not finite. Only the lower
-/// triangle of `a` is read by the Cholesky attempt (the matrix is assumed
-/// symmetric); the LU fallback reads all of it. Never allocates.
-pub fn solve_linear<const N: usize>(
-    a: &[[f64; N]; N],
-    b: &[f64; N],
-) -> Option<([f64; N], SolveMethod)> {
-    if let Some(x) = solve_cholesky(a, b) {
-        return Some((x, SolveMethod::Cholesky));
+/// Returns the method that produced the solution, or `None` if both
+/// decompositions fail or the solution is not finite (`x` is then
+/// undefined). Only the lower triangle of `a` is read by the Cholesky
+/// attempt (the matrix is assumed symmetric); the LU fallback reads all of
+/// it. Never allocates.
+pub fn solve_linear(
+    n: usize,
+    a: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    work: &mut [f64],
+) -> Option<SolveMethod> {
+    solve_linear_inline(n, a, b, x, work)
+}
+
+/// [`solve_linear`], always inlined (see the module docs).
+#[inline(always)]
+pub fn solve_linear_inline(
+    n: usize,
+    a: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    work: &mut [f64],
+) -> Option<SolveMethod> {
+    if cholesky_inline(n, a, b, x, work) {
+        return Some(SolveMethod::Cholesky);
     }
-    solve_lu(a, b).map(|x| (x, SolveMethod::Lu))
+    lu_inline(n, a, b, x, work).then_some(SolveMethod::Lu)
 }
 
 /// Solves `a x = b` with an `L D L^T` (square-root-free Cholesky)
-/// decomposition, reading only the lower triangle of `a`.
+/// decomposition, reading only the lower triangle of `a` (`work`:
+/// `n * n + n` values); returns whether it succeeded.
 ///
 /// `L` is unit lower triangular and `D = diag(d)`; the Cholesky factor is
-/// `L sqrt(D)`, so `d_i` is the square of its `i`-th diagonal entry.
-/// Returns `None` if `a` is not numerically positive definite: some `d_i`
-/// is not positive (or is NaN), or `min d_i / max d_i < N eps`, the
-/// criterion `(min L_ii / max L_ii)^2 < N eps` on the Cholesky factor's
-/// diagonal. Also `None` if the solution is not finite. Never allocates.
-pub fn solve_cholesky<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
-    if N == 0 {
-        return Some([0.0; N]);
+/// `L sqrt(D)`, so `d_i` is the square of its `i`-th diagonal entry. Fails
+/// if `a` is not numerically positive definite: some `d_i` is not positive
+/// (or is NaN), or `min d_i / max d_i < n eps`, the criterion
+/// `(min L_ii / max L_ii)^2 < n eps` on the Cholesky factor's diagonal.
+/// Also fails if the solution is not finite. Never allocates.
+pub fn solve_cholesky(n: usize, a: &[f64], b: &[f64], x: &mut [f64], work: &mut [f64]) -> bool {
+    cholesky_inline(n, a, b, x, work)
+}
+
+#[inline(always)]
+fn cholesky_inline(n: usize, a: &[f64], b: &[f64], x: &mut [f64], work: &mut [f64]) -> bool {
+    if n == 0 {
+        return true;
     }
+    let (m, rd) = work[..n * n + n].split_at_mut(n * n);
+    let (a, b, x) = (&a[..n * n], &b[..n], &mut x[..n]);
     // In place on a copy of `a`: the strictly lower part of row `i` first
     // holds `w_j = L_ij d_j`, then `L_ij = w_j / d_j`; the rows above `i`
     // are final when row `i` is built. The upper triangle is never read.
-    let mut m = *a;
-    // Reciprocals `1 / d_i`, so that the rest multiplies.
-    let mut rd = [0.0; N];
+    m.copy_from_slice(a);
+    // Reciprocals `1 / d_i` in `rd`, so that the rest multiplies.
     let mut dmin = f64::INFINITY;
     let mut dmax = 0.0_f64;
-    for i in 0..N {
+    for i in 0..n {
         for j in 0..i {
-            let mut w = m[i][j];
+            let mut w = m[i * n + j];
             for k in 0..j {
-                w -= m[i][k] * m[j][k];
+                w -= m[i * n + k] * m[j * n + k];
             }
-            m[i][j] = w;
+            m[i * n + j] = w;
         }
-        let mut d = m[i][i];
+        let mut d = m[i * n + i];
         for j in 0..i {
-            let w = m[i][j];
+            let w = m[i * n + j];
             let lij = w * rd[j];
             d -= w * lij;
-            m[i][j] = lij;
+            m[i * n + j] = lij;
         }
         if d.is_nan() || d <= 0.0 {
-            return None;
+            return false;
         }
         dmin = dmin.min(d);
         dmax = dmax.max(d);
@@ -101,131 +123,143 @@ pub fn solve_cholesky<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option
     }
     // NaN when `d` holds infinities: rejected too.
     let ratio = dmin / dmax;
-    if ratio.is_nan() || ratio < cholesky_rcond_limit(N) {
-        return None;
+    if ratio.is_nan() || ratio < cholesky_rcond_limit(n) {
+        return false;
     }
     // L y = b, D z = y, L^T x = z, all in `x`.
-    let mut x = *b;
-    for i in 0..N {
+    x.copy_from_slice(b);
+    for i in 0..n {
         let mut s = x[i];
         for j in 0..i {
-            s -= m[i][j] * x[j];
+            s -= m[i * n + j] * x[j];
         }
         x[i] = s;
     }
-    for i in 0..N {
+    for i in 0..n {
         x[i] *= rd[i];
     }
-    for i in (0..N).rev() {
+    for i in (0..n).rev() {
         let mut s = x[i];
-        for j in i + 1..N {
-            s -= m[j][i] * x[j];
+        for j in i + 1..n {
+            s -= m[j * n + i] * x[j];
         }
         x[i] = s;
     }
-    x.iter().all(|v| v.is_finite()).then_some(x)
+    x.iter().all(|v| v.is_finite())
 }
 
-/// Solves `a x = b` by Gaussian elimination with partial pivoting.
+/// Solves `a x = b` by Gaussian elimination with partial pivoting (`work`:
+/// at least `n * n` values); returns whether it succeeded.
 ///
-/// A pivot whose magnitude is at most `N eps max|a_ij|` counts as zero and
-/// the matrix as singular (`None`); so does a non-finite solution.
-pub fn solve_lu<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
-    let mut m = *a;
-    let mut x = *b;
+/// A pivot whose magnitude is at most `n eps max|a_ij|` counts as zero and
+/// the matrix as singular; so does a non-finite solution.
+pub fn solve_lu(n: usize, a: &[f64], b: &[f64], x: &mut [f64], work: &mut [f64]) -> bool {
+    lu_inline(n, a, b, x, work)
+}
+
+#[inline(always)]
+fn lu_inline(n: usize, a: &[f64], b: &[f64], x: &mut [f64], work: &mut [f64]) -> bool {
+    let m = &mut work[..n * n];
+    let (a, b, x) = (&a[..n * n], &b[..n], &mut x[..n]);
+    m.copy_from_slice(a);
+    x.copy_from_slice(b);
     let mut scale = 0.0_f64;
-    for row in m.iter() {
-        for v in row.iter() {
-            if !v.is_finite() {
-                return None;
-            }
-            scale = scale.max(v.abs());
+    for v in m.iter() {
+        if !v.is_finite() {
+            return false;
         }
+        scale = scale.max(v.abs());
     }
-    if N > 0 && (scale.is_nan() || scale <= 0.0) {
-        return None;
+    if n > 0 && (scale.is_nan() || scale <= 0.0) {
+        return false;
     }
-    let tiny = (N as f64) * f64::EPSILON * scale;
-    for k in 0..N {
+    let tiny = (n as f64) * f64::EPSILON * scale;
+    for k in 0..n {
         let mut p = k;
-        for i in k + 1..N {
-            if m[i][k].abs() > m[p][k].abs() {
+        for i in k + 1..n {
+            if m[i * n + k].abs() > m[p * n + k].abs() {
                 p = i;
             }
         }
-        let pivot_abs = m[p][k].abs();
+        let pivot_abs = m[p * n + k].abs();
         if pivot_abs.is_nan() || pivot_abs <= tiny {
-            return None;
+            return false;
         }
         if p != k {
-            m.swap(p, k);
+            for j in 0..n {
+                m.swap(p * n + j, k * n + j);
+            }
             x.swap(p, k);
         }
-        let pivot = m[k][k];
-        for i in k + 1..N {
-            let f = m[i][k] / pivot;
+        let pivot = m[k * n + k];
+        for i in k + 1..n {
+            let f = m[i * n + k] / pivot;
             if f != 0.0 {
-                for j in k..N {
-                    m[i][j] -= f * m[k][j];
+                for j in k..n {
+                    m[i * n + j] -= f * m[k * n + j];
                 }
                 x[i] -= f * x[k];
             }
         }
     }
-    for k in (0..N).rev() {
+    for k in (0..n).rev() {
         let mut s = x[k];
-        for j in k + 1..N {
-            s -= m[k][j] * x[j];
+        for j in k + 1..n {
+            s -= m[k * n + j] * x[j];
         }
-        x[k] = s / m[k][k];
+        x[k] = s / m[k * n + k];
     }
-    x.iter().all(|v| v.is_finite()).then_some(x)
+    x.iter().all(|v| v.is_finite())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn residual<const N: usize>(a: &[[f64; N]; N], x: &[f64; N], b: &[f64; N]) -> f64 {
-        (0..N)
-            .map(|i| ((0..N).map(|j| a[i][j] * x[j]).sum::<f64>() - b[i]).abs())
+    fn residual(n: usize, a: &[f64], x: &[f64], b: &[f64]) -> f64 {
+        (0..n)
+            .map(|i| ((0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>() - b[i]).abs())
             .fold(0.0, f64::max)
+    }
+
+    fn solve(n: usize, a: &[f64], b: &[f64]) -> Option<(Vec<f64>, SolveMethod)> {
+        let mut x = vec![0.0; n];
+        let mut w = vec![0.0; n * n + n];
+        solve_linear(n, a, b, &mut x, &mut w).map(|m| (x, m))
     }
 
     #[test]
     fn cholesky_solves_spd() {
-        let a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
         let b = [1.0, -2.0, 0.5];
-        let (x, m) = solve_linear(&a, &b).unwrap();
+        let (x, m) = solve(3, &a, &b).unwrap();
         assert_eq!(m, SolveMethod::Cholesky);
-        assert!(residual(&a, &x, &b) < 1e-14);
+        assert!(residual(3, &a, &x, &b) < 1e-14);
     }
 
     #[test]
     fn lu_takes_over_for_indefinite() {
-        let a = [[0.0, 2.0], [2.0, 1.0]];
+        let a = [0.0, 2.0, 2.0, 1.0];
         let b = [2.0, 3.0];
-        let (x, m) = solve_linear(&a, &b).unwrap();
+        let (x, m) = solve(2, &a, &b).unwrap();
         assert_eq!(m, SolveMethod::Lu);
         assert!((x[0] - 1.0).abs() < 1e-15 && (x[1] - 1.0).abs() < 1e-15);
     }
 
     #[test]
     fn singular_is_rejected() {
-        let a = [[1.0, 1.0], [1.0, 1.0]];
-        assert!(solve_linear(&a, &[1.0, 2.0]).is_none());
-        let z = [[0.0; 3]; 3];
-        assert!(solve_linear(&z, &[1.0, 2.0, 3.0]).is_none());
-        let nan = [[f64::NAN, 0.0], [0.0, 1.0]];
-        assert!(solve_linear(&nan, &[1.0, 2.0]).is_none());
+        assert!(solve(2, &[1.0, 1.0, 1.0, 1.0], &[1.0, 2.0]).is_none());
+        assert!(solve(3, &[0.0; 9], &[1.0, 2.0, 3.0]).is_none());
+        assert!(solve(2, &[f64::NAN, 0.0, 0.0, 1.0], &[1.0, 2.0]).is_none());
     }
 
     #[test]
     fn lu_matches_cholesky() {
-        let a = [[5.0, 2.0, 1.0], [2.0, 6.0, 2.0], [1.0, 2.0, 7.0]];
+        let a = [5.0, 2.0, 1.0, 2.0, 6.0, 2.0, 1.0, 2.0, 7.0];
         let b = [1.0, 2.0, 3.0];
-        let x1 = solve_cholesky(&a, &b).unwrap();
-        let x2 = solve_lu(&a, &b).unwrap();
+        let (mut x1, mut x2, mut w) = ([0.0; 3], [0.0; 3], [0.0; 12]);
+        assert!(solve_cholesky(3, &a, &b, &mut x1, &mut w));
+        assert!(solve_lu(3, &a, &b, &mut x2, &mut w));
         for i in 0..3 {
             assert!((x1[i] - x2[i]).abs() < 1e-14);
         }

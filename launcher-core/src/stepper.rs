@@ -16,10 +16,10 @@
 //! start of the next [`Stepper::step`]. This lets a driver record the
 //! pre-event state and outputs in the old phase, then the post-event state.
 
-use crate::error::{OutOfRange, SimError};
+use crate::error::{EvalError, OutOfRange, SimError};
 use crate::events::EventLocator;
 use crate::model::Model;
-use crate::ode::{check_times, derivative, zero_frozen_rates};
+use crate::ode::{check_times, derivative};
 use crate::state::State;
 
 /// Work counters of a stepper.
@@ -73,13 +73,10 @@ pub enum StepOutcome {
 /// one accepted step and says why it returned ([`StepOutcome`]), never
 /// stepping past the stop time; [`Stepper::interpolate`] gives the state
 /// anywhere inside the last step.
-pub trait Stepper<const N: usize> {
-    /// The model type integrated.
-    type Model: Model<N>;
-
+pub trait Stepper {
     /// Takes one accepted step (applying a pending transition first).
     /// Never allocates.
-    fn step(&mut self) -> Result<StepOutcome, SimError<N>>;
+    fn step(&mut self) -> Result<StepOutcome, SimError>;
     /// Current time.
     fn t(&self) -> f64;
     /// The stop time: no step goes past it.
@@ -87,15 +84,15 @@ pub trait Stepper<const N: usize> {
     /// Moves the stop time to `t_stop`, which must be finite and not before
     /// the current time ([`SimError::InvalidStopTime`] otherwise). A stepper
     /// that had reached its stop time goes on from there.
-    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError<N>>;
+    fn set_stop_time(&mut self, t_stop: f64) -> Result<(), SimError>;
     /// Current state.
-    fn state(&self) -> &State<N>;
+    fn state(&self) -> &State;
     /// Interval `(start, end)` covered by the last step (`end == t()`;
     /// empty right after construction or after a transition).
     fn last_step(&self) -> (f64, f64);
     /// State at time `t` inside the last step, from the method's
-    /// interpolant. Never allocates.
-    fn interpolate(&self, t: f64) -> Result<State<N>, OutOfRange>;
+    /// interpolant, into `out` (of the model's dimension). Never allocates.
+    fn interpolate(&self, t: f64, out: &mut State) -> Result<(), OutOfRange>;
     /// Work counters.
     fn stats(&self) -> Stats;
     /// Events that fired in the last [`StepOutcome::Event`], first the one
@@ -109,27 +106,31 @@ pub trait Stepper<const N: usize> {
     /// Whether an event transition waits to be applied.
     fn has_pending_event(&self) -> bool;
     /// Applies the pending transition, if any: for each fired event in
-    /// [`Stepper::fired_events`] order that is still watched, switches to its
-    /// `to_phase`; then zeroes the rates of the coordinates frozen in the
-    /// resulting phase and restarts the method at the current time.
-    fn apply_pending_event(&mut self) -> Result<(), SimError<N>>;
+    /// [`Stepper::fired_events`] order that is still watched, the model's
+    /// phase machine fires it ([`Model::fire`]); then the rates of the
+    /// coordinates frozen now are zeroed and the method restarts at the
+    /// current time.
+    fn apply_pending_event(&mut self) -> Result<(), SimError>;
     /// Whether `step()` would not move: a terminal event fired, or the
     /// stepper is at its stop time.
     fn is_done(&self) -> bool;
     /// Whether a terminal event ended the run.
     fn is_terminated(&self) -> bool;
     /// The model.
-    fn model(&self) -> &Self::Model;
+    fn model(&self) -> &Model;
+    /// The model, mutably (to evaluate its outputs: an evaluation takes
+    /// `&mut`).
+    fn model_mut(&mut self) -> &mut Model;
 }
 
 /// State shared by the steppers: time, state, derivative, events.
 #[derive(Debug)]
-pub(crate) struct Core<M, const N: usize> {
-    pub model: M,
+pub(crate) struct Core<'m> {
+    pub model: &'m mut Model,
     pub t: f64,
-    pub y: State<N>,
+    pub y: State,
     /// Derivative at `(t, y)`; stale while a transition is pending.
-    pub dy: State<N>,
+    pub dy: State,
     /// Start of the last step.
     pub t_prev: f64,
     /// Whether the method's interpolant covers `[t_prev, t]`.
@@ -143,16 +144,25 @@ pub(crate) struct Core<M, const N: usize> {
     pub terminated: bool,
 }
 
-impl<M: Model<N>, const N: usize> Core<M, N> {
-    /// Validates the times, zeroes the rates frozen in the initial phase,
-    /// evaluates the initial derivative and event functions.
-    pub fn new(model: M, t0: f64, y0: State<N>, stop: f64) -> Result<Self, SimError<N>> {
+impl<'m> Core<'m> {
+    /// Validates the times and the state's dimension, zeroes the rates
+    /// frozen in the initial phase, evaluates the initial derivative and
+    /// event functions.
+    pub fn new(model: &'m mut Model, t0: f64, y0: &State, stop: f64) -> Result<Self, SimError> {
         check_times(t0, stop)?;
-        let mut y = y0;
-        zero_frozen_rates(&model, &mut y);
-        let dy = derivative(&model, t0, &y)?;
-        let mut events = EventLocator::new(model.info().events.len());
-        events.reset(&model, t0, &y);
+        let n = model.dim();
+        if y0.dim() != n || y0.as_slice().len() != 2 * n {
+            return Err(SimError::WrongDimension {
+                expected: n,
+                got: y0.as_slice().len() / 2,
+            });
+        }
+        let mut y = y0.clone();
+        model.zero_frozen_rates(y.qd_mut());
+        let mut dy = State::zeros(n);
+        derivative(model, t0, &y, &mut dy).map_err(|e| e.at(model.info(), t0, y.q(), y.qd()))?;
+        let mut events = EventLocator::new(model.n_events(), n);
+        events.reset(model, t0, &y);
         Ok(Self {
             model,
             t: t0,
@@ -171,10 +181,16 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
         })
     }
 
-    /// Evaluates the derivative, counting it.
-    pub fn eval(&mut self, t: f64, y: &State<N>) -> Result<State<N>, SimError<N>> {
+    /// Evaluates the derivative at `(t, y)` into `dy`, counting it.
+    #[inline]
+    pub fn eval(&mut self, t: f64, y: &State, dy: &mut State) -> Result<(), EvalError> {
         self.stats.rhs_evaluations += 1;
-        derivative(&self.model, t, y)
+        derivative(self.model, t, y, dy)
+    }
+
+    /// The run's error for an evaluation that failed at `(t, y)`.
+    pub fn error_at(&self, e: EvalError, t: f64, y: &State) -> SimError {
+        e.at(self.model.info(), t, y.q(), y.qd())
     }
 
     /// Whether less than a few ulps are left before the stop time (after an
@@ -185,7 +201,7 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
     }
 
     /// Moves the stop time (see [`Stepper::set_stop_time`]).
-    pub fn set_stop(&mut self, stop: f64) -> Result<(), SimError<N>> {
+    pub fn set_stop(&mut self, stop: f64) -> Result<(), SimError> {
         if !(stop.is_finite() && stop >= self.t) {
             return Err(SimError::InvalidStopTime { t: self.t, stop });
         }
@@ -195,7 +211,7 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
 
     /// Start of every `step()`: returns `Some(outcome)` if there is nothing
     /// to integrate, after applying a pending transition.
-    pub fn begin_step(&mut self) -> Result<Option<StepOutcome>, SimError<N>> {
+    pub fn begin_step(&mut self) -> Result<Option<StepOutcome>, SimError> {
         if self.terminated {
             return Ok(Some(StepOutcome::Terminated));
         }
@@ -209,7 +225,7 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
     }
 
     /// Applies the pending transition and restarts at the current time.
-    pub fn apply_pending(&mut self) -> Result<(), SimError<N>> {
+    pub fn apply_pending(&mut self) -> Result<(), SimError> {
         if !self.pending {
             return Ok(());
         }
@@ -218,10 +234,12 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
             let i = self.events.fired()[k];
             self.model.fire(i);
         }
-        zero_frozen_rates(&self.model, &mut self.y);
-        let y = self.y;
-        self.dy = self.eval(self.t, &y)?;
-        self.events.reset(&self.model, self.t, &self.y);
+        self.model.zero_frozen_rates(self.y.qd_mut());
+        self.stats.rhs_evaluations += 1;
+        if let Err(e) = derivative(self.model, self.t, &self.y, &mut self.dy) {
+            return Err(self.error_at(e, self.t, &self.y));
+        }
+        self.events.reset(self.model, self.t, &self.y);
         self.t_prev = self.t;
         self.interp_valid = false;
         Ok(())
@@ -229,12 +247,13 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
 
     /// End of every accepted step `[t, t_new]`: looks for events with the
     /// method's interpolant `interp`, truncates the step at the earliest one,
-    /// or moves to `(t_new, y_new, dy_new)`.
-    pub fn finish_step<F: Fn(f64) -> State<N>>(
+    /// or moves to `(t_new, y_new, dy_new)` (swapped in: the caller's
+    /// buffers take the old state).
+    pub fn finish_step<F: Fn(f64, &mut State)>(
         &mut self,
         t_new: f64,
-        y_new: State<N>,
-        dy_new: State<N>,
+        y_new: &mut State,
+        dy_new: &mut State,
         interp: F,
     ) -> StepOutcome {
         self.stats.steps += 1;
@@ -243,15 +262,16 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
         self.interp_valid = true;
         if let Some(hit) = self
             .events
-            .check(&self.model, t_old, t_new, &y_new, &interp)
+            .check(self.model, t_old, t_new, y_new, &interp)
         {
             self.t = hit.t;
-            self.y = hit.state;
+            self.y.copy_from(self.events.hit_state());
+            let info = self.model.info();
             let terminal = self
                 .events
                 .fired()
                 .iter()
-                .any(|&i| self.model.info().events[i].terminal);
+                .any(|&i| info.events[i].terminal);
             if terminal {
                 self.terminated = true;
             } else {
@@ -264,8 +284,8 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
             };
         }
         self.t = t_new;
-        self.y = y_new;
-        self.dy = dy_new;
+        std::mem::swap(&mut self.y, y_new);
+        std::mem::swap(&mut self.dy, dy_new);
         if self.t >= self.stop {
             StepOutcome::StopTime
         } else {
@@ -278,7 +298,8 @@ impl<M: Model<N>, const N: usize> Core<M, N> {
         self.terminated || (!self.pending && self.at_stop())
     }
 
-    /// Checks that `t` lies in the interval of the last step.
+    /// Checks that `t` lies in the interval of the last step; `Ok(false)`
+    /// when the state itself is the answer.
     pub fn check_range(&self, t: f64) -> Result<bool, OutOfRange> {
         let (a, b) = (self.t_prev, self.t);
         let slack = 4.0 * f64::EPSILON * a.abs().max(b.abs());

@@ -10,7 +10,7 @@
 
 use std::ops::ControlFlow;
 
-use crate::observe::{EventRow, FiredEvent, Observer, Row, Start};
+use crate::observe::{Event, EventRow, Observer, Row, Start};
 
 /// Largest and smallest value of a series and when they occur (the first
 /// time, if repeated).
@@ -78,9 +78,9 @@ impl Extremes {
 
 /// An event kept by a [`Summary`], with the outputs around it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct EventSnapshot<const N: usize> {
+pub struct EventSnapshot {
     /// The event.
-    pub event: FiredEvent<N>,
+    pub event: Event,
     /// Outputs just before the transition (empty without outputs).
     pub outputs_before: Vec<f64>,
     /// Outputs just after the transition (empty without outputs).
@@ -93,23 +93,23 @@ pub struct EventSnapshot<const N: usize> {
 /// every row, and the outputs there) from [`Start`]; built by
 /// [`crate::Record::summary`] it takes the one given there.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Summary<const N: usize> {
-    /// Coordinates subtracted from every row's coordinates.
-    pub reference: [f64; N],
+pub struct Summary {
+    /// Coordinates subtracted from every row's coordinates (empty: none).
+    pub reference: Vec<f64>,
     /// Outputs at the reference (rates zero, start time, initial phase);
     /// empty when not known.
     pub reference_outputs: Vec<f64>,
-    /// Per coordinate, minus the reference.
-    pub coordinates: [Option<Extremes>; N],
+    /// Per coordinate, minus the reference (sized by the first row).
+    pub coordinates: Vec<Option<Extremes>>,
     /// Per rate.
-    pub rates: [Option<Extremes>; N],
+    pub rates: Vec<Option<Extremes>>,
     /// Per output, as computed (empty without outputs).
     pub outputs: Vec<Option<Extremes>>,
     /// Per output, minus its value at the reference (empty when the
     /// reference outputs are not known).
     pub outputs_from_reference: Vec<Option<Extremes>>,
     /// The events, in order, up to `max_events` of them.
-    pub events: Vec<EventSnapshot<N>>,
+    pub events: Vec<EventSnapshot>,
     /// Events that fired beyond `max_events` (counted, not kept).
     pub events_dropped: usize,
     /// Rows seen.
@@ -120,13 +120,13 @@ pub struct Summary<const N: usize> {
     max_events: usize,
 }
 
-impl<const N: usize> Default for Summary<N> {
+impl Default for Summary {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const N: usize> Summary<N> {
+impl Summary {
     /// Events kept by default; a model whose events fire every oscillation
     /// keeps the first ones and counts the others.
     pub const DEFAULT_MAX_EVENTS: usize = 1000;
@@ -134,10 +134,10 @@ impl<const N: usize> Summary<N> {
     /// A summary of coordinates, rates and outputs.
     pub fn new() -> Self {
         Self {
-            reference: [0.0; N],
+            reference: Vec::new(),
             reference_outputs: Vec::new(),
-            coordinates: [None; N],
-            rates: [None; N],
+            coordinates: Vec::new(),
+            rates: Vec::new(),
             outputs: Vec::new(),
             outputs_from_reference: Vec::new(),
             events: Vec::new(),
@@ -168,31 +168,31 @@ impl<const N: usize> Summary<N> {
     }
 
     /// A summary with the given reference, for rows fed by hand.
-    pub fn with_reference(reference: [f64; N], reference_outputs: Vec<f64>) -> Self {
+    pub fn with_reference(reference: Vec<f64>, reference_outputs: Vec<f64>) -> Self {
         let mut s = Self::new();
         s.set_reference(reference, reference_outputs);
         s
     }
 
-    fn set_reference(&mut self, reference: [f64; N], reference_outputs: Vec<f64>) {
+    fn set_reference(&mut self, reference: Vec<f64>, reference_outputs: Vec<f64>) {
         self.reference = reference;
         self.reference_outputs = reference_outputs;
     }
 
     /// The first kept event called `name`.
-    pub fn find_event(&self, name: &str) -> Option<&EventSnapshot<N>> {
+    pub fn find_event(&self, name: &str) -> Option<&EventSnapshot> {
         self.events.iter().find(|e| e.event.name == name)
     }
 
     /// The first kept event that entered phase `phase` from another one.
-    pub fn entering(&self, phase: usize) -> Option<&EventSnapshot<N>> {
+    pub fn entering(&self, phase: usize) -> Option<&EventSnapshot> {
         self.events
             .iter()
             .find(|e| e.event.phase_after == phase && e.event.phase_before != phase)
     }
 }
 
-impl<const N: usize> Observer<N> for Summary<N> {
+impl Observer for Summary {
     fn needs_outputs(&self) -> bool {
         self.with_outputs
     }
@@ -201,13 +201,21 @@ impl<const N: usize> Observer<N> for Summary<N> {
         true
     }
 
-    fn begin(&mut self, start: &Start<'_, N>) {
-        self.set_reference(*start.reference, start.reference_outputs.to_vec());
+    fn begin(&mut self, start: &Start<'_>) {
+        self.set_reference(start.reference.to_vec(), start.reference_outputs.to_vec());
     }
 
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
         let t = row.t;
-        for i in 0..N {
+        let n = row.q.len();
+        if self.coordinates.len() != n {
+            self.coordinates = vec![None; n];
+            self.rates = vec![None; n];
+        }
+        if self.reference.len() != n {
+            self.reference = vec![0.0; n];
+        }
+        for i in 0..n {
             Extremes::update(&mut self.coordinates[i], t, row.q[i] - self.reference[i]);
             Extremes::update(&mut self.rates[i], t, row.qd[i]);
         }
@@ -238,10 +246,10 @@ impl<const N: usize> Observer<N> for Summary<N> {
         ControlFlow::Continue(())
     }
 
-    fn event(&mut self, e: &EventRow<'_, N>) -> ControlFlow<()> {
+    fn event(&mut self, e: &EventRow<'_>) -> ControlFlow<()> {
         if self.events.len() < self.max_events {
             self.events.push(EventSnapshot {
-                event: *e.event,
+                event: e.event.to_owned(),
                 outputs_before: e.outputs_before.to_vec(),
                 outputs_after: e.outputs_after.to_vec(),
             });

@@ -176,34 +176,41 @@ impl Envelope {
 /// An [`Envelope`] of every coordinate of a run, and the time span of its
 /// rows: what the plots of a run need, in bounded memory.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Traces<const N: usize> {
+pub struct Traces {
     /// Per coordinate, the raw values.
     pub coordinates: Vec<Envelope>,
     /// Time of the first and last row.
     pub span: Option<(f64, f64)>,
+    capacity: usize,
 }
 
-impl<const N: usize> Traces<N> {
-    /// Envelopes of `capacity` buckets per coordinate.
+impl Traces {
+    /// Envelopes of `capacity` buckets per coordinate (made for the
+    /// coordinates of the first row).
     pub fn new(capacity: usize) -> Self {
         Self {
-            coordinates: (0..N).map(|_| Envelope::new(capacity)).collect(),
+            coordinates: Vec::new(),
             span: None,
+            capacity,
         }
     }
 }
 
-impl<const N: usize> Default for Traces<N> {
+impl Default for Traces {
     fn default() -> Self {
         Self::new(Envelope::DEFAULT_CAPACITY)
     }
 }
 
-impl<const N: usize> Observer<N> for Traces<N> {
+impl Observer for Traces {
     fn needs_outputs(&self) -> bool {
         false
     }
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
+        if self.coordinates.len() != row.q.len() {
+            let c = self.capacity;
+            self.coordinates = (0..row.q.len()).map(|_| Envelope::new(c)).collect();
+        }
         for (e, &v) in self.coordinates.iter_mut().zip(row.q) {
             e.push(row.t, v);
         }
