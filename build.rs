@@ -49,7 +49,7 @@ fn main() {
         );
         match codegen::lower::generate(path, &label) {
             Ok((code, _stats, lowered)) => {
-                let name = &lowered.model.name;
+                let name = &lowered.model.info.name;
                 let taken: Vec<(&str, &str)> = names
                     .iter()
                     .zip(&sources)
@@ -75,7 +75,7 @@ fn main() {
                 }
                 index.push_str(&format!(
                     "#[doc = {desc:?}]\npub mod {name} {{\n    include!(concat!(env!(\"OUT_DIR\"), \"/{name}.rs\"));\n}}\n\n",
-                    desc = format!("{} (generated from `{label}`).", lowered.model.description),
+                    desc = format!("{} (generated from `{label}`).", lowered.model.info.description),
                 ));
             }
             Err(e) => {
@@ -107,17 +107,14 @@ fn main() {
     }
     index.push_str("];\n\n");
     index.push_str(
-        "/// Runs `$body` with `$m` bound to a fresh model called `$name` (a `&str`);\n\
-         /// evaluates to `None` for an unknown name. `$body` is compiled once per\n\
-         /// model, so it may call generic code over `Model<N>`.\n\
-         #[macro_export]\nmacro_rules! with_model {\n    ($name:expr, |$m:ident| $body:expr) => {\n        match $name {\n",
+        "/// The built-in model called `name`, with its default parameters, in its\n\
+         /// first phase; `None` for a name that is not built in.\n\
+         pub fn open(name: &str) -> Option<::launcher_core::Model> {\n    match name {\n",
     );
     for name in &names {
-        index.push_str(&format!(
-            "            {name:?} => {{\n                #[allow(unused_mut)]\n                let mut $m = $crate::models::{name}::Model::new();\n                Some($body)\n            }}\n"
-        ));
+        index.push_str(&format!("        {name:?} => Some({name}::model()),\n"));
     }
-    index.push_str("            _ => None,\n        }\n    };\n}\n");
+    index.push_str("        _ => None,\n    }\n}\n");
     write_if_changed(&out_dir.join("models.rs"), &index);
 }
 

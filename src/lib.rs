@@ -22,22 +22,23 @@
 //! # A launch
 //!
 //! Each generated model is a module: `Params` (the parameters, public
-//! fields), `INFO` (names, units, phases, events), `Model` (implements
-//! [`core::Model`]) and the equations of each phase as plain functions
-//! (`phase0::mass_matrix`, ...). A launch sets parameters by name, finds
-//! the rest state and integrates through the events; an observer such as
-//! [`core::Summary`] keeps what is wanted of the rows (here: peaks and
-//! events, no rows).
+//! fields), `INFO` (the description: names, units, bounds, phases,
+//! events), `Equations` (implements [`core::Equations`]), `model()` (the
+//! [`core::Model`] of those equations) and the equations of each phase as
+//! plain functions (`phase0::mass_matrix`, ...). [`models::open`] gives a
+//! built-in model by name. A launch sets parameters by name (checked
+//! against the bounds the spec declares), finds the rest state and
+//! integrates through the events; an observer such as [`core::Summary`]
+//! keeps what is wanted of the rows (here: peaks and events, no rows).
 //!
 //! ```
-//! use launcher::core::{
-//!     final_phase, launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
-//! };
+//! use launcher::core::{launch, End, Integrator, LaunchOptions, OutputGrid, SimOptions, Summary};
 //! use launcher::models::launcher as lm;
 //!
-//! let mut m = lm::Model::new();
+//! let mut m = lm::model();
 //! m.set_param("b_cil", 2e5)?; // the hydro-cylinder's damping [N s/m]
-//! let free = final_phase(m.info()).unwrap(); // the phase after the exit
+//! assert!(m.set_param("m_r", -66.0).is_err()); // a mass is positive
+//! let free = m.info().final_phase().unwrap(); // the phase after the exit
 //! let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
 //!     .with_end(End::AfterPhase { phase: free, after: 1.0, max_wait: 60.0 })
 //!     .with_output(OutputGrid::Uniform { dt: 1e-3 });
@@ -45,7 +46,7 @@
 //! let run = launch(&mut m, &LaunchOptions::new(sim), &mut summary)?;
 //!
 //! let exit = summary.find_event("exit").unwrap();
-//! let u = lm::INFO.coordinates.iter().position(|c| c.name == "u").unwrap();
+//! let u = m.info().coordinate_index("u").unwrap();
 //! // The largest tip deflection from rest, and when.
 //! let (peak, t_peak) = summary.coordinates[u].unwrap().peak_abs();
 //! assert!(exit.event.t > 0.1 && exit.event.t < 0.13);
@@ -62,16 +63,15 @@
 //! `S = F0 cos(w t) - k x - c x'`:
 //!
 //! ```
-//! use launcher::core::Model;
 //! use launcher::models::spring_mass_damper as smd;
 //!
-//! let mut m = smd::Model::new();
+//! let mut m = smd::model();
 //! m.set_param("k", 40.0)?;
-//! let p = *m.params(); // m = 1, k = 40, c = 0.5, F0 = 1, w = 2
+//! let p = smd::Params::from_array(m.params().try_into()?); // m = 1, k = 40, c = 0.5, F0 = 1, w = 2
 //! let (t, q, qd) = (0.3, [0.05], [-0.2]);
-//! let (mut a, mut s) = ([[0.0; smd::N]; smd::N], [0.0; smd::N]);
+//! let (mut a, mut s) = ([0.0; smd::N * smd::N], [0.0; smd::N]);
 //! m.mass_matrix_rhs(t, &q, &qd, &mut a, &mut s);
-//! assert_eq!(a, [[p.m]]);
+//! assert_eq!(a, [p.m]);
 //! let expected = p.F0 * (p.w * t).cos() - p.k * q[0] - p.c * qd[0];
 //! assert!((s[0] - expected).abs() < 1e-15);
 //!
@@ -79,7 +79,7 @@
 //! let pre = smd::precompute(&p);
 //! let mut a0 = [[0.0; smd::N]; smd::N];
 //! smd::phase0::mass_matrix(&p, &pre, t, &q, &mut a0);
-//! assert_eq!(a0, a);
+//! assert_eq!(a0.as_flattened(), a);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -95,7 +95,6 @@ pub use launcher_core as core;
     unused_variables,
     unused_parens
 )]
-#[macro_use]
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }

@@ -107,12 +107,14 @@ use codegen::emit::{Function, GenModel};
 use codegen::lower::Lowered;
 use codegen::spec::Spec;
 use codegen::tape::Inputs;
+use std::cell::RefCell;
+
 use launcher_core::Model;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt as _, SeedableRng as _};
 
-use crate::spec_model::{Compiled, DynModel};
+use crate::spec_model::{Compiled, SpecEquations};
 
 /// Name of the mass matrix symmetry check.
 pub const MASS_MATRIX_SYMMETRIC: &str = "mass_matrix_symmetric";
@@ -361,31 +363,18 @@ impl fmt::Display for Report {
 /// (other coordinates, phases, parameters, outputs or events) gives a report
 /// with the single failed check [`MODEL_MATCHES_SPEC`]. The model's
 /// parameters and phase are restored.
-pub fn verify_model<const N: usize, M: Model<N>>(
-    model: &mut M,
-    lowered: &Lowered,
-    opts: &VerifyOptions,
-) -> Report {
-    let (info, gm) = (model.info(), &lowered.model);
-    let ours = [
-        names(info.coordinates.iter().map(|c| c.name)),
-        names(info.phases.iter().map(|c| c.name)),
-        names(info.params.iter().map(|c| c.name)),
-        names(info.outputs.iter().map(|c| c.name)),
-        names(info.events.iter().map(|c| c.name)),
-    ];
-    let theirs = [
-        names(gm.coords.iter().map(|c| c.name.as_str())),
-        match &gm.groups {
-            // Phases in groups share one set of equations: the model lists
-            // the phases, the spec's equations are the set.
-            Some(groups) => names(groups.phases.iter().map(|c| c.name.as_str())),
-            None => names(gm.phases.iter().map(|c| c.name.as_str())),
-        },
-        names(gm.params.iter().map(|c| c.name.as_str())),
-        names(gm.outputs.iter().map(|c| c.name.as_str())),
-        names(gm.events.iter().map(|c| c.name.as_str())),
-    ];
+pub fn verify_model(model: &mut Model, lowered: &Lowered, opts: &VerifyOptions) -> Report {
+    let (info, gm) = (model.shared_info().clone(), &lowered.model.info);
+    let list = |i: &launcher_core::ModelInfo| {
+        [
+            names(i.coordinates.iter().map(|c| c.name.as_str())),
+            names(i.phases.iter().map(|c| c.name.as_str())),
+            names(i.params.iter().map(|c| c.name.as_str())),
+            names(i.outputs.iter().map(|c| c.name.as_str())),
+            names(i.events.iter().map(|c| c.name.as_str())),
+        ]
+    };
+    let (ours, theirs) = (list(&info), list(gm));
     if ours != theirs {
         let what = ["coordinates", "phases", "parameters", "outputs", "events"];
         let differ = (0..5).filter(|&k| ours[k] != theirs[k]);
@@ -410,16 +399,10 @@ pub fn verify_model<const N: usize, M: Model<N>>(
             group_states: None,
         };
     }
-    let saved: Vec<(&str, f64)> = info
-        .params
-        .iter()
-        .filter_map(|p| Some((p.name, model.param(p.name)?)))
-        .collect();
+    let saved = model.params().to_vec();
     let phase = model.phase();
-    let report = run(lowered, opts, Some(&mut Gen::<M, N>(model)));
-    for (name, value) in saved {
-        let _ = model.set_param(name, value);
-    }
+    let report = run(lowered, opts, Some(&mut Gen(RefCell::new(&mut *model))));
+    model.equations_mut().set_params(&saved);
     model.set_phase(phase);
     report
 }
@@ -442,9 +425,7 @@ pub fn verify_builtin(name: &str, opts: &VerifyOptions) -> Option<Report> {
     // The build script generated the model from this very text.
     let spec = codegen::spec::parse(source, path).unwrap_or_else(|e| panic!("{e}"));
     let lowered = codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"));
-    // `with_model!` comes from code that `include!` brings in, so inside
-    // this crate it can only be named textually (`#[macro_use]` on `models`).
-    with_model!(name, |m| verify_model(&mut m, &lowered, opts))
+    crate::models::open(name).map(|mut m| verify_model(&mut m, &lowered, opts))
 }
 
 /// One random state with its parameter values.
@@ -475,72 +456,80 @@ trait Funcs {
     fn set_param(&mut self, _name: &str, _value: f64) {}
 }
 
-struct Gen<'m, M, const N: usize>(&'m mut M);
+/// A model's own functions (its equations, without the model's handling
+/// of frozen coordinates), through a cell: the checks evaluate through
+/// `&self`.
+struct Gen<'m>(RefCell<&'m mut Model>);
 
-fn arr<const N: usize>(v: &[f64]) -> [f64; N] {
-    std::array::from_fn(|i| v[i])
-}
-
-impl<M: Model<N>, const N: usize> Funcs for Gen<'_, M, N> {
+impl Funcs for Gen<'_> {
     fn values(&self, s: &Sample) -> Vec<f64> {
-        let (m, t, q, qd) = (&*self.0, s.t, &arr::<N>(&s.q), &arr::<N>(&s.qd));
+        let mut m = self.0.borrow_mut();
+        let n = m.dim();
+        let (n_out, n_ev) = (m.n_outputs(), m.n_events());
+        let eq = m.equations_mut();
+        let (t, q, qd) = (s.t, &s.q[..], &s.qd[..]);
         let mut v = Vec::new();
-        let mat = |f: &dyn Fn(&mut [[f64; N]; N])| {
-            let mut a = [[f64::NAN; N]; N];
+        let mut mat = |f: &mut dyn FnMut(&mut [f64])| {
+            let mut a = vec![f64::NAN; n * n];
             f(&mut a);
-            a.concat()
+            v.extend(a);
         };
-        v.extend(mat(&|a| m.mass_matrix(t, q, a)));
-        v.extend(self.rhs(s, &s.q, &s.qd));
-        v.extend(self.grad(s, &s.q));
-        v.extend(mat(&|a| m.potential_hessian(t, q, a)));
-        v.extend(mat(&|a| m.rhs_jacobian_q(t, q, qd, a)));
-        v.extend(mat(&|a| m.rhs_jacobian_qd(t, q, qd, a)));
+        mat(&mut |a| eq.mass_matrix(t, q, a));
+        let mut vector = vec![f64::NAN; n];
+        eq.rhs(t, q, qd, &mut vector);
+        v.extend(&vector);
+        eq.potential_gradient(t, q, &mut vector);
+        v.extend(&vector);
+        let mut a = vec![f64::NAN; n * n];
+        eq.potential_hessian(t, q, &mut a);
+        v.extend(&a);
+        eq.rhs_jacobian_q(t, q, qd, &mut a);
+        v.extend(&a);
+        eq.rhs_jacobian_qd(t, q, qd, &mut a);
+        v.extend(&a);
         v.extend([
-            m.kinetic_energy(t, q, qd),
-            m.potential_energy(t, q),
-            m.dissipation(t, q, qd),
+            eq.kinetic_energy(t, q, qd),
+            eq.potential_energy(t, q),
+            eq.dissipation(t, q, qd),
         ]);
-        let mut f = [f64::NAN; N];
-        m.generalized_forces(t, q, qd, &mut f);
-        let (mut out, mut ev) = (
-            vec![f64::NAN; m.info().outputs.len()],
-            vec![f64::NAN; m.info().events.len()],
-        );
-        m.outputs(t, q, qd, &mut out);
-        m.events(t, q, qd, &mut ev);
-        let (mut a, mut b) = ([[f64::NAN; N]; N], [f64::NAN; N]);
-        m.mass_matrix_rhs(t, q, qd, &mut a, &mut b);
-        v.extend(
-            f.into_iter()
-                .chain(out)
-                .chain(ev)
-                .chain(a.concat())
-                .chain(b),
-        );
+        let mut f = vec![f64::NAN; n];
+        eq.generalized_forces(t, q, qd, &mut f);
+        let (mut out, mut ev) = (vec![f64::NAN; n_out], vec![f64::NAN; n_ev]);
+        eq.outputs(t, q, qd, &mut out);
+        eq.events(t, q, qd, &mut ev);
+        let (mut a, mut b) = (vec![f64::NAN; n * n], vec![f64::NAN; n]);
+        eq.mass_matrix_rhs(t, q, qd, &mut a, &mut b);
+        v.extend(f.into_iter().chain(out).chain(ev).chain(a).chain(b));
         v
     }
     fn rhs(&self, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
-        let mut out = [f64::NAN; N];
-        self.0.rhs(s.t, &arr(q), &arr(qd), &mut out);
-        out.to_vec()
+        let mut m = self.0.borrow_mut();
+        let mut out = vec![f64::NAN; m.dim()];
+        m.equations_mut().rhs(s.t, q, qd, &mut out);
+        out
     }
     fn grad(&self, s: &Sample, q: &[f64]) -> Vec<f64> {
-        let mut out = [f64::NAN; N];
-        self.0.potential_gradient(s.t, &arr(q), &mut out);
-        out.to_vec()
+        let mut m = self.0.borrow_mut();
+        let mut out = vec![f64::NAN; m.dim()];
+        m.equations_mut().potential_gradient(s.t, q, &mut out);
+        out
     }
     fn potential(&self, s: &Sample, q: &[f64]) -> f64 {
-        self.0.potential_energy(s.t, &arr(q))
+        self.0.borrow_mut().equations_mut().potential_energy(s.t, q)
     }
     fn set_phase(&mut self, phase: usize) {
-        self.0.set_phase(phase);
+        self.0.get_mut().set_phase(phase);
     }
     fn fire(&mut self, event: usize) {
-        self.0.fire(event);
+        self.0.get_mut().fire(event);
     }
     fn set_param(&mut self, name: &str, value: f64) {
-        let _ = self.0.set_param(name, value);
+        // The sampled values are the spec's sampling ranges, inside its
+        // bounds; the switches are the phase machine's.
+        let m = self.0.get_mut();
+        if let Some(k) = m.info().param_index(name) {
+            m.equations_mut().set_param(k, value);
+        }
     }
 }
 
@@ -602,8 +591,8 @@ fn phase_roots(cas: &mut Cas, lw: &Lowered, phase: usize) -> PhaseRoots {
         e[k].into()
     });
     at.forces = put(&eq.forces, &vec("generalized_forces"));
-    put(&ph.outputs, &|k| format!("output {}", gm.outputs[k].name));
-    put(&ph.events, &|k| format!("event {}", gm.events[k].name));
+    put(&ph.outputs, &|k| format!("output {}", gm.info.outputs[k].name));
+    put(&ph.events, &|k| format!("event {}", gm.info.events[k].name));
     put(&eq.mass.concat(), &mat("mass_matrix_rhs: a"));
     put(&eq.rhs, &vec("mass_matrix_rhs: s"));
     at.generated = all.len();
@@ -694,7 +683,7 @@ impl Rng {
 /// The tapes of the spec: values by the in-process model, magnitudes by
 /// the plain walk of the tapes (the same operations).
 struct Tapes {
-    model: DynModel,
+    model: RefCell<Model>,
 }
 
 /// The functions in the order [`Gen::values`] flattens them.
@@ -717,18 +706,19 @@ const ORDER: [Function; 13] = [
 impl Tapes {
     /// The values of every tape and their rounding-error magnitudes.
     fn values_with_magnitude(&self, s: &Sample) -> (Vec<f64>, Vec<f64>) {
-        let m = &self.model;
-        let tapes = m.compiled().tapes();
+        let m = self.model.borrow();
+        let eq = spec(&m);
+        let tapes = eq.compiled().tapes();
         let inputs = Inputs {
-            params: m.params(),
-            pre: m.pre(),
+            params: launcher_core::Equations::params(eq),
+            pre: eq.pre(),
             t: s.t,
             q: &s.q,
             qd: &s.qd,
         };
         let (mut v, mut mag) = (Vec::new(), Vec::new());
         for f in ORDER {
-            let tape = tapes.get(m.equation_set(), f);
+            let tape = tapes.get(eq.equation_set(), f);
             let (mut a, mut b) = (vec![f64::NAN; tape.outputs], vec![f64::NAN; tape.outputs]);
             tape.eval_with_magnitude(&inputs, &mut a, &mut b);
             v.extend(a);
@@ -738,12 +728,29 @@ impl Tapes {
     }
 
     fn eval(&self, f: Function, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
-        let m = &self.model;
-        let len = m.compiled().tapes().get(m.equation_set(), f).outputs;
+        let mut m = self.model.borrow_mut();
+        let eq = spec_mut(&mut m);
+        let len = eq.compiled().tapes().get(eq.equation_set(), f).outputs;
         let mut out = vec![f64::NAN; len];
-        m.eval(f, s.t, q, qd, &mut out);
+        eq.eval(f, s.t, q, qd, &mut out);
         out
     }
+}
+
+/// The equations of a model made from a spec in-process.
+fn spec(m: &Model) -> &SpecEquations {
+    m.equations()
+        .as_any()
+        .downcast_ref()
+        .expect("the verifier's own model of the spec")
+}
+
+/// [`spec`], mutably.
+fn spec_mut(m: &mut Model) -> &mut SpecEquations {
+    m.equations_mut()
+        .as_any_mut()
+        .downcast_mut()
+        .expect("the verifier's own model of the spec")
 }
 
 impl Funcs for Tapes {
@@ -763,13 +770,16 @@ impl Funcs for Tapes {
         self.eval(Function::PotentialEnergy, s, q, &s.qd)[0]
     }
     fn set_phase(&mut self, phase: usize) {
-        self.model.set_phase(phase);
+        self.model.get_mut().set_phase(phase);
     }
     fn fire(&mut self, event: usize) {
-        self.model.fire(event);
+        self.model.get_mut().fire(event);
     }
     fn set_param(&mut self, name: &str, value: f64) {
-        let _ = self.model.set_param(name, value);
+        let m = self.model.get_mut();
+        if let Some(k) = m.info().param_index(name) {
+            m.equations_mut().set_param(k, value);
+        }
     }
 }
 
@@ -863,12 +873,13 @@ impl CheckResult {
 
 fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> Report {
     let (gm, st, n) = (&lw.model, &lw.state, lw.state.coords.len());
+    let info = &gm.info;
     let mut cas = lw.cas.clone();
     let roots: Vec<PhaseRoots> = (0..gm.phases.len())
         .map(|p| phase_roots(&mut cas, lw, p))
         .collect();
     let mut tapes = Tapes {
-        model: DynModel::new(std::sync::Arc::new(Compiled::new(lw.clone()))),
+        model: RefCell::new(std::sync::Arc::new(Compiled::new(lw.clone())).model()),
     };
     let syms = st
         .coords
@@ -877,12 +888,12 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
         .chain(&lw.params)
         .chain([&st.time]);
     let slots = syms.map(|s| s.0 as usize + 1).max().unwrap_or(0);
-    let position = |name: &String| gm.params.iter().position(|p| &p.name == name);
+    let position = |name: &String| info.params.iter().position(|p| &p.name == name);
     let sampled: Vec<(usize, f64, f64)> = (opts.param_ranges.iter())
         .filter_map(|(name, lo, hi)| Some((position(name)?, *lo, *hi)))
         .collect();
-    let widths = |r: fn(&codegen::emit::CoordMeta) -> (f64, f64)| -> Vec<f64> {
-        gm.coords.iter().map(|c| r(c).1 - r(c).0).collect()
+    let widths = |r: fn(&launcher_core::CoordInfo) -> (f64, f64)| -> Vec<f64> {
+        info.coordinates.iter().map(|c| r(c).1 - r(c).0).collect()
     };
     let (wq, wqd) = (widths(|c| c.range), widths(|c| c.rate_range));
     let index = |name: &str| CHECKS.iter().position(|&c| c == name).unwrap_or(0);
@@ -891,9 +902,11 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     let plan = GroupPlan::new(gm);
     let entries = plan.as_ref().map_or_else(Vec::new, |g| g.draw(opts));
     // Per phase of the groups, its switch among the parameters.
-    let switches: Vec<Option<usize>> = (gm.groups.iter().flat_map(|g| &g.switch))
-        .map(position)
-        .collect();
+    let switches: Vec<Option<usize>> = if info.has_groups() {
+        info.phases.iter().map(|p| p.switch).collect()
+    } else {
+        Vec::new()
+    };
     let mut checks = Vec::new();
     let total = opts.samples as u64 * gm.phases.len() as u64;
     let bar = if opts.progress {
@@ -909,7 +922,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
     ) {
         bar.set_style(style.progress_chars("=> "));
     }
-    bar.set_message(gm.name.clone());
+    bar.set_message(info.name.clone());
     for (pi, (phase, pr)) in gm.phases.iter().zip(&roots).enumerate() {
         if let Some(g) = gen.as_deref_mut() {
             g.set_phase(pi);
@@ -947,15 +960,15 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
             }
             let frozen = entry.map_or(&phase.frozen, |e| &e.frozen);
             let free: Vec<usize> = (0..n).filter(|i| !frozen.contains(i)).collect();
-            let mut p: Vec<f64> = gm.params.iter().map(|p| p.default).collect();
+            let mut p: Vec<f64> = info.params.iter().map(|p| p.default).collect();
             let mut shown = Vec::new();
             for &(k, lo, hi) in &sampled {
                 p[k] = rng.uniform((lo, hi));
-                shown.push((gm.params[k].name.clone(), p[k]));
+                shown.push((info.params[k].name.clone(), p[k]));
                 if let Some(g) = gen.as_deref_mut() {
-                    g.set_param(&gm.params[k].name, p[k]);
+                    g.set_param(&info.params[k].name, p[k]);
                 }
-                tapes.set_param(&gm.params[k].name, p[k]);
+                tapes.set_param(&info.params[k].name, p[k]);
             }
             if let Some(e) = entry {
                 for (ph, k) in switches.iter().enumerate() {
@@ -964,9 +977,9 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                     }
                 }
             }
-            let q = gm.coords.iter().map(|c| rng.uniform(c.range)).collect();
-            let mut qd: Vec<f64> = gm
-                .coords
+            let q = info.coordinates.iter().map(|c| rng.uniform(c.range)).collect();
+            let mut qd: Vec<f64> = info
+                .coordinates
                 .iter()
                 .map(|c| rng.uniform(c.rate_range))
                 .collect();
@@ -1036,7 +1049,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
         );
     }
     bar.finish_and_clear();
-    let coordinates = gm.coords.iter().map(|c| c.name.clone()).collect();
+    let coordinates = info.coordinates.iter().map(|c| c.name.clone()).collect();
     let group_states = plan.map(|g| {
         let distinct: std::collections::BTreeSet<&[usize]> =
             entries.iter().map(|e| &e.phases[..]).collect();
@@ -1046,7 +1059,7 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
         }
     });
     Report {
-        model: gm.name.clone(),
+        model: info.name.clone(),
         coordinates,
         checks,
         group_states,
@@ -1067,9 +1080,10 @@ pub fn group_states(lowered: &Lowered, opts: &VerifyOptions) -> Vec<Vec<String>>
 
 /// The names of the phases `phases` of a model with groups.
 fn plan_names(gm: &GenModel, phases: &[usize]) -> Vec<String> {
-    let names = gm.groups.iter().flat_map(|g| &g.phases);
-    let names: Vec<&String> = names.map(|p| &p.name).collect();
-    phases.iter().map(|&p| names[p].clone()).collect()
+    phases
+        .iter()
+        .map(|&p| gm.info.phase_name(p).to_string())
+        .collect()
 }
 
 /// Salt of the generator of the group states: a stream of its own, so that
@@ -1079,7 +1093,7 @@ const GROUP_STREAM: u64 = 0x6a09_e667_f3bc_c909;
 /// How the group states of a model whose phases form groups are drawn and
 /// entered through [`Model::set_phase`] and [`Model::fire`].
 struct GroupPlan<'g> {
-    meta: &'g codegen::emit::GroupsMeta,
+    info: &'g launcher_core::ModelInfo,
     /// Per group, its phases in order (the first is where it starts).
     members: Vec<Vec<usize>>,
     /// Per phase, the events that take its group there from its first
@@ -1101,27 +1115,31 @@ struct Entry {
 
 impl<'g> GroupPlan<'g> {
     fn new(gm: &'g GenModel) -> Option<Self> {
-        let meta = gm.groups.as_ref()?;
-        let count = meta.group.iter().map(|&g| g + 1).max().unwrap_or(0);
-        let mut members = vec![Vec::new(); count];
-        for (p, &g) in meta.group.iter().enumerate() {
+        let info = &gm.info;
+        if !info.has_groups() {
+            return None;
+        }
+        let group: Vec<usize> = info.phases.iter().map(|p| p.group).collect();
+        let mut members = vec![Vec::new(); info.group_count()];
+        for (p, &g) in group.iter().enumerate() {
             members[g].push(p);
         }
-        let mut paths: Vec<Option<Vec<usize>>> = vec![None; meta.group.len()];
+        let mut paths: Vec<Option<Vec<usize>>> = vec![None; group.len()];
         for m in members.iter().filter(|m| !m.is_empty()) {
             paths[m[0]] = Some(Vec::new());
             let mut queue = std::collections::VecDeque::from([m[0]]);
             while let Some(p) = queue.pop_front() {
                 let here = paths[p].clone().unwrap_or_default();
-                for (k, e) in gm.events.iter().enumerate() {
+                for (k, e) in info.events.iter().enumerate() {
                     // An event is watched while its `from` is current, or
                     // always without one.
-                    let Some(to) =
-                        e.to.filter(|&to| meta.group.get(to) == Some(&meta.group[p]))
+                    let Some(to) = e
+                        .to_phase
+                        .filter(|&to| group.get(to) == Some(&group[p]))
                     else {
                         continue;
                     };
-                    if paths[to].is_none() && e.from.is_none_or(|f| f == p) {
+                    if paths[to].is_none() && e.from_phase.is_none_or(|f| f == p) {
                         paths[to] = Some([&here[..], &[k]].concat());
                         queue.push_back(to);
                     }
@@ -1129,7 +1147,7 @@ impl<'g> GroupPlan<'g> {
             }
         }
         Some(GroupPlan {
-            meta,
+            info,
             members,
             paths,
         })
@@ -1207,7 +1225,7 @@ impl<'g> GroupPlan<'g> {
             }
         }
         let mut frozen: Vec<usize> = (phases.iter())
-            .flat_map(|&p| self.meta.phases[p].frozen.iter().copied())
+            .flat_map(|&p| self.info.phases[p].frozen.iter().copied())
             .collect();
         frozen.sort_unstable();
         frozen.dedup();
@@ -1243,7 +1261,7 @@ fn positive_definite(a: &DMatrix<f64>, lw: &Lowered) -> Worst {
         let (k, lo) = eig.eigenvalues.argmin();
         let hi = eig.eigenvalues.amax();
         let v = eig.eigenvectors.column(k);
-        let vector = lw.model.coords.iter().zip(v.iter());
+        let vector = lw.model.info.coordinates.iter().zip(v.iter());
         let vector: Vec<String> = vector.map(|(c, x)| format!("{} {x:.4}", c.name)).collect();
         let diag: Vec<String> = a.diagonal().iter().map(|x| format!("{x:e}")).collect();
         w.see(1.0 + lo.abs() / hi.max(f64::MIN_POSITIVE), || {
@@ -1271,8 +1289,8 @@ fn differences(
 ) -> Worst {
     let n = at.n;
     let mut w = Worst::default();
-    let coord = |k: usize| lw.model.coords[k].name.clone();
-    let rate = |k: usize| format!("{}'", lw.model.coords[k].name);
+    let coord = |k: usize| lw.model.info.coordinates[k].name.clone();
+    let rate = |k: usize| format!("{}'", lw.model.info.coordinates[k].name);
     let m = |base: usize| move |i: usize, k: usize| pv[base + i * n + k];
     // The size of f_i and of its variation over the sampling box.
     let size = |f: f64, mats: &[(usize, &[f64])]| {

@@ -5,8 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use crate::cas::{Cas, Func, Id, Sym, SymKind};
 use crate::emit::{
-    CoordMeta, EventDirection, EventMeta, GenModel, GroupsMeta, OutputMeta, ParamMeta, PhaseGen,
-    PhaseMeta,
+    GenModel, PhaseGen,
 };
 use crate::mechanics::{
     self, Axis, BodyDef, FrameDef, Kinematics, Mat3, PointForce, Rotation, State, System, Vec3,
@@ -58,7 +57,7 @@ impl Lowered {
     pub fn check_physics(&self, spec: &Spec, at: &At<'_>) -> Result<(), SpecError> {
         // The switches of a spec with groups, not given: as at the start.
         let mut all: Vec<f64> = at.params.to_vec();
-        all.extend(self.model.params.iter().skip(all.len()).map(|p| p.default));
+        all.extend(self.model.info.params.iter().skip(all.len()).map(|p| p.default));
         let at = &At {
             params: &all,
             ..*at
@@ -952,14 +951,13 @@ pub fn lower_with(
     let mut phases = Vec::with_capacity(spec.phases.len());
     let mut kins = Vec::with_capacity(spec.phases.len());
     let mut physics = Vec::with_capacity(spec.phases.len());
-    let text = |s: &Option<String>| s.clone().unwrap_or_default();
-    let mut switch_params = Vec::new();
-    let mut groups_meta = None;
+    let mut switch_params: Vec<launcher_core::ParamInfo> = Vec::new();
+    let mut group_of = vec![0; spec.phases.len()];
+    let n_params = spec.parameters.len();
     if spec.is_grouped() {
         // One set of equations, written with the switches (see `groups`).
         let groups = spec.groups();
         let initial = spec.initial_phases();
-        let mut group_of = vec![0; spec.phases.len()];
         for (g, members) in groups.iter().enumerate() {
             for &p in members {
                 group_of[p] = g;
@@ -975,14 +973,19 @@ pub fn lower_with(
                 Some(g) => format!("group `{}`", g.text),
                 None => "the phases without a group".to_string(),
             };
-            switch_params.push(ParamMeta {
-                name,
-                default: if initial.contains(&i) { 1.0 } else { 0.0 },
-                unit: String::new(),
+            switch_params.push(launcher_core::ParamInfo {
                 description: format!(
                     "switch of phase `{}` ({group}): 1 while it is current, 0 otherwise (set by the events)",
                     ph.name.text
                 ),
+                bounds: launcher_core::Bounds {
+                    min: Some(0.0),
+                    max: Some(1.0),
+                    positive: false,
+                },
+                line: ph.name.loc.line as u32,
+                switch_of: Some(i),
+                ..launcher_core::ParamInfo::new(&name, if initial.contains(&i) { 1.0 } else { 0.0 })
             });
             let sw = lw.cas.sym(s);
             grouped.push((sw, ph));
@@ -1011,25 +1014,6 @@ pub fn lower_with(
         phases.push(p);
         kins.push(k);
         physics.push(t);
-        groups_meta = Some(GroupsMeta {
-            phases: spec
-                .phases
-                .iter()
-                .map(|ph| PhaseMeta {
-                    name: ph.name.text.clone(),
-                    description: text(&ph.description),
-                    frozen: spec
-                        .coordinates
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, c)| ph.is_frozen(&c.name.text))
-                        .map(|(i, _)| i)
-                        .collect(),
-                })
-                .collect(),
-            group: group_of,
-            switch: switch_params.iter().map(|p| p.name.clone()).collect(),
-        });
     } else {
         for ph in &spec.phases {
             let (p, k, t) = lw.phase(ph, &[], &[])?;
@@ -1039,61 +1023,8 @@ pub fn lower_with(
         }
     }
     let model = GenModel {
-        name: spec.name.text.clone(),
-        description: text(&spec.description),
-        source: source.to_string(),
-        params: spec
-            .parameters
-            .iter()
-            .map(|p| ParamMeta {
-                name: p.name.text.clone(),
-                default: p.value,
-                unit: text(&p.unit),
-                description: text(&p.description),
-            })
-            .chain(switch_params)
-            .collect(),
-        coords: spec
-            .coordinates
-            .iter()
-            .map(|c| CoordMeta {
-                name: c.name.text.clone(),
-                unit: text(&c.unit),
-                description: text(&c.description),
-                range: (c.range.lo, c.range.hi),
-                rate_range: (c.rate_range.lo, c.rate_range.hi),
-                initial: c.initial,
-                start: c.start,
-                rate_initial: c.rate_initial,
-            })
-            .collect(),
-        outputs: spec
-            .outputs
-            .iter()
-            .map(|o| OutputMeta {
-                name: o.name.text.clone(),
-                unit: text(&o.unit),
-                description: text(&o.description),
-            })
-            .collect(),
-        events: spec
-            .events
-            .iter()
-            .map(|e| EventMeta {
-                name: e.name.text.clone(),
-                description: text(&e.description),
-                direction: match e.direction {
-                    ast::Direction::Rising => EventDirection::Rising,
-                    ast::Direction::Falling => EventDirection::Falling,
-                    ast::Direction::Either => EventDirection::Either,
-                },
-                from: e.from.as_ref().and_then(|n| spec.phase_index(&n.text)),
-                to: e.to.as_ref().and_then(|n| spec.phase_index(&n.text)),
-                terminal: e.terminal,
-            })
-            .collect(),
+        info: model_info(spec, source, switch_params, &group_of, n_params),
         phases,
-        groups: groups_meta,
     };
     let lowered = Lowered {
         cas: lw.cas,
@@ -1117,6 +1048,110 @@ pub fn lower_with(
         },
     )?;
     Ok(lowered)
+}
+
+/// The runtime's description of the model of `spec`: every name, unit,
+/// bound, range, start value, phase (with its group and switch), event and
+/// output, in one value (`source` names the spec in messages).
+fn model_info(
+    spec: &Spec,
+    source: &str,
+    switch_params: Vec<launcher_core::ParamInfo>,
+    group_of: &[usize],
+    n_params: usize,
+) -> launcher_core::ModelInfo {
+    use launcher_core as rt;
+    let text = |s: &Option<String>| s.clone().unwrap_or_default();
+    let grouped = !switch_params.is_empty();
+    rt::ModelInfo {
+        name: spec.name.text.clone(),
+        description: text(&spec.description),
+        source: source.to_string(),
+        params: spec
+            .parameters
+            .iter()
+            .map(|p| rt::ParamInfo {
+                name: p.name.text.clone(),
+                default: p.value,
+                unit: text(&p.unit),
+                description: text(&p.description),
+                bounds: p.bounds,
+                line: p.name.loc.line as u32,
+                switch_of: None,
+            })
+            .chain(switch_params)
+            .collect(),
+        definitions: spec
+            .definitions
+            .iter()
+            .map(|d| rt::DefinitionInfo {
+                name: d.name.text.clone(),
+                expr: crate::spec::excerpt(&d.expr.to_string()),
+                line: d.name.loc.line as u32,
+                uses: (d.expr.symbols().into_iter())
+                    .filter(|s| spec.parameter(s).is_some())
+                    .map(str::to_string)
+                    .collect(),
+            })
+            .collect(),
+        coordinates: spec
+            .coordinates
+            .iter()
+            .map(|c| rt::CoordInfo {
+                name: c.name.text.clone(),
+                unit: text(&c.unit),
+                description: text(&c.description),
+                range: (c.range.lo, c.range.hi),
+                rate_range: (c.rate_range.lo, c.rate_range.hi),
+                guess: c.initial,
+                start: c.start,
+                start_rate: c.rate_initial,
+            })
+            .collect(),
+        outputs: spec
+            .outputs
+            .iter()
+            .map(|o| rt::OutputInfo {
+                name: o.name.text.clone(),
+                unit: text(&o.unit),
+                description: text(&o.description),
+            })
+            .collect(),
+        events: spec
+            .events
+            .iter()
+            .map(|e| rt::EventInfo {
+                name: e.name.text.clone(),
+                description: text(&e.description),
+                direction: match e.direction {
+                    ast::Direction::Rising => rt::Direction::Rising,
+                    ast::Direction::Falling => rt::Direction::Falling,
+                    ast::Direction::Either => rt::Direction::Either,
+                },
+                from_phase: e.from.as_ref().and_then(|n| spec.phase_index(&n.text)),
+                to_phase: e.to.as_ref().and_then(|n| spec.phase_index(&n.text)),
+                terminal: e.terminal,
+            })
+            .collect(),
+        phases: spec
+            .phases
+            .iter()
+            .enumerate()
+            .map(|(i, ph)| rt::PhaseInfo {
+                name: ph.name.text.clone(),
+                description: text(&ph.description),
+                frozen: spec
+                    .coordinates
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| ph.is_frozen(&c.name.text))
+                    .map(|(k, _)| k)
+                    .collect(),
+                group: group_of.get(i).copied().unwrap_or(0),
+                switch: grouped.then_some(n_params + i),
+            })
+            .collect(),
+    }
 }
 
 /// Loads, lowers and emits one spec file; returns the generated source and

@@ -26,7 +26,7 @@ pub enum Format {
 fn named_roots(low: &Lowered, phase: usize) -> Vec<(String, Id)> {
     let ph = &low.model.phases[phase];
     let eq = &ph.eq;
-    let coords: Vec<&str> = low.model.coords.iter().map(|c| c.name.as_str()).collect();
+    let coords: Vec<&str> = low.model.info.coordinates.iter().map(|c| c.name.as_str()).collect();
     let mut out = vec![
         ("T".to_string(), eq.kinetic),
         ("V".to_string(), eq.potential),
@@ -55,7 +55,7 @@ fn named_roots(low: &Lowered, phase: usize) -> Vec<(String, Id)> {
 pub fn equations(low: &Lowered, format: Format, cse: bool) -> String {
     let cas = &low.cas;
     let mut out = String::new();
-    let coords: Vec<String> = low.model.coords.iter().map(|c| c.name.clone()).collect();
+    let coords: Vec<String> = low.model.info.coordinates.iter().map(|c| c.name.clone()).collect();
     let comment = match format {
         Format::Infix => "#",
         Format::Latex => "%",
@@ -63,7 +63,7 @@ pub fn equations(low: &Lowered, format: Format, cse: bool) -> String {
     let _ = writeln!(
         out,
         "{comment} model `{}`: {}",
-        low.model.name, low.model.description
+        low.model.info.name, low.model.info.description
     );
     let _ = writeln!(
         out,

@@ -74,6 +74,8 @@ pub trait EquationsClone {
     fn clone_box(&self) -> Box<dyn Equations>;
     /// The value as [`Any`], for [`Equations::assign_from`].
     fn as_any(&self) -> &dyn Any;
+    /// The value as [`Any`], mutably.
+    fn as_any_mut(&mut self) -> &mut dyn Any;
 }
 
 impl<T: Equations + Clone + 'static> EquationsClone for T {
@@ -81,6 +83,9 @@ impl<T: Equations + Clone + 'static> EquationsClone for T {
         Box::new(self.clone())
     }
     fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
         self
     }
 }
@@ -755,6 +760,21 @@ pub fn fixed_mut<'a, const K: usize>(v: &'a mut [f64], what: &str) -> &'a mut [f
     match v.try_into() {
         Ok(a) => a,
         Err(_) => length_mismatch(what, K, n),
+    }
+}
+
+/// An `n * n` slice as a fixed-size matrix, row by row, for generated
+/// code at the boundary of its functions.
+///
+/// # Panics
+/// If `v` does not have `K * K` values.
+#[inline(always)]
+pub fn fixed_matrix_mut<'a, const K: usize>(v: &'a mut [f64], what: &str) -> &'a mut [[f64; K]; K] {
+    let n = v.len();
+    let (rows, rest) = v.as_chunks_mut::<K>();
+    match (rest.is_empty(), <&mut [[f64; K]; K]>::try_from(rows)) {
+        (true, Ok(m)) => m,
+        _ => length_mismatch(what, K * K, n),
     }
 }
 

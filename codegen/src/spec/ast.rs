@@ -420,44 +420,9 @@ pub struct Range {
     pub loc: Loc,
 }
 
-/// Bounds a parameter's value must keep, declared in the spec (`positive =
-/// true`, `min = 0`, `max = 1`; `min` and `max` are inclusive). The default
-/// value and the sampling range are checked against them when the spec is
-/// read; [`Spec::check_parameter`] checks any other value (a run's `--set`,
-/// a parameter file).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Bounds {
-    /// Smallest value allowed.
-    pub min: Option<f64>,
-    /// Largest value allowed.
-    pub max: Option<f64>,
-    /// Whether the value must be above zero.
-    pub positive: bool,
-}
-
-impl Bounds {
-    /// Whether nothing is declared.
-    pub fn is_unbounded(&self) -> bool {
-        self.min.is_none() && self.max.is_none() && !self.positive
-    }
-
-    /// Why `value` breaks the bounds ("it must be positive"), or `None`.
-    pub fn problem(&self, value: f64) -> Option<String> {
-        if !value.is_finite() {
-            return Some("it must be a finite number".to_string());
-        }
-        if self.positive && value <= 0.0 {
-            return Some("it must be positive (`positive = true`)".to_string());
-        }
-        if let Some(lo) = self.min.filter(|&lo| value < lo) {
-            return Some(format!("it must be at least {lo} (`min = {lo}`)"));
-        }
-        if let Some(hi) = self.max.filter(|&hi| value > hi) {
-            return Some(format!("it must be at most {hi} (`max = {hi}`)"));
-        }
-        None
-    }
-}
+/// Bounds of a parameter's value: the runtime's own type, so that what
+/// the spec declares is what every use of the model enforces.
+pub use launcher_core::Bounds;
 
 /// `[parameters]` entry: a named number that can be changed at run time.
 #[derive(Debug, Clone, PartialEq)]

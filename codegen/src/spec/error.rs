@@ -522,7 +522,7 @@ pub(crate) fn hint(word: &str, what: &str, candidates: &[&str]) -> String {
 }
 
 /// A short, printable excerpt of user text for messages.
-pub(crate) fn excerpt(s: &str) -> String {
+pub fn excerpt(s: &str) -> String {
     let mut out: String = s.chars().take(40).collect();
     if s.chars().count() > 40 {
         out.push('…');

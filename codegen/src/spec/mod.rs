@@ -46,7 +46,7 @@ mod validate;
 use std::path::Path;
 
 pub use ast::*;
-pub use error::{edit_distance, Diagnostic, SpecError};
+pub use error::{edit_distance, excerpt, Diagnostic, SpecError};
 
 use error::Source;
 
