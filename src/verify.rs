@@ -591,7 +591,9 @@ fn phase_roots(cas: &mut Cas, lw: &Lowered, phase: usize) -> PhaseRoots {
         e[k].into()
     });
     at.forces = put(&eq.forces, &vec("generalized_forces"));
-    put(&ph.outputs, &|k| format!("output {}", gm.info.outputs[k].name));
+    put(&ph.outputs, &|k| {
+        format!("output {}", gm.info.outputs[k].name)
+    });
     put(&ph.events, &|k| format!("event {}", gm.info.events[k].name));
     put(&eq.mass.concat(), &mat("mass_matrix_rhs: a"));
     put(&eq.rhs, &vec("mass_matrix_rhs: s"));
@@ -977,7 +979,11 @@ fn run(lw: &Lowered, opts: &VerifyOptions, mut gen: Option<&mut dyn Funcs>) -> R
                     }
                 }
             }
-            let q = info.coordinates.iter().map(|c| rng.uniform(c.range)).collect();
+            let q = info
+                .coordinates
+                .iter()
+                .map(|c| rng.uniform(c.range))
+                .collect();
             let mut qd: Vec<f64> = info
                 .coordinates
                 .iter()
@@ -1133,10 +1139,7 @@ impl<'g> GroupPlan<'g> {
                 for (k, e) in info.events.iter().enumerate() {
                     // An event is watched while its `from` is current, or
                     // always without one.
-                    let Some(to) = e
-                        .to_phase
-                        .filter(|&to| group.get(to) == Some(&group[p]))
-                    else {
+                    let Some(to) = e.to_phase.filter(|&to| group.get(to) == Some(&group[p])) else {
                         continue;
                     };
                     if paths[to].is_none() && e.from_phase.is_none_or(|f| f == p) {

@@ -27,7 +27,7 @@ fn main() {
         for path in specs {
             let label = format!("model-spec/{}", path.file_name().unwrap().to_string_lossy());
             let (code, _, lowered) = codegen::lower::generate(&path, &label).expect("generate");
-            let name = &lowered.model.name;
+            let name = &lowered.model.info.name;
             std::fs::write(out.join(format!("{name}.rs")), &code).expect("write");
             let opts = codegen::emit::EmitOptions { piece_ops: 200 };
             let (split, _) = codegen::emit::emit_model_with(&lowered.cas, &lowered.model, &opts);

@@ -4,9 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use crate::cas::{Cas, Func, Id, Sym, SymKind};
-use crate::emit::{
-    GenModel, PhaseGen,
-};
+use crate::emit::{GenModel, PhaseGen};
 use crate::mechanics::{
     self, Axis, BodyDef, FrameDef, Kinematics, Mat3, PointForce, Rotation, State, System, Vec3,
     VectorFrame,
@@ -57,7 +55,14 @@ impl Lowered {
     pub fn check_physics(&self, spec: &Spec, at: &At<'_>) -> Result<(), SpecError> {
         // The switches of a spec with groups, not given: as at the start.
         let mut all: Vec<f64> = at.params.to_vec();
-        all.extend(self.model.info.params.iter().skip(all.len()).map(|p| p.default));
+        all.extend(
+            self.model
+                .info
+                .params
+                .iter()
+                .skip(all.len())
+                .map(|p| p.default),
+        );
         let at = &At {
             params: &all,
             ..*at

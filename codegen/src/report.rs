@@ -26,7 +26,13 @@ pub enum Format {
 fn named_roots(low: &Lowered, phase: usize) -> Vec<(String, Id)> {
     let ph = &low.model.phases[phase];
     let eq = &ph.eq;
-    let coords: Vec<&str> = low.model.info.coordinates.iter().map(|c| c.name.as_str()).collect();
+    let coords: Vec<&str> = low
+        .model
+        .info
+        .coordinates
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
     let mut out = vec![
         ("T".to_string(), eq.kinetic),
         ("V".to_string(), eq.potential),
@@ -55,7 +61,13 @@ fn named_roots(low: &Lowered, phase: usize) -> Vec<(String, Id)> {
 pub fn equations(low: &Lowered, format: Format, cse: bool) -> String {
     let cas = &low.cas;
     let mut out = String::new();
-    let coords: Vec<String> = low.model.info.coordinates.iter().map(|c| c.name.clone()).collect();
+    let coords: Vec<String> = low
+        .model
+        .info
+        .coordinates
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
     let comment = match format {
         Format::Infix => "#",
         Format::Latex => "%",

@@ -331,7 +331,12 @@ impl<'m> Dopri5<'m> {
             }
         }
         let mut der2 = 0.0;
-        for ((&yi, &f0i), &f1i) in c.y.as_slice().iter().zip(c.dy.as_slice()).zip(f1.as_slice()) {
+        for ((&yi, &f0i), &f1i) in
+            c.y.as_slice()
+                .iter()
+                .zip(c.dy.as_slice())
+                .zip(f1.as_slice())
+        {
             let sk = atol + rtol * yi.abs();
             der2 += ((f1i - f0i) / sk).powi(2);
         }
@@ -559,7 +564,11 @@ impl Stepper for Dopri5<'_> {
                 let mut sum = 0.0;
                 for i in 0..y.len() {
                     let e = h
-                        * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i]
+                        * (E1 * k1[i]
+                            + E3 * k3[i]
+                            + E4 * k4[i]
+                            + E5 * k5[i]
+                            + E6 * k6[i]
                             + E7 * k7[i]);
                     let sk = o.atol + o.rtol * y[i].abs().max(y_new[i].abs());
                     sum += (e / sk).powi(2);

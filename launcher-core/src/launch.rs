@@ -266,12 +266,13 @@ pub fn launch(
         });
     }
     let held = options.held.clone().unwrap_or_else(|| started(&info));
-    let rest = rest_state_holding(model, options.t0, &guess, &held, &options.equilibrium)
-        .map_err(|source| LaunchError::Equilibrium {
+    let rest = rest_state_holding(model, options.t0, &guess, &held, &options.equilibrium).map_err(
+        |source| LaunchError::Equilibrium {
             model: info.name.clone(),
             phase: phase_name.clone(),
             source,
-        })?;
+        },
+    )?;
     let start = rest.q.clone();
     // The reference of displacements: the equilibrium with nothing held,
     // the stationary point nearest the start (an upright pendulum started

@@ -95,7 +95,9 @@ impl Linearization {
 
     /// Indices of the free coordinates, increasing.
     pub fn free(&self) -> Vec<usize> {
-        (0..self.dim()).filter(|i| !self.frozen.contains(i)).collect()
+        (0..self.dim())
+            .filter(|i| !self.frozen.contains(i))
+            .collect()
     }
 
     /// Solves `K x = w^2 A x` over the free coordinates.
@@ -152,6 +154,10 @@ impl Linearization {
 
 /// Natural frequencies in Hz, sorted increasing, of `model` linearized at
 /// `(t, q, q' = 0)`, over the coordinates free in the current phase.
-pub fn natural_frequencies(model: &mut Model, t: f64, q: &[f64]) -> Result<Vec<f64>, LinearizeError> {
+pub fn natural_frequencies(
+    model: &mut Model,
+    t: f64,
+    q: &[f64],
+) -> Result<Vec<f64>, LinearizeError> {
     Ok(linearize(model, t, q).modes()?.frequencies_hz)
 }

@@ -796,5 +796,4 @@ mod tests {
             assert!(d > 0.0);
         }
     }
-
 }

@@ -333,8 +333,13 @@ pub fn damped_modes(lin: &Linearization) -> Result<DampedModes, ModesError> {
     let k = DMatrix::from_fn(m, m, |r, col| lin.stiffness[(free[r], free[col])]);
     let cm = DMatrix::from_fn(m, m, |r, col| lin.damping[(free[r], free[col])]);
     let shapes: Vec<&[f64]> = undamped.shapes.iter().map(|x| &x[..]).collect();
-    let (modes, undamped_rigid) =
-        modes_of(lin.dim(), &free, [&a, &cm, &k], &undamped.eigenvalues, &shapes)?;
+    let (modes, undamped_rigid) = modes_of(
+        lin.dim(),
+        &free,
+        [&a, &cm, &k],
+        &undamped.eigenvalues,
+        &shapes,
+    )?;
     Ok(DampedModes {
         modes,
         undamped,

@@ -64,7 +64,11 @@ impl PhaseMachine {
             }
         }
         let ahead = (0..group.len())
-            .map(|p| (p + 1..group.len()).filter(|&q| group[q] == group[p]).count())
+            .map(|p| {
+                (p + 1..group.len())
+                    .filter(|&q| group[q] == group[p])
+                    .count()
+            })
             .collect();
         let capacity = info.phases.iter().map(|p| p.frozen.len()).sum();
         let mut m = Self {
@@ -112,7 +116,9 @@ impl PhaseMachine {
 
     /// Whether `phase` is the current phase of its group.
     pub fn is_current(&self, phase: usize) -> bool {
-        self.group.get(phase).is_some_and(|&g| self.current[g] == phase)
+        self.group
+            .get(phase)
+            .is_some_and(|&g| self.current[g] == phase)
     }
 
     /// Whether event `event` is watched: its `from_phase` is current (or it

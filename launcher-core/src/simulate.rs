@@ -340,7 +340,11 @@ pub fn run_with_reference(
     if y0.dim() != n || reference.len() != n {
         return Err(SimError::WrongDimension {
             expected: n,
-            got: if y0.dim() != n { y0.dim() } else { reference.len() },
+            got: if y0.dim() != n {
+                y0.dim()
+            } else {
+                reference.len()
+            },
         });
     }
     let first_stop = match options.end {
@@ -789,12 +793,8 @@ impl Driver {
             }
         }
         if self.event_outputs {
-            st.model_mut().outputs(
-                t,
-                self.before.q(),
-                self.before.qd(),
-                &mut self.out_before,
-            );
+            st.model_mut()
+                .outputs(t, self.before.q(), self.before.qd(), &mut self.out_before);
         }
         if terminal {
             self.out_after.copy_from_slice(&self.out_before);
@@ -803,12 +803,8 @@ impl Driver {
             st.apply_pending_event()?;
             self.after.copy_from(st.state());
             if self.event_outputs {
-                st.model_mut().outputs(
-                    t,
-                    self.after.q(),
-                    self.after.qd(),
-                    &mut self.out_after,
-                );
+                st.model_mut()
+                    .outputs(t, self.after.q(), self.after.qd(), &mut self.out_after);
             }
         }
         let phase_after = st.model().phase();

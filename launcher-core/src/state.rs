@@ -27,7 +27,9 @@ impl State {
 
     /// The zero state of `n` coordinates.
     pub fn zeros(n: usize) -> Self {
-        Self { y: vec![0.0; 2 * n] }
+        Self {
+            y: vec![0.0; 2 * n],
+        }
     }
 
     /// Number of coordinates.

@@ -260,18 +260,11 @@ impl<'m> Core<'m> {
         let t_old = self.t;
         self.t_prev = t_old;
         self.interp_valid = true;
-        if let Some(hit) = self
-            .events
-            .check(self.model, t_old, t_new, y_new, &interp)
-        {
+        if let Some(hit) = self.events.check(self.model, t_old, t_new, y_new, &interp) {
             self.t = hit.t;
             self.y.copy_from(self.events.hit_state());
             let info = self.model.info();
-            let terminal = self
-                .events
-                .fired()
-                .iter()
-                .any(|&i| info.events[i].terminal);
+            let terminal = self.events.fired().iter().any(|&i| info.events[i].terminal);
             if terminal {
                 self.terminated = true;
             } else {

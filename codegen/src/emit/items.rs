@@ -673,7 +673,14 @@ mod tests {
             check(&m, 1, &format!("doc {d:?}"));
         }
         let mut m = b.clone();
-        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -0.0, -1e300, 1e-300] {
+        for v in [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            -1e300,
+            1e-300,
+        ] {
             m.info.params[0].default = v;
             m.info.coordinates[0].range = (v, -v);
             check(&m, 1, &format!("number {v}"));

@@ -122,9 +122,12 @@ impl Rng {
 fn random_state(low: &Lowered, rng: &mut Rng) -> Vec<(String, f64)> {
     let mut v = Vec::new();
     for (k, &s) in low.params.iter().enumerate() {
-        v.push((low.cas.sym_name(s).to_string(), low.model.params[k].default));
+        v.push((
+            low.cas.sym_name(s).to_string(),
+            low.model.info.params[k].default,
+        ));
     }
-    for (i, c) in low.model.coords.iter().enumerate() {
+    for (i, c) in low.model.info.coordinates.iter().enumerate() {
         let q = rng.uniform(c.range.0, c.range.1);
         let qd = rng.uniform(c.rate_range.0, c.rate_range.1);
         v.push((low.cas.sym_name(low.state.coords[i]).to_string(), q));

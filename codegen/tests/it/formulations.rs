@@ -36,9 +36,9 @@ fn env_values(low: &Lowered, phase: usize, rng: &mut Rng) -> Vec<(Sym, f64)> {
     let frozen = &low.model.phases[phase].frozen;
     let mut v = Vec::new();
     for (k, &s) in low.params.iter().enumerate() {
-        v.push((s, low.model.params[k].default));
+        v.push((s, low.model.info.params[k].default));
     }
-    for (i, c) in low.model.coords.iter().enumerate() {
+    for (i, c) in low.model.info.coordinates.iter().enumerate() {
         v.push((low.state.coords[i], rng.uniform(c.range.0, c.range.1)));
         let rate = rng.uniform(c.rate_range.0, c.rate_range.1);
         let rate = if frozen.contains(&i) { 0.0 } else { rate };

@@ -65,7 +65,7 @@ fn run(src: &str) -> Result<Stage, TestCaseError> {
     let (code, _) = codegen::emit::emit_model(&low.cas, &low.model);
     emitted_ok(&code)?;
     // The pieces path writes the same functions another way.
-    if low.model.coords.len() > 1 {
+    if low.model.info.coordinates.len() > 1 {
         let opts = codegen::emit::EmitOptions { piece_ops: 40 };
         let (split, _) = codegen::emit::emit_model_with(&low.cas, &low.model, &opts);
         emitted_ok(&split)?;

@@ -56,9 +56,15 @@ fn start_values_guesses_and_rates_are_distinct() {
     let low = codegen::lower::lower(&s, "c.toml").expect("lowers");
     assert_eq!(low.start, st);
     // The generated model's initial guess is where the search starts.
-    let guesses: Vec<f64> = low.model.coords.iter().map(|c| c.initial).collect();
+    let guesses: Vec<f64> = low.model.info.coordinates.iter().map(|c| c.guess).collect();
     assert_eq!(guesses, [0.2, 0.3]);
-    let rates: Vec<f64> = low.model.coords.iter().map(|c| c.rate_initial).collect();
+    let rates: Vec<f64> = low
+        .model
+        .info
+        .coordinates
+        .iter()
+        .map(|c| c.start_rate)
+        .collect();
     assert_eq!(rates, [0.0, 1.2]);
 }
 
