@@ -4,8 +4,10 @@
 //! `model-spec/` by the `codegen` crate; the runtime that integrates them is
 //! `launcher-core`, re-exported as [`core`]. [`spec_model`] runs any spec
 //! without a rebuild: derived in-process and evaluated on its tapes, bit for
-//! bit what the generated code of the same spec computes. [`verify`] holds
-//! the checks of `launcher verify`.
+//! bit what the generated code of the same spec computes. [`scenario`] is
+//! the launch scenario of every door (the program, the C interface, the
+//! Python module, the FMU) and the report of a run. [`verify`] holds the
+//! checks of `launcher verify`.
 //!
 //! Another crate uses it as a library with
 //!
@@ -99,5 +101,6 @@ pub mod models {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 
+pub mod scenario;
 pub mod spec_model;
 pub mod verify;

@@ -18,7 +18,8 @@
 //! * [`ode`]: the first-order system, `q'' = A^-1 S`.
 //! * [`stepper`]: the [`Stepper`] API shared by the integrators.
 //! * [`rk4`], [`dopri5`]: fixed-step RK4 and adaptive Dormand-Prince 5(4)
-//!   with dense output; steps never allocate.
+//!   with dense output; steps never allocate. [`advance`](mod@advance): one
+//!   stretch of a co-simulation.
 //! * [`events`]: location of event-function crossings and phase transitions.
 //! * [`simulate`](mod@simulate): the driver ([`run`]: end at a time or a
 //!   time after a phase is entered, output grid, event rows, divergence);
@@ -112,6 +113,7 @@
 
 #![warn(missing_docs)]
 
+pub mod advance;
 pub mod dopri5;
 pub mod equilibrium;
 pub mod error;
@@ -133,6 +135,7 @@ pub mod stepper;
 pub mod summary;
 pub mod trace;
 
+pub use advance::{advance, Advance, AdvanceOptions, AdvanceStop};
 pub use dopri5::{Dopri5, Dopri5Options};
 pub use equilibrium::{
     equilibrium, equilibrium_holding, Equilibrium, EquilibriumError, EquilibriumOptions,
