@@ -215,27 +215,31 @@ pub fn rest_state_holding(
     }
 }
 
-/// Sets `model` to `options.phase`, finds its rest state there
-/// ([`rest_state`]) and runs it from rest (see the module docs), handing
-/// the rows to `observer`. The model is left in the phase the run ended in.
-pub fn launch(
-    model: &mut Model,
-    options: &LaunchOptions,
-    observer: &mut dyn Observer,
-) -> Result<Launch, LaunchError> {
+/// Where a launch starts: the rest state (the reference of
+/// displacements), the start coordinates and the start rates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartState {
+    /// The static equilibrium with nothing held (see [`Launch::rest`]).
+    pub rest: Equilibrium,
+    /// Where the run starts (equal to `rest.q` unless coordinates are held
+    /// at start values).
+    pub q: Vec<f64>,
+    /// The rates it starts with.
+    pub qd: Vec<f64>,
+}
+
+/// Sets `model` to `options.phase` and finds where a launch with
+/// `options` starts (see the module docs): what [`launch`] does before it
+/// runs, for a caller that integrates with its own integrator (an FMU).
+pub fn start_state(model: &mut Model, options: &LaunchOptions) -> Result<StartState, LaunchError> {
     let count = model.info().phases.len().max(1);
-    let name = || model.info().name.clone();
     if options.phase >= count {
         return Err(LaunchError::NoSuchPhase {
-            model: name(),
+            model: model.info().name.clone(),
             phase: options.phase,
             count,
         });
     }
-    options
-        .sim
-        .validate(options.t0)
-        .map_err(LaunchError::Options)?;
     let n = model.dim();
     for len in [
         options.guess.as_ref().map(Vec::len),
@@ -289,7 +293,27 @@ pub fn launch(
     } else {
         rest
     };
-    let y0 = State::new(&start, &rates);
+    Ok(StartState {
+        rest,
+        q: start,
+        qd: rates,
+    })
+}
+
+/// Sets `model` to `options.phase`, finds its rest state there
+/// ([`start_state`]) and runs it from rest (see the module docs), handing
+/// the rows to `observer`. The model is left in the phase the run ended in.
+pub fn launch(
+    model: &mut Model,
+    options: &LaunchOptions,
+    observer: &mut dyn Observer,
+) -> Result<Launch, LaunchError> {
+    options
+        .sim
+        .validate(options.t0)
+        .map_err(LaunchError::Options)?;
+    let StartState { rest, q, qd } = start_state(model, options)?;
+    let y0 = State::new(&q, &qd);
     let outcome = run_with_reference(model, options.t0, &y0, &rest.q, &options.sim, observer)
         .map_err(|source| LaunchError::Run {
             rest: rest.clone(),
@@ -297,8 +321,8 @@ pub fn launch(
         })?;
     Ok(Launch {
         rest,
-        start,
-        rates,
+        start: q,
+        rates: qd,
         outcome,
     })
 }

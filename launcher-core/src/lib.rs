@@ -147,7 +147,8 @@ pub use info::{
     PhaseInfo,
 };
 pub use launch::{
-    final_phase, launch, rest_state, rest_state_holding, Launch, LaunchError, LaunchOptions,
+    final_phase, launch, rest_state, rest_state_holding, start_state, Launch, LaunchError,
+    LaunchOptions, StartState,
 };
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
 pub use model::{accelerations_from, check_param, Equations, EquationsClone, Model, Workspace};

@@ -29,9 +29,9 @@ use std::time::{Duration, Instant};
 
 use launcher_core::modes::is_rigid_body;
 use launcher_core::{
-    launch, linearize, natural_frequencies, End, Equilibrium, Integrator, LaunchError,
+    launch, linearize, natural_frequencies, start_state, End, Equilibrium, Integrator, LaunchError,
     LaunchOptions, Model, ModelInfo, Notice, Observer, Outcome, OutputGrid, ParamError, Row,
-    SimError, SimOptions, StopReason, Summary, Traces,
+    SimError, SimOptions, StartState, StopReason, Summary, Traces,
 };
 
 /// Integration method and its settings.
@@ -369,6 +369,30 @@ pub fn apply_settings(model: &mut Model, sc: &Scenario) -> Result<(), ScenarioEr
     model.set_params(values).map_err(ScenarioError::Param)
 }
 
+/// Where the scenario's launch starts on `model`: its parameter values
+/// applied, the model in its first phase, the rest state found with the
+/// coordinates that have a start value held there
+/// ([`launcher_core::start_state`]). What a door that integrates with an
+/// integrator of its own (the FMU's importer) starts from, the same state
+/// [`run`] starts from.
+pub fn start(model: &mut Model, sc: &Scenario) -> Result<StartState, ScenarioError> {
+    sc.validate()?;
+    apply_settings(model, sc)?;
+    check_starts(model, sc)?;
+    let options = sc.starts.options(model, sc.sim_options(model.info()));
+    start_state(model, &options).map_err(|e| ScenarioError::Launch(e.to_string()))
+}
+
+fn check_starts(model: &Model, sc: &Scenario) -> Result<(), ScenarioError> {
+    let n = model.dim();
+    for &(i, _) in sc.starts.q.iter().chain(&sc.starts.qd) {
+        if i >= n {
+            return Err(ScenarioError::NoSuchCoordinate { index: i, count: n });
+        }
+    }
+    Ok(())
+}
+
 /// Runs the scenario on `model`, handing the rows also to `sink` (a CSV
 /// writer, a recorder, or nothing), and keeps the summary and the plot
 /// traces; the model is left in the phase the run ended in.
@@ -379,12 +403,7 @@ pub fn run(
 ) -> Result<Run, ScenarioError> {
     sc.validate()?;
     apply_settings(model, sc)?;
-    let n = model.dim();
-    for &(i, _) in sc.starts.q.iter().chain(&sc.starts.qd) {
-        if i >= n {
-            return Err(ScenarioError::NoSuchCoordinate { index: i, count: n });
-        }
-    }
+    check_starts(model, sc)?;
     let info = model.shared_info().clone();
     let params = model.param_values();
     let options = sc.starts.options(model, sc.sim_options(&info));
