@@ -258,11 +258,20 @@ pub trait Equations: EquationsClone + Send + Sync {
         }
     }
     /// Kinetic energy `T`. Default: `q'^T A(q) q' / 2` (exact for a `T`
-    /// quadratic in the rates).
+    /// quadratic in the rates), with `A` on the stack for up to
+    /// [`KINETIC_ENERGY_STACK`] coordinates, so that outputs written with
+    /// it allocate nothing in a run.
     fn kinetic_energy(&mut self, t: f64, q: &[f64], qd: &[f64]) -> f64 {
         let n = q.len();
-        let mut a = vec![0.0; n * n];
-        self.mass_matrix(t, q, &mut a);
+        let mut on_stack = [0.0; KINETIC_ENERGY_STACK * KINETIC_ENERGY_STACK];
+        let mut on_heap = Vec::new();
+        let a = if n <= KINETIC_ENERGY_STACK {
+            &mut on_stack[..n * n]
+        } else {
+            on_heap.resize(n * n, 0.0);
+            &mut on_heap[..]
+        };
+        self.mass_matrix(t, q, a);
         let mut sum = 0.0;
         for i in 0..n {
             let mut row = 0.0;
@@ -289,6 +298,11 @@ pub trait Equations: EquationsClone + Send + Sync {
         let _ = (t, q, qd, out);
     }
 }
+
+/// Largest number of coordinates for which the default
+/// [`Equations::kinetic_energy`] keeps the mass matrix on the stack
+/// (2 KiB); beyond, it allocates it.
+pub const KINETIC_ENERGY_STACK: usize = 16;
 
 /// Solves `A q'' = S` for the accelerations (`a` row by row, `n * n`;
 /// `work` of `n * n + n`), checking what the equations returned; the
@@ -787,6 +801,50 @@ fn length_mismatch(what: &str, expected: usize, got: usize) -> ! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Masses 1, 2, ..., n on the diagonal of `A` (of any size), nothing
+    /// else.
+    #[derive(Clone)]
+    struct Masses(Arc<ModelInfo>);
+
+    impl Equations for Masses {
+        fn info(&self) -> &Arc<ModelInfo> {
+            &self.0
+        }
+        fn mass_matrix(&mut self, _t: f64, q: &[f64], a: &mut [f64]) {
+            let n = q.len();
+            a.fill(0.0);
+            for i in 0..n {
+                a[i * n + i] = (i + 1) as f64;
+            }
+        }
+        fn rhs(&mut self, _t: f64, _q: &[f64], _qd: &[f64], s: &mut [f64]) {
+            s.fill(0.0);
+        }
+        fn potential_gradient(&mut self, _t: f64, _q: &[f64], g: &mut [f64]) {
+            g.fill(0.0);
+        }
+        fn potential_energy(&mut self, _t: f64, _q: &[f64]) -> f64 {
+            0.0
+        }
+        fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
+            0.0
+        }
+        fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+            f.fill(0.0);
+        }
+    }
+
+    #[test]
+    fn default_kinetic_energy_on_the_stack_and_beyond() {
+        let info = Arc::new(ModelInfo::new("masses"));
+        for n in [0, 1, 2, KINETIC_ENERGY_STACK, KINETIC_ENERGY_STACK + 1, 40] {
+            let (q, qd) = (vec![0.0; n], vec![2.0; n]);
+            // sum of (i + 1) 2^2 / 2 = n (n + 1).
+            let t = Masses(info.clone()).kinetic_energy(0.0, &q, &qd);
+            assert_eq!(t, (n * (n + 1)) as f64, "n = {n}");
+        }
+    }
 
     #[test]
     fn difference_steps_are_exact_increments() {
