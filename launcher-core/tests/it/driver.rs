@@ -3,13 +3,14 @@
 //! bounded observers against the full record.
 
 use std::ops::ControlFlow;
+use std::sync::{Arc, LazyLock};
 
-use crate::support::{coord, Ball, Block, Oscillator, SpringPendulum};
+use crate::support::{coord, Ball, Block, Oscillator, SpringPendulum, OSC_TERMINAL_INFO};
 use launcher_core::{
-    equilibrium, launch, rest_state, run, run_with_reference, simulate, Dopri5, Dopri5Options, End,
-    EquilibriumOptions, EventRow, Integrator, LaunchOptions, Model, ModelInfo, Notice, Observer,
-    OutputGrid, PhaseInfo, Record, Rk4, Row, RowKind, SimError, SimOptions, Start, State,
-    StepOutcome, Stepper, StopReason, Summary, Traces,
+    equilibrium, launch, rest_state, run, run_with_reference, simulate, CoordInfo, Dopri5,
+    Dopri5Options, End, Equations, EquilibriumOptions, EventRow, Integrator, LaunchOptions, Model,
+    ModelInfo, Notice, Observer, OutputGrid, Record, Rk4, Row, RowKind, SimError, SimOptions,
+    Start, State, StepOutcome, Stepper, StopReason, Summary, Traces,
 };
 
 fn dopri(rtol: f64) -> Integrator {
@@ -17,7 +18,7 @@ fn dopri(rtol: f64) -> Integrator {
 }
 
 /// Steps to the stop time; returns the outcome that ended it.
-fn to_stop<const N: usize, S: Stepper<N> + ?Sized>(st: &mut S) -> StepOutcome {
+fn to_stop<S: Stepper + ?Sized>(st: &mut S) -> StepOutcome {
     loop {
         match st.step().unwrap() {
             StepOutcome::Step => {}
@@ -32,11 +33,12 @@ fn to_stop<const N: usize, S: Stepper<N> + ?Sized>(st: &mut S) -> StepOutcome {
 #[test]
 fn the_stop_time_is_reached_exactly_and_can_be_moved() {
     let osc = Oscillator::new(1.0, 4.0, 0.0);
-    let y0 = State::new([1.0], [0.0]);
+    let y0 = State::new(&[1.0], &[0.0]);
     let opts = Dopri5Options::with_tolerances(1e-11, 1e-13);
-    let mut dp = Dopri5::new(osc.clone(), 0.0, y0, 1.0, opts).unwrap();
-    let mut rk = Rk4::new(osc.clone(), 0.0, y0, 1.0, 1e-3).unwrap();
-    for st in [&mut dp as &mut dyn Stepper<1, Model = Oscillator>, &mut rk] {
+    let (mut m1, mut m2) = (Model::new(osc.clone()), Model::new(osc.clone()));
+    let mut dp = Dopri5::new(&mut m1, 0.0, &y0, 1.0, opts).unwrap();
+    let mut rk = Rk4::new(&mut m2, 0.0, &y0, 1.0, 1e-3).unwrap();
+    for st in [&mut dp as &mut dyn Stepper, &mut rk] {
         assert_eq!(to_stop(st), StepOutcome::StopTime);
         assert_eq!(st.t(), 1.0);
         assert!(st.is_done() && !st.is_terminated());
@@ -58,7 +60,7 @@ fn the_stop_time_is_reached_exactly_and_can_be_moved() {
         let (x, v) = osc.exact(1.0, 0.0, 2.5);
         let y = st.state();
         assert!(
-            (y.q[0] - x).abs() < 1e-9 && (y.qd[0] - v).abs() < 1e-9,
+            (y.q()[0] - x).abs() < 1e-9 && (y.qd()[0] - v).abs() < 1e-9,
             "{y:?}"
         );
     }
@@ -66,9 +68,8 @@ fn the_stop_time_is_reached_exactly_and_can_be_moved() {
 
 #[test]
 fn a_terminal_event_ends_the_stepper_for_good() {
-    let mut osc = Oscillator::new(1.0, 4.0, 0.0);
-    osc.info = &crate::support::OSC_TERMINAL_INFO;
-    let mut st = Rk4::new(osc, 0.0, State::new([1.0], [0.0]), 10.0, 1e-3).unwrap();
+    let mut osc = Model::new(Oscillator::new(1.0, 4.0, 0.0).with_info(&OSC_TERMINAL_INFO));
+    let mut st = Rk4::new(&mut osc, 0.0, &State::new(&[1.0], &[0.0]), 10.0, 1e-3).unwrap();
     let t = loop {
         if let StepOutcome::Event { t, terminal, .. } = st.step().unwrap() {
             assert!(terminal);
@@ -96,12 +97,13 @@ fn after_phase(after: f64, max_wait: f64) -> End {
 fn a_run_ends_a_given_time_after_entering_a_phase() {
     // Released at 0.3, the ball falls for 0.2 s more: 0.196 m, from 10 m.
     for integrator in [Integrator::Rk4 { h: 1e-3 }, dopri(1e-10)] {
-        let mut ball = Ball::new(0.3);
+        let mut ball = Ball::model(0.3);
         let opts = SimOptions::new(integrator, 0.0)
             .with_end(after_phase(0.2, 60.0))
             .with_output(OutputGrid::Uniform { dt: 0.01 });
-        let mut rec = Record::new(ball.info());
-        let out = run(&mut ball, 0.0, State::new([10.0], [0.0]), &opts, &mut rec).unwrap();
+        let mut rec = Record::new(ball.shared_info().clone());
+        let y0 = State::new(&[10.0], &[0.0]);
+        let out = run(&mut ball, 0.0, &y0, &opts, &mut rec).unwrap();
         assert_eq!(out.stop, StopReason::EndTime);
         let entered = out.entered.expect("the falling phase was entered");
         assert!((entered - 0.3).abs() < 1e-12, "{entered}");
@@ -109,7 +111,7 @@ fn a_run_ends_a_given_time_after_entering_a_phase() {
         assert_eq!(*rec.times.last().unwrap(), out.t);
         let fall = 0.5 * 9.81 * 0.2f64.powi(2);
         assert!(
-            (out.state.q[0] - (10.0 - fall)).abs() < 1e-9,
+            (out.state.q()[0] - (10.0 - fall)).abs() < 1e-9,
             "{:?}",
             out.state
         );
@@ -130,18 +132,19 @@ fn a_run_ends_a_given_time_after_entering_a_phase() {
 
 #[test]
 fn the_wait_for_a_phase_is_bounded() {
-    let mut ball = Ball::new(0.3);
+    let mut ball = Ball::model(0.3);
     let opts = SimOptions::new(dopri(1e-10), 0.0).with_end(after_phase(0.2, 0.25));
-    let out = run(&mut ball, 0.0, State::new([10.0], [0.0]), &opts, &mut ()).unwrap();
+    let y0 = State::new(&[10.0], &[0.0]);
+    let out = run(&mut ball, 0.0, &y0, &opts, &mut ()).unwrap();
     assert_eq!(
         (out.stop, out.t, out.entered),
         (StopReason::WaitExpired, 0.25, None)
     );
     assert_eq!(ball.phase(), 0);
     // A run that starts in the watched phase ends `after` from its start.
-    let mut ball = Ball::new(0.3);
+    let mut ball = Ball::model(0.3);
     ball.set_phase(1);
-    let out = run(&mut ball, 1.0, State::new([10.0], [0.0]), &opts, &mut ()).unwrap();
+    let out = run(&mut ball, 1.0, &y0, &opts, &mut ()).unwrap();
     assert_eq!(
         (out.stop, out.t, out.entered),
         (StopReason::EndTime, 1.2, Some(1.0))
@@ -154,8 +157,8 @@ fn moving_the_stop_time_at_a_transition_is_a_fresh_start_there() {
     // time moved) against stopping there and starting a new stepper from
     // the state after the transition: the same steps, bit for bit.
     let opts = Dopri5Options::with_tolerances(1e-9, 1e-12);
-    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
-    let mut block = Block::new();
+    let y0 = State::new(&[0.0, 0.7], &[0.2, 0.0]);
+    let mut block = Block::model();
     let sim = SimOptions::new(dopri(1e-9), 0.0)
         .with_end(after_phase(1.5, 60.0))
         .with_output(OutputGrid::EveryStep);
@@ -168,11 +171,11 @@ fn moving_the_stop_time_at_a_transition_is_a_fresh_start_there() {
         },
         ..sim
     };
-    let driven = simulate(&mut block, 0.0, y0.q, y0.qd, &sim).unwrap();
-    let stop = driven.events.iter().find(|e| e.name == "stop").unwrap();
+    let driven = simulate(&mut block, 0.0, y0.q(), y0.qd(), &sim).unwrap();
+    let stop = driven.find_event("stop").unwrap();
 
-    let mut block = Block::new();
-    let mut st = Dopri5::new(&mut block, 0.0, y0, 60.0, opts).unwrap();
+    let mut block = Block::model();
+    let mut st = Dopri5::new(&mut block, 0.0, &y0, 60.0, opts).unwrap();
     let mut times = vec![0.0];
     loop {
         match st.step().unwrap() {
@@ -187,9 +190,9 @@ fn moving_the_stop_time_at_a_transition_is_a_fresh_start_there() {
             other => panic!("{other:?}"),
         }
     }
-    let (t1, y1) = (st.t(), *st.state());
+    let (t1, y1) = (st.t(), st.state().clone());
     drop(st);
-    let mut st = Dopri5::new(&mut block, t1, y1, t1 + 1.5, opts).unwrap();
+    let mut st = Dopri5::new(&mut block, t1, &y1, t1 + 1.5, opts).unwrap();
     loop {
         let outcome = st.step().unwrap();
         times.push(st.t());
@@ -205,7 +208,7 @@ fn moving_the_stop_time_at_a_transition_is_a_fresh_start_there() {
     assert_eq!(t1, stop.t);
     assert_eq!(*driven.times.last().unwrap(), t1 + 1.5);
     let (_, q, qd) = driven.last().unwrap();
-    assert_eq!((q, qd), (&st.state().q, &st.state().qd));
+    assert_eq!((q, qd), (st.state().q(), st.state().qd()));
     // The same steps: one row per step (two at the transition, before and
     // after it).
     let mut steps = driven.times.clone();
@@ -216,57 +219,53 @@ fn moving_the_stop_time_at_a_transition_is_a_fresh_start_there() {
 // A model whose automatic first step underflows: at rest at rounding noise
 // (x = 1e-16) under a large constant force, HINIT's `0.01 |y| / |f|` is
 // 1e-24 s.
-static PUSHED_INFO: ModelInfo = ModelInfo {
-    name: "pushed",
-    description: "a large constant force on a mass at rounding noise",
-    params: &[],
-    coordinates: &[launcher_core::CoordInfo {
-        range: (-1.0, 1.0),
-        rate_range: (-1e4, 1e4),
-        start: None,
-        ..coord("x")
-    }],
-    outputs: &[],
-    events: &[],
-    phases: &[PhaseInfo {
-        name: "main",
-        description: "",
-        frozen: &[],
-    }],
-};
+static PUSHED_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "a large constant force on a mass at rounding noise".into(),
+        coordinates: vec![CoordInfo {
+            range: (-1.0, 1.0),
+            rate_range: (-1e4, 1e4),
+            start: None,
+            ..coord("x")
+        }],
+        ..ModelInfo::new("pushed")
+    })
+});
 
+#[derive(Clone)]
 struct Pushed;
 
-impl Model<1> for Pushed {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for Pushed {
+    fn info(&self) -> &Arc<ModelInfo> {
         &PUSHED_INFO
     }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = 1.0;
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a[0] = 1.0;
     }
-    fn rhs(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
+    fn rhs(&mut self, _t: f64, _q: &[f64], _qd: &[f64], s: &mut [f64]) {
         s[0] = -1e6;
     }
-    fn potential_gradient(&self, _t: f64, _q: &[f64; 1], g: &mut [f64; 1]) {
+    fn potential_gradient(&mut self, _t: f64, _q: &[f64], g: &mut [f64]) {
         g[0] = 1e6;
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         1e6 * q[0]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         f[0] = 0.0;
     }
 }
 
 #[test]
 fn an_underflowing_first_step_is_retried_with_the_fallback_step() {
-    let y0 = State::new([1e-16], [0.0]);
+    let y0 = State::new(&[1e-16], &[0.0]);
     // The stepper alone underflows at once.
     let opts = Dopri5Options::with_tolerances(1e-9, 1e-12);
-    let mut st = Dopri5::new(Pushed, 0.0, y0, 1e-3, opts).unwrap();
+    let mut pushed = Model::new(Pushed);
+    let mut st = Dopri5::new(&mut pushed, 0.0, &y0, 1e-3, opts).unwrap();
     assert!(st.next_step_size() < 1e-20, "{}", st.next_step_size());
     assert!(matches!(
         st.step(),
@@ -275,12 +274,15 @@ fn an_underflowing_first_step_is_retried_with_the_fallback_step() {
     // The driver retries once with 1e-6, without repeating the first row.
     let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 1e-3)
         .with_output(OutputGrid::Uniform { dt: 1e-4 });
-    let rec = simulate(&mut Pushed, 0.0, y0.q, y0.qd, &sim).unwrap();
+    let rec = simulate(&mut Model::new(Pushed), 0.0, y0.q(), y0.qd(), &sim).unwrap();
     assert_eq!(rec.times.iter().filter(|&&t| t == 0.0).count(), 1);
     assert_eq!(rec.len(), 11);
     for (k, &t) in rec.times.iter().enumerate() {
         let x = 1e-16 - 0.5e6 * t * t;
-        assert!((rec.q[k][0] - x).abs() < 1e-9 * (1.0 + x.abs()), "t {t}");
+        assert!(
+            (rec.q_row(k)[0] - x).abs() < 1e-9 * (1.0 + x.abs()),
+            "t {t}"
+        );
     }
     // The counters include the failed attempt (its initial derivative and
     // HINIT's probe), then the retry's initial derivative and six per step.
@@ -292,11 +294,11 @@ fn an_underflowing_first_step_is_retried_with_the_fallback_step() {
 #[derive(Default)]
 struct Notices(Vec<Notice>);
 
-impl<const N: usize> Observer<N> for Notices {
+impl Observer for Notices {
     fn needs_outputs(&self) -> bool {
         false
     }
-    fn row(&mut self, _row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, _row: &Row<'_>) -> ControlFlow<()> {
         ControlFlow::Continue(())
     }
     fn notice(&mut self, notice: &Notice) {
@@ -306,13 +308,13 @@ impl<const N: usize> Observer<N> for Notices {
 
 #[test]
 fn an_event_already_past_its_threshold_gets_a_notice() {
-    let y0 = State::new([10.0], [0.0]);
+    let y0 = State::new(&[10.0], &[0.0]);
     let opts = SimOptions::new(dopri(1e-10), 1.0);
     // Released "at -1 s": `t - t_release` is 1 at the start, a rising
     // event that can never rise through zero.
-    let mut ball = Ball::new(-1.0);
+    let mut ball = Ball::model(-1.0);
     let mut n = Notices::default();
-    let out = run(&mut ball, 0.0, y0, &opts, &mut n).unwrap();
+    let out = run(&mut ball, 0.0, &y0, &opts, &mut n).unwrap();
     assert_eq!(out.events, 0);
     assert_eq!(
         n.0,
@@ -330,16 +332,16 @@ fn an_event_already_past_its_threshold_gets_a_notice() {
     );
     // Exactly at the threshold at the start: the same.
     let mut n = Notices::default();
-    run(&mut Ball::new(0.0), 0.0, y0, &opts, &mut n).unwrap();
+    run(&mut Ball::model(0.0), 0.0, &y0, &opts, &mut n).unwrap();
     assert!(matches!(n.0[..], [Notice::EventPastThreshold { value, .. }] if value == 0.0));
     // Entering a phase whose event is past its threshold: the ball held
     // below the ground, released at 0.3 into `falling`, where `ground`
     // (falling through y = 0) is watched.
     let mut n = Notices::default();
     run(
-        &mut Ball::new(0.3),
+        &mut Ball::model(0.3),
         0.0,
-        State::new([-1.0], [0.0]),
+        &State::new(&[-1.0], &[0.0]),
         &opts,
         &mut n,
     )
@@ -355,7 +357,7 @@ fn an_event_already_past_its_threshold_gets_a_notice() {
     }
     // A ball released in the air gets none.
     let mut n = Notices::default();
-    run(&mut Ball::new(0.3), 0.0, y0, &opts, &mut n).unwrap();
+    run(&mut Ball::model(0.3), 0.0, &y0, &opts, &mut n).unwrap();
     assert!(n.0.is_empty(), "{:?}", n.0);
 }
 
@@ -366,12 +368,12 @@ struct UntilFirstEvent {
     event: Option<(f64, Vec<f64>, Vec<f64>)>,
 }
 
-impl<const N: usize> Observer<N> for UntilFirstEvent {
-    fn row(&mut self, _row: &Row<'_, N>) -> ControlFlow<()> {
+impl Observer for UntilFirstEvent {
+    fn row(&mut self, _row: &Row<'_>) -> ControlFlow<()> {
         self.rows += 1;
         ControlFlow::Continue(())
     }
-    fn event(&mut self, e: &EventRow<'_, N>) -> ControlFlow<()> {
+    fn event(&mut self, e: &EventRow<'_>) -> ControlFlow<()> {
         self.event = Some((
             e.event.t,
             e.outputs_before.to_vec(),
@@ -383,10 +385,11 @@ impl<const N: usize> Observer<N> for UntilFirstEvent {
 
 #[test]
 fn an_observer_can_stop_the_run_at_an_event() {
-    let mut ball = Ball::new(0.3);
+    let mut ball = Ball::model(0.3);
     let mut obs = UntilFirstEvent::default();
     let opts = SimOptions::new(dopri(1e-10), 5.0).with_output(OutputGrid::Uniform { dt: 0.01 });
-    let out = run(&mut ball, 0.0, State::new([10.0], [0.0]), &opts, &mut obs).unwrap();
+    let y0 = State::new(&[10.0], &[0.0]);
+    let out = run(&mut ball, 0.0, &y0, &opts, &mut obs).unwrap();
     assert_eq!(out.stop, StopReason::Observer);
     let (t, before, after) = obs.event.unwrap();
     assert_eq!(out.t, t);
@@ -402,9 +405,9 @@ fn an_observer_can_stop_the_run_at_an_event() {
 
 #[test]
 fn events_only_gives_the_start_the_events_and_the_end() {
-    let mut block = Block::new();
+    let mut block = Block::model();
     let opts = SimOptions::new(dopri(1e-10), 3.0).with_output(OutputGrid::EventsOnly);
-    let rec = simulate(&mut block, 0.0, [0.0, 0.7], [0.2, 0.0], &opts).unwrap();
+    let rec = simulate(&mut block, 0.0, &[0.0, 0.7], &[0.2, 0.0], &opts).unwrap();
     let kinds = rec.events.len();
     assert!(kinds >= 3, "{:?}", rec.events);
     // The start, one row per event (`y_down` changes nothing, `stop`
@@ -417,15 +420,15 @@ fn events_only_gives_the_start_the_events_and_the_end() {
 #[derive(Default)]
 struct Kinds(Vec<RowKind>, usize);
 
-impl<const N: usize> Observer<N> for Kinds {
+impl Observer for Kinds {
     fn needs_outputs(&self) -> bool {
         false
     }
-    fn begin(&mut self, start: &Start<'_, N>) {
+    fn begin(&mut self, start: &Start<'_>) {
         assert_eq!(start.t0, 0.0);
         self.1 += 1;
     }
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
         self.0.push(row.kind);
         ControlFlow::Continue(())
     }
@@ -434,15 +437,15 @@ impl<const N: usize> Observer<N> for Kinds {
 #[test]
 fn bounded_observers_agree_with_the_full_record() {
     let opts = SimOptions::new(dopri(1e-10), 20.0).with_output(OutputGrid::Uniform { dt: 1e-3 });
-    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
-    let mut block = Block::new();
+    let y0 = State::new(&[0.0, 0.7], &[0.2, 0.0]);
+    let mut block = Block::model();
     let mut all = (
-        Record::new(block.info()),
+        Record::new(block.shared_info().clone()),
         Summary::new(),
         Traces::new(64),
         Kinds::default(),
     );
-    let out = run(&mut block, 0.0, y0, &opts, &mut all).unwrap();
+    let out = run(&mut block, 0.0, &y0, &opts, &mut all).unwrap();
     let (rec, summary, traces, kinds) = all;
     assert_eq!(kinds.1, 1);
     assert_eq!(kinds.0.len(), rec.len());
@@ -451,12 +454,12 @@ fn bounded_observers_agree_with_the_full_record() {
     assert!(kinds.0.contains(&RowKind::BeforeEvent) && kinds.0.contains(&RowKind::AfterEvent));
     assert_eq!((out.rows, summary.rows), (rec.len(), rec.len()));
     // The summary from the rows as they came equals the one of the record.
-    let again = rec.summary(Some(&y0.q));
+    let again = rec.summary(Some(y0.q()));
     assert_eq!(summary.coordinates, again.coordinates);
     assert_eq!(summary.rates, again.rates);
     assert_eq!(summary.outputs, again.outputs);
     // Outputs from the reference: `x + y` minus its value at the start.
-    let ref_out = y0.q[0] + y0.q[1];
+    let ref_out = y0.q()[0] + y0.q()[1];
     assert_eq!(summary.reference_outputs, [ref_out]);
     let (o, o_ref) = (
         summary.outputs[0].unwrap(),
@@ -465,10 +468,7 @@ fn bounded_observers_agree_with_the_full_record() {
     assert!((o.max - ref_out - o_ref.max).abs() < 1e-15);
     assert_eq!(summary.events.len(), rec.events.len());
     let stop = summary.find_event("stop").unwrap();
-    assert_eq!(
-        stop.event,
-        *rec.events.iter().find(|e| e.name == "stop").unwrap()
-    );
+    assert_eq!(stop.event, *rec.find_event("stop").unwrap());
     assert_eq!(
         stop.event.qd_after[0], 0.0,
         "the block's rate after it stops"
@@ -490,12 +490,12 @@ fn bounded_observers_agree_with_the_full_record() {
 fn a_launch_starts_from_rest_and_measures_from_there() {
     // The spring pendulum pushed sideways rests at an angle; released with
     // a radial rate it oscillates about that rest state.
-    let mut sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 7.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 7.0);
     let mut opts = LaunchOptions::new(
         SimOptions::new(dopri(1e-10), 2.0).with_output(OutputGrid::Uniform { dt: 1e-3 }),
     );
-    opts.guess = Some([1.0, 0.0]);
-    opts.rates = Some([0.1, 0.0]);
+    opts.guess = Some(vec![1.0, 0.0]);
+    opts.rates = Some(vec![0.1, 0.0]);
     let mut summary = Summary::new();
     let l = launch(&mut sp, &opts, &mut summary).unwrap();
     let mut g = [0.0; 2];
@@ -505,16 +505,16 @@ fn a_launch_starts_from_rest_and_measures_from_there() {
     assert_eq!(summary.reference, l.rest.q);
     assert_eq!(l.rates, [0.1, 0.0]);
     // The same as finding the rest state and running from it by hand.
-    let mut sp2 = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 7.0);
-    let rest = rest_state(&sp2, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
+    let mut sp2 = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 7.0);
+    let rest = rest_state(&mut sp2, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
     assert_eq!(rest, l.rest);
-    let plain = equilibrium(&sp2, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
+    let plain = equilibrium(&mut sp2, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
     assert!(rest.residual <= plain.residual);
     let mut by_hand = Summary::new();
     let out = run_with_reference(
         &mut sp2,
         0.0,
-        State::new(rest.q, [0.1, 0.0]),
+        &State::new(&rest.q, &[0.1, 0.0]),
         &rest.q,
         &opts.sim,
         &mut by_hand,

@@ -5,7 +5,7 @@ use launcher_core::{
     equilibrium, simulate, EquilibriumError, EquilibriumOptions, Integrator, Model, SimOptions,
 };
 
-fn gradient_max_norm<M: Model<2>>(m: &M, q: &[f64; 2]) -> f64 {
+fn gradient_max_norm(m: &mut Model, q: &[f64]) -> f64 {
     let mut g = [0.0; 2];
     m.potential_gradient(0.0, q, &mut g);
     g.iter().fold(0.0, |a, v| a.max(v.abs()))
@@ -14,15 +14,15 @@ fn gradient_max_norm<M: Model<2>>(m: &M, q: &[f64; 2]) -> f64 {
 #[test]
 fn spring_pendulum_with_side_force_hangs_at_the_closed_form() {
     let (m, k, l0, g, fx) = (2.0, 50.0, 1.0, 9.81, 7.0);
-    let sp = SpringPendulum::new(m, k, l0, g, fx);
-    let eq = equilibrium(&sp, 0.0, &[l0, 0.0], &EquilibriumOptions::default()).unwrap();
+    let mut sp = SpringPendulum::model(m, k, l0, g, fx);
+    let eq = equilibrium(&mut sp, 0.0, &[l0, 0.0], &EquilibriumOptions::default()).unwrap();
     // tan(theta) = fx / (m g), k (r - l0) = |(fx, m g)|.
     let theta = fx.atan2(m * g);
     let r = l0 + fx.hypot(m * g) / k;
     assert!((eq.q[0] - r).abs() < 1e-10, "{:?} vs {r}", eq.q);
     assert!((eq.q[1] - theta).abs() < 1e-10, "{:?} vs {theta}", eq.q);
     assert!(eq.residual < 1e-9);
-    assert_eq!(eq.residual, gradient_max_norm(&sp, &eq.q));
+    assert_eq!(eq.residual, gradient_max_norm(&mut sp, &eq.q));
     assert!(
         eq.iterations >= 2 && eq.iterations < 20,
         "{}",
@@ -33,10 +33,10 @@ fn spring_pendulum_with_side_force_hangs_at_the_closed_form() {
 #[test]
 fn frozen_coordinates_stay_at_the_guess() {
     let (m, k, l0, g, fx) = (2.0, 50.0, 1.0, 9.81, 7.0);
-    let mut sp = SpringPendulum::new(m, k, l0, g, fx);
+    let mut sp = SpringPendulum::model(m, k, l0, g, fx);
     sp.set_phase(1); // theta frozen
     let theta = 0.4;
-    let eq = equilibrium(&sp, 0.0, &[0.9, theta], &EquilibriumOptions::default()).unwrap();
+    let eq = equilibrium(&mut sp, 0.0, &[0.9, theta], &EquilibriumOptions::default()).unwrap();
     assert_eq!(eq.q[1], theta);
     // dV/dr = k (r - l0) - m g cos(theta) - fx sin(theta) = 0.
     let r = l0 + (m * g * theta.cos() + fx * theta.sin()) / k;
@@ -46,23 +46,23 @@ fn frozen_coordinates_stay_at_the_guess() {
 
 #[test]
 fn far_guess_needs_the_line_search_and_still_converges() {
-    let sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 0.0);
     // Newton from theta = 1.4 overshoots past -pi/2 without damping.
-    let eq = equilibrium(&sp, 0.0, &[1.5, 1.4], &EquilibriumOptions::default()).unwrap();
+    let eq = equilibrium(&mut sp, 0.0, &[1.5, 1.4], &EquilibriumOptions::default()).unwrap();
     assert!(eq.q[1].abs() < 1e-10, "{:?}", eq.q);
     assert!((eq.q[0] - (1.0 + 2.0 * 9.81 / 50.0)).abs() < 1e-10);
-    let cp = CartPendulum::new();
-    let eq = equilibrium(&cp, 0.0, &[0.3, 0.5], &EquilibriumOptions::default()).unwrap();
+    let mut cp = CartPendulum::model();
+    let eq = equilibrium(&mut cp, 0.0, &[0.3, 0.5], &EquilibriumOptions::default()).unwrap();
     assert!(eq.q[0].abs() < 1e-10 && eq.q[1].abs() < 1e-10, "{:?}", eq.q);
     assert!(eq.residual < 1e-9);
 }
 
 #[test]
 fn the_equilibrium_is_a_rest_state_of_the_dynamics() {
-    let mut sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 7.0);
-    let eq = equilibrium(&sp, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 7.0);
+    let eq = equilibrium(&mut sp, 0.0, &[1.0, 0.0], &EquilibriumOptions::default()).unwrap();
     let opts = SimOptions::new(Integrator::Rk4 { h: 1e-3 }, 2.0);
-    let rec = simulate(&mut sp, 0.0, eq.q, [0.0; 2], &opts).unwrap();
+    let rec = simulate(&mut sp, 0.0, &eq.q, &[0.0; 2], &opts).unwrap();
     let s = rec.summary(Some(&eq.q));
     for c in &s.coordinates {
         let (peak, _) = c.unwrap().peak_abs();
@@ -72,10 +72,10 @@ fn the_equilibrium_is_a_rest_state_of_the_dynamics() {
 
 #[test]
 fn unstable_equilibria_only_on_request() {
-    let sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 0.0);
     let guess = [0.7, 3.0];
     // Looking for a minimum: from near the top it still swings down.
-    let eq = equilibrium(&sp, 0.0, &guess, &EquilibriumOptions::default()).unwrap();
+    let eq = equilibrium(&mut sp, 0.0, &guess, &EquilibriumOptions::default()).unwrap();
     let theta = eq.q[1].rem_euclid(2.0 * std::f64::consts::PI);
     assert!(
         theta.min(2.0 * std::f64::consts::PI - theta) < 1e-10,
@@ -87,7 +87,7 @@ fn unstable_equilibria_only_on_request() {
         allow_unstable: true,
         ..EquilibriumOptions::default()
     };
-    let eq = equilibrium(&sp, 0.0, &guess, &opts).unwrap();
+    let eq = equilibrium(&mut sp, 0.0, &guess, &opts).unwrap();
     assert!((eq.q[1] - std::f64::consts::PI).abs() < 1e-10, "{:?}", eq.q);
     assert!((eq.q[0] - (1.0 - 2.0 * 9.81 / 50.0)).abs() < 1e-10);
     assert!(eq.residual < 1e-9);
@@ -98,33 +98,33 @@ fn a_coordinate_without_potential_stays_where_it_is() {
     // The sliding block has no potential in x: no isolated equilibrium.
     // Plain Newton holds x (gradient and Hessian row zero) instead of
     // failing on the singular Hessian, and finds the oscillator's rest.
-    let block = Block::new();
+    let mut block = Block::model();
     let plain = EquilibriumOptions {
         allow_unstable: true,
         ..EquilibriumOptions::default()
     };
-    let eq = equilibrium(&block, 0.0, &[0.7, 0.3], &plain).unwrap();
+    let eq = equilibrium(&mut block, 0.0, &[0.7, 0.3], &plain).unwrap();
     assert_eq!(eq.q[0], 0.7);
     assert!(eq.q[1].abs() < 1e-10, "{:?}", eq.q);
     // The minimizer shifts the Hessian: x has no force and stays put.
-    let eq = equilibrium(&block, 0.0, &[0.5, 0.3], &EquilibriumOptions::default()).unwrap();
+    let eq = equilibrium(&mut block, 0.0, &[0.5, 0.3], &EquilibriumOptions::default()).unwrap();
     assert_eq!(eq.q[0], 0.5);
     assert!(eq.q[1].abs() < 1e-10);
     // Once x is frozen plain Newton finds the oscillator's equilibrium too.
-    let mut block = Block::new();
+    let mut block = Block::model();
     block.set_phase(1);
-    let eq = equilibrium(&block, 0.0, &[0.5, 0.3], &plain).unwrap();
+    let eq = equilibrium(&mut block, 0.0, &[0.5, 0.3], &plain).unwrap();
     assert_eq!(eq.q, [0.5, 0.0]);
 }
 
 #[test]
 fn iteration_limit_reports_the_residual() {
-    let sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 7.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 7.0);
     let opts = EquilibriumOptions {
         max_iterations: 1,
         ..EquilibriumOptions::default()
     };
-    match equilibrium(&sp, 0.0, &[1.0, 0.0], &opts) {
+    match equilibrium(&mut sp, 0.0, &[1.0, 0.0], &opts) {
         Err(EquilibriumError::NotConverged {
             iterations,
             residual,
@@ -132,7 +132,7 @@ fn iteration_limit_reports_the_residual() {
         }) => {
             assert_eq!(iterations, 1);
             assert!(residual > 1e-9);
-            assert_eq!(residual, gradient_max_norm(&sp, &q));
+            assert_eq!(residual, gradient_max_norm(&mut sp, &q));
         }
         other => panic!("expected no convergence, got {other:?}"),
     }
@@ -141,7 +141,7 @@ fn iteration_limit_reports_the_residual() {
         ..EquilibriumOptions::default()
     };
     assert!(matches!(
-        equilibrium(&sp, 0.0, &[1.0, 0.0], &bad),
+        equilibrium(&mut sp, 0.0, &[1.0, 0.0], &bad),
         Err(EquilibriumError::InvalidTolerance { .. })
     ));
 }
@@ -153,10 +153,10 @@ fn iteration_limit_reports_the_residual() {
 fn a_held_coordinate_stays_and_the_others_settle() {
     use launcher_core::equilibrium_holding;
     let (m, k, l0, g) = (2.0, 50.0, 1.0, 9.81);
-    let sp = SpringPendulum::new(m, k, l0, g, 0.0);
+    let mut sp = SpringPendulum::model(m, k, l0, g, 0.0);
     let theta = 0.5_f64;
     let eq = equilibrium_holding(
-        &sp,
+        &mut sp,
         0.0,
         &[l0, theta],
         &[false, true],
@@ -179,24 +179,24 @@ fn a_held_coordinate_stays_and_the_others_settle() {
 fn a_launch_starts_where_it_is_told() {
     use launcher_core::{launch, LaunchError, LaunchOptions, Record};
     let (m, k, l0, g) = (2.0, 50.0, 1.0, 9.81);
-    let mut sp = SpringPendulum::new(m, k, l0, g, 0.0);
+    let mut sp = SpringPendulum::model(m, k, l0, g, 0.0);
     let sim = SimOptions::new(Integrator::dopri5(1e-10, 1e-12), 0.5);
     let options = LaunchOptions::new(sim)
         .with_start(&sp, 1, 0.3)
         .with_start_rate(&sp, 1, -0.2);
-    let mut record = Record::<2>::new(&support::SPRING_PENDULUM_INFO);
+    let mut record = Record::new(support::SPRING_PENDULUM_INFO.clone());
     let l = launch(&mut sp, &options, &mut record).unwrap();
     assert_eq!(l.start[1], 0.3);
     assert!((l.start[0] - (l0 + m * g * 0.3f64.cos() / k)).abs() < 1e-12);
     assert_eq!(l.rates, [0.0, -0.2]);
     let hanging = l0 + m * g / k;
     assert!((l.rest.q[0] - hanging).abs() < 1e-12 && l.rest.q[1].abs() < 1e-12);
-    assert_eq!(record.q[0], l.start);
-    assert_eq!(record.qd[0], [0.0, -0.2]);
+    assert_eq!(record.q_row(0), l.start);
+    assert_eq!(record.qd_row(0), [0.0, -0.2]);
     // Energy conserved from the start.
-    let e0 = sp.energy(&record.q[0], &record.qd[0]);
+    let e0 = support::energy(&mut sp, record.q_row(0), record.qd_row(0));
     let last = record.len() - 1;
-    let e1 = sp.energy(&record.q[last], &record.qd[last]);
+    let e1 = support::energy(&mut sp, record.q_row(last), record.qd_row(last));
     assert!((e1 - e0).abs() < 1e-7 * e0.abs(), "{e0} -> {e1}");
 
     // Phase `radial` freezes theta: no start rate for it there.
@@ -205,11 +205,11 @@ fn a_launch_starts_where_it_is_told() {
     match launch(
         &mut sp,
         &options,
-        &mut Record::<2>::new(&support::SPRING_PENDULUM_INFO),
+        &mut Record::new(support::SPRING_PENDULUM_INFO.clone()),
     ) {
         Err(LaunchError::RateOfFrozen {
             coordinate, phase, ..
-        }) => assert_eq!((coordinate, phase), ("theta", "radial")),
+        }) => assert_eq!((coordinate.as_str(), phase.as_str()), ("theta", "radial")),
         other => panic!("{other:?}"),
     }
 }

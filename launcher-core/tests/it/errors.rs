@@ -2,8 +2,8 @@
 
 use crate::support::{BlowUp, Oscillator, VanishingMass};
 use launcher_core::{
-    simulate, Dopri5, Dopri5Options, Integrator, OutputGrid, Quantity, Rk4, SimError, SimOptions,
-    State,
+    simulate, Dopri5, Dopri5Options, Integrator, Model, OutputGrid, Quantity, Rk4, SimError,
+    SimOptions, State,
 };
 
 fn dopri(h_max: f64) -> Integrator {
@@ -21,24 +21,27 @@ fn nan_in_the_model_names_time_and_coordinate() {
         let mut osc = Oscillator::new(1.0, 4.0, 0.0);
         osc.nan_after = Some(0.5);
         let err = simulate(
-            &mut osc,
+            &mut Model::new(osc),
             0.0,
-            [1.0],
-            [0.0],
+            &[1.0],
+            &[0.0],
             &SimOptions::new(integrator, 2.0),
         )
         .unwrap_err();
-        match err {
-            SimError::NonFinite {
+        match &err {
+            &SimError::NonFinite {
                 t,
                 index,
-                name,
+                ref name,
                 quantity,
-                q,
+                ref q,
                 ..
             } => {
                 assert!(t > 0.5 && t <= 0.5 + h + 1e-12, "{integrator:?}: t = {t}");
-                assert_eq!((index, name, quantity), (0, "x", Quantity::RightHandSide));
+                assert_eq!(
+                    (index, name.as_str(), quantity),
+                    (0, "x", Quantity::RightHandSide)
+                );
                 assert!(q[0].is_finite());
             }
             other => panic!("expected NonFinite, got {other:?}"),
@@ -53,12 +56,12 @@ fn nan_in_the_model_names_time_and_coordinate() {
 
 #[test]
 fn nan_in_the_initial_state_is_reported() {
-    let mut osc = Oscillator::new(1.0, 4.0, 0.0);
+    let mut osc = Model::new(Oscillator::new(1.0, 4.0, 0.0));
     let err = simulate(
         &mut osc,
         0.25,
-        [1.0],
-        [f64::NAN],
+        &[1.0],
+        &[f64::NAN],
         &SimOptions::new(dopri(1.0), 1.0),
     )
     .unwrap_err();
@@ -76,12 +79,12 @@ fn nan_in_the_initial_state_is_reported() {
 #[test]
 fn singular_mass_matrix_carries_time_and_state() {
     for integrator in [Integrator::Rk4 { h: 0.01 }, dopri(0.01)] {
-        let mut m = VanishingMass { t_singular: 0.5 };
+        let mut m = Model::new(VanishingMass { t_singular: 0.5 });
         let err = simulate(
             &mut m,
             0.0,
-            [1.0, 0.0],
-            [0.0, 0.0],
+            &[1.0, 0.0],
+            &[0.0, 0.0],
             &SimOptions::new(integrator, 1.0),
         )
         .unwrap_err();
@@ -99,12 +102,12 @@ fn singular_mass_matrix_carries_time_and_state() {
 
 #[test]
 fn end_before_start_is_rejected_with_both_times() {
-    let mut osc = Oscillator::new(1.0, 1.0, 0.0);
+    let mut osc = Model::new(Oscillator::new(1.0, 1.0, 0.0));
     let err = simulate(
         &mut osc,
         2.0,
-        [1.0],
-        [0.0],
+        &[1.0],
+        &[0.0],
         &SimOptions::new(dopri(1.0), 1.0),
     )
     .unwrap_err();
@@ -115,14 +118,15 @@ fn end_before_start_is_rejected_with_both_times() {
             t_end: 1.0
         }
     );
-    let err = Rk4::new(osc.clone(), 0.0, State::new([1.0], [0.0]), f64::NAN, 0.1).unwrap_err();
+    let y0 = State::new(&[1.0], &[0.0]);
+    let err = Rk4::new(&mut osc, 0.0, &y0, f64::NAN, 0.1).unwrap_err();
     assert!(matches!(err, SimError::EndBeforeStart { .. }));
     // t_end == t0 is an empty run, not an error.
     let rec = simulate(
         &mut osc,
         1.0,
-        [1.0],
-        [0.0],
+        &[1.0],
+        &[0.0],
         &SimOptions::new(dopri(1.0), 1.0),
     )
     .unwrap();
@@ -131,8 +135,8 @@ fn end_before_start_is_rejected_with_both_times() {
 
 #[test]
 fn invalid_options_are_rejected() {
-    let osc = Oscillator::new(1.0, 1.0, 0.0);
-    let y0 = State::new([1.0], [0.0]);
+    let mut osc = Model::new(Oscillator::new(1.0, 1.0, 0.0));
+    let y0 = State::new(&[1.0], &[0.0]);
     for (rtol, atol) in [
         (-1e-6, 1e-9),
         (0.0, 0.0),
@@ -140,9 +144,9 @@ fn invalid_options_are_rejected() {
         (1e-6, f64::INFINITY),
     ] {
         let err = Dopri5::new(
-            osc.clone(),
+            &mut osc,
             0.0,
-            y0,
+            &y0,
             1.0,
             Dopri5Options::with_tolerances(rtol, atol),
         )
@@ -155,16 +159,16 @@ fn invalid_options_are_rejected() {
         }
     }
     for h in [0.0, -0.1, f64::NAN] {
-        let err = Rk4::new(osc.clone(), 0.0, y0, 1.0, h).unwrap_err();
+        let err = Rk4::new(&mut osc, 0.0, &y0, 1.0, h).unwrap_err();
         assert!(
             matches!(err, SimError::InvalidStepSize { name: "h", .. }),
             "{err:?}"
         );
     }
     let err = Dopri5::new(
-        osc.clone(),
+        &mut osc,
         0.0,
-        y0,
+        &y0,
         1.0,
         Dopri5Options {
             h_max: 0.0,
@@ -178,7 +182,7 @@ fn invalid_options_are_rejected() {
     ));
     let mut m = osc.clone();
     let opts = SimOptions::new(dopri(1.0), 1.0).with_output(OutputGrid::Uniform { dt: 0.0 });
-    let err = simulate(&mut m, 0.0, [1.0], [0.0], &opts).unwrap_err();
+    let err = simulate(&mut m, 0.0, &[1.0], &[0.0], &opts).unwrap_err();
     assert!(matches!(err, SimError::InvalidOption { name: "dt", .. }));
 }
 
@@ -187,10 +191,10 @@ fn blow_up_ends_in_step_size_underflow_before_the_singularity() {
     // x = 1 / (1 - t)^2 is infinite at t = 1; the steps shrink with 1 - t
     // until they are below the resolution of t.
     // (With the divergence check off: see the next test.)
-    let mut m = BlowUp;
+    let mut m = Model::new(BlowUp);
     let mut opts = SimOptions::new(dopri(f64::INFINITY), 2.0);
     opts.divergence = f64::INFINITY;
-    let err = simulate(&mut m, 0.0, [1.0], [2.0], &opts).unwrap_err();
+    let err = simulate(&mut m, 0.0, &[1.0], &[2.0], &opts).unwrap_err();
     match err {
         SimError::StepSizeUnderflow { t, h } => {
             assert!(t < 1.0 && t > 0.99, "t = {t}");
@@ -205,9 +209,9 @@ fn blow_up_is_reported_as_divergence_on_the_first_state_past_the_bound() {
     // The rate 2 / (1 - t)^3 passes 1e4 (ten thousand half-widths of its
     // sampling range +-1) at 1 - t = (2e-4)^(1/3), t = 0.9415: the first
     // accepted state beyond ends the run, on the exact solution.
-    let mut m = BlowUp;
+    let mut m = Model::new(BlowUp);
     let opts = SimOptions::new(dopri(f64::INFINITY), 2.0);
-    let err = simulate(&mut m, 0.0, [1.0], [2.0], &opts).unwrap_err();
+    let err = simulate(&mut m, 0.0, &[1.0], &[2.0], &opts).unwrap_err();
     match err {
         SimError::Diverged {
             t,
@@ -222,7 +226,7 @@ fn blow_up_is_reported_as_divergence_on_the_first_state_past_the_bound() {
             let t_cross = 1.0 - 2e-4f64.cbrt();
             assert!(t >= t_cross && t < t_cross + 0.01, "t = {t}");
             assert_eq!(
-                (index, name, quantity, range),
+                (index, name.as_str(), quantity, range),
                 (0, "x", Quantity::Rate, (-1.0, 1.0))
             );
             assert_eq!(value, qd[0]);
@@ -236,10 +240,10 @@ fn blow_up_is_reported_as_divergence_on_the_first_state_past_the_bound() {
 
 #[test]
 fn too_many_steps() {
-    let mut osc = Oscillator::new(1.0, 1.0, 0.0);
+    let mut osc = Model::new(Oscillator::new(1.0, 1.0, 0.0));
     let mut opts = SimOptions::new(Integrator::Rk4 { h: 0.01 }, 10.0);
     opts.max_steps = 50;
-    let err = simulate(&mut osc, 0.0, [1.0], [0.0], &opts).unwrap_err();
+    let err = simulate(&mut osc, 0.0, &[1.0], &[0.0], &opts).unwrap_err();
     match err {
         SimError::TooManySteps { t, steps } => {
             assert_eq!(steps, 50);

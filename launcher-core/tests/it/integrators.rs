@@ -1,7 +1,7 @@
 //! RK4 and DOPRI5 against closed-form solutions: order, tolerance
 //! proportionality, dense output, energy conservation.
 
-use crate::support::{run_to_end, CartPendulum, Oscillator, SpringPendulum};
+use crate::support::{energy, run_to_end, CartPendulum, Oscillator, SpringPendulum};
 use launcher_core::{
     simulate, Dopri5, Dopri5Options, Integrator, Model, Rk4, SimOptions, State, StepOutcome,
     Stepper,
@@ -11,13 +11,15 @@ use launcher_core::{
 fn rk4_error(h: f64, t_end: f64) -> f64 {
     let osc = Oscillator::new(1.0, 4.0, 0.0);
     let (x0, v0) = (1.0, 0.5);
-    let mut st = Rk4::new(osc.clone(), 0.0, State::new([x0], [v0]), t_end, h).unwrap();
+    let mut model = Model::new(osc.clone());
+    let y0 = State::new(&[x0], &[v0]);
+    let mut st = Rk4::new(&mut model, 0.0, &y0, t_end, h).unwrap();
     st.set_events_enabled(false);
     run_to_end(&mut st);
     assert_eq!(st.t(), t_end);
     let (x, v) = osc.exact(x0, v0, t_end);
     let y = st.state();
-    (y.q[0] - x).abs().max((y.qd[0] - v).abs())
+    (y.q()[0] - x).abs().max((y.qd()[0] - v).abs())
 }
 
 #[test]
@@ -40,8 +42,9 @@ fn rk4_converges_with_order_four() {
 
 #[test]
 fn rk4_counts_four_evaluations_per_step() {
-    let osc = Oscillator::new(1.0, 4.0, 0.0);
-    let mut st = Rk4::new(osc, 0.0, State::new([1.0], [0.0]), 1.0, 0.01).unwrap();
+    let mut osc = Model::new(Oscillator::new(1.0, 4.0, 0.0));
+    let y0 = State::new(&[1.0], &[0.0]);
+    let mut st = Rk4::new(&mut osc, 0.0, &y0, 1.0, 0.01).unwrap();
     st.set_events_enabled(false);
     run_to_end(&mut st);
     let s = st.stats();
@@ -53,14 +56,16 @@ fn rk4_counts_four_evaluations_per_step() {
 fn dopri_error(osc: &Oscillator, rtol: f64, t_end: f64) -> (f64, usize) {
     let (x0, v0) = (1.0, -0.3);
     let opts = Dopri5Options::with_tolerances(rtol, rtol);
-    let mut st = Dopri5::new(osc.clone(), 0.0, State::new([x0], [v0]), t_end, opts).unwrap();
+    let mut model = Model::new(osc.clone());
+    let y0 = State::new(&[x0], &[v0]);
+    let mut st = Dopri5::new(&mut model, 0.0, &y0, t_end, opts).unwrap();
     st.set_events_enabled(false);
     run_to_end(&mut st);
     assert_eq!(st.t(), t_end);
     let (x, v) = osc.exact(x0, v0, t_end);
     let y = st.state();
     (
-        (y.q[0] - x).abs().max((y.qd[0] - v).abs()),
+        (y.q()[0] - x).abs().max((y.qd()[0] - v).abs()),
         st.stats().steps,
     )
 }
@@ -86,9 +91,10 @@ fn dopri5_global_error_follows_tolerance() {
 
 #[test]
 fn dopri5_counts_six_evaluations_per_attempt() {
-    let osc = Oscillator::new(1.0, 4.0, 0.0);
+    let mut osc = Model::new(Oscillator::new(1.0, 4.0, 0.0));
     let opts = Dopri5Options::with_tolerances(1e-6, 1e-6);
-    let mut st = Dopri5::new(osc, 0.0, State::new([1.0], [0.0]), 10.0, opts).unwrap();
+    let y0 = State::new(&[1.0], &[0.0]);
+    let mut st = Dopri5::new(&mut osc, 0.0, &y0, 10.0, opts).unwrap();
     st.set_events_enabled(false);
     run_to_end(&mut st);
     let s = st.stats();
@@ -114,19 +120,19 @@ fn damped_oscillator_matches_closed_form() {
             1e-9,
         ),
     ] {
-        let mut m = osc.clone();
-        let rec = simulate(&mut m, 0.0, [x0], [v0], &SimOptions::new(integrator, 3.0)).unwrap();
+        let mut m = Model::new(osc.clone());
+        let rec = simulate(&mut m, 0.0, &[x0], &[v0], &SimOptions::new(integrator, 3.0)).unwrap();
         let mut worst: f64 = 0.0;
         for (row, &t) in rec.times.iter().enumerate() {
             let (x, v) = osc.exact(x0, v0, t);
             worst = worst
-                .max((rec.q[row][0] - x).abs())
-                .max((rec.qd[row][0] - v).abs() / osc.omega());
+                .max((rec.q_row(row)[0] - x).abs())
+                .max((rec.qd_row(row)[0] - v).abs() / osc.omega());
         }
         assert!(worst < tol, "{integrator:?}: {worst:e}");
         // The motion really decays: the last amplitude is far below the first.
         let (x_end, _) = osc.exact(x0, v0, 3.0);
-        assert!((rec.q.last().unwrap()[0] - x_end).abs() < tol);
+        assert!((rec.last().unwrap().1[0] - x_end).abs() < tol);
     }
 }
 
@@ -136,8 +142,11 @@ fn dopri5_dense_output_is_accurate_inside_steps() {
     let (x0, v0) = (0.5, 1.0);
     let rtol = 1e-8;
     let opts = Dopri5Options::with_tolerances(rtol, rtol);
-    let mut st = Dopri5::new(osc.clone(), 0.0, State::new([x0], [v0]), 6.0, opts).unwrap();
+    let mut model = Model::new(osc.clone());
+    let y0 = State::new(&[x0], &[v0]);
+    let mut st = Dopri5::new(&mut model, 0.0, &y0, 6.0, opts).unwrap();
     st.set_events_enabled(false);
+    let mut y = State::zeros(1);
     let mut worst_inside: f64 = 0.0;
     let mut worst_end: f64 = 0.0;
     let mut longest: f64 = 0.0;
@@ -147,15 +156,16 @@ fn dopri5_dense_output_is_accurate_inside_steps() {
         longest = longest.max(b - a);
         for frac in [0.25, 0.5, 0.75] {
             let t = a + frac * (b - a);
-            let y = st.interpolate(t).unwrap();
+            st.interpolate(t, &mut y).unwrap();
             let (x, _) = osc.exact(x0, v0, t);
-            worst_inside = worst_inside.max((y.q[0] - x).abs());
+            worst_inside = worst_inside.max((y.q()[0] - x).abs());
         }
         let (x, _) = osc.exact(x0, v0, b);
-        worst_end = worst_end.max((st.state().q[0] - x).abs());
+        worst_end = worst_end.max((st.state().q()[0] - x).abs());
         // The interpolant hits the step ends.
-        assert_eq!(st.interpolate(b).unwrap().q[0], st.state().q[0]);
-        assert!(st.interpolate(b + 1e-3).is_err());
+        st.interpolate(b, &mut y).unwrap();
+        assert_eq!(y.q()[0], st.state().q()[0]);
+        assert!(st.interpolate(b + 1e-3, &mut y).is_err());
         if outcome == StepOutcome::StopTime {
             break;
         }
@@ -173,10 +183,10 @@ fn dopri5_dense_output_is_accurate_inside_steps() {
 fn energy_is_conserved_for_nonlinear_models() {
     // Spring pendulum swinging wide (theta up to 1 rad), diagonal but
     // configuration-dependent mass matrix.
-    let mut sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 0.0);
     let q0 = [1.3, 1.0];
     let qd0 = [0.0, 0.5];
-    let e0 = sp.energy(&q0, &qd0);
+    let e0 = energy(&mut sp, &q0, &qd0);
     let opts = SimOptions::new(
         Integrator::Dopri5 {
             rtol: 1e-11,
@@ -186,24 +196,21 @@ fn energy_is_conserved_for_nonlinear_models() {
         },
         10.0,
     );
-    let rec = simulate(&mut sp, 0.0, q0, qd0, &opts).unwrap();
-    let drift = rec
-        .q
-        .iter()
-        .zip(&rec.qd)
-        .map(|(q, qd)| (sp.energy(q, qd) - e0).abs() / e0.abs())
+    let rec = simulate(&mut sp, 0.0, &q0, &qd0, &opts).unwrap();
+    let drift = (0..rec.len())
+        .map(|r| (energy(&mut sp, rec.q_row(r), rec.qd_row(r)) - e0).abs() / e0.abs())
         .fold(0.0, f64::max);
     assert!(drift < 1e-9, "spring pendulum energy drift {drift:e}");
     let theta = rec.summary(None).coordinates[1].unwrap();
     assert!(theta.max > 0.9 && theta.min < -0.9, "{theta:?}");
 
     // Cart with pendulum: non-diagonal mass matrix, RK4.
-    let mut cp = CartPendulum::new();
+    let mut cp = CartPendulum::model();
     let q0 = [0.1, 1.2];
     let qd0 = [0.0, 0.0];
-    let e0 = cp.energy(&q0, &qd0);
+    let e0 = energy(&mut cp, &q0, &qd0);
     let opts = SimOptions::new(Integrator::Rk4 { h: 1e-3 }, 5.0);
-    let rec = simulate(&mut cp, 0.0, q0, qd0, &opts).unwrap();
+    let rec = simulate(&mut cp, 0.0, &q0, &qd0, &opts).unwrap();
     let drift = (0..rec.len())
         .map(|r| (rec.output_row(r)[0] - e0).abs() / e0.abs())
         .fold(0.0, f64::max);
@@ -217,16 +224,17 @@ fn rk4_and_dopri5_agree_on_a_coupled_nonlinear_model() {
     let q0 = [0.0, 2.0];
     let qd0 = [0.5, 0.0];
     let t_end = 3.0;
-    let mut a = CartPendulum::new();
-    let mut b = CartPendulum::new();
-    let mut rk = Rk4::new(&mut a, 0.0, State::new(q0, qd0), t_end, 5e-4).unwrap();
+    let mut a = CartPendulum::model();
+    let mut b = CartPendulum::model();
+    let y0 = State::new(&q0, &qd0);
+    let mut rk = Rk4::new(&mut a, 0.0, &y0, t_end, 5e-4).unwrap();
     run_to_end(&mut rk);
     let opts = Dopri5Options::with_tolerances(1e-12, 1e-12);
-    let mut dp = Dopri5::new(&mut b, 0.0, State::new(q0, qd0), t_end, opts).unwrap();
+    let mut dp = Dopri5::new(&mut b, 0.0, &y0, t_end, opts).unwrap();
     run_to_end(&mut dp);
     for i in 0..2 {
-        assert!((rk.state().q[i] - dp.state().q[i]).abs() < 1e-9);
-        assert!((rk.state().qd[i] - dp.state().qd[i]).abs() < 1e-8);
+        assert!((rk.state().q()[i] - dp.state().q()[i]).abs() < 1e-9);
+        assert!((rk.state().qd()[i] - dp.state().qd()[i]).abs() < 1e-8);
     }
     assert!(dp.stats().steps < rk.stats().steps / 5);
     assert!(a.info().name == "cart_pendulum");

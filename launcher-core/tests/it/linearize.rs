@@ -12,7 +12,7 @@ fn close(a: f64, b: f64) -> bool {
 #[test]
 fn mass_spring_frequency() {
     let (m, k) = (2.0, 50.0);
-    let f = natural_frequencies(&Oscillator::new(m, k, 0.3), 0.0, &[0.0]).unwrap();
+    let f = natural_frequencies(&mut Model::new(Oscillator::new(m, k, 0.3)), 0.0, &[0.0]).unwrap();
     assert_eq!(f.len(), 1);
     assert!(close(f[0], (k / m).sqrt() / (2.0 * PI)), "{f:?}");
 }
@@ -31,8 +31,8 @@ fn chain_closed_form(m1: f64, m2: f64, k1: f64, k2: f64) -> [f64; 2] {
 #[test]
 fn two_mass_chain_frequencies_and_modes() {
     let (m1, m2, k1, k2) = (1.0, 2.0, 100.0, 50.0);
-    let chain = Chain2::new(m1, m2, k1, k2);
-    let lin = linearize(&chain, 0.0, &[0.0, 0.0]);
+    let mut chain = Model::new(Chain2::new(m1, m2, k1, k2));
+    let lin = linearize(&mut chain, 0.0, &[0.0, 0.0]);
     let modes = lin.modes().unwrap();
     let exact = chain_closed_form(m1, m2, k1, k2);
     assert!(
@@ -51,8 +51,8 @@ fn two_mass_chain_frequencies_and_modes() {
         let mass = m1 * x[0] * x[0] + m2 * x[1] * x[1];
         assert!((mass - 1.0).abs() < 1e-12);
         for r in 0..2 {
-            let kx = lin.stiffness[r][0] * x[0] + lin.stiffness[r][1] * x[1];
-            let ax = lin.mass[r][0] * x[0] + lin.mass[r][1] * x[1];
+            let kx = lin.stiffness[(r, 0)] * x[0] + lin.stiffness[(r, 1)] * x[1];
+            let ax = lin.mass[(r, 0)] * x[0] + lin.mass[(r, 1)] * x[1];
             assert!((kx - w2 * ax).abs() < 1e-10);
         }
     }
@@ -63,9 +63,9 @@ fn two_mass_chain_frequencies_and_modes() {
 #[test]
 fn frozen_coordinates_are_excluded() {
     let (m1, m2, k1, k2) = (1.0, 2.0, 100.0, 50.0);
-    let mut chain = Chain2::new(m1, m2, k1, k2);
+    let mut chain = Model::new(Chain2::new(m1, m2, k1, k2));
     chain.set_phase(1); // x1 held
-    let lin = linearize(&chain, 0.0, &[0.0, 0.0]);
+    let lin = linearize(&mut chain, 0.0, &[0.0, 0.0]);
     assert_eq!(lin.frozen, vec![0]);
     let modes = lin.modes().unwrap();
     assert_eq!(modes.frequencies_hz.len(), 1);
@@ -79,9 +79,9 @@ fn frozen_coordinates_are_excluded() {
 #[test]
 fn spring_pendulum_at_rest_has_spring_and_pendulum_modes() {
     let (m, k, l0, g) = (2.0, 50.0, 1.0, 9.81);
-    let sp = SpringPendulum::new(m, k, l0, g, 0.0);
+    let mut sp = SpringPendulum::model(m, k, l0, g, 0.0);
     let r_eq = l0 + m * g / k;
-    let f = natural_frequencies(&sp, 0.0, &[r_eq, 0.0]).unwrap();
+    let f = natural_frequencies(&mut sp, 0.0, &[r_eq, 0.0]).unwrap();
     let pendulum = (g / r_eq).sqrt() / (2.0 * PI);
     let spring = (k / m).sqrt() / (2.0 * PI);
     assert!(close(f[0], pendulum), "{f:?}");
@@ -92,7 +92,7 @@ fn spring_pendulum_at_rest_has_spring_and_pendulum_modes() {
 fn cart_pendulum_with_coupled_mass_matrix() {
     let cp = CartPendulum::new();
     let (mc, m, l, k, g) = (cp.mc, cp.m, cp.l, cp.k, cp.g);
-    let f = natural_frequencies(&cp, 0.0, &[0.0, 0.0]).unwrap();
+    let f = natural_frequencies(&mut Model::new(cp), 0.0, &[0.0, 0.0]).unwrap();
     // det(K - w^2 A) = 0 with A = [[mc+m, m l], [m l, m l^2]],
     // K = diag(k, m g l): a w^4 + b w^2 + c = 0.
     let a = mc * m * l * l;
@@ -107,8 +107,8 @@ fn cart_pendulum_with_coupled_mass_matrix() {
 
 #[test]
 fn inverted_pendulum_is_flagged_unstable() {
-    let cp = CartPendulum::new();
-    let modes = linearize(&cp, 0.0, &[0.0, PI]).modes().unwrap();
+    let mut cp = CartPendulum::model();
+    let modes = linearize(&mut cp, 0.0, &[0.0, PI]).modes().unwrap();
     assert!(modes.eigenvalues[0] < 0.0);
     assert!(modes.frequencies_hz[0] < 0.0);
     assert!(modes.frequencies_hz[1] > 0.0);

@@ -7,19 +7,25 @@ use std::f64::consts::TAU;
 
 use launcher_core::modes::{is_rigid_body, undamped_frequency_hz, Complex};
 use launcher_core::{damped_modes, DampedModes, Linearization, ModeKind};
+use nalgebra::DMatrix;
+
+/// The matrix of the rows `m`.
+fn matrix<const N: usize>(m: &[[f64; N]; N]) -> DMatrix<f64> {
+    DMatrix::from_fn(N, N, |r, c| m[r][c])
+}
 
 fn lin<const N: usize>(
     mass: [[f64; N]; N],
     damping: [[f64; N]; N],
     stiffness: [[f64; N]; N],
     frozen: Vec<usize>,
-) -> Linearization<N> {
+) -> Linearization {
     Linearization {
         t: 0.0,
-        q: [0.0; N],
-        mass,
-        stiffness,
-        damping,
+        q: vec![0.0; N],
+        mass: matrix(&mass),
+        stiffness: matrix(&stiffness),
+        damping: matrix(&damping),
         frozen,
     }
 }
@@ -34,24 +40,26 @@ fn close(what: &str, got: f64, want: f64, tol: f64) {
 
 /// `(s^2 A + s C + K) x` for a complex `s` and shape, in the rows of the
 /// free coordinates (a frozen row is the force that holds its coordinate).
-fn apply<const N: usize>(
-    l: &Linearization<N>,
-    s: Complex<f64>,
-    x: &[Complex<f64>],
-) -> [Complex<f64>; N] {
-    std::array::from_fn(|r| {
-        if l.frozen.contains(&r) {
-            return Complex::new(0.0, 0.0);
-        }
-        (0..N)
-            .map(|k| (s * s * l.mass[r][k] + s * l.damping[r][k] + l.stiffness[r][k]) * x[k])
-            .sum()
-    })
+fn apply(l: &Linearization, s: Complex<f64>, x: &[Complex<f64>]) -> Vec<Complex<f64>> {
+    let n = l.dim();
+    (0..n)
+        .map(|r| {
+            if l.frozen.contains(&r) {
+                return Complex::new(0.0, 0.0);
+            }
+            (0..n)
+                .map(|k| {
+                    (s * s * l.mass[(r, k)] + s * l.damping[(r, k)] + l.stiffness[(r, k)]) * x[k]
+                })
+                .sum()
+        })
+        .collect()
 }
 
 /// Every mode satisfies its equation to rounding, independently of the
 /// residual the analysis reports.
-fn check_residuals<const N: usize>(l: &Linearization<N>, modes: &DampedModes<N>) {
+fn check_residuals(l: &Linearization, modes: &DampedModes) {
+    let n = l.dim();
     for (i, m) in modes.modes.iter().enumerate() {
         let r = apply(l, m.eigenvalue, &m.shape);
         let size: f64 = m.shape.iter().map(|z| z.norm()).fold(0.0, f64::max);
@@ -65,10 +73,10 @@ fn check_residuals<const N: usize>(l: &Linearization<N>, modes: &DampedModes<N>)
             m.residual
         );
         // Unit modal mass and kinetic-energy shares that add up to one.
-        let mass: f64 = (0..N)
+        let mass: f64 = (0..n)
             .map(|r| {
-                (0..N)
-                    .map(|k| (m.shape[r].conj() * l.mass[r][k] * m.shape[k]).re)
+                (0..n)
+                    .map(|k| (m.shape[r].conj() * l.mass[(r, k)] * m.shape[k]).re)
                     .sum::<f64>()
             })
             .sum();

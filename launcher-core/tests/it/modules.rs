@@ -1,6 +1,7 @@
-//! The crate's modules import one another without cycles: the state and
-//! the errors are leaves, `solve` is pure linear algebra, and every other
-//! module sits above what it uses.
+//! The crate's modules import one another without cycles: the
+//! description and the state are leaves, the errors and the phase machine
+//! know the description alone, `solve` is pure linear algebra, and every
+//! other module sits above what it uses.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -96,7 +97,7 @@ fn no_import_cycle() {
 #[test]
 fn leaves_and_pure_linear_algebra() {
     let g = import_graph();
-    for leaf in ["state", "error", "solve"] {
+    for leaf in ["info", "state", "solve"] {
         assert_eq!(
             g[leaf],
             Vec::<String>::new(),
@@ -104,8 +105,18 @@ fn leaves_and_pure_linear_algebra() {
             g[leaf]
         );
     }
-    // The model-dependent accelerations sit above the solver.
-    assert!(g["ode"].contains(&"solve".to_string()));
+    for above_info in ["error", "phases"] {
+        assert_eq!(
+            g[above_info],
+            ["info"],
+            "`{above_info}` imports {:?}",
+            g[above_info]
+        );
+    }
+    // The model-dependent accelerations sit above the solver, and the
+    // first-order system above the model.
+    assert!(g["model"].contains(&"solve".to_string()));
+    assert!(g["ode"].contains(&"model".to_string()));
 }
 
 #[test]

@@ -2,8 +2,45 @@
 //! positive definite matrices and against LU, and the cases that must fall
 //! back to LU or fail.
 
-use launcher_core::solve::{solve_cholesky, solve_linear, solve_lu, SolveMethod};
+use launcher_core::solve::{self, SolveMethod};
 use proptest::prelude::*;
+
+// The solvers work on `n * n` slices, row by row, in a caller's workspace
+// of `n * n + n` values. These wrappers give them a matrix of rows and
+// return the solution, so that the tests read as equations; the workspace
+// is filled with NaN first, so that a solver that read it before writing
+// it would fail them.
+
+/// `a` row by row.
+fn flat<const N: usize>(a: &[[f64; N]; N]) -> Vec<f64> {
+    a.iter().flatten().copied().collect()
+}
+
+/// A workspace of `n * n + n` values, every one NaN.
+fn workspace(n: usize) -> Vec<f64> {
+    vec![f64::NAN; n * n + n]
+}
+
+/// [`solve::solve_cholesky`]: the solution, or `None` if it failed.
+fn solve_cholesky<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
+    let mut x = [f64::NAN; N];
+    solve::solve_cholesky(N, &flat(a), b, &mut x, &mut workspace(N)).then_some(x)
+}
+
+/// [`solve::solve_lu`]: the solution, or `None` if it failed.
+fn solve_lu<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
+    let mut x = [f64::NAN; N];
+    solve::solve_lu(N, &flat(a), b, &mut x, &mut workspace(N)).then_some(x)
+}
+
+/// [`solve::solve_linear`]: the solution and the method, or `None`.
+fn solve_linear<const N: usize>(
+    a: &[[f64; N]; N],
+    b: &[f64; N],
+) -> Option<([f64; N], SolveMethod)> {
+    let mut x = [f64::NAN; N];
+    solve::solve_linear(N, &flat(a), b, &mut x, &mut workspace(N)).map(|m| (x, m))
+}
 
 fn inf_norm<const N: usize>(x: &[f64; N]) -> f64 {
     x.iter().fold(0.0, |m, v| m.max(v.abs()))

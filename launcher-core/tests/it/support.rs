@@ -1,121 +1,128 @@
-//! Hand-written models implementing `Model<N>` for the integration tests,
+//! Hand-written models implementing `Equations` for the integration tests,
 //! with closed-form solutions where they exist. Each gives what defines it
 //! (mass matrix, right-hand side, potential and its gradient, dissipation,
 //! forces, outputs, events) and leaves the rest to the trait's defaults;
 //! exact Jacobians and Hessians are written out where the linearization
 //! tests compare with closed forms to 1e-12.
+//!
+//! Matrices are `n * n` slices, row by row. A model with several phases
+//! keeps the set of equations the `Model` selects (`select`, the phase's
+//! own set) and writes the identity rows of the coordinates its phase
+//! freezes, as generated code does; which phase it is in, what an event
+//! does and which coordinates are frozen is the `Model`'s phase machine,
+//! from the description.
 
 #![allow(dead_code)]
 
-use launcher_core::{CoordInfo, Direction, EventInfo, Model, ModelInfo, OutputInfo, PhaseInfo};
+use std::sync::{Arc, LazyLock};
 
-pub const fn coord(name: &'static str) -> CoordInfo {
-    CoordInfo {
-        name,
-        unit: "",
-        description: "",
-        range: (-1.0, 1.0),
-        rate_range: (-1.0, 1.0),
-        start: None,
-    }
+use launcher_core::{
+    CoordInfo, Direction, Equations, EventInfo, Model, ModelInfo, OutputInfo, PhaseInfo,
+};
+
+pub fn coord(name: &str) -> CoordInfo {
+    CoordInfo::new(name)
 }
 
-const fn output(name: &'static str) -> OutputInfo {
-    OutputInfo {
-        name,
-        unit: "",
-        description: "",
-    }
+fn output(name: &str) -> OutputInfo {
+    OutputInfo::new(name)
 }
 
-const fn event(
-    name: &'static str,
+fn event(
+    name: &str,
     direction: Direction,
     from_phase: Option<usize>,
     to_phase: Option<usize>,
     terminal: bool,
 ) -> EventInfo {
-    EventInfo {
-        name,
-        description: "",
-        direction,
-        from_phase,
-        to_phase,
-        terminal,
-    }
+    EventInfo::new(name, direction, from_phase, to_phase, terminal)
 }
 
-const fn phase(name: &'static str, frozen: &'static [usize]) -> PhaseInfo {
-    PhaseInfo {
-        name,
-        description: "",
-        frozen,
-    }
+fn phase(name: &str, frozen: &[usize]) -> PhaseInfo {
+    PhaseInfo::new(name, frozen)
 }
 
-const MAIN: &[PhaseInfo] = &[phase("main", &[])];
-
-/// Identity rows/columns of `a` for `frozen`.
-fn freeze_matrix<const N: usize>(frozen: &[usize], a: &mut [[f64; N]; N]) {
+/// Identity rows/columns of the `n * n` matrix `a` for `frozen`.
+fn freeze_matrix(frozen: &[usize], a: &mut [f64]) {
+    let n = (a.len() as f64).sqrt() as usize;
     for &i in frozen {
-        for j in 0..N {
-            a[i][j] = 0.0;
-            a[j][i] = 0.0;
+        for j in 0..n {
+            a[i * n + j] = 0.0;
+            a[j * n + i] = 0.0;
         }
-        a[i][i] = 1.0;
+        a[i * n + i] = 1.0;
     }
 }
 
 /// Zero entries of `s` for `frozen`.
-fn freeze_vector<const N: usize>(frozen: &[usize], s: &mut [f64; N]) {
+fn freeze_vector(frozen: &[usize], s: &mut [f64]) {
     for &i in frozen {
         s[i] = 0.0;
     }
 }
 
-/// Zero rows and columns of a Jacobian for `frozen`.
-fn freeze_jacobian<const N: usize>(frozen: &[usize], j: &mut [[f64; N]; N]) {
+/// Zero rows and columns of an `n * n` Jacobian for `frozen`.
+fn freeze_jacobian(frozen: &[usize], j: &mut [f64]) {
+    let n = (j.len() as f64).sqrt() as usize;
     for &i in frozen {
-        for k in 0..N {
-            j[i][k] = 0.0;
-            j[k][i] = 0.0;
+        for k in 0..n {
+            j[i * n + k] = 0.0;
+            j[k * n + i] = 0.0;
         }
     }
+}
+
+/// The equations of `model` as `E` (the type it was made of).
+pub fn equations<E: 'static>(model: &Model) -> &E {
+    model
+        .equations()
+        .as_any()
+        .downcast_ref::<E>()
+        .expect("the model's equations are of another type")
+}
+
+/// Total energy `T + V` at `(q, qd)`, at `t = 0`.
+pub fn energy(model: &mut Model, q: &[f64], qd: &[f64]) -> f64 {
+    model.kinetic_energy(0.0, q, qd) + model.potential_energy(0.0, q)
 }
 
 // ---------------------------------------------------------------------------
 // Oscillator: m x'' + c x' + k x = 0.
 
 /// Oscillator with the event `down` (x crosses zero downwards, not terminal).
-pub static OSC_INFO: ModelInfo = ModelInfo {
-    name: "oscillator",
-    description: "mass-spring-damper",
-    params: &[],
-    coordinates: &[coord("x")],
-    outputs: &[output("spring_force"), output("energy")],
-    events: &[event("down", Direction::Falling, None, None, false)],
-    phases: MAIN,
-};
+pub static OSC_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "mass-spring-damper".into(),
+        coordinates: vec![coord("x")],
+        outputs: vec![output("spring_force"), output("energy")],
+        events: vec![event("down", Direction::Falling, None, None, false)],
+        ..ModelInfo::new("oscillator")
+    })
+});
 
 /// Oscillator whose `down` event is terminal.
-pub static OSC_TERMINAL_INFO: ModelInfo = ModelInfo {
-    name: "oscillator_terminal",
-    description: "mass-spring-damper, stops at the first downward zero",
-    events: &[event("down", Direction::Falling, None, None, true)],
-    ..OSC_INFO
-};
+pub static OSC_TERMINAL_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        name: "oscillator_terminal".into(),
+        description: "mass-spring-damper, stops at the first downward zero".into(),
+        events: vec![event("down", Direction::Falling, None, None, true)],
+        ..ModelInfo::clone(&OSC_INFO)
+    })
+});
 
 /// Oscillator with two events on the same zero: `down` (falling, goes on)
 /// and `zero` (either way, terminal).
-pub static OSC_TWO_INFO: ModelInfo = ModelInfo {
-    name: "oscillator_two_events",
-    description: "two events at the same time",
-    events: &[
-        event("down", Direction::Falling, None, None, false),
-        event("zero", Direction::Either, None, None, true),
-    ],
-    ..OSC_INFO
-};
+pub static OSC_TWO_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        name: "oscillator_two_events".into(),
+        description: "two events at the same time".into(),
+        events: vec![
+            event("down", Direction::Falling, None, None, false),
+            event("zero", Direction::Either, None, None, true),
+        ],
+        ..ModelInfo::clone(&OSC_INFO)
+    })
+});
 
 /// Mass-spring-damper; with `nan_after` its right-hand side is NaN after
 /// that time.
@@ -125,7 +132,7 @@ pub struct Oscillator {
     pub k: f64,
     pub c: f64,
     pub nan_after: Option<f64>,
-    pub info: &'static ModelInfo,
+    pub info: Arc<ModelInfo>,
 }
 
 impl Oscillator {
@@ -135,7 +142,15 @@ impl Oscillator {
             k,
             c,
             nan_after: None,
-            info: &OSC_INFO,
+            info: OSC_INFO.clone(),
+        }
+    }
+
+    /// The same oscillator described by `info` (another set of events).
+    pub fn with_info(self, info: &Arc<ModelInfo>) -> Self {
+        Self {
+            info: info.clone(),
+            ..self
         }
     }
 
@@ -160,45 +175,45 @@ impl Oscillator {
     }
 }
 
-impl Model<1> for Oscillator {
-    fn info(&self) -> &'static ModelInfo {
-        self.info
+impl Equations for Oscillator {
+    fn info(&self) -> &Arc<ModelInfo> {
+        &self.info
     }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = self.m;
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a[0] = self.m;
     }
-    fn rhs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1], s: &mut [f64; 1]) {
+    fn rhs(&mut self, t: f64, q: &[f64], qd: &[f64], s: &mut [f64]) {
         s[0] = -self.k * q[0] - self.c * qd[0];
         if self.nan_after.is_some_and(|tn| t > tn) {
             s[0] = f64::NAN;
         }
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         g[0] = self.k * q[0];
     }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 1], h: &mut [[f64; 1]; 1]) {
-        h[0][0] = self.k;
+    fn potential_hessian(&mut self, _t: f64, _q: &[f64], h: &mut [f64]) {
+        h[0] = self.k;
     }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = -self.k;
+    fn rhs_jacobian_q(&mut self, _t: f64, _q: &[f64], _qd: &[f64], j: &mut [f64]) {
+        j[0] = -self.k;
     }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], j: &mut [[f64; 1]; 1]) {
-        j[0][0] = -self.c;
+    fn rhs_jacobian_qd(&mut self, _t: f64, _q: &[f64], _qd: &[f64], j: &mut [f64]) {
+        j[0] = -self.c;
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * self.k * q[0] * q[0]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 1], qd: &[f64; 1]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], qd: &[f64]) -> f64 {
         0.5 * self.c * qd[0] * qd[0]
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         f[0] = 0.0;
     }
-    fn outputs(&self, t: f64, q: &[f64; 1], qd: &[f64; 1], out: &mut [f64]) {
+    fn outputs(&mut self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) {
         out[0] = -self.k * q[0];
         out[1] = self.kinetic_energy(t, q, qd) + self.potential_energy(t, q);
     }
-    fn events(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], out: &mut [f64]) {
+    fn events(&mut self, _t: f64, q: &[f64], _qd: &[f64], out: &mut [f64]) {
         // Every event of every oscillator variant watches x.
         out.fill(q[0]);
     }
@@ -208,15 +223,15 @@ impl Model<1> for Oscillator {
 // Spring pendulum in polar coordinates (r, theta), with a constant
 // horizontal force fx. Phase 1 freezes theta.
 
-pub static SPRING_PENDULUM_INFO: ModelInfo = ModelInfo {
-    name: "spring_pendulum",
-    description: "point mass on a linear spring, swinging under gravity",
-    params: &[],
-    coordinates: &[coord("r"), coord("theta")],
-    outputs: &[output("x"), output("y"), output("energy")],
-    events: &[],
-    phases: &[phase("free", &[]), phase("radial", &[1])],
-};
+pub static SPRING_PENDULUM_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "point mass on a linear spring, swinging under gravity".into(),
+        coordinates: vec![coord("r"), coord("theta")],
+        outputs: vec![output("x"), output("y"), output("energy")],
+        phases: vec![phase("free", &[]), phase("radial", &[1])],
+        ..ModelInfo::new("spring_pendulum")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct SpringPendulum {
@@ -225,6 +240,7 @@ pub struct SpringPendulum {
     pub l0: f64,
     pub g: f64,
     pub fx: f64,
+    /// The set of equations in use: the phase's.
     pub phase: usize,
 }
 
@@ -240,31 +256,28 @@ impl SpringPendulum {
         }
     }
 
-    fn frozen(&self) -> &'static [usize] {
-        SPRING_PENDULUM_INFO.phases[self.phase].frozen
+    /// The model of these equations.
+    pub fn model(m: f64, k: f64, l0: f64, g: f64, fx: f64) -> Model {
+        Model::new(Self::new(m, k, l0, g, fx))
     }
 
-    /// Total energy `T + V` (conserved: no damping, conservative forces).
-    pub fn energy(&self, q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        self.kinetic_energy(0.0, q, qd) + self.potential_energy(0.0, q)
+    fn frozen(&self) -> &'static [usize] {
+        &SPRING_PENDULUM_INFO.phases[self.phase].frozen
     }
 }
 
-impl Model<2> for SpringPendulum {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for SpringPendulum {
+    fn info(&self) -> &Arc<ModelInfo> {
         &SPRING_PENDULUM_INFO
     }
-    fn phase(&self) -> usize {
-        self.phase
+    fn select(&mut self, set: usize) {
+        self.phase = set;
     }
-    fn set_phase(&mut self, phase: usize) {
-        self.phase = phase;
-    }
-    fn mass_matrix(&self, _t: f64, q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
-        *a = [[self.m, 0.0], [0.0, self.m * q[0] * q[0]]];
+    fn mass_matrix(&mut self, _t: f64, q: &[f64], a: &mut [f64]) {
+        a.copy_from_slice(&[self.m, 0.0, 0.0, self.m * q[0] * q[0]]);
         freeze_matrix(self.frozen(), a);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], s: &mut [f64; 2]) {
+    fn rhs(&mut self, _t: f64, q: &[f64], qd: &[f64], s: &mut [f64]) {
         let (r, th) = (q[0], q[1]);
         let (rd, thd) = (qd[0], qd[1]);
         let (sn, cs) = th.sin_cos();
@@ -273,74 +286,74 @@ impl Model<2> for SpringPendulum {
         s[1] = -2.0 * m * r * rd * thd - m * g * r * sn + fx * r * cs;
         freeze_vector(self.frozen(), s);
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         let (r, th) = (q[0], q[1]);
         let (sn, cs) = th.sin_cos();
         g[0] = self.k * (r - self.l0) - self.m * self.g * cs - self.fx * sn;
         g[1] = self.m * self.g * r * sn - self.fx * r * cs;
         freeze_vector(self.frozen(), g);
     }
-    fn potential_hessian(&self, _t: f64, q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
+    fn potential_hessian(&mut self, _t: f64, q: &[f64], h: &mut [f64]) {
         let (r, th) = (q[0], q[1]);
         let (sn, cs) = th.sin_cos();
         let mg = self.m * self.g;
         let rt = mg * sn - self.fx * cs;
-        *h = [[self.k, rt], [rt, mg * r * cs + self.fx * r * sn]];
+        h.copy_from_slice(&[self.k, rt, rt, mg * r * cs + self.fx * r * sn]);
         freeze_matrix(self.frozen(), h);
     }
-    fn rhs_jacobian_q(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
+    fn rhs_jacobian_q(&mut self, _t: f64, q: &[f64], qd: &[f64], j: &mut [f64]) {
         let (r, th) = (q[0], q[1]);
         let (rd, thd) = (qd[0], qd[1]);
         let (sn, cs) = th.sin_cos();
         let (m, g, fx) = (self.m, self.g, self.fx);
-        *j = [
-            [m * thd * thd - self.k, -m * g * sn + fx * cs],
-            [
-                -2.0 * m * rd * thd - m * g * sn + fx * cs,
-                -m * g * r * cs - fx * r * sn,
-            ],
-        ];
+        j.copy_from_slice(&[
+            m * thd * thd - self.k,
+            -m * g * sn + fx * cs,
+            -2.0 * m * rd * thd - m * g * sn + fx * cs,
+            -m * g * r * cs - fx * r * sn,
+        ]);
         freeze_jacobian(self.frozen(), j);
     }
-    fn rhs_jacobian_qd(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
+    fn rhs_jacobian_qd(&mut self, _t: f64, q: &[f64], qd: &[f64], j: &mut [f64]) {
         let r = q[0];
         let m = self.m;
-        *j = [
-            [0.0, 2.0 * m * r * qd[1]],
-            [-2.0 * m * r * qd[1], -2.0 * m * r * qd[0]],
-        ];
+        j.copy_from_slice(&[
+            0.0,
+            2.0 * m * r * qd[1],
+            -2.0 * m * r * qd[1],
+            -2.0 * m * r * qd[0],
+        ]);
         freeze_jacobian(self.frozen(), j);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         let (r, th) = (q[0], q[1]);
         let (sn, cs) = th.sin_cos();
         0.5 * self.k * (r - self.l0).powi(2) - self.m * self.g * r * cs - self.fx * r * sn
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
-        *f = [0.0; 2];
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        f.fill(0.0);
     }
-    fn outputs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], out: &mut [f64]) {
+    fn outputs(&mut self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) {
         out[0] = q[0] * q[1].sin();
         out[1] = -q[0] * q[1].cos();
-        out[2] = self.energy(q, qd);
+        out[2] = self.kinetic_energy(t, q, qd) + self.potential_energy(t, q);
     }
 }
 
 // ---------------------------------------------------------------------------
 // Pendulum hanging from a cart on a spring: a non-diagonal mass matrix.
 
-pub static CART_PENDULUM_INFO: ModelInfo = ModelInfo {
-    name: "cart_pendulum",
-    description: "cart on a spring carrying a pendulum",
-    params: &[],
-    coordinates: &[coord("x"), coord("theta")],
-    outputs: &[output("energy")],
-    events: &[],
-    phases: MAIN,
-};
+pub static CART_PENDULUM_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "cart on a spring carrying a pendulum".into(),
+        coordinates: vec![coord("x"), coord("theta")],
+        outputs: vec![output("energy")],
+        ..ModelInfo::new("cart_pendulum")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct CartPendulum {
@@ -362,70 +375,69 @@ impl CartPendulum {
         }
     }
 
-    pub fn energy(&self, q: &[f64; 2], qd: &[f64; 2]) -> f64 {
-        self.kinetic_energy(0.0, q, qd) + self.potential_energy(0.0, q)
+    /// The model of these equations.
+    pub fn model() -> Model {
+        Model::new(Self::new())
     }
 }
 
-impl Model<2> for CartPendulum {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for CartPendulum {
+    fn info(&self) -> &Arc<ModelInfo> {
         &CART_PENDULUM_INFO
     }
-    fn mass_matrix(&self, _t: f64, q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
+    fn mass_matrix(&mut self, _t: f64, q: &[f64], a: &mut [f64]) {
         let c = self.m * self.l * q[1].cos();
-        *a = [[self.mc + self.m, c], [c, self.m * self.l * self.l]];
+        a.copy_from_slice(&[self.mc + self.m, c, c, self.m * self.l * self.l]);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], s: &mut [f64; 2]) {
+    fn rhs(&mut self, _t: f64, q: &[f64], qd: &[f64], s: &mut [f64]) {
         let sn = q[1].sin();
         s[0] = self.m * self.l * qd[1] * qd[1] * sn - self.k * q[0];
         s[1] = -self.m * self.g * self.l * sn;
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         g[0] = self.k * q[0];
         g[1] = self.m * self.g * self.l * q[1].sin();
     }
-    fn potential_hessian(&self, _t: f64, q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
-        *h = [[self.k, 0.0], [0.0, self.m * self.g * self.l * q[1].cos()]];
+    fn potential_hessian(&mut self, _t: f64, q: &[f64], h: &mut [f64]) {
+        h.copy_from_slice(&[self.k, 0.0, 0.0, self.m * self.g * self.l * q[1].cos()]);
     }
-    fn rhs_jacobian_q(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
+    fn rhs_jacobian_q(&mut self, _t: f64, q: &[f64], qd: &[f64], j: &mut [f64]) {
         let cs = q[1].cos();
-        *j = [
-            [-self.k, self.m * self.l * qd[1] * qd[1] * cs],
-            [0.0, -self.m * self.g * self.l * cs],
-        ];
+        j.copy_from_slice(&[
+            -self.k,
+            self.m * self.l * qd[1] * qd[1] * cs,
+            0.0,
+            -self.m * self.g * self.l * cs,
+        ]);
     }
-    fn rhs_jacobian_qd(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [
-            [0.0, 2.0 * self.m * self.l * qd[1] * q[1].sin()],
-            [0.0, 0.0],
-        ];
+    fn rhs_jacobian_qd(&mut self, _t: f64, q: &[f64], qd: &[f64], j: &mut [f64]) {
+        j.copy_from_slice(&[0.0, 2.0 * self.m * self.l * qd[1] * q[1].sin(), 0.0, 0.0]);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * self.k * q[0] * q[0] - self.m * self.g * self.l * q[1].cos()
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
-        *f = [0.0; 2];
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        f.fill(0.0);
     }
-    fn outputs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], out: &mut [f64]) {
-        out[0] = self.energy(q, qd);
+    fn outputs(&mut self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) {
+        out[0] = self.kinetic_energy(t, q, qd) + self.potential_energy(t, q);
     }
 }
 
 // ---------------------------------------------------------------------------
 // Two masses in a chain: ground -k1- m1 -k2- m2.
 
-pub static CHAIN_INFO: ModelInfo = ModelInfo {
-    name: "chain2",
-    description: "two masses, two springs",
-    params: &[],
-    coordinates: &[coord("x1"), coord("x2")],
-    outputs: &[],
-    events: &[],
-    phases: &[phase("free", &[]), phase("first_held", &[0])],
-};
+pub static CHAIN_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "two masses, two springs".into(),
+        coordinates: vec![coord("x1"), coord("x2")],
+        phases: vec![phase("free", &[]), phase("first_held", &[0])],
+        ..ModelInfo::new("chain2")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct Chain2 {
@@ -447,57 +459,57 @@ impl Chain2 {
         }
     }
     fn frozen(&self) -> &'static [usize] {
-        CHAIN_INFO.phases[self.phase].frozen
+        &CHAIN_INFO.phases[self.phase].frozen
     }
-    fn stiffness(&self) -> [[f64; 2]; 2] {
-        [[self.k1 + self.k2, -self.k2], [-self.k2, self.k2]]
+    fn stiffness(&self) -> [f64; 4] {
+        [self.k1 + self.k2, -self.k2, -self.k2, self.k2]
     }
 }
 
-impl Model<2> for Chain2 {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for Chain2 {
+    fn info(&self) -> &Arc<ModelInfo> {
         &CHAIN_INFO
     }
-    fn phase(&self) -> usize {
-        self.phase
+    fn select(&mut self, set: usize) {
+        self.phase = set;
     }
-    fn set_phase(&mut self, phase: usize) {
-        self.phase = phase;
-    }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
-        *a = [[self.m1, 0.0], [0.0, self.m2]];
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a.copy_from_slice(&[self.m1, 0.0, 0.0, self.m2]);
         freeze_matrix(self.frozen(), a);
     }
-    fn rhs(&self, t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
+    fn rhs(&mut self, t: f64, q: &[f64], _qd: &[f64], s: &mut [f64]) {
         self.potential_gradient(t, q, s);
-        *s = [-s[0], -s[1]];
+        for v in s.iter_mut() {
+            *v = -*v;
+        }
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         let k = self.stiffness();
-        g[0] = k[0][0] * q[0] + k[0][1] * q[1];
-        g[1] = k[1][0] * q[0] + k[1][1] * q[1];
+        g[0] = k[0] * q[0] + k[1] * q[1];
+        g[1] = k[2] * q[0] + k[3] * q[1];
         freeze_vector(self.frozen(), g);
     }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
-        *h = self.stiffness();
+    fn potential_hessian(&mut self, _t: f64, _q: &[f64], h: &mut [f64]) {
+        h.copy_from_slice(&self.stiffness());
         freeze_matrix(self.frozen(), h);
     }
-    fn rhs_jacobian_q(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        let k = self.stiffness();
-        *j = [[-k[0][0], -k[0][1]], [-k[1][0], -k[1][1]]];
+    fn rhs_jacobian_q(&mut self, _t: f64, _q: &[f64], _qd: &[f64], j: &mut [f64]) {
+        for (j, k) in j.iter_mut().zip(self.stiffness()) {
+            *j = -k;
+        }
         freeze_jacobian(self.frozen(), j);
     }
-    fn rhs_jacobian_qd(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], j: &mut [[f64; 2]; 2]) {
-        *j = [[0.0; 2]; 2];
+    fn rhs_jacobian_qd(&mut self, _t: f64, _q: &[f64], _qd: &[f64], j: &mut [f64]) {
+        j.fill(0.0);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * (self.k1 * q[0] * q[0] + self.k2 * (q[1] - q[0]).powi(2))
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
-        *f = [0.0; 2];
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        f.fill(0.0);
     }
 }
 
@@ -505,18 +517,19 @@ impl Model<2> for Chain2 {
 // A ball held at a height, released at t_release, stopped when it reaches
 // the ground (terminal).
 
-pub static BALL_INFO: ModelInfo = ModelInfo {
-    name: "ball",
-    description: "held, released at t_release, falls to the ground",
-    params: &[],
-    coordinates: &[coord("y")],
-    outputs: &[output("height")],
-    events: &[
-        event("release", Direction::Rising, Some(0), Some(1), false),
-        event("ground", Direction::Falling, Some(1), None, true),
-    ],
-    phases: &[phase("held", &[0]), phase("falling", &[])],
-};
+pub static BALL_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "held, released at t_release, falls to the ground".into(),
+        coordinates: vec![coord("y")],
+        outputs: vec![output("height")],
+        events: vec![
+            event("release", Direction::Rising, Some(0), Some(1), false),
+            event("ground", Direction::Falling, Some(1), None, true),
+        ],
+        phases: vec![phase("held", &[0]), phase("falling", &[])],
+        ..ModelInfo::new("ball")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct Ball {
@@ -535,43 +548,44 @@ impl Ball {
             phase: 0,
         }
     }
+    /// The model of a ball released at `t_release`.
+    pub fn model(t_release: f64) -> Model {
+        Model::new(Self::new(t_release))
+    }
     fn held(&self) -> bool {
         self.phase == 0
     }
 }
 
-impl Model<1> for Ball {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for Ball {
+    fn info(&self) -> &Arc<ModelInfo> {
         &BALL_INFO
     }
-    fn phase(&self) -> usize {
-        self.phase
+    fn select(&mut self, set: usize) {
+        self.phase = set;
     }
-    fn set_phase(&mut self, phase: usize) {
-        self.phase = phase;
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a[0] = if self.held() { 1.0 } else { self.m };
     }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = if self.held() { 1.0 } else { self.m };
-    }
-    fn rhs(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
+    fn rhs(&mut self, _t: f64, _q: &[f64], _qd: &[f64], s: &mut [f64]) {
         s[0] = if self.held() { 0.0 } else { -self.m * self.g };
     }
-    fn potential_gradient(&self, _t: f64, _q: &[f64; 1], g: &mut [f64; 1]) {
+    fn potential_gradient(&mut self, _t: f64, _q: &[f64], g: &mut [f64]) {
         g[0] = if self.held() { 0.0 } else { self.m * self.g };
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         self.m * self.g * q[0]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         f[0] = 0.0;
     }
-    fn outputs(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], out: &mut [f64]) {
+    fn outputs(&mut self, _t: f64, q: &[f64], _qd: &[f64], out: &mut [f64]) {
         out[0] = q[0];
     }
-    fn events(&self, t: f64, q: &[f64; 1], _qd: &[f64; 1], out: &mut [f64]) {
+    fn events(&mut self, t: f64, q: &[f64], _qd: &[f64], out: &mut [f64]) {
         out[0] = t - self.t_release;
         out[1] = q[0];
     }
@@ -583,18 +597,19 @@ impl Model<1> for Ball {
 // keeps running. The event `y_down` (y crosses zero downwards) is watched
 // in every phase and changes nothing.
 
-pub static BLOCK_INFO: ModelInfo = ModelInfo {
-    name: "block",
-    description: "block sliding to a stop, plus an independent oscillator",
-    params: &[],
-    coordinates: &[coord("x"), coord("y")],
-    outputs: &[output("x_plus_y")],
-    events: &[
-        event("stop", Direction::Rising, Some(0), Some(1), false),
-        event("y_down", Direction::Falling, None, None, false),
-    ],
-    phases: &[phase("sliding", &[]), phase("stopped", &[0])],
-};
+pub static BLOCK_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "block sliding to a stop, plus an independent oscillator".into(),
+        coordinates: vec![coord("x"), coord("y")],
+        outputs: vec![output("x_plus_y")],
+        events: vec![
+            event("stop", Direction::Rising, Some(0), Some(1), false),
+            event("y_down", Direction::Falling, None, None, false),
+        ],
+        phases: vec![phase("sliding", &[]), phase("stopped", &[0])],
+        ..ModelInfo::new("block")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct Block {
@@ -615,51 +630,52 @@ impl Block {
             phase: 0,
         }
     }
+    /// The model of these equations.
+    pub fn model() -> Model {
+        Model::new(Self::new())
+    }
     fn frozen(&self) -> &'static [usize] {
-        BLOCK_INFO.phases[self.phase].frozen
+        &BLOCK_INFO.phases[self.phase].frozen
     }
 }
 
-impl Model<2> for Block {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for Block {
+    fn info(&self) -> &Arc<ModelInfo> {
         &BLOCK_INFO
     }
-    fn phase(&self) -> usize {
-        self.phase
+    fn select(&mut self, set: usize) {
+        self.phase = set;
     }
-    fn set_phase(&mut self, phase: usize) {
-        self.phase = phase;
-    }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
-        *a = [[self.m, 0.0], [0.0, 1.0]];
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a.copy_from_slice(&[self.m, 0.0, 0.0, 1.0]);
         freeze_matrix(self.frozen(), a);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
-        *s = [self.f, -self.w * self.w * q[1]];
+    fn rhs(&mut self, _t: f64, q: &[f64], _qd: &[f64], s: &mut [f64]) {
+        s.copy_from_slice(&[self.f, -self.w * self.w * q[1]]);
         freeze_vector(self.frozen(), s);
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
-        *g = [0.0, self.w * self.w * q[1]];
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
+        g.copy_from_slice(&[0.0, self.w * self.w * q[1]]);
         freeze_vector(self.frozen(), g);
     }
-    fn potential_hessian(&self, _t: f64, _q: &[f64; 2], h: &mut [[f64; 2]; 2]) {
-        *h = [[0.0, 0.0], [0.0, self.w * self.w]];
+    fn potential_hessian(&mut self, _t: f64, _q: &[f64], h: &mut [f64]) {
+        h.copy_from_slice(&[0.0, 0.0, 0.0, self.w * self.w]);
         freeze_matrix(self.frozen(), h);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * self.w * self.w * q[1] * q[1]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
-        *f = [self.f, 0.0];
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        f.copy_from_slice(&[self.f, 0.0]);
         freeze_vector(self.frozen(), f);
     }
-    fn outputs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], out: &mut [f64]) {
+    fn outputs(&mut self, _t: f64, q: &[f64], _qd: &[f64], out: &mut [f64]) {
         out[0] = q[0] + q[1];
     }
-    fn events(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], out: &mut [f64]) {
+    fn events(&mut self, _t: f64, q: &[f64], _qd: &[f64], out: &mut [f64]) {
         out[0] = q[0] - self.l;
         out[1] = q[1];
     }
@@ -669,43 +685,41 @@ impl Model<2> for Block {
 // A model whose second mass vanishes from t_singular on:
 // A = diag(1, 1 if t < ts else 0).
 
-pub static VANISHING_INFO: ModelInfo = ModelInfo {
-    name: "vanishing_mass",
-    description: "the mass of the second coordinate drops to zero",
-    params: &[],
-    coordinates: &[coord("a"), coord("b")],
-    outputs: &[],
-    events: &[],
-    phases: MAIN,
-};
+pub static VANISHING_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "the mass of the second coordinate drops to zero".into(),
+        coordinates: vec![coord("a"), coord("b")],
+        ..ModelInfo::new("vanishing_mass")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct VanishingMass {
     pub t_singular: f64,
 }
 
-impl Model<2> for VanishingMass {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for VanishingMass {
+    fn info(&self) -> &Arc<ModelInfo> {
         &VANISHING_INFO
     }
-    fn mass_matrix(&self, t: f64, _q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
+    fn mass_matrix(&mut self, t: f64, _q: &[f64], a: &mut [f64]) {
         let m2 = if t < self.t_singular { 1.0 } else { 0.0 };
-        *a = [[1.0, 0.0], [0.0, m2]];
+        a.copy_from_slice(&[1.0, 0.0, 0.0, m2]);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], _qd: &[f64; 2], s: &mut [f64; 2]) {
-        *s = [-q[0], 1.0];
+    fn rhs(&mut self, _t: f64, q: &[f64], _qd: &[f64], s: &mut [f64]) {
+        s.copy_from_slice(&[-q[0], 1.0]);
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
-        *g = [q[0], -1.0];
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
+        g.copy_from_slice(&[q[0], -1.0]);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * q[0] * q[0] - q[1]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
-        *f = [0.0; 2];
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
+        f.fill(0.0);
     }
 }
 
@@ -713,46 +727,44 @@ impl Model<2> for VanishingMass {
 // x'' = 6 x^2: from x(0) = 1, x'(0) = 2 the solution 1/(1 - t)^2 blows up
 // at t = 1.
 
-pub static BLOW_UP_INFO: ModelInfo = ModelInfo {
-    name: "blow_up",
-    description: "finite-time blow-up",
-    params: &[],
-    coordinates: &[coord("x")],
-    outputs: &[],
-    events: &[],
-    phases: MAIN,
-};
+pub static BLOW_UP_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "finite-time blow-up".into(),
+        coordinates: vec![coord("x")],
+        ..ModelInfo::new("blow_up")
+    })
+});
 
 #[derive(Debug, Clone)]
 pub struct BlowUp;
 
-impl Model<1> for BlowUp {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for BlowUp {
+    fn info(&self) -> &Arc<ModelInfo> {
         &BLOW_UP_INFO
     }
-    fn mass_matrix(&self, _t: f64, _q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = 1.0;
+    fn mass_matrix(&mut self, _t: f64, _q: &[f64], a: &mut [f64]) {
+        a[0] = 1.0;
     }
-    fn rhs(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
+    fn rhs(&mut self, _t: f64, q: &[f64], _qd: &[f64], s: &mut [f64]) {
         s[0] = 6.0 * q[0] * q[0];
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         g[0] = -2.0 * q[0].powi(3);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         -0.5 * q[0].powi(4)
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         f[0] = 0.0;
     }
 }
 
 /// Runs `stepper` to its stop time, applying transitions, and returns the
 /// number of events seen.
-pub fn run_to_end<const N: usize, S: launcher_core::Stepper<N>>(stepper: &mut S) -> usize {
+pub fn run_to_end<S: launcher_core::Stepper + ?Sized>(stepper: &mut S) -> usize {
     let mut events = 0;
     loop {
         match stepper.step().expect("step failed") {

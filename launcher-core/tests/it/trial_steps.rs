@@ -16,23 +16,16 @@
 //!   rejected step (the step shrinks and is retried); the run ends with that
 //!   error only when the solution itself goes there.
 
-use std::cell::Cell;
+use std::sync::{Arc, LazyLock};
 
 use launcher_core::{
-    simulate, CoordInfo, Direction, Dopri5, Dopri5Options, EventInfo, Integrator, Model, ModelInfo,
-    OutputGrid, PhaseInfo, Quantity, Rk4, SimError, SimOptions, State, StepOutcome, Stepper,
-    StopReason,
+    simulate, CoordInfo, Direction, Dopri5, Dopri5Options, Equations, EventInfo, Integrator, Model,
+    ModelInfo, OutputGrid, PhaseInfo, Quantity, Rk4, SimError, SimOptions, State, StepOutcome,
+    Stepper, StopReason,
 };
 
-const fn coord(name: &'static str) -> CoordInfo {
-    CoordInfo {
-        name,
-        unit: "",
-        description: "",
-        range: (-1.0, 1.0),
-        rate_range: (-1.0, 1.0),
-        start: None,
-    }
+fn coord(name: &str) -> CoordInfo {
+    CoordInfo::new(name)
 }
 
 // ---------------------------------------------------------------------------
@@ -42,35 +35,20 @@ const fn coord(name: &'static str) -> CoordInfo {
 // The mount breaks (its mass matrix row vanishes) beyond `|z| = z_break`,
 // far beyond anything the true motion reaches.
 
-static LAUNCH_INFO: ModelInfo = ModelInfo {
-    name: "held_launch",
-    description: "slider held, then pushed; the reaction rings a stiff mount",
-    params: &[],
-    coordinates: &[coord("x"), coord("z")],
-    outputs: &[],
-    events: &[EventInfo {
-        name: "release",
-        description: "the hold lets go at t_rel",
-        direction: Direction::Rising,
-        from_phase: Some(0),
-        to_phase: Some(1),
-        terminal: false,
-    }],
-    phases: &[
-        PhaseInfo {
-            name: "held",
-            description: "",
-            frozen: &[0],
-        },
-        PhaseInfo {
-            name: "ramp",
-            description: "",
-            frozen: &[],
-        },
-    ],
-};
+static LAUNCH_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "slider held, then pushed; the reaction rings a stiff mount".into(),
+        coordinates: vec![coord("x"), coord("z")],
+        events: vec![EventInfo {
+            description: "the hold lets go at t_rel".into(),
+            ..EventInfo::new("release", Direction::Rising, Some(0), Some(1), false)
+        }],
+        phases: vec![PhaseInfo::new("held", &[0]), PhaseInfo::new("ramp", &[])],
+        ..ModelInfo::new("held_launch")
+    })
+});
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct HeldLaunch {
     t_rel: f64,
     acc: f64,
@@ -78,9 +56,10 @@ struct HeldLaunch {
     zeta: f64,
     kappa: f64,
     z_break: f64,
+    /// The set of equations in use: the phase's.
     phase: usize,
     /// Evaluations of `A` at a state beyond `z_break`.
-    broken_evaluations: Cell<usize>,
+    broken_evaluations: usize,
 }
 
 impl HeldLaunch {
@@ -96,7 +75,7 @@ impl HeldLaunch {
             kappa: 0.01 * w * w / acc,
             z_break: 10.0,
             phase: 0,
-            broken_evaluations: Cell::new(0),
+            broken_evaluations: 0,
         }
     }
 
@@ -117,25 +96,30 @@ impl HeldLaunch {
     }
 }
 
-impl Model<2> for HeldLaunch {
-    fn info(&self) -> &'static ModelInfo {
+/// The equations of a model made of a `HeldLaunch`.
+fn held_launch(model: &Model) -> &HeldLaunch {
+    model
+        .equations()
+        .as_any()
+        .downcast_ref()
+        .expect("a HeldLaunch")
+}
+
+impl Equations for HeldLaunch {
+    fn info(&self) -> &Arc<ModelInfo> {
         &LAUNCH_INFO
     }
-    fn phase(&self) -> usize {
-        self.phase
+    fn select(&mut self, set: usize) {
+        self.phase = set;
     }
-    fn set_phase(&mut self, phase: usize) {
-        self.phase = phase;
-    }
-    fn mass_matrix(&self, _t: f64, q: &[f64; 2], a: &mut [[f64; 2]; 2]) {
+    fn mass_matrix(&mut self, _t: f64, q: &[f64], a: &mut [f64]) {
         let broken = q[1].abs() > self.z_break;
         if broken {
-            self.broken_evaluations
-                .set(self.broken_evaluations.get() + 1);
+            self.broken_evaluations += 1;
         }
-        *a = [[1.0, 0.0], [0.0, if broken { 0.0 } else { 1.0 }]];
+        a.copy_from_slice(&[1.0, 0.0, 0.0, if broken { 0.0 } else { 1.0 }]);
     }
-    fn rhs(&self, _t: f64, q: &[f64; 2], qd: &[f64; 2], s: &mut [f64; 2]) {
+    fn rhs(&mut self, _t: f64, q: &[f64], qd: &[f64], s: &mut [f64]) {
         let push = if self.held() { 0.0 } else { self.acc };
         s[0] = push;
         s[1] = -self.w * self.w * q[1] - 2.0 * self.zeta * self.w * qd[1] + self.kappa * push;
@@ -143,20 +127,20 @@ impl Model<2> for HeldLaunch {
             s[0] = 0.0;
         }
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 2], g: &mut [f64; 2]) {
-        *g = [0.0, self.w * self.w * q[1]];
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
+        g.copy_from_slice(&[0.0, self.w * self.w * q[1]]);
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 2]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * self.w * self.w * q[1] * q[1]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 2], qd: &[f64; 2]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], qd: &[f64]) -> f64 {
         self.zeta * self.w * qd[1] * qd[1]
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 2], _qd: &[f64; 2], f: &mut [f64; 2]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         let push = if self.held() { 0.0 } else { self.acc };
-        *f = [push, self.kappa * push];
+        f.copy_from_slice(&[push, self.kappa * push]);
     }
-    fn events(&self, t: f64, _q: &[f64; 2], _qd: &[f64; 2], out: &mut [f64]) {
+    fn events(&mut self, t: f64, _q: &[f64], _qd: &[f64], out: &mut [f64]) {
         out[0] = t - self.t_rel;
     }
 }
@@ -175,18 +159,19 @@ fn first_step_after_a_transition_is_chosen_afresh() {
     // Whatever the end time: the old failure was at t_end for all of these.
     for t_end in [0.3, 0.5, 0.79, 1.0, 2.0] {
         for output in [OutputGrid::EveryStep, OutputGrid::Uniform { dt: 1e-3 }] {
-            let mut m = HeldLaunch::new();
+            let launch = HeldLaunch::new();
+            let mut m = Model::new(launch.clone());
             let opts = SimOptions::new(dopri(None), t_end).with_output(output);
-            let rec = simulate(&mut m, 0.0, [0.0; 2], [0.0; 2], &opts)
+            let rec = simulate(&mut m, 0.0, &[0.0; 2], &[0.0; 2], &opts)
                 .unwrap_or_else(|e| panic!("t_end {t_end}, {output:?}: {e}"));
             assert_eq!(rec.stop, StopReason::EndTime);
             assert_eq!(rec.events.len(), 1);
-            assert!((rec.events[0].t - m.t_rel).abs() < 1e-12);
+            assert!((rec.events[0].t - launch.t_rel).abs() < 1e-12);
             assert_eq!(m.phase(), 1);
             // No evaluation, trial or not, went where the mount breaks: the
             // true motion stays within 0.02 of rest.
             assert_eq!(
-                m.broken_evaluations.get(),
+                held_launch(&m).broken_evaluations,
                 0,
                 "t_end {t_end}: a trial step left the region of the solution"
             );
@@ -194,8 +179,8 @@ fn first_step_after_a_transition_is_chosen_afresh() {
             let (t_last, q_last, _) = rec.last().unwrap();
             assert_eq!(t_last, t_end);
             for (k, &t) in rec.times.iter().enumerate() {
-                let (x, z) = m.exact(t);
-                let q = rec.q[k];
+                let (x, z) = launch.exact(t);
+                let q = rec.q_row(k);
                 assert!(
                     (q[0] - x).abs() < 1e-6 * (1.0 + x) && (q[1] - z).abs() < 1e-7,
                     "t_end {t_end}, t {t}: q {q:?}, exact ({x}, {z})"
@@ -211,9 +196,9 @@ fn restart_after_a_transition_uses_the_new_phase() {
     // Stepping by hand: the step truncated at the release is much longer
     // than the part before the event; the next step is sized for the new
     // phase, not ten times the truncated one.
-    let m = HeldLaunch::new();
+    let mut m = Model::new(HeldLaunch::new());
     let opts = Dopri5Options::with_tolerances(1e-9, 1e-12);
-    let mut st = Dopri5::new(m, 0.0, State::zeros(), 1.0, opts).unwrap();
+    let mut st = Dopri5::new(&mut m, 0.0, &State::zeros(2), 1.0, opts).unwrap();
     let (h_event_step, t_event) = loop {
         match st.step().unwrap() {
             StepOutcome::Event { t, .. } => {
@@ -246,8 +231,8 @@ fn restart_after_a_transition_uses_the_new_phase() {
         steps += 1;
     }
     assert!(steps > 50);
-    let m = st.into_model();
-    assert_eq!(m.broken_evaluations.get(), 0);
+    drop(st);
+    assert_eq!(held_launch(&m).broken_evaluations, 0);
 }
 
 #[test]
@@ -255,13 +240,14 @@ fn restart_from_a_state_of_rounding_noise_does_not_underflow() {
     // The mount rests at 1e-16 (an equilibrium computed to rounding) and
     // the push is large: HINIT's estimate `0.01 |y| / |f|` is then ~1e-20,
     // below the resolution of t. The restart must still make progress.
-    let mut m = HeldLaunch::new();
+    let launch = HeldLaunch::new();
+    let mut m = Model::new(launch.clone());
     let opts = SimOptions::new(dopri(None), 1.0);
-    let rec = simulate(&mut m, 0.0, [0.0, 1e-16], [0.0; 2], &opts).unwrap();
+    let rec = simulate(&mut m, 0.0, &[0.0, 1e-16], &[0.0; 2], &opts).unwrap();
     assert_eq!(rec.stop, StopReason::EndTime);
     assert_eq!(rec.events.len(), 1);
     let (t, q, _) = rec.last().unwrap();
-    let (x, z) = m.exact(t);
+    let (x, z) = launch.exact(t);
     assert!(
         (q[0] - x).abs() < 1e-6 * x && (q[1] - z).abs() < 1e-7,
         "{q:?}"
@@ -279,19 +265,13 @@ enum Breakdown {
     NaN,
 }
 
-static FRAGILE_INFO: ModelInfo = ModelInfo {
-    name: "fragile_oscillator",
-    description: "an oscillator defined only near rest",
-    params: &[],
-    coordinates: &[coord("z")],
-    outputs: &[],
-    events: &[],
-    phases: &[PhaseInfo {
-        name: "main",
-        description: "",
-        frozen: &[],
-    }],
-};
+static FRAGILE_INFO: LazyLock<Arc<ModelInfo>> = LazyLock::new(|| {
+    Arc::new(ModelInfo {
+        description: "an oscillator defined only near rest".into(),
+        coordinates: vec![coord("z")],
+        ..ModelInfo::new("fragile_oscillator")
+    })
+});
 
 #[derive(Debug, Clone)]
 struct Fragile {
@@ -308,39 +288,39 @@ impl Fragile {
             breakdown,
         }
     }
-    fn outside(&self, q: &[f64; 1]) -> bool {
+    fn outside(&self, q: &[f64]) -> bool {
         q[0].abs() >= self.z_lim
     }
 }
 
-impl Model<1> for Fragile {
-    fn info(&self) -> &'static ModelInfo {
+impl Equations for Fragile {
+    fn info(&self) -> &Arc<ModelInfo> {
         &FRAGILE_INFO
     }
-    fn mass_matrix(&self, _t: f64, q: &[f64; 1], a: &mut [[f64; 1]; 1]) {
-        a[0][0] = if self.breakdown == Breakdown::Singular && self.outside(q) {
+    fn mass_matrix(&mut self, _t: f64, q: &[f64], a: &mut [f64]) {
+        a[0] = if self.breakdown == Breakdown::Singular && self.outside(q) {
             0.0
         } else {
             1.0
         };
     }
-    fn rhs(&self, _t: f64, q: &[f64; 1], _qd: &[f64; 1], s: &mut [f64; 1]) {
+    fn rhs(&mut self, _t: f64, q: &[f64], _qd: &[f64], s: &mut [f64]) {
         s[0] = if self.breakdown == Breakdown::NaN && self.outside(q) {
             f64::NAN
         } else {
             -self.w * self.w * q[0]
         };
     }
-    fn potential_gradient(&self, _t: f64, q: &[f64; 1], g: &mut [f64; 1]) {
+    fn potential_gradient(&mut self, _t: f64, q: &[f64], g: &mut [f64]) {
         g[0] = self.w * self.w * q[0];
     }
-    fn potential_energy(&self, _t: f64, q: &[f64; 1]) -> f64 {
+    fn potential_energy(&mut self, _t: f64, q: &[f64]) -> f64 {
         0.5 * self.w * self.w * q[0] * q[0]
     }
-    fn dissipation(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1]) -> f64 {
+    fn dissipation(&mut self, _t: f64, _q: &[f64], _qd: &[f64]) -> f64 {
         0.0
     }
-    fn generalized_forces(&self, _t: f64, _q: &[f64; 1], _qd: &[f64; 1], f: &mut [f64; 1]) {
+    fn generalized_forces(&mut self, _t: f64, _q: &[f64], _qd: &[f64], f: &mut [f64]) {
         f[0] = 0.0;
     }
 }
@@ -351,19 +331,20 @@ fn failed_trial_stages_are_rejected_steps() {
     // period (h w = 2 pi) throws the stages far beyond.
     for breakdown in [Breakdown::Singular, Breakdown::NaN] {
         for h_init in [0.5, 1.0, 3.0] {
-            let mut m = Fragile::new(breakdown);
+            let fragile = Fragile::new(breakdown);
+            let mut m = Model::new(fragile.clone());
             let t_end = 3.0;
             let opts = SimOptions::new(dopri(Some(h_init)), t_end);
-            let rec = simulate(&mut m, 0.0, [0.1], [0.0], &opts)
+            let rec = simulate(&mut m, 0.0, &[0.1], &[0.0], &opts)
                 .unwrap_or_else(|e| panic!("{breakdown:?}, h_init {h_init}: {e}"));
             assert_eq!(rec.stop, StopReason::EndTime);
             assert!(rec.stats.rejected_steps > 0);
             for (k, &t) in rec.times.iter().enumerate() {
-                let z = 0.1 * (m.w * t).cos();
+                let z = 0.1 * (fragile.w * t).cos();
                 assert!(
-                    (rec.q[k][0] - z).abs() < 1e-7,
+                    (rec.q_row(k)[0] - z).abs() < 1e-7,
                     "{breakdown:?}, h_init {h_init}, t {t}: {} vs {z}",
-                    rec.q[k][0]
+                    rec.q_row(k)[0]
                 );
             }
             assert_eq!(*rec.times.last().unwrap(), t_end);
@@ -373,12 +354,13 @@ fn failed_trial_stages_are_rejected_steps() {
 
 #[test]
 fn failed_stages_shrink_the_step_by_four() {
-    let m = Fragile::new(Breakdown::Singular);
+    let mut m = Model::new(Fragile::new(Breakdown::Singular));
     let opts = Dopri5Options {
         h_init: Some(1.0),
         ..Dopri5Options::with_tolerances(1e-9, 1e-12)
     };
-    let mut st = Dopri5::new(m, 0.0, State::new([0.1], [0.0]), 3.0, opts).unwrap();
+    let y0 = State::new(&[0.1], &[0.0]);
+    let mut st = Dopri5::new(&mut m, 0.0, &y0, 3.0, opts).unwrap();
     assert_eq!(st.step().unwrap(), StepOutcome::Step);
     let s = st.stats();
     assert!(s.rejected_steps >= 1);
@@ -399,11 +381,11 @@ fn the_error_ends_the_run_when_the_solution_itself_gets_there() {
     // underflow, and the run ends with the evaluation's error (what failed,
     // when, where), not with a bare step-size underflow.
     for breakdown in [Breakdown::Singular, Breakdown::NaN] {
-        let mut m = Fragile::new(breakdown);
-        let t_edge = (1.0f64 / 1.5).asin() / m.w;
+        let fragile = Fragile::new(breakdown);
+        let t_edge = (1.0f64 / 1.5).asin() / fragile.w;
         let opts = SimOptions::new(dopri(None), 3.0);
-        let v0 = 1.5 * m.w;
-        let err = simulate(&mut m, 0.0, [0.0], [v0], &opts).unwrap_err();
+        let v0 = 1.5 * fragile.w;
+        let err = simulate(&mut Model::new(fragile), 0.0, &[0.0], &[v0], &opts).unwrap_err();
         match (breakdown, &err) {
             (Breakdown::Singular, SimError::SingularMassMatrix { t, q, .. })
             | (
@@ -427,8 +409,10 @@ fn the_error_ends_the_run_when_the_solution_itself_gets_there() {
 fn rk4_has_no_step_to_shrink_and_reports_at_once() {
     // The fixed-step method cannot retry smaller: a step that leaves the
     // region ends the run with the evaluation's error, at the stage's time.
-    let m = Fragile::new(Breakdown::Singular);
-    let mut st = Rk4::new(m.clone(), 0.0, State::new([0.1], [0.0]), 3.0, 1.0).unwrap();
+    let fragile = Fragile::new(Breakdown::Singular);
+    let mut m = Model::new(fragile.clone());
+    let y0 = State::new(&[0.1], &[0.0]);
+    let mut st = Rk4::new(&mut m, 0.0, &y0, 3.0, 1.0).unwrap();
     let err = st.step().unwrap_err();
     match err {
         SimError::SingularMassMatrix { t, q, .. } => {
@@ -438,15 +422,14 @@ fn rk4_has_no_step_to_shrink_and_reports_at_once() {
         other => panic!("expected SingularMassMatrix, got {other:?}"),
     }
     // With a sensible step it runs and is accurate.
-    let mut m = m;
     let rec = simulate(
         &mut m,
         0.0,
-        [0.1],
-        [0.0],
+        &[0.1],
+        &[0.0],
         &SimOptions::new(Integrator::Rk4 { h: 1e-3 }, 3.0),
     )
     .unwrap();
     let (t, q, _) = rec.last().unwrap();
-    assert!((q[0] - 0.1 * (m.w * t).cos()).abs() < 1e-9);
+    assert!((q[0] - 0.1 * (fragile.w * t).cos()).abs() < 1e-9);
 }
