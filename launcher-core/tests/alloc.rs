@@ -17,16 +17,15 @@ use launcher_core::{
     SimOptions, SolveMethod, State, StepOutcome, Stepper, Summary, Traces,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
-use support::{Block, Oscillator, SpringPendulum};
+use support::{Block, Oscillator, SpringPendulum, OSC_TERMINAL_INFO};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// Steps `st` to the end; returns (allocations, steps, events).
-fn count_steps<const N: usize, S: Stepper<N>>(
-    st: &mut S,
-    explicit_apply: bool,
-) -> (usize, usize, usize) {
+fn count_steps<S: Stepper>(st: &mut S, explicit_apply: bool) -> (usize, usize, usize) {
+    // The caller's buffer for the interpolant, made before counting.
+    let mut y = State::zeros(st.state().dim());
     let region = Region::new(GLOBAL);
     let mut steps = 0;
     let mut events = 0;
@@ -44,7 +43,7 @@ fn count_steps<const N: usize, S: Stepper<N>>(
                 }
                 // Interpolation is part of stepping too.
                 let (a, b) = st.last_step();
-                let _ = st.interpolate(0.5 * (a + b));
+                let _ = st.interpolate(0.5 * (a + b), &mut y);
             }
             Ok(StepOutcome::StopTime | StepOutcome::Terminated) => break,
             Err(_) => panic!("step failed"),
@@ -65,9 +64,9 @@ fn sanity_check_the_counter() {
 }
 
 fn rk4_with_events(explicit_apply: bool) {
-    let mut block = Block::new();
-    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
-    let mut st = Rk4::new(&mut block, 0.0, y0, 20.0, 1e-3).unwrap();
+    let mut block = Block::model();
+    let y0 = State::new(&[0.0, 0.7], &[0.2, 0.0]);
+    let mut st = Rk4::new(&mut block, 0.0, &y0, 20.0, 1e-3).unwrap();
     let (allocs, steps, events) = count_steps(&mut st, explicit_apply);
     assert_eq!(allocs, 0, "RK4 allocated over {steps} steps");
     assert!(
@@ -78,10 +77,10 @@ fn rk4_with_events(explicit_apply: bool) {
 }
 
 fn dopri5_with_events(explicit_apply: bool) {
-    let mut block = Block::new();
-    let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
+    let mut block = Block::model();
+    let y0 = State::new(&[0.0, 0.7], &[0.2, 0.0]);
     let opts = Dopri5Options::with_tolerances(1e-10, 1e-12);
-    let mut st = Dopri5::new(&mut block, 0.0, y0, 50.0, opts).unwrap();
+    let mut st = Dopri5::new(&mut block, 0.0, &y0, 50.0, opts).unwrap();
     let (allocs, steps, events) = count_steps(&mut st, explicit_apply);
     assert_eq!(allocs, 0, "DOPRI5 allocated over {steps} steps");
     assert!(
@@ -89,28 +88,28 @@ fn dopri5_with_events(explicit_apply: bool) {
         "{steps} steps, {events} events"
     );
     assert!(st.stats().rejected_steps > 0, "rejections were exercised");
+    assert_eq!(st.model().phase(), 1);
 }
 
 fn dopri5_terminal_and_coupled() {
     // A terminal event, and a 2-DOF model with a configuration-dependent
     // mass matrix and no events.
-    let mut osc = Oscillator::new(1.0, 4.0, 0.0);
-    osc.info = &support::OSC_TERMINAL_INFO;
+    let mut osc = Model::new(Oscillator::new(1.0, 4.0, 0.0).with_info(&OSC_TERMINAL_INFO));
     let mut st = Dopri5::new(
-        osc,
+        &mut osc,
         0.0,
-        State::new([1.0], [0.0]),
+        &State::new(&[1.0], &[0.0]),
         10.0,
         Dopri5Options::with_tolerances(1e-12, 1e-14),
     )
     .unwrap();
     let (allocs, _, events) = count_steps(&mut st, false);
     assert_eq!((allocs, events), (0, 1));
-    let sp = SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
+    let mut sp = SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 0.0);
     let mut st = Dopri5::new(
-        sp,
+        &mut sp,
         0.0,
-        State::new([1.3, 1.0], [0.0, 0.5]),
+        &State::new(&[1.3, 1.0], &[0.0, 0.5]),
         20.0,
         Dopri5Options::with_tolerances(1e-10, 1e-12),
     )
@@ -122,25 +121,29 @@ fn dopri5_terminal_and_coupled() {
 
 fn both_decompositions() {
     // Cholesky, the LU fallback (indefinite), and a singular matrix.
-    let spd = [[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]];
-    let indefinite = [[0.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, -1.0]];
-    let singular = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    // Row by row; the solution and the workspace are the caller's, made
+    // before counting.
+    let spd = [4.0, 1.0, 0.0, 1.0, 3.0, 1.0, 0.0, 1.0, 2.0];
+    let indefinite = [0.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, -1.0];
+    let singular = [1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0];
     let b = [1.0, 2.0, 3.0];
+    let mut x = vec![0.0; 3];
+    let mut work = vec![0.0; 3 * 3 + 3];
     let region = Region::new(GLOBAL);
-    let r1 = std::hint::black_box(solve_linear(&spd, &b));
-    let r2 = std::hint::black_box(solve_linear(&indefinite, &b));
-    let r3 = std::hint::black_box(solve_linear(&singular, &b));
+    let r1 = std::hint::black_box(solve_linear(3, &spd, &b, &mut x, &mut work));
+    let r2 = std::hint::black_box(solve_linear(3, &indefinite, &b, &mut x, &mut work));
+    let r3 = std::hint::black_box(solve_linear(3, &singular, &b, &mut x, &mut work));
     let change = region.change();
-    assert_eq!(r1.map(|r| r.1), Some(SolveMethod::Cholesky));
-    assert_eq!(r2.map(|r| r.1), Some(SolveMethod::Lu));
+    assert_eq!(r1, Some(SolveMethod::Cholesky));
+    assert_eq!(r2, Some(SolveMethod::Lu));
     assert!(r3.is_none());
     assert_eq!(change.allocations + change.reallocations, 0);
 }
 
 /// Allocations of one `run` to `t_end` into `observer`.
-fn run_allocations<const N: usize, M: Model<N>, O: Observer<N>>(
-    model: &mut M,
-    y0: State<N>,
+fn run_allocations<O: Observer>(
+    model: &mut Model,
+    y0: &State,
     integrator: Integrator,
     t_end: f64,
     mut observer: O,
@@ -160,18 +163,23 @@ fn driver_allocations_do_not_grow_with_the_run() {
     ] {
         // Events firing over and over (`y_down` every oscillation), a
         // phase switch, no observer.
-        let y0 = State::new([0.0, 0.7], [0.2, 0.0]);
-        let (short, rows_short) = run_allocations(&mut Block::new(), y0, integrator, 20.0, ());
-        let (long, rows_long) = run_allocations(&mut Block::new(), y0, integrator, 200.0, ());
+        let y0 = State::new(&[0.0, 0.7], &[0.2, 0.0]);
+        let (short, rows_short) = run_allocations(&mut Block::model(), &y0, integrator, 20.0, ());
+        let (long, rows_long) = run_allocations(&mut Block::model(), &y0, integrator, 200.0, ());
         assert!(rows_long > 9 * rows_short);
         assert_eq!(short, long, "{integrator:?}: {short} vs {long} allocations");
-        assert!(short <= 8, "{integrator:?}: {short} allocations per run");
+        // Buffers made once per run: the reference; the driver's states
+        // around events, zero rates and divergence bounds (6); the
+        // stepper's state, derivative and event locator (8); the method's
+        // stages and dense output (RK4 10, DOPRI5 14); the outcome's
+        // state. 26 and 30 now.
+        assert!(short <= 32, "{integrator:?}: {short} allocations per run");
         // A summary and traces of a coupled model.
-        let y0 = State::new([1.3, 1.0], [0.0, 0.5]);
-        let sp = || SpringPendulum::new(2.0, 50.0, 1.0, 9.81, 0.0);
-        let obs = || (Summary::<2>::new(), Traces::<2>::new(256));
-        let (short, rows_short) = run_allocations(&mut sp(), y0, integrator, 20.0, obs());
-        let (long, rows_long) = run_allocations(&mut sp(), y0, integrator, 200.0, obs());
+        let y0 = State::new(&[1.3, 1.0], &[0.0, 0.5]);
+        let sp = || SpringPendulum::model(2.0, 50.0, 1.0, 9.81, 0.0);
+        let obs = || (Summary::new(), Traces::new(256));
+        let (short, rows_short) = run_allocations(&mut sp(), &y0, integrator, 20.0, obs());
+        let (long, rows_long) = run_allocations(&mut sp(), &y0, integrator, 200.0, obs());
         assert!(rows_long > 9 * rows_short);
         assert_eq!(short, long, "{integrator:?}: {short} vs {long} allocations");
     }
