@@ -11,6 +11,7 @@ mod linearize;
 mod model;
 mod modes;
 mod modules;
+mod phases;
 mod simulate;
 mod solve;
 mod support;
