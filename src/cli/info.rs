@@ -4,12 +4,15 @@
 
 use std::fmt::Write as _;
 
-use anyhow::{Context, Result};
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::Result;
 use codegen::report::Format as ReportFormat;
-use launcher::core::{Direction, Model, ModelInfo};
+use launcher::core::{Direction, ModelInfo};
 
 use super::args::{EquationsArgs, Format, ModelsArgs, ParamsArgs, VerifyArgs};
-use super::find_spec;
+use super::{find_spec, open_model};
 
 /// The derived equations of an embedded model or a spec file.
 pub fn equations(args: &EquationsArgs) -> Result<String> {
@@ -96,10 +99,9 @@ pub fn verify(args: &VerifyArgs) -> Result<String> {
     }
 }
 
-fn info_of(name: &str) -> Result<&'static ModelInfo> {
-    find_spec(name)?;
-    launcher::with_model!(name, |m| m.info())
-        .with_context(|| format!("model `{name}` is not compiled into this program"))
+/// The description of the model `name` or of the spec file `spec`.
+fn info_of(name: &str, spec: Option<&Path>) -> Result<Arc<ModelInfo>> {
+    Ok(open_model(name, spec)?.shared_info().clone())
 }
 
 fn direction(d: Direction) -> &'static str {
@@ -122,15 +124,15 @@ fn unit(u: &str) -> String {
 fn describe(info: &ModelInfo, out: &mut String) {
     let _ = writeln!(out, "{}: {}", info.name, info.description);
     let _ = writeln!(out, "  coordinates:");
-    for c in info.coordinates {
-        let _ = writeln!(out, "    {}{}: {}", c.name, unit(c.unit), c.description);
+    for c in &info.coordinates {
+        let _ = writeln!(out, "    {}{}: {}", c.name, unit(&c.unit), c.description);
     }
     let _ = writeln!(out, "  phases:");
-    for p in info.phases {
+    for p in &info.phases {
         let frozen: Vec<&str> = p
             .frozen
             .iter()
-            .filter_map(|&i| info.coordinates.get(i).map(|c| c.name))
+            .filter_map(|&i| info.coordinates.get(i).map(|c| c.name.as_str()))
             .collect();
         let frozen = if frozen.is_empty() {
             String::new()
@@ -152,7 +154,7 @@ fn describe(info: &ModelInfo, out: &mut String) {
         p.and_then(|i| info.phases.get(i))
             .map_or(none.to_string(), |p| p.name.to_string())
     };
-    for e in info.events {
+    for e in &info.events {
         let _ = writeln!(
             out,
             "    {}: {} -> {}, crossing {}{}: {}",
@@ -165,13 +167,13 @@ fn describe(info: &ModelInfo, out: &mut String) {
         );
     }
     let _ = writeln!(out, "  outputs:");
-    for o in info.outputs {
+    for o in &info.outputs {
         let desc = if o.description.is_empty() {
             String::new()
         } else {
             format!(": {}", o.description)
         };
-        let _ = writeln!(out, "    {}{}{desc}", o.name, unit(o.unit));
+        let _ = writeln!(out, "    {}{}{desc}", o.name, unit(&o.unit));
     }
 }
 
@@ -179,24 +181,21 @@ fn describe(info: &ModelInfo, out: &mut String) {
 pub fn models(args: &ModelsArgs) -> Result<String> {
     let mut out = String::new();
     if let Some(path) = &args.spec {
-        describe(launcher::spec_model::load(path)?.info(), &mut out);
+        describe(&*info_of("", Some(path))?, &mut out);
         return Ok(out);
     }
     for (k, name) in launcher::models::NAMES.iter().enumerate() {
         if k > 0 {
             out.push('\n');
         }
-        describe(info_of(name)?, &mut out);
+        describe(&*info_of(name, None)?, &mut out);
     }
     Ok(out)
 }
 
 /// The parameters of a model or of the model of a spec file.
 pub fn params(args: &ParamsArgs) -> Result<String> {
-    let info = match &args.spec {
-        Some(path) => launcher::spec_model::load(path)?.info(),
-        None => info_of(&args.model)?,
-    };
+    let info = info_of(&args.model, args.spec.as_deref())?;
     let mut out = format!("parameters of `{}` ({}):\n", info.name, info.description);
     let w = info
         .params
@@ -210,7 +209,7 @@ pub fn params(args: &ParamsArgs) -> Result<String> {
         "  {:<w$}  {:>18}  {:<10}  description",
         "name", "default", "unit"
     );
-    for p in info.params {
+    for p in &info.params {
         let _ = writeln!(
             out,
             "  {:<w$}  {:>18}  {:<10}  {}",

@@ -1,38 +1,5 @@
 //! The modules of the `launcher` program.
 
-/// Runs `$body` with `$m` bound to the model a command names: the spec file
-/// `$spec` derived in-process if it is `Some`, else the built-in model
-/// `$name`; evaluates to the body's value, with an error for an unknown
-/// model or a spec of more coordinates than an in-process model has.
-///
-/// The body is compiled once per built-in model and once per size of an
-/// in-process model (`launcher::with_spec_model!`).
-macro_rules! with_chosen_model {
-    ($name:expr, $spec:expr, |$m:ident| $body:expr) => {{
-        let spec: Option<&std::path::Path> = $spec;
-        let name: &str = $name;
-        match spec {
-            Some(path) => {
-                let model = $crate::cli::simulate::load_spec(path)?;
-                let n = model.dim();
-                anyhow::Context::with_context(launcher::with_spec_model!(model, |$m| $body), || {
-                    format!(
-                        "{}: the model has {n} coordinates; a spec runs in-process with at most {}",
-                        path.display(),
-                        launcher::spec_model::MAX_N
-                    )
-                })?
-            }
-            None => {
-                $crate::cli::find_spec(name)?;
-                anyhow::Context::with_context(launcher::with_model!(name, |$m| $body), || {
-                    format!("model `{name}` is not compiled into this program")
-                })?
-            }
-        }
-    }};
-}
-
 pub mod args;
 pub mod compare;
 pub mod info;
@@ -41,13 +8,14 @@ pub mod outdir;
 pub mod output;
 pub mod params;
 pub mod plot;
-pub mod results;
-pub mod scenario;
 pub mod simulate;
 pub mod study;
 pub mod table;
 
-use anyhow::{bail, Result};
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use launcher::core::Model;
 
 /// The embedded spec of the model `name`: (name, path, source); an error
 /// naming the known models otherwise.
@@ -61,6 +29,18 @@ pub fn find_spec(name: &str) -> Result<(&'static str, &'static str, &'static str
         params::did_you_mean(name, &names),
         names.join(", ")
     )
+}
+
+/// The model a command names: the spec file `spec` derived in-process if
+/// it is given (its errors as `file:line:col: message`), else the built-in
+/// model `name` (an unknown name gets the closest known one and the list).
+pub fn open_model(name: &str, spec: Option<&Path>) -> Result<Model> {
+    if let Some(path) = spec {
+        return Ok(launcher::spec_model::load(path)?);
+    }
+    find_spec(name)?;
+    launcher::models::open(name)
+        .with_context(|| format!("model `{name}` is not compiled into this program"))
 }
 
 /// Runs a parsed command line; returns the text to print on stdout.

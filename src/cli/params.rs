@@ -4,12 +4,10 @@
 //! `--initial` and `--initial-rate`.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
-
-use codegen::spec::Spec;
 
 use anyhow::{anyhow, bail, Context, Result};
-use launcher::core::{LaunchOptions, Model, ModelInfo, SimOptions};
+use launcher::core::{check_param, Model, ModelInfo};
+use launcher::scenario::Starts;
 use toml::de::{DeTable, DeValue};
 
 use super::args::Assignment;
@@ -97,67 +95,86 @@ pub fn check_assignments(sets: &[Assignment], info: &ModelInfo) -> Result<Vec<Se
         .collect()
 }
 
-/// The specs of models made at run time (`--spec`), by the address of
-/// their description.
-static RUN_TIME_SPECS: OnceLock<Mutex<Vec<RunTimeSpec>>> = OnceLock::new();
-
-/// The address of a model's description and its spec.
-type RunTimeSpec = (usize, Arc<Spec>);
-
-/// Makes `spec` the spec of the model described by `info` for the checks
-/// of parameter values (a model derived from a spec file at run time).
-pub fn register_spec(info: &'static ModelInfo, spec: Spec) {
-    let key = std::ptr::from_ref(info) as usize;
-    let mut specs = RUN_TIME_SPECS
-        .get_or_init(Default::default)
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    specs.retain(|(k, _)| *k != key);
-    specs.push((key, Arc::new(spec)));
-}
-
-/// The spec of the model `info` describes: one registered with
-/// [`register_spec`], or the embedded spec of a built-in model.
-fn spec_of(info: &ModelInfo) -> Option<Arc<Spec>> {
-    let key = std::ptr::from_ref(info) as usize;
-    if let Some(specs) = RUN_TIME_SPECS.get() {
-        let specs = specs.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((_, s)) = specs.iter().find(|(k, _)| *k == key) {
-            return Some(Arc::clone(s));
-        }
-    }
-    let (_, label, source) = launcher::models::SPECS.iter().find(|s| s.0 == info.name)?;
-    codegen::spec::parse(source, label).ok().map(Arc::new)
-}
-
-/// `Ok` if `value` may be given to the parameter `name` (its spec's
-/// bounds: `positive`, `min`, `max`); else what the spec declares.
+/// `Ok` if `value` may be given to the parameter `name`: within the bounds
+/// its spec declares (`positive`, `min`, `max`); else the refusal, which
+/// names the bound and the spec's file and line.
 pub fn check_value(name: &str, value: f64, info: &ModelInfo) -> std::result::Result<(), String> {
-    match spec_of(info) {
-        Some(spec) => spec.check_parameter(name, value),
-        None => Ok(()),
-    }
+    check_param(info, name, value)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
-/// `Ok` if `name` is a parameter of the model, else a message with the
-/// closest name and the list of known ones (or, for a definition or a
-/// coordinate of the spec, why it cannot be set).
+/// `Ok` if `name` is a parameter of the model that may be set, else a
+/// message with the closest name and the list of known ones (or, for a
+/// definition, a coordinate, a built-in name or a phase's switch, why it
+/// cannot be set).
 pub fn check_name(name: &str, info: &ModelInfo) -> std::result::Result<(), String> {
-    if info.params.iter().any(|p| p.name == name) {
-        return Ok(());
+    if let Some(k) = info.param_index(name) {
+        return match info.params[k].switch_of {
+            None => Ok(()),
+            // The library's refusal: the phase machine sets it.
+            Some(_) => check_param(info, name, info.params[k].default)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
+        };
     }
-    if let Some(spec) = spec_of(info) {
-        if spec.parameter(name).is_none() && spec.symbol(name).is_some() {
-            return spec.check_parameter(name, 0.0);
-        }
+    if let Some(d) = info.definitions.iter().find(|d| d.name == name) {
+        let hint = if d.uses.is_empty() {
+            String::new()
+        } else {
+            format!("; set the parameters it is made of: {}", d.uses.join(", "))
+        };
+        return Err(format!(
+            "`{name}` is a definition (`{name} = {}`, {}:{}), not a parameter: it cannot be \
+             set{hint}",
+            d.expr, info.source, d.line
+        ));
     }
-    let names: Vec<&str> = info.params.iter().map(|p| p.name).collect();
+    if info.coordinate_index(name).is_some() {
+        return Err(format!(
+            "`{name}` is a coordinate, not a parameter: its value at the start of a run is a \
+             start state (the coordinate's `start`), not a parameter"
+        ));
+    }
+    if name == "t" || name == "pi" {
+        return Err(format!(
+            "`{name}` is built in, not a parameter: it cannot be set"
+        ));
+    }
+    let names: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
     Err(format!(
         "unknown parameter `{name}` of model `{}`{}; known parameters: {}",
         info.name,
         did_you_mean(name, &names),
         names.join(", ")
     ))
+}
+
+/// Parameter settings from `--params` and `--set` (in that order), each
+/// checked against `info`.
+pub fn settings(
+    params: Option<&Path>,
+    sets: &[Assignment],
+    info: &ModelInfo,
+) -> Result<Vec<Setting>> {
+    let mut out = Vec::new();
+    if let Some(path) = params {
+        out.extend(read_params_file(path, info)?);
+    }
+    out.extend(check_assignments(sets, info)?);
+    Ok(out)
+}
+
+/// Applies `settings` to `model`: all of them, or (one refused) none.
+pub fn apply(model: &mut Model, settings: &[Setting]) -> Result<()> {
+    model
+        .set_params(settings.iter().map(|s| (s.name.as_str(), s.value)))
+        .map_err(|e| anyhow!("{e}"))
+}
+
+/// `settings` as the scenario's parameter values.
+pub fn values(settings: &[Setting]) -> Vec<(String, f64)> {
+    settings.iter().map(|s| (s.name.clone(), s.value)).collect()
 }
 
 /// ` (did you mean `x`?)` for the closest of `candidates`, or nothing when
@@ -186,41 +203,13 @@ pub fn did_you_mean(name: &str, candidates: &[&str]) -> String {
     }
 }
 
-/// Start values and rates of coordinates (index, value), from `--initial`
-/// and `--initial-rate`.
-#[derive(Debug, Clone, Default)]
-pub struct Starts {
-    /// Coordinates held at a start value while the others settle.
-    pub q: Vec<(usize, f64)>,
-    /// Coordinates started with a rate.
-    pub qd: Vec<(usize, f64)>,
-}
-
-impl Starts {
-    /// `--initial` and `--initial-rate`, checked against the coordinates
-    /// of `info`.
-    pub fn new(initial: &[Assignment], rates: &[Assignment], info: &ModelInfo) -> Result<Self> {
-        Ok(Self {
-            q: check_starts("--initial", initial, info)?,
-            qd: check_starts("--initial-rate", rates, info)?,
-        })
-    }
-
-    /// The launch options of `model` with these starts.
-    pub fn options<const N: usize, M: Model<N>>(
-        &self,
-        model: &M,
-        sim: SimOptions,
-    ) -> LaunchOptions<N> {
-        let mut options = LaunchOptions::new(sim);
-        for &(i, q) in &self.q {
-            options = options.with_start(model, i, q);
-        }
-        for &(i, qd) in &self.qd {
-            options = options.with_start_rate(model, i, qd);
-        }
-        options
-    }
+/// The start values and rates of `--initial` and `--initial-rate`,
+/// checked against the coordinates of `info`.
+pub fn starts(initial: &[Assignment], rates: &[Assignment], info: &ModelInfo) -> Result<Starts> {
+    Ok(Starts {
+        q: check_starts("--initial", initial, info)?,
+        qd: check_starts("--initial-rate", rates, info)?,
+    })
 }
 
 /// Checks `--initial` (or `--initial-rate`, named by `option`) against the
@@ -233,7 +222,7 @@ fn check_starts(
     starts
         .iter()
         .map(|a| {
-            let names: Vec<&str> = info.coordinates.iter().map(|c| c.name).collect();
+            let names: Vec<&str> = info.coordinates.iter().map(|c| c.name.as_str()).collect();
             match names.iter().position(|&c| c == a.name) {
                 Some(i) => Ok((i, a.value)),
                 None => bail!(

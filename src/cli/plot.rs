@@ -16,7 +16,8 @@ use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::scenario::Run;
+use launcher::scenario::results::peaks;
+use launcher::scenario::Run;
 
 /// One figure: a coordinate from rest against time.
 #[derive(Debug, Clone)]
@@ -63,12 +64,12 @@ const PAPER: [(&str, &str, &str, &str); 4] = [
 
 /// The figures for `run`: the paper's four for the launcher, else one per
 /// coordinate (`<model>_<coordinate>.svg`).
-pub fn figures<const N: usize>(run: &Run<N>) -> Vec<Figure> {
-    let info = run.info;
-    let peaks = super::results::peaks(run);
+pub fn figures(run: &Run) -> Vec<Figure> {
+    let info = &run.info;
+    let peaks = peaks(run);
     let make = |i: usize, file: String, title: String, symbol: &str| {
         let c = &info.coordinates[i];
-        let (scale, unit) = display_unit(c.unit, peaks.coordinates_from_rest[i].peak_abs);
+        let (scale, unit) = display_unit(&c.unit, peaks.coordinates_from_rest[i].peak_abs);
         let unit = if unit.is_empty() {
             String::new()
         } else {
@@ -99,7 +100,7 @@ pub fn figures<const N: usize>(run: &Run<N>) -> Vec<Figure> {
                 } else {
                     format!("{}: {} ({})", info.name, c.name, c.description)
                 };
-                make(i, format!("{}_{}.svg", info.name, c.name), title, c.name)
+                make(i, format!("{}_{}.svg", info.name, c.name), title, &c.name)
             })
             .collect(),
     }
@@ -142,27 +143,26 @@ fn padded(lo: f64, hi: f64, labels: bool) -> (f64, f64) {
 }
 
 /// Draws `fig` for `run` into the SVG file `path`.
-pub fn draw<const N: usize>(run: &Run<N>, fig: &Figure, path: &Path) -> Result<()> {
+pub fn draw(run: &Run, fig: &Figure, path: &Path) -> Result<()> {
     let i = fig.coordinate;
     let rest = run.rest.q[i];
     let points: Vec<(f64, f64)> = run.traces.coordinates[i]
         .points()
         .map(|(t, q)| (t, (q - rest) * fig.scale))
         .collect();
-    let events: Vec<(f64, &'static str)> = (run.summary.events.iter())
-        .map(|e| (e.event.t, e.event.name))
+    let events: Vec<(f64, &str)> = (run.summary.events.iter())
+        .map(|e| (e.event.t, e.event.name.as_str()))
         .collect();
     chart(fig, &points, run.traces.span, &events, path)
 }
 
 /// Draws the curve `points` of `fig` over the time span `span`, with a
 /// marker at each of the `events` (time, name), into the SVG file `path`.
-/// Not generic over the model's size: compiled once.
 fn chart(
     fig: &Figure,
     points: &[(f64, f64)],
     span: Option<(f64, f64)>,
-    events: &[(f64, &'static str)],
+    events: &[(f64, &str)],
     path: &Path,
 ) -> Result<()> {
     let (t0, t1) = span.unwrap_or((0.0, 1.0));
@@ -274,8 +274,8 @@ fn chart(
 /// The events (time, name) in groups of those within `gap` of the one
 /// before (events that fire together, like rockets ignited at once): per
 /// group the first and last time and the names, one label each.
-fn coincident(events: &[(f64, &'static str)], gap: f64) -> Vec<(f64, f64, Vec<&'static str>)> {
-    let mut groups: Vec<(f64, f64, Vec<&'static str>)> = Vec::new();
+fn coincident<'a>(events: &[(f64, &'a str)], gap: f64) -> Vec<(f64, f64, Vec<&'a str>)> {
+    let mut groups: Vec<(f64, f64, Vec<&'a str>)> = Vec::new();
     for &(t, name) in events {
         match groups.last_mut() {
             Some((_, last, names)) if t - *last <= gap => {

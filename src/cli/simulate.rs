@@ -1,45 +1,29 @@
-//! `launcher simulate`: checks the input, runs the library's launch with
-//! the CSV streamed into a temporary folder as the rows are made, writes
-//! the summary and the plots, moves the folder into place and prints the
-//! table.
+//! `launcher simulate`: checks the input, runs the library's launch
+//! scenario ([`launcher::scenario::run`]) with the CSV streamed into a
+//! temporary folder as the rows are made, writes the summary and the
+//! plots, moves the folder into place and prints the table.
 
 use anyhow::{bail, Result};
 use launcher::core::Model;
+use launcher::scenario::report::columns;
+use launcher::scenario::{self, EndRule, Method, Scenario};
 
 use super::args::{Method as MethodArg, SimulateArgs};
 use super::outdir::{self, Staging};
 use super::output::{self, CsvRows};
-use super::params::{check_assignments, read_params_file, register_spec, Starts};
-use super::scenario::{self, EndRule, Method, Scenario};
-use super::{plot, table};
+use super::params::{settings, starts, values};
+use super::{open_model, plot, table};
 
 /// Default step of RK4 [s].
 const RK4_STEP: f64 = 1e-5;
-/// Default tolerances of DOPRI5.
-const RTOL: f64 = 1e-9;
-const ATOL: f64 = 1e-12;
-/// Default free time after the last phase transition [s].
-const FREE_TIME: f64 = 1.0;
 /// Rough size of one CSV field (a shortest-round-trip `f64` and a comma),
 /// for the size estimate in the message of a refused run [bytes].
 const BYTES_PER_FIELD: f64 = 20.0;
 
 /// Runs `simulate`; returns the text to print.
 pub fn simulate(args: &SimulateArgs) -> Result<String> {
-    with_chosen_model!(&args.model, args.spec.as_deref(), |m| simulate_model(
-        m, args
-    ))
-}
-
-/// Derives the spec file `path` in-process, its spec kept for the checks
-/// of parameter values.
-pub fn load_spec(path: &std::path::Path) -> Result<launcher::spec_model::DynModel> {
-    let spec = codegen::spec::load(path)?;
-    let lowered = codegen::lower::lower(&spec, &path.display().to_string())?;
-    let compiled = launcher::spec_model::Compiled::new(lowered);
-    let model = launcher::spec_model::DynModel::new(std::sync::Arc::new(compiled));
-    register_spec(model.info(), spec);
-    Ok(model)
+    let model = open_model(&args.model, args.spec.as_deref())?;
+    simulate_model(model, args)
 }
 
 /// The integration method from the options.
@@ -61,51 +45,45 @@ fn method(args: &SimulateArgs) -> Result<Method> {
                 );
             }
             Method::Dopri5 {
-                rtol: args.rtol.unwrap_or(RTOL),
-                atol: args.atol.unwrap_or(ATOL),
+                rtol: args.rtol.unwrap_or(Method::DEFAULT_RTOL),
+                atol: args.atol.unwrap_or(Method::DEFAULT_ATOL),
             }
         }
     })
 }
 
-/// Runs `simulate` on `model` (any model: a generated one, or one made at
-/// run time from a spec); returns the text to print.
-pub fn simulate_model<const N: usize, M: Model<N>>(
-    mut model: M,
-    args: &SimulateArgs,
-) -> Result<String> {
-    let info = model.info();
+/// Runs `simulate` on `model` (a built-in model, or one made at run time
+/// from a spec); returns the text to print.
+pub fn simulate_model(mut model: Model, args: &SimulateArgs) -> Result<String> {
+    let info = model.shared_info().clone();
     // Every check of the input comes before anything runs or is written.
     let method = method(args)?;
-    let mut settings = Vec::new();
-    if let Some(path) = &args.params {
-        settings.extend(read_params_file(path, info)?);
-    }
-    settings.extend(check_assignments(&args.set, info)?);
-    let starts = Starts::new(&args.initial, &args.initial_rate, info)?;
-    let end = match args.t_end {
-        Some(t) => EndRule::At(t),
-        None => EndRule::FreeTime {
-            free: args.free_time.unwrap_or(FREE_TIME),
+    let settings = settings(args.params.as_deref(), &args.set, &info)?;
+    let starts = starts(&args.initial, &args.initial_rate, &info)?;
+    let end = match (args.t_end, EndRule::default()) {
+        (Some(t), _) => EndRule::At(t),
+        (None, EndRule::FreeTime { free, .. }) => EndRule::FreeTime {
+            free: args.free_time.unwrap_or(free),
             max_time: args.max_time,
         },
+        (None, at) => at,
     };
     let sc = Scenario {
-        settings,
+        settings: values(&settings),
         method,
         output_dt: args.output_dt,
         end,
         starts,
     };
-    let rows = sc.max_grid_rows(info);
+    let rows = sc.max_grid_rows(&info);
     if rows > args.max_rows as f64 {
-        let columns = output::columns(info).len() as f64;
+        let columns = columns(&info).len() as f64;
         let gb = rows * columns * BYTES_PER_FIELD / 1e9;
         bail!(
             "the run would write up to {rows:.3e} rows to timeseries.csv (up to {:.4} s every \
              --output-dt {} s; about {gb:.3} GB), more than --max-rows {}; choose a larger \
              --output-dt or a shorter run, or raise --max-rows",
-            sc.t_bound(info),
+            sc.t_bound(&info),
             args.output_dt,
             args.max_rows
         );
@@ -114,9 +92,9 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
 
     outdir::interrupts()?;
     let mut staging = Staging::new(&args.out, args.force)?;
-    let mut csv = CsvRows::<N>::create(
+    let mut csv = CsvRows::create(
         &staging.path("timeseries.csv"),
-        info,
+        info.clone(),
         usize::try_from(args.max_rows).unwrap_or(usize::MAX),
     )?;
     let run = scenario::run(&mut model, &sc, &mut csv);
@@ -127,7 +105,7 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
     // The launch's own time: without formatting and writing the CSV.
     run.wall = run.wall.saturating_sub(csv_time);
     outdir::check_interrupt()?;
-    output::write_json(&run, method, args.output_dt, &staging.path("summary.json"))?;
+    output::write_json(&run, &staging.path("summary.json"))?;
     let mut plots = Vec::new();
     if !args.no_plots {
         for fig in plot::figures(&run) {
@@ -147,7 +125,7 @@ pub fn simulate_model<const N: usize, M: Model<N>>(
     if args.quiet {
         return Ok(String::new());
     }
-    let mut text = table::table(&run, method);
+    let mut text = table::table(&run);
     text.push_str(&format!(
         "\nwrote {dest}/: timeseries.csv ({} rows), summary.json{}\n",
         run.outcome.rows,

@@ -4,32 +4,14 @@
 
 use std::fmt::Write as _;
 
-use super::results::{exit, peaks, Peak};
-use super::scenario::{Method, Run};
+use launcher::scenario::results::{exit, peaks, Peak};
+use launcher::scenario::{num, Method, Run};
 
 /// Coordinates whose peaks the launcher table shows (a model with all of
 /// them gets the launcher's table; others get every coordinate and output).
 const LAUNCHER_COORDINATES: [&str; 4] = ["z_C", "phi", "theta", "u"];
 /// Prefix of the support-load outputs.
 const LOAD_PREFIX: &str = "load_";
-
-/// A number with about five significant digits, scientific when very small
-/// or large.
-pub fn num(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return v.to_string();
-    }
-    let a = v.abs();
-    if (1e-3..1e6).contains(&a) {
-        let dec = (4 - a.log10().floor() as i32).clamp(0, 7) as usize;
-        format!("{v:.dec$}")
-    } else {
-        format!("{v:.4e}")
-    }
-}
 
 fn method_text(method: Method) -> String {
     match method {
@@ -48,16 +30,16 @@ fn peak_line(out: &mut String, label: &str, p: &Peak) {
     );
 }
 
-/// The table for `run`, integrated with `method`.
-pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
-    let info = run.info;
+/// The table for `run`.
+pub fn table(run: &Run) -> String {
+    let info = &run.info;
     let mut out = String::new();
     let s = &run.outcome.stats;
     let _ = writeln!(
         out,
         "model `{}`: {}, t = 0 .. {} s ({})",
         info.name,
-        method_text(method),
+        method_text(run.method),
         num(run.outcome.t),
         run.end_rule
     );
@@ -83,7 +65,7 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
     let _ = writeln!(
         out,
         "rest (phase `{}`): {}",
-        info.phases.first().map_or("main", |p| p.name),
+        info.phases.first().map_or("main", |p| p.name.as_str()),
         rest.join(", ")
     );
     if run.start != run.rest.q || run.qd0.iter().any(|&v| v != 0.0) {
@@ -128,7 +110,7 @@ pub fn table<const N: usize>(run: &Run<N>, method: Method) -> String {
         let _ = writeln!(out, "\nevents");
         for e in &run.summary.events {
             let f = &e.event;
-            let phase = |p: usize| info.phases.get(p).map_or("?", |p| p.name);
+            let phase = |p: usize| info.phase_name(p);
             // The event's own transition (in a model with groups of phases,
             // that of its group; the model's phase is that of the group
             // furthest behind).

@@ -17,15 +17,15 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
-use launcher::core::{
-    launch, Integrator, LaunchOptions, Model, ModelInfo, Observer, OutputGrid, Record, SimOptions,
-};
+use launcher::core::{launch, LaunchOptions, Model, ModelInfo, OutputGrid, Record, SimOptions};
+use launcher::scenario::Method;
 use serde::Serialize;
 
 use super::args::{Band, CompareArgs};
-use super::modes::{apply, exact, num, settings};
+use super::modes::{exact, num};
+use super::open_model;
 use super::outdir::{self, Staging};
-use super::params::{did_you_mean, Setting};
+use super::params::{apply, did_you_mean, settings, Setting};
 use read::{read_curve, unit_factor, Curve};
 use stats::{deviation, interpolate, measured_inside, spread, Deviation, Grid, Spread};
 
@@ -44,45 +44,48 @@ pub struct Simulated {
     /// Its value at rest (rates zero, t = 0, first phase).
     pub rest: f64,
     /// The events of the launch: (name, time).
-    pub events: Vec<(&'static str, f64)>,
+    pub events: Vec<(String, f64)>,
 }
 
 /// The launch scenario from rest to `t_end` with rows every `dt`, and its
 /// series `series`: the one place where `compare` runs the model (the
-/// static equilibrium in the first phase, then DOPRI5 at rtol 1e-9, atol
-/// 1e-12 with events, as `simulate` does by default). The only part of
-/// `compare` compiled once per model and size.
-fn simulate_series<const N: usize, M: Model<N>>(
-    model: &mut M,
+/// static equilibrium in the first phase, then the library's default
+/// method, DOPRI5 at rtol 1e-9, atol 1e-12, with events, as `simulate`
+/// does by default).
+fn simulate_series(
+    model: &mut Model,
     settings: &[Setting],
     t_end: f64,
     dt: f64,
     series: Series,
 ) -> Result<Simulated> {
-    let info = model.info();
+    let info = model.shared_info().clone();
     apply(model, settings)?;
-    let options = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), t_end)
+    let options = SimOptions::new(Method::default().integrator(), t_end)
         .with_output(OutputGrid::Uniform { dt });
-    let mut record = Record::new(info);
-    // Through `dyn`: one instantiation of the driver per model for every command.
-    let observer: &mut dyn Observer<N> = &mut record;
-    let launched = launch(model, &LaunchOptions::new(options), observer)
+    let mut record = Record::new(info.clone());
+    let launched = launch(model, &LaunchOptions::new(options), &mut record)
         .map_err(|e| anyhow!("the simulated launch failed: {e}"))?;
     let rest = launched.rest;
     let (values, rest) = match series {
         Series::Output(j) => {
-            // The outputs at rest, in the first phase (where the rest state is).
-            let end_phase = model.phase();
+            // The outputs at rest, in the first phase (where the rest state
+            // is); the model goes back to the state the run left it in.
+            let end_state = model.clone();
             model.set_phase(0);
             let mut rest_outputs = vec![0.0; info.outputs.len()];
-            model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
-            model.set_phase(end_phase);
+            model.outputs(0.0, &rest.q, &vec![0.0; rest.q.len()], &mut rest_outputs);
+            model.clone_from(&end_state);
             (record.output_series(j).collect(), rest_outputs[j])
         }
-        Series::Coordinate(i) => (record.q.iter().map(|q| q[i]).collect(), rest.q[i]),
+        Series::Coordinate(i) => (record.coordinate(i).collect(), rest.q[i]),
     };
     Ok(Simulated {
-        events: record.events.iter().map(|e| (e.name, e.t)).collect(),
+        events: record
+            .events
+            .iter()
+            .map(|e| (e.name.clone(), e.t))
+            .collect(),
         times: record.times,
         values,
         rest,
@@ -97,17 +100,17 @@ enum Series {
 }
 
 /// The series called `name` in `info` (outputs first), and its unit.
-fn find_series(name: &str, info: &ModelInfo) -> Option<(Series, &'static str)> {
+fn find_series<'a>(name: &str, info: &'a ModelInfo) -> Option<(Series, &'a str)> {
     if let Some(i) = info.output_index(name) {
-        return Some((Series::Output(i), info.outputs[i].unit));
+        return Some((Series::Output(i), &info.outputs[i].unit));
     }
     info.coordinate_index(name)
-        .map(|i| (Series::Coordinate(i), info.coordinates[i].unit))
+        .map(|i| (Series::Coordinate(i), info.coordinates[i].unit.as_str()))
 }
 
 /// Everything `compare` computed, in the display unit.
 pub struct Comparison {
-    model: &'static str,
+    model: String,
     signal: String,
     unit: String,
     absolute: bool,
@@ -121,33 +124,18 @@ pub struct Comparison {
     measured_inside: (f64, f64),
     simulated: Vec<f64>,
     deviation: Deviation,
-    events: Vec<(&'static str, f64)>,
+    events: Vec<(String, f64)>,
 }
 
 /// Runs `compare`; returns the text to print.
 pub fn compare(args: &CompareArgs) -> Result<String> {
-    with_chosen_model!(&args.model, args.spec.as_deref(), |m| compare_model(
-        m, args
-    ))
+    let mut model = open_model(&args.model, args.spec.as_deref())?;
+    let info = model.shared_info().clone();
+    compare_with(&mut model, &info, args)
 }
 
-fn compare_model<const N: usize, M: Model<N>>(mut model: M, args: &CompareArgs) -> Result<String> {
-    let info = model.info();
-    compare_with(info, args, &mut |settings, t_end, dt, series| {
-        simulate_series(&mut model, settings, t_end, dt, series)
-    })
-}
-
-/// The simulated launch of `compare`: (settings, end time, row interval,
-/// series) to the series.
-type SimulateSeries<'a> = dyn FnMut(&[Setting], f64, f64, Series) -> Result<Simulated> + 'a;
-
-/// `compare` on the model described by `info`, which `simulate` launches.
-fn compare_with(
-    info: &'static ModelInfo,
-    args: &CompareArgs,
-    simulate: &mut SimulateSeries<'_>,
-) -> Result<String> {
+/// `compare` on `model`, described by `info`, which `simulate` launches.
+fn compare_with(model: &mut Model, info: &ModelInfo, args: &CompareArgs) -> Result<String> {
     // Every check of the input before anything runs or is written.
     let settings = settings(args.params.as_deref(), &args.set, info)?;
     let curves = args
@@ -161,8 +149,8 @@ fn compare_with(
             let names: Vec<&str> = info
                 .outputs
                 .iter()
-                .map(|o| o.name)
-                .chain(info.coordinates.iter().map(|c| c.name))
+                .map(|o| o.name.as_str())
+                .chain(info.coordinates.iter().map(|c| c.name.as_str()))
                 .collect();
             bail!(
                 "{}:{}: column 2: model `{}` has no output or coordinate `{}`{}; it has: {}",
@@ -262,7 +250,7 @@ fn compare_with(
     // MAX_SIM_ROWS rows however long the measurements are).
     let t_end = grid.time(grid.len - 1).max(t1);
     let sim_dt = (dt / 4.0).min(1e-3).max(t_end / MAX_SIM_ROWS);
-    let sim = simulate(&settings, t_end.max(sim_dt), sim_dt, series)?;
+    let sim = simulate_series(model, &settings, t_end.max(sim_dt), sim_dt, series)?;
     let times = grid.times();
     let resampled: Vec<Vec<f64>> = curves
         .iter()
@@ -297,7 +285,7 @@ fn compare_with(
     let inside = measured_inside(&resampled, &sp, &band_sigma);
     let dev = deviation(&grid, &sp, &simulated, &band_sigma);
     let cmp = Comparison {
-        model: info.name,
+        model: info.name.clone(),
         signal,
         unit,
         absolute: args.absolute,
@@ -459,7 +447,7 @@ fn write_json(cmp: &Comparison, path: &Path) -> Result<()> {
     let sp = &cmp.spread;
     let peak = |p: (f64, f64)| JsonPeak { value: p.0, t: p.1 };
     let json = Json {
-        model: cmp.model,
+        model: &cmp.model,
         signal: &cmp.signal,
         unit: &cmp.unit,
         simulated_from_rest: !cmp.absolute,
@@ -506,7 +494,7 @@ fn write_json(cmp: &Comparison, path: &Path) -> Result<()> {
         events: cmp
             .events
             .iter()
-            .map(|&(name, t)| JsonEvent { name, t })
+            .map(|(name, t)| JsonEvent { name, t: *t })
             .collect(),
     };
     let text = serde_json::to_string_pretty(&json)?;

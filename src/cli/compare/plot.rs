@@ -198,7 +198,8 @@ pub fn draw(cmp: &Comparison, path: &Path) -> Result<()> {
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], SIMULATED.stroke_width(3)));
 
     let marker = RGBColor(120, 120, 120);
-    for (k, &(name, t)) in cmp.events.iter().enumerate() {
+    for (k, (name, t)) in cmp.events.iter().enumerate() {
+        let t = *t;
         if t < t0 || t > t1 {
             continue;
         }

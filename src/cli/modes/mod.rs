@@ -14,56 +14,19 @@ mod plot;
 use std::fmt::Write as _;
 use std::path::Path;
 
+use std::sync::Arc;
+
 use anyhow::{anyhow, bail, Context, Result};
 use launcher::core::{
     linearize, rest_state, DampedMode, EquilibriumOptions, ModeKind, Model, ModelInfo,
 };
 
 use super::args::ModesArgs;
+use super::open_model;
 use super::outdir::{self, Staging};
-use super::params::{check_assignments, did_you_mean, read_params_file, Setting};
+use super::params::{apply, did_you_mean, settings, Setting};
 
-/// Parameter settings from `--params` and `--set`, checked against `info`.
-pub fn settings(
-    params: Option<&Path>,
-    sets: &[super::args::Assignment],
-    info: &ModelInfo,
-) -> Result<Vec<Setting>> {
-    let mut out = Vec::new();
-    if let Some(path) = params {
-        out.extend(read_params_file(path, info)?);
-    }
-    out.extend(check_assignments(sets, info)?);
-    Ok(out)
-}
-
-/// Applies `settings` to `model`.
-pub fn apply<const N: usize, M: Model<N>>(model: &mut M, settings: &[Setting]) -> Result<()> {
-    for s in settings {
-        model
-            .set_param(&s.name, s.value)
-            .map_err(|e| anyhow!("{e}"))?;
-    }
-    Ok(())
-}
-
-/// A number with about five significant digits, scientific when very small
-/// or large.
-pub fn num(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return v.to_string();
-    }
-    let a = v.abs();
-    if (1e-3..1e6).contains(&a) {
-        let dec = (4 - a.log10().floor() as i32).clamp(0, 7) as usize;
-        format!("{v:.dec$}")
-    } else {
-        format!("{v:.4e}")
-    }
-}
+pub use launcher::scenario::num;
 
 /// `v` with `prec` decimals, without the sign of a value that rounds to
 /// zero (no `-0.0`).
@@ -83,7 +46,7 @@ pub fn exact(v: f64) -> String {
 /// The linearization and its modes at the rest state of one phase.
 pub struct Analysis {
     /// The model's description.
-    pub info: &'static ModelInfo,
+    pub info: Arc<ModelInfo>,
     /// Index of the phase.
     pub phase: usize,
     /// The rest state: the coordinates.
@@ -102,17 +65,18 @@ pub struct Analysis {
 
 /// Runs `modes`; returns the text to print.
 pub fn modes(args: &ModesArgs) -> Result<String> {
-    with_chosen_model!(&args.model, args.spec.as_deref(), |m| modes_model(m, args))
+    let model = open_model(&args.model, args.spec.as_deref())?;
+    modes_model(model, args)
 }
 
-fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> Result<String> {
-    let info = model.info();
+fn modes_model(mut model: Model, args: &ModesArgs) -> Result<String> {
+    let info = model.shared_info().clone();
     // Every check of the input before anything runs or is written.
-    let settings = settings(args.params.as_deref(), &args.set, info)?;
+    let settings = settings(args.params.as_deref(), &args.set, &info)?;
     let phase = match &args.phase {
         None => 0,
         Some(name) => info.phase_index(name).ok_or_else(|| {
-            let names: Vec<&str> = info.phases.iter().map(|p| p.name).collect();
+            let names: Vec<&str> = info.phases.iter().map(|p| p.name.as_str()).collect();
             anyhow!(
                 "--phase {name}: model `{}` has no phase `{name}`{}; its phases: {}",
                 info.name,
@@ -121,10 +85,10 @@ fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> R
             )
         })?,
     };
-    let frozen = info.phases.get(phase).map_or(&[][..], |p| p.frozen);
+    let frozen = info.phases.get(phase).map_or(&[][..], |p| &p.frozen[..]);
     let (mut guess, _) = model.initial_state();
     for a in &args.at {
-        let names: Vec<&str> = info.coordinates.iter().map(|c| c.name).collect();
+        let names: Vec<&str> = info.coordinates.iter().map(|c| c.name.as_str()).collect();
         let i = info.coordinate_index(&a.name).ok_or_else(|| {
             anyhow!(
                 "--at {}={}: model `{}` has no coordinate `{}`{}; its coordinates: {}",
@@ -141,7 +105,7 @@ fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> R
                 .phases
                 .iter()
                 .filter(|p| p.frozen.contains(&i))
-                .map(|p| p.name)
+                .map(|p| p.name.as_str())
                 .collect();
             bail!(
                 "--at {}={}: `{}` is free in phase `{}`, so its value at rest comes from the \
@@ -191,26 +155,27 @@ fn modes_model<const N: usize, M: Model<N>>(mut model: M, args: &ModesArgs) -> R
 
 /// Sets the parameters and the phase, finds the rest state from `guess`,
 /// linearizes there and solves for the modes.
-pub fn analyse<const N: usize, M: Model<N>>(
-    model: &mut M,
+pub fn analyse(
+    model: &mut Model,
     settings: &[Setting],
     phase: usize,
-    guess: &[f64; N],
+    guess: &[f64],
 ) -> Result<Analysis> {
-    let info = model.info();
+    let info = model.shared_info().clone();
     apply(model, settings)?;
     model.set_phase(phase);
-    let phase_name = info.phases.get(phase).map_or("main", |p| p.name);
-    let rest = rest_state(&*model, 0.0, guess, &EquilibriumOptions::default()).map_err(|e| {
-        anyhow!(
+    let phase_name = info.phases.get(phase).map_or("main", |p| p.name.as_str());
+    let rest = match rest_state(model, 0.0, guess, &EquilibriumOptions::default()) {
+        Ok(rest) => rest,
+        Err(e) => bail!(
             "cannot find the static equilibrium of `{}` in phase `{phase_name}`: {e}{}",
             info.name,
-            unbalanced(&*model, guess)
-        )
-    })?;
+            unbalanced(model, guess)
+        ),
+    };
     let mut rest_outputs = vec![0.0; info.outputs.len()];
-    model.outputs(0.0, &rest.q, &[0.0; N], &mut rest_outputs);
-    let lin = linearize(&*model, 0.0, &rest.q);
+    model.outputs(0.0, &rest.q, &vec![0.0; rest.q.len()], &mut rest_outputs);
+    let lin = linearize(model, 0.0, &rest.q);
     let modes = lin.damped_modes().map_err(|e| {
         anyhow!(
             "cannot compute the modes of `{}` in phase `{phase_name}`: {e}",
@@ -220,7 +185,7 @@ pub fn analyse<const N: usize, M: Model<N>>(
     Ok(Analysis {
         info,
         phase,
-        rest_q: rest.q.to_vec(),
+        rest_q: rest.q,
         rest_residual: rest.residual,
         rest_outputs,
         modes: modes.modes,
@@ -233,19 +198,20 @@ pub fn analyse<const N: usize, M: Model<N>>(
 /// potential pushes at the guess without any stiffness to balance it (a
 /// coordinate that no state at rest can hold, such as the rocket's travel
 /// along the ramp while it is free to move).
-fn unbalanced<const N: usize, M: Model<N> + ?Sized>(model: &M, guess: &[f64; N]) -> String {
-    let info = model.info();
-    let frozen = info.phases.get(model.phase()).map_or(&[][..], |p| p.frozen);
-    let mut g = [0.0; N];
+fn unbalanced(model: &mut Model, guess: &[f64]) -> String {
+    let info = model.shared_info().clone();
+    let n = model.dim();
+    let frozen = model.frozen().to_vec();
+    let mut g = vec![0.0; n];
     model.potential_gradient(0.0, guess, &mut g);
-    let mut h = [[0.0; N]; N];
+    let mut h = vec![0.0; n * n];
     model.potential_hessian(0.0, guess, &mut h);
-    let diag = (0..N).fold(0f64, |m, i| m.max(h[i][i].abs()));
-    let names: Vec<String> = (0..N)
+    let diag = (0..n).fold(0f64, |m, i| m.max(h[i * n + i].abs()));
+    let names: Vec<String> = (0..n)
         .filter(|&i| !frozen.contains(&i))
-        .filter(|&i| g[i] != 0.0 && h[i][i].abs() <= 1e-12 * diag)
+        .filter(|&i| g[i] != 0.0 && h[i * n + i].abs() <= 1e-12 * diag)
         .map(|i| {
-            let c = info.coordinates[i].name;
+            let c = &info.coordinates[i].name;
             format!("`{c}` (dV/d{c} = {} and no stiffness)", num(g[i]))
         })
         .collect();
@@ -261,7 +227,7 @@ fn unbalanced<const N: usize, M: Model<N> + ?Sized>(model: &M, guess: &[f64; N])
 
 /// The text that `modes` prints.
 pub fn report(an: &Analysis) -> String {
-    let info = an.info;
+    let info = &an.info;
     let mut out = String::new();
     let phase = &info.phases[an.phase.min(info.phases.len() - 1)];
     let frozen: Vec<String> = phase
@@ -338,7 +304,7 @@ pub fn report(an: &Analysis) -> String {
         let tied: Vec<&str> = free
             .iter()
             .filter(|&&i| (m.kinetic_share[i] - top).abs() <= 1e-9)
-            .map(|&i| info.coordinates[i].name)
+            .map(|&i| info.coordinates[i].name.as_str())
             .collect();
         if tied.len() > 1 {
             let _ = write!(line, "  {} (equal shares)", tied.join(", "));
@@ -374,7 +340,7 @@ pub fn report(an: &Analysis) -> String {
 
 /// The header and rows of `modes.csv`.
 fn write_modes_csv(an: &Analysis, path: &Path) -> Result<()> {
-    let info = an.info;
+    let info = &an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
     let mut header: Vec<String> = [
@@ -431,7 +397,7 @@ fn write_modes_csv(an: &Analysis, path: &Path) -> Result<()> {
 
 /// `mode_shapes.csv`: one row per mode and coordinate.
 fn write_shapes_csv(an: &Analysis, path: &Path) -> Result<()> {
-    let info = an.info;
+    let info = &an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
     w.write_record([
@@ -475,15 +441,15 @@ fn write_shapes_csv(an: &Analysis, path: &Path) -> Result<()> {
 
 /// `rest.csv`: the rest state and every output there.
 fn write_rest_csv(an: &Analysis, path: &Path) -> Result<()> {
-    let info = an.info;
+    let info = &an.info;
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create `{}`", path.display()))?;
     w.write_record(["kind", "name", "value", "unit", "description"])?;
     for (c, v) in info.coordinates.iter().zip(&an.rest_q) {
-        w.write_record(["coordinate", c.name, &exact(*v), c.unit, c.description])?;
+        w.write_record(["coordinate", &c.name, &exact(*v), &c.unit, &c.description])?;
     }
     for (o, v) in info.outputs.iter().zip(&an.rest_outputs) {
-        w.write_record(["output", o.name, &exact(*v), o.unit, o.description])?;
+        w.write_record(["output", &o.name, &exact(*v), &o.unit, &o.description])?;
     }
     w.flush()
         .with_context(|| format!("cannot write `{}`", path.display()))?;

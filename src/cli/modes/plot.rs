@@ -19,7 +19,7 @@ const AGAINST: RGBColor = RGBColor(210, 100, 30);
 
 /// Draws the mode shapes of `an` into the SVG file `path`.
 pub fn draw_shapes(an: &Analysis, path: &Path) -> Result<()> {
-    let info = an.info;
+    let info = &an.info;
     let free = &an.free;
     let modes = &an.modes;
     let shown = modes.len().min(MAX_PANELS);
@@ -34,7 +34,10 @@ pub fn draw_shapes(an: &Analysis, path: &Path) -> Result<()> {
 
     let root = SVGBackend::new(path, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let phase = info.phases.get(an.phase).map_or("main", |p| p.name);
+    let phase = info
+        .phases
+        .get(an.phase)
+        .map_or("main", |p| p.name.as_str());
     let title = format!(
         "Mode shapes of `{}` at rest in phase `{phase}`{}",
         info.name,
@@ -130,7 +133,7 @@ pub fn draw_shapes(an: &Analysis, path: &Path) -> Result<()> {
             let y = n - 1.0 - row as f64;
             let (px, py) = chart.backend_coord(&(x0, y + 0.5));
             area.draw(&Text::new(
-                info.coordinates[i].name,
+                info.coordinates[i].name.as_str(),
                 (
                     px - 10 - area.get_base_pixel().0,
                     py - area.get_base_pixel().1,

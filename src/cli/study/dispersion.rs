@@ -17,7 +17,7 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Context, Result};
-use launcher::core::final_phase;
+use launcher::core::{final_phase, Model, ModelInfo};
 
 use super::plot::{self, Hist};
 use super::probe::Plan;
@@ -26,16 +26,17 @@ use super::scatter::{read_scatter_file, sample, Dist, Scatter};
 use super::stats::{correlation, mean_sd, percentile, sorted_finite, Histogram};
 use super::{cell, check_param, column, display_unit, field, num, run_jobs, write, Setup};
 use crate::cli::args::DispersionArgs;
+use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
+use crate::cli::params::check_value;
 
 /// The percentiles reported.
 const PERCENTILES: [f64; 7] = [1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0];
 
 /// Runs `dispersion`; returns the text to print.
 pub fn dispersion(args: &DispersionArgs) -> Result<String> {
-    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
-        dispersion_model(super::erase(m), args)
-    })
+    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    dispersion_model(model, args)
 }
 
 /// Statistics of one series of values.
@@ -73,9 +74,9 @@ impl Stat {
     }
 }
 
-fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Result<String> {
+fn dispersion_model(model: Model, args: &DispersionArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
-    let info = setup.info;
+    let info = &*setup.info;
     let cat = &setup.catalogue;
     // Every check of the input before anything runs or is written.
     let quantities = cat.select(&args.study.quantity, &cat.dispersion, info, "--quantity")?;
@@ -113,10 +114,14 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
             bail!("{}: given twice in the scatter file", s.name);
         }
     }
-    outdir::check(&args.out, args.study.force)?;
-
     let n = args.samples as usize;
     let seed = args.seed;
+    // Every draw, made up front (each is a function of the seed, the
+    // sample's number and the parameter's name alone) and checked against
+    // the parameter's bounds before any launch.
+    let draws = draw_all(&scatter, seed, n, info)?;
+    outdir::check(&args.out, args.study.force)?;
+
     let plan = Plan::new(&quantities, final_phase(info), Vec::new(), 2);
     outdir::interrupts()?;
     let samples: Vec<usize> = (0..n).collect();
@@ -126,14 +131,15 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
         args.study.threads,
         "dispersion",
         |m, &k| {
-            let draws: Vec<(&str, f64)> = scatter
+            let over: Vec<(&str, f64)> = scatter
                 .iter()
-                .map(|s| (s.name.as_str(), sample(s, seed, k as u64)))
+                .zip(&draws[k])
+                .map(|(s, &v)| (s.name.as_str(), v))
                 .collect();
-            let r = m
-                .measure(&setup.sim, &setup.starts, &plan, &quantities, &draws)
+            let r = setup
+                .measure(m, &plan, &quantities, &over)
                 .with_context(|| format!("sample {k} (seed {seed})"))?;
-            Ok((draws.iter().map(|d| d.1).collect::<Vec<f64>>(), r))
+            Ok((draws[k].clone(), r))
         },
     )?;
     let draws: Vec<Vec<f64>> = (0..scatter.len())
@@ -284,6 +290,38 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
     }
     let _ = writeln!(text, "\nwrote {dest}/: {}", files.join(", "));
     Ok(text)
+}
+
+/// The draws of every sample (`n` of them, in sample order), each checked
+/// against the bounds of its parameter: the first draw out of bounds is
+/// refused, with the sample, the distribution, the bound and how many of
+/// the parameter's draws cross it.
+fn draw_all(scatter: &[Scatter], seed: u64, n: usize, info: &ModelInfo) -> Result<Vec<Vec<f64>>> {
+    let draws: Vec<Vec<f64>> = (0..n)
+        .map(|k| scatter.iter().map(|s| sample(s, seed, k as u64)).collect())
+        .collect();
+    for (p, s) in scatter.iter().enumerate() {
+        let mut refused = draws
+            .iter()
+            .enumerate()
+            .filter_map(|(k, d)| check_value(&s.name, d[p], info).err().map(|e| (k, e)));
+        if let Some((k, e)) = refused.next() {
+            let more = refused.count();
+            bail!(
+                "{} {}: sample {k} (seed {seed}) draws {}: {e}{}; choose a distribution within \
+                 the bounds",
+                s.name,
+                s.dist.text(),
+                draws[k][p],
+                if more > 0 {
+                    format!(" (and {more} more of the {n} draws)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+    Ok(draws)
 }
 
 fn samples_csv(

@@ -11,9 +11,11 @@
 //! its job's place, and every reduction afterwards runs in job order, so
 //! the output is the same, bit for bit, whatever the number of threads.
 //!
-//! The studies see the model as a [`Subject`], its type and number of
-//! coordinates erased, so that their code is compiled once; what they know
-//! of the launcher is in [`quantity::catalogue`].
+//! Every model is a [`Model`] (a built-in one or a spec derived
+//! in-process), so the studies' code is compiled once; what they know of
+//! the launcher is in [`quantity::catalogue`]. Every value a study gives a
+//! parameter (a swept value, a stepped one, a draw) is checked against the
+//! bounds the spec declares before any launch runs.
 
 pub mod dispersion;
 mod plot;
@@ -26,153 +28,29 @@ pub mod sweep;
 pub mod values;
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{anyhow, bail, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use launcher::core::{
-    final_phase, launch, End, Envelope, Integrator, Model, ModelInfo, Observer, OutputGrid,
-    SimOptions,
+    final_phase, launch, End, Envelope, Integrator, Model, ModelInfo, OutputGrid, SimOptions,
 };
+use launcher::scenario::Starts;
 use rayon::prelude::*;
 
 use super::args::StudyArgs;
-use super::modes::settings;
 use super::outdir;
-use super::params::{check_name, Starts};
+use super::params::{apply, check_name, check_value, settings, starts};
 use probe::{Plan, Probe};
 use quantity::{Catalogue, Quantity};
 
-/// A model as the studies launch it, its type and number of coordinates
-/// erased: the study code is compiled once, and only the launch itself
-/// ([`Fixed::measure`]) once per model type and size (which a spec run
-/// in-process has 24 of).
-pub trait Subject: Send {
-    /// The model's description.
-    fn info(&self) -> &'static ModelInfo;
-    /// The value of parameter `name`.
-    fn param(&self, name: &str) -> Option<f64>;
-    /// Sets parameter `name`.
-    fn set_param(&mut self, name: &str, value: f64) -> Result<()>;
-    /// Checks the integration options for this model.
-    fn validate(&self, sim: &SimOptions) -> Result<()>;
-    /// Launches the model with `overrides` set on top of its parameters
-    /// and measures `quantities`.
-    fn measure(
-        &mut self,
-        sim: &SimOptions,
-        starts: &Starts,
-        plan: &Plan,
-        quantities: &[Quantity],
-        overrides: &[(&str, f64)],
-    ) -> Result<Measured>;
-    /// A copy of the model, parameters included.
-    fn boxed(&self) -> Box<dyn Subject>;
-    /// The model, for [`Subject::assign`].
-    fn as_any(&self) -> &dyn std::any::Any;
-    /// Becomes a copy of `source` in place (`Clone::clone_from`, which
-    /// for a spec model reuses its register files) if `source` is a model
-    /// of the same type; returns whether it was.
-    fn assign(&mut self, source: &dyn Subject) -> bool;
-}
-
-impl Clone for Box<dyn Subject> {
-    fn clone(&self) -> Self {
-        self.boxed()
-    }
-    fn clone_from(&mut self, source: &Self) {
-        if !self.assign(&**source) {
-            *self = source.boxed();
-        }
-    }
-}
-
-/// A [`Model<N>`] as a [`Subject`].
-pub struct Fixed<const N: usize, M>(pub M);
-
-/// `model` as a [`Subject`].
-pub fn erase<const N: usize, M>(model: M) -> Box<dyn Subject>
-where
-    M: Model<N> + Clone + Send + 'static,
-{
-    Box::new(Fixed::<N, M>(model))
-}
-
-impl<const N: usize, M> Subject for Fixed<N, M>
-where
-    M: Model<N> + Clone + Send + 'static,
-{
-    fn info(&self) -> &'static ModelInfo {
-        self.0.info()
-    }
-    fn param(&self, name: &str) -> Option<f64> {
-        self.0.param(name)
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<()> {
-        self.0.set_param(name, value).map_err(|e| anyhow!("{e}"))
-    }
-    fn validate(&self, sim: &SimOptions) -> Result<()> {
-        sim.validate::<N>(0.0).map_err(|e| anyhow!("{e}"))
-    }
-    fn measure(
-        &mut self,
-        sim: &SimOptions,
-        starts: &Starts,
-        plan: &Plan,
-        quantities: &[Quantity],
-        overrides: &[(&str, f64)],
-    ) -> Result<Measured> {
-        let model = &mut self.0;
-        let describe = || {
-            overrides
-                .iter()
-                .map(|(n, v)| format!("{n} = {v}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        for (name, value) in overrides {
-            model.set_param(name, *value).map_err(|e| anyhow!("{e}"))?;
-        }
-        let mut probe = Probe::<N>::new(plan);
-        let options = starts.options(&*model, *sim);
-        // Through `dyn`: one instantiation of the driver per model for every command.
-        let observer: &mut dyn Observer<N> = &mut probe;
-        launch(model, &options, observer)
-            .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
-        if probe.interrupted {
-            outdir::check_interrupt()?;
-        }
-        let entered = plan.final_phase.is_none() || probe.entry.is_some();
-        Ok(Measured {
-            values: quantities.iter().map(|q| probe.measure(q)).collect(),
-            traces: std::mem::take(&mut probe.traces),
-            entered,
-            t_entry: probe.entry.as_ref().map(|e| e.t),
-        })
-    }
-    fn boxed(&self) -> Box<dyn Subject> {
-        Box::new(Fixed::<N, M>(self.0.clone()))
-    }
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
-    }
-    fn assign(&mut self, source: &dyn Subject) -> bool {
-        match source.as_any().downcast_ref::<Self>() {
-            Some(s) => {
-                self.0.clone_from(&s.0);
-                true
-            }
-            None => false,
-        }
-    }
-}
-
 /// What every launch of a study shares.
 pub struct Setup {
-    /// The model with the settings of `--params` and `--set` applied.
-    pub model: Box<dyn Subject>,
+    /// The model with the settings of `--params` and `--set` applied: the
+    /// template of every launch's working copy.
+    pub model: Model,
     /// Its description.
-    pub info: &'static ModelInfo,
+    pub info: Arc<ModelInfo>,
     /// The model's quantities and the studies' defaults.
     pub catalogue: Catalogue,
     /// The integration and end options of each launch.
@@ -183,12 +61,13 @@ pub struct Setup {
 
 impl Setup {
     /// Checks `args` against the model and applies the parameter settings.
-    pub fn new(mut model: Box<dyn Subject>, args: &StudyArgs) -> Result<Self> {
-        let info = model.info();
-        for s in settings(args.params.as_deref(), &args.set, info)? {
-            model.set_param(&s.name, s.value)?;
-        }
-        let end = match final_phase(info) {
+    pub fn new(mut model: Model, args: &StudyArgs) -> Result<Self> {
+        let info = model.shared_info().clone();
+        apply(
+            &mut model,
+            &settings(args.params.as_deref(), &args.set, &info)?,
+        )?;
+        let end = match final_phase(&info) {
             Some(phase) => End::AfterPhase {
                 phase,
                 after: args.free_time,
@@ -204,12 +83,12 @@ impl Setup {
         let sim = SimOptions::new(Integrator::dopri5(args.rtol, args.atol), 0.0)
             .with_end(end)
             .with_output(OutputGrid::Uniform { dt: args.output_dt });
-        model.validate(&sim)?;
-        let starts = Starts::new(&args.initial, &args.initial_rate, info)?;
+        sim.validate(0.0).map_err(|e| anyhow!("{e}"))?;
+        let starts = starts(&args.initial, &args.initial_rate, &info)?;
         Ok(Self {
+            catalogue: quantity::catalogue(&info),
             model,
             info,
-            catalogue: quantity::catalogue(info),
             sim,
             starts,
         })
@@ -219,11 +98,57 @@ impl Setup {
     pub fn param(&self, name: &str) -> f64 {
         self.model.param(name).unwrap_or(f64::NAN)
     }
+
+    /// Launches a working copy of the model with `overrides` set on top of
+    /// its parameters (checked before the study started) and measures
+    /// `quantities` with a probe that follows `plan`.
+    pub fn measure(
+        &self,
+        model: &mut Model,
+        plan: &Plan,
+        quantities: &[Quantity],
+        overrides: &[(&str, f64)],
+    ) -> Result<Measured> {
+        let describe = || {
+            overrides
+                .iter()
+                .map(|(n, v)| format!("{n} = {v}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        model
+            .set_params(overrides.iter().copied())
+            .map_err(|e| anyhow!("{e}"))?;
+        let mut probe = Probe::new(plan);
+        let options = self.starts.options(model, self.sim);
+        launch(model, &options, &mut probe)
+            .map_err(|e| anyhow!("the launch with {} failed: {e}", describe()))?;
+        if probe.interrupted {
+            outdir::check_interrupt()?;
+        }
+        let entered = plan.final_phase.is_none() || probe.entry.is_some();
+        Ok(Measured {
+            values: quantities.iter().map(|q| probe.measure(q)).collect(),
+            traces: std::mem::take(&mut probe.traces),
+            entered,
+            t_entry: probe.entry.as_ref().map(|e| e.t),
+        })
+    }
 }
 
 /// Checks that `name` is a parameter of the model; the error names `option`.
 pub fn check_param(name: &str, info: &ModelInfo, option: &str) -> Result<()> {
     check_name(name, info).map_err(|e| anyhow!("{option} {name}: {e}"))
+}
+
+/// Checks, before any launch, that every value `option` gives the
+/// parameter `name` lies within the bounds its spec declares; the error
+/// names the option, the value and the bound with the spec's file and line.
+pub fn check_values(name: &str, values: &[f64], info: &ModelInfo, option: &str) -> Result<()> {
+    for &v in values {
+        check_value(name, v, info).map_err(|e| anyhow!("{option}: {e}"))?;
+    }
+    Ok(())
 }
 
 /// What a study keeps of one launch.

@@ -141,37 +141,37 @@ pub fn vertex(a: (f64, f64), b: (f64, f64), c: (f64, f64)) -> Option<(f64, f64)>
 
 /// The event that entered the last phase.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Entry<const N: usize> {
+pub struct Entry {
     /// Its time.
     pub t: f64,
     /// Coordinates there, from rest.
-    pub q: [f64; N],
+    pub q: Vec<f64>,
     /// Rates before the transition.
-    pub qd: [f64; N],
+    pub qd: Vec<f64>,
     /// Outputs before the transition, from their values at rest.
     pub outputs: Vec<f64>,
 }
 
 /// The observer of one launch (see the module docs).
-pub struct Probe<'a, const N: usize> {
+pub struct Probe<'a> {
     plan: &'a Plan,
-    reference: [f64; N],
+    reference: Vec<f64>,
     reference_outputs: Vec<f64>,
     peaks: Vec<PeakTrack>,
     /// The event into the last phase, if it fired.
-    pub entry: Option<Entry<N>>,
+    pub entry: Option<Entry>,
     /// The traces of `plan.traced` (values from rest).
     pub traces: Vec<Envelope>,
     /// Whether the run was stopped by an interrupt.
     pub interrupted: bool,
 }
 
-impl<'a, const N: usize> Probe<'a, N> {
+impl<'a> Probe<'a> {
     /// A probe following `plan`.
     pub fn new(plan: &'a Plan) -> Self {
         Self {
             plan,
-            reference: [0.0; N],
+            reference: Vec::new(),
             reference_outputs: Vec::new(),
             peaks: vec![PeakTrack::default(); plan.peaks.len()],
             entry: None,
@@ -184,7 +184,7 @@ impl<'a, const N: usize> Probe<'a, N> {
         }
     }
 
-    fn value(&self, s: Series, q: &[f64; N], qd: &[f64; N], outputs: &[f64]) -> f64 {
+    fn value(&self, s: Series, q: &[f64], qd: &[f64], outputs: &[f64]) -> f64 {
         match s {
             Series::Coordinate(i) => q[i] - self.reference[i],
             Series::Rate(i) => qd[i],
@@ -239,7 +239,7 @@ impl<'a, const N: usize> Probe<'a, N> {
     }
 }
 
-impl<const N: usize> Observer<N> for Probe<'_, N> {
+impl Observer for Probe<'_> {
     fn needs_outputs(&self) -> bool {
         self.plan.row_outputs
     }
@@ -248,12 +248,15 @@ impl<const N: usize> Observer<N> for Probe<'_, N> {
         true
     }
 
-    fn begin(&mut self, start: &Start<'_, N>) {
-        self.reference = *start.reference;
-        self.reference_outputs = start.reference_outputs.to_vec();
+    fn begin(&mut self, start: &Start<'_>) {
+        self.reference.clear();
+        self.reference.extend_from_slice(start.reference);
+        self.reference_outputs.clear();
+        self.reference_outputs
+            .extend_from_slice(start.reference_outputs);
     }
 
-    fn row(&mut self, row: &Row<'_, N>) -> ControlFlow<()> {
+    fn row(&mut self, row: &Row<'_>) -> ControlFlow<()> {
         let grid = matches!(row.kind, RowKind::Grid);
         for k in 0..self.plan.peaks.len() {
             let v = self.value(self.plan.peaks[k], row.q, row.qd, row.outputs);
@@ -271,16 +274,17 @@ impl<const N: usize> Observer<N> for Probe<'_, N> {
         ControlFlow::Continue(())
     }
 
-    fn event(&mut self, e: &EventRow<'_, N>) -> ControlFlow<()> {
+    fn event(&mut self, e: &EventRow<'_>) -> ControlFlow<()> {
         let ev = e.event;
         if self.entry.is_none()
             && self.plan.final_phase == Some(ev.phase_after)
             && ev.phase_before != ev.phase_after
         {
-            let mut q = ev.q;
-            for i in 0..N {
-                q[i] -= self.reference[i];
-            }
+            let q =
+                ev.q.iter()
+                    .zip(&self.reference)
+                    .map(|(q, r)| q - r)
+                    .collect();
             let outputs = e
                 .outputs_before
                 .iter()
@@ -290,7 +294,7 @@ impl<const N: usize> Observer<N> for Probe<'_, N> {
             self.entry = Some(Entry {
                 t: ev.t,
                 q,
-                qd: ev.qd,
+                qd: ev.qd.to_vec(),
                 outputs,
             });
         }

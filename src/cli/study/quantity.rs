@@ -42,7 +42,7 @@ impl Series {
                 let c = &info.coordinates[i];
                 (
                     format!("{}_rate", c.name),
-                    crate::cli::results::rate_unit(c.unit),
+                    launcher::scenario::results::rate_unit(&c.unit),
                 )
             }
             Series::Output(j) => {
@@ -141,8 +141,8 @@ impl Catalogue {
                 let names: Vec<&str> = info
                     .coordinates
                     .iter()
-                    .map(|c| c.name)
-                    .chain(info.outputs.iter().map(|o| o.name))
+                    .map(|c| c.name.as_str())
+                    .chain(info.outputs.iter().map(|o| o.name.as_str()))
                     .collect();
                 bail!(
                     "{option} {key}: model `{}` has no coordinate or output `{name}`{}",
@@ -244,31 +244,31 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
         quantity(
             "peak_tip_deflection",
             "largest tip deflection",
-            info.coordinates[u].unit,
+            &info.coordinates[u].unit,
             Measure::Peak(vec![Series::Coordinate(u)]),
         ),
         quantity(
             "exit_tip_deflection",
             "tip deflection at the exit",
-            info.coordinates[u].unit,
+            &info.coordinates[u].unit,
             Measure::AtEntry(Series::Coordinate(u)),
         ),
         quantity(
             "peak_tip_deflection_rate",
             "largest tip deflection velocity",
-            &crate::cli::results::rate_unit(info.coordinates[u].unit),
+            &launcher::scenario::results::rate_unit(&info.coordinates[u].unit),
             Measure::Peak(vec![Series::Rate(u)]),
         ),
         quantity(
             "peak_chassis_displacement",
             "largest chassis displacement",
-            info.coordinates[z].unit,
+            &info.coordinates[z].unit,
             Measure::Peak(vec![Series::Coordinate(z)]),
         ),
         quantity(
             "peak_pitch",
             "largest chassis pitch",
-            info.coordinates[theta].unit,
+            &info.coordinates[theta].unit,
             Measure::Peak(vec![Series::Coordinate(theta)]),
         ),
     ];
@@ -276,7 +276,7 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
         q.push(quantity(
             "peak_roll",
             "largest chassis roll",
-            info.coordinates[phi].unit,
+            &info.coordinates[phi].unit,
             Measure::Peak(vec![Series::Coordinate(phi)]),
         ));
     }
@@ -296,13 +296,13 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
     q.push(quantity(
         "exit_speed",
         "rocket speed at the exit",
-        info.outputs[speed].unit,
+        &info.outputs[speed].unit,
         Measure::AtEntry(Series::Output(speed)),
     ));
     q.push(quantity(
         "exit_rocket_pitch",
         "rocket pitch at the exit",
-        info.outputs[pitch].unit,
+        &info.outputs[pitch].unit,
         Measure::AtEntry(Series::Output(pitch)),
     ));
     let yaw = o("rocket_yaw");
@@ -310,14 +310,14 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
         q.push(quantity(
             "exit_rocket_yaw",
             "rocket yaw at the exit",
-            info.outputs[yaw].unit,
+            &info.outputs[yaw].unit,
             Measure::AtEntry(Series::Output(yaw)),
         ));
     }
     q.push(quantity(
         "exit_rocket_pitch_rate",
         "rocket pitch rate at the exit",
-        info.outputs[pitch_rate].unit,
+        &info.outputs[pitch_rate].unit,
         Measure::AtEntry(Series::Output(pitch_rate)),
     ));
     let yaw_rate = o("rocket_yaw_rate");
@@ -325,13 +325,13 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
         q.push(quantity(
             "exit_rocket_yaw_rate",
             "rocket yaw rate at the exit",
-            info.outputs[yaw_rate].unit,
+            &info.outputs[yaw_rate].unit,
             Measure::AtEntry(Series::Output(yaw_rate)),
         ));
         q.push(quantity(
             "exit_angular_rate",
             "rocket angular rate at the exit (root sum of squares)",
-            info.outputs[pitch_rate].unit,
+            &info.outputs[pitch_rate].unit,
             Measure::NormAtEntry(vec![Series::Output(pitch_rate), Series::Output(yaw_rate)]),
         ));
     }
@@ -431,7 +431,7 @@ fn generic_catalogue(info: &ModelInfo) -> Catalogue {
             quantity(
                 &format!("peak_{}", c.name),
                 &format!("largest {} from rest", c.name),
-                c.unit,
+                &c.unit,
                 Measure::Peak(vec![Series::Coordinate(i)]),
             )
         })
@@ -443,7 +443,7 @@ fn generic_catalogue(info: &ModelInfo) -> Catalogue {
             .events
             .iter()
             .find(|e| e.to_phase == Some(p))
-            .map_or("entry", |e| e.name);
+            .map_or("entry", |e| e.name.as_str());
         q.push(quantity(
             &format!("t_{event}"),
             &format!("time of `{event}`"),
@@ -456,7 +456,7 @@ fn generic_catalogue(info: &ModelInfo) -> Catalogue {
             q.push(quantity(
                 &key,
                 &format!("{} at `{event}`, from rest", o.name),
-                o.unit,
+                &o.unit,
                 Measure::AtEntry(Series::Output(j)),
             ));
         }

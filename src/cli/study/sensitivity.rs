@@ -23,20 +23,21 @@
 use std::fmt::Write as _;
 
 use anyhow::{anyhow, bail, Result};
-use launcher::core::{final_phase, ParamInfo};
+use launcher::core::{final_phase, Model, ModelInfo, ParamInfo};
 
 use super::plot::{self, Bars};
 use super::probe::Plan;
 use super::quantity::Quantity;
 use super::{cell, check_param, display_unit, field, num, run_jobs, write, Setup};
 use crate::cli::args::{relative_step, SensitivityArgs};
+use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
+use crate::cli::params::check_value;
 
 /// Runs `sensitivity`; returns the text to print.
 pub fn sensitivity(args: &SensitivityArgs) -> Result<String> {
-    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
-        sensitivity_model(super::erase(m), args)
-    })
+    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    sensitivity_model(model, args)
 }
 
 /// Whether a parameter is a switch (see the module docs).
@@ -84,9 +85,9 @@ impl Entry {
     }
 }
 
-fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> Result<String> {
+fn sensitivity_model(model: Model, args: &SensitivityArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
-    let info = setup.info;
+    let info = &*setup.info;
     let cat = &setup.catalogue;
     // Every check of the input before anything runs or is written.
     let quantities = cat.select(&args.study.quantity, &cat.sensitivity, info, "--quantity")?;
@@ -105,12 +106,12 @@ fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> 
     }
     let mut targets = Vec::new();
     let mut skipped: Vec<(String, f64, &str)> = Vec::new();
-    for p in info.params {
-        if !args.param.is_empty() && !args.param.iter().any(|n| n == p.name) {
+    for p in &info.params {
+        if p.switch_of.is_some() || !args.param.is_empty() && !args.param.contains(&p.name) {
             continue;
         }
-        let v = setup.param(p.name);
-        let reason = if args.skip.iter().any(|n| n == p.name) {
+        let v = setup.param(&p.name);
+        let reason = if args.skip.contains(&p.name) {
             Some("--skip")
         } else if is_switch(p) {
             Some("a switch")
@@ -162,6 +163,7 @@ fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> 
     if targets.is_empty() {
         bail!("no parameter to vary (every one asked for is skipped: see --param and --skip)");
     }
+    check_steps(info, &targets, &steps)?;
     outdir::check(&args.out, args.study.force)?;
 
     let mut jobs = vec![Job {
@@ -193,10 +195,10 @@ fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> 
                 Some(t) => targets[t]
                     .members
                     .iter()
-                    .map(|(n, v)| (n.as_str(), v * (1.0 + job.sign * steps[job.step])))
+                    .map(|(n, v)| (n.as_str(), stepped(*v, job.sign, steps[job.step])))
                     .collect(),
             };
-            m.measure(&setup.sim, &setup.starts, &plan, &quantities, &over)
+            setup.measure(m, &plan, &quantities, &over)
         },
     )?;
     let base: Vec<f64> = results[0].values.iter().map(|v| v.0).collect();
@@ -289,6 +291,41 @@ fn sensitivity_model(model: Box<dyn super::Subject>, args: &SensitivityArgs) -> 
     Ok(text)
 }
 
+/// The value `v` stepped to `v (1 + sign h)`.
+fn stepped(v: f64, sign: f64, h: f64) -> f64 {
+    v * (1.0 + sign * h)
+}
+
+/// Checks, before any launch, that every stepped value `p (1 +- h)` of
+/// every target at every step lies within the parameter's bounds; the
+/// error names the step's option, the parameter, the value and the bound.
+fn check_steps(info: &ModelInfo, targets: &[Target], steps: &[f64]) -> Result<()> {
+    for (k, &h) in steps.iter().enumerate() {
+        let option = if k == 0 { "--step" } else { "--check-steps" };
+        for t in targets {
+            for (name, v) in &t.members {
+                for sign in [1.0, -1.0] {
+                    let x = stepped(*v, sign, h);
+                    if let Err(e) = check_value(name, x, info) {
+                        let of = if t.group {
+                            format!("`{name}` (of the group `{}`)", t.name)
+                        } else {
+                            format!("`{name}`")
+                        };
+                        bail!(
+                            "{option} {h}: the step of {of} from {v} to {v} (1 {} {h}) = {x} \
+                             crosses its bound: {e}; choose a smaller step or leave it out \
+                             (--skip)",
+                            if sign > 0.0 { '+' } else { '-' }
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn skipped_text(skipped: &[(String, f64, &str)]) -> String {
     if skipped.is_empty() {
         return "none".into();
@@ -307,7 +344,7 @@ fn skipped_text(skipped: &[(String, f64, &str)]) -> String {
 }
 
 /// `NAME=P1,P2,...` of `--group`, the members checked.
-fn parse_group(text: &str, info: &launcher::core::ModelInfo) -> Result<(String, Vec<String>)> {
+fn parse_group(text: &str, info: &ModelInfo) -> Result<(String, Vec<String>)> {
     let Some((name, list)) = text.split_once('=') else {
         bail!("--group {text}: expected NAME=P1,P2,... (no `=`)");
     };

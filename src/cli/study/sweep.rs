@@ -21,16 +21,18 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Result};
-use launcher::core::final_phase;
+use launcher::core::{final_phase, Model};
 
 use super::plot::{self, Curve, Heat, Panel};
 use super::probe::Plan;
 use super::quantity::{Measure, Quantity, Series};
 use super::stats::{line_fit, LineFit};
 use super::{
-    cell, check_param, column, display_unit, field, num, run_jobs, values, write, Measured, Setup,
+    cell, check_param, check_values, column, display_unit, field, num, run_jobs, values, write,
+    Measured, Setup,
 };
 use crate::cli::args::{Fit, SweepArgs};
+use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
 
 /// Total trace buckets per traced series over all launches.
@@ -38,9 +40,8 @@ const TRACE_BUDGET: usize = 16_384;
 
 /// Runs `sweep`; returns the text to print.
 pub fn sweep(args: &SweepArgs) -> Result<String> {
-    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
-        sweep_model(super::erase(m), args)
-    })
+    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    sweep_model(model, args)
 }
 
 /// A swept parameter and its values.
@@ -64,13 +65,16 @@ impl Axis {
             .params
             .iter()
             .find(|p| p.name == name)
-            .map_or("", |p| p.unit)
+            .map_or("", |p| p.unit.as_str())
             .to_string();
         let values = match (list, range) {
             (Some(l), _) => values::list(l, opt_list, &unit)?,
             (None, Some(r)) => values::range(r, opt_range, &unit, log)?,
             (None, None) => bail!("{name}: give its values with {opt_list} or {opt_range}"),
         };
+        // Every value within the parameter's bounds, before any launch.
+        let option = if list.is_some() { opt_list } else { opt_range };
+        check_values(name, &values, info, option)?;
         Ok(Self {
             name: name.to_string(),
             unit,
@@ -102,9 +106,9 @@ impl Axis {
     }
 }
 
-fn sweep_model(model: Box<dyn super::Subject>, args: &SweepArgs) -> Result<String> {
+fn sweep_model(model: Model, args: &SweepArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
-    let info = setup.info;
+    let info = &*setup.info;
     // Every check of the input before anything runs or is written.
     check_param(&args.param, info, "sweep")?;
     let x = Axis::new(
@@ -193,7 +197,7 @@ fn sweep_model(model: Box<dyn super::Subject>, args: &SweepArgs) -> Result<Strin
             if let (Some(n), Some(b)) = (yn, b) {
                 over.push((n, b));
             }
-            m.measure(&setup.sim, &setup.starts, &plan, &quantities, &over)
+            setup.measure(m, &plan, &quantities, &over)
         },
     )?;
 
@@ -438,7 +442,7 @@ fn draw_family(
     let event = plan
         .final_phase
         .and_then(|p| info.events.iter().find(|e| e.to_phase == Some(p)))
-        .map(|e| e.name);
+        .map(|e| e.name.as_str());
     let sub = match event {
         Some(e) => format!(
             "one launch per value of {}; dots: the event `{e}` of each launch",
