@@ -100,7 +100,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "launcher")]
     pub model: String,
     /// A spec file to derive and run in-process instead of a built-in
-    /// model (no rebuild; up to 24 coordinates).
+    /// model (no rebuild).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
     pub spec: Option<PathBuf>,
     /// Start a coordinate at a value, `NAME=VALUE` (repeatable): it is held
@@ -282,7 +282,7 @@ pub struct ModesArgs {
     #[arg(long, default_value = "launcher")]
     pub model: String,
     /// A spec file to derive and analyse in-process instead of a built-in
-    /// model (no rebuild; up to 24 coordinates).
+    /// model (no rebuild).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
     pub spec: Option<PathBuf>,
     /// Set a parameter, `NAME=VALUE` (repeatable; applied after --params).
@@ -337,7 +337,7 @@ pub struct CompareArgs {
     #[arg(long, default_value = "launcher")]
     pub model: String,
     /// A spec file to derive and simulate in-process instead of a
-    /// built-in model (no rebuild; up to 24 coordinates).
+    /// built-in model (no rebuild).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
     pub spec: Option<PathBuf>,
     /// Set a parameter of the simulated launch, `NAME=VALUE` (repeatable;
@@ -422,7 +422,7 @@ pub struct StudyArgs {
     #[arg(long, default_value = "launcher")]
     pub model: String,
     /// A spec file to derive and study in-process instead of a built-in
-    /// model (no rebuild; up to 24 coordinates).
+    /// model (no rebuild).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "model")]
     pub spec: Option<PathBuf>,
     /// Start a coordinate of every launch at a value, `NAME=VALUE`

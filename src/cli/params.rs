@@ -122,7 +122,10 @@ pub fn check_name(name: &str, info: &ModelInfo) -> std::result::Result<(), Strin
         let hint = if d.uses.is_empty() {
             String::new()
         } else {
-            format!("; set the parameters it is made of: {}", d.uses.join(", "))
+            format!(
+                "; set the parameters it is made of: {}",
+                list_names(&d.uses, 10)
+            )
         };
         return Err(format!(
             "`{name}` is a definition (`{name} = {}`, {}:{}), not a parameter: it cannot be \
@@ -175,6 +178,22 @@ pub fn apply(model: &mut Model, settings: &[Setting]) -> Result<()> {
 /// `settings` as the scenario's parameter values.
 pub fn values(settings: &[Setting]) -> Vec<(String, f64)> {
     settings.iter().map(|s| (s.name.clone(), s.value)).collect()
+}
+
+/// `names` in backquotes, comma-separated, the first `max` of them and
+/// how many more (`` `a`, `b` and 3 more ``).
+fn list_names(names: &[String], max: usize) -> String {
+    if names.is_empty() {
+        return "none".to_string();
+    }
+    let mut s = (names.iter().take(max))
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > max {
+        s.push_str(&format!(" and {} more", names.len() - max));
+    }
+    s
 }
 
 /// ` (did you mean `x`?)` for the closest of `candidates`, or nothing when

@@ -124,31 +124,30 @@ fn dispersion_model(model: Model, args: &DispersionArgs) -> Result<String> {
 
     let plan = Plan::new(&quantities, final_phase(info), Vec::new(), 2);
     outdir::interrupts()?;
-    let samples: Vec<usize> = (0..n).collect();
+    let samples: Vec<(usize, Vec<f64>)> = draws.into_iter().enumerate().collect();
     let results = run_jobs(
         &setup.model,
         &samples,
         args.study.threads,
         "dispersion",
-        |m, &k| {
+        |m, (k, draw)| {
             let over: Vec<(&str, f64)> = scatter
                 .iter()
-                .zip(&draws[k])
+                .zip(draw)
                 .map(|(s, &v)| (s.name.as_str(), v))
                 .collect();
-            let r = setup
+            setup
                 .measure(m, &plan, &quantities, &over)
-                .with_context(|| format!("sample {k} (seed {seed})"))?;
-            Ok((draws[k].clone(), r))
+                .with_context(|| format!("sample {k} (seed {seed})"))
         },
     )?;
     let draws: Vec<Vec<f64>> = (0..scatter.len())
-        .map(|p| results.iter().map(|r| r.0[p]).collect())
+        .map(|p| samples.iter().map(|(_, d)| d[p]).collect())
         .collect();
     let values: Vec<Vec<f64>> = (0..quantities.len())
-        .map(|k| results.iter().map(|r| r.1.values[k].0).collect())
+        .map(|k| results.iter().map(|r| r.values[k].0).collect())
         .collect();
-    let missed = results.iter().filter(|r| !r.1.entered).count();
+    let missed = results.iter().filter(|r| !r.entered).count();
     let stats: Vec<Stat> = values.iter().map(|v| Stat::of(v)).collect();
     let drawn: Vec<Stat> = draws.iter().map(|v| Stat::of(v)).collect();
     let corr: Vec<Vec<f64>> = values
@@ -163,7 +162,7 @@ fn dispersion_model(model: Model, args: &DispersionArgs) -> Result<String> {
     let mut staging = Staging::new(&args.out, args.study.force)?;
     write(
         &staging.path("samples.csv"),
-        &samples_csv(&scatter, &quantities, &results),
+        &samples_csv(&scatter, &quantities, &samples, &results),
     )?;
     write(
         &staging.path("statistics.csv"),
@@ -308,11 +307,10 @@ fn draw_all(scatter: &[Scatter], seed: u64, n: usize, info: &ModelInfo) -> Resul
         if let Some((k, e)) = refused.next() {
             let more = refused.count();
             bail!(
-                "{} {}: sample {k} (seed {seed}) draws {}: {e}{}; choose a distribution within \
-                 the bounds",
+                "{} {}: the draw of sample {k} (seed {seed}) is refused before any launch: \
+                 {e}{}; choose a distribution within the bounds",
                 s.name,
                 s.dist.text(),
-                draws[k][p],
                 if more > 0 {
                     format!(" (and {more} more of the {n} draws)")
                 } else {
@@ -327,7 +325,8 @@ fn draw_all(scatter: &[Scatter], seed: u64, n: usize, info: &ModelInfo) -> Resul
 fn samples_csv(
     scatter: &[Scatter],
     quantities: &[Quantity],
-    results: &[(Vec<f64>, super::Measured)],
+    samples: &[(usize, Vec<f64>)],
+    results: &[super::Measured],
 ) -> String {
     let mut s = String::from("sample");
     for p in scatter {
@@ -337,7 +336,7 @@ fn samples_csv(
         let _ = write!(s, ",{}", field(&column(&q.key, &q.unit)));
     }
     s.push('\n');
-    for (k, (d, r)) in results.iter().enumerate() {
+    for ((k, d), r) in samples.iter().zip(results) {
         let _ = write!(s, "{k}");
         for v in d {
             let _ = write!(s, ",{}", cell(*v));

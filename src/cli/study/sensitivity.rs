@@ -14,7 +14,9 @@
 //! Left out: a parameter whose value is 0 (`p / y dy/dp` is 0 whatever
 //! `dy/dp`, and a relative step does not move it) and a switch, a
 //! parameter without a unit whose description lists its settings
-//! (`0: ..., 1: ...`): its intermediate values have no meaning.
+//! (`0: ..., 1: ...`): its intermediate values have no meaning; and the
+//! switch of a phase (a model whose phases form groups), which only the
+//! phase machine sets.
 //!
 //! Files: `sensitivity.csv` (every quantity and parameter: the value, `y`,
 //! `dy/dp`, `S` at each step, the spread, the rank), `skipped.csv`, and
@@ -107,12 +109,14 @@ fn sensitivity_model(model: Model, args: &SensitivityArgs) -> Result<String> {
     let mut targets = Vec::new();
     let mut skipped: Vec<(String, f64, &str)> = Vec::new();
     for p in &info.params {
-        if p.switch_of.is_some() || !args.param.is_empty() && !args.param.contains(&p.name) {
+        if !args.param.is_empty() && !args.param.contains(&p.name) {
             continue;
         }
         let v = setup.param(&p.name);
         let reason = if args.skip.contains(&p.name) {
             Some("--skip")
+        } else if p.switch_of.is_some() {
+            Some("the switch of a phase")
         } else if is_switch(p) {
             Some("a switch")
         } else if v == 0.0 {
