@@ -795,10 +795,10 @@ fn an_event_past_its_threshold_at_the_start_is_named() {
 
 /// The CSV text of a record, as the program writes it: the shortest text
 /// that reads back as each number.
-fn csv_of<const N: usize>(
-    info: &'static launcher::core::ModelInfo,
-    rec: &launcher::core::Record<N>,
-    rest: &[f64; N],
+fn csv_of(
+    info: &launcher::core::ModelInfo,
+    rec: &launcher::core::Record,
+    rest: &[f64],
     header: &str,
 ) -> String {
     let mut out = format!("{header}\n");
@@ -807,9 +807,9 @@ fn csv_of<const N: usize>(
             format!("{:?}", rec.times[k]),
             info.phases[rec.phases[k]].name.to_string(),
         ];
-        for i in 0..N {
-            fields.push(format!("{:?}", rec.q[k][i] - rest[i]));
-            fields.push(format!("{:?}", rec.qd[k][i]));
+        for ((q, r), qd) in rec.q_row(k).iter().zip(rest).zip(rec.qd_row(k)) {
+            fields.push(format!("{:?}", q - r));
+            fields.push(format!("{qd:?}"));
         }
         fields.extend(rec.output_row(k).iter().map(|v| format!("{v:?}")));
         out.push_str(&fields.join(","));
@@ -821,7 +821,7 @@ fn csv_of<const N: usize>(
 #[test]
 fn the_program_and_the_library_give_the_same_record() {
     use launcher::core::{
-        launch, End, Integrator, LaunchOptions, Model, OutputGrid, Record, SimOptions, Summary,
+        launch, End, Integrator, LaunchOptions, OutputGrid, Record, SimOptions, Summary,
     };
     use launcher::models::launcher as lm;
     let s = Scratch::new("same");
@@ -852,11 +852,11 @@ fn the_program_and_the_library_give_the_same_record() {
         )
         .unwrap();
 
-        let mut m = lm::Model::new();
+        let mut m = lm::model();
         let sim = SimOptions::new(integrator, 0.0)
             .with_end(end)
             .with_output(OutputGrid::Uniform { dt: 1e-3 });
-        let mut obs = (Record::new(m.info()), Summary::new());
+        let mut obs = (Record::new(m.shared_info().clone()), Summary::new());
         let l = launch(&mut m, &LaunchOptions::new(sim), &mut obs).unwrap();
         let (rec, summary) = obs;
         let header = file.lines().next().unwrap();
@@ -877,7 +877,7 @@ fn the_program_and_the_library_give_the_same_record() {
             assert_eq!(j["t"], e.event.t);
             let out = j["outputs"].as_object().unwrap();
             for (k, o) in m.info().outputs.iter().enumerate() {
-                assert_eq!(out[o.name], e.outputs_before[k], "{}", o.name);
+                assert_eq!(out[&o.name], e.outputs_before[k], "{}", o.name);
             }
         }
         for (k, c) in m.info().coordinates.iter().enumerate() {

@@ -15,8 +15,8 @@ use crate::bin::{assert_ok, launcher, stderr, stdout, Scratch};
 /// The default launch's tip deflection from rest [mm] at `times`, from a
 /// run with rows every 0.1 ms (linear interpolation in between).
 fn tip_deflection_mm(times: &[f64]) -> Vec<f64> {
-    let mut m = lm::Model::new();
-    let rest = equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let mut m = lm::model();
+    let rest = equilibrium(&mut m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
     let opts = SimOptions::new(
         Integrator::Dopri5 {
             rtol: 1e-9,
@@ -27,7 +27,7 @@ fn tip_deflection_mm(times: &[f64]) -> Vec<f64> {
         times[times.len() - 1] + 1e-3,
     )
     .with_output(OutputGrid::Uniform { dt: 1e-4 });
-    let rec = simulate(&mut m, 0.0, rest.q, [0.0; 5], &opts).unwrap();
+    let rec = simulate(&mut m, 0.0, &rest.q, &[0.0; 5], &opts).unwrap();
     let u = lm::INFO.coordinate_index("u").unwrap();
     times
         .iter()
@@ -38,7 +38,8 @@ fn tip_deflection_mm(times: &[f64]) -> Vec<f64> {
                 .clamp(1, rec.len() - 1);
             let (ta, tb) = (rec.times[i - 1], rec.times[i]);
             let w = if tb > ta { (t - ta) / (tb - ta) } else { 1.0 };
-            let q = rec.q[i - 1][u] + w * (rec.q[i][u] - rec.q[i - 1][u]);
+            let (qa, qb) = (rec.q_row(i - 1)[u], rec.q_row(i)[u]);
+            let q = qa + w * (qb - qa);
             1e3 * (q - rest.q[u])
         })
         .collect()

@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 use launcher::core::modes::undamped_frequency_hz;
 use launcher::core::{
     equilibrium, linearize, natural_frequencies, simulate, DampedModes, EquilibriumOptions,
-    Integrator, ModeKind, Model, OutputGrid, SimOptions,
+    Integrator, ModeKind, OutputGrid, SimOptions,
 };
 use launcher::models::{cart_pole, launcher as lm};
 
@@ -20,11 +20,12 @@ const THETA: usize = 2;
 const U: usize = 4;
 
 /// Rest state and damped modes of the launcher in `phase`.
-fn launcher_modes(phase: &str) -> ([f64; 5], DampedModes<5>) {
-    let mut m = lm::Model::new();
+fn launcher_modes(phase: &str) -> (Vec<f64>, DampedModes) {
+    let mut m = lm::model();
     m.set_phase(lm::INFO.phase_index(phase).unwrap());
-    let rest = equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
-    (rest.q, linearize(&m, 0.0, &rest.q).damped_modes().unwrap())
+    let rest = equilibrium(&mut m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let modes = linearize(&mut m, 0.0, &rest.q).damped_modes().unwrap();
+    (rest.q, modes)
 }
 
 /// Times where the samples `(t, x)` cross zero, linearly interpolated.
@@ -66,8 +67,8 @@ fn free_oscillation_after_the_exit_shows_the_free_phase_mode() {
     // `free` (without the rocket). After 1.5 s the faster, more damped modes
     // have decayed; pitch and heave then oscillate at the damped frequency of
     // one mode, and their peaks decay at its rate.
-    let mut m = lm::Model::new();
-    let rest = equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let mut m = lm::model();
+    let rest = equilibrium(&mut m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
     let opts = SimOptions::new(
         Integrator::Dopri5 {
             rtol: 1e-10,
@@ -78,7 +79,7 @@ fn free_oscillation_after_the_exit_shows_the_free_phase_mode() {
         5.0,
     )
     .with_output(OutputGrid::Uniform { dt: 1e-3 });
-    let rec = simulate(&mut m, 0.0, rest.q, [0.0; 5], &opts).unwrap();
+    let rec = simulate(&mut m, 0.0, &rest.q, &[0.0; 5], &opts).unwrap();
     let free_phase = lm::INFO.phase_index("free").unwrap();
     assert_eq!(rec.events.last().unwrap().phase_after, free_phase);
     let (free_rest, modes) = launcher_modes("free");
@@ -87,7 +88,7 @@ fn free_oscillation_after_the_exit_shows_the_free_phase_mode() {
         let (t, x): (Vec<f64>, Vec<f64>) = rec
             .times
             .iter()
-            .zip(&rec.q)
+            .zip(rec.q.chunks(rec.n))
             .zip(&rec.phases)
             .filter(|((&t, _), &p)| p == free_phase && t >= 1.5)
             .map(|((&t, q), _)| (t, q[coord] - free_rest[coord]))
@@ -154,10 +155,16 @@ fn the_launchers_modes_are_what_the_docs_call_them() {
     }
     assert!(zeta[3] > 0.62 && zeta[3] < 0.63, "{zeta:?}");
     // The undamped problem beside it is the one `simulate` prints.
-    let mut model = lm::Model::new();
-    let rest = equilibrium(&model, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let mut model = lm::model();
+    let rest = equilibrium(
+        &mut model,
+        0.0,
+        &lm::INITIAL_Q,
+        &EquilibriumOptions::default(),
+    )
+    .unwrap();
     model.set_phase(0);
-    let f0 = natural_frequencies(&model, 0.0, &rest.q).unwrap();
+    let f0 = natural_frequencies(&mut model, 0.0, &rest.q).unwrap();
     assert_eq!(f0, modes.undamped.frequencies_hz);
     // For light damping the damped natural frequency is the undamped one:
     // the roll mode is decoupled, so they agree to rounding.
@@ -169,16 +176,16 @@ fn a_cyclic_coordinate_is_a_rigid_body_mode() {
     // The cart of the cart-pole has no spring: translation is a rigid-body
     // mode of frequency exactly 0; the pole hangs (theta = pi) and swings,
     // undamped, at the frequency of the undamped problem.
-    let m = cart_pole::Model::new();
+    let mut m = cart_pole::model();
     let rest = equilibrium(
-        &m,
+        &mut m,
         0.0,
         &cart_pole::INITIAL_Q,
         &EquilibriumOptions::default(),
     )
     .unwrap();
     assert!((rest.q[1] - std::f64::consts::PI).abs() < 1e-9);
-    let modes = linearize(&m, 0.0, &rest.q).damped_modes().unwrap();
+    let modes = linearize(&mut m, 0.0, &rest.q).damped_modes().unwrap();
     assert_eq!(modes.undamped_rigid, 1);
     let rigid = &modes.modes[0];
     assert_eq!(rigid.kind, ModeKind::RigidBody);
