@@ -63,36 +63,84 @@ fn without_wall_times(mut v: Value) -> Value {
     v
 }
 
-/// The launcher from its spec file, derived in-process, gives the built-in
-/// launcher's results number for number: the same CSV, byte for byte, and
-/// the same summary but for the wall times.
-#[test]
-fn simulate_spec_equals_the_builtin_launcher() {
+/// `simulate` of the built-in model `name` and of its spec file, derived
+/// in-process: the same CSV, byte for byte, and the same summary but for
+/// the wall times; returns the summary.
+fn builtin_equals_spec(name: &str) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    ok(&launcher(
-        d,
-        &["simulate", "--no-plots", "--quiet", "--out", "builtin"],
-    ));
-    let spec = spec_path("launcher");
-    ok(&launcher(
-        d,
-        &[
-            "simulate",
-            "--spec",
-            &spec,
-            "--no-plots",
-            "--quiet",
-            "--out",
-            "spec",
-        ],
-    ));
+    let run = |source: &[&str], out: &str| {
+        let mut args = vec!["simulate", "--no-plots", "--quiet", "--out", out];
+        args.extend_from_slice(source);
+        ok(&launcher(d, &args));
+    };
+    run(&["--model", name], "builtin");
+    let spec = spec_path(name);
+    run(&["--spec", &spec], "spec");
     let csv = |o: &str| std::fs::read(d.join(o).join("timeseries.csv")).unwrap();
-    assert!(csv("builtin") == csv("spec"), "timeseries.csv differs");
-    assert_eq!(
-        without_wall_times(json(&d.join("builtin/summary.json"))),
-        without_wall_times(json(&d.join("spec/summary.json")))
+    assert!(
+        csv("builtin") == csv("spec"),
+        "{name}: timeseries.csv differs"
     );
+    let builtin = json(&d.join("builtin/summary.json"));
+    assert_eq!(
+        without_wall_times(builtin.clone()),
+        without_wall_times(json(&d.join("spec/summary.json"))),
+        "{name}: summary.json differs"
+    );
+    builtin
+}
+
+/// The names and times of the events of a summary.
+fn events(summary: &Value) -> Vec<(String, f64)> {
+    summary["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["name"].as_str().unwrap().to_string(),
+                e["t"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The launcher from its spec file gives the built-in launcher's results
+/// number for number: the rocket's release and exit, and the end one
+/// second after the exit (the times the program gave before the runtime
+/// took the model's size at run time).
+#[test]
+fn simulate_spec_equals_the_builtin_launcher() {
+    let summary = builtin_equals_spec("launcher");
+    let ev = events(&summary);
+    let names: Vec<&str> = ev.iter().map(|e| e.0.as_str()).collect();
+    assert_eq!(names, ["release", "exit"]);
+    assert_eq!(ev[1].1, 0.11541757187838958);
+    assert_eq!(summary["exit"]["t"].as_f64(), Some(ev[1].1));
+    assert_eq!(summary["run"]["t_end"].as_f64(), Some(1.1154175718783896));
+    assert_eq!(summary["run"]["t_end"].as_f64(), Some(ev[1].1 + 1.0));
+}
+
+/// The same for the burst, whose phases form groups (one per rocket): its
+/// eight events, each rocket's release before its exit, and the end one
+/// second after the last exit, in the spec run on its tapes as in the
+/// built-in model.
+#[test]
+fn simulate_spec_equals_the_builtin_burst() {
+    let summary = builtin_equals_spec("launcher_burst");
+    let ev = events(&summary);
+    assert_eq!(ev.len(), 8, "{ev:?}");
+    for (k, pair) in ev.chunks(2).enumerate() {
+        assert_eq!(pair[0].0, format!("release_{}", k + 1));
+        assert_eq!(pair[1].0, format!("exit_{}", k + 1));
+        assert!(pair[0].1 < pair[1].1, "{pair:?}");
+    }
+    assert!(ev.windows(2).all(|w| w[0].1 <= w[1].1), "{ev:?}");
+    assert_eq!(summary["exit"]["event"], "exit_4");
+    assert_eq!(summary["exit"]["t"].as_f64(), Some(ev[7].1));
+    assert_eq!(summary["run"]["t_end"].as_f64(), Some(2.6152562869255567));
+    assert_eq!(summary["run"]["t_end"].as_f64(), Some(ev[7].1 + 1.0));
 }
 
 /// `--initial` and `--initial-rate` start the pendulum where a spec with

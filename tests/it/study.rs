@@ -417,3 +417,205 @@ fn bad_study_input_is_refused_and_nothing_is_written() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("`notes.txt`"), "{}", stderr(&out));
 }
+
+/// The line of `model-spec/launcher.toml` that declares `m_r`.
+fn m_r_line() -> usize {
+    let spec = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/model-spec/launcher.toml"
+    ))
+    .unwrap();
+    1 + spec.lines().position(|l| l.starts_with("m_r = ")).unwrap()
+}
+
+/// A negative rocket mass is refused wherever a value enters the program:
+/// `--set` and a parameter file of every command, a swept value, a grid's
+/// value, a dispersion's draw, each with the bound and where the spec
+/// declares it; the program exits with 1 before any launch, and writes
+/// nothing.
+#[test]
+fn a_negative_mass_is_refused_wherever_a_value_enters() {
+    let dir = Scratch::new("negative-mass");
+    dir.write("p.toml", "b_cil = 2e5\nm_r = -66\n");
+    dir.write("s.toml", "m_r = \"uniform:-1:1\"\n");
+    let inputs = ["p.toml", "s.toml"];
+    let shots: Vec<String> = (1..=3)
+        .map(|i| {
+            format!(
+                "{}/docs/compare-example/shot_{i}.csv",
+                env!("CARGO_MANIFEST_DIR")
+            )
+        })
+        .collect();
+    let bound = format!(
+        "is refused: it must be positive (`positive = true`), as declared at \
+         model-spec/launcher.toml:{}",
+        m_r_line()
+    );
+    let refused = format!("`m_r` = -66 {bound}");
+    let set = ["--set", "m_r=-66"];
+    let file = ["--params", "p.toml"];
+    let mut cases: Vec<(Vec<&str>, String)> = Vec::new();
+    for cmd in [
+        &["simulate"][..],
+        &["modes"],
+        &["compare", &shots[0], &shots[1], &shots[2]],
+        &["sweep", "b_cil", "--values", "1e5,2e5"],
+        &["sensitivity", "--param", "b_cil"],
+        &["dispersion", "--samples", "10"],
+    ] {
+        cases.push(([cmd, &set].concat(), format!("--set m_r=-66: {refused}")));
+        cases.push(([cmd, &file].concat(), format!("p.toml:2:7: {refused}")));
+    }
+    cases.extend([
+        (
+            vec!["sweep", "m_r", "--values", "-66,66"],
+            format!("--values: {refused}"),
+        ),
+        (
+            vec!["sweep", "m_r", "--range", "-66:66:3"],
+            format!("--range: {refused}"),
+        ),
+        (
+            vec![
+                "sweep",
+                "b_cil",
+                "--values",
+                "1e5,2e5",
+                "--grid",
+                "m_r",
+                "--grid-values",
+                "66,-66",
+            ],
+            format!("--grid-values: {refused}"),
+        ),
+        (
+            vec![
+                "sweep",
+                "b_cil",
+                "--values",
+                "1e5,2e5",
+                "--grid",
+                "m_r",
+                "--grid-range",
+                "-66:66:5",
+            ],
+            format!("--grid-range: {refused}"),
+        ),
+    ]);
+    // Uniform draws are LOW + (HIGH - LOW) u with the stream of the seed,
+    // the sample and the parameter's name: the draws of uniform:0:1 are the
+    // u themselves, so those of uniform:-1:1 are -1 + 2 u, and the first
+    // negative one is the one refused.
+    let probe = launcher(
+        dir.path(),
+        &[
+            "dispersion",
+            "--scatter",
+            "m_r=uniform:0:1",
+            "--samples",
+            "10",
+            "--free-time",
+            "0.01",
+            "--quiet",
+            "--out",
+            "u",
+        ],
+    );
+    assert_ok(&probe);
+    let u = column(&dir, "u/samples.csv", "m_r");
+    std::fs::remove_dir_all(dir.path().join("u")).unwrap();
+    let draws: Vec<f64> = u.iter().map(|u| -1.0 + 2.0 * u).collect();
+    let first = draws.iter().position(|&v| v <= 0.0).unwrap();
+    let negative = draws.iter().filter(|&&v| v <= 0.0).count();
+    assert!(negative >= 2, "{draws:?}");
+    let draw = format!(
+        "the draw of sample {first} (seed 1) is refused before any launch: `m_r` = {} {bound} \
+         (and {} more of the 10 draws)",
+        draws[first],
+        negative - 1
+    );
+    cases.extend([
+        (
+            vec![
+                "dispersion",
+                "--scatter",
+                "m_r=uniform:-1:1",
+                "--samples",
+                "10",
+            ],
+            format!("m_r uniform:-1:1: {draw}"),
+        ),
+        (
+            vec!["dispersion", "--scatter-file", "s.toml", "--samples", "10"],
+            format!("m_r uniform:-1:1: {draw}"),
+        ),
+    ]);
+    for (args, want) in &cases {
+        let mut all = args.clone();
+        all.extend(["--out", "o"]);
+        let out = launcher(dir.path(), &all);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(want.as_str()),
+            "{args:?}:\n{err}\nwant: {want}"
+        );
+        // One line, the refusal: no launch ran (none warned), nothing printed.
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert_eq!(stdout(&out), "", "{args:?}");
+        assert_eq!(dir.list("."), inputs, "{args:?} left files");
+    }
+}
+
+/// A relative step of `sensitivity` that would take a parameter across its
+/// bound is refused before any launch, naming the step, the stepped value
+/// and the bound with the spec's line (the reported step and a step of the
+/// step study alike); a step within the bounds runs.
+#[test]
+fn a_sensitivity_step_across_a_bound_is_refused() {
+    let dir = Scratch::new("sensitivity-bound");
+    let spec = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/model-spec/pendulum.toml"
+    ))
+    .unwrap();
+    let bounded = spec.replace(
+        "m = { value = 1.0, positive = true, unit = \"kg\", description = \"bob mass\", \
+         range = [0.5, 2.0] }",
+        "m = { value = 1.0, positive = true, max = 1.2, unit = \"kg\", description = \
+         \"bob mass\", range = [0.5, 1.2] }",
+    );
+    assert_ne!(bounded, spec, "the pendulum's mass is declared as expected");
+    let line = 1 + bounded.lines().position(|l| l.starts_with("m = ")).unwrap();
+    dir.write("p.toml", &bounded);
+    let base = ["sensitivity", "--spec", "p.toml", "--param", "m"];
+    let cases = [
+        (
+            &["--step", "0.3"][..],
+            "--step 0.3: the step of `m` from 1 to 1 (1 + 0.3) = 1.3 crosses its bound: \
+             `m` = 1.3 is refused: it must be at most 1.2 (`max = 1.2`)",
+        ),
+        (
+            &["--step", "0.1", "--check-steps", "0.05,0.25"],
+            "--check-steps 0.25: the step of `m` from 1 to 1 (1 + 0.25) = 1.25 crosses its \
+             bound: `m` = 1.25 is refused: it must be at most 1.2 (`max = 1.2`)",
+        ),
+    ];
+    for (args, want) in cases {
+        let all = [&base[..], args, &["--out", "o"]].concat();
+        let out = launcher(dir.path(), &all);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(
+            err.contains(&format!("as declared at p.toml:{line}")),
+            "{err}"
+        );
+        assert_eq!(dir.list("."), ["p.toml"], "{args:?} left files");
+    }
+    // Steps of 20 % and less stay within the bound.
+    let all = [&base[..], &["--step", "0.2", "--quiet", "--out", "o"]].concat();
+    assert_ok(&launcher(dir.path(), &all));
+    assert_eq!(dir.list("."), ["o", "p.toml"]);
+}
