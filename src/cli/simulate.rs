@@ -75,6 +75,7 @@ pub fn simulate_model(mut model: Model, args: &SimulateArgs) -> Result<String> {
         end,
         starts,
     };
+    sc.validate()?;
     let rows = sc.max_grid_rows(&info);
     if rows > args.max_rows as f64 {
         let columns = columns(&info).len() as f64;
