@@ -22,7 +22,7 @@
 //! A model whose phases form groups (a spec whose `[[phase]]` tables name a
 //! `group`) has one set of equations for every combination of the groups'
 //! phases, written with the switch parameters `in_<phase>`
-//! ([`launcher_core::groups`]). At every sample a group state is drawn too:
+//! ([`launcher_core::phases`]). At every sample a group state is drawn too:
 //! each group in one of its phases, uniformly, from a generator of its own
 //! seeded by [`VerifyOptions::seed`] (the same seed gives the same states,
 //! and drawing them leaves the other draws as they are). Every

@@ -22,7 +22,7 @@ pub struct Peak {
     pub rest: f64,
     /// Largest absolute value.
     pub peak_abs: f64,
-    /// Its time [s].
+    /// Its time \[s\].
     pub t_peak: f64,
     /// Smallest value and its time.
     pub min: f64,
@@ -138,7 +138,7 @@ pub struct Quantity {
 pub struct Exit {
     /// Name of the event (for the launcher: `exit`).
     pub event: String,
-    /// Time of the event [s].
+    /// Time of the event \[s\].
     pub t: f64,
     /// Phase before the event.
     #[serde(skip)]
