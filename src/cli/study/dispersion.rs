@@ -17,7 +17,7 @@
 use std::fmt::Write as _;
 
 use anyhow::{bail, Context, Result};
-use launcher::core::final_phase;
+use launcher::core::{final_phase, Model, ModelInfo};
 
 use super::plot::{self, Hist};
 use super::probe::Plan;
@@ -26,16 +26,17 @@ use super::scatter::{read_scatter_file, sample, Dist, Scatter};
 use super::stats::{correlation, mean_sd, percentile, sorted_finite, Histogram};
 use super::{cell, check_param, column, display_unit, field, num, run_jobs, write, Setup};
 use crate::cli::args::DispersionArgs;
+use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
+use crate::cli::params::check_value;
 
 /// The percentiles reported.
 const PERCENTILES: [f64; 7] = [1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0];
 
 /// Runs `dispersion`; returns the text to print.
 pub fn dispersion(args: &DispersionArgs) -> Result<String> {
-    with_chosen_model!(&args.study.model, args.study.spec.as_deref(), |m| {
-        dispersion_model(super::erase(m), args)
-    })
+    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    dispersion_model(model, args)
 }
 
 /// Statistics of one series of values.
@@ -73,9 +74,9 @@ impl Stat {
     }
 }
 
-fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Result<String> {
+fn dispersion_model(model: Model, args: &DispersionArgs) -> Result<String> {
     let setup = Setup::new(model, &args.study)?;
-    let info = setup.info;
+    let info = &*setup.info;
     let cat = &setup.catalogue;
     // Every check of the input before anything runs or is written.
     let quantities = cat.select(&args.study.quantity, &cat.dispersion, info, "--quantity")?;
@@ -113,36 +114,40 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
             bail!("{}: given twice in the scatter file", s.name);
         }
     }
-    outdir::check(&args.out, args.study.force)?;
-
     let n = args.samples as usize;
     let seed = args.seed;
+    // Every draw, made up front (each is a function of the seed, the
+    // sample's number and the parameter's name alone) and checked against
+    // the parameter's bounds before any launch.
+    let draws = draw_all(&scatter, seed, n, info)?;
+    outdir::check(&args.out, args.study.force)?;
+
     let plan = Plan::new(&quantities, final_phase(info), Vec::new(), 2);
     outdir::interrupts()?;
-    let samples: Vec<usize> = (0..n).collect();
+    let samples: Vec<(usize, Vec<f64>)> = draws.into_iter().enumerate().collect();
     let results = run_jobs(
         &setup.model,
         &samples,
         args.study.threads,
         "dispersion",
-        |m, &k| {
-            let draws: Vec<(&str, f64)> = scatter
+        |m, (k, draw)| {
+            let over: Vec<(&str, f64)> = scatter
                 .iter()
-                .map(|s| (s.name.as_str(), sample(s, seed, k as u64)))
+                .zip(draw)
+                .map(|(s, &v)| (s.name.as_str(), v))
                 .collect();
-            let r = m
-                .measure(&setup.sim, &setup.starts, &plan, &quantities, &draws)
-                .with_context(|| format!("sample {k} (seed {seed})"))?;
-            Ok((draws.iter().map(|d| d.1).collect::<Vec<f64>>(), r))
+            setup
+                .measure(m, &plan, &quantities, &over)
+                .with_context(|| format!("sample {k} (seed {seed})"))
         },
     )?;
     let draws: Vec<Vec<f64>> = (0..scatter.len())
-        .map(|p| results.iter().map(|r| r.0[p]).collect())
+        .map(|p| samples.iter().map(|(_, d)| d[p]).collect())
         .collect();
     let values: Vec<Vec<f64>> = (0..quantities.len())
-        .map(|k| results.iter().map(|r| r.1.values[k].0).collect())
+        .map(|k| results.iter().map(|r| r.values[k].0).collect())
         .collect();
-    let missed = results.iter().filter(|r| !r.1.entered).count();
+    let missed = results.iter().filter(|r| !r.entered).count();
     let stats: Vec<Stat> = values.iter().map(|v| Stat::of(v)).collect();
     let drawn: Vec<Stat> = draws.iter().map(|v| Stat::of(v)).collect();
     let corr: Vec<Vec<f64>> = values
@@ -157,7 +162,7 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
     let mut staging = Staging::new(&args.out, args.study.force)?;
     write(
         &staging.path("samples.csv"),
-        &samples_csv(&scatter, &quantities, &results),
+        &samples_csv(&scatter, &quantities, &samples, &results),
     )?;
     write(
         &staging.path("statistics.csv"),
@@ -286,10 +291,42 @@ fn dispersion_model(model: Box<dyn super::Subject>, args: &DispersionArgs) -> Re
     Ok(text)
 }
 
+/// The draws of every sample (`n` of them, in sample order), each checked
+/// against the bounds of its parameter: the first draw out of bounds is
+/// refused, with the sample, the distribution, the bound and how many of
+/// the parameter's draws cross it.
+fn draw_all(scatter: &[Scatter], seed: u64, n: usize, info: &ModelInfo) -> Result<Vec<Vec<f64>>> {
+    let draws: Vec<Vec<f64>> = (0..n)
+        .map(|k| scatter.iter().map(|s| sample(s, seed, k as u64)).collect())
+        .collect();
+    for (p, s) in scatter.iter().enumerate() {
+        let mut refused = draws
+            .iter()
+            .enumerate()
+            .filter_map(|(k, d)| check_value(&s.name, d[p], info).err().map(|e| (k, e)));
+        if let Some((k, e)) = refused.next() {
+            let more = refused.count();
+            bail!(
+                "{} {}: the draw of sample {k} (seed {seed}) is refused before any launch: \
+                 {e}{}; choose a distribution within the bounds",
+                s.name,
+                s.dist.text(),
+                if more > 0 {
+                    format!(" (and {more} more of the {n} draws)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+    Ok(draws)
+}
+
 fn samples_csv(
     scatter: &[Scatter],
     quantities: &[Quantity],
-    results: &[(Vec<f64>, super::Measured)],
+    samples: &[(usize, Vec<f64>)],
+    results: &[super::Measured],
 ) -> String {
     let mut s = String::from("sample");
     for p in scatter {
@@ -299,7 +336,7 @@ fn samples_csv(
         let _ = write!(s, ",{}", field(&column(&q.key, &q.unit)));
     }
     s.push('\n');
-    for (k, (d, r)) in results.iter().enumerate() {
+    for ((k, d), r) in samples.iter().zip(results) {
         let _ = write!(s, "{k}");
         for v in d {
             let _ = write!(s, ",{}", cell(*v));
