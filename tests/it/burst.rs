@@ -2,7 +2,7 @@
 //! form groups, one set of equations through the switches. Checked against
 //! the single launcher and against the geometry of the pack.
 
-use launcher::core::{simulate, Integrator, Model, OutputGrid, Record, SimOptions};
+use launcher::core::{simulate, Integrator, OutputGrid, Record, SimOptions};
 use launcher::models::launcher as lm;
 use launcher::models::launcher_burst as bm;
 
@@ -25,19 +25,25 @@ fn dopri(t_end: f64) -> SimOptions {
 }
 
 /// A launch of the burst from rest with `sets`.
-fn burst(sets: &[(&str, f64)], t_end: f64) -> ([f64; 8], Record<8>) {
-    let mut m = bm::Model::new();
+fn burst(sets: &[(&str, f64)], t_end: f64) -> (Vec<f64>, Record) {
+    let mut m = bm::model();
     for (k, v) in sets {
         m.set_param(k, *v).unwrap();
     }
     let (q0, _) = m.initial_state();
-    let rest = launcher::core::rest_state(&m, 0.0, &q0, &Default::default()).unwrap();
-    let rec = simulate(&mut m, 0.0, rest.q, [0.0; 8], &dopri(t_end)).unwrap();
+    let rest = launcher::core::rest_state(&mut m, 0.0, &q0, &Default::default()).unwrap();
+    let rec = simulate(&mut m, 0.0, &rest.q, &[0.0; 8], &dopri(t_end)).unwrap();
+    assert_eq!(rec.n, 8);
     (rest.q, rec)
 }
 
-fn event_time<const N: usize>(rec: &Record<N>, name: &str) -> f64 {
-    rec.events.iter().find(|e| e.name == name).unwrap().t
+fn event_time(rec: &Record, name: &str) -> f64 {
+    rec.find_event(name).unwrap().t
+}
+
+/// The rows of coordinates of a record.
+fn rows(rec: &Record) -> std::slice::Chunks<'_, f64> {
+    rec.q.chunks(rec.n)
 }
 
 /// The mass matrix of the burst loses exactly a departed rocket: its mass
@@ -45,15 +51,15 @@ fn event_time<const N: usize>(rec: &Record<N>, name: &str) -> f64 {
 /// rows of the rockets still held.
 #[test]
 fn a_departed_rocket_leaves_the_mass_matrix() {
-    let mut m = bm::Model::new();
+    let mut m = bm::model();
     let q = [0.002, 0.001, 0.007, 0.0, 0.0, 0.0, 0.0, 0.07];
     let mut before = [[0.0; 8]; 8];
-    m.mass_matrix(0.0, &q, &mut before);
+    m.mass_matrix(0.0, &q, before.as_flattened_mut());
     let free_1 = m.info().phase_index("free_1").unwrap();
     m.set_phase(free_1);
     assert_eq!(m.frozen(), &[3, 4, 5, 6]);
     let mut after = [[0.0; 8]; 8];
-    m.mass_matrix(0.0, &q, &mut after);
+    m.mass_matrix(0.0, &q, after.as_flattened_mut());
     let m_r = m.param("m_r").unwrap();
     let lost = before[Z_C][Z_C] - after[Z_C][Z_C];
     assert!((lost - m_r).abs() < 1e-9 * m_r, "{lost} vs {m_r}");
@@ -65,18 +71,18 @@ fn a_departed_rocket_leaves_the_mass_matrix() {
         }
     }
     // The same loss in the single launcher, held against free.
-    let mut s = lm::Model::new();
+    let mut s = lm::model();
     let qs = [q[0], q[1], q[2], 0.0, q[7]];
     let (mut a0, mut a1) = ([[0.0; 5]; 5], [[0.0; 5]; 5]);
-    s.mass_matrix(0.0, &qs, &mut a0);
+    s.mass_matrix(0.0, &qs, a0.as_flattened_mut());
     s.set_phase(2);
-    s.mass_matrix(0.0, &qs, &mut a1);
+    s.mass_matrix(0.0, &qs, a1.as_flattened_mut());
     let lost_single = a0[Z_C][Z_C] - a1[Z_C][Z_C];
     assert!((lost - lost_single).abs() < 1e-9 * m_r);
     // Back to the start: every group in its first phase.
     m.set_phase(0);
     let mut again = [[0.0; 8]; 8];
-    m.mass_matrix(0.0, &q, &mut again);
+    m.mass_matrix(0.0, &q, again.as_flattened_mut());
     assert_eq!(again, before);
 }
 
@@ -94,7 +100,7 @@ fn four_coincident_rockets_fired_together_are_one_rocket_four_times_as_heavy() {
     }
     let sets: Vec<(&str, f64)> = sets.iter().map(|(k, v)| (k.as_str(), *v)).collect();
     let (rest_b, rec_b) = burst(&sets, 0.6);
-    let mut s = lm::Model::new();
+    let mut s = lm::model();
     for (k, f) in [
         ("m_r", 4.0),
         ("J_rx", 4.0),
@@ -106,15 +112,16 @@ fn four_coincident_rockets_fired_together_are_one_rocket_four_times_as_heavy() {
         let v = s.param(k).unwrap();
         s.set_param(k, f * v).unwrap();
     }
-    let rest_s = launcher::core::rest_state(&s, 0.0, &lm::INITIAL_Q, &Default::default()).unwrap();
-    let rec_s = simulate(&mut s, 0.0, rest_s.q, [0.0; 5], &dopri(0.6)).unwrap();
+    let rest_s =
+        launcher::core::rest_state(&mut s, 0.0, &lm::INITIAL_Q, &Default::default()).unwrap();
+    let rec_s = simulate(&mut s, 0.0, &rest_s.q, &[0.0; 5], &dopri(0.6)).unwrap();
     assert!((rest_b[Z_C] - rest_s.q[Z_C]).abs() < 1e-12);
     assert!((rest_b[U_BURST] - rest_s.q[U_SINGLE]).abs() < 1e-12);
     for k in names {
         let dt = event_time(&rec_b, &format!("exit_{k}")) - event_time(&rec_s, "exit");
         assert!(dt.abs() < 1e-9, "exit_{k}: {dt}");
     }
-    for (qb, qs) in rec_b.q.iter().zip(&rec_s.q) {
+    for (qb, qs) in rows(&rec_b).zip(rows(&rec_s)) {
         assert!(
             (qb[U_BURST] - qs[U_SINGLE]).abs() < 1e-8,
             "{} vs {}",
@@ -136,10 +143,10 @@ fn a_symmetric_pack_fired_together_does_not_roll() {
         .collect();
     let (rest, rec) = burst(&together, 0.5);
     assert_eq!(rest[PHI], 0.0);
-    let roll = rec.q.iter().map(|q| q[PHI].abs()).fold(0.0, f64::max);
+    let roll = rows(&rec).map(|q| q[PHI].abs()).fold(0.0, f64::max);
     assert!(roll < 1e-12, "{roll}");
     let (_, rec) = burst(&[], 2.0);
-    let roll = rec.q.iter().map(|q| q[PHI].abs()).fold(0.0, f64::max);
+    let roll = rows(&rec).map(|q| q[PHI].abs()).fold(0.0, f64::max);
     assert!(roll > 1e-3, "{roll}");
 }
 
@@ -169,9 +176,10 @@ fn an_off_axis_tube_rolls_the_chassis_by_the_geometry() {
     assert!((rest_r[PHI] + rest_l[PHI]).abs() < 1e-14);
     let exit = event_time(&right, "exit_1");
     let i = right.times.iter().position(|&t| t >= exit).unwrap();
-    let d = right.q[i][PHI] - rest_r[PHI];
+    let d = right.q_row(i)[PHI] - rest_r[PHI];
     assert!(d > 1e-5, "roll at the exit from rest: {d}");
-    for (a, b) in right.q.iter().zip(&left.q) {
+    assert_eq!(right.len(), left.len());
+    for (a, b) in rows(&right).zip(rows(&left)) {
         assert!((a[PHI] + b[PHI]).abs() < 1e-10, "{} {}", a[PHI], b[PHI]);
     }
 }
@@ -248,7 +256,7 @@ fn verify_compares_the_generated_burst_in_later_group_states() {
         samples: 60,
         ..Default::default()
     };
-    let mut m = bm::Model::new();
+    let mut m = bm::model();
     let report = launcher::verify::verify_model(&mut m, &lowered, &opts);
     let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
     assert_eq!(
@@ -267,6 +275,8 @@ fn verify_compares_the_generated_burst_in_later_group_states() {
     assert_eq!(w.phases.len(), 4);
     assert_eq!(w.phases[2], "free_3", "{w:?}");
     // The model's parameters and phase are restored.
-    assert_eq!(m.phase(), bm::Model::new().phase());
-    assert_eq!(m.frozen(), bm::Model::new().frozen());
+    let fresh = bm::model();
+    assert_eq!(m.phase(), fresh.phase());
+    assert_eq!(m.frozen(), fresh.frozen());
+    assert_eq!(m.params(), fresh.params());
 }

@@ -77,21 +77,19 @@ pub fn assert_vec_close(what: &str, got: &[f64], want: &[f64], tol: f64, scale: 
     }
 }
 
-/// `assert_close` on every entry of two square matrices.
+/// `assert_close` on every entry of two square matrices, each `n * n`
+/// values row by row.
 #[track_caller]
-pub fn assert_mat_close<const N: usize>(
-    what: &str,
-    got: &[[f64; N]; N],
-    want: &[[f64; N]; N],
-    tol: f64,
-    scale: f64,
-) {
-    for i in 0..N {
-        for j in 0..N {
+pub fn assert_mat_close(what: &str, got: &[f64], want: &[f64], tol: f64, scale: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: lengths");
+    let n = got.len().isqrt();
+    assert_eq!(n * n, got.len(), "{what}: not a square matrix");
+    for i in 0..n {
+        for j in 0..n {
             assert_close(
                 &format!("{what}[{i}][{j}]"),
-                got[i][j],
-                want[i][j],
+                got[i * n + j],
+                want[i * n + j],
                 tol,
                 scale,
             );
@@ -101,104 +99,101 @@ pub fn assert_mat_close<const N: usize>(
 
 /// Central difference of `f` at `x` in direction `k` with one Richardson
 /// step: `(4 D(h/2) - D(h)) / 3`, truncation error `O(h^4)`.
-pub fn richardson<const N: usize, const M: usize>(
-    f: &impl Fn(&[f64; N]) -> [f64; M],
-    x: &[f64; N],
-    k: usize,
-    h: f64,
-) -> [f64; M] {
-    let d = |h: f64| {
-        let mut xp = *x;
-        let mut xm = *x;
+pub fn richardson(f: &mut impl FnMut(&[f64]) -> Vec<f64>, x: &[f64], k: usize, h: f64) -> Vec<f64> {
+    let mut d = |h: f64| {
+        let mut xp = x.to_vec();
+        let mut xm = x.to_vec();
         xp[k] += h;
         xm[k] -= h;
         let (fp, fm) = (f(&xp), f(&xm));
-        let mut out = [0.0; M];
-        for i in 0..M {
-            out[i] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-        out
+        assert_eq!(fp.len(), fm.len());
+        (fp.iter().zip(&fm))
+            .map(|(p, m)| (p - m) / (2.0 * h))
+            .collect::<Vec<f64>>()
     };
     let (d1, d2) = (d(h), d(h / 2.0));
-    let mut out = [0.0; M];
-    for i in 0..M {
-        out[i] = (4.0 * d2[i] - d1[i]) / 3.0;
-    }
-    out
+    (d1.iter().zip(&d2))
+        .map(|(d1, d2)| (4.0 * d2 - d1) / 3.0)
+        .collect()
 }
 
-/// Jacobian `j[i][k] = df_i/dx_k` by [`richardson`] differences, the step of
-/// each coordinate `h * max(1, |x_k|)`.
-pub fn fd_jacobian<const N: usize>(
-    f: &impl Fn(&[f64; N]) -> [f64; N],
-    x: &[f64; N],
-    h: f64,
-) -> [[f64; N]; N] {
-    let mut j = [[0.0; N]; N];
-    for k in 0..N {
+/// Jacobian `j[i * n + k] = df_i/dx_k` (`n` the length of `x`, `f` of `n`
+/// values) by [`richardson`] differences, the step of each coordinate
+/// `h * max(1, |x_k|)`.
+pub fn fd_jacobian(f: &mut impl FnMut(&[f64]) -> Vec<f64>, x: &[f64], h: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut j = vec![0.0; n * n];
+    for k in 0..n {
         let col = richardson(f, x, k, h * x[k].abs().max(1.0));
-        for i in 0..N {
-            j[i][k] = col[i];
+        assert_eq!(col.len(), n, "f has as many values as x");
+        for i in 0..n {
+            j[i * n + k] = col[i];
         }
     }
     j
 }
 
-/// A random state inside the coordinate and rate ranges of the model's INFO.
-pub fn random_state<const N: usize, M: Model<N>>(model: &M, rng: &mut Rng) -> ([f64; N], [f64; N]) {
+/// A random state inside the coordinate and rate ranges of the model's
+/// description.
+pub fn random_state(model: &Model, rng: &mut Rng) -> (Vec<f64>, Vec<f64>) {
     let info = model.info();
-    assert_eq!(info.coordinates.len(), N);
-    let mut q = [0.0; N];
-    let mut qd = [0.0; N];
-    for (i, c) in info.coordinates.iter().enumerate() {
-        q[i] = rng.in_range(c.range);
-        qd[i] = rng.in_range(c.rate_range);
+    assert_eq!(info.coordinates.len(), model.dim());
+    let mut q = Vec::with_capacity(model.dim());
+    let mut qd = Vec::with_capacity(model.dim());
+    for c in &info.coordinates {
+        q.push(rng.in_range(c.range));
+        qd.push(rng.in_range(c.rate_range));
     }
     (q, qd)
 }
 
-/// Every generated function of `model` at one state, in plain arrays.
+/// [`random_state`] as arrays, for a model of `N` coordinates.
+pub fn random_state_n<const N: usize>(model: &Model, rng: &mut Rng) -> ([f64; N], [f64; N]) {
+    assert_eq!(model.dim(), N, "{}: number of coordinates", model.name());
+    let (q, qd) = random_state(model, rng);
+    (q.try_into().unwrap(), qd.try_into().unwrap())
+}
+
+/// Every function of `model` at one state: matrices `n * n` values row by
+/// row.
 #[derive(Debug, Clone)]
-pub struct Evaluated<const N: usize> {
-    pub a: [[f64; N]; N],
-    pub s: [f64; N],
-    pub grad: [f64; N],
-    pub hess: [[f64; N]; N],
-    pub jq: [[f64; N]; N],
-    pub jqd: [[f64; N]; N],
+pub struct Evaluated {
+    pub a: Vec<f64>,
+    pub s: Vec<f64>,
+    pub grad: Vec<f64>,
+    pub hess: Vec<f64>,
+    pub jq: Vec<f64>,
+    pub jqd: Vec<f64>,
     pub t: f64,
     pub v: f64,
     pub r: f64,
-    pub q_forces: [f64; N],
+    pub q_forces: Vec<f64>,
 }
 
-/// Evaluates every generated function of `model`; also checks that the
-/// combined `mass_matrix_rhs` agrees with `mass_matrix` and `rhs`.
-pub fn evaluate<const N: usize, M: Model<N>>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-    qd: &[f64; N],
-) -> Evaluated<N> {
-    let mut a = [[f64::NAN; N]; N];
-    let mut s = [f64::NAN; N];
+/// Evaluates every function of `model` (buffers filled with NaN first, so
+/// an entry left unwritten shows); also checks that the combined
+/// `mass_matrix_rhs` agrees with `mass_matrix` and `rhs`.
+pub fn evaluate(model: &mut Model, t: f64, q: &[f64], qd: &[f64]) -> Evaluated {
+    let n = model.dim();
+    assert_eq!((q.len(), qd.len()), (n, n), "{}: state size", model.name());
+    let nan = |k: usize| vec![f64::NAN; k];
+    let (mut a, mut s) = (nan(n * n), nan(n));
     model.mass_matrix(t, q, &mut a);
     model.rhs(t, q, qd, &mut s);
-    let mut a2 = [[f64::NAN; N]; N];
-    let mut s2 = [f64::NAN; N];
+    let (mut a2, mut s2) = (nan(n * n), nan(n));
     model.mass_matrix_rhs(t, q, qd, &mut a2, &mut s2);
-    let scale = s.iter().fold(0f64, |m, x| m.max(x.abs()));
+    let scale = max_abs(&s);
     assert_mat_close("mass_matrix_rhs (A) vs mass_matrix", &a2, &a, TIGHT, 0.0);
     assert_vec_close("mass_matrix_rhs (S) vs rhs", &s2, &s, TIGHT, scale);
-    let mut grad = [f64::NAN; N];
+    let mut grad = nan(n);
     model.potential_gradient(t, q, &mut grad);
-    let mut hess = [[f64::NAN; N]; N];
+    let mut hess = nan(n * n);
     model.potential_hessian(t, q, &mut hess);
-    let mut jq = [[f64::NAN; N]; N];
+    let mut jq = nan(n * n);
     model.rhs_jacobian_q(t, q, qd, &mut jq);
-    let mut jqd = [[f64::NAN; N]; N];
+    let mut jqd = nan(n * n);
     model.rhs_jacobian_qd(t, q, qd, &mut jqd);
-    let mut q_forces = [f64::NAN; N];
+    let mut q_forces = nan(n);
     model.generalized_forces(t, q, qd, &mut q_forces);
     Evaluated {
         a,

@@ -209,7 +209,7 @@ fn freeze(a: &mut Mat5, frozen: &[usize]) {
 }
 
 fn frozen_of(phase: usize) -> &'static [usize] {
-    lm::INFO.phases[phase].frozen
+    &lm::INFO.phases[phase].frozen
 }
 
 fn to_mat5(a: &[[f64; N]; N]) -> Mat5 {
@@ -299,9 +299,9 @@ fn grad_complex_step(f: impl Fn(&[Complex<f64>; N]) -> Complex<f64>, q: &[f64; N
 /// Random parameters: every default scaled by a factor in [0.7, 1.3], the
 /// zero defaults and the angles drawn from ranges of their own.
 fn random_params(rng: &mut Rng) -> Params {
-    let mut m = lm::Model::new();
-    for info in lm::INFO.params {
-        let v = match info.name {
+    let mut m = lm::model();
+    for info in &lm::INFO.params {
+        let v = match info.name.as_str() {
             "psi" => rng.uniform(-0.8, 0.8),
             "alpha" => rng.uniform(0.0, 1.2),
             "J_2xy" => rng.uniform(-200.0, 200.0),
@@ -312,19 +312,24 @@ fn random_params(rng: &mut Rng) -> Params {
             "thrust_external" => rng.unit(),
             _ => info.default * rng.uniform(0.7, 1.3),
         };
-        m.set_param(info.name, v).unwrap();
+        m.set_param(&info.name, v).unwrap();
     }
-    *m.params()
+    let p = Params::from_array(m.params().try_into().unwrap());
+    assert_eq!(p.to_array(), m.params());
+    p
 }
 
-fn model_with(p: &Params, phase: usize) -> lm::Model {
-    let mut m = lm::Model::with_params(*p);
+/// The model with the parameters `p` (not checked against the spec's
+/// bounds: some tests switch off what the spec declares positive) in
+/// `phase`.
+fn model_with(p: &Params, phase: usize) -> Model {
+    let mut m = lm::model_with(*p);
     m.set_phase(phase);
     m
 }
 
 fn random_state_in_phase(rng: &mut Rng, phase: usize) -> ([f64; N], [f64; N]) {
-    let (q, mut qd) = random_state(&lm::Model::new(), rng);
+    let (q, mut qd) = random_state_n(&lm::model(), rng);
     for &k in frozen_of(phase) {
         qd[k] = 0.0;
     }
@@ -333,12 +338,16 @@ fn random_state_in_phase(rng: &mut Rng, phase: usize) -> ([f64; N], [f64; N]) {
 
 #[test]
 fn phases_are_held_ramp_free() {
-    let names: Vec<&str> = lm::INFO.phases.iter().map(|p| p.name).collect();
+    let names: Vec<&str> = lm::INFO.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["held", "ramp", "free"]);
     assert_eq!(frozen_of(HELD), [XI]);
     assert_eq!(frozen_of(RAMP), [] as [usize; 0]);
     assert_eq!(frozen_of(FREE), [XI]);
-    let coords: Vec<&str> = lm::INFO.coordinates.iter().map(|c| c.name).collect();
+    let coords: Vec<&str> = lm::INFO
+        .coordinates
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
     assert_eq!(coords, ["z_C", "phi", "theta", "xi", "u"]);
 }
 
@@ -377,8 +386,8 @@ fn supports_contribution_to_rhs() {
         }
         let phase = sample % 3;
         let pp = phase_params(&p, phase);
-        let model = model_with(&p, phase);
-        let (q, _) = random_state(&model, &mut rng);
+        let mut model = model_with(&p, phase);
+        let (q, _) = random_state_n::<N>(&model, &mut rng);
         let qd = [0.0; N];
         let t = rng.uniform(0.0, 1.0);
         let mut s = [0.0; N];
@@ -448,8 +457,8 @@ fn ramp_elastic_contribution() {
         }
         let phase = sample % 3;
         let pp = phase_params(&p, phase);
-        let model = model_with(&p, phase);
-        let (q, _) = random_state(&model, &mut rng);
+        let mut model = model_with(&p, phase);
+        let (q, _) = random_state_n::<N>(&model, &mut rng);
         let u = q[U];
         let t = rng.uniform(0.0, 1.0);
         let k22 = 2.0 * p.EI / p.l.powi(3)
@@ -465,7 +474,7 @@ fn ramp_elastic_contribution() {
         let ctx = format!("phase {phase}, g = {}, u = {u}", p.g);
         assert_close(&format!("{ctx}: dV/du"), grad[U], want, TIGHT, scale);
         let mut h = [[0.0; N]; N];
-        model.potential_hessian(t, &q, &mut h);
+        model.potential_hessian(t, &q, h.as_flattened_mut());
         if !with_gravity {
             let h_want = 2.0 * k22 + 6.0 * p.k33 * u;
             let h_scale = (2.0 * k22).abs() + (6.0 * p.k33 * u).abs();
@@ -499,7 +508,7 @@ fn rocket_equation_along_the_ramp() {
     let mut rng = Rng::new(13);
     for _ in 0..400 {
         let p = random_params(&mut rng);
-        let model = model_with(&p, RAMP);
+        let mut model = model_with(&p, RAMP);
         let xi = rng.uniform(0.0, 1.6);
         let xid = rng.uniform(0.0, 40.0);
         let t = rng.uniform(0.0, 0.1);
@@ -507,7 +516,7 @@ fn rocket_equation_along_the_ramp() {
         let qd = [0.0, 0.0, 0.0, xid, 0.0];
         let mut a = [[0.0; N]; N];
         let mut s = [0.0; N];
-        model.mass_matrix_rhs(t, &q, &qd, &mut a, &mut s);
+        model.mass_matrix_rhs(t, &q, &qd, a.as_flattened_mut(), &mut s);
         assert_close("A[xi][xi] at u = 0", a[XI][XI], p.m_r, TIGHT, 0.0);
         let f_p = (p.k_thrust * t).min(p.F_max);
         let f_mu = p.mu * p.m_r * p.g * p.alpha.cos();
@@ -522,8 +531,8 @@ fn rocket_equation_along_the_ramp() {
         assert_close(&ctx, s[XI], want, TIGHT, scale);
 
         // A[xi][xi] at a random state.
-        let (q, _) = random_state(&model, &mut rng);
-        model.mass_matrix(t, &q, &mut a);
+        let (q, _) = random_state_n::<N>(&model, &mut rng);
+        model.mass_matrix(t, &q, a.as_flattened_mut());
         let (u, x_r, l2) = (q[U], p.x_R0 + q[XI], p.l * p.l);
         let want = p.m_r * ((1.0 + 2.0 * p.e_R * u / l2).powi(2) + (2.0 * u * x_r / l2).powi(2))
             + p.J_ry * (2.0 * u / l2).powi(2);
@@ -553,7 +562,7 @@ fn mass_matrix_against_reference_kinematics() {
         };
         let phase = sample % 3;
         let pp = phase_params(&p, phase);
-        let model = model_with(&p, phase);
+        let mut model = model_with(&p, phase);
         let (q, qd) = if sample < 6 {
             ([0.0; N], [0.0; N])
         } else {
@@ -561,7 +570,7 @@ fn mass_matrix_against_reference_kinematics() {
         };
         let t = rng.uniform(0.0, 1.0);
         let mut a = [[0.0; N]; N];
-        model.mass_matrix(t, &q, &mut a);
+        model.mass_matrix(t, &q, a.as_flattened_mut());
         let a = to_mat5(&a);
 
         let a_phys = mass_matrix_from(&pp, &jacobians_complex_step(&pp, &q));
@@ -623,10 +632,10 @@ fn mass_matrix_symmetric_positive_definite() {
             random_params(&mut rng)
         };
         for phase in [HELD, RAMP, FREE] {
-            let model = model_with(&p, phase);
-            let (q, _) = random_state(&model, &mut rng);
+            let mut model = model_with(&p, phase);
+            let (q, _) = random_state_n::<N>(&model, &mut rng);
             let mut a = [[0.0; N]; N];
-            model.mass_matrix(rng.uniform(0.0, 1.0), &q, &mut a);
+            model.mass_matrix(rng.uniform(0.0, 1.0), &q, a.as_flattened_mut());
             let a = to_mat5(&a);
             for i in 0..N {
                 for j in 0..i {
@@ -673,10 +682,10 @@ fn rhs_against_reference_lagrangian() {
         let phase = sample % 3;
         let pp = phase_params(&p, phase);
         let frozen = frozen_of(phase);
-        let model = model_with(&p, phase);
+        let mut model = model_with(&p, phase);
         let (q, qd) = random_state_in_phase(&mut rng, phase);
         let t = rng.uniform(0.0, 0.1);
-        let ev = evaluate(&model, t, &q, &qd);
+        let ev = evaluate(&mut model, t, &q, &qd);
 
         // dA/dq_k by central differences (Richardson) of the reference A.
         let a_at = |x: &[f64; N]| mass_matrix_from(&pp, &jacobians_complex_step(&pp, x));
@@ -810,7 +819,7 @@ fn roll_is_not_excited_when_aimed_ahead() {
         p.c_12 = p.c_11;
         p.c_22 = p.c_21;
         let phase = sample % 3;
-        let model = model_with(&p, phase);
+        let mut model = model_with(&p, phase);
         let (mut q, mut qd) = random_state_in_phase(&mut rng, phase);
         q[PHI] = 0.0;
         qd[PHI] = 0.0;
@@ -842,7 +851,7 @@ fn support_loads_are_continuous_at_the_exit() {
         .map(|n| info.output_index(n).unwrap())
         .collect();
     for _ in 0..50 {
-        let mut m = lm::Model::new();
+        let mut m = lm::model();
         let (q, mut qd) = random_state(&m, &mut rng);
         qd[XI] = 0.0;
         let mut before = vec![0.0; info.outputs.len()];
@@ -852,7 +861,7 @@ fn support_loads_are_continuous_at_the_exit() {
         m.set_phase(FREE);
         m.outputs(0.1, &q, &qd, &mut after);
         for &k in &loads {
-            assert_close(info.outputs[k].name, after[k], before[k], TIGHT, 0.0);
+            assert_close(&info.outputs[k].name, after[k], before[k], TIGHT, 0.0);
         }
     }
 }

@@ -5,7 +5,7 @@
 use std::process::Command;
 
 use launcher::core::{
-    final_phase, launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
+    final_phase, launch, End, Integrator, LaunchOptions, OutputGrid, SimOptions, Summary,
 };
 use launcher::models::launcher as lm;
 use serde_json::Value;
@@ -26,7 +26,7 @@ fn library_launch_equals_the_programs_summary() {
     let json: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
 
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     for (name, value) in settings {
         m.set_param(name, value).unwrap();
     }
@@ -52,7 +52,7 @@ fn library_launch_equals_the_programs_summary() {
     }
     let peaks = json["peaks"]["coordinates_from_rest"].as_array().unwrap();
     assert_eq!(peaks.len(), lm::N);
-    for (k, (c, p)) in lm::INFO.coordinates.iter().zip(peaks).enumerate() {
+    for (k, (c, p)) in m.info().coordinates.iter().zip(peaks).enumerate() {
         assert_eq!(p["name"], c.name);
         assert_eq!(run.rest.q[k], f(&p["rest"]), "{}", c.name);
         let (peak, t) = summary.coordinates[k].unwrap().peak_abs();

@@ -26,19 +26,23 @@ fn dopri(rtol: f64, t_end: f64) -> SimOptions {
 
 /// The launch from rest: the rest state and the record up to 1 s after the
 /// exit (the exit is at about 0.115 s).
-fn launch(sets: &[(&str, f64)]) -> ([f64; 5], Record<5>) {
-    let mut m = lm::Model::new();
+fn launch(sets: &[(&str, f64)]) -> (Vec<f64>, Record) {
+    let mut m = lm::model();
     for (k, v) in sets {
         m.set_param(k, *v).unwrap();
     }
-    let rest = equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
-    let rec = simulate(&mut m, 0.0, rest.q, [0.0; 5], &dopri(1e-9, 1.12)).unwrap();
+    let rest = equilibrium(&mut m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let rec = simulate(&mut m, 0.0, &rest.q, &[0.0; 5], &dopri(1e-9, 1.12)).unwrap();
     (rest.q, rec)
 }
 
-fn peak(rec: &Record<5>, rest: &[f64; 5], i: usize) -> f64 {
-    rec.q
-        .iter()
+/// The rows of coordinates of a record.
+fn rows(rec: &Record) -> std::slice::Chunks<'_, f64> {
+    rec.q.chunks(rec.n)
+}
+
+fn peak(rec: &Record, rest: &[f64], i: usize) -> f64 {
+    rows(rec)
         .map(|q| (q[i] - rest[i]).abs())
         .fold(0.0, f64::max)
 }
@@ -46,7 +50,7 @@ fn peak(rec: &Record<5>, rest: &[f64; 5], i: usize) -> f64 {
 #[test]
 fn default_launch_shows_the_papers_magnitudes() {
     let (rest, rec) = launch(&[]);
-    let names: Vec<&str> = rec.events.iter().map(|e| e.name).collect();
+    let names: Vec<&str> = rec.events.iter().map(|e| e.name.as_str()).collect();
     assert_eq!(names, ["release", "exit"]);
     let exit = &rec.events[1];
     assert!((exit.q[XI] - 1.6).abs() < 1e-9, "exit at the end of travel");
@@ -62,9 +66,7 @@ fn default_launch_shows_the_papers_magnitudes() {
     );
     // The deflection grows while the rocket travels and is largest near the
     // end of its travel: at the exit it is most of the way to its peak.
-    let on_ramp: Vec<f64> = rec
-        .q
-        .iter()
+    let on_ramp: Vec<f64> = rows(&rec)
         .zip(&rec.times)
         .filter(|(_, &t)| t <= exit.t)
         .map(|(q, _)| (q[U] - rest[U]).abs())
@@ -80,7 +82,7 @@ fn default_launch_shows_the_papers_magnitudes() {
 #[test]
 fn no_roll_at_azimuth_zero_and_roll_at_twenty_degrees() {
     let (_, rec) = launch(&[]);
-    let roll = rec.q.iter().map(|q| q[PHI].abs()).fold(0.0, f64::max);
+    let roll = rows(&rec).map(|q| q[PHI].abs()).fold(0.0, f64::max);
     assert!(roll <= 1e-15, "roll {roll} at azimuth 0");
     let (rest, rec) = launch(&[("psi", 20f64.to_radians())]);
     let roll = peak(&rec, &rest, PHI);
@@ -103,49 +105,48 @@ fn thrust_on_the_rocket_leaves_the_launcher_almost_still() {
 
 #[test]
 fn rest_state_is_an_equilibrium() {
-    let m = lm::Model::new();
-    let rest = equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
+    let mut m = lm::model();
+    let rest = equilibrium(&mut m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).unwrap();
     let mut g = [0.0; 5];
     m.potential_gradient(0.0, &rest.q, &mut g);
     let residual = g.iter().map(|x| x.abs()).fold(0.0, f64::max);
     assert!(residual < 1e-9, "residual {residual} N");
     // Starting there, nothing moves before the thrust builds up.
-    let mut m = lm::Model::new();
-    let rec = simulate(&mut m, 0.0, rest.q, [0.0; 5], &dopri(1e-10, 0.0008)).unwrap();
+    let mut m = lm::model();
+    let rec = simulate(&mut m, 0.0, &rest.q, &[0.0; 5], &dopri(1e-10, 0.0008)).unwrap();
     let drift = peak(&rec, &rest.q, Z_C).max(peak(&rec, &rest.q, U));
     assert!(drift < 1e-9, "drift {drift} m at rest");
 }
 
 #[test]
 fn energy_is_conserved_without_damping_and_forces() {
-    let mut m = lm::Model::new();
-    for (k, v) in [
-        ("b_s", 0.0),
-        ("b_cil", 0.0),
-        ("k_thrust", 0.0),
-        ("F_max", 0.0),
-        ("mu", 0.0),
-        ("rho_air", 0.0),
-    ] {
-        m.set_param(k, v).unwrap();
-    }
+    // The thrust's parameters are declared positive, so `set_param`
+    // refuses zero: the unchecked way to the parameters.
+    let mut m = lm::model_with(lm::Params {
+        b_s: 0.0,
+        b_cil: 0.0,
+        k_thrust: 0.0,
+        F_max: 0.0,
+        mu: 0.0,
+        rho_air: 0.0,
+        ..lm::Params::default()
+    });
+    assert!(m.set_param("k_thrust", 0.0).is_err());
     // On the ramp, released: the rocket slides back under gravity while the
     // launcher oscillates.
     m.set_phase(1);
     let q0 = [0.005, 0.002, -0.003, 0.8, 0.05];
     let qd0 = [0.05, -0.02, 0.03, 1.0, 0.2];
-    let energy = |m: &lm::Model, q: &[f64; 5], qd: &[f64; 5]| {
+    let energy = |m: &mut Model, q: &[f64], qd: &[f64]| {
         m.kinetic_energy(0.0, q, qd) + m.potential_energy(0.0, q)
     };
-    let e0 = energy(&m, &q0, &qd0);
-    let rec = simulate(&mut m, 0.0, q0, qd0, &dopri(1e-11, 0.5)).unwrap();
+    let e0 = energy(&mut m, &q0, &qd0);
+    let rec = simulate(&mut m, 0.0, &q0, &qd0, &dopri(1e-11, 0.5)).unwrap();
     assert_eq!(m.phase(), 1, "no event in this run");
+    assert!(rec.events.is_empty());
     let t0 = m.kinetic_energy(0.0, &q0, &qd0);
-    let worst = rec
-        .q
-        .iter()
-        .zip(&rec.qd)
-        .map(|(q, qd)| (energy(&m, q, qd) - e0).abs())
+    let worst = (0..rec.len())
+        .map(|k| (energy(&mut m, rec.q_row(k), rec.qd_row(k)) - e0).abs())
         .fold(0.0, f64::max);
     // V holds large constant parts (the supports' preloads); compare with
     // the kinetic energy that is exchanged.
@@ -158,12 +159,10 @@ fn energy_is_conserved_without_damping_and_forces() {
 #[test]
 fn the_readme_embedding_example_runs() {
     // The example of README.md's "Embedding", as written there.
-    use launcher::core::{
-        launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
-    };
+    use launcher::core::{launch, End, Integrator, LaunchOptions, OutputGrid, SimOptions, Summary};
     use launcher::models::launcher as lm;
 
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     m.set_param("psi", 20f64.to_radians()).unwrap();
     let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
         .with_end(End::AfterPhase {

@@ -25,28 +25,33 @@ mod split {
 const SPLIT_SRC: &str = include_str!(concat!(env!("OUT_DIR"), "/launcher_pieces.rs"));
 
 /// Every function of the model at one state, flattened.
-fn all<const N: usize, M: Model<N>>(m: &M, t: f64, q: &[f64; N], qd: &[f64; N]) -> Vec<f64> {
+fn all(m: &mut Model, t: f64, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let n = m.dim();
     let ev = evaluate(m, t, q, qd);
     let mut v = Vec::new();
-    v.extend(ev.a.iter().flatten());
+    v.extend(ev.a);
     v.extend(ev.s);
     v.extend(ev.grad);
-    v.extend(ev.hess.iter().flatten());
-    v.extend(ev.jq.iter().flatten());
-    v.extend(ev.jqd.iter().flatten());
+    v.extend(ev.hess);
+    v.extend(ev.jq);
+    v.extend(ev.jqd);
     v.extend([ev.t, ev.v, ev.r]);
     v.extend(ev.q_forces);
-    let mut a = [[0.0; N]; N];
-    let mut s = [0.0; N];
+    let mut a = vec![0.0; n * n];
+    let mut s = vec![0.0; n];
     m.mass_matrix_rhs(t, q, qd, &mut a, &mut s);
-    v.extend(a.iter().flatten());
+    v.extend(a);
     v.extend(s);
-    let mut out = vec![f64::NAN; m.info().outputs.len()];
+    let mut out = vec![f64::NAN; m.n_outputs()];
     m.outputs(t, q, qd, &mut out);
     v.extend(out);
-    let mut evs = vec![f64::NAN; m.info().events.len()];
+    let mut evs = vec![f64::NAN; m.n_events()];
     m.events(t, q, qd, &mut evs);
     v.extend(evs);
+    let mut qdd = vec![f64::NAN; n];
+    let solved = m.accelerations(t, q, qd, &mut qdd);
+    v.push(if solved.is_ok() { 1.0 } else { 0.0 });
+    v.extend(qdd);
     v
 }
 
@@ -69,9 +74,10 @@ fn the_split_module_has_pieces() {
 
 #[test]
 fn pieces_compute_the_same_numbers_bit_for_bit() {
-    let mut whole = launcher::models::launcher::Model::new();
-    let mut parts = split::Model::new();
-    let info = whole.info();
+    let mut whole = launcher::models::launcher::model();
+    let mut parts = split::model();
+    assert_eq!(parts.info(), whole.info());
+    let info = whole.shared_info().clone();
     let mut rng = Rng::new(0x9e37_79b9);
     for phase in 0..info.phases.len() {
         whole.set_phase(phase);
@@ -81,8 +87,8 @@ fn pieces_compute_the_same_numbers_bit_for_bit() {
             let qd: [f64; 5] =
                 std::array::from_fn(|k| rng.in_range(info.coordinates[k].rate_range));
             let t = rng.uniform(0.0, 0.2);
-            let a = all(&whole, t, &q, &qd);
-            let b = all(&parts, t, &q, &qd);
+            let a = all(&mut whole, t, &q, &qd);
+            let b = all(&mut parts, t, &q, &qd);
             assert_eq!(a.len(), b.len());
             for (k, (x, y)) in a.iter().zip(&b).enumerate() {
                 assert!(

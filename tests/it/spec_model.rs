@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use crate::common::*;
 use launcher::core::{
-    equilibrium, simulate, EquilibriumOptions, Integrator, Model, OutputGrid, SimOptions,
+    equilibrium, simulate, EquilibriumOptions, Integrator, Model, OutputGrid, Record, SimOptions,
 };
-use launcher::spec_model::{self, DynModel};
+use launcher::spec_model;
 
 fn spec_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -32,98 +32,124 @@ fn assert_same(what: &str, a: &[f64], b: &[f64]) {
     }
 }
 
-/// Every function of the two models at one state.
-fn all<const N: usize, M: Model<N>>(m: &M, t: f64, q: &[f64; N], qd: &[f64; N]) -> Vec<f64> {
+/// Every function of a model at one state (the accelerations included).
+fn all(m: &mut Model, t: f64, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let n = m.dim();
     let mut v = Vec::new();
-    let mut a = [[f64::NAN; N]; N];
-    let mut s = [f64::NAN; N];
+    let mut a = vec![f64::NAN; n * n];
+    let mut s = vec![f64::NAN; n];
     m.mass_matrix(t, q, &mut a);
-    v.extend(a.concat());
+    v.extend(&a);
     m.rhs(t, q, qd, &mut s);
-    v.extend(s);
+    v.extend(&s);
     m.mass_matrix_rhs(t, q, qd, &mut a, &mut s);
-    v.extend(a.concat());
-    v.extend(s);
+    v.extend(&a);
+    v.extend(&s);
     m.potential_gradient(t, q, &mut s);
-    v.extend(s);
+    v.extend(&s);
     m.potential_hessian(t, q, &mut a);
-    v.extend(a.concat());
+    v.extend(&a);
     m.rhs_jacobian_q(t, q, qd, &mut a);
-    v.extend(a.concat());
+    v.extend(&a);
     m.rhs_jacobian_qd(t, q, qd, &mut a);
-    v.extend(a.concat());
+    v.extend(&a);
     v.extend([
         m.kinetic_energy(t, q, qd),
         m.potential_energy(t, q),
         m.dissipation(t, q, qd),
     ]);
     m.generalized_forces(t, q, qd, &mut s);
-    v.extend(s);
-    let mut out = vec![f64::NAN; m.info().outputs.len()];
+    v.extend(&s);
+    let mut out = vec![f64::NAN; m.n_outputs()];
     m.outputs(t, q, qd, &mut out);
     v.extend(out);
-    let mut ev = vec![f64::NAN; m.info().events.len()];
+    let mut ev = vec![f64::NAN; m.n_events()];
     m.events(t, q, qd, &mut ev);
     v.extend(ev);
+    let solved = m.accelerations(t, q, qd, &mut s);
+    v.push(if solved.is_ok() { 1.0 } else { 0.0 });
+    v.extend(&s);
     v
 }
 
-fn compare<const N: usize, M: Model<N>>(dm: DynModel, mut compiled: M, seed: u64) {
-    // The switches of phases in groups follow the groups' state, not
-    // set_param: they are left alone.
-    let switches: Vec<String> =
-        (dm.compiled().lowered().model.groups.as_ref()).map_or_else(Vec::new, |g| g.switch.clone());
-    let mut sm = dm.sized::<N>().expect("the spec model has N coordinates");
-    assert_eq!(sm.info(), compiled.info(), "the descriptions");
+/// The spec model `sm` of a shipped spec, loaded from `path`, against its
+/// compiled model.
+fn compare(mut sm: Model, path: &Path, mut compiled: Model, seed: u64) {
+    assert!(spec_model::compiled(&sm).is_some(), "a model on tapes");
+    assert!(spec_model::compiled(&compiled).is_none(), "generated code");
+    // The descriptions are the same but for where the spec was read from.
+    assert_eq!(sm.info().source, path.display().to_string());
+    let mut info = sm.info().clone();
+    info.source.clone_from(&compiled.info().source);
+    assert_eq!(&info, compiled.info(), "the descriptions");
+    assert_eq!(sm.dim(), compiled.dim());
     assert_eq!(sm.initial_state(), compiled.initial_state());
+    assert_eq!(sm.params(), compiled.params());
     let mut rng = Rng::new(seed);
-    let info = compiled.info();
+    let info = compiled.shared_info().clone();
     for set in 0..3 {
-        for p in info
-            .params
-            .iter()
-            .filter(|p| !switches.iter().any(|s| s == p.name))
-        {
+        // The switches of phases in groups follow the groups' state, not
+        // set_param: they are left alone (set_param refuses them).
+        for p in info.params.iter().filter(|p| p.switch_of.is_none()) {
             let v = match (set, p.default) {
                 (0, d) => d,
                 (_, 0.0) => rng.unit(),
                 (_, d) => d * rng.uniform(0.8, 1.2),
             };
-            compiled.set_param(p.name, v).unwrap();
-            sm.set_param(p.name, v).unwrap();
-            assert_eq!(sm.param(p.name), Some(v));
+            compiled.set_param(&p.name, v).unwrap();
+            sm.set_param(&p.name, v).unwrap();
+            assert_eq!(sm.param(&p.name), Some(v));
         }
+        assert_eq!(sm.params(), compiled.params());
         for phase in 0..info.phases.len() {
             compiled.set_phase(phase);
             sm.set_phase(phase);
             // For phases in groups, the phase reported is the group furthest
             // behind: the same rule in both.
             assert_eq!(sm.phase(), compiled.phase());
+            assert_eq!(sm.frozen(), compiled.frozen());
+            assert_eq!(sm.params(), compiled.params(), "the switches");
             for _ in 0..20 {
                 let (q, qd) = random_state(&compiled, &mut rng);
                 let t = rng.uniform(0.0, 0.2);
                 let what = format!("{} phase {phase}", info.name);
-                assert_same(&what, &all(&compiled, t, &q, &qd), &all(&sm, t, &q, &qd));
+                assert_same(
+                    &what,
+                    &all(&mut compiled, t, &q, &qd),
+                    &all(&mut sm, t, &q, &qd),
+                );
             }
         }
     }
-    let err = sm.set_param("no_such_parameter", 1.0).unwrap_err();
+    // The same refusals, with the same words but for the spec's place.
+    let (here, built_in) = (&sm.info().source.clone(), &info.source);
+    for (name, value) in [("no_such_parameter", 1.0), ("m", -1.0), ("m_r", -66.0)] {
+        let (a, b) = (sm.set_param(name, value), compiled.set_param(name, value));
+        if info.param_index(name).is_some() {
+            assert!(a.is_err(), "{}: {name} = {value} refused", info.name);
+        }
+        assert_eq!(
+            a.map_err(|e| e.to_string().replace(here, built_in)),
+            b.map_err(|e| e.to_string())
+        );
+    }
     assert_eq!(
-        err.to_string(),
-        compiled
-            .set_param("no_such_parameter", 1.0)
-            .unwrap_err()
-            .to_string()
+        sm.params(),
+        compiled.params(),
+        "a refused value sets nothing"
     );
 }
 
 #[test]
 fn every_shipped_spec_loaded_equals_its_compiled_model() {
     for (k, name) in launcher::models::NAMES.iter().enumerate() {
-        let dm = spec_model::load(&spec_path(name)).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(dm.info().name, *name);
-        launcher::with_model!(*name, |m| compare(dm, m, 0x51ec + k as u64)).unwrap();
+        let path = spec_path(name);
+        let sm = spec_model::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(sm.info().name, *name);
+        let compiled = launcher::models::open(name).expect("a built-in model");
+        compare(sm, &path, compiled, 0x51ec + k as u64);
     }
+    assert!(launcher::models::open("no_such_model").is_none());
 }
 
 /// A default launch (equilibrium at rest in `held`, then events through
@@ -131,10 +157,10 @@ fn every_shipped_spec_loaded_equals_its_compiled_model() {
 /// spec model gives the compiled model's record, number for number.
 #[test]
 fn a_launch_on_the_spec_model_is_the_compiled_launch() {
-    fn launch<const N: usize, M: Model<N>>(m: &mut M) -> launcher::core::Record<N> {
-        let (q0, _) = m.initial_state();
+    fn launch(m: &mut Model) -> Record {
+        let (q0, qd0) = m.initial_state();
         m.set_phase(0);
-        let rest = equilibrium(&*m, 0.0, &q0, &EquilibriumOptions::default()).expect("rest");
+        let rest = equilibrium(m, 0.0, &q0, &EquilibriumOptions::default()).expect("rest");
         let integrator = Integrator::Dopri5 {
             rtol: 1e-9,
             atol: 1e-12,
@@ -142,19 +168,17 @@ fn a_launch_on_the_spec_model_is_the_compiled_launch() {
             h_max: f64::INFINITY,
         };
         let opts = SimOptions::new(integrator, 1.2).with_output(OutputGrid::Uniform { dt: 1e-3 });
-        simulate(m, 0.0, rest.q, [0.0; N], &opts).expect("launch")
+        assert!(qd0.iter().all(|&v| v == 0.0));
+        simulate(m, 0.0, &rest.q, &qd0, &opts).expect("launch")
     }
-    let mut compiled = launcher::models::launcher::Model::new();
+    let mut compiled = launcher::models::launcher::model();
     let want = launch(&mut compiled);
-    let dm = spec_model::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
-    let got = launcher::with_spec_model!(dm, |m| {
-        let r = launch(&mut m);
-        // The same type: the record of a 5-coordinate model.
-        let r: &dyn std::any::Any = &r;
-        r.downcast_ref::<launcher::core::Record<5>>().cloned()
-    })
-    .flatten()
-    .expect("a launcher with 5 coordinates");
+    // Read as the program embeds it, so that even the description's
+    // `source` is the compiled model's.
+    let text = std::fs::read_to_string(spec_path("launcher")).unwrap();
+    let mut sm = spec_model::from_source(&text, "model-spec/launcher.toml")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let got = launch(&mut sm);
     assert!(
         want.events.len() >= 2 && want.len() > 1000,
         "{:?}",
@@ -183,40 +207,35 @@ fn masses(n: usize) -> String {
     s
 }
 
+/// A spec runs whatever its number of coordinates: there is no largest
+/// size (a few, the 24 that once bounded a spec run, and beyond).
 #[test]
-fn the_macro_runs_every_size_up_to_the_bound() {
-    for n in [1, 7, spec_model::MAX_N, spec_model::MAX_N + 1] {
-        let dm =
+fn a_spec_of_any_size_runs() {
+    for n in [1, 7, 24, 25, 40] {
+        let mut m =
             spec_model::from_source(&masses(n), "masses.toml").unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(dm.dim(), n);
-        let ran = launcher::with_spec_model!(dm, |m| {
-            // x_i'' = -k/m x_i from x_i = 0.0i: the energy of a lossless run.
-            let (q, qd) = m.initial_state();
-            let opts = SimOptions::new(Integrator::Rk4 { h: 1e-3 }, 0.5);
-            let r = simulate(&mut m, 0.0, q, qd, &opts).expect("runs");
-            let e = |k: usize| {
-                m.kinetic_energy(0.0, &r.q[k], &r.qd[k]) + m.potential_energy(0.0, &r.q[k])
-            };
-            (e(0) - e(r.len() - 1)).abs() / e(0)
-        });
-        match ran {
-            Some(drift) => {
-                assert!(n <= spec_model::MAX_N);
-                assert!(drift < 1e-9, "{n} masses: energy drift {drift:e}");
-            }
-            None => assert!(n > spec_model::MAX_N),
+        assert_eq!(m.dim(), n);
+        assert_eq!(m.info().coordinates.len(), n);
+        // x_i'' = -k/m x_i from x_i = 0.0i: the energy of a lossless run.
+        let (q, qd) = m.initial_state();
+        assert_eq!(q[n - 1], format!("0.0{n}").parse::<f64>().unwrap());
+        let opts = SimOptions::new(Integrator::Rk4 { h: 1e-3 }, 0.5);
+        let r = simulate(&mut m, 0.0, &q, &qd, &opts).expect("runs");
+        assert_eq!(r.n, n);
+        let mut e = |k: usize| {
+            m.kinetic_energy(0.0, r.q_row(k), r.qd_row(k)) + m.potential_energy(0.0, r.q_row(k))
+        };
+        let drift = (e(0) - e(r.len() - 1)).abs() / e(0);
+        assert!(drift < 1e-9, "{n} masses: energy drift {drift:e}");
+        // Each mass alone: x_i = x_i0 cos(2 t) at the end, to RK4's error.
+        let last = r.q_row(r.len() - 1);
+        for (i, &x) in last.iter().enumerate() {
+            let want = q[i] * (2.0 * r.times[r.len() - 1]).cos();
+            assert!(
+                (x - want).abs() < 1e-9 * q[i].abs(),
+                "{n} masses: x_{i} = {x}, want {want}"
+            );
         }
-    }
-}
-
-/// With a list of sizes, the macro runs those sizes only.
-#[test]
-fn the_macro_runs_the_sizes_it_is_given() {
-    for n in 1..=4 {
-        let dm =
-            spec_model::from_source(&masses(n), "masses.toml").unwrap_or_else(|e| panic!("{e}"));
-        let ran = launcher::with_spec_model!(dm, [2 4], |m| m.info().coordinates.len());
-        assert_eq!(ran, [2, 4].contains(&n).then_some(n), "{n} masses");
     }
 }
 
@@ -240,8 +259,7 @@ fn loading_a_bad_spec_names_the_place() {
 /// every phase, whatever the copy held before.
 #[test]
 fn a_copy_made_in_place_equals_a_fresh_copy() {
-    let dm = spec_model::load(&spec_path("launcher")).unwrap();
-    let mut template = dm.sized::<5>().unwrap();
+    let mut template = spec_model::load(&spec_path("launcher")).unwrap();
     template.set_param("m_r", 61.5).unwrap();
     template.set_param("b_cil", 2.2e5).unwrap();
     template.set_phase(1);
@@ -255,6 +273,7 @@ fn a_copy_made_in_place_equals_a_fresh_copy() {
     assert_eq!(copy.phase(), 1);
     assert_eq!(copy.param("m_r"), Some(61.5));
     assert_eq!(copy.param("EI"), fresh.param("EI"));
+    assert_eq!(copy.params(), fresh.params());
     let (q, qd) = (
         [0.004, -0.01, 0.02, 0.7, 0.03],
         [0.1, -0.2, 0.05, 12.0, -0.3],
@@ -265,8 +284,8 @@ fn a_copy_made_in_place_equals_a_fresh_copy() {
         f.set_phase(phase);
         assert_same(
             "all functions",
-            &all(&copy, 0.05, &q, &qd),
-            &all(&f, 0.05, &q, &qd),
+            &all(&mut copy, 0.05, &q, &qd),
+            &all(&mut f, 0.05, &q, &qd),
         );
     }
 }

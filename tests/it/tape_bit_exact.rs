@@ -1,6 +1,9 @@
 //! The tapes of every shipped spec, evaluated by the interpreter, equal the
 //! compiled model bit for bit: every function, in every phase, at random
-//! states, times and parameter values (two NaNs count as equal).
+//! states, times and parameter values (two NaNs count as equal). The
+//! generated code is compared as it is; through [`Model`], which writes
+//! the rows and columns of frozen coordinates of the Hessian and the
+//! Jacobians itself, those entries are the same numbers.
 //!
 //! The tapes are made at test time from the spec text embedded in the
 //! program (`launcher::models::SPECS`, the text `build.rs` generated the
@@ -28,66 +31,88 @@ fn lowered(name: &str) -> Lowered {
     codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The outputs of `f` of the compiled model, flattened in tape order.
-fn compiled<const N: usize, M: Model<N>>(
-    m: &M,
-    f: Function,
-    t: f64,
-    q: &[f64; N],
-    qd: &[f64; N],
-) -> Vec<f64> {
-    let info = m.info();
-    let mut a = [[f64::NAN; N]; N];
-    let mut v = [f64::NAN; N];
-    match f {
-        Function::MassMatrix => {
-            m.mass_matrix(t, q, &mut a);
-            a.concat()
+/// The outputs of `f` of `$m` (a [`Model`] or its `dyn Equations`, which
+/// have the same functions), flattened in tape order; `$n` coordinates,
+/// `$outputs` outputs and `$events` events.
+macro_rules! evaluate {
+    ($m:expr, $f:expr, $t:expr, $q:expr, $qd:expr, $n:expr, $outputs:expr, $events:expr) => {{
+        let (m, t, q, qd, n) = ($m, $t, $q, $qd, $n);
+        let mut a = vec![f64::NAN; n * n];
+        let mut v = vec![f64::NAN; n];
+        match $f {
+            Function::MassMatrix => {
+                m.mass_matrix(t, q, &mut a);
+                a
+            }
+            Function::Rhs => {
+                m.rhs(t, q, qd, &mut v);
+                v
+            }
+            Function::MassMatrixRhs => {
+                m.mass_matrix_rhs(t, q, qd, &mut a, &mut v);
+                a.extend(v);
+                a
+            }
+            Function::PotentialGradient => {
+                m.potential_gradient(t, q, &mut v);
+                v
+            }
+            Function::PotentialHessian => {
+                m.potential_hessian(t, q, &mut a);
+                a
+            }
+            Function::RhsJacobianQ => {
+                m.rhs_jacobian_q(t, q, qd, &mut a);
+                a
+            }
+            Function::RhsJacobianQd => {
+                m.rhs_jacobian_qd(t, q, qd, &mut a);
+                a
+            }
+            Function::KineticEnergy => vec![m.kinetic_energy(t, q, qd)],
+            Function::PotentialEnergy => vec![m.potential_energy(t, q)],
+            Function::Dissipation => vec![m.dissipation(t, q, qd)],
+            Function::GeneralizedForces => {
+                m.generalized_forces(t, q, qd, &mut v);
+                v
+            }
+            Function::Outputs => {
+                let mut out = vec![f64::NAN; $outputs];
+                m.outputs(t, q, qd, &mut out);
+                out
+            }
+            Function::Events => {
+                let mut out = vec![f64::NAN; $events];
+                m.events(t, q, qd, &mut out);
+                out
+            }
         }
-        Function::Rhs => {
-            m.rhs(t, q, qd, &mut v);
-            v.to_vec()
-        }
-        Function::MassMatrixRhs => {
-            m.mass_matrix_rhs(t, q, qd, &mut a, &mut v);
-            let mut out = a.concat();
-            out.extend(v);
-            out
-        }
-        Function::PotentialGradient => {
-            m.potential_gradient(t, q, &mut v);
-            v.to_vec()
-        }
-        Function::PotentialHessian => {
-            m.potential_hessian(t, q, &mut a);
-            a.concat()
-        }
-        Function::RhsJacobianQ => {
-            m.rhs_jacobian_q(t, q, qd, &mut a);
-            a.concat()
-        }
-        Function::RhsJacobianQd => {
-            m.rhs_jacobian_qd(t, q, qd, &mut a);
-            a.concat()
-        }
-        Function::KineticEnergy => vec![m.kinetic_energy(t, q, qd)],
-        Function::PotentialEnergy => vec![m.potential_energy(t, q)],
-        Function::Dissipation => vec![m.dissipation(t, q, qd)],
-        Function::GeneralizedForces => {
-            m.generalized_forces(t, q, qd, &mut v);
-            v.to_vec()
-        }
-        Function::Outputs => {
-            let mut out = vec![f64::NAN; info.outputs.len()];
-            m.outputs(t, q, qd, &mut out);
-            out
-        }
-        Function::Events => {
-            let mut out = vec![f64::NAN; info.events.len()];
-            m.events(t, q, qd, &mut out);
-            out
-        }
-    }
+    }};
+}
+
+/// The outputs of `f` of the generated code itself (the model's
+/// equations, without the model's rule for frozen coordinates).
+fn generated(m: &mut Model, f: Function, t: f64, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let (n, outputs, events) = (m.dim(), m.n_outputs(), m.n_events());
+    evaluate!(m.equations_mut(), f, t, q, qd, n, outputs, events)
+}
+
+/// The outputs of `f` of the compiled model, through [`Model`].
+fn compiled(m: &mut Model, f: Function, t: f64, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let (n, outputs, events) = (m.dim(), m.n_outputs(), m.n_events());
+    evaluate!(m, f, t, q, qd, n, outputs, events)
+}
+
+/// Whether entry `k` of `f`'s outputs is one that [`Model`] writes itself
+/// for a coordinate frozen now: a row or column of the Hessian or of a
+/// Jacobian.
+fn set_by_the_model(m: &Model, f: Function, k: usize) -> bool {
+    let n = m.dim();
+    let square = matches!(
+        f,
+        Function::PotentialHessian | Function::RhsJacobianQ | Function::RhsJacobianQd
+    );
+    square && (m.frozen().contains(&(k / n)) || m.frozen().contains(&(k % n)))
 }
 
 fn same(a: f64, b: f64) -> bool {
@@ -96,13 +121,15 @@ fn same(a: f64, b: f64) -> bool {
 
 /// Compares the tapes of `lw` with the compiled model `m`, through the
 /// plain tape walk and through the interpreter's program.
-fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> usize {
+fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
     let tapes: ModelTapes = codegen::emit::tapes(&lw.cas, &lw.model);
-    let name = &lw.model.name;
+    let info = &lw.model.info;
+    let name = &info.name;
+    assert_eq!(m.dim(), lw.model.dim(), "{name}: coordinates");
     let dims = Dims {
-        params: lw.model.params.len(),
+        params: info.params.len(),
         pre: tapes.n_pre(),
-        coords: N,
+        coords: m.dim(),
     };
     let programs: Vec<Vec<Program>> = tapes
         .phases
@@ -123,21 +150,21 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> us
     let mut compared = 0;
     for set in 0..PARAM_SETS {
         // The switches of phases in groups follow the groups' state (set
-        // with the phase below, all groups in their first phase): they
-        // keep their defaults, which are that state.
-        let switch = |name: &str| {
-            (lw.model.groups.as_ref()).is_some_and(|g| g.switch.iter().any(|s| s == name))
-        };
-        let params: Vec<f64> = (lw.model.params.iter())
+        // with the phase below, all groups in their first phase; the model
+        // refuses to set them): they keep their defaults, which are that
+        // state.
+        let params: Vec<f64> = (info.params.iter())
             .map(|p| match (set, p.default) {
-                _ if switch(&p.name) => p.default,
+                _ if p.switch_of.is_some() => p.default,
                 (0, d) => d,
                 (_, 0.0) => rng.unit(),
                 (_, d) => d * rng.uniform(0.8, 1.2),
             })
             .collect();
-        for (p, &v) in lw.model.params.iter().zip(&params) {
-            m.set_param(&p.name, v).unwrap();
+        for (p, &v) in info.params.iter().zip(&params) {
+            if p.switch_of.is_none() {
+                m.set_param(&p.name, v).unwrap();
+            }
         }
         let mut pre = vec![f64::NAN; tapes.n_pre()];
         let none = Inputs {
@@ -153,6 +180,11 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> us
         assert!(pre.iter().zip(&pre2).all(|(a, b)| same(*a, *b)));
         for phase in 0..lw.model.phases.len() {
             m.set_phase(phase);
+            assert_eq!(
+                m.params(),
+                params,
+                "{name}: the parameters in phase {phase}"
+            );
             for sample in 0..SAMPLES {
                 let (q, qd) = random_state(&m, &mut rng);
                 let t = if sample % 2 == 0 {
@@ -168,7 +200,20 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> us
                     qd: &qd,
                 };
                 for f in Function::ALL {
-                    let want = compiled(&m, f, t, &q, &qd);
+                    let want = generated(&mut m, f, t, &q, &qd);
+                    // Through the model, the same bits, but for the rows
+                    // and columns of the frozen coordinates that it writes
+                    // itself (identity rows of the Hessian, zero rows and
+                    // columns of the Jacobians): there the same values, up
+                    // to the sign of a zero.
+                    let through_model = compiled(&mut m, f, t, &q, &qd);
+                    assert_eq!(through_model.len(), want.len());
+                    for (k, (x, y)) in through_model.iter().zip(&want).enumerate() {
+                        assert!(
+                            same(*x, *y) || (set_by_the_model(&m, f, k) && x == y),
+                            "{name}, phase {phase}, {f}[{k}]: model {x:e}, generated code {y:e}"
+                        );
+                    }
                     let tape = tapes.get(phase, f);
                     let mut got = vec![f64::NAN; tape.outputs];
                     tape.eval(&inputs, &mut slots, &mut got);
@@ -200,8 +245,8 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, mut m: M, seed: u64) -> us
 fn every_shipped_model_runs_bit_for_bit_on_its_tapes() {
     for (k, name) in launcher::models::NAMES.iter().enumerate() {
         let lw = lowered(name);
-        let compared = launcher::with_model!(*name, |m| compare(&lw, m, 0x7a9e + k as u64))
-            .expect("a compiled model");
+        let m = launcher::models::open(name).expect("a compiled model");
+        let compared = compare(&lw, m, 0x7a9e + k as u64);
         assert!(compared > 1000, "{name}: {compared} values compared");
     }
 }

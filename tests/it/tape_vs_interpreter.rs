@@ -65,7 +65,7 @@ fn lower_file(path: &Path) -> Lowered {
 fn lower_model(name: &str) -> Lowered {
     let path = spec_dir().join(format!("{name}.toml"));
     let lw = lower_file(&path);
-    assert_eq!(lw.model.name, name, "{}: model name", path.display());
+    assert_eq!(lw.model.info.name, name, "{}: model name", path.display());
     lw
 }
 
@@ -131,61 +131,48 @@ fn phase_roots(lw: &Lowered, phase: usize) -> (Vec<String>, Vec<Id>) {
         push(format!("generalized_forces[{i}]"), eq.forces[i]);
     }
     for (k, &o) in ph.outputs.iter().enumerate() {
-        push(format!("outputs[{k}] ({})", lw.model.outputs[k].name), o);
+        push(
+            format!("outputs[{k}] ({})", lw.model.info.outputs[k].name),
+            o,
+        );
     }
     for (k, &e) in ph.events.iter().enumerate() {
-        push(format!("events[{k}] ({})", lw.model.events[k].name), e);
+        push(format!("events[{k}] ({})", lw.model.info.events[k].name), e);
     }
     (names, ids)
 }
 
 /// The generated model's static description is the lowered spec's.
-fn check_info<const N: usize, M: Model<N>>(lw: &Lowered, m: &M) {
+fn check_info(lw: &Lowered, m: &Model) {
     let info = m.info();
     let gm = &lw.model;
-    assert_eq!(info.name, gm.name);
-    let names = |v: Vec<&str>| v.into_iter().map(str::to_string).collect::<Vec<_>>();
-    assert_eq!(
-        names(info.params.iter().map(|p| p.name).collect()),
-        names(gm.params.iter().map(|p| p.name.as_str()).collect())
-    );
-    for (a, b) in info.params.iter().zip(&gm.params) {
-        assert_eq!(a.default, b.default, "{}: default of {}", gm.name, a.name);
+    // One description, made from the spec's AST by lowering and written
+    // out by the generator: the same value, its source included.
+    assert_eq!(info, &gm.info, "{}: the description", gm.info.name);
+    assert_eq!(info.name, gm.info.name);
+    for a in &info.params {
         assert_eq!(
-            m.param(a.name),
+            m.param(&a.name),
             Some(a.default),
-            "{}: Model::new() value of {}",
-            gm.name,
+            "{}: model() value of {}",
+            info.name,
             a.name
         );
     }
-    assert_eq!(info.coordinates.len(), gm.coords.len());
-    for (a, b) in info.coordinates.iter().zip(&gm.coords) {
-        assert_eq!(
-            (a.name, a.range, a.rate_range),
-            (b.name.as_str(), b.range, b.rate_range)
-        );
-    }
-    assert_eq!(info.phases.len(), gm.phases.len());
+    assert_eq!(m.params().len(), info.params.len());
+    assert_eq!(m.dim(), gm.dim());
+    // One set of equations per phase, with the phase's name and frozen
+    // coordinates.
+    assert_eq!(info.equation_sets(), gm.phases.len());
     for (a, b) in info.phases.iter().zip(&gm.phases) {
         assert_eq!(a.name, b.name);
         assert_eq!(
-            a.frozen,
-            b.frozen.as_slice(),
+            a.frozen, b.frozen,
             "{}: frozen in phase {}",
-            gm.name,
-            a.name
+            info.name, a.name
         );
     }
-    assert_eq!(
-        names(info.outputs.iter().map(|o| o.name).collect()),
-        names(gm.outputs.iter().map(|o| o.name.as_str()).collect())
-    );
-    assert_eq!(
-        names(info.events.iter().map(|o| o.name).collect()),
-        names(gm.events.iter().map(|o| o.name.as_str()).collect())
-    );
-    assert_eq!(lw.params.len(), gm.params.len());
+    assert_eq!(lw.params.len(), info.params.len());
 }
 
 /// The order in which [`phase_roots`] flattens the functions.
@@ -206,10 +193,10 @@ const ORDER: [Function; 12] = [
 
 /// Compares the tapes of `lw` with the interpreter in every phase, and the
 /// description of the generated model `m` with the spec.
-fn compare<const N: usize, M: Model<N>>(lw: &Lowered, m: M, seed: u64) {
+fn compare(lw: &Lowered, m: Model, seed: u64) {
     check_info(lw, &m);
     let cas = &lw.cas;
-    let name = lw.model.name.clone();
+    let name = lw.model.info.name.clone();
     let tapes = codegen::emit::tapes(cas, &lw.model);
     let param_index: HashMap<Sym, usize> =
         lw.params.iter().enumerate().map(|(i, &s)| (s, i)).collect();
@@ -221,6 +208,7 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, m: M, seed: u64) {
         // [0.8, 1.2] (zero defaults drawn in [0, 1]).
         let values: Vec<f64> = lw
             .model
+            .info
             .params
             .iter()
             .map(|p| {
@@ -305,18 +293,14 @@ fn compare<const N: usize, M: Model<N>>(lw: &Lowered, m: M, seed: u64) {
 
 #[test]
 fn pendulum_tapes_equal_interpreter() {
-    compare(
-        &lower_model("pendulum"),
-        models::pendulum::Model::new(),
-        101,
-    );
+    compare(&lower_model("pendulum"), models::pendulum::model(), 101);
 }
 
 #[test]
 fn spring_mass_damper_tapes_equal_interpreter() {
     compare(
         &lower_model("spring_mass_damper"),
-        models::spring_mass_damper::Model::new(),
+        models::spring_mass_damper::model(),
         102,
     );
 }
@@ -325,34 +309,26 @@ fn spring_mass_damper_tapes_equal_interpreter() {
 fn double_pendulum_tapes_equal_interpreter() {
     compare(
         &lower_model("double_pendulum"),
-        models::double_pendulum::Model::new(),
+        models::double_pendulum::model(),
         103,
     );
 }
 
 #[test]
 fn cart_pole_tapes_equal_interpreter() {
-    compare(
-        &lower_model("cart_pole"),
-        models::cart_pole::Model::new(),
-        104,
-    );
+    compare(&lower_model("cart_pole"), models::cart_pole::model(), 104);
 }
 
 #[test]
 fn elastic_pendulum_tapes_equal_interpreter() {
     compare(
         &lower_model("elastic_pendulum"),
-        models::elastic_pendulum::Model::new(),
+        models::elastic_pendulum::model(),
         106,
     );
 }
 
 #[test]
 fn launcher_tapes_equal_interpreter() {
-    compare(
-        &lower_model("launcher"),
-        models::launcher::Model::new(),
-        105,
-    );
+    compare(&lower_model("launcher"), models::launcher::model(), 105);
 }

@@ -9,7 +9,7 @@
 //! `S` (a self-consistency check that does not rely on the hand derivation).
 
 use crate::common::*;
-use launcher::core::Model;
+use launcher::core::{Model, ParamError};
 use launcher::models::{
     cart_pole, double_pendulum, elastic_pendulum, pendulum, spring_mass_damper,
 };
@@ -47,12 +47,8 @@ struct Textbook<const N: usize> {
 
 /// Sets random values for the named parameters through `set_param` and
 /// returns them, checking that `param` reads each one back.
-fn random_params<const N: usize, M: Model<N>>(
-    model: &mut M,
-    rng: &mut Rng,
-    ranges: &[(&str, f64, f64)],
-) -> Vec<f64> {
-    let info = model.info();
+fn random_params(model: &mut Model, rng: &mut Rng, ranges: &[(&str, f64, f64)]) -> Vec<f64> {
+    let info = model.shared_info().clone();
     assert_eq!(
         info.params.len(),
         ranges.len(),
@@ -74,40 +70,34 @@ fn random_params<const N: usize, M: Model<N>>(
 }
 
 /// Compares every generated function of `model` with the textbook forms.
-fn check<const N: usize, M: Model<N>>(
-    model: &M,
-    t: f64,
-    q: &[f64; N],
-    qd: &[f64; N],
-    tb: &Textbook<N>,
-) {
-    let name = model.info().name;
+fn check<const N: usize>(model: &mut Model, t: f64, q: &[f64; N], qd: &[f64; N], tb: &Textbook<N>) {
+    assert_eq!(model.dim(), N);
+    let name = model.name().to_string();
     let ctx = |what: &str| format!("{name} {what} at t = {t}, q = {q:?}, qd = {qd:?}");
     let ev = evaluate(model, t, q, qd);
     let sc = tb.scale;
-    assert_mat_close(&ctx("A"), &ev.a, &tb.a, TIGHT, sc);
+    assert_mat_close(&ctx("A"), &ev.a, tb.a.as_flattened(), TIGHT, sc);
     assert_vec_close(&ctx("S"), &ev.s, &tb.s, TIGHT, sc);
     assert_close(&ctx("T"), ev.t, tb.t, TIGHT, sc);
     assert_close(&ctx("V"), ev.v, tb.v, TIGHT, sc);
     assert_close(&ctx("R"), ev.r, tb.r, TIGHT, sc);
     assert_vec_close(&ctx("Q"), &ev.q_forces, &tb.q_forces, TIGHT, sc);
     assert_vec_close(&ctx("dV/dq"), &ev.grad, &tb.grad, TIGHT, sc);
-    assert_mat_close(&ctx("d2V/dq2"), &ev.hess, &tb.hess, TIGHT, sc);
-    assert_mat_close(&ctx("dS/dq"), &ev.jq, &tb.jq, TIGHT, sc);
-    assert_mat_close(&ctx("dS/dqd"), &ev.jqd, &tb.jqd, TIGHT, sc);
+    assert_mat_close(&ctx("d2V/dq2"), &ev.hess, tb.hess.as_flattened(), TIGHT, sc);
+    assert_mat_close(&ctx("dS/dq"), &ev.jq, tb.jq.as_flattened(), TIGHT, sc);
+    assert_mat_close(&ctx("dS/dqd"), &ev.jqd, tb.jqd.as_flattened(), TIGHT, sc);
 
-    let info = model.info();
-    let mut out = vec![f64::NAN; info.outputs.len()];
+    let mut out = vec![f64::NAN; model.n_outputs()];
     model.outputs(t, q, qd, &mut out);
     assert_vec_close(&ctx("outputs"), &out, &tb.outputs, TIGHT, sc);
-    let mut evs = vec![f64::NAN; info.events.len()];
+    let mut evs = vec![f64::NAN; model.n_events()];
     model.events(t, q, qd, &mut evs);
     assert_vec_close(&ctx("events"), &evs, &tb.events, TIGHT, sc);
 
     // Finite differences of the generated functions themselves.
-    let v_of = |x: &[f64; N]| [model.potential_energy(t, x)];
+    let mut v_of = |x: &[f64]| vec![model.potential_energy(t, x)];
     for k in 0..N {
-        let d = richardson(&v_of, q, k, FD_STEP * q[k].abs().max(1.0));
+        let d = richardson(&mut v_of, q, k, FD_STEP * q[k].abs().max(1.0));
         assert_close(
             &ctx(&format!("dV/dq[{k}] vs FD of V")),
             ev.grad[k],
@@ -116,26 +106,26 @@ fn check<const N: usize, M: Model<N>>(
             sc,
         );
     }
-    let grad_of = |x: &[f64; N]| {
-        let mut g = [0.0; N];
+    let mut grad_of = |x: &[f64]| {
+        let mut g = vec![0.0; N];
         model.potential_gradient(t, x, &mut g);
         g
     };
-    let h = fd_jacobian(&grad_of, q, FD_STEP);
+    let h = fd_jacobian(&mut grad_of, q, FD_STEP);
     assert_mat_close(&ctx("d2V/dq2 vs FD of dV/dq"), &ev.hess, &h, FD_TOL, sc);
-    let s_of_q = |x: &[f64; N]| {
-        let mut s = [0.0; N];
+    let mut s_of_q = |x: &[f64]| {
+        let mut s = vec![0.0; N];
         model.rhs(t, x, qd, &mut s);
         s
     };
-    let jq = fd_jacobian(&s_of_q, q, FD_STEP);
+    let jq = fd_jacobian(&mut s_of_q, q, FD_STEP);
     assert_mat_close(&ctx("dS/dq vs FD of S"), &ev.jq, &jq, FD_TOL, sc);
-    let s_of_qd = |x: &[f64; N]| {
-        let mut s = [0.0; N];
+    let mut s_of_qd = |x: &[f64]| {
+        let mut s = vec![0.0; N];
         model.rhs(t, q, x, &mut s);
         s
     };
-    let jqd = fd_jacobian(&s_of_qd, qd, FD_STEP);
+    let jqd = fd_jacobian(&mut s_of_qd, qd, FD_STEP);
     assert_mat_close(&ctx("dS/dqd vs FD of S"), &ev.jqd, &jqd, FD_TOL, sc);
 }
 
@@ -144,7 +134,7 @@ fn check<const N: usize, M: Model<N>>(
 #[test]
 fn pendulum_matches_textbook() {
     let mut rng = Rng::new(1);
-    let mut model = pendulum::Model::new();
+    let mut model = pendulum::model();
     for _ in 0..SAMPLES {
         let p = random_params(
             &mut model,
@@ -157,7 +147,7 @@ fn pendulum_matches_textbook() {
             ],
         );
         let (m, l, g, c) = (p[0], p[1], p[2], p[3]);
-        let (q, qd) = random_state(&model, &mut rng);
+        let (q, qd) = random_state_n(&model, &mut rng);
         let t = rng.uniform(0.0, 10.0);
         let (th, w) = (q[0], qd[0]);
         let tb = Textbook::<1> {
@@ -179,7 +169,7 @@ fn pendulum_matches_textbook() {
             events: vec![],
             scale: m * l * l * w * w + m * g * l + c * w.abs(),
         };
-        check(&model, t, &q, &qd, &tb);
+        check(&mut model, t, &q, &qd, &tb);
     }
 }
 
@@ -187,7 +177,7 @@ fn pendulum_matches_textbook() {
 #[test]
 fn spring_mass_damper_matches_textbook() {
     let mut rng = Rng::new(2);
-    let mut model = spring_mass_damper::Model::new();
+    let mut model = spring_mass_damper::model();
     for _ in 0..SAMPLES {
         let p = random_params(
             &mut model,
@@ -201,7 +191,7 @@ fn spring_mass_damper_matches_textbook() {
             ],
         );
         let (m, k, c, f0, w) = (p[0], p[1], p[2], p[3], p[4]);
-        let (q, qd) = random_state(&model, &mut rng);
+        let (q, qd) = random_state_n(&model, &mut rng);
         let t = rng.uniform(0.0, 10.0);
         let (x, v) = (q[0], qd[0]);
         let drive = f0 * (w * t).cos();
@@ -220,7 +210,7 @@ fn spring_mass_damper_matches_textbook() {
             events: vec![],
             scale: f0.abs() + c * v.abs() + k * x.abs(),
         };
-        check(&model, t, &q, &qd, &tb);
+        check(&mut model, t, &q, &qd, &tb);
     }
 }
 
@@ -235,7 +225,7 @@ fn spring_mass_damper_matches_textbook() {
 #[test]
 fn double_pendulum_matches_textbook() {
     let mut rng = Rng::new(3);
-    let mut model = double_pendulum::Model::new();
+    let mut model = double_pendulum::model();
     for _ in 0..SAMPLES {
         let p = random_params(
             &mut model,
@@ -249,7 +239,7 @@ fn double_pendulum_matches_textbook() {
             ],
         );
         let (m1, m2, l1, l2, g) = (p[0], p[1], p[2], p[3], p[4]);
-        let (q, qd) = random_state(&model, &mut rng);
+        let (q, qd) = random_state_n(&model, &mut rng);
         let t = rng.uniform(0.0, 10.0);
         let (t1, t2, w1, w2) = (q[0], q[1], qd[0], qd[1]);
         let d = t1 - t2;
@@ -289,7 +279,7 @@ fn double_pendulum_matches_textbook() {
             scale: (m1 + m2) * (l1 + l2).powi(2) * (w1.abs() + w2.abs()).powi(2)
                 + (m1 + m2) * g * (l1 + l2),
         };
-        check(&model, t, &q, &qd, &tb);
+        check(&mut model, t, &q, &qd, &tb);
     }
 }
 
@@ -303,7 +293,7 @@ fn double_pendulum_matches_textbook() {
 #[test]
 fn cart_pole_matches_textbook() {
     let mut rng = Rng::new(4);
-    let mut model = cart_pole::Model::new();
+    let mut model = cart_pole::model();
     for _ in 0..SAMPLES {
         // `M` and `m` differ only in case: set both, check each lands in
         // its own field.
@@ -319,8 +309,9 @@ fn cart_pole_matches_textbook() {
             ],
         );
         let (mc, m, l, g, f) = (p[0], p[1], p[2], p[3], p[4]);
-        assert_eq!((model.params().M, model.params().m), (mc, m));
-        let (q, qd) = random_state(&model, &mut rng);
+        let fields = cart_pole_params(&model);
+        assert_eq!((fields.M, fields.m), (mc, m));
+        let (q, qd) = random_state_n(&model, &mut rng);
         let t = rng.uniform(0.0, 10.0);
         let (th, v, w) = (q[1], qd[0], qd[1]);
         let (c, s) = (th.cos(), th.sin());
@@ -339,7 +330,7 @@ fn cart_pole_matches_textbook() {
             events: vec![th.abs() - 0.8],
             scale: f.abs() + (mc + m) * (v.abs() + l * w.abs()).powi(2) + m * g * l,
         };
-        check(&model, t, &q, &qd, &tb);
+        check(&mut model, t, &q, &qd, &tb);
     }
 }
 
@@ -361,7 +352,7 @@ fn cart_pole_matches_textbook() {
 #[test]
 fn elastic_pendulum_matches_textbook() {
     let mut rng = Rng::new(5);
-    let mut model = elastic_pendulum::Model::new();
+    let mut model = elastic_pendulum::model();
     for _ in 0..SAMPLES {
         let p = random_params(
             &mut model,
@@ -383,7 +374,7 @@ fn elastic_pendulum_matches_textbook() {
         let (m, g, h, k, l0, f0, c, push, alpha, cd, wind) = (
             p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
         );
-        let (q, qd) = random_state(&model, &mut rng);
+        let (q, qd) = random_state_n(&model, &mut rng);
         let t = rng.uniform(0.0, 10.0);
         let (x, z) = (q[0], q[1]);
         let v = [qd[0], qd[1]];
@@ -432,17 +423,26 @@ fn elastic_pendulum_matches_textbook() {
                 + cd * (1.0 + sp * sp)
                 + m * (v[0] * v[0] + v[1] * v[1]),
         };
-        check(&model, t, &q, &qd, &tb);
+        check(&mut model, t, &q, &qd, &tb);
     }
+}
+
+/// The typed parameters of a cart-pole model: the fields its equations
+/// read.
+fn cart_pole_params(model: &Model) -> cart_pole::Params {
+    *(model.equations().as_any())
+        .downcast_ref::<cart_pole::Equations>()
+        .expect("the generated cart-pole")
+        .params()
 }
 
 /// `set_param` rejects a name the model does not have, says which names it
 /// has, and leaves the parameters untouched; `param` returns `None` for it.
 #[test]
 fn set_param_rejects_unknown_names() {
-    fn reject<const N: usize, M: Model<N> + Clone + PartialEq + std::fmt::Debug>(mut model: M) {
-        let info = model.info();
-        let before = model.clone();
+    fn reject(mut model: Model) {
+        let info = model.shared_info().clone();
+        let before = (model.params().to_vec(), model.phase());
         for bad in ["nonexistent", "", "M ", "theta", "G", "m_rr"] {
             if info.params.iter().any(|p| p.name == bad) {
                 continue;
@@ -450,9 +450,12 @@ fn set_param_rejects_unknown_names() {
             let err = model
                 .set_param(bad, 1.25)
                 .expect_err(&format!("{}: set_param({bad:?}) must fail", info.name));
-            assert_eq!(err.name, bad);
-            let known: Vec<&str> = err.known.split(", ").collect();
-            let names: Vec<&str> = info.params.iter().map(|p| p.name).collect();
+            let ParamError::Unknown { name, known, .. } = err else {
+                panic!("{}: set_param({bad:?}): {err:?}", info.name);
+            };
+            assert_eq!(name, bad);
+            let known: Vec<&str> = known.split(", ").collect();
+            let names: Vec<&str> = info.params.iter().map(|p| p.name.as_str()).collect();
             assert_eq!(
                 known, names,
                 "{}: the error lists the parameters",
@@ -460,27 +463,29 @@ fn set_param_rejects_unknown_names() {
             );
             assert_eq!(model.param(bad), None);
             assert_eq!(
-                model, before,
+                (model.params().to_vec(), model.phase()),
+                before,
                 "{}: a rejected set_param changed the model",
                 info.name
             );
         }
         // Every known name is accepted and read back.
-        for p in info.params {
-            model.set_param(p.name, p.default + 0.5).unwrap();
-            assert_eq!(model.param(p.name), Some(p.default + 0.5));
+        for p in &info.params {
+            model.set_param(&p.name, p.default + 0.5).unwrap();
+            assert_eq!(model.param(&p.name), Some(p.default + 0.5));
         }
-        assert_ne!(model, before);
+        assert_ne!(model.params(), before.0);
     }
-    reject(pendulum::Model::new());
-    reject(spring_mass_damper::Model::new());
-    reject(double_pendulum::Model::new());
-    reject(cart_pole::Model::new());
-    reject(elastic_pendulum::Model::new());
+    reject(pendulum::model());
+    reject(spring_mass_damper::model());
+    reject(double_pendulum::model());
+    reject(cart_pole::model());
+    reject(elastic_pendulum::model());
     // Case matters: cart_pole has both `M` and `m`.
-    let mut cp = cart_pole::Model::new();
+    let mut cp = cart_pole::model();
     cp.set_param("M", 3.0).unwrap();
-    assert_eq!((cp.params().M, cp.params().m), (3.0, 0.1));
+    let fields = cart_pole_params(&cp);
+    assert_eq!((fields.M, fields.m), (3.0, 0.1));
 }
 
 /// The defaults of `Params` and `INFO` are the spec's values.
@@ -494,8 +499,9 @@ fn defaults_are_the_spec_values() {
     assert_eq!((p.m1, p.m2, p.l1, p.l2, p.g), (1.0, 1.0, 1.0, 1.0, 9.81));
     let p = cart_pole::Params::default();
     assert_eq!((p.M, p.m, p.l_half, p.g, p.F), (1.0, 0.1, 0.5, 9.81, 0.0));
-    let m = cart_pole::Model::new();
-    for info in m.info().params {
-        assert_eq!(m.param(info.name), Some(info.default));
+    let m = cart_pole::model();
+    for info in &m.info().params {
+        assert_eq!(m.param(&info.name), Some(info.default));
     }
+    assert_eq!(m.params(), cart_pole::Params::default().to_array());
 }

@@ -103,7 +103,7 @@ fn every_builtin_model_passes_with_sampled_parameters() {
 #[test]
 fn a_model_against_the_wrong_spec_fails() {
     let lowered = lower_test_spec("wrong_sign_damper.toml");
-    let mut m = models::pendulum::Model::new();
+    let mut m = models::pendulum::model();
     let report = verify::verify_model(&mut m, &lowered, &VerifyOptions::default());
     assert!(!report.passed());
     assert_eq!(report.checks[0].name, verify::MODEL_MATCHES_SPEC);
@@ -238,7 +238,7 @@ fn stale_build_fails_generated_equals_tape() {
     assert_ne!(&edited, source);
     let spec = codegen::spec::parse(&edited, path).unwrap_or_else(|e| panic!("{e}"));
     let lowered = codegen::lower::lower(&spec, path).unwrap_or_else(|e| panic!("{e}"));
-    let mut m = models::spring_mass_damper::Model::new();
+    let mut m = models::spring_mass_damper::model();
     let report = verify::verify_model(&mut m, &lowered, &VerifyOptions::default());
     let failed: Vec<&str> = report.failures().map(|c| c.name).collect();
     assert_eq!(failed, [verify::GENERATED_EQUALS_TAPE], "{report}");
@@ -530,7 +530,7 @@ fn a_negative_mass_in_a_later_group_state_fails_positive_definite() {
 #[test]
 fn a_defect_in_a_later_group_state_fails_its_check() {
     let mut lowered = lower_text(TWO_CARTS);
-    let k = (lowered.model.params.iter())
+    let k = (lowered.model.info.params.iter())
         .position(|p| p.name == "in_worn_b")
         .expect("the switch of `worn_b`");
     let switch = lowered.cas.sym(lowered.params[k]);
