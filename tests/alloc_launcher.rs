@@ -1,8 +1,12 @@
-//! Stepping the generated launcher model through a whole launch (held,
-//! on the ramp, free oscillations: two events, two phase switches)
-//! allocates nothing, with either integrator; a whole launch through the
-//! library's driver into a summary allocates a fixed number of buffers,
-//! whatever its length.
+//! Stepping the generated launcher model, and the same spec loaded at run
+//! time onto its tapes (`launcher::spec_model`), through a whole launch
+//! (held, on the ramp, free oscillations: two events, two phase switches)
+//! allocates nothing, with either integrator, from the first step on (no
+//! warm-up is needed: the steppers make their buffers when they are made);
+//! so does the burst of `model-spec/launcher_burst.toml`, built in and
+//! loaded from its spec (eight events of four groups of phases). A whole
+//! launch through the library's driver into a summary allocates a fixed
+//! number of buffers, whatever its length.
 //!
 //! A counting global allocator (stats_alloc) is installed for this test
 //! binary, which runs without the libtest harness so that no other thread
@@ -10,33 +14,71 @@
 //! `alloc_launcher: N passed, 0 failed` and panics on a failure.
 
 use std::alloc::System;
+use std::path::Path;
 
 use launcher::core::{
-    equilibrium, launch, Dopri5, Dopri5Options, End, EquilibriumOptions, Integrator, LaunchOptions,
+    launch, rest_state, Dopri5, Dopri5Options, End, EquilibriumOptions, Integrator, LaunchOptions,
     Model, OutputGrid, Rk4, SimOptions, State, StepOutcome, Stepper, Summary,
 };
-use launcher::models::launcher as lm;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-/// The launcher at rest in its first phase.
-fn at_rest() -> (lm::Model, State<5>) {
-    let m = lm::Model::new();
-    let rest =
-        equilibrium(&m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default()).expect("equilibrium");
-    let y = State {
-        q: rest.q,
-        qd: [0.0; 5],
-    };
-    (m, y)
+/// The models stepped: the built-in launcher, and specs loaded at run time.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    BuiltIn(&'static str),
+    Spec(&'static str),
 }
 
-/// Steps to the end; returns (allocations, steps, events, final phase).
-fn count<S: Stepper<5>>(st: &mut S) -> (usize, usize, usize) {
-    let region = Region::new(GLOBAL);
+impl Kind {
+    fn model(self) -> Model {
+        match self {
+            Kind::BuiltIn(name) => {
+                let m = launcher::models::open(name).expect("a built-in model");
+                assert!(launcher::spec_model::compiled(&m).is_none());
+                m
+            }
+            Kind::Spec(name) => {
+                let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("model-spec")
+                    .join(format!("{name}.toml"));
+                let m = launcher::spec_model::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert!(launcher::spec_model::compiled(&m).is_some());
+                m
+            }
+        }
+    }
+}
+
+/// The model at rest in its first phase.
+fn at_rest(kind: Kind) -> (Model, State) {
+    let mut m = kind.model();
+    let (q0, qd0) = m.initial_state();
+    let rest = rest_state(&mut m, 0.0, &q0, &EquilibriumOptions::default()).expect("equilibrium");
+    (m, State::new(&rest.q, &qd0))
+}
+
+/// What was counted while stepping.
+struct Counted {
+    /// Allocations and reallocations over every step.
+    allocations: usize,
+    /// Steps.
+    steps: usize,
+    /// Events fired.
+    events: usize,
+}
+
+/// Steps to the end, evaluating the outputs and the dense output between
+/// steps as a driver does; counts the allocations from the first step.
+fn count<S: Stepper>(st: &mut S) -> Counted {
+    // The caller's buffers, made before counting.
+    let n = st.state().dim();
+    let mut y = State::zeros(n);
+    let mut outputs = vec![0.0; st.model().n_outputs()];
     let (mut steps, mut events) = (0, 0);
+    let region = Region::new(GLOBAL);
     loop {
         match st.step() {
             Ok(StepOutcome::Step) => steps += 1,
@@ -47,49 +89,92 @@ fn count<S: Stepper<5>>(st: &mut S) -> (usize, usize, usize) {
             Ok(StepOutcome::StopTime | StepOutcome::Terminated) => break,
             Err(e) => panic!("step failed: {e}"),
         }
-        // Dense output is part of what a driver uses between steps.
+        // Dense output and the outputs are part of what a driver uses
+        // between steps.
         let (a, b) = st.last_step();
-        let _ = st.interpolate(0.5 * (a + b));
+        let t = 0.5 * (a + b);
+        st.interpolate(t, &mut y).expect("inside the step");
+        let (q, qd) = y.split();
+        st.model_mut().outputs(t, q, qd, &mut outputs);
     }
     let c = region.change();
-    (c.allocations + c.reallocations, steps, events)
+    Counted {
+        allocations: c.allocations + c.reallocations,
+        steps,
+        events,
+    }
 }
 
-fn dopri5_launch_allocates_nothing() {
-    let (mut m, y) = at_rest();
+/// Phases and events of a run of `kind` to the end.
+fn expected(kind: Kind) -> (&'static str, usize) {
+    match kind {
+        Kind::BuiltIn("launcher") | Kind::Spec("launcher") => ("free", 2),
+        Kind::BuiltIn("launcher_burst") | Kind::Spec("launcher_burst") => ("free_4", 8),
+        other => panic!("no expectation for {other:?}"),
+    }
+}
+
+fn dopri5_steps_allocate_nothing(kind: Kind, t_end: f64) {
+    let (mut m, y) = at_rest(kind);
     let mut st = Dopri5::new(
         &mut m,
         0.0,
-        y,
-        1.2,
+        &y,
+        t_end,
         Dopri5Options::with_tolerances(1e-9, 1e-12),
     )
     .expect("stepper");
-    let (allocs, steps, events) = count(&mut st);
+    let c = count(&mut st);
     drop(st);
-    assert_eq!(m.phase(), 2, "the run ends in the free phase");
-    assert_eq!(events, 2, "release and exit fire");
-    assert!(steps > 100, "a real run ({steps} steps)");
-    assert_eq!(allocs, 0, "{allocs} allocations in {steps} Dopri5 steps");
+    let (phase, events) = expected(kind);
+    assert_eq!(
+        m.info().phase_name(m.phase()),
+        phase,
+        "{kind:?}: the run ends in the last phase"
+    );
+    assert_eq!(c.events, events, "{kind:?}: every event fires");
+    assert!(c.steps > 100, "{kind:?}: a real run ({} steps)", c.steps);
+    assert_eq!(
+        c.allocations, 0,
+        "{kind:?}: {} allocations in {} Dopri5 steps",
+        c.allocations, c.steps
+    );
+    println!(
+        "{kind:?}: Dopri5, {} steps, {} events, no allocation",
+        c.steps, c.events
+    );
 }
 
-fn rk4_launch_allocates_nothing() {
-    let (mut m, y) = at_rest();
-    let mut st = Rk4::new(&mut m, 0.0, y, 0.3, 1e-4).expect("stepper");
-    let (allocs, steps, events) = count(&mut st);
+fn rk4_steps_allocate_nothing(kind: Kind, t_end: f64, h: f64) {
+    let (mut m, y) = at_rest(kind);
+    let mut st = Rk4::new(&mut m, 0.0, &y, t_end, h).expect("stepper");
+    let c = count(&mut st);
     drop(st);
-    assert_eq!(m.phase(), 2, "the run ends in the free phase");
-    assert_eq!(events, 2, "release and exit fire");
-    assert_eq!(allocs, 0, "{allocs} allocations in {steps} RK4 steps");
+    let (phase, events) = expected(kind);
+    assert_eq!(
+        m.info().phase_name(m.phase()),
+        phase,
+        "{kind:?}: the run ends in the last phase"
+    );
+    assert_eq!(c.events, events, "{kind:?}: every event fires");
+    assert_eq!(
+        c.allocations, 0,
+        "{kind:?}: {} allocations in {} RK4 steps",
+        c.allocations, c.steps
+    );
+    println!(
+        "{kind:?}: RK4, {} steps, {} events, no allocation",
+        c.steps, c.events
+    );
 }
 
 /// Allocations of one launch that ends `free` seconds after `exit`, into a
 /// summary of every coordinate, rate and output; and its rows.
-fn launch_allocations(integrator: Integrator, free: f64) -> (usize, usize) {
-    let mut m = lm::Model::new();
+fn launch_allocations(kind: Kind, integrator: Integrator, free: f64) -> (usize, usize) {
+    let mut m = kind.model();
     let sim = SimOptions::new(integrator, 0.0)
         .with_end(End::AfterPhase {
-            phase: 2,
+            phase: m.info().final_phase().expect("a last phase"),
             after: free,
             max_wait: 60.0,
         })
@@ -104,20 +189,31 @@ fn launch_allocations(integrator: Integrator, free: f64) -> (usize, usize) {
 }
 
 fn a_launch_allocates_the_same_whatever_its_length() {
-    for integrator in [Integrator::dopri5(1e-9, 1e-12), Integrator::Rk4 { h: 1e-4 }] {
-        let (short, rows_short) = launch_allocations(integrator, 1.0);
-        let (long, rows_long) = launch_allocations(integrator, 10.0);
-        assert!(
-            rows_long > 8 * rows_short,
-            "{rows_short} and {rows_long} rows"
-        );
-        assert_eq!(short, long, "{integrator:?}: {short} vs {long} allocations");
-        // The driver's buffers, the summary's, and the two events' outputs.
-        assert!(
-            short <= 24,
-            "{integrator:?}: {short} allocations per launch"
-        );
-        println!("{integrator:?}: {short} allocations per launch");
+    for kind in [Kind::BuiltIn("launcher"), Kind::Spec("launcher")] {
+        for integrator in [Integrator::dopri5(1e-9, 1e-12), Integrator::Rk4 { h: 1e-4 }] {
+            let (short, rows_short) = launch_allocations(kind, integrator, 1.0);
+            let (long, rows_long) = launch_allocations(kind, integrator, 10.0);
+            assert!(
+                rows_long > 8 * rows_short,
+                "{rows_short} and {rows_long} rows"
+            );
+            assert_eq!(
+                short, long,
+                "{kind:?}, {integrator:?}: {short} vs {long} allocations"
+            );
+            // Buffers made once per launch, each a vector of the model's
+            // size: the rest state (15: the options' copies, the
+            // equilibrium search's workspaces); the driver's, the
+            // stepper's and the method's buffers (as launcher-core's own
+            // allocation test counts them); the summary's extremes and the
+            // two events' snapshots. 67 now with Dopri5 (24 when the
+            // buffers were arrays of a size fixed at compile time).
+            assert!(
+                short <= 72,
+                "{kind:?}, {integrator:?}: {short} allocations per launch"
+            );
+            println!("{kind:?}, {integrator:?}: {short} allocations per launch");
+        }
     }
 }
 
@@ -132,16 +228,38 @@ fn the_counter_counts() {
 }
 
 fn main() {
-    let tests: [(&str, fn()); 4] = [
-        ("the_counter_counts", the_counter_counts),
+    const LAUNCHER: Kind = Kind::Spec("launcher");
+    const BURST: Kind = Kind::Spec("launcher_burst");
+    let tests: [(&str, &dyn Fn()); 9] = [
+        ("the_counter_counts", &the_counter_counts),
         (
-            "dopri5_launch_allocates_nothing",
-            dopri5_launch_allocates_nothing,
+            "dopri5_steps_of_the_built_in_launcher_allocate_nothing",
+            &|| dopri5_steps_allocate_nothing(Kind::BuiltIn("launcher"), 1.2),
         ),
-        ("rk4_launch_allocates_nothing", rk4_launch_allocates_nothing),
+        (
+            "rk4_steps_of_the_built_in_launcher_allocate_nothing",
+            &|| rk4_steps_allocate_nothing(Kind::BuiltIn("launcher"), 0.3, 1e-4),
+        ),
+        (
+            "dopri5_steps_of_the_built_in_burst_allocate_nothing",
+            &|| dopri5_steps_allocate_nothing(Kind::BuiltIn("launcher_burst"), 2.7),
+        ),
+        (
+            "dopri5_steps_of_the_spec_launcher_allocate_nothing",
+            &|| dopri5_steps_allocate_nothing(LAUNCHER, 1.2),
+        ),
+        ("rk4_steps_of_the_spec_launcher_allocate_nothing", &|| {
+            rk4_steps_allocate_nothing(LAUNCHER, 0.3, 1e-4)
+        }),
+        ("dopri5_steps_of_the_spec_burst_allocate_nothing", &|| {
+            dopri5_steps_allocate_nothing(BURST, 2.7)
+        }),
+        ("rk4_steps_of_the_spec_burst_allocate_nothing", &|| {
+            rk4_steps_allocate_nothing(BURST, 2.7, 2e-4)
+        }),
         (
             "a_launch_allocates_the_same_whatever_its_length",
-            a_launch_allocates_the_same_whatever_its_length,
+            &a_launch_allocates_the_same_whatever_its_length,
         ),
     ];
     for (name, f) in tests {
