@@ -7,13 +7,14 @@
 //! * `parse`: `codegen::spec::parse` of the text (TOML + validation);
 //! * `lower`: `codegen::lower::lower` of the parsed spec (the derivation);
 //! * `emit`: `codegen::emit::emit_model` (the tapes of CSE, operation
-//!   counts, the bodies and the items around them written as text);
+//!   counts, the bodies written as text, the items around them built as
+//!   token streams and laid out by `prettyplease`);
 //! * `spec_model_load`: `launcher::spec_model::load`, a model ready to run
 //!   on its tapes without a rebuild (read + parse + lower + tapes + the
 //!   interpreter's programs);
 //! * `format_whole_output`: for comparison, what formatting the whole
 //!   output with `syn` + `prettyplease` would cost (parse the text, unparse),
-//!   the way emission worked before bodies were written as text.
+//!   the bodies included, which emission writes as text instead.
 //!
 //! `cargo bench --bench codegen`
 

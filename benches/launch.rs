@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 
 use common::{default_integrator, exit_in, exit_time, integrators, launch, FREE_TIME, OUTPUT_DT};
 use criterion::{criterion_group, criterion_main, Criterion};
-use launcher::core::{End, LaunchOptions, Model, OutputGrid, SimOptions, Summary};
+use launcher::core::{End, LaunchOptions, OutputGrid, SimOptions, Summary};
 use launcher::models::launcher as lm;
 use rayon::prelude::*;
 
@@ -41,7 +41,7 @@ fn single(c: &mut Criterion) {
     g.sample_size(10);
     g.measurement_time(Duration::from_secs(10));
     for (label, integ) in integrators() {
-        let mut m = lm::Model::new();
+        let mut m = lm::model();
         let t_exit = exit_time(&mut m, integ);
         let t_end = t_exit + FREE_TIME;
         let t0 = Instant::now();
@@ -80,19 +80,19 @@ fn grid() -> Vec<(f64, f64)> {
 
 /// One launch of the sweep: (peak |u - u_rest|, exit time).
 fn sweep_launch(b_cil: f64, m_r: f64, t_end: f64) -> (f64, f64) {
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     m.set_param("b_cil", b_cil).unwrap();
     m.set_param("m_r", m_r).unwrap();
     let r = launch(&mut m, default_integrator(), t_end);
     let u = 4;
-    let u0 = r.q[0][u];
-    let peak = r.q.iter().map(|q| (q[u] - u0).abs()).fold(0.0, f64::max);
+    let u0 = r.q_row(0)[u];
+    let peak = r.coordinate(u).map(|x| (x - u0).abs()).fold(0.0, f64::max);
     (peak, exit_in(&r).unwrap_or(f64::NAN))
 }
 
 fn sweep(c: &mut Criterion) {
     let params = grid();
-    let t_end = exit_time(&mut lm::Model::new(), default_integrator()) + FREE_TIME;
+    let t_end = exit_time(&mut lm::model(), default_integrator()) + FREE_TIME;
     let t0 = Instant::now();
     let res: Vec<(f64, f64)> = params
         .par_iter()
@@ -147,9 +147,10 @@ fn draws(n: usize) -> Vec<[f64; 8]> {
         state ^= state >> 27;
         (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
     };
+    let m = lm::model();
     let defaults: Vec<f64> = DISPERSED
         .iter()
-        .map(|(name, _)| lm::Model::new().param(name).unwrap())
+        .map(|(name, _)| m.param(name).unwrap())
         .collect();
     (0..n)
         .map(|_| {
@@ -160,8 +161,8 @@ fn draws(n: usize) -> Vec<[f64; 8]> {
 
 /// One launch of the dispersion: (exit time, rocket pitch at exit from
 /// rest, peak |u - u_rest|).
-fn dispersed_launch(p: &[f64; 8], options: &LaunchOptions<5>) -> (f64, f64, f64) {
-    let mut m = lm::Model::new();
+fn dispersed_launch(p: &[f64; 8], options: &LaunchOptions) -> (f64, f64, f64) {
+    let mut m = lm::model();
     for (k, (name, _)) in DISPERSED.iter().enumerate() {
         m.set_param(name, p[k]).unwrap();
     }

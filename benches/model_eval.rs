@@ -13,17 +13,17 @@ use std::hint::black_box;
 
 use common::{mid_ramp_state, N, PHASE_RAMP};
 use criterion::{criterion_group, criterion_main, Criterion};
-use launcher::core::Model;
+use launcher::core::{derivative, solve, solve_linear, State};
 use launcher::models::launcher as lm;
 
 fn bench(c: &mut Criterion) {
     let (t, q, qd) = mid_ramp_state();
     eprintln!("state (phase ramp): t = {t:.4} s, q = {q:?}, qd = {qd:?}");
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     m.set_phase(PHASE_RAMP);
     let mut g = c.benchmark_group("launcher_ramp");
     g.bench_function("mass_matrix_rhs", |b| {
-        let mut a = [[0.0; N]; N];
+        let mut a = [0.0; N * N];
         let mut s = [0.0; N];
         b.iter(|| {
             m.mass_matrix_rhs(black_box(t), black_box(&q), black_box(&qd), &mut a, &mut s);
@@ -32,26 +32,30 @@ fn bench(c: &mut Criterion) {
     });
     // The same A + S on the tape interpreter (the spec derived in-process,
     // `launcher::spec_model`): bit for bit the numbers above.
-    let spec = launcher::spec_model::load(
+    let mut sm = launcher::spec_model::load(
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("model-spec/launcher.toml"),
     )
     .expect("the launcher spec loads");
-    let mut sm = spec.sized::<N>().expect("5 coordinates");
+    assert_eq!(sm.dim(), N);
     sm.set_phase(PHASE_RAMP);
     g.bench_function("spec_model_mass_matrix_rhs", |b| {
-        let mut a = [[0.0; N]; N];
+        let mut a = [0.0; N * N];
         let mut s = [0.0; N];
         b.iter(|| {
             sm.mass_matrix_rhs(black_box(t), black_box(&q), black_box(&qd), &mut a, &mut s);
             black_box((&a, &s));
         })
     });
+    let y = State::new(&q, &qd);
     g.bench_function("spec_model_derivative_incl_solve", |b| {
-        let y = launcher::core::State::new(q, qd);
-        b.iter(|| black_box(launcher::core::derivative(&sm, black_box(t), black_box(&y)).unwrap()))
+        let mut dy = State::zeros(N);
+        b.iter(|| {
+            derivative(&mut sm, black_box(t), black_box(&y), &mut dy).unwrap();
+            black_box(&dy);
+        })
     });
     g.bench_function("mass_matrix", |b| {
-        let mut a = [[0.0; N]; N];
+        let mut a = [0.0; N * N];
         b.iter(|| {
             m.mass_matrix(black_box(t), black_box(&q), &mut a);
             black_box(&a);
@@ -65,8 +69,8 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("rhs_jacobians_q_qd", |b| {
-        let mut jq = [[0.0; N]; N];
-        let mut jqd = [[0.0; N]; N];
+        let mut jq = [0.0; N * N];
+        let mut jqd = [0.0; N * N];
         b.iter(|| {
             m.rhs_jacobian_q(black_box(t), black_box(&q), black_box(&qd), &mut jq);
             m.rhs_jacobian_qd(black_box(t), black_box(&q), black_box(&qd), &mut jqd);
@@ -76,21 +80,28 @@ fn bench(c: &mut Criterion) {
     // What an integrator pays per right-hand-side evaluation: A + S, then
     // the solve of A q'' = S (Cholesky, LU fallback).
     g.bench_function("derivative_incl_solve", |b| {
-        let y = launcher::core::State::new(q, qd);
-        b.iter(|| black_box(launcher::core::derivative(&m, black_box(t), black_box(&y)).unwrap()))
+        let mut dy = State::zeros(N);
+        b.iter(|| {
+            derivative(&mut m, black_box(t), black_box(&y), &mut dy).unwrap();
+            black_box(&dy);
+        })
     });
     // The solve alone, on A and S at that state, to split the figure above.
-    let (mut a, mut s) = ([[0.0; N]; N], [0.0; N]);
+    let (mut a, mut s) = ([0.0; N * N], [0.0; N]);
     m.mass_matrix_rhs(t, &q, &qd, &mut a, &mut s);
+    let (mut x, mut work) = ([0.0; N], [0.0; N * N + N]);
     g.bench_function("solve_linear_cholesky", |b| {
-        b.iter(|| black_box(launcher::core::solve_linear(black_box(&a), black_box(&s))))
+        b.iter(|| {
+            let method = solve_linear(N, black_box(&a), black_box(&s), &mut x, &mut work);
+            black_box(&x);
+            method
+        })
     });
     g.bench_function("solve_lu", |b| {
         b.iter(|| {
-            black_box(launcher::core::solve::solve_lu(
-                black_box(&a),
-                black_box(&s),
-            ))
+            let ok = solve::solve_lu(N, black_box(&a), black_box(&s), &mut x, &mut work);
+            black_box(&x);
+            ok
         })
     });
     // The elementary-function floor of A + S: its 8 calls are the sine and

@@ -46,46 +46,47 @@ pub fn default_integrator() -> Integrator {
 }
 
 /// Static equilibrium of `m` in the phase `held` (the model is left there).
-pub fn rest(m: &mut lm::Model) -> [f64; N] {
+pub fn rest(m: &mut Model) -> Vec<f64> {
     m.set_phase(0);
-    equilibrium(&*m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default())
+    equilibrium(m, 0.0, &lm::INITIAL_Q, &EquilibriumOptions::default())
         .expect("equilibrium of the launcher")
         .q
 }
 
 /// One run from rest to `t_end` (equilibrium included).
-pub fn launch_to(m: &mut lm::Model, integrator: Integrator, t_end: f64) -> Record<N> {
+pub fn launch_to(m: &mut Model, integrator: Integrator, t_end: f64) -> Record {
     let q0 = rest(m);
     let options =
         SimOptions::new(integrator, t_end).with_output(OutputGrid::Uniform { dt: OUTPUT_DT });
-    simulate(m, 0.0, q0, [0.0; N], &options).expect("launch")
+    simulate(m, 0.0, &q0, &[0.0; N], &options).expect("launch")
 }
 
 /// Time of the event `exit` in a record, if it fired.
-pub fn exit_in(record: &Record<N>) -> Option<f64> {
-    record.events.iter().find(|e| e.name == "exit").map(|e| e.t)
+pub fn exit_in(record: &Record) -> Option<f64> {
+    record.find_event("exit").map(|e| e.t)
 }
 
 /// Time of `exit` for the current parameters of `m` (pilot run to 1 s).
-pub fn exit_time(m: &mut lm::Model, integrator: Integrator) -> f64 {
+pub fn exit_time(m: &mut Model, integrator: Integrator) -> f64 {
     let r = launch_to(m, integrator, 1.0);
     exit_in(&r).expect("the rocket leaves the ramp within 1 s")
 }
 
 /// The whole default launch: equilibrium, then `simulate` to `t_end`
 /// (`exit_time + FREE_TIME`, from [`exit_time`]).
-pub fn launch(m: &mut lm::Model, integrator: Integrator, t_end: f64) -> Record<N> {
+pub fn launch(m: &mut Model, integrator: Integrator, t_end: f64) -> Record {
     launch_to(m, integrator, t_end)
 }
 
 /// A realistic state in the phase `ramp`: the row of a default launch
 /// nearest to the middle of the rocket's travel (time, q, q').
 pub fn mid_ramp_state() -> (f64, [f64; N], [f64; N]) {
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     let r = launch_to(&mut m, default_integrator(), 0.3);
     let rows: Vec<usize> = (0..r.len())
         .filter(|&i| r.phases[i] == PHASE_RAMP)
         .collect();
     let mid = rows[rows.len() / 2];
-    (r.times[mid], r.q[mid], r.qd[mid])
+    let row = |v: &[f64]| v.try_into().expect("N coordinates");
+    (r.times[mid], row(r.q_row(mid)), row(r.qd_row(mid)))
 }
