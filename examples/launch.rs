@@ -16,7 +16,7 @@
 use std::process::ExitCode;
 
 use launcher::core::{
-    final_phase, launch, End, Integrator, LaunchOptions, Model, OutputGrid, SimOptions, Summary,
+    final_phase, launch, End, Integrator, LaunchOptions, OutputGrid, SimOptions, Summary,
 };
 use launcher::models::launcher as lm;
 
@@ -40,12 +40,12 @@ fn settings(args: &[String]) -> Result<Vec<(String, f64)>, String> {
 }
 
 fn run(args: &[String]) -> Result<(), String> {
-    let mut m = lm::Model::new();
+    let mut m = lm::model();
     for (name, value) in settings(args)? {
         m.set_param(&name, value).map_err(|e| e.to_string())?;
     }
-    let info = m.info();
-    let free = final_phase(info).ok_or("the model has no phase after the exit")?;
+    let info = m.shared_info().clone();
+    let free = final_phase(&info).ok_or("the model has no phase after the exit")?;
     let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
         .with_end(End::AfterPhase {
             phase: free,
@@ -58,7 +58,7 @@ fn run(args: &[String]) -> Result<(), String> {
 
     let output = |name: &str| info.output_index(name);
     println!("rest (phase `{}`):", info.phases[0].name);
-    for (c, q) in info.coordinates.iter().zip(run.rest.q) {
+    for (c, q) in info.coordinates.iter().zip(&run.rest.q) {
         println!("  {:<22} {q} {}", c.name, c.unit);
     }
     let exit = summary
