@@ -157,26 +157,29 @@ fn energy_is_conserved_without_damping_and_forces() {
 }
 
 #[test]
-fn the_readme_embedding_example_runs() {
-    // The example of README.md's "Embedding", as written there.
-    use launcher::core::{launch, End, Integrator, LaunchOptions, OutputGrid, SimOptions, Summary};
-    use launcher::models::launcher as lm;
+fn the_readme_embedding_example_runs() -> Result<(), Box<dyn std::error::Error>> {
+    // The example of README.md's "Embedding", as written there (run from
+    // the crate's root, where the tests run).
+    use launcher::scenario::{self, report, Scenario};
 
-    let mut m = lm::model();
-    m.set_param("psi", 20f64.to_radians()).unwrap();
-    let sim = SimOptions::new(Integrator::dopri5(1e-9, 1e-12), 0.0)
-        .with_end(End::AfterPhase {
-            phase: 2,
-            after: 1.0,
-            max_wait: 60.0,
-        }) // 1 s after `exit`
-        .with_output(OutputGrid::Uniform { dt: 1e-3 });
-    let mut summary = Summary::new(); // peaks from rest and the events: no rows kept
-    let run = launch(&mut m, &LaunchOptions::new(sim), &mut summary).unwrap();
-    let exit = summary.find_event("exit").unwrap();
-    let roll = summary.coordinates[1].unwrap().peak_abs(); // (|phi - phi_rest|, t)
+    let mut m = launcher::spec_model::load("model-spec/launcher.toml".as_ref())?; // or models::open("launcher")
+    let sc = Scenario {
+        settings: vec![("psi".into(), 20f64.to_radians())],
+        ..Scenario::default()
+    };
+    let run = scenario::run(&mut m, &sc, &mut ())?; // `()`: no rows kept; the summary is bounded
+    let exit = scenario::results::exit(&run).unwrap(); // the state at the rocket's exit
+    let json = report::to_json(&run); // what `launcher simulate` writes as summary.json
 
-    assert_eq!(run.outcome.t, exit.event.t + 1.0);
-    assert!(roll.0 > 1e-3, "roll at azimuth 20 deg: {roll:?}");
-    assert_eq!(run.outcome.rows, summary.rows);
+    // What it claims: the exit is the launcher's `exit` event, a second
+    // before the end; the built-in model runs the same launch bit for bit;
+    // and the document is the one with the exit time in it.
+    assert_eq!(exit.event, "exit");
+    assert_eq!(run.outcome.t, exit.t + 1.0);
+    let mut builtin = launcher::models::open("launcher").unwrap();
+    let again = scenario::run(&mut builtin, &sc, &mut ())?;
+    assert_eq!(again.outcome.t.to_bits(), run.outcome.t.to_bits());
+    let doc: serde_json::Value = serde_json::from_str(&json)?;
+    assert_eq!(doc["exit"]["t"].as_f64(), Some(exit.t), "{json}");
+    Ok(())
 }
