@@ -1,72 +1,79 @@
-//! The generated models behind a trait object whose size is known only at
-//! run time, for the forms other tools take: the C interface
-//! (`launcher-capi`), the Python module (`launcher-py`) and the FMI 3.0 FMU
-//! (`launcher-fmu`).
+//! What the forms other tools take share, and the library does not hold:
+//! the C interface (`launcher-capi`), the Python module (`launcher-py`)
+//! and the FMI 3.0 FMU (`launcher-fmu`).
 //!
-//! A generated model implements `launcher_core::Model<N>` for a fixed `N`
-//! known at compile time. A C caller, a Python program or an FMU importer
-//! sees a model with `n` coordinates at run time; [`DynModel`] is that view:
-//! slices instead of arrays, a length check on every call, errors instead of
-//! panics. [`Typed`] implements it for any `Model<N>` that is [`Send`] and
-//! [`Sync`]; a spec read at run time plugs in through [`spec`]
-//! (`spec::from_source(text, "my_model.toml")`), derived in-process.
+//! Each of them works on the library's one [`Model`] and runs the one
+//! launch scenario, [`launcher::scenario`]; nothing here wraps a model or
+//! integrates. What is here:
 //!
-//! Everything that integrates (the launch scenario, the stages of a
-//! co-simulation step) is generic code over `Model<N>` reached through the
-//! trait object; see [`launch`] for the scenario.
+//! * opening a model: a built-in one by name ([`builtin`]), a spec derived
+//!   in-process from its text or its file ([`from_source`], [`load`]), or
+//!   either from one string ([`open`]), with errors that list what exists;
+//! * [`eval`]: the model's evaluations with every length checked first, so
+//!   that a caller's buffer of the wrong size is an [`Error`], never a
+//!   panic;
+//! * [`launch`]: the scenario with its rows kept in memory, bounded: a run
+//!   whose output grid would need more rows than the caller allows is
+//!   refused before anything runs ([`launcher::scenario::Scenario::check_rows`]);
+//! * [`Error`] and its [`ErrorKind`], which each door turns into its own
+//!   form (a status code, a Python exception, an FMI status).
 //!
 //! ```
-//! use launcher_embed::{builtin, LaunchOptions};
+//! use launcher::scenario::{report, Scenario};
 //!
-//! let mut m = builtin("launcher").unwrap();
+//! let mut m = launcher_embed::open("launcher").unwrap();
 //! m.set_param("b_cil", 2e5).unwrap();
-//! let n = m.n();
-//! let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-//! m.initial_state(&mut q, &mut qd).unwrap();
-//! let (mut a, mut s) = (vec![0.0; n * n], vec![0.0; n]);
-//! m.mass_matrix_rhs(0.0, &q, &qd, &mut a, &mut s).unwrap();
-//! assert_eq!(a[1], a[n]); // A is symmetric
+//! let e = launcher_embed::Error::from(m.set_param("m_r", -66.0).unwrap_err());
+//! assert!(e.to_string().contains("must be positive"), "{e}");
+//! assert_eq!(e.kind(), launcher_embed::ErrorKind::Invalid);
 //!
-//! let run = m.launch(&LaunchOptions::default()).unwrap();
-//! let exit = run.transition_event().unwrap();
-//! assert_eq!(exit.name, "exit");
-//! assert!(exit.t > 0.1 && exit.t < 0.2);
+//! let l = launcher_embed::launch(&mut m, &Scenario::default(), 100_000).unwrap();
+//! let r = report::report(&l.run); // what `launcher simulate` writes as summary.json
+//! assert_eq!(r.exit.unwrap().event, "exit");
+//! assert_eq!(l.rows.len(), r.run.rows);
 //! ```
 
 #![warn(missing_docs)]
 
-pub mod launch;
-pub mod spec;
+pub mod eval;
 
-use launcher_core::{
-    equilibrium, Equilibrium, EquilibriumError, EquilibriumOptions, Model, ModelInfo, State,
-};
+use std::path::Path;
 
-pub use launch::{Launch, LaunchEvent, LaunchOptions, Peak, Peaks};
+use launcher::core::{Model, ModelInfo, ParamError};
+use launcher::scenario::rows::Rows;
+use launcher::scenario::{self, Run, Scenario, ScenarioError};
 
-/// Everything that can go wrong when a model is used through [`DynModel`].
+/// Everything that can go wrong when a door opens, evaluates or launches a
+/// model.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
     /// No built-in model of that name.
-    #[error("unknown model `{name}` (known models: {known})")]
+    #[error("unknown model `{name}` (known models: {known}; or give the path of a spec file)")]
     UnknownModel {
         /// The name asked for.
         name: String,
         /// The known names, comma-separated.
         known: String,
     },
-    /// The model has no parameter of that name.
-    #[error("unknown parameter `{name}` of model `{model}` (the model has: {known})")]
-    UnknownParameter {
-        /// Model name.
-        model: &'static str,
+    /// A parameter that the model does not have, or a value it refuses
+    /// (the declared bound and the spec's file:line named).
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The model has no phase of that name.
+    #[error("unknown phase `{name}` of model `{model}` (the model has: {known})")]
+    UnknownPhase {
         /// The name asked for.
         name: String,
-        /// The model's parameter names, comma-separated.
+        /// The model's name.
+        model: String,
+        /// The model's phases, comma-separated.
         known: String,
     },
-    /// The run has no series (coordinate or output) of that name.
-    #[error("unknown series `{name}` (coordinates: {coordinates}; outputs: {outputs})")]
+    /// The run has no series (coordinate, rate or output) of that name.
+    #[error(
+        "unknown series `{name}` (coordinates: {coordinates}; rates: der(NAME) of a \
+         coordinate; outputs: {outputs})"
+    )]
     UnknownSeries {
         /// The name asked for.
         name: String,
@@ -93,162 +100,78 @@ pub enum Error {
         /// The value given.
         value: f64,
         /// What is accepted.
-        expected: &'static str,
+        expected: String,
     },
-    /// The static equilibrium could not be found.
-    #[error("cannot find the static equilibrium of `{model}` in phase `{phase}`: {message}")]
-    Equilibrium {
-        /// Model name.
-        model: &'static str,
-        /// Phase name.
-        phase: &'static str,
-        /// What the solver reported.
-        message: String,
-    },
-    /// A spec read at run time could not be derived (every error of the
-    /// text, each as `file:line:col: message`), or has more coordinates
-    /// than run.
+    /// A spec that could not be read or derived: every error of the text,
+    /// each as `file:line:col: message`.
     #[error("{0}")]
     Spec(String),
-    /// Evaluating or integrating the model failed (a NaN, a singular mass
-    /// matrix, a step-size underflow, too many steps).
+    /// The launch scenario refused its options or failed.
+    #[error(transparent)]
+    Scenario(ScenarioError),
+    /// The run made more rows than allowed (the grid's and two at each
+    /// event) and was stopped.
+    #[error(
+        "the run made more than the {max_rows} rows allowed (the output grid's and two at \
+         each event) and was stopped at t = {t} s; allow more rows or choose a larger output \
+         interval"
+    )]
+    TooManyRows {
+        /// The rows allowed.
+        max_rows: usize,
+        /// Where the run was stopped \[s\].
+        t: f64,
+    },
+    /// Evaluating the model or finding its equilibrium failed (a NaN, a
+    /// singular mass matrix, no convergence).
     #[error("{0}")]
     Numeric(String),
 }
 
-/// A model with `n` generalized coordinates, `n` known at run time.
-///
-/// Matrices are row-major: `a[i * n + k]` is `A[i][k]`. Every slice must
-/// have the length the method names, or the call returns
-/// [`Error::Length`] and writes nothing. The phase is part of the model's
-/// state, as for `Model<N>`; every evaluation uses the equations of the
-/// current phase.
-pub trait DynModel: Send + Sync {
-    /// Static description: names, units, phases, events.
-    fn info(&self) -> &'static ModelInfo;
-    /// Number of generalized coordinates.
-    fn n(&self) -> usize;
-    /// Number of outputs.
-    fn n_outputs(&self) -> usize {
-        self.info().outputs.len()
-    }
-    /// Number of events.
-    fn n_events(&self) -> usize {
-        self.info().events.len()
-    }
-    /// Current value of the parameter `name`.
-    fn param(&self, name: &str) -> Option<f64>;
-    /// Sets the parameter `name` (any finite value).
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), Error>;
-    /// Index of the current phase in `info().phases`.
-    fn phase(&self) -> usize;
-    /// Switches to phase `phase` (an index in `info().phases`).
-    fn set_phase(&mut self, phase: usize) -> Result<(), Error>;
-    /// The spec's initial guess of the coordinates and its initial rates.
-    fn initial_state(&self, q: &mut [f64], qd: &mut [f64]) -> Result<(), Error>;
-    /// Mass matrix `A(q)` (`n * n`, row-major) and right-hand side
-    /// `S(q, q', t)` (`n`) of `A q'' = S`.
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64],
-        qd: &[f64],
-        a: &mut [f64],
-        s: &mut [f64],
-    ) -> Result<(), Error>;
-    /// Accelerations `q''`, the solution of `A q'' = S`.
-    fn accelerations(&self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<(), Error>;
-    /// Named outputs (`n_outputs()` values).
-    fn outputs(&self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) -> Result<(), Error>;
-    /// Event functions (`n_events()` values).
-    fn events(&self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) -> Result<(), Error>;
-    /// Kinetic and potential energy `(T, V)`.
-    fn energies(&self, t: f64, q: &[f64], qd: &[f64]) -> Result<(f64, f64), Error>;
-    /// Static equilibrium in the current phase, from the guess `q_guess`,
-    /// written into `q`; returns the residual (max-norm of `dV/dq`).
-    fn equilibrium(&self, t: f64, q_guess: &[f64], q: &mut [f64]) -> Result<f64, Error>;
-    /// Integrates from `(t0, q, qd)` towards `t_end` with Dormand-Prince
-    /// 5(4), applying the phase transitions of the events on the way; stops
-    /// at `t_end`, at a terminal event, or right after a transition that
-    /// changed the phase. `q` and `qd` are updated to where it stopped.
-    fn advance(
-        &mut self,
-        t0: f64,
-        q: &mut [f64],
-        qd: &mut [f64],
-        t_end: f64,
-        options: &AdvanceOptions,
-    ) -> Result<Advance, Error>;
-    /// Runs the launch scenario (see [`launch`]) with the current
-    /// parameters; the model is left in the phase the run ended in.
-    fn launch(&mut self, options: &LaunchOptions) -> Result<Launch, Error>;
-}
-
-/// Options of [`DynModel::advance`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AdvanceOptions {
-    /// Relative tolerance.
-    pub rtol: f64,
-    /// Absolute tolerance.
-    pub atol: f64,
-    /// First step to try (a previous [`Advance::h_next`]); `None` for the
-    /// automatic choice.
-    pub h_init: Option<f64>,
-}
-
-/// Where [`DynModel::advance`] stopped.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Advance {
-    /// Time reached.
-    pub t: f64,
-    /// Why it stopped there.
-    pub stop: AdvanceStop,
-    /// The step the integrator would try next (for the next call's
-    /// `h_init`); `None` after a transition, where the step is chosen
-    /// afresh.
-    pub h_next: Option<f64>,
-}
-
-/// Why [`DynModel::advance`] stopped.
+/// What kind of error an [`Error`] is, for a door that reports kinds
+/// (C status codes, Python exception classes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AdvanceStop {
-    /// The end time was reached.
-    EndTime,
-    /// An event changed the phase (the transition is applied: the model is
-    /// in phase `to`, the rates frozen there are zero).
-    PhaseChange {
-        /// Index of the event that fired first.
-        event: usize,
-        /// Phase before.
-        from: usize,
-        /// Phase after.
-        to: usize,
-    },
-    /// A terminal event fired; its transition is not applied.
-    Terminal {
-        /// Index of the event.
-        event: usize,
-    },
+pub enum ErrorKind {
+    /// No model, parameter, phase or series of that name.
+    UnknownName,
+    /// A buffer of the wrong length.
+    Length,
+    /// A value out of range (a parameter's bound, an option), a spec that
+    /// does not derive.
+    Invalid,
+    /// The equilibrium, an evaluation or the integration failed.
+    Numeric,
 }
 
-/// A `Model<N>` seen as a [`DynModel`].
-#[derive(Debug, Clone)]
-pub struct Typed<M, const N: usize> {
-    model: M,
+impl From<ScenarioError> for Error {
+    fn from(e: ScenarioError) -> Self {
+        match e {
+            ScenarioError::Param(p) => Error::Param(p),
+            e => Error::Scenario(e),
+        }
+    }
 }
 
-impl<M: Model<N>, const N: usize> Typed<M, N> {
-    /// Wraps `model`.
-    pub fn new(model: M) -> Self {
-        Self { model }
-    }
-    /// The wrapped model.
-    pub fn get(&self) -> &M {
-        &self.model
-    }
-    /// The wrapped model, mutably.
-    pub fn get_mut(&mut self) -> &mut M {
-        &mut self.model
+impl Error {
+    /// The kind of the error.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::UnknownModel { .. }
+            | Error::UnknownPhase { .. }
+            | Error::UnknownSeries { .. }
+            | Error::Param(ParamError::Unknown { .. }) => ErrorKind::UnknownName,
+            Error::Length { .. } => ErrorKind::Length,
+            Error::Param(_)
+            | Error::Invalid { .. }
+            | Error::Spec(_)
+            | Error::TooManyRows { .. } => ErrorKind::Invalid,
+            Error::Scenario(s) => match s {
+                ScenarioError::Param(ParamError::Unknown { .. }) => ErrorKind::UnknownName,
+                ScenarioError::Launch(_) => ErrorKind::Numeric,
+                _ => ErrorKind::Invalid,
+            },
+            Error::Numeric(_) => ErrorKind::Numeric,
+        }
     }
 }
 
@@ -259,193 +182,87 @@ pub fn builtin_names() -> &'static [&'static str] {
 
 /// A fresh built-in model called `name`, with its default parameters, in
 /// its first phase.
-pub fn builtin(name: &str) -> Result<Box<dyn DynModel>, Error> {
-    launcher::with_model!(name, |m| Box::new(Typed::new(m)) as Box<dyn DynModel>).ok_or_else(|| {
-        Error::UnknownModel {
-            name: name.to_string(),
-            known: builtin_names().join(", "),
-        }
+pub fn builtin(name: &str) -> Result<Model, Error> {
+    launcher::models::open(name).ok_or_else(|| Error::UnknownModel {
+        name: name.to_string(),
+        known: builtin_names().join(", "),
     })
 }
 
-/// Checks the length of `v`.
-pub(crate) fn check_len(what: &'static str, v: &[f64], expected: usize) -> Result<(), Error> {
-    if v.len() == expected {
-        Ok(())
+/// The model of the spec `text`, derived in-process and evaluated on its
+/// tapes (bit for bit what the generated code of the same spec computes),
+/// with its default parameters, in its first phase. `label` names the text
+/// in errors and in the messages of refused parameter values, and its file
+/// stem is the model's name unless the spec sets `[model] name`.
+pub fn from_source(text: &str, label: &str) -> Result<Model, Error> {
+    launcher::spec_model::from_source(text, label).map_err(|e| Error::Spec(e.to_string()))
+}
+
+/// The model of the spec file at `path` (see [`from_source`]).
+pub fn load(path: &Path) -> Result<Model, Error> {
+    launcher::spec_model::load(path).map_err(|e| Error::Spec(e.to_string()))
+}
+
+/// Whether `name` is meant as the path of a spec file rather than the name
+/// of a built-in model: it ends in `.toml` or holds a path separator.
+pub fn is_spec_path(name: &str) -> bool {
+    name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR)
+}
+
+/// The built-in model `name`, or the model of the spec file `name` if it
+/// is a path ([`is_spec_path`]).
+pub fn open(name: &str) -> Result<Model, Error> {
+    if is_spec_path(name) {
+        load(Path::new(name))
     } else {
-        Err(Error::Length {
-            what,
-            expected,
-            got: v.len(),
-        })
+        builtin(name)
     }
 }
 
-/// `v` as an array of `N`, or a length error.
-pub(crate) fn array<const N: usize>(what: &'static str, v: &[f64]) -> Result<[f64; N], Error> {
-    v.try_into().map_err(|_| Error::Length {
-        what,
-        expected: N,
-        got: v.len(),
-    })
+/// A launch with its rows: the scenario's run (summary, peaks, events,
+/// everything the report holds) and every row it made.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    /// What the scenario keeps of the run ([`launcher::scenario::report`]
+    /// makes the document of `summary.json` from it).
+    pub run: Run,
+    /// Every row, flattened.
+    pub rows: Rows,
 }
 
-/// The static equilibrium as the launch scenario finds it: Newton's method
-/// as tight as rounding allows (a rest state slightly off shows up as a
-/// spurious oscillation), accepted if it meets the runtime's default
-/// tolerance; failing that, the default options.
-pub(crate) fn rest<const N: usize, M: Model<N> + ?Sized>(
-    model: &M,
-    t: f64,
-    q_guess: &[f64; N],
-) -> Result<Equilibrium<N>, Error> {
-    let default = EquilibriumOptions::default();
-    let tight = EquilibriumOptions {
-        tol: 0.0,
-        rtol: 0.0,
-        ..default
-    };
-    match equilibrium(model, t, q_guess, &tight) {
-        Ok(e) => Ok(e),
-        Err(EquilibriumError::NotConverged {
-            iterations,
-            residual,
-            q,
-        }) if residual <= default.tol => Ok(Equilibrium {
-            q,
-            iterations,
-            residual,
-        }),
-        Err(_) => equilibrium(model, t, q_guess, &default),
+/// Most rows a door keeps of a launch unless its caller says otherwise:
+/// for the launcher (31 numbers a row) about 250 MB.
+pub const DEFAULT_MAX_ROWS: usize = 1_000_000;
+
+/// Runs the launch scenario `sc` on `model` ([`scenario::run`]), keeping
+/// every row in memory, at most `max_rows` of them: a run whose output grid
+/// alone would make more is refused before anything runs
+/// ([`Scenario::check_rows`]); one whose event rows take it over the bound
+/// is stopped there ([`Error::TooManyRows`]). The model is left in the
+/// phase the run ended in.
+pub fn launch(model: &mut Model, sc: &Scenario, max_rows: usize) -> Result<Launch, Error> {
+    sc.validate()?;
+    sc.check_rows(model.info(), max_rows)?;
+    let mut rows = Rows::new(model.info(), max_rows);
+    let run = scenario::run(model, sc, &mut rows)?;
+    if rows.overflowed {
+        return Err(Error::TooManyRows {
+            max_rows,
+            t: rows.times.last().copied().unwrap_or(0.0),
+        });
     }
-    .map_err(|e| {
-        let info = model.info();
-        Error::Equilibrium {
-            model: info.name,
-            phase: info.phases.get(model.phase()).map_or("main", |p| p.name),
-            message: e.to_string(),
+    Ok(Launch { run, rows })
+}
+
+/// The series `name` of `rows` of a model described by `info`: a
+/// coordinate (raw), `der(NAME)` for a rate, or an output.
+pub fn series(rows: &Rows, info: &ModelInfo, name: &str) -> Result<Vec<f64>, Error> {
+    rows.series(info, name).ok_or_else(|| {
+        let list = |v: Vec<&str>| v.join(", ");
+        Error::UnknownSeries {
+            name: name.to_string(),
+            coordinates: list(info.coordinates.iter().map(|c| c.name.as_str()).collect()),
+            outputs: list(info.outputs.iter().map(|o| o.name.as_str()).collect()),
         }
     })
-}
-
-impl<M: Model<N> + Send + Sync, const N: usize> DynModel for Typed<M, N> {
-    fn info(&self) -> &'static ModelInfo {
-        self.model.info()
-    }
-    fn n(&self) -> usize {
-        N
-    }
-    fn param(&self, name: &str) -> Option<f64> {
-        self.model.param(name)
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), Error> {
-        if !value.is_finite() {
-            return Err(Error::Invalid {
-                what: "parameter value",
-                value,
-                expected: "a finite number",
-            });
-        }
-        self.model
-            .set_param(name, value)
-            .map_err(|e| Error::UnknownParameter {
-                model: self.model.info().name,
-                name: e.name,
-                known: e.known,
-            })
-    }
-    fn phase(&self) -> usize {
-        self.model.phase()
-    }
-    fn set_phase(&mut self, phase: usize) -> Result<(), Error> {
-        let n = self.model.info().phases.len().max(1);
-        if phase >= n {
-            return Err(Error::Invalid {
-                what: "phase",
-                value: phase as f64,
-                expected: "an index of the model's phases",
-            });
-        }
-        self.model.set_phase(phase);
-        Ok(())
-    }
-    fn initial_state(&self, q: &mut [f64], qd: &mut [f64]) -> Result<(), Error> {
-        check_len("q", q, N)?;
-        check_len("qd", qd, N)?;
-        let (q0, qd0) = self.model.initial_state();
-        q.copy_from_slice(&q0);
-        qd.copy_from_slice(&qd0);
-        Ok(())
-    }
-    fn mass_matrix_rhs(
-        &self,
-        t: f64,
-        q: &[f64],
-        qd: &[f64],
-        a: &mut [f64],
-        s: &mut [f64],
-    ) -> Result<(), Error> {
-        let (q, qd) = (array::<N>("q", q)?, array::<N>("qd", qd)?);
-        check_len("a", a, N * N)?;
-        check_len("s", s, N)?;
-        let mut am = [[0.0; N]; N];
-        let mut sv = [0.0; N];
-        self.model.mass_matrix_rhs(t, &q, &qd, &mut am, &mut sv);
-        for (row, out) in am.iter().zip(a.chunks_exact_mut(N.max(1))) {
-            out.copy_from_slice(row);
-        }
-        s.copy_from_slice(&sv);
-        Ok(())
-    }
-    fn accelerations(&self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> Result<(), Error> {
-        let y = State::new(array::<N>("q", q)?, array::<N>("qd", qd)?);
-        check_len("qdd", qdd, N)?;
-        let x = launcher_core::accelerations(&self.model, t, &y)
-            .map_err(|e| Error::Numeric(e.to_string()))?;
-        qdd.copy_from_slice(&x);
-        Ok(())
-    }
-    fn outputs(&self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) -> Result<(), Error> {
-        let (q, qd) = (array::<N>("q", q)?, array::<N>("qd", qd)?);
-        check_len("outputs", out, self.n_outputs())?;
-        self.model.outputs(t, &q, &qd, out);
-        Ok(())
-    }
-    fn events(&self, t: f64, q: &[f64], qd: &[f64], out: &mut [f64]) -> Result<(), Error> {
-        let (q, qd) = (array::<N>("q", q)?, array::<N>("qd", qd)?);
-        check_len("events", out, self.n_events())?;
-        self.model.events(t, &q, &qd, out);
-        Ok(())
-    }
-    fn energies(&self, t: f64, q: &[f64], qd: &[f64]) -> Result<(f64, f64), Error> {
-        let (q, qd) = (array::<N>("q", q)?, array::<N>("qd", qd)?);
-        Ok((
-            self.model.kinetic_energy(t, &q, &qd),
-            self.model.potential_energy(t, &q),
-        ))
-    }
-    fn equilibrium(&self, t: f64, q_guess: &[f64], q: &mut [f64]) -> Result<f64, Error> {
-        let guess = array::<N>("q_guess", q_guess)?;
-        check_len("q", q, N)?;
-        let e = rest(&self.model, t, &guess)?;
-        q.copy_from_slice(&e.q);
-        Ok(e.residual)
-    }
-    fn advance(
-        &mut self,
-        t0: f64,
-        q: &mut [f64],
-        qd: &mut [f64],
-        t_end: f64,
-        options: &AdvanceOptions,
-    ) -> Result<Advance, Error> {
-        let y0 = State::new(array::<N>("q", q)?, array::<N>("qd", qd)?);
-        let (advance, y) = launch::advance(&mut self.model, t0, y0, t_end, options)?;
-        q.copy_from_slice(&y.q);
-        qd.copy_from_slice(&y.qd);
-        Ok(advance)
-    }
-    fn launch(&mut self, options: &LaunchOptions) -> Result<Launch, Error> {
-        launch::run(&mut self.model, options)
-    }
 }
