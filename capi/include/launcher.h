@@ -3,8 +3,12 @@
  * scenario (liblauncher_capi.so / liblauncher_capi.a).
  *
  * A model is an opaque launcher_model with n generalized coordinates, n
- * known at run time (launcher_model_sizes). Matrices are row-major:
- * a[i * n + k] is A[i][k]. The equations of motion are A(q) q'' = S(q, q', t).
+ * known at run time (launcher_model_sizes): a built-in model, or a spec
+ * derived in-process, the same object the program `launcher` runs. Matrices
+ * are row-major: a[i * n + k] is A[i][k]. The equations of motion are
+ * A(q) q'' = S(q, q', t). A launch runs the program's launch scenario, and
+ * its summary is the document `launcher simulate` writes as summary.json
+ * (launcher_run_summary_json), with the same names and values.
  *
  * Every function that can fail returns LAUNCHER_OK (0) or an error code and,
  * on error, leaves a message for launcher_last_error() on the calling thread.
@@ -12,10 +16,12 @@
  * crosses the interface (LAUNCHER_ERR_INTERNAL).
  *
  * Contract: a launcher_model or launcher_run pointer is one this library
- * returned and that was not freed yet, used by one thread at a time; an
- * array argument holds as many doubles as its length argument says; strings
- * are NUL-terminated UTF-8. Strings returned (names) live as long as the
- * model or run they come from; model names live forever.
+ * returned and that was not freed yet, used by one thread at a time (an
+ * evaluation writes into the model's own working memory, so it takes a
+ * launcher_model *, not a const one); an array argument holds as many
+ * doubles as its length argument says; strings are NUL-terminated UTF-8.
+ * Strings returned (names, the summary) live as long as the model or run
+ * they come from; model names live forever.
  *
  * Checked against the exported functions by capi/tests/it/header.rs.
  */
@@ -32,9 +38,11 @@ extern "C" {
 enum {
     LAUNCHER_OK = 0,
     LAUNCHER_ERR_NULL = 1,         /* a pointer argument was null */
-    LAUNCHER_ERR_UNKNOWN_NAME = 2, /* no model, parameter, phase or series of that name */
+    LAUNCHER_ERR_UNKNOWN_NAME = 2, /* no model, parameter, phase, series or peak of that name */
     LAUNCHER_ERR_LENGTH = 3,       /* an array of the wrong length, an index out of range */
-    LAUNCHER_ERR_INVALID = 4,      /* a value out of range, a string that is not UTF-8 */
+    LAUNCHER_ERR_INVALID = 4,      /* a value out of range (a parameter outside its declared
+                                      bounds, an option, a run of more rows than allowed), a spec
+                                      that does not derive, a string that is not UTF-8 */
     LAUNCHER_ERR_NUMERIC = 5,      /* the equilibrium, an evaluation or the integration failed */
     LAUNCHER_ERR_INTERNAL = 6      /* an internal error (a panic, caught at the boundary) */
 };
@@ -62,28 +70,32 @@ typedef struct launcher_sizes {
 
 /* Options of launcher_launch; launcher_launch_options_default gives those of
  * `launcher simulate` (rtol 1e-9, atol 1e-12, rows every 1 ms, 1 s after the
- * last phase is entered, at most 60 s of waiting for it). */
+ * last phase is entered, at most 60 s of waiting for it) and keeps at most
+ * 1,000,000 rows. A run whose output grid could need more than max_rows
+ * rows is refused before it starts (LAUNCHER_ERR_INVALID). */
 typedef struct launcher_launch_options {
     double rtol;      /* relative tolerance of Dormand-Prince 5(4) */
     double atol;      /* absolute tolerance */
     double output_dt; /* interval of the output rows [s] */
     double free_time; /* time run after entering the last phase [s] */
     double max_time;  /* longest wait for the last phase [s] */
+    size_t max_rows;  /* most rows kept in memory */
 } launcher_launch_options;
 
-/* The summary of a run. */
+/* Numbers of the summary of a run, each the value of the same name in
+ * summary.json (launcher_run_summary_json gives the whole document). */
 typedef struct launcher_summary {
-    double t_end;            /* end time [s] */
-    double t_transition;     /* time the last phase was entered [s]; NaN if never */
-    size_t transition_event; /* index of the event that entered it; SIZE_MAX if none */
-    size_t n_rows;           /* rows recorded */
-    size_t n_events;         /* events that fired */
-    size_t steps;            /* accepted steps */
-    size_t rejected_steps;   /* rejected steps */
-    size_t rhs_evaluations;  /* evaluations of A and S */
+    double t_end;            /* run.t_end [s] */
+    double t_transition;     /* run.t_transition: the last phase entered [s]; NaN if never */
+    size_t transition_event; /* index of the event that entered it (exit); SIZE_MAX if none */
+    size_t n_rows;           /* run.rows: rows recorded */
+    size_t n_events;         /* events that fired (length of events) */
+    size_t steps;            /* integrator.stats.steps */
+    size_t rejected_steps;   /* integrator.stats.rejected_steps */
+    size_t rhs_evaluations;  /* integrator.stats.rhs_evaluations */
 } launcher_summary;
 
-/* Extremes of one series of a run. */
+/* Extremes of one series of a run: an entry of peaks in summary.json. */
 typedef struct launcher_peak {
     double rest;     /* the value subtracted (the value at rest, or 0) */
     double peak_abs; /* largest absolute value */
@@ -112,8 +124,10 @@ const char *launcher_last_error(void);
 size_t launcher_model_count(void);
 const char *launcher_model_name(size_t index);
 
-/* Creates the model `name` (default parameters, first phase) in *out; free
- * it with launcher_model_free (NULL is ignored). */
+/* Creates the built-in model `name` (default parameters, first phase) in
+ * *out, or, if `name` is a path (it ends in .toml or holds a /), the model of
+ * that spec file, derived in-process; free it with launcher_model_free
+ * (NULL is ignored). */
 int launcher_model_new(const char *name, launcher_model **out);
 
 /* Derives the spec `text` (the TOML of a model spec) in-process and creates
@@ -131,7 +145,10 @@ int launcher_model_sizes(const launcher_model *model, launcher_sizes *out);
  * (kind: LAUNCHER_COORDINATE, ...). */
 int launcher_model_name_of(const launcher_model *model, int kind, size_t index, const char **out);
 
-/* Parameters by name (any finite value). */
+/* Parameters by name. A value outside the bounds the spec declares (a
+ * negative mass) is refused with LAUNCHER_ERR_INVALID and a message naming
+ * the parameter, the value, the bound and the spec's file:line; the model
+ * keeps its value. */
 int launcher_model_set_param(launcher_model *model, const char *name, double value);
 int launcher_model_get_param(const launcher_model *model, const char *name, double *out);
 
@@ -144,43 +161,50 @@ int launcher_model_get_phase(const launcher_model *model, size_t *out);
 int launcher_model_initial_state(const launcher_model *model, size_t n, double *q, double *qd);
 
 /* A(q) (n * n, row-major, into a) and S(q, q', t) (n, into s). */
-int launcher_model_mass_matrix_rhs(const launcher_model *model, double t, size_t n, const double *q,
+int launcher_model_mass_matrix_rhs(launcher_model *model, double t, size_t n, const double *q,
                                    const double *qd, double *a, double *s);
 
 /* q'' from A q'' = S. */
-int launcher_model_accelerations(const launcher_model *model, double t, size_t n, const double *q,
+int launcher_model_accelerations(launcher_model *model, double t, size_t n, const double *q,
                                  const double *qd, double *qdd);
 
 /* The named outputs (n_outputs values, in the model's order). */
-int launcher_model_outputs(const launcher_model *model, double t, size_t n, const double *q,
+int launcher_model_outputs(launcher_model *model, double t, size_t n, const double *q,
                            const double *qd, size_t n_outputs, double *out);
 
 /* Static equilibrium in the current phase from the guess q_guess, into q. */
-int launcher_model_equilibrium(const launcher_model *model, double t, size_t n,
+int launcher_model_equilibrium(launcher_model *model, double t, size_t n,
                                const double *q_guess, double *q);
 
 int launcher_launch_options_default(launcher_launch_options *out);
 
-/* Runs the launch scenario with the model's current parameters: the static
- * equilibrium in the first phase, a run from rest that ends free_time after
- * the model enters its last phase. options may be NULL (the defaults). The
- * model is left in the phase the run ended in. Free *out with
- * launcher_run_free (NULL is ignored). */
+/* Runs the launch scenario of `launcher simulate` with the model's current
+ * parameters: the static equilibrium in the first phase, a run from rest that
+ * ends free_time after the model enters its last phase. options may be NULL
+ * (the defaults). The model is left in the phase the run ended in. Free *out
+ * with launcher_run_free (NULL is ignored). */
 int launcher_launch(launcher_model *model, const launcher_launch_options *options, launcher_run **out);
 void launcher_run_free(launcher_run *run);
 
 int launcher_run_summary(const launcher_run *run, launcher_summary *out);
 
+/* The summary as JSON: the text `launcher simulate` writes as summary.json
+ * for the same run (the model, the parameters, the rest state, the events,
+ * the exit quantities, the peaks, the integrator's work). *out lives as long
+ * as the run. */
+int launcher_run_summary_json(const launcher_run *run, const char **out);
+
 /* Event `index` (0 .. n_events - 1) of the run. */
 int launcher_run_event(const launcher_run *run, size_t index, launcher_event *out);
 
-/* Extremes of the series `name`: a coordinate, "der(NAME)" for a rate, or an
- * output. With from_rest != 0, coordinates and outputs are measured from
- * their values at rest. */
-int launcher_run_peak(const launcher_run *run, const char *name, int from_rest, launcher_peak *out);
+/* The peak of `name` in the group `group` of the summary's peaks, as in
+ * summary.json: "coordinates_from_rest" (coordinates minus their values at
+ * rest), "rates", "outputs" (as computed), "outputs_from_rest". */
+int launcher_run_peak(const launcher_run *run, const char *group, const char *name,
+                      launcher_peak *out);
 
-/* The time of every row, and the series `name` (as in launcher_run_peak,
- * raw values); n_rows from launcher_run_summary. */
+/* The time of every row, and the series `name`: a coordinate (raw), "der(NAME)"
+ * for a rate, or an output; n_rows from launcher_run_summary. */
 int launcher_run_times(const launcher_run *run, size_t n_rows, double *out);
 int launcher_run_series(const launcher_run *run, const char *name, size_t n_rows, double *out);
 

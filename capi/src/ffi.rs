@@ -16,7 +16,7 @@ use std::ffi::{c_char, c_int, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr::null;
 
-use launcher_embed::{Error, LaunchOptions};
+use launcher_embed::{eval, Error};
 
 use crate::{
     copy_exact, last_error_ptr, model_names, set_last_error, CError, CResult, LauncherEvent,
@@ -127,7 +127,7 @@ extern "C" fn launcher_model_new(name: *const c_char, out: *mut *mut LauncherMod
         }
         // SAFETY: header contract (module docs).
         let name = unsafe { text(name, "name") }?;
-        let m = Box::new(LauncherModel::new(name)?);
+        let m = Box::new(LauncherModel::open(name)?);
         // SAFETY: `out` is non-null and writable (header contract).
         unsafe { put(out, Box::into_raw(m), "out") }
     })
@@ -200,7 +200,7 @@ extern "C" fn launcher_model_set_param(
         let m = unsafe { get_mut(model, "model") }?;
         // SAFETY: as above.
         let name = unsafe { text(name, "name") }?;
-        Ok(m.inner.set_param(name, value)?)
+        Ok(m.model.set_param(name, value)?)
     })
 }
 
@@ -215,7 +215,7 @@ extern "C" fn launcher_model_get_param(
         let m = unsafe { get(model, "model") }?;
         // SAFETY: as above.
         let name = unsafe { text(name, "name") }?;
-        let v = m.param(name)?;
+        let v = eval::param(&m.model, name)?;
         // SAFETY: as above.
         unsafe { put(out, v, "out") }
     })
@@ -226,7 +226,7 @@ extern "C" fn launcher_model_set_phase(model: *mut LauncherModel, phase: usize) 
     guard(|| {
         // SAFETY: header contract (module docs).
         let m = unsafe { get_mut(model, "model") }?;
-        Ok(m.inner.set_phase(phase)?)
+        Ok(eval::set_phase(&mut m.model, phase)?)
     })
 }
 
@@ -236,7 +236,7 @@ extern "C" fn launcher_model_get_phase(model: *const LauncherModel, out: *mut us
         // SAFETY: header contract (module docs).
         let m = unsafe { get(model, "model") }?;
         // SAFETY: as above.
-        unsafe { put(out, m.inner.phase(), "out") }
+        unsafe { put(out, m.model.phase(), "out") }
     })
 }
 
@@ -253,13 +253,13 @@ extern "C" fn launcher_model_initial_state(
         m.check_n(n)?;
         // SAFETY: as above; `q` and `qd` hold `n` values each.
         let (q, qd) = unsafe { (slice_mut(q, n, "q")?, slice_mut(qd, n, "qd")?) };
-        Ok(m.inner.initial_state(q, qd)?)
+        Ok(eval::initial_state(&m.model, q, qd)?)
     })
 }
 
 #[unsafe(no_mangle)]
 extern "C" fn launcher_model_mass_matrix_rhs(
-    model: *const LauncherModel,
+    model: *mut LauncherModel,
     t: f64,
     n: usize,
     q: *const f64,
@@ -269,7 +269,7 @@ extern "C" fn launcher_model_mass_matrix_rhs(
 ) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
-        let m = unsafe { get(model, "model") }?;
+        let m = unsafe { get_mut(model, "model") }?;
         m.check_n(n)?;
         // SAFETY: as above: `q`, `qd`, `s` hold `n` values, `a` holds `n * n`.
         let (q, qd, a, s) = unsafe {
@@ -280,13 +280,13 @@ extern "C" fn launcher_model_mass_matrix_rhs(
                 slice_mut(s, n, "s")?,
             )
         };
-        Ok(m.inner.mass_matrix_rhs(t, q, qd, a, s)?)
+        Ok(eval::mass_matrix_rhs(&mut m.model, t, q, qd, a, s)?)
     })
 }
 
 #[unsafe(no_mangle)]
 extern "C" fn launcher_model_accelerations(
-    model: *const LauncherModel,
+    model: *mut LauncherModel,
     t: f64,
     n: usize,
     q: *const f64,
@@ -295,7 +295,7 @@ extern "C" fn launcher_model_accelerations(
 ) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
-        let m = unsafe { get(model, "model") }?;
+        let m = unsafe { get_mut(model, "model") }?;
         m.check_n(n)?;
         // SAFETY: as above: each array holds `n` values.
         let (q, qd, qdd) = unsafe {
@@ -305,13 +305,13 @@ extern "C" fn launcher_model_accelerations(
                 slice_mut(qdd, n, "qdd")?,
             )
         };
-        Ok(m.inner.accelerations(t, q, qd, qdd)?)
+        Ok(eval::accelerations(&mut m.model, t, q, qd, qdd)?)
     })
 }
 
 #[unsafe(no_mangle)]
 extern "C" fn launcher_model_outputs(
-    model: *const LauncherModel,
+    model: *mut LauncherModel,
     t: f64,
     n: usize,
     q: *const f64,
@@ -321,7 +321,7 @@ extern "C" fn launcher_model_outputs(
 ) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
-        let m = unsafe { get(model, "model") }?;
+        let m = unsafe { get_mut(model, "model") }?;
         m.check_n(n)?;
         // SAFETY: as above: `q`, `qd` hold `n` values, `out` `n_outputs`.
         let (q, qd, out) = unsafe {
@@ -331,13 +331,13 @@ extern "C" fn launcher_model_outputs(
                 slice_mut(out, n_outputs, "out")?,
             )
         };
-        Ok(m.inner.outputs(t, q, qd, out)?)
+        Ok(eval::outputs(&mut m.model, t, q, qd, out)?)
     })
 }
 
 #[unsafe(no_mangle)]
 extern "C" fn launcher_model_equilibrium(
-    model: *const LauncherModel,
+    model: *mut LauncherModel,
     t: f64,
     n: usize,
     q_guess: *const f64,
@@ -345,11 +345,11 @@ extern "C" fn launcher_model_equilibrium(
 ) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
-        let m = unsafe { get(model, "model") }?;
+        let m = unsafe { get_mut(model, "model") }?;
         m.check_n(n)?;
         // SAFETY: as above: both arrays hold `n` values.
         let (guess, q) = unsafe { (slice(q_guess, n, "q_guess")?, slice_mut(q, n, "q")?) };
-        m.inner.equilibrium(t, guess, q)?;
+        eval::equilibrium(&mut m.model, t, guess, q)?;
         Ok(())
     })
 }
@@ -358,7 +358,7 @@ extern "C" fn launcher_model_equilibrium(
 extern "C" fn launcher_launch_options_default(out: *mut LauncherLaunchOptions) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
-        unsafe { put(out, LaunchOptions::default().into(), "out") }
+        unsafe { put(out, LauncherLaunchOptions::default(), "out") }
     })
 }
 
@@ -375,11 +375,8 @@ extern "C" fn launcher_launch(
             return Err(null_arg("out"));
         }
         // SAFETY: as above; a null `options` means the defaults.
-        let opts = match unsafe { options.as_ref() } {
-            Some(o) => LaunchOptions::from(*o),
-            None => LaunchOptions::default(),
-        };
-        let run = Box::new(LauncherRun::new(m.inner.launch(&opts)?));
+        let opts = unsafe { options.as_ref() }.copied().unwrap_or_default();
+        let run = Box::new(m.launch(&opts)?);
         // SAFETY: as above.
         unsafe { put(out, Box::into_raw(run), "out") }
     })
@@ -401,7 +398,17 @@ extern "C" fn launcher_run_summary(run: *const LauncherRun, out: *mut LauncherSu
         // SAFETY: header contract (module docs).
         let r = unsafe { get(run, "run") }?;
         // SAFETY: as above.
-        unsafe { put(out, r.summary(), "out") }
+        unsafe { put(out, r.summary, "out") }
+    })
+}
+
+#[unsafe(no_mangle)]
+extern "C" fn launcher_run_summary_json(run: *const LauncherRun, out: *mut *const c_char) -> c_int {
+    guard(|| {
+        // SAFETY: header contract (module docs).
+        let r = unsafe { get(run, "run") }?;
+        // SAFETY: as above; the text lives as long as the run.
+        unsafe { put(out, r.json.as_ptr(), "out") }
     })
 }
 
@@ -423,16 +430,18 @@ extern "C" fn launcher_run_event(
 #[unsafe(no_mangle)]
 extern "C" fn launcher_run_peak(
     run: *const LauncherRun,
+    group: *const c_char,
     name: *const c_char,
-    from_rest: c_int,
     out: *mut LauncherPeak,
 ) -> c_int {
     guard(|| {
         // SAFETY: header contract (module docs).
         let r = unsafe { get(run, "run") }?;
         // SAFETY: as above.
+        let group = unsafe { text(group, "group") }?;
+        // SAFETY: as above.
         let name = unsafe { text(name, "name") }?;
-        let p = r.peak(name, from_rest != 0)?;
+        let p = r.peak(group, name)?;
         // SAFETY: as above.
         unsafe { put(out, p, "out") }
     })
@@ -445,7 +454,7 @@ extern "C" fn launcher_run_times(run: *const LauncherRun, n_rows: usize, out: *m
         let r = unsafe { get(run, "run") }?;
         // SAFETY: as above: `out` holds `n_rows` values.
         let out = unsafe { slice_mut(out, n_rows, "out") }?;
-        copy_exact("out", out, &r.launch.times)
+        copy_exact("out", out, &r.launch.rows.times)
     })
 }
 
@@ -463,7 +472,7 @@ extern "C" fn launcher_run_series(
         let name = unsafe { text(name, "name") }?;
         // SAFETY: as above: `out` holds `n_rows` values.
         let out = unsafe { slice_mut(out, n_rows, "out") }?;
-        let v = r.launch.series(name).map_err(CError::from)?;
+        let v = r.series(name)?;
         copy_exact("out", out, &v)
     })
 }
@@ -475,10 +484,11 @@ extern "C" fn launcher_run_rest(run: *const LauncherRun, n: usize, q: *mut f64) 
         let r = unsafe { get(run, "run") }?;
         // SAFETY: as above: `q` holds `n` values.
         let q = unsafe { slice_mut(q, n, "q") }?;
-        copy_exact("q", q, &r.launch.rest).map_err(|_| {
+        let rest = &r.launch.run.rest.q;
+        copy_exact("q", q, rest).map_err(|_| {
             Error::Length {
                 what: "n",
-                expected: r.launch.rest.len(),
+                expected: rest.len(),
                 got: n,
             }
             .into()

@@ -1,12 +1,17 @@
-//! C interface to the generated models and the launch scenario.
+//! C interface to the models and the launch scenario.
 //!
 //! Built as `liblauncher_capi.so` (cdylib) and `liblauncher_capi.a`
 //! (staticlib); the header is `capi/include/launcher.h`. A model is an
-//! opaque `launcher_model *` with `n` coordinates known at run time; every
-//! function returns a status (`LAUNCHER_OK` or an error code) and, on
-//! error, leaves a message for `launcher_last_error()` on the calling
-//! thread. No panic crosses the boundary and every pointer argument is
-//! checked for null.
+//! opaque `launcher_model *`: the library's one [`Model`] (a built-in
+//! model, or a spec derived in-process), with `n` coordinates known at run
+//! time; a launch is the library's one scenario
+//! ([`launcher::scenario::run`]), and its summary is the document
+//! `launcher simulate` writes as `summary.json`
+//! ([`launcher::scenario::report::to_json`]), with the same names and
+//! values. Every function returns a status (`LAUNCHER_OK` or an error
+//! code) and, on error, leaves a message for `launcher_last_error()` on
+//! the calling thread. No panic crosses the boundary and every pointer
+//! argument is checked for null.
 //!
 //! This file holds the types and the safe implementations; `ffi.rs` holds
 //! the exported functions, the only place with `unsafe` (pointers to
@@ -19,17 +24,23 @@ mod ffi;
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CString};
 
-use launcher_embed::{DynModel, Error, Launch, LaunchOptions};
+use launcher::core::Model;
+use launcher::scenario::report::{report, to_json};
+use launcher::scenario::results::{Peak, Peaks};
+use launcher::scenario::{EndRule, Method, Scenario};
+use launcher_embed::{Error, ErrorKind, Launch, DEFAULT_MAX_ROWS};
 
 /// Success.
 pub const LAUNCHER_OK: c_int = 0;
 /// A pointer argument was null.
 pub const LAUNCHER_ERR_NULL: c_int = 1;
-/// No model, parameter, phase or series of that name.
+/// No model, parameter, phase, series or peak of that name.
 pub const LAUNCHER_ERR_UNKNOWN_NAME: c_int = 2;
 /// An array of the wrong length, or an index out of range.
 pub const LAUNCHER_ERR_LENGTH: c_int = 3;
-/// A value out of range, or a string that is not UTF-8.
+/// A value out of range (a parameter outside its declared bounds, an
+/// option, a run with more rows than allowed), a spec that does not
+/// derive, or a string that is not UTF-8.
 pub const LAUNCHER_ERR_INVALID: c_int = 4;
 /// The equilibrium, an evaluation or the integration failed.
 pub const LAUNCHER_ERR_NUMERIC: c_int = 5;
@@ -77,55 +88,79 @@ pub struct LauncherLaunchOptions {
     pub free_time: f64,
     /// Longest wait for the last phase \[s\].
     pub max_time: f64,
+    /// Most rows the run may keep in memory.
+    pub max_rows: usize,
 }
 
-impl From<LaunchOptions> for LauncherLaunchOptions {
-    fn from(o: LaunchOptions) -> Self {
+impl Default for LauncherLaunchOptions {
+    /// The scenario's defaults ([`Scenario::default`]), and
+    /// [`DEFAULT_MAX_ROWS`].
+    fn default() -> Self {
+        let sc = Scenario::default();
+        let (rtol, atol) = match sc.method {
+            Method::Dopri5 { rtol, atol } => (rtol, atol),
+            Method::Rk4 { .. } => (Method::DEFAULT_RTOL, Method::DEFAULT_ATOL),
+        };
+        let (free_time, max_time) = match EndRule::default() {
+            EndRule::FreeTime { free, max_time } => (free, max_time),
+            EndRule::At(t) => (t, t),
+        };
         Self {
-            rtol: o.rtol,
-            atol: o.atol,
-            output_dt: o.output_dt,
-            free_time: o.free_time,
-            max_time: o.max_time,
+            rtol,
+            atol,
+            output_dt: sc.output_dt,
+            free_time,
+            max_time,
+            max_rows: DEFAULT_MAX_ROWS,
         }
     }
 }
 
-impl From<LauncherLaunchOptions> for LaunchOptions {
-    fn from(o: LauncherLaunchOptions) -> Self {
-        Self {
-            rtol: o.rtol,
-            atol: o.atol,
-            output_dt: o.output_dt,
-            free_time: o.free_time,
-            max_time: o.max_time,
+impl LauncherLaunchOptions {
+    /// The scenario of these options (the model's current parameters, from
+    /// rest).
+    pub fn scenario(&self) -> Scenario {
+        Scenario {
+            method: Method::Dopri5 {
+                rtol: self.rtol,
+                atol: self.atol,
+            },
+            output_dt: self.output_dt,
+            end: EndRule::FreeTime {
+                free: self.free_time,
+                max_time: self.max_time,
+            },
+            ..Scenario::default()
         }
     }
 }
 
-/// The summary of a run.
+/// Numbers of the summary of a run, each the value of `summary.json` of
+/// the same name (`launcher_run_summary_json` gives the whole document).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LauncherSummary {
-    /// End time \[s\].
+    /// `run.t_end` \[s\].
     pub t_end: f64,
-    /// Time the model entered its last phase \[s\] (NaN if it did not).
+    /// `run.t_transition` \[s\]: when the model entered its last phase
+    /// (NaN if it did not).
     pub t_transition: f64,
-    /// Index of the event that entered it (`SIZE_MAX` if none).
+    /// Index in the model's events of the event that entered it (`exit`
+    /// in the document; `SIZE_MAX` if none).
     pub transition_event: usize,
-    /// Rows recorded.
+    /// `run.rows`: rows recorded.
     pub n_rows: usize,
-    /// Events that fired.
+    /// Length of `events`: events that fired.
     pub n_events: usize,
-    /// Accepted steps.
+    /// `integrator.stats.steps`: accepted steps.
     pub steps: usize,
-    /// Rejected steps.
+    /// `integrator.stats.rejected_steps`.
     pub rejected_steps: usize,
-    /// Evaluations of `A` and `S`.
+    /// `integrator.stats.rhs_evaluations`: evaluations of `A` and `S`.
     pub rhs_evaluations: usize,
 }
 
-/// Extremes of one series of a run.
+/// Extremes of one series of a run: an entry of `peaks` in `summary.json`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LauncherPeak {
@@ -145,7 +180,8 @@ pub struct LauncherPeak {
     pub t_max: f64,
 }
 
-/// An event that fired during a run.
+/// An event that fired during a run (an entry of `events` in
+/// `summary.json`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LauncherEvent {
@@ -163,7 +199,7 @@ pub struct LauncherEvent {
 
 /// An instance of a model (`launcher_model` in C).
 pub struct LauncherModel {
-    inner: Box<dyn DynModel>,
+    model: Model,
     /// NUL-terminated names, per kind, for `launcher_model_name_of`.
     names: [Vec<CString>; 5],
 }
@@ -171,6 +207,9 @@ pub struct LauncherModel {
 /// The result of a launch (`launcher_run` in C).
 pub struct LauncherRun {
     launch: Launch,
+    summary: LauncherSummary,
+    peaks: Peaks,
+    json: CString,
     event_names: Vec<CString>,
 }
 
@@ -194,15 +233,19 @@ impl CError {
 
 impl From<Error> for CError {
     fn from(e: Error) -> Self {
-        let code = match e {
-            Error::UnknownModel { .. }
-            | Error::UnknownParameter { .. }
-            | Error::UnknownSeries { .. } => LAUNCHER_ERR_UNKNOWN_NAME,
-            Error::Length { .. } => LAUNCHER_ERR_LENGTH,
-            Error::Invalid { .. } | Error::Spec(_) => LAUNCHER_ERR_INVALID,
-            Error::Equilibrium { .. } | Error::Numeric(_) => LAUNCHER_ERR_NUMERIC,
+        let code = match e.kind() {
+            ErrorKind::UnknownName => LAUNCHER_ERR_UNKNOWN_NAME,
+            ErrorKind::Length => LAUNCHER_ERR_LENGTH,
+            ErrorKind::Invalid => LAUNCHER_ERR_INVALID,
+            ErrorKind::Numeric => LAUNCHER_ERR_NUMERIC,
         };
         Self::new(code, e.to_string())
+    }
+}
+
+impl From<launcher::core::ParamError> for CError {
+    fn from(e: launcher::core::ParamError) -> Self {
+        Error::from(e).into()
     }
 }
 
@@ -215,7 +258,7 @@ thread_local! {
 
 /// Records `message` as the last error of this thread.
 fn set_last_error(message: &str) {
-    let c = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    let c = c_string(message);
     LAST_ERROR.with(|e| *e.borrow_mut() = c);
 }
 
@@ -225,10 +268,13 @@ fn last_error_ptr() -> *const c_char {
     LAST_ERROR.with(|e| e.borrow().as_ptr())
 }
 
+/// `s` as a C string (a NUL inside becomes a space).
+fn c_string(s: &str) -> CString {
+    CString::new(s.replace('\0', " ")).unwrap_or_default()
+}
+
 fn c_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<CString> {
-    names
-        .map(|n| CString::new(n.replace('\0', " ")).unwrap_or_default())
-        .collect()
+    names.map(c_string).collect()
 }
 
 /// Names of the built-in models, NUL-terminated.
@@ -238,31 +284,33 @@ fn model_names() -> &'static [CString] {
 }
 
 impl LauncherModel {
-    fn new(name: &str) -> CResult<Self> {
-        Ok(Self::of(launcher_embed::builtin(name)?))
+    /// The built-in model `name`, or the model of the spec file at the
+    /// path `name`.
+    fn open(name: &str) -> CResult<Self> {
+        Ok(Self::of(launcher_embed::open(name)?))
     }
 
     /// The spec `text` derived in-process (`label` names it in errors).
     fn from_spec(text: &str, label: &str) -> CResult<Self> {
-        Ok(Self::of(launcher_embed::spec::from_source(text, label)?))
+        Ok(Self::of(launcher_embed::from_source(text, label)?))
     }
 
-    fn of(inner: Box<dyn launcher_embed::DynModel>) -> Self {
-        let info = inner.info();
+    fn of(model: Model) -> Self {
+        let info = model.info();
         let names = [
-            c_names(info.coordinates.iter().map(|c| c.name)),
-            c_names(info.outputs.iter().map(|o| o.name)),
-            c_names(info.params.iter().map(|p| p.name)),
-            c_names(info.phases.iter().map(|p| p.name)),
-            c_names(info.events.iter().map(|e| e.name)),
+            c_names(info.coordinates.iter().map(|c| c.name.as_str())),
+            c_names(info.outputs.iter().map(|o| o.name.as_str())),
+            c_names(info.params.iter().map(|p| p.name.as_str())),
+            c_names(info.phases.iter().map(|p| p.name.as_str())),
+            c_names(info.events.iter().map(|e| e.name.as_str())),
         ];
-        Self { inner, names }
+        Self { model, names }
     }
 
     fn sizes(&self) -> LauncherSizes {
-        let info = self.inner.info();
+        let info = self.model.info();
         LauncherSizes {
-            n_coordinates: self.inner.n(),
+            n_coordinates: self.model.dim(),
             n_outputs: info.outputs.len(),
             n_parameters: info.params.len(),
             n_phases: info.phases.len(),
@@ -283,124 +331,99 @@ impl LauncherModel {
         })
     }
 
-    fn param(&self, name: &str) -> CResult<f64> {
-        self.inner.param(name).ok_or_else(|| {
-            let info = self.inner.info();
-            Error::UnknownParameter {
-                model: info.name,
-                name: name.to_string(),
-                known: info
-                    .params
-                    .iter()
-                    .map(|p| p.name)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            }
-            .into()
-        })
-    }
-
     fn check_n(&self, n: usize) -> CResult<()> {
-        if n == self.inner.n() {
+        if n == self.model.dim() {
             Ok(())
         } else {
             Err(Error::Length {
                 what: "n",
-                expected: self.inner.n(),
+                expected: self.model.dim(),
                 got: n,
             }
             .into())
         }
     }
+
+    /// The launch scenario of `options` with the model's current
+    /// parameters.
+    fn launch(&mut self, options: &LauncherLaunchOptions) -> CResult<LauncherRun> {
+        let l = launcher_embed::launch(&mut self.model, &options.scenario(), options.max_rows)?;
+        Ok(LauncherRun::new(l))
+    }
 }
 
 impl LauncherRun {
     fn new(launch: Launch) -> Self {
-        let event_names = c_names(launch.events.iter().map(|e| e.name));
+        let run = &launch.run;
+        let r = report(run);
+        let exit = run.final_phase.and_then(|p| run.summary.entering(p));
+        let summary = LauncherSummary {
+            t_end: r.run.t_end,
+            t_transition: r.run.t_transition.unwrap_or(f64::NAN),
+            transition_event: exit.map_or(usize::MAX, |e| e.event.index),
+            n_rows: r.run.rows,
+            n_events: r.events.len(),
+            steps: r.integrator.stats.steps,
+            rejected_steps: r.integrator.stats.rejected_steps,
+            rhs_evaluations: r.integrator.stats.rhs_evaluations,
+        };
+        let event_names = c_names(run.summary.events.iter().map(|e| e.event.name.as_str()));
+        let json = c_string(&to_json(run));
         Self {
+            peaks: r.peaks,
             launch,
+            summary,
+            json,
             event_names,
         }
     }
 
-    fn summary(&self) -> LauncherSummary {
-        let l = &self.launch;
-        let tr = l.transition_event();
-        LauncherSummary {
-            t_end: l.t_end,
-            t_transition: tr.map_or(f64::NAN, |e| e.t),
-            transition_event: tr.map_or(usize::MAX, |e| e.index),
-            n_rows: l.rows(),
-            n_events: l.events.len(),
-            steps: l.stats.steps,
-            rejected_steps: l.stats.rejected_steps,
-            rhs_evaluations: l.stats.rhs_evaluations,
-        }
-    }
-
     fn event(&self, index: usize) -> CResult<LauncherEvent> {
-        let e = self.launch.events.get(index).ok_or_else(|| {
+        let events = &self.launch.run.summary.events;
+        let e = events.get(index).ok_or_else(|| {
             CError::new(
                 LAUNCHER_ERR_LENGTH,
-                format!(
-                    "event {index} out of range ({} fired)",
-                    self.launch.events.len()
-                ),
+                format!("event {index} out of range ({} fired)", events.len()),
             )
         })?;
         Ok(LauncherEvent {
             name: self.event_names[index].as_ptr(),
-            index: e.index,
-            t: e.t,
-            phase_before: e.phase_before,
-            phase_after: e.phase_after,
+            index: e.event.index,
+            t: e.event.t,
+            phase_before: e.event.phase_before,
+            phase_after: e.event.phase_after,
         })
     }
 
-    /// Extremes of the series `name` (a coordinate, `der(NAME)`, or an
-    /// output); with `from_rest`, coordinates and outputs are measured from
-    /// their values at rest.
-    fn peak(&self, name: &str, from_rest: bool) -> CResult<LauncherPeak> {
-        let l = &self.launch;
-        let info = l.info;
-        let peaks = l.peaks();
-        let p = if let Some(i) = info.coordinate_index(name) {
-            if from_rest {
-                peaks.coordinates_from_rest[i]
-            } else {
-                let mut p = peaks.coordinates_from_rest[i];
-                // Undo the reference: extremes of the raw coordinate.
-                let r = p.rest;
-                p.min += r;
-                p.max += r;
-                p.rest = 0.0;
-                if p.max.abs() >= p.min.abs() {
-                    p.peak_abs = p.max.abs();
-                    p.t_peak = p.t_max;
-                } else {
-                    p.peak_abs = p.min.abs();
-                    p.t_peak = p.t_min;
-                }
-                p
+    /// The peak of `name` in the group `group` of the summary's `peaks`
+    /// (`coordinates_from_rest`, `rates`, `outputs`, `outputs_from_rest`).
+    fn peak(&self, group: &str, name: &str) -> CResult<LauncherPeak> {
+        let peaks = &self.peaks;
+        let list: &[Peak] = match group {
+            "coordinates_from_rest" => &peaks.coordinates_from_rest,
+            "rates" => &peaks.rates,
+            "outputs" => &peaks.outputs,
+            "outputs_from_rest" => &peaks.outputs_from_rest,
+            _ => {
+                return Err(CError::new(
+                    LAUNCHER_ERR_UNKNOWN_NAME,
+                    format!(
+                        "unknown group of peaks `{group}` (the groups of summary.json: \
+                         coordinates_from_rest, rates, outputs, outputs_from_rest)"
+                    ),
+                ))
             }
-        } else if let Some(j) = info.output_index(name) {
-            if from_rest {
-                peaks.outputs_from_rest[j]
-            } else {
-                peaks.outputs[j]
-            }
-        } else if let Some(i) = name
-            .strip_prefix("der(")
-            .and_then(|s| s.strip_suffix(')'))
-            .and_then(|c| info.coordinate_index(c))
-        {
-            peaks.rates[i]
-        } else {
-            return Err(l.series(name).err().map_or_else(
-                || CError::new(LAUNCHER_ERR_UNKNOWN_NAME, name),
-                CError::from,
-            ));
         };
+        let p = list.iter().find(|p| p.name == name).ok_or_else(|| {
+            let known: Vec<&str> = list.iter().map(|p| p.name.as_str()).collect();
+            CError::new(
+                LAUNCHER_ERR_UNKNOWN_NAME,
+                format!(
+                    "no peak `{name}` in `{group}` (it has: {})",
+                    known.join(", ")
+                ),
+            )
+        })?;
         Ok(LauncherPeak {
             rest: p.rest,
             peak_abs: p.peak_abs,
@@ -410,6 +433,14 @@ impl LauncherRun {
             max: p.max,
             t_max: p.t_max,
         })
+    }
+
+    fn series(&self, name: &str) -> CResult<Vec<f64>> {
+        Ok(launcher_embed::series(
+            &self.launch.rows,
+            &self.launch.run.info,
+            name,
+        )?)
     }
 }
 

@@ -1,13 +1,17 @@
 //! `tests/c/launch.c`, compiled by the system's C compiler (`$CC`, or `cc`)
 //! against `include/launcher.h` and linked with the shared and the static
-//! library, prints its numbers; they must be those of the same computations
-//! in Rust, bit for bit (the same code runs).
+//! library, prints its numbers and writes the summaries of its launches;
+//! they must be those of the same computations in Rust, bit for bit (the
+//! same code runs), and the summaries the very text `launcher simulate`
+//! writes as `summary.json` ([`launcher::scenario::report::to_json`]).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use launcher_embed::{builtin, LaunchOptions};
+use launcher::scenario::report::{report, to_json};
+use launcher::scenario::{self, Scenario};
+use launcher_capi::LauncherLaunchOptions;
 
 /// Where cargo put `liblauncher_capi.{so,a}` for this test run:
 /// `target/<profile>/deps`, beside this test (`cargo test` builds them
@@ -17,13 +21,16 @@ fn lib_dir() -> PathBuf {
     exe.parent().unwrap().to_path_buf()
 }
 
+fn manifest() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
 fn compile(out: &Path, link: &[String]) {
-    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let status = Command::new(&cc)
         .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
-        .arg(manifest.join("include"))
-        .arg(manifest.join("tests/c/launch.c"))
+        .arg(manifest().join("include"))
+        .arg(manifest().join("tests/c/launch.c"))
         .arg("-o")
         .arg(out)
         .args(link)
@@ -32,8 +39,14 @@ fn compile(out: &Path, link: &[String]) {
     assert!(status.success(), "{cc} failed");
 }
 
-fn run(exe: &Path) -> String {
-    let out = Command::new(exe).output().unwrap();
+fn run(exe: &Path, out_dir: &Path) -> String {
+    let _ = std::fs::remove_dir_all(out_dir);
+    std::fs::create_dir_all(out_dir).unwrap();
+    let out = Command::new(exe)
+        .arg(manifest().join("../model-spec"))
+        .arg(out_dir)
+        .output()
+        .unwrap();
     assert!(
         out.status.success(),
         "{} failed:\n{}",
@@ -43,17 +56,35 @@ fn run(exe: &Path) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-fn parse(text: &str) -> HashMap<String, Vec<String>> {
+/// Lines `key rest...`, by key (the last line of a key wins).
+fn parse(text: &str) -> HashMap<&str, Vec<&str>> {
     text.lines()
         .map(|l| {
-            let mut w = l.split_whitespace().map(str::to_string);
+            let mut w = l.split_whitespace();
             (w.next().unwrap(), w.collect())
         })
         .collect()
 }
 
-fn floats(v: &[String]) -> Vec<f64> {
+/// The text after `key ` on the line that starts with it.
+fn line<'a>(text: &'a str, key: &str) -> &'a str {
+    let prefix = format!("{key} ");
+    text.lines()
+        .find_map(|l| l.strip_prefix(prefix.as_str()))
+        .unwrap_or_else(|| panic!("no line `{key}` in\n{text}"))
+}
+
+fn floats(v: &[&str]) -> Vec<f64> {
     v.iter().map(|s| s.parse().unwrap()).collect()
+}
+
+/// A summary without its wall time (the one number that differs between
+/// two runs of the same launch).
+fn without_wall_time(json: &str) -> String {
+    json.lines()
+        .filter(|l| !l.contains("\"wall_time_s\""))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -87,14 +118,20 @@ fn a_c_program_gets_the_numbers_of_the_rust_run() {
             "-lm".into(),
         ],
     );
-    let text = run(&dynamic);
-    assert_eq!(run(&static_), text, "static and shared library differ");
+    let out_dir = tmp.join("launch_c_summaries");
+    let text = run(&dynamic, &out_dir);
+    let static_dir = tmp.join("launch_c_summaries_static");
+    assert_eq!(
+        run(&static_, &static_dir),
+        text,
+        "static and shared library differ"
+    );
     let c = parse(&text);
     assert!(c.contains_key("done"), "{text}");
 
     // The same in Rust.
-    let mut m = builtin("launcher").unwrap();
-    let info = m.info();
+    let mut m = launcher::models::open("launcher").unwrap();
+    let info = m.shared_info().clone();
     let sizes: Vec<usize> = c["sizes"].iter().map(|s| s.parse().unwrap()).collect();
     assert_eq!(
         sizes,
@@ -110,44 +147,69 @@ fn a_c_program_gets_the_numbers_of_the_rust_run() {
     assert_eq!(c["phase_2"], ["free"]);
     m.set_param("b_cil", 2e5).unwrap();
     assert_eq!(floats(&c["b_cil"]), [2e5]);
-    m.set_phase(1).unwrap();
+    // The refusal of a negative mass is the model's own, word for word:
+    // the parameter, the value, the bound and the spec's file:line.
+    let refused = m.set_param("m_r", -66.0).unwrap_err().to_string();
+    assert_eq!(line(&text, "m_r_error"), refused);
+    assert!(refused.contains("model-spec/launcher.toml:"), "{refused}");
+    assert_eq!(floats(&c["m_r"]), [66.0], "the model keeps its value");
+
+    m.set_phase(1);
     let q = [0.004, -0.01, 0.02, 0.7, 0.03];
     let qd = [0.1, -0.2, 0.05, 12.0, -0.3];
     let (mut am, mut s, mut x) = (vec![0.0; 25], vec![0.0; 5], vec![0.0; 5]);
-    m.mass_matrix_rhs(0.05, &q, &qd, &mut am, &mut s).unwrap();
+    m.mass_matrix_rhs(0.05, &q, &qd, &mut am, &mut s);
     m.accelerations(0.05, &q, &qd, &mut x).unwrap();
     let mut out = vec![0.0; m.n_outputs()];
-    m.outputs(0.05, &q, &qd, &mut out).unwrap();
+    m.outputs(0.05, &q, &qd, &mut out);
     assert_eq!(floats(&c["A"]), am);
     assert_eq!(floats(&c["S"]), s);
     assert_eq!(floats(&c["qdd"]), x);
     assert_eq!(floats(&c["outputs"]), out);
 
-    let d = LaunchOptions::default();
+    let d = LauncherLaunchOptions::default();
     assert_eq!(
         floats(&c["options"]),
-        [d.rtol, d.atol, d.output_dt, d.free_time, d.max_time]
+        [
+            d.rtol,
+            d.atol,
+            d.output_dt,
+            d.free_time,
+            d.max_time,
+            d.max_rows as f64
+        ]
     );
-    let run = m.launch(&d).unwrap();
-    let exit = run.transition_event().unwrap();
+    let sc = d.scenario();
+    assert_eq!(sc, Scenario::default(), "the defaults are the scenario's");
+    let rows_error = line(&text, "rows_error");
+    assert!(
+        rows_error.contains("rows") && rows_error.contains("1000000 allowed"),
+        "{rows_error}"
+    );
+
+    let run = scenario::run(&mut m, &sc, &mut ()).unwrap();
+    let r = report(&run);
+    let exit = r.exit.as_ref().unwrap();
     let summary = floats(&c["summary"]);
-    assert_eq!(summary[0], run.t_end);
+    assert_eq!(summary[0], r.run.t_end);
     assert_eq!(summary[1], exit.t);
-    assert_eq!(summary[2], exit.index as f64);
-    assert_eq!(summary[3], run.rows() as f64);
-    assert_eq!(summary[4], run.events.len() as f64);
+    assert_eq!(summary[1], r.run.t_transition.unwrap());
+    assert_eq!(summary[2], info.event_index("exit").unwrap() as f64);
+    assert_eq!(summary[3], r.run.rows as f64);
+    assert_eq!(summary[4], r.events.len() as f64);
     let events: Vec<&str> = text.lines().filter(|l| l.starts_with("event ")).collect();
     assert_eq!(events.len(), 2);
-    for (line, e) in events.iter().zip(&run.events) {
-        let w: Vec<&str> = line.split_whitespace().collect();
+    for (l, e) in events.iter().zip(&r.events) {
+        let w: Vec<&str> = l.split_whitespace().collect();
         assert_eq!(w[1], e.name);
         assert_eq!(w[2].parse::<f64>().unwrap(), e.t);
-        assert_eq!(
-            w[3..],
-            [e.phase_before.to_string(), e.phase_after.to_string()]
-        );
+        let phase = |p: &str| info.phase_index(p).unwrap().to_string();
+        assert_eq!(w[3..], [phase(&e.phase_before), phase(&e.phase_after)]);
     }
-    let peaks = run.peaks();
+    let peak = |group: &[launcher::scenario::results::Peak], name: &str| {
+        let p = group.iter().find(|p| p.name == name).unwrap();
+        vec![p.rest, p.peak_abs, p.t_peak]
+    };
     let peak_lines: HashMap<&str, Vec<f64>> = text
         .lines()
         .filter_map(|l| l.strip_prefix("peak "))
@@ -157,16 +219,15 @@ fn a_c_program_gets_the_numbers_of_the_rust_run() {
             (name, w.map(|v| v.parse().unwrap()).collect())
         })
         .collect();
-    let z = peaks.coordinates_from_rest[0];
-    assert_eq!(peak_lines["z_C"], [z.rest, z.peak_abs, z.t_peak]);
-    let u = peaks.coordinates_from_rest[4];
-    assert_eq!(peak_lines["u"], [u.rest, u.peak_abs, u.t_peak]);
-    let j = info.output_index("load_21").unwrap();
-    let l21 = peaks.outputs_from_rest[j];
-    assert_eq!(peak_lines["load_21"], [l21.rest, l21.peak_abs, l21.t_peak]);
+    let p = &r.peaks;
+    assert_eq!(peak_lines["z_C"], peak(&p.coordinates_from_rest, "z_C"));
+    assert_eq!(peak_lines["u"], peak(&p.coordinates_from_rest, "u"));
+    assert_eq!(peak_lines["load_21"], peak(&p.outputs_from_rest, "load_21"));
+    assert_eq!(peak_lines["der(xi)"], peak(&p.rates, "xi"));
     // The C program's own peak over the series equals the summary's.
-    assert_eq!(floats(&c["series_peak_u"]), [u.peak_abs, u.t_peak]);
-    assert_eq!(floats(&c["rest"]), run.rest);
+    let u = peak(&p.coordinates_from_rest, "u");
+    assert_eq!(floats(&c["series_peak_u"]), u[1..]);
+    assert_eq!(floats(&c["rest"]), run.rest.q);
     assert_eq!(c["phase_after_run"], ["2"]);
 
     // The spec derived at run time: A = m, S = -k x - c x' at k = 80.
@@ -182,4 +243,65 @@ fn a_c_program_gets_the_numbers_of_the_rust_run() {
         ["located"],
         "the error names the label, line and column"
     );
+}
+
+/// The every-door check of the C interface: `launcher` and
+/// `launcher_burst`, built in, from their spec text and from their spec
+/// file, launched with the defaults, give the summary that `launcher
+/// simulate` writes for the built-in model, to the last bit (its wall time
+/// aside); the burst fires its eight events and ends where the program
+/// before the refactor ended it.
+#[test]
+fn the_c_summaries_are_the_programs_summary_json() {
+    let dir = lib_dir();
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let exe = tmp.join("launch_every_door");
+    compile(
+        &exe,
+        &[
+            format!("-L{}", dir.display()),
+            "-llauncher_capi".into(),
+            format!("-Wl,-rpath,{}", dir.display()),
+            "-lm".into(),
+        ],
+    );
+    let out_dir = tmp.join("launch_c_every_door");
+    let text = run(&exe, &out_dir);
+    for name in ["launcher", "launcher_burst"] {
+        let mut m = launcher::models::open(name).unwrap();
+        let run = scenario::run(&mut m, &Scenario::default(), &mut ()).unwrap();
+        let want = without_wall_time(&to_json(&run));
+        let r = report(&run);
+        for door in ["builtin", "spec", "path"] {
+            let file = out_dir.join(format!("{name}_{door}.json"));
+            let got = std::fs::read_to_string(&file).unwrap();
+            assert_eq!(without_wall_time(&got), want, "{}", file.display());
+            let key = format!("{name}_{door}");
+            let nums = floats(
+                &line(&text, &format!("launch {key}"))
+                    .split_whitespace()
+                    .collect::<Vec<_>>(),
+            );
+            assert_eq!(nums[0], r.run.t_end, "{key}");
+            assert_eq!(nums[1], r.run.t_transition.unwrap(), "{key}");
+            assert_eq!(nums[3], r.run.rows as f64, "{key}");
+            assert_eq!(nums[4], r.events.len() as f64, "{key}");
+            assert_eq!(nums[5], r.integrator.stats.steps as f64, "{key}");
+            let events: Vec<(&str, f64)> = text
+                .lines()
+                .filter_map(|l| l.strip_prefix(&format!("launch_event {key} ")))
+                .map(|l| {
+                    let (n, t) = l.split_once(' ').unwrap();
+                    (n, t.parse().unwrap())
+                })
+                .collect();
+            let want: Vec<(&str, f64)> = r.events.iter().map(|e| (e.name.as_str(), e.t)).collect();
+            assert_eq!(events, want, "{key}");
+        }
+        if name == "launcher_burst" {
+            assert_eq!(r.events.len(), 8);
+            assert_eq!(r.run.t_end, 2.6152562869255567);
+            assert_eq!(r.exit.as_ref().unwrap().event, "exit_4");
+        }
+    }
 }
