@@ -1,20 +1,29 @@
-//! `import launcher`: the generated models and the launch scenario for
-//! Python, with numpy arrays.
+//! `import launcher`: the models and the launch scenario for Python, with
+//! numpy arrays.
 //!
 //! ```python
 //! import launcher
 //! launcher.models()                      # ['cart_pole', ..., 'launcher', ...]
 //! run = launcher.launch("launcher", b_cil=2e5, m_r=60)
 //! run.time, run["tip_deflection"]        # numpy arrays
-//! run.summary["transition"]["t"]         # exit time [s]
-//! m = launcher.Model("launcher")
+//! run.summary["exit"]["t"]               # exit time [s], as in summary.json
+//! m = launcher.Model("launcher")         # or a spec: Model("my_model.toml")
+//! m["m_r"] = -66.0                       # ValueError: the bound and the spec's line
 //! A, S = m.mass_matrix_rhs(q, qd, t=0.0)
 //! ```
 //!
-//! Everything goes through `launcher_embed`: the model as a
-//! `DynModel`, the launch as `DynModel::launch`.
+//! A `Model` is the library's one model object (`launcher::core::Model`),
+//! a launch is the library's one scenario (`launcher::scenario::run`), and
+//! `Run.summary` is the document `launcher simulate` writes as
+//! `summary.json` (`launcher::scenario::report::to_json`), read by
+//! Python's `json`: the same names and values. Opening models, the length
+//! checks and the bounded rows are `launcher_embed`'s, shared with the C
+//! interface and the FMU.
 
-use launcher_embed::{builtin, builtin_names, DynModel, Error, Launch, LaunchOptions, Peak};
+use launcher::core::Model as CoreModel;
+use launcher::scenario::report::to_json;
+use launcher::scenario::{EndRule, Method, Scenario};
+use launcher_embed::{eval, Error, ErrorKind, Launch, DEFAULT_MAX_ROWS};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -25,50 +34,32 @@ type Pair1<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 /// A matrix and a vector, as numpy arrays.
 type Pair2<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
 
-/// The Python exception for an error of the model or the run.
-fn py_err(e: Error) -> PyErr {
-    match e {
-        Error::UnknownModel { .. }
-        | Error::UnknownParameter { .. }
-        | Error::UnknownSeries { .. } => PyKeyError::new_err(e.to_string()),
-        Error::Length { .. } | Error::Invalid { .. } | Error::Spec(_) => {
-            PyValueError::new_err(e.to_string())
-        }
-        Error::Equilibrium { .. } | Error::Numeric(_) => PyRuntimeError::new_err(e.to_string()),
+/// The Python exception for an error of the model or the run: KeyError for
+/// a name that does not exist, ValueError for a value refused (a
+/// parameter outside its declared bounds, an option, a run whose rows
+/// would not fit) or an array of the wrong length, RuntimeError for an
+/// equilibrium or an integration that failed.
+fn py_err(e: impl Into<Error>) -> PyErr {
+    let e = e.into();
+    match e.kind() {
+        ErrorKind::UnknownName => PyKeyError::new_err(e.to_string()),
+        ErrorKind::Length | ErrorKind::Invalid => PyValueError::new_err(e.to_string()),
+        ErrorKind::Numeric => PyRuntimeError::new_err(e.to_string()),
     }
 }
 
 /// Names of the built-in models.
 #[pyfunction]
 fn models() -> Vec<&'static str> {
-    builtin_names().to_vec()
+    launcher_embed::builtin_names().to_vec()
 }
 
-/// A model: parameters, phases, and its equations `A(q) q'' = S(q, q', t)`
-/// evaluated at any state.
+/// A model: parameters (checked against the bounds its spec declares),
+/// phases, and its equations `A(q) q'' = S(q, q', t)` evaluated at any
+/// state.
 #[pyclass(module = "launcher")]
 struct Model {
-    inner: Box<dyn DynModel>,
-}
-
-impl Model {
-    fn vec(&self, what: &'static str, v: Vec<f64>) -> PyResult<Vec<f64>> {
-        if v.len() == self.inner.n() {
-            Ok(v)
-        } else {
-            Err(py_err(Error::Length {
-                what,
-                expected: self.inner.n(),
-                got: v.len(),
-            }))
-        }
-    }
-    fn set_all(&mut self, params: &[(String, f64)]) -> PyResult<()> {
-        for (name, value) in params {
-            self.inner.set_param(name, *value).map_err(py_err)?;
-        }
-        Ok(())
-    }
+    inner: CoreModel,
 }
 
 /// The `(name, value)` items of a dict of parameters, in order.
@@ -86,9 +77,9 @@ fn pairs(d: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, f64)>> {
 }
 
 /// `{name: value}` of `names` and `values`.
-fn named<'py>(
+fn named<'py, 'a>(
     py: Python<'py>,
-    names: impl Iterator<Item = &'static str>,
+    names: impl Iterator<Item = &'a str>,
     values: &[f64],
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -98,14 +89,69 @@ fn named<'py>(
     Ok(d)
 }
 
+/// The launch options of the Python API as the scenario's (the defaults
+/// are the scenario's own: `launcher simulate`'s).
+struct Options {
+    free_time: Option<f64>,
+    max_time: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    output_dt: Option<f64>,
+    max_rows: Option<usize>,
+}
+
+impl Options {
+    fn scenario(&self, settings: Vec<(String, f64)>) -> Scenario {
+        let d = Scenario::default();
+        let method = match (self.rtol, self.atol, d.method) {
+            (None, None, m) => m,
+            (rtol, atol, _) => Method::Dopri5 {
+                rtol: rtol.unwrap_or(Method::DEFAULT_RTOL),
+                atol: atol.unwrap_or(Method::DEFAULT_ATOL),
+            },
+        };
+        let end = match d.end {
+            EndRule::FreeTime { free, max_time } => EndRule::FreeTime {
+                free: self.free_time.unwrap_or(free),
+                max_time: self.max_time.unwrap_or(max_time),
+            },
+            end => end,
+        };
+        Scenario {
+            settings,
+            method,
+            output_dt: self.output_dt.unwrap_or(d.output_dt),
+            end,
+            ..d
+        }
+    }
+
+    /// Runs the scenario on `model` without holding the GIL.
+    fn launch(
+        &self,
+        py: Python<'_>,
+        model: &mut CoreModel,
+        settings: Vec<(String, f64)>,
+    ) -> PyResult<Run> {
+        let sc = self.scenario(settings);
+        let max_rows = self.max_rows.unwrap_or(DEFAULT_MAX_ROWS);
+        let l = py
+            .detach(|| launcher_embed::launch(model, &sc, max_rows))
+            .map_err(py_err)?;
+        Run::new(py, l)
+    }
+}
+
 #[pymethods]
 impl Model {
-    /// A fresh built-in model (default parameters, first phase).
+    /// A fresh model (default parameters, first phase): the built-in model
+    /// `name`, or, if `name` is a path (it ends in `.toml` or holds a
+    /// `/`), the model of that spec file, derived in-process.
     #[new]
     #[pyo3(signature = (name = "launcher"))]
     fn new(name: &str) -> PyResult<Self> {
         Ok(Self {
-            inner: builtin(name).map_err(py_err)?,
+            inner: launcher_embed::open(name).map_err(py_err)?,
         })
     }
 
@@ -115,9 +161,9 @@ impl Model {
     /// `file:line:col: message`.
     #[staticmethod]
     fn from_spec(path: std::path::PathBuf) -> PyResult<Self> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| PyValueError::new_err(format!("cannot read `{}`: {e}", path.display())))?;
-        Self::from_source(&text, &path.display().to_string())
+        Ok(Self {
+            inner: launcher_embed::load(&path).map_err(py_err)?,
+        })
     }
 
     /// The model of the spec `text`, derived in-process; `label` names the
@@ -127,37 +173,37 @@ impl Model {
     #[pyo3(signature = (text, label = "spec.toml"))]
     fn from_source(text: &str, label: &str) -> PyResult<Self> {
         Ok(Self {
-            inner: launcher_embed::spec::from_source(text, label).map_err(py_err)?,
+            inner: launcher_embed::from_source(text, label).map_err(py_err)?,
         })
     }
 
     /// Model name.
     #[getter]
-    fn name(&self) -> &'static str {
-        self.inner.info().name
+    fn name(&self) -> String {
+        self.inner.name().to_string()
     }
 
     /// One-line description.
     #[getter]
-    fn description(&self) -> &'static str {
-        self.inner.info().description
+    fn description(&self) -> String {
+        self.inner.info().description.clone()
     }
 
     /// Number of generalized coordinates.
     #[getter]
     fn n(&self) -> usize {
-        self.inner.n()
+        self.inner.dim()
     }
 
     /// The coordinates: name, unit, description.
     #[getter]
     fn coordinates<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for c in self.inner.info().coordinates {
+        for c in &self.inner.info().coordinates {
             let d = PyDict::new(py);
-            d.set_item("name", c.name)?;
-            d.set_item("unit", c.unit)?;
-            d.set_item("description", c.description)?;
+            d.set_item("name", &c.name)?;
+            d.set_item("unit", &c.unit)?;
+            d.set_item("description", &c.description)?;
             l.append(d)?;
         }
         Ok(l)
@@ -167,43 +213,53 @@ impl Model {
     #[getter]
     fn outputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for o in self.inner.info().outputs {
+        for o in &self.inner.info().outputs {
             let d = PyDict::new(py);
-            d.set_item("name", o.name)?;
-            d.set_item("unit", o.unit)?;
-            d.set_item("description", o.description)?;
+            d.set_item("name", &o.name)?;
+            d.set_item("unit", &o.unit)?;
+            d.set_item("description", &o.description)?;
             l.append(d)?;
         }
         Ok(l)
     }
 
-    /// The phases: name, description, frozen coordinates.
+    /// The phases: name, description, frozen coordinates, group.
     #[getter]
     fn phases<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let info = self.inner.info();
         let l = PyList::empty(py);
-        for p in info.phases {
+        for p in &info.phases {
             let d = PyDict::new(py);
-            d.set_item("name", p.name)?;
-            d.set_item("description", p.description)?;
-            let frozen: Vec<&str> = p.frozen.iter().map(|&i| info.coordinates[i].name).collect();
+            d.set_item("name", &p.name)?;
+            d.set_item("description", &p.description)?;
+            let frozen: Vec<&str> = p.frozen.iter().map(|&i| info.coordinate_name(i)).collect();
             d.set_item("frozen", frozen)?;
+            d.set_item("group", p.group)?;
             l.append(d)?;
         }
         Ok(l)
     }
 
-    /// The parameters: name, value, default, unit, description.
+    /// The parameters: name, value, default, unit, description, and the
+    /// bounds the spec declares (min, max, positive; None or False for
+    /// none) with the line of the declaration.
     #[getter]
     fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for p in self.inner.info().params {
+        for (p, v) in self.inner.info().params.iter().zip(self.inner.params()) {
+            if p.switch_of.is_some() {
+                continue;
+            }
             let d = PyDict::new(py);
-            d.set_item("name", p.name)?;
-            d.set_item("value", self.inner.param(p.name))?;
+            d.set_item("name", &p.name)?;
+            d.set_item("value", v)?;
             d.set_item("default", p.default)?;
-            d.set_item("unit", p.unit)?;
-            d.set_item("description", p.description)?;
+            d.set_item("unit", &p.unit)?;
+            d.set_item("description", &p.description)?;
+            d.set_item("min", p.bounds.min)?;
+            d.set_item("max", p.bounds.max)?;
+            d.set_item("positive", p.bounds.positive)?;
+            d.set_item("line", p.line)?;
             l.append(d)?;
         }
         Ok(l)
@@ -211,84 +267,63 @@ impl Model {
 
     /// The value of parameter `name`.
     fn __getitem__(&self, name: &str) -> PyResult<f64> {
-        self.inner.param(name).ok_or_else(|| {
-            py_err(Error::UnknownParameter {
-                model: self.inner.info().name,
-                name: name.to_string(),
-                known: self
-                    .inner
-                    .info()
-                    .params
-                    .iter()
-                    .map(|p| p.name)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
-        })
+        eval::param(&self.inner, name).map_err(py_err)
     }
 
-    /// Sets parameter `name`.
+    /// Sets parameter `name`; a value outside the bounds the spec declares
+    /// raises ValueError naming the bound and the spec's file:line, and
+    /// changes nothing.
     fn __setitem__(&mut self, name: &str, value: f64) -> PyResult<()> {
         self.inner.set_param(name, value).map_err(py_err)
     }
 
-    /// Sets parameters by keyword: `m.set(b_cil=2e5, m_r=60)`.
+    /// Sets parameters by keyword: `m.set(b_cil=2e5, m_r=60)`; all are
+    /// checked first, and if one is refused none is set.
     #[pyo3(signature = (**params))]
     fn set(&mut self, params: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
-        self.set_all(&pairs(params)?)
+        let values = pairs(params)?;
+        self.inner
+            .set_params(values.iter().map(|(n, v)| (n.as_str(), *v)))
+            .map_err(py_err)
     }
 
     /// The current phase (its name); set it by name or index.
     #[getter]
-    fn get_phase(&self) -> &'static str {
-        let info = self.inner.info();
-        info.phases
-            .get(self.inner.phase())
-            .map_or("main", |p| p.name)
+    fn get_phase(&self) -> String {
+        self.inner.info().phase_name(self.inner.phase()).to_string()
     }
 
     #[setter]
     fn set_phase(&mut self, phase: &Bound<'_, PyAny>) -> PyResult<()> {
-        let info = self.inner.info();
-        let index = if let Ok(i) = phase.extract::<usize>() {
-            i
-        } else {
-            let name: String = phase.extract()?;
-            info.phase_index(&name).ok_or_else(|| {
-                let known: Vec<&str> = info.phases.iter().map(|p| p.name).collect();
-                PyKeyError::new_err(format!(
-                    "unknown phase `{name}` (the model has: {})",
-                    known.join(", ")
-                ))
-            })?
+        let index = match phase.extract::<usize>() {
+            Ok(i) => i,
+            Err(_) => {
+                let name: String = phase.extract()?;
+                eval::phase_index(&self.inner, &name).map_err(py_err)?
+            }
         };
-        self.inner.set_phase(index).map_err(py_err)
+        eval::set_phase(&mut self.inner, index).map_err(py_err)
     }
 
     /// The spec's initial guess of the coordinates and its initial rates.
-    fn initial_state<'py>(&self, py: Python<'py>) -> PyResult<Pair1<'py>> {
-        let n = self.inner.n();
-        let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-        self.inner.initial_state(&mut q, &mut qd).map_err(py_err)?;
-        Ok((PyArray1::from_vec(py, q), PyArray1::from_vec(py, qd)))
+    fn initial_state<'py>(&self, py: Python<'py>) -> Pair1<'py> {
+        let (q, qd) = self.inner.initial_state();
+        (PyArray1::from_vec(py, q), PyArray1::from_vec(py, qd))
     }
 
     /// Mass matrix `A` (n x n) and right-hand side `S` (n) at `(t, q, q')`
     /// in the current phase.
     #[pyo3(signature = (q, qd, t = 0.0))]
     fn mass_matrix_rhs<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q: Vec<f64>,
         qd: Vec<f64>,
         t: f64,
     ) -> PyResult<Pair2<'py>> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
-        let n = self.inner.n();
+        let n = self.inner.dim();
         let (mut a, mut s) = (vec![0.0; n * n], vec![0.0; n]);
-        self.inner
-            .mass_matrix_rhs(t, &q, &qd, &mut a, &mut s)
-            .map_err(py_err)?;
+        eval::mass_matrix_rhs(&mut self.inner, t, &q, &qd, &mut a, &mut s).map_err(py_err)?;
         Ok((
             PyArray1::from_vec(py, a).reshape([n, n])?,
             PyArray1::from_vec(py, s),
@@ -298,101 +333,92 @@ impl Model {
     /// Accelerations `q''` from `A q'' = S`.
     #[pyo3(signature = (q, qd, t = 0.0))]
     fn accelerations<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q: Vec<f64>,
         qd: Vec<f64>,
         t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
-        let mut x = vec![0.0; self.inner.n()];
-        self.inner
-            .accelerations(t, &q, &qd, &mut x)
-            .map_err(py_err)?;
+        let mut x = vec![0.0; self.inner.dim()];
+        eval::accelerations(&mut self.inner, t, &q, &qd, &mut x).map_err(py_err)?;
         Ok(PyArray1::from_vec(py, x))
     }
 
     /// The outputs at `(t, q, q')`, by name.
     #[pyo3(signature = (q, qd, t = 0.0))]
     fn outputs_at<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q: Vec<f64>,
         qd: Vec<f64>,
         t: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
         let mut out = vec![0.0; self.inner.n_outputs()];
-        self.inner.outputs(t, &q, &qd, &mut out).map_err(py_err)?;
-        named(py, self.inner.info().outputs.iter().map(|o| o.name), &out)
+        eval::outputs(&mut self.inner, t, &q, &qd, &mut out).map_err(py_err)?;
+        let info = self.inner.info();
+        named(py, info.outputs.iter().map(|o| o.name.as_str()), &out)
     }
 
     /// The event functions at `(t, q, q')`, by name.
     #[pyo3(signature = (q, qd, t = 0.0))]
     fn events_at<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q: Vec<f64>,
         qd: Vec<f64>,
         t: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
         let mut out = vec![0.0; self.inner.n_events()];
-        self.inner.events(t, &q, &qd, &mut out).map_err(py_err)?;
-        named(py, self.inner.info().events.iter().map(|e| e.name), &out)
+        eval::events(&mut self.inner, t, &q, &qd, &mut out).map_err(py_err)?;
+        let info = self.inner.info();
+        named(py, info.events.iter().map(|e| e.name.as_str()), &out)
     }
 
     /// Kinetic and potential energy `(T, V)`.
     #[pyo3(signature = (q, qd, t = 0.0))]
-    fn energies(&self, q: Vec<f64>, qd: Vec<f64>, t: f64) -> PyResult<(f64, f64)> {
-        let (q, qd) = (self.vec("q", q)?, self.vec("qd", qd)?);
-        self.inner.energies(t, &q, &qd).map_err(py_err)
+    fn energies(&mut self, q: Vec<f64>, qd: Vec<f64>, t: f64) -> PyResult<(f64, f64)> {
+        eval::energies(&mut self.inner, t, &q, &qd).map_err(py_err)
     }
 
     /// Static equilibrium in the current phase (from the spec's initial
-    /// guess unless `q_guess` is given).
+    /// guess unless `q_guess` is given), found as the launch finds its
+    /// rest state.
     #[pyo3(signature = (q_guess = None, t = 0.0))]
     fn equilibrium<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         q_guess: Option<Vec<f64>>,
         t: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.inner.n();
-        let guess = match q_guess {
-            Some(g) => self.vec("q_guess", g)?,
-            None => {
-                let (mut q, mut qd) = (vec![0.0; n], vec![0.0; n]);
-                self.inner.initial_state(&mut q, &mut qd).map_err(py_err)?;
-                q
-            }
-        };
-        let mut q = vec![0.0; n];
-        self.inner.equilibrium(t, &guess, &mut q).map_err(py_err)?;
+        let guess = q_guess.unwrap_or_else(|| self.inner.initial_state().0);
+        let mut q = vec![0.0; self.inner.dim()];
+        eval::equilibrium(&mut self.inner, t, &guess, &mut q).map_err(py_err)?;
         Ok(PyArray1::from_vec(py, q))
     }
 
-    /// Runs the launch scenario with the current parameters (see
-    /// `launcher.launch`).
-    #[pyo3(signature = (*, free_time = 1.0, rtol = 1e-9, atol = 1e-12, output_dt = 1e-3, max_time = 60.0))]
+    /// Runs the launch scenario of `launcher simulate` with the current
+    /// parameters (see `launcher.launch`); the model is left in the phase
+    /// the run ended in.
+    #[pyo3(signature = (*, free_time = None, rtol = None, atol = None, output_dt = None, max_time = None, max_rows = None))]
     fn launch(
         &mut self,
         py: Python<'_>,
-        free_time: f64,
-        rtol: f64,
-        atol: f64,
-        output_dt: f64,
-        max_time: f64,
+        free_time: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        output_dt: Option<f64>,
+        max_time: Option<f64>,
+        max_rows: Option<usize>,
     ) -> PyResult<Run> {
-        let opts = LaunchOptions {
+        let options = Options {
+            free_time,
+            max_time,
             rtol,
             atol,
             output_dt,
-            free_time,
-            max_time,
+            max_rows,
         };
-        let run = py.detach(|| self.inner.launch(&opts)).map_err(py_err)?;
-        Run::new(py, run)
+        options.launch(py, &mut self.inner, Vec::new())
     }
 
     fn __repr__(&self) -> String {
@@ -400,14 +426,18 @@ impl Model {
         format!(
             "launcher.Model({:?}: {} coordinates, {} parameters, phases {:?})",
             info.name,
-            self.inner.n(),
+            self.inner.dim(),
             info.params.len(),
-            info.phases.iter().map(|p| p.name).collect::<Vec<_>>()
+            info.phases
+                .iter()
+                .map(|p| p.name.as_str())
+                .collect::<Vec<_>>()
         )
     }
 }
 
-/// The result of a launch: time series as numpy arrays and a summary dict.
+/// The result of a launch: time series as numpy arrays and the summary,
+/// the document `launcher simulate` writes as `summary.json`.
 #[pyclass(module = "launcher")]
 struct Run {
     /// Time of each row [s].
@@ -431,127 +461,51 @@ struct Run {
     /// `{name: array}` of the outputs.
     #[pyo3(get)]
     outputs: Py<PyDict>,
-    /// Events, end, rest state, frequencies, peaks, counters.
+    /// The document of `summary.json` as a dict: model, parameters, rest,
+    /// start, natural frequencies, run, events, exit, peaks, integrator,
+    /// columns.
     #[pyo3(get)]
-    summary: Py<PyDict>,
+    summary: Py<PyAny>,
+    /// The same document as the text `launcher simulate` writes.
+    #[pyo3(get)]
+    json: String,
     launch: Launch,
 }
 
-fn peak_dict<'py>(py: Python<'py>, p: &Peak) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("peak_abs", p.peak_abs)?;
-    d.set_item("t_peak", p.t_peak)?;
-    d.set_item("min", p.min)?;
-    d.set_item("t_min", p.t_min)?;
-    d.set_item("max", p.max)?;
-    d.set_item("t_max", p.t_max)?;
-    d.set_item("rest", p.rest)?;
-    Ok(d)
-}
-
 impl Run {
-    fn new(py: Python<'_>, run: Launch) -> PyResult<Self> {
-        let info = run.info;
-        let (rows, n) = (run.rows(), run.n());
+    fn new(py: Python<'_>, launch: Launch) -> PyResult<Self> {
+        let rows = &launch.rows;
+        let info = launch.run.info.clone();
+        let (len, n) = (rows.len(), info.dim());
         let array = |v: Vec<f64>| PyArray1::from_vec(py, v);
-        let series = |names: Vec<&'static str>, f: &dyn Fn(usize) -> Vec<f64>| {
+        let series = |names: Vec<&str>, f: &dyn Fn(usize) -> Vec<f64>| {
             let d = PyDict::new(py);
             for (i, name) in names.into_iter().enumerate() {
                 d.set_item(name, array(f(i)))?;
             }
             Ok::<_, PyErr>(d.unbind())
         };
-        let coord_names: Vec<&str> = info.coordinates.iter().map(|c| c.name).collect();
-        let output_names: Vec<&str> = info.outputs.iter().map(|o| o.name).collect();
-        let coordinates = series(coord_names.clone(), &|i| run.coordinate(i).collect())?;
-        let rates = series(coord_names.clone(), &|i| run.rate(i).collect())?;
-        let outputs = series(output_names.clone(), &|j| run.output(j).collect())?;
-
-        let s = PyDict::new(py);
-        s.set_item("model", info.name)?;
-        s.set_item("t_end", run.t_end)?;
-        s.set_item("end_rule", &run.end_rule)?;
-        s.set_item("warnings", &run.warnings)?;
-        let params = PyDict::new(py);
-        for (name, v) in &run.params {
-            params.set_item(name, v)?;
-        }
-        s.set_item("params", params)?;
-        s.set_item("rest", named(py, coord_names.iter().copied(), &run.rest)?)?;
-        s.set_item("rest_residual", run.rest_residual)?;
-        s.set_item(
-            "rest_outputs",
-            named(py, output_names.iter().copied(), &run.rest_outputs)?,
-        )?;
-        match &run.frequencies_hz {
-            Ok(f) => s.set_item("frequencies_hz", f)?,
-            Err(e) => s.set_item("frequencies_hz", format!("not available: {e}"))?,
-        }
-        let phase_name = |p: usize| info.phases.get(p).map_or("main", |p| p.name);
-        let events = PyList::empty(py);
-        for e in &run.events {
-            let d = PyDict::new(py);
-            d.set_item("name", e.name)?;
-            d.set_item("t", e.t)?;
-            d.set_item("from", phase_name(e.phase_before))?;
-            d.set_item("to", phase_name(e.phase_after))?;
-            d.set_item(
-                "outputs",
-                named(py, output_names.iter().copied(), &e.outputs_before)?,
-            )?;
-            events.append(d)?;
-        }
-        s.set_item("events", events)?;
-        match run.transition_event() {
-            Some(e) => {
-                let d = PyDict::new(py);
-                d.set_item("event", e.name)?;
-                d.set_item("t", e.t)?;
-                d.set_item("phase", phase_name(e.phase_after))?;
-                d.set_item(
-                    "outputs",
-                    named(py, output_names.iter().copied(), &e.outputs_before)?,
-                )?;
-                s.set_item("transition", d)?;
-            }
-            None => s.set_item("transition", py.None())?,
-        }
-        let peaks = run.peaks();
-        let pd = PyDict::new(py);
-        for (key, list, names) in [
-            (
-                "coordinates_from_rest",
-                &peaks.coordinates_from_rest,
-                &coord_names,
-            ),
-            ("rates", &peaks.rates, &coord_names),
-            ("outputs", &peaks.outputs, &output_names),
-            ("outputs_from_rest", &peaks.outputs_from_rest, &output_names),
-        ] {
-            let d = PyDict::new(py);
-            for (name, p) in names.iter().zip(list) {
-                d.set_item(name, peak_dict(py, p)?)?;
-            }
-            pd.set_item(key, d)?;
-        }
-        s.set_item("peaks", pd)?;
-        let st = PyDict::new(py);
-        st.set_item("steps", run.stats.steps)?;
-        st.set_item("rejected_steps", run.stats.rejected_steps)?;
-        st.set_item("rhs_evaluations", run.stats.rhs_evaluations)?;
-        st.set_item("rows", rows)?;
-        s.set_item("stats", st)?;
-
+        let coord_names: Vec<&str> = info.coordinates.iter().map(|c| c.name.as_str()).collect();
+        let output_names: Vec<&str> = info.outputs.iter().map(|o| o.name.as_str()).collect();
+        let coordinates = series(coord_names.clone(), &|i| rows.coordinate(i).collect())?;
+        let rates = series(coord_names, &|i| rows.rate(i).collect())?;
+        let outputs = series(output_names, &|j| rows.output(j).collect())?;
+        let json = to_json(&launch.run);
+        let summary = py
+            .import("json")?
+            .call_method1("loads", (json.as_str(),))?
+            .unbind();
         Ok(Self {
-            time: array(run.times.clone()).unbind(),
-            q: array(run.q.clone()).reshape([rows, n])?.unbind(),
-            qd: array(run.qd.clone()).reshape([rows, n])?.unbind(),
-            phase: PyArray1::from_vec(py, run.phases.clone()).unbind(),
+            time: array(rows.times.clone()).unbind(),
+            q: array(rows.q.clone()).reshape([len, n])?.unbind(),
+            qd: array(rows.qd.clone()).reshape([len, n])?.unbind(),
+            phase: PyArray1::from_vec(py, rows.phases.clone()).unbind(),
             coordinates,
             rates,
             outputs,
-            summary: s.unbind(),
-            launch: run,
+            summary,
+            json,
+            launch,
         })
     }
 }
@@ -561,53 +515,68 @@ impl Run {
     /// The series `name`: a coordinate (raw), `der(NAME)` for a rate, or an
     /// output.
     fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(PyArray1::from_vec(
-            py,
-            self.launch.series(name).map_err(py_err)?,
-        ))
+        let l = &self.launch;
+        let v = launcher_embed::series(&l.rows, &l.run.info, name).map_err(py_err)?;
+        Ok(PyArray1::from_vec(py, v))
     }
 
     /// Number of rows.
     fn __len__(&self) -> usize {
-        self.launch.rows()
+        self.launch.rows.len()
     }
 
     fn __repr__(&self) -> String {
-        let l = &self.launch;
+        let run = &self.launch.run;
+        let events: Vec<(&str, f64)> = (run.summary.events.iter())
+            .map(|e| (e.event.name.as_str(), e.event.t))
+            .collect();
         format!(
             "launcher.Run({:?}: {} rows to t = {} s, events {:?})",
-            l.info.name,
-            l.rows(),
-            l.t_end,
-            l.events.iter().map(|e| (e.name, e.t)).collect::<Vec<_>>()
+            run.info.name,
+            self.launch.rows.len(),
+            run.outcome.t,
+            events
         )
     }
 }
 
-/// Runs the launch scenario of `model`: the parameters given (in `params`
-/// or as keywords), the static equilibrium in the first phase, a run from
-/// rest that ends `free_time` after the model enters its last phase.
+/// Runs the launch scenario of `launcher simulate` on `model` (a built-in
+/// name or the path of a spec file): the parameters given (in `params`,
+/// then as keywords; each checked against the bounds the spec declares, a
+/// refusal raises ValueError and nothing runs), the static equilibrium in
+/// the first phase, a run from rest that ends `free_time` after the model
+/// enters its last phase. A run whose output grid could need more than
+/// `max_rows` rows raises ValueError before it starts.
 #[pyfunction]
-#[pyo3(signature = (model = "launcher", params = None, *, free_time = 1.0, rtol = 1e-9, atol = 1e-12, output_dt = 1e-3, max_time = 60.0, **kwargs))]
+#[pyo3(signature = (model = "launcher", params = None, *, free_time = None, rtol = None, atol = None, output_dt = None, max_time = None, max_rows = None, **kwargs))]
 fn launch(
     py: Python<'_>,
     model: &str,
     params: Option<&Bound<'_, PyDict>>,
-    free_time: f64,
-    rtol: f64,
-    atol: f64,
-    output_dt: f64,
-    max_time: f64,
+    free_time: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+    output_dt: Option<f64>,
+    max_time: Option<f64>,
+    max_rows: Option<usize>,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Run> {
-    let mut m = Model::new(model)?;
-    m.set_all(&pairs(params)?)?;
-    m.set_all(&pairs(kwargs)?)?;
-    m.launch(py, free_time, rtol, atol, output_dt, max_time)
+    let mut m = launcher_embed::open(model).map_err(py_err)?;
+    let mut settings = pairs(params)?;
+    settings.extend(pairs(kwargs)?);
+    let options = Options {
+        free_time,
+        max_time,
+        rtol,
+        atol,
+        output_dt,
+        max_rows,
+    };
+    options.launch(py, &mut m, settings)
 }
 
-/// Launch dynamics of a rocket launcher on a vehicle: the generated models
-/// and the launch scenario.
+/// Launch dynamics of a rocket launcher on a vehicle: the models and the
+/// launch scenario.
 #[pymodule]
 #[pyo3(name = "launcher")]
 fn launcher_module(m: &Bound<'_, PyModule>) -> PyResult<()> {

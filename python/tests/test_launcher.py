@@ -1,6 +1,7 @@
-"""The Python module against the physics of the model and its own summary."""
+"""The Python module against the physics of the model, its own summary,
+and the bounds its spec declares."""
 
-import math
+import json
 import pathlib
 
 import numpy as np
@@ -32,8 +33,17 @@ def test_models_and_their_descriptions():
     assert m.phases[0]["frozen"] == ["xi"]
     b_cil = next(p for p in m.parameters if p["name"] == "b_cil")
     assert b_cil["unit"] == "N s/m" and b_cil["value"] == b_cil["default"] == 1.5e5
+    assert (b_cil["min"], b_cil["max"], b_cil["positive"]) == (0.0, None, False)
+    m_r = next(p for p in m.parameters if p["name"] == "m_r")
+    assert m_r["positive"] and spec_line("launcher", "m_r") == m_r["line"]
     with pytest.raises(KeyError, match="unknown model"):
         launcher.Model("launchr")
+
+
+def spec_line(model, name):
+    """The line of the spec of `model` that declares `name`."""
+    lines = (ROOT / "model-spec" / f"{model}.toml").read_text().splitlines()
+    return next(i + 1 for i, l in enumerate(lines) if l.startswith(f"{name} ="))
 
 
 def test_parameters_by_name():
@@ -41,12 +51,56 @@ def test_parameters_by_name():
     m["b_cil"] = 2e5
     m.set(m_r=60.0, psi=0.1)
     assert (m["b_cil"], m["m_r"], m["psi"]) == (2e5, 60.0, 0.1)
-    with pytest.raises(KeyError, match="the model has"):
+    with pytest.raises(KeyError, match="known parameters: g, alpha"):
         m["b_cill"] = 1.0
     with pytest.raises(ValueError, match="finite"):
         m["b_cil"] = float("nan")
     with pytest.raises(ValueError, match="expected a number"):
         m.set(b_cil="stiff")
+    with pytest.raises(KeyError, match="definition"):
+        m["W"] = 1.0
+
+
+def test_a_negative_mass_is_refused_with_its_bound_and_declaration():
+    where = f"model-spec/launcher.toml:{spec_line('launcher', 'm_r')}"
+    m = launcher.Model()
+    with pytest.raises(ValueError) as e:
+        m["m_r"] = -66.0
+    text = str(e.value)
+    for part in ["`m_r`", "-66", "positive", where]:
+        assert part in text, text
+    assert m["m_r"] == 66.0, "a refused value changes nothing"
+    # Keywords: all are checked before any is set.
+    with pytest.raises(ValueError, match=where):
+        m.set(b_cil=2e5, m_r=-66.0)
+    assert m["b_cil"] == 1.5e5
+    # The launch's keywords and its dict of parameters: nothing runs.
+    with pytest.raises(ValueError, match=where):
+        launcher.launch("launcher", m_r=-66.0)
+    with pytest.raises(ValueError, match=where):
+        launcher.launch("launcher", {"m_r": -66.0})
+    # A spec read at run time names its own file.
+    spring = launcher.Model.from_source(
+        (ROOT / "model-spec" / "spring_mass_damper.toml").read_text(), "smd.toml")
+    with pytest.raises(ValueError, match=f"smd.toml:{spec_line('spring_mass_damper', 'm')}"):
+        spring["m"] = -1.0
+    # A bound other than positivity: 0 <= thrust_external <= 1.
+    with pytest.raises(ValueError, match="at most 1"):
+        m["thrust_external"] = 2.0
+
+
+def test_a_launch_whose_rows_would_not_fit_is_refused_before_it_runs():
+    with pytest.raises(ValueError, match="larger output interval"):
+        launcher.launch("launcher", output_dt=1e-9)
+    with pytest.raises(ValueError, match="rows"):
+        launcher.launch("launcher", free_time=1e12)
+    m = launcher.Model()
+    with pytest.raises(ValueError, match="10 allowed"):
+        m.launch(max_rows=10)
+    assert m.phase == "held", "nothing ran"
+    # The bound is on the rows kept: a run that fits is all there.
+    run = m.launch(free_time=0.1, max_time=0.2, max_rows=400)
+    assert len(run) == run.summary["run"]["rows"] == 221
 
 
 def test_mass_matrix_is_the_hessian_of_the_kinetic_energy():
@@ -91,33 +145,50 @@ def test_equilibrium_is_at_rest():
     assert rest[0] == pytest.approx(0.0019492, abs=1e-7)
 
 
+def by_name(entries):
+    """A list of summary.json entries (peaks, parameters) by their names."""
+    return {e["name"]: e for e in entries}
+
+
 def test_launch_series_and_summary_agree():
     run = launcher.launch("launcher")
     s = run.summary
     assert [e["name"] for e in s["events"]] == ["release", "exit"]
-    exit_ = s["transition"]
-    assert exit_["event"] == "exit" and exit_["phase"] == "free"
-    assert s["t_end"] == pytest.approx(exit_["t"] + 1.0, abs=1e-12)
-    assert run.time[-1] == s["t_end"]
+    exit_ = s["exit"]
+    assert exit_["event"] == "exit" and s["run"]["final_phase"] == "free"
+    assert s["run"]["t_end"] == exit_["t"] + 1.0
+    assert s["run"]["t_transition"] == exit_["t"]
+    assert run.time[-1] == s["run"]["t_end"]
+    assert len(run) == s["run"]["rows"]
     # At the exit the rocket has travelled the ramp: l_travel = 1.6 m.
-    assert exit_["outputs"]["rocket_travel"] == pytest.approx(1.6, abs=1e-9)
+    assert s["events"][1]["outputs"]["rocket_travel"] == pytest.approx(1.6, abs=1e-9)
     # Two rows at each event time: before and after the transition.
     assert np.count_nonzero(run.time == exit_["t"]) == 2
     assert list(np.unique(run.phase)) == [0, 1, 2]
     assert np.all(np.diff(run.phase) >= 0)
-    # Peaks in the summary are those of the arrays.
-    for name, peak in s["peaks"]["coordinates_from_rest"].items():
-        d = run.coordinates[name] - s["rest"][name]
+    # Peaks in the summary are those of the arrays, from rest.
+    for peak in s["peaks"]["coordinates_from_rest"]:
+        name = peak["name"]
+        assert peak["rest"] == s["rest"]["q"][name]
+        d = run.coordinates[name] - peak["rest"]
         assert peak["peak_abs"] == np.abs(d).max()
-        assert peak["t_peak"] == run.time[np.argmax(np.abs(d))]
+        if peak["peak_abs"] > 0:
+            assert peak["t_peak"] == run.time[np.argmax(np.abs(d))]
+    # Values at the events are measured from rest too.
+    for e in s["events"]:
+        for name, v in e["q"].items():
+            assert e["q_from_rest"][name] == v - s["rest"]["q"][name]
     np.testing.assert_array_equal(run["tip_deflection"], run.coordinates["u"])
     np.testing.assert_array_equal(run["der(xi)"], run.rates["xi"])
     np.testing.assert_array_equal(run.q[:, 4], run.coordinates["u"])
     # The README's figures of the default launch.
     assert exit_["t"] == pytest.approx(0.115418, abs=1e-6)
-    assert s["peaks"]["coordinates_from_rest"]["z_C"]["peak_abs"] == pytest.approx(0.0085109, abs=1e-7)
-    assert s["peaks"]["coordinates_from_rest"]["u"]["peak_abs"] == pytest.approx(0.035933, abs=1e-6)
-    assert s["frequencies_hz"][0] == pytest.approx(1.3454, abs=1e-4)
+    peaks = by_name(s["peaks"]["coordinates_from_rest"])
+    assert peaks["z_C"]["peak_abs"] == pytest.approx(0.0085109, abs=1e-7)
+    assert peaks["u"]["peak_abs"] == pytest.approx(0.035933, abs=1e-6)
+    assert s["natural_frequencies_hz"][0] == pytest.approx(1.3454, abs=1e-4)
+    # The JSON text is the document.
+    assert json.loads(run.json) == s
 
 
 def test_release_is_a_zero_of_its_event_function():
@@ -133,10 +204,10 @@ def test_release_is_a_zero_of_its_event_function():
 def test_parameters_as_keywords_change_the_launch():
     base = launcher.launch("launcher")
     short = launcher.launch("launcher", l_travel=1.2, free_time=0.5)
-    t0, t1 = base.summary["transition"]["t"], short.summary["transition"]["t"]
+    t0, t1 = base.summary["exit"]["t"], short.summary["exit"]["t"]
     assert t1 < t0
-    assert short.summary["params"]["l_travel"] == 1.2
-    assert short.summary["t_end"] == pytest.approx(t1 + 0.5, abs=1e-12)
+    assert by_name(short.summary["parameters"])["l_travel"]["value"] == 1.2
+    assert short.summary["run"]["t_end"] == t1 + 0.5
     # Same launch from a dict.
     again = launcher.launch("launcher", {"l_travel": 1.2}, free_time=0.5)
     np.testing.assert_array_equal(again.time, short.time)
@@ -148,7 +219,8 @@ def test_parameters_as_keywords_change_the_launch():
 
 def test_stiffer_damping_lowers_the_tip_deflection():
     peaks = [
-        launcher.launch("launcher", b_cil=b).summary["peaks"]["coordinates_from_rest"]["u"]["peak_abs"]
+        by_name(launcher.launch("launcher", b_cil=b).summary["peaks"]["coordinates_from_rest"])[
+            "u"]["peak_abs"]
         for b in (1.5e5, 3e5)
     ]
     assert peaks[1] < peaks[0]
