@@ -1,8 +1,9 @@
 //! One stretch of a co-simulation: integrate from a state towards an end
 //! time with Dormand-Prince 5(4), applying the phase transitions of the
 //! events on the way, and stop at the end time, at a terminal event, or
-//! right after a transition that changed the phase (so that the caller, an
-//! FMU's `doStep`, reports the event at its time).
+//! right after a transition that moved the phase machine (any group of a
+//! model whose phases form groups), so that the caller, an FMU's `doStep`,
+//! knows the event and its time.
 //!
 //! The stretch uses the model's own phase machine ([`Model::fire`]), the
 //! same event location as every run ([`crate::events`]) and the driver's
@@ -60,8 +61,11 @@ pub struct Advance {
 pub enum AdvanceStop {
     /// The end time was reached.
     EndTime,
-    /// An event changed the phase (the transition is applied: the model is
-    /// in phase `to`, the rates frozen there are zero).
+    /// An event's transition moved the phase machine (it is applied: the
+    /// model is in phase `to`, the rates frozen there are zero). For a
+    /// model whose phases form groups, `from` and `to` are
+    /// [`Model::phase`], the phase of the group furthest behind, and are
+    /// equal when another group moved.
     PhaseChange {
         /// Index of the event that fired first.
         event: usize,
@@ -93,6 +97,9 @@ pub fn advance(
             .filter(|h| *h > 0.0),
         ..Dopri5Options::with_tolerances(options.rtol, options.atol)
     };
+    // The current phase of every group before a transition, to see whether
+    // it moved any (made once per stretch).
+    let mut before = Vec::with_capacity(model.phases().current().len());
     let mut st = Dopri5::new(model, t0, y, t_end, opts)?;
     let (stop, h_next) = loop {
         let steps = st.stats().steps;
@@ -113,9 +120,11 @@ pub fn advance(
                     break (AdvanceStop::Terminal { event: index }, None);
                 }
                 let from = st.model().phase();
+                before.clear();
+                before.extend_from_slice(st.model().phases().current());
                 st.apply_pending_event()?;
                 let to = st.model().phase();
-                if to != from {
+                if to != from || st.model().phases().current() != before.as_slice() {
                     break (
                         AdvanceStop::PhaseChange {
                             event: index,
