@@ -683,15 +683,10 @@ extern "C" fn fmi3UpdateDiscreteStates(
                 Status::Ok,
                 "logEvents",
                 &format!(
-                    "events {:?} at t = {} (phase now {})",
+                    "events {:?} at t = {} (phase now `{}`)",
                     up.fired,
-                    h.inst
-                        .model()
-                        .info()
-                        .phases
-                        .get(h.inst.model().phase())
-                        .map_or("main", |p| p.name),
-                    h.inst.model().phase()
+                    h.inst.time(),
+                    h.inst.model().info().phase_name(h.inst.model().phase()),
                 ),
             );
         }

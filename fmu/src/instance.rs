@@ -1,41 +1,55 @@
-//! One FMU instance: the FMI 3.0 state machine over a [`DynModel`], in safe
-//! Rust. `ffi.rs` turns the C calls into calls of these methods.
+//! One FMU instance: the FMI 3.0 state machine over the library's one
+//! [`Model`], in safe Rust. `ffi.rs` turns the C calls into calls of these
+//! methods.
+//!
+//! The start of a run is the launch scenario's ([`scenario::start`]): the
+//! parameters as set (each checked against the bounds the spec declares
+//! when it is set, see [`Instance::set_float64`]), the model in its first
+//! phase, the static equilibrium there with the coordinates whose start
+//! value was set to another value held there (`launch.from_rest`, as
+//! `launcher simulate --initial`), or the start values as they are
+//! (`launch.from_rest = false`). The phases are the model's own phase
+//! machine ([`Model::watches`], [`Model::fire`], [`Model::frozen`]), in
+//! both interfaces.
 //!
 //! # Model Exchange
 //!
 //! The continuous states are `x = (q, q')`, their derivatives `(q', q'')`
 //! with `q''` from `A q'' = S`. The event indicators are the model's event
 //! functions. In Event Mode, [`Instance::update_discrete_states`] applies
-//! what the runtime's stepper applies after an event: every event watched
-//! in the current phase whose function crossed zero in its direction since
-//! the last event update switches the phase to its target, and the rates
-//! of the coordinates frozen in the new phase are set to zero. A crossing
-//! needs a value strictly on the old side at the last update, so the same
-//! zero does not fire twice (as in `launcher_core::events`). A terminal
-//! event ends the run.
+//! what the runtime's stepper applies after an event: every event the
+//! model watches whose function crossed zero in its direction since the
+//! last event update fires ([`Model::fire`]: its group moves to its
+//! target phase), and the rates of the coordinates frozen now are set to
+//! zero ([`Model::zero_frozen_rates`]). A crossing needs a value strictly
+//! on the old side at the last update, so the same zero does not fire
+//! twice (as in `launcher_core::events`). A terminal event ends the run.
 //!
 //! # Co-Simulation
 //!
 //! [`Instance::do_step`] integrates with the runtime's Dormand-Prince 5(4)
-//! and its event location, the same integrator as `launcher simulate`.
+//! and its event location, in stretches of [`launcher::core::advance`],
+//! the same integrator as `launcher simulate`.
 //!
 //! # The end of the launch
 //!
 //! With `launch.stop_after_free_time` (default true), the FMU asks the
-//! importer to end the run `launch.free_time` after the model enters its
-//! last phase (`terminateSimulation`), as the launch scenario of
-//! `launcher simulate` does; in Model Exchange through a time event.
+//! importer to end the run where the launch scenario of `launcher
+//! simulate` ends it (`terminateSimulation`): `launch.free_time` after the
+//! model enters its last phase, after the start for a model without phase
+//! changes, or after the scenario's longest wait for the last phase if it
+//! is never entered; in Model Exchange through a time event.
 
-use launcher_core::events::{crossed, is_watched};
-use launcher_embed::launch::final_phase;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
+use launcher::core::events::crossed;
+use launcher::core::{advance, AdvanceOptions, AdvanceStop, End, Model, State};
+use launcher::scenario::{self, EndRule, Method, Scenario, Starts};
 use launcher::spec_model::{self, Compiled};
-use launcher_embed::{builtin, spec, AdvanceOptions, AdvanceStop, DynModel};
 
-use crate::vars::{nominal, Kind, Layout, DEFAULT_FREE_TIME};
+use crate::vars::{default_free_time, nominal, Kind, Layout};
 
 /// FMI status codes (`fmi3Status`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -112,7 +126,7 @@ pub struct DiscreteUpdate {
     /// The time of the next time event, if any.
     pub next_event_time: Option<f64>,
     /// Names of the events that fired, for the log.
-    pub fired: Vec<&'static str>,
+    pub fired: Vec<String>,
 }
 
 /// What `fmi3DoStep` reports.
@@ -129,23 +143,19 @@ pub struct StepResult {
 /// The instantiation token of a model: its name and a hash of everything
 /// the description says about it, so that a `modelDescription.xml` written
 /// for another version of the model is refused.
-pub fn instantiation_token(model: &dyn DynModel) -> String {
+pub fn instantiation_token(model: &Model) -> String {
     let text = format!("{}:{:?}", env!("CARGO_PKG_VERSION"), model.info());
-    format!(
-        "{{launcher-fmu/{}/{:016x}}}",
-        model.info().name,
-        fnv1a(&text)
-    )
+    format!("{{launcher-fmu/{}/{:016x}}}", model.name(), fnv1a(&text))
 }
 
 /// The instantiation token of a model derived from the spec `text`: its
 /// name and a hash of the description and of the spec text (the equations
 /// are in the text, not in the description).
-pub fn spec_instantiation_token(model: &dyn DynModel, text: &str) -> String {
+pub fn spec_instantiation_token(model: &Model, text: &str) -> String {
     let all = format!("{}:{:?}:{text}", env!("CARGO_PKG_VERSION"), model.info());
     format!(
         "{{launcher-fmu/spec/{}/{:016x}}}",
-        model.info().name,
+        model.name(),
         fnv1a(&all)
     )
 }
@@ -166,6 +176,12 @@ pub fn spec_resource(model: &str) -> String {
     format!("{model}.toml")
 }
 
+/// The label of the spec of a spec FMU in messages:
+/// `resources/<model>.toml`.
+pub fn spec_label(model: &str) -> String {
+    format!("resources/{}", spec_resource(model))
+}
+
 /// The derivations of the spec FMUs instantiated in this process, by
 /// token: an instance after the first, and every reset, reuse it.
 fn derived() -> &'static Mutex<HashMap<String, Arc<Compiled>>> {
@@ -175,7 +191,7 @@ fn derived() -> &'static Mutex<HashMap<String, Arc<Compiled>>> {
 
 /// A fresh model for `token`: a built-in model, or the spec in the FMU's
 /// `resources` folder, derived in-process (once per process).
-fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
+fn model_for(token: &str, resources: Option<&Path>) -> Res<Model> {
     let Some(rest) = token.strip_prefix("{launcher-fmu/") else {
         return fail(format!(
             "instantiation token `{token}` was not written by launcher-fmu"
@@ -183,8 +199,8 @@ fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
     };
     let Some(rest) = rest.strip_prefix("spec/") else {
         let model_name = rest.split('/').next().unwrap_or_default();
-        let model = builtin(model_name).map_err(to_fail)?;
-        let expected = instantiation_token(&*model);
+        let model = launcher_embed::builtin(model_name).map_err(to_fail)?;
+        let expected = instantiation_token(&model);
         if token != expected {
             return fail(format!(
                 "instantiation token `{token}` does not match this binary's model \
@@ -194,13 +210,12 @@ fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
         }
         return Ok(model);
     };
-    let fresh = |c: &Arc<Compiled>| spec::model(spec_model::DynModel::new(c.clone()));
     if let Some(c) = derived()
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .get(token)
     {
-        return fresh(c).map_err(to_fail);
+        return Ok(c.model());
     }
     let model_name = rest.split('/').next().unwrap_or_default();
     let Some(dir) = resources else {
@@ -214,14 +229,8 @@ fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
         status: Status::Error,
         message: format!("cannot read the spec {}: {e}", path.display()),
     })?;
-    let label = format!("resources/{}", spec_resource(model_name));
-    let loaded = spec_model::from_source(&text, &label).map_err(|e| Fail {
-        status: Status::Error,
-        message: e.to_string(),
-    })?;
-    let compiled = loaded.compiled().clone();
-    let model = spec::model(loaded).map_err(to_fail)?;
-    let expected = spec_instantiation_token(&*model, &text);
+    let model = launcher_embed::from_source(&text, &spec_label(model_name)).map_err(to_fail)?;
+    let expected = spec_instantiation_token(&model, &text);
     if token != expected {
         return fail(format!(
             "instantiation token `{token}` does not match the spec {} ({expected}): the \
@@ -229,20 +238,18 @@ fn model_for(token: &str, resources: Option<&Path>) -> Res<Box<dyn DynModel>> {
             path.display()
         ));
     }
-    derived()
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .insert(token.to_string(), compiled);
+    if let Some(c) = spec_model::compiled(&model) {
+        derived()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(token.to_string(), c.clone());
+    }
     Ok(model)
 }
 
-/// Default relative tolerance of co-simulation without an importer's
-/// tolerance (as `launcher simulate`).
-const RTOL: f64 = 1e-9;
-/// Default absolute tolerance (as `launcher simulate`).
-const ATOL: f64 = 1e-12;
-/// Absolute tolerance per relative tolerance when the importer gives one.
-const ATOL_PER_RTOL: f64 = 1e-3;
+/// Absolute tolerance per relative tolerance when the importer gives one:
+/// the ratio of the scenario's defaults.
+const ATOL_PER_RTOL: f64 = Method::DEFAULT_ATOL / Method::DEFAULT_RTOL;
 
 /// One instance.
 pub struct Instance {
@@ -253,18 +260,22 @@ pub struct Instance {
     /// Whether Co-Simulation may return early.
     pub early_return_allowed: bool,
     mode: Mode,
-    model: Box<dyn DynModel>,
+    model: Model,
     layout: Layout,
-    final_phase: Option<usize>,
     time: f64,
+    /// The start values of the description (the spec's guesses and start
+    /// rates): a start value set to another value is a start of the
+    /// scenario.
+    q_default: Vec<f64>,
+    qd_default: Vec<f64>,
     q_start: Vec<f64>,
     qd_start: Vec<f64>,
-    q: Vec<f64>,
-    qd: Vec<f64>,
+    /// The state `(q, q')`.
+    y: State,
     from_rest: bool,
     free_time: f64,
     stop_after_free_time: bool,
-    /// `(q'', valid)`, outputs, event values: evaluated when asked for.
+    /// `q''`, outputs, event values: evaluated when asked for.
     qdd: Vec<f64>,
     qdd_valid: bool,
     out: Vec<f64>,
@@ -273,6 +284,15 @@ pub struct Instance {
     ev_valid: bool,
     /// Event values at the last event update: the old side of a crossing.
     z_ref: Vec<f64>,
+    /// Per event, the time it last fired (NaN before).
+    fired_at: Vec<f64>,
+    /// Per event, whether the model watched it before a stretch of
+    /// Co-Simulation (which events a transition fired).
+    watched: Vec<bool>,
+    /// The end of the run, as the scenario says.
+    end: End,
+    /// When the model entered the phase the end waits for.
+    entered: Option<f64>,
     /// When the FMU ends the run.
     t_stop: Option<f64>,
     /// The importer's relative tolerance.
@@ -304,25 +324,25 @@ impl Instance {
         resources: Option<&Path>,
     ) -> Res<Self> {
         let model = model_for(token, resources)?;
-        let info = model.info();
-        let layout = Layout::new(info);
-        let n = model.n();
-        let (mut q0, mut qd0) = (vec![0.0; n], vec![0.0; n]);
-        model.initial_state(&mut q0, &mut qd0).map_err(to_fail)?;
+        let layout = Layout::new(model.shared_info());
+        let n = model.dim();
+        let (q0, qd0) = model.initial_state();
+        let free_time = default_free_time();
+        let end = Self::end_of(&model, free_time);
         Ok(Self {
             name: name.to_string(),
             interface,
             early_return_allowed: false,
             mode: Mode::Instantiated,
-            final_phase: final_phase(info),
             layout,
             time: 0.0,
-            q: q0.clone(),
-            qd: qd0.clone(),
-            q_start: q0,
-            qd_start: qd0,
+            y: State::new(&q0, &qd0),
+            q_start: q0.clone(),
+            qd_start: qd0.clone(),
+            q_default: q0,
+            qd_default: qd0,
             from_rest: true,
-            free_time: DEFAULT_FREE_TIME,
+            free_time,
             stop_after_free_time: true,
             qdd: vec![0.0; n],
             qdd_valid: false,
@@ -331,6 +351,10 @@ impl Instance {
             ev: vec![0.0; model.n_events()],
             ev_valid: false,
             z_ref: vec![0.0; model.n_events()],
+            fired_at: vec![f64::NAN; model.n_events()],
+            watched: vec![false; model.n_events()],
+            end,
+            entered: None,
             t_stop: None,
             tolerance: None,
             h_hint: None,
@@ -346,9 +370,19 @@ impl Instance {
         self.mode
     }
 
+    /// The FMU's time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
     /// The model.
-    pub fn model(&self) -> &dyn DynModel {
-        &*self.model
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The variables and their value references.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
     }
 
     fn require(&self, allowed: &[Mode], call: &str) -> Res<()> {
@@ -375,6 +409,64 @@ impl Instance {
         self.layout.name(kind)
     }
 
+    /// The launch scenario of this instance: the integrator's tolerances
+    /// (the importer's, else the scenario's defaults), the end rule with
+    /// `launch.free_time`, and where the run starts.
+    pub fn scenario(&self) -> Scenario {
+        let d = Scenario::default();
+        let method = match self.tolerance {
+            Some(r) => Method::Dopri5 {
+                rtol: r,
+                atol: r * ATOL_PER_RTOL,
+            },
+            None => d.method,
+        };
+        let end = match d.end {
+            EndRule::FreeTime { max_time, .. } => EndRule::FreeTime {
+                free: self.free_time,
+                max_time,
+            },
+            end => end,
+        };
+        let all = |v: &[f64]| v.iter().copied().enumerate().collect::<Vec<_>>();
+        let changed = |v: &[f64], d: &[f64]| {
+            (v.iter().zip(d).enumerate())
+                .filter(|(_, (a, b))| a != b)
+                .map(|(i, (&a, _))| (i, a))
+                .collect::<Vec<_>>()
+        };
+        let starts = if self.from_rest {
+            Starts {
+                q: changed(&self.q_start, &self.q_default),
+                qd: changed(&self.qd_start, &self.qd_default),
+            }
+        } else {
+            Starts {
+                q: all(&self.q_start),
+                qd: all(&self.qd_start),
+            }
+        };
+        Scenario {
+            method,
+            end,
+            starts,
+            ..d
+        }
+    }
+
+    /// The scenario's end of a run of `model` with `free` seconds after the
+    /// last phase is entered.
+    fn end_of(model: &Model, free: f64) -> End {
+        let sc = Scenario {
+            end: match Scenario::default().end {
+                EndRule::FreeTime { max_time, .. } => EndRule::FreeTime { free, max_time },
+                end => end,
+            },
+            ..Scenario::default()
+        };
+        sc.end(model.info())
+    }
+
     /// In Initialization Mode, the state the run starts in, computed from
     /// the start values before anything is read.
     fn settle(&mut self) -> Res<()> {
@@ -384,66 +476,51 @@ impl Instance {
         Ok(())
     }
 
-    /// The initial state: phase 0, the equilibrium (or the start values),
-    /// the start rates with those frozen in phase 0 set to zero.
+    /// The initial state: the launch scenario's start ([`scenario::start`]).
     fn initial_state(&mut self) -> Res<()> {
         self.init_pending = false;
-        self.model.set_phase(0).map_err(to_fail)?;
-        self.q.copy_from_slice(&self.q_start);
-        if self.from_rest {
-            let guess = self.q_start.clone();
-            self.model
-                .equilibrium(self.time, &guess, &mut self.q)
-                .map_err(to_fail)?;
-        }
-        self.qd.copy_from_slice(&self.qd_start);
-        self.zero_frozen_rates();
+        let sc = self.scenario();
+        let start = scenario::start(&mut self.model, &sc).map_err(|e| to_fail(e.into()))?;
+        self.y = State::new(&start.q, &start.qd);
+        self.fired_at.fill(f64::NAN);
         self.invalidate();
         Ok(())
     }
 
-    fn zero_frozen_rates(&mut self) {
-        let info = self.model.info();
-        if let Some(p) = info.phases.get(self.model.phase()) {
-            for &i in p.frozen {
-                if let Some(r) = self.qd.get_mut(i) {
-                    *r = 0.0;
-                }
-            }
-        }
-    }
-
     fn accelerations(&mut self) -> Res<&[f64]> {
         if !self.qdd_valid {
+            let (q, qd) = self.y.split();
             self.model
-                .accelerations(self.time, &self.q, &self.qd, &mut self.qdd)
+                .accelerations(self.time, q, qd, &mut self.qdd)
                 .map_err(|e| Fail {
                     status: Status::Error,
-                    message: format!("at t = {}: {e}", self.time),
+                    message: format!(
+                        "at t = {}: {}",
+                        self.time,
+                        e.at(self.model.info(), self.time, q, qd)
+                    ),
                 })?;
             self.qdd_valid = true;
         }
         Ok(&self.qdd)
     }
 
-    fn outputs(&mut self) -> Res<&[f64]> {
+    fn outputs(&mut self) -> &[f64] {
         if !self.out_valid {
-            self.model
-                .outputs(self.time, &self.q, &self.qd, &mut self.out)
-                .map_err(to_fail)?;
+            let (q, qd) = self.y.split();
+            self.model.outputs(self.time, q, qd, &mut self.out);
             self.out_valid = true;
         }
-        Ok(&self.out)
+        &self.out
     }
 
-    fn event_values(&mut self) -> Res<&[f64]> {
+    fn event_values(&mut self) -> &[f64] {
         if !self.ev_valid {
-            self.model
-                .events(self.time, &self.q, &self.qd, &mut self.ev)
-                .map_err(to_fail)?;
+            let (q, qd) = self.y.split();
+            self.model.events(self.time, q, qd, &mut self.ev);
             self.ev_valid = true;
         }
-        Ok(&self.ev)
+        &self.ev
     }
 
     fn check_counts(n_vr: usize, n_values: usize) -> Res<()> {
@@ -463,16 +540,14 @@ impl Instance {
         for (vr, v) in vrs.iter().zip(values.iter_mut()) {
             *v = match self.kind(*vr)? {
                 Kind::Time => self.time,
-                Kind::Param(i) => {
-                    let name = self.layout.info.params[i].name;
-                    self.model.param(name).unwrap_or(f64::NAN)
-                }
+                Kind::Param(i) => self.model.params()[i],
                 Kind::FreeTime => self.free_time,
-                Kind::Q(i) => self.q[i],
-                Kind::Qd(i) => self.qd[i],
+                Kind::Q(i) => self.y.q()[i],
+                Kind::Qd(i) => self.y.qd()[i],
                 Kind::Qdd(i) => self.accelerations()?[i],
-                Kind::Output(j) => self.outputs()?[j],
-                Kind::Event(k) => self.event_values()?[k],
+                Kind::Output(j) => self.outputs()[j],
+                Kind::Event(k) => self.event_values()[k],
+                Kind::Fired(k) => self.fired_at[k],
                 k => return fail(format!("{} is not a Float64 variable", self.name(k))),
             };
         }
@@ -480,7 +555,11 @@ impl Instance {
     }
 
     /// `fmi3SetFloat64`: parameters and start values, before the end of
-    /// initialization.
+    /// initialization. A parameter value outside the bounds the spec
+    /// declares is refused (`fmi3Error`, with a message naming the
+    /// parameter, the value, the bound and the spec's file:line) and
+    /// changes nothing; the values before it in the same call are set, the
+    /// ones after it are not.
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> Res<()> {
         Self::check_counts(vrs.len(), values.len())?;
         for (vr, &v) in vrs.iter().zip(values) {
@@ -498,13 +577,13 @@ impl Instance {
                     self.mode
                 ));
             }
-            if !v.is_finite() {
+            if !v.is_finite() && !matches!(kind, Kind::Param(_)) {
                 return fail(format!("{name} = {v}: expected a finite number"));
             }
             match kind {
                 Kind::Param(i) => {
-                    let p = self.layout.info.params[i].name;
-                    self.model.set_param(p, v).map_err(to_fail)?;
+                    let p = self.layout.info.params[i].name.clone();
+                    self.model.set_param(&p, v).map_err(|e| to_fail(e.into()))?;
                 }
                 Kind::FreeTime => {
                     if v < 0.0 {
@@ -514,13 +593,13 @@ impl Instance {
                 }
                 Kind::Q(i) => {
                     self.q_start[i] = v;
-                    self.q[i] = v;
+                    self.y.q_mut()[i] = v;
                 }
                 Kind::Qd(i) => {
                     self.qd_start[i] = v;
-                    self.qd[i] = v;
+                    self.y.qd_mut()[i] = v;
                 }
-                _ => unreachable!("checked above"),
+                _ => return fail(format!("{name} cannot be set")),
             }
             self.init_pending = true;
             self.invalidate();
@@ -609,17 +688,48 @@ impl Instance {
     pub fn exit_initialization_mode(&mut self) -> Res<()> {
         self.require(&[Mode::Initialization], "fmi3ExitInitializationMode")?;
         self.initial_state()?;
-        self.z_ref = self.event_values()?.to_vec();
-        self.t_stop = match self.final_phase {
-            None if self.stop_after_free_time => Some(self.time + self.free_time),
-            _ => None,
+        self.z_ref = self.event_values().to_vec();
+        self.end = Self::end_of(&self.model, self.free_time);
+        let t0 = self.time;
+        self.entered = None;
+        // Where the driver of `launcher simulate` puts its stop time at the
+        // start (`launcher_core::simulate`).
+        let stop = match self.end {
+            End::At(t) => t0 + t,
+            End::AfterPhase {
+                phase,
+                after,
+                max_wait,
+            } => {
+                if self.model.phase() == phase {
+                    self.entered = Some(t0);
+                    t0 + after
+                } else {
+                    t0 + max_wait
+                }
+            }
         };
+        self.t_stop = self.stop_after_free_time.then_some(stop);
         self.h_hint = None;
         self.mode = match self.interface {
             Interface::ModelExchange => Mode::Event,
             Interface::CoSimulation => Mode::Step,
         };
         Ok(())
+    }
+
+    /// After a transition at the current time from phase `before`: if the
+    /// model entered the phase the end waits for, the run ends `after`
+    /// seconds from now (as the driver's end rule).
+    fn note_transition(&mut self, before: usize) {
+        if let End::AfterPhase { phase, after, .. } = self.end {
+            if self.entered.is_none() && self.model.phase() == phase && before != phase {
+                self.entered = Some(self.time);
+                if self.stop_after_free_time {
+                    self.t_stop = Some(self.time + after);
+                }
+            }
+        }
     }
 
     /// `fmi3EnterEventMode`.
@@ -684,7 +794,7 @@ impl Instance {
     }
 
     fn check_states(&self, len: usize) -> Res<()> {
-        let nx = 2 * self.model.n();
+        let nx = self.n_states();
         if len == nx {
             Ok(())
         } else {
@@ -694,7 +804,7 @@ impl Instance {
 
     /// Number of continuous states.
     pub fn n_states(&self) -> usize {
-        2 * self.model.n()
+        2 * self.model.dim()
     }
 
     /// Number of event indicators.
@@ -709,9 +819,7 @@ impl Instance {
             "fmi3SetContinuousStates",
         )?;
         self.check_states(x.len())?;
-        let n = self.model.n();
-        self.q.copy_from_slice(&x[..n]);
-        self.qd.copy_from_slice(&x[n..]);
+        self.y.as_mut_slice().copy_from_slice(x);
         self.invalidate();
         Ok(())
     }
@@ -720,9 +828,7 @@ impl Instance {
     pub fn get_continuous_states(&mut self, x: &mut [f64]) -> Res<()> {
         self.check_states(x.len())?;
         self.settle()?;
-        let n = self.model.n();
-        x[..n].copy_from_slice(&self.q);
-        x[n..].copy_from_slice(&self.qd);
+        x.copy_from_slice(self.y.as_slice());
         Ok(())
     }
 
@@ -730,8 +836,8 @@ impl Instance {
     pub fn get_derivatives(&mut self, dx: &mut [f64]) -> Res<()> {
         self.check_states(dx.len())?;
         self.settle()?;
-        let n = self.model.n();
-        dx[..n].copy_from_slice(&self.qd);
+        let n = self.model.dim();
+        dx[..n].copy_from_slice(self.y.qd());
         let qdd = self.accelerations()?;
         dx[n..].copy_from_slice(qdd);
         Ok(())
@@ -747,8 +853,7 @@ impl Instance {
             ));
         }
         self.settle()?;
-        let ev = self.event_values()?;
-        z.copy_from_slice(ev);
+        z.copy_from_slice(self.event_values());
         Ok(())
     }
 
@@ -756,7 +861,7 @@ impl Instance {
     /// rate (its sampling range in the spec).
     pub fn get_nominals(&self, x: &mut [f64]) -> Res<()> {
         self.check_states(x.len())?;
-        let c = self.layout.info.coordinates;
+        let c = &self.layout.info.coordinates;
         let n = c.len();
         for i in 0..n {
             x[i] = nominal(c[i].range);
@@ -770,51 +875,46 @@ impl Instance {
             .is_some_and(|ts| self.time >= ts - 4.0 * f64::EPSILON * ts.abs().max(1.0))
     }
 
-    /// `fmi3UpdateDiscreteStates`.
+    /// `fmi3UpdateDiscreteStates`: the events that crossed since the last
+    /// update fire through the model's phase machine.
     pub fn update_discrete_states(&mut self) -> Res<DiscreteUpdate> {
         self.require(&[Mode::Event], "fmi3UpdateDiscreteStates")?;
-        let info = self.model.info();
-        let z = self.event_values()?.to_vec();
-        let phase = self.model.phase();
-        let fired: Vec<usize> = info
-            .events
-            .iter()
-            .enumerate()
-            .filter(|(k, e)| is_watched(e, phase) && crossed(e.direction, self.z_ref[*k], z[*k]))
-            .map(|(k, _)| k)
+        self.event_values();
+        let info = self.model.shared_info().clone();
+        // Every event watched now whose function crossed zero in its
+        // direction: the events that fire together (as in
+        // `launcher_core::events`).
+        let fired: Vec<usize> = (0..info.events.len())
+            .filter(|&k| {
+                self.model.watches(k)
+                    && crossed(info.events[k].direction, self.z_ref[k], self.ev[k])
+            })
             .collect();
         let mut up = DiscreteUpdate {
-            fired: fired.iter().map(|&k| info.events[k].name).collect(),
+            fired: fired.iter().map(|&k| info.events[k].name.clone()).collect(),
             ..DiscreteUpdate::default()
         };
+        for &k in &fired {
+            self.fired_at[k] = self.time;
+        }
         if fired.iter().any(|&k| info.events[k].terminal) {
             up.terminate_simulation = true;
             return Ok(up);
         }
         if !fired.is_empty() {
+            let before = self.model.phase();
             for &k in &fired {
-                let e = &info.events[k];
-                if is_watched(e, self.model.phase()) {
-                    if let Some(p) = e.to_phase {
-                        self.model.set_phase(p).map_err(to_fail)?;
-                    }
-                }
+                self.model.fire(k);
             }
-            self.zero_frozen_rates();
+            self.model.zero_frozen_rates(self.y.qd_mut());
             self.invalidate();
             up.values_changed = true;
-            let now = self.model.phase();
-            if now != phase
-                && Some(now) == self.final_phase
-                && self.stop_after_free_time
-                && self.t_stop.is_none()
-            {
-                self.t_stop = Some(self.time + self.free_time);
-            }
+            self.note_transition(before);
         }
         // The reference for the next crossing: the values now, in the new
         // phase.
-        self.z_ref = self.event_values()?.to_vec();
+        self.event_values();
+        self.z_ref.copy_from_slice(&self.ev);
         if self.stop_reached() {
             up.terminate_simulation = true;
         } else {
@@ -830,7 +930,9 @@ impl Instance {
         Ok((false, false))
     }
 
-    /// `fmi3DoStep`: integrates from the communication point `t` over `h`.
+    /// `fmi3DoStep`: integrates from the communication point `t` over `h`
+    /// in stretches of [`advance`], each ending at the communication point,
+    /// at a terminal event or right after a transition.
     pub fn do_step(&mut self, t: f64, h: f64) -> Res<StepResult> {
         self.require(&[Mode::Step], "fmi3DoStep")?;
         if !(h.is_finite() && h >= 0.0) {
@@ -846,21 +948,23 @@ impl Instance {
             ));
         }
         let target = self.time + h;
-        let mut end = self.t_stop.map_or(target, |ts| ts.min(target));
-        let (rtol, atol) = self
-            .tolerance
-            .map_or((RTOL, ATOL), |r| (r, r * ATOL_PER_RTOL));
+        let (rtol, atol) = match self.scenario().method {
+            Method::Dopri5 { rtol, atol } => (rtol, atol),
+            Method::Rk4 { .. } => (Method::DEFAULT_RTOL, Method::DEFAULT_ATOL),
+        };
         let mut terminal = false;
+        let mut end = self.t_stop.map_or(target, |ts| ts.min(target));
         while self.time < end {
             let opts = AdvanceOptions {
-                rtol,
-                atol,
                 h_init: self.h_hint,
+                ..AdvanceOptions::new(rtol, atol)
             };
-            let a = self
-                .model
-                .advance(self.time, &mut self.q, &mut self.qd, end, &opts)
-                .map_err(|e| Fail {
+            for k in 0..self.watched.len() {
+                self.watched[k] = self.model.watches(k);
+            }
+            let before = self.model.phase();
+            let a =
+                advance(&mut self.model, self.time, &mut self.y, end, &opts).map_err(|e| Fail {
                     status: Status::Error,
                     message: format!("at t = {}: {e}", self.time),
                 })?;
@@ -868,17 +972,22 @@ impl Instance {
             self.h_hint = a.h_next;
             match a.stop {
                 AdvanceStop::EndTime => break,
-                AdvanceStop::PhaseChange { to, .. } => {
-                    if Some(to) == self.final_phase
-                        && self.stop_after_free_time
-                        && self.t_stop.is_none()
-                    {
-                        let ts = self.time + self.free_time;
-                        self.t_stop = Some(ts);
+                AdvanceStop::PhaseChange { event, .. } => {
+                    // The events that fired: the one reported, and every
+                    // other watched before the transition and not after
+                    // (its group moved away from its phase).
+                    for k in 0..self.watched.len() {
+                        if k == event || (self.watched[k] && !self.model.watches(k)) {
+                            self.fired_at[k] = self.time;
+                        }
+                    }
+                    self.note_transition(before);
+                    if let Some(ts) = self.t_stop {
                         end = end.min(ts);
                     }
                 }
-                AdvanceStop::Terminal { .. } => {
+                AdvanceStop::Terminal { event } => {
+                    self.fired_at[event] = self.time;
                     terminal = true;
                     break;
                 }

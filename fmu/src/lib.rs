@@ -16,10 +16,12 @@
 //! tapes; the same library serves built-in and spec models.
 //!
 //! * [`vars`]: the variables and their value references.
-//! * [`instance`]: one instance, the FMI state machine in safe Rust: Model
-//!   Exchange (states `q, q'`, the event functions as event indicators,
-//!   the phase transitions in `fmi3UpdateDiscreteStates`) and
-//!   Co-Simulation (the runtime's Dormand-Prince 5(4) with its events).
+//! * [`instance`]: one instance, the FMI state machine in safe Rust, on
+//!   the library's one `Model` and the start of its one launch scenario:
+//!   Model Exchange (states `q, q'`, the event functions as event
+//!   indicators, the transitions of the model's own phase machine in
+//!   `fmi3UpdateDiscreteStates`) and Co-Simulation (the runtime's
+//!   Dormand-Prince 5(4) with its events, `launcher_core::advance`).
 //! * `ffi`: the exported C functions of `fmi3Functions.h`.
 
 #![warn(missing_docs)]
@@ -31,7 +33,8 @@ pub mod vars;
 pub mod xml;
 pub mod zip;
 
-use launcher_embed::{DynModel, LaunchOptions};
+use launcher::core::Model;
+use launcher::scenario::{self, Method, Scenario};
 
 pub use instance::{instantiation_token, spec_instantiation_token};
 
@@ -51,17 +54,21 @@ pub fn platform() -> Option<&'static str> {
     })
 }
 
-/// The default experiment of `model`: the launch scenario with the default
-/// parameters (its end, 1 s after the model enters its last phase), the
-/// tolerance and output interval of `launcher simulate`. `None` if the
-/// default launch fails.
-pub fn default_experiment(model: &mut dyn DynModel) -> Option<xml::Experiment> {
-    let opts = LaunchOptions::default();
-    let run = model.launch(&opts).ok()?;
+/// The default experiment of `model`: the launch scenario of `launcher
+/// simulate` with the model's parameters ([`Scenario::default`]): its end
+/// (1 s after the model enters its last phase), its tolerance and its
+/// output interval. `None` if the launch fails.
+pub fn default_experiment(model: &mut Model) -> Option<xml::Experiment> {
+    let sc = Scenario::default();
+    let run = scenario::run(model, &sc, &mut ()).ok()?;
+    let tolerance = match sc.method {
+        Method::Dopri5 { rtol, .. } => rtol,
+        Method::Rk4 { .. } => Method::DEFAULT_RTOL,
+    };
     Some(xml::Experiment {
-        stop_time: run.t_end,
-        tolerance: opts.rtol,
-        step_size: opts.output_dt,
+        stop_time: run.outcome.t,
+        tolerance,
+        step_size: sc.output_dt,
     })
 }
 
@@ -69,12 +76,9 @@ pub fn default_experiment(model: &mut dyn DynModel) -> Option<xml::Experiment> {
 /// bytes of this crate's shared library) as its binary for this platform.
 /// Returns the archive and the `modelDescription.xml` in it.
 pub fn package(name: &str, library: &[u8]) -> Result<(Vec<u8>, String), String> {
-    let mut model = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
-    let token = instantiation_token(&*model);
-    // The description's start values are the defaults the library starts
-    // from: take them from a fresh model.
-    let fresh = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
-    pack(&mut *model, &*fresh, &token, library, None)
+    let model = launcher_embed::builtin(name).map_err(|e| e.to_string())?;
+    let token = instantiation_token(&model);
+    pack(model, &token, library, None)
 }
 
 /// The FMU of the model of the spec `text` (read from `label`, which
@@ -91,28 +95,30 @@ pub fn package_spec(
     label: &str,
     library: &[u8],
 ) -> Result<(String, Vec<u8>, String), String> {
-    let derive = || launcher_embed::spec::from_source(text, label).map_err(|e| e.to_string());
-    let mut model = derive()?;
-    let token = instance::spec_instantiation_token(&*model, text);
-    let fresh = derive()?;
-    let resource = format!("resources/{}", instance::spec_resource(model.info().name));
-    let name = model.info().name.to_string();
+    // Derived under the label the instance derives it under (its resource),
+    // so that a refused value names the spec in the FMU.
+    let derived = launcher_embed::from_source(text, label).map_err(|e| e.to_string())?;
+    let name = derived.name().to_string();
+    let model = launcher_embed::from_source(text, &instance::spec_label(&name))
+        .map_err(|e| e.to_string())?;
+    let token = instance::spec_instantiation_token(&model, text);
+    let resource = instance::spec_label(&name);
     let resource = Some((resource.as_str(), text.as_bytes()));
-    let (archive, description) = pack(&mut *model, &*fresh, &token, library, resource)?;
+    let (archive, description) = pack(model, &token, library, resource)?;
     Ok((name, archive, description))
 }
 
-/// The archive of `model` under `token`: its description (start values from
-/// `fresh`), `library` as the binary, and the `resource` file if any.
+/// The archive of `model` (fresh: default parameters, its description's
+/// start values are those the library starts from) under `token`: its
+/// description, `library` as the binary, and the `resource` file if any.
 fn pack(
-    model: &mut dyn DynModel,
-    fresh: &dyn DynModel,
+    model: Model,
     token: &str,
     library: &[u8],
     resource: Option<(&str, &[u8])>,
 ) -> Result<(Vec<u8>, String), String> {
-    let name = model.info().name;
-    let layout = vars::Layout::new(model.info());
+    let name = model.name().to_string();
+    let layout = vars::Layout::new(model.shared_info());
     if let Some(dup) = layout.duplicate_name() {
         return Err(format!(
             "model `{name}`: the FMI variable name `{dup}` is used twice (a spec name equal \
@@ -120,8 +126,10 @@ fn pack(
         ));
     }
     let platform = platform().ok_or("no FMI platform tuple for this operating system")?;
-    let experiment = default_experiment(model);
-    let description = xml::model_description(fresh, token, experiment);
+    let description_model = model.clone();
+    let mut run_model = model;
+    let experiment = default_experiment(&mut run_model);
+    let description = xml::model_description(&description_model, token, experiment);
     let binary = format!("binaries/{platform}/{name}{}", std::env::consts::DLL_SUFFIX);
     let mut files = vec![
         ("modelDescription.xml", description.as_bytes()),

@@ -7,25 +7,29 @@
 //! | value references | variables | FMI |
 //! |---|---|---|
 //! | 0 | `time` | independent |
-//! | 1 ..= P | the parameters, by their spec names | parameter, fixed |
+//! | 1 ..= P | the parameters, by their spec names (not the phase switches of a model whose phases form groups, which only the phase machine sets) | parameter, fixed |
 //! | P+1, P+2, P+3 | `launch.from_rest`, `launch.free_time`, `launch.stop_after_free_time` | parameter, fixed |
 //! | n values each | the coordinates `NAME`, their rates `der(NAME)`, accelerations `der(NAME,2)` | local, continuous |
 //! | one per output | `outputs.NAME` | output, continuous |
 //! | one per event | `events.NAME`, the event functions | local, continuous (event indicators) |
+//! | one per event | `fired.NAME`, the time the event last fired (NaN before) | output, discrete |
 //! | last | `phase` | output, discrete, enumeration of the phases |
 //!
 //! The continuous states are `q` then `q'`, in coordinate order; their
 //! derivatives are `q'` (the rates are both states and derivatives) and
 //! `q''`.
 
-use launcher_core::ModelInfo;
+use std::sync::Arc;
+
+use launcher::core::ModelInfo;
+use launcher::scenario::{EndRule, Scenario};
 
 /// What a value reference refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
     /// The independent variable.
     Time,
-    /// Parameter `i` of the model.
+    /// Parameter `i` of the model (an index in its `info.params`).
     Param(usize),
     /// Whether the run starts from the static equilibrium.
     FromRest,
@@ -43,6 +47,8 @@ pub enum Kind {
     Output(usize),
     /// Event function `k`.
     Event(usize),
+    /// Time at which event `k` last fired.
+    Fired(usize),
     /// The current phase.
     Phase,
 }
@@ -55,27 +61,47 @@ pub const FREE_TIME: &str = "launch.free_time";
 pub const STOP_AFTER_FREE_TIME: &str = "launch.stop_after_free_time";
 /// Name of the phase variable.
 pub const PHASE: &str = "phase";
-/// Default of `launch.free_time` \[s\], as `launcher simulate --free-time`.
-pub const DEFAULT_FREE_TIME: f64 = 1.0;
+/// Default of `launch.free_time` \[s\]: the launch scenario's, as
+/// `launcher simulate --free-time`.
+pub fn default_free_time() -> f64 {
+    match Scenario::default().end {
+        EndRule::FreeTime { free, .. } => free,
+        EndRule::At(t) => t,
+    }
+}
 
 /// The value references of a model's variables.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Layout {
     /// The model.
-    pub info: &'static ModelInfo,
+    pub info: Arc<ModelInfo>,
+    /// The parameters that are FMU variables, by their index in
+    /// `info.params`, in value-reference order.
+    params: Vec<usize>,
 }
 
 impl Layout {
     /// The layout of `info`.
-    pub fn new(info: &'static ModelInfo) -> Self {
-        Self { info }
+    pub fn new(info: &Arc<ModelInfo>) -> Self {
+        let params = (info.params.iter().enumerate())
+            .filter(|(_, p)| p.switch_of.is_none())
+            .map(|(i, _)| i)
+            .collect();
+        Self {
+            info: info.clone(),
+            params,
+        }
     }
     /// Number of coordinates.
     pub fn n(&self) -> usize {
         self.info.coordinates.len()
     }
+    /// The parameters that are FMU variables (indices in `info.params`).
+    pub fn params(&self) -> &[usize] {
+        &self.params
+    }
     fn p(&self) -> u32 {
-        self.info.params.len() as u32
+        self.params.len() as u32
     }
     fn q0(&self) -> u32 {
         self.p() + 4
@@ -92,19 +118,26 @@ impl Layout {
     fn ev0(&self) -> u32 {
         self.out0() + self.info.outputs.len() as u32
     }
-    fn phase_vr(&self) -> u32 {
+    fn fired0(&self) -> u32 {
         self.ev0() + self.info.events.len() as u32
+    }
+    fn phase_vr(&self) -> u32 {
+        self.fired0() + self.info.events.len() as u32
     }
     /// Number of variables (value references `0 .. count`).
     pub fn count(&self) -> u32 {
         self.phase_vr() + 1
     }
 
-    /// The value reference of `kind`.
+    /// The value reference of `kind` (`u32::MAX`, which no variable has,
+    /// for the switch of a phase).
     pub fn vr(&self, kind: Kind) -> u32 {
         match kind {
             Kind::Time => 0,
-            Kind::Param(i) => 1 + i as u32,
+            // A phase switch is no variable: a reference no variable has.
+            Kind::Param(i) => {
+                (self.params.iter().position(|&k| k == i)).map_or(u32::MAX, |k| 1 + k as u32)
+            }
             Kind::FromRest => self.p() + 1,
             Kind::FreeTime => self.p() + 2,
             Kind::StopAfterFreeTime => self.p() + 3,
@@ -113,6 +146,7 @@ impl Layout {
             Kind::Qdd(i) => self.qdd0() + i as u32,
             Kind::Output(j) => self.out0() + j as u32,
             Kind::Event(k) => self.ev0() + k as u32,
+            Kind::Fired(k) => self.fired0() + k as u32,
             Kind::Phase => self.phase_vr(),
         }
     }
@@ -122,7 +156,7 @@ impl Layout {
         let n = self.n() as u32;
         Some(match vr {
             0 => Kind::Time,
-            v if v <= self.p() => Kind::Param((v - 1) as usize),
+            v if v <= self.p() => Kind::Param(self.params[(v - 1) as usize]),
             v if v == self.p() + 1 => Kind::FromRest,
             v if v == self.p() + 2 => Kind::FreeTime,
             v if v == self.p() + 3 => Kind::StopAfterFreeTime,
@@ -130,7 +164,8 @@ impl Layout {
             v if v < self.qd0() + n => Kind::Qd((v - self.qd0()) as usize),
             v if v < self.qdd0() + n => Kind::Qdd((v - self.qdd0()) as usize),
             v if v < self.ev0() => Kind::Output((v - self.out0()) as usize),
-            v if v < self.phase_vr() => Kind::Event((v - self.ev0()) as usize),
+            v if v < self.fired0() => Kind::Event((v - self.ev0()) as usize),
+            v if v < self.phase_vr() => Kind::Fired((v - self.fired0()) as usize),
             v if v == self.phase_vr() => Kind::Phase,
             _ => return None,
         })
@@ -138,18 +173,19 @@ impl Layout {
 
     /// The FMI name of `kind` (structured naming convention).
     pub fn name(&self, kind: Kind) -> String {
-        let info = self.info;
+        let info = &self.info;
         match kind {
             Kind::Time => "time".into(),
-            Kind::Param(i) => info.params[i].name.into(),
+            Kind::Param(i) => info.params[i].name.clone(),
             Kind::FromRest => FROM_REST.into(),
             Kind::FreeTime => FREE_TIME.into(),
             Kind::StopAfterFreeTime => STOP_AFTER_FREE_TIME.into(),
-            Kind::Q(i) => info.coordinates[i].name.into(),
+            Kind::Q(i) => info.coordinates[i].name.clone(),
             Kind::Qd(i) => format!("der({})", info.coordinates[i].name),
             Kind::Qdd(i) => format!("der({},2)", info.coordinates[i].name),
             Kind::Output(j) => format!("outputs.{}", info.outputs[j].name),
             Kind::Event(k) => format!("events.{}", info.events[k].name),
+            Kind::Fired(k) => format!("fired.{}", info.events[k].name),
             Kind::Phase => PHASE.into(),
         }
     }

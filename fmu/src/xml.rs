@@ -3,10 +3,11 @@
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
-use launcher_embed::DynModel;
+use launcher::core::Model;
+use launcher::scenario::EndRule;
 
 use crate::units::{self, EXPONENT_NAMES};
-use crate::vars::{nominal, Kind, Layout, DEFAULT_FREE_TIME};
+use crate::vars::{default_free_time, nominal, Kind, Layout};
 
 /// The default experiment written into the description.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,43 +51,59 @@ pub fn number(v: f64) -> String {
 
 /// The unit of variable `kind` (empty for none).
 pub fn unit(layout: &Layout, kind: Kind) -> String {
-    let info = layout.info;
+    let info = &layout.info;
     match kind {
-        Kind::Time | Kind::FreeTime => "s".into(),
-        Kind::Param(i) => info.params[i].unit.into(),
-        Kind::Q(i) => info.coordinates[i].unit.into(),
-        Kind::Qd(i) => units::derivative_unit(info.coordinates[i].unit, 1),
-        Kind::Qdd(i) => units::derivative_unit(info.coordinates[i].unit, 2),
-        Kind::Output(j) => info.outputs[j].unit.into(),
+        Kind::Time | Kind::FreeTime | Kind::Fired(_) => "s".into(),
+        Kind::Param(i) => info.params[i].unit.clone(),
+        Kind::Q(i) => info.coordinates[i].unit.clone(),
+        Kind::Qd(i) => units::derivative_unit(&info.coordinates[i].unit, 1),
+        Kind::Qdd(i) => units::derivative_unit(&info.coordinates[i].unit, 2),
+        Kind::Output(j) => info.outputs[j].unit.clone(),
         Kind::Event(_) | Kind::FromRest | Kind::StopAfterFreeTime | Kind::Phase => String::new(),
     }
 }
 
 /// The description of variable `kind`.
 fn description(layout: &Layout, kind: Kind) -> String {
-    let info = layout.info;
-    let last = info.phases.last().map_or("main", |p| p.name);
+    let info = &layout.info;
+    let last = info.phase_name(info.phases.len().saturating_sub(1));
     match kind {
         Kind::Time => "simulation time".into(),
-        Kind::Param(i) => info.params[i].description.into(),
+        Kind::Param(i) => {
+            let p = &info.params[i];
+            match p.bounds.describe() {
+                Some(b) => format!("{} ({b}: {}:{})", p.description, info.source, p.line),
+                None => p.description.clone(),
+            }
+        }
         Kind::FromRest => format!(
-            "start from the static equilibrium in phase `{}` (the start values of the \
-             coordinates are the first guess); false: start at the start values",
-            info.phases.first().map_or("main", |p| p.name)
+            "start from the static equilibrium in phase `{}`, with the coordinates whose start \
+             value is set to another value held there (as `launcher simulate --initial`); \
+             false: start at the start values",
+            info.phase_name(0)
         ),
         Kind::FreeTime => format!(
             "time run after the model enters its last phase `{last}` (for a model without \
              phase changes, after the start) before the FMU ends the run"
         ),
         Kind::StopAfterFreeTime => {
-            "whether the FMU ends the run launch.free_time after entering the last phase \
-             (terminateSimulation)"
-                .into()
+            let wait = match EndRule::default() {
+                EndRule::FreeTime { max_time, .. } => format!(
+                    "; at the latest {max_time} s after the start if the last phase is never \
+                     entered"
+                ),
+                EndRule::At(_) => String::new(),
+            };
+            format!(
+                "whether the FMU ends the run (terminateSimulation) where the launch scenario of \
+                 `launcher simulate` ends it: launch.free_time after entering the last phase \
+                 `{last}`{wait}"
+            )
         }
-        Kind::Q(i) => info.coordinates[i].description.into(),
+        Kind::Q(i) => info.coordinates[i].description.clone(),
         Kind::Qd(i) => format!("rate of {}", info.coordinates[i].name),
         Kind::Qdd(i) => format!("acceleration of {}", info.coordinates[i].name),
-        Kind::Output(j) => info.outputs[j].description.into(),
+        Kind::Output(j) => info.outputs[j].description.clone(),
         Kind::Event(k) => {
             let e = &info.events[k];
             let from = e
@@ -97,6 +114,10 @@ fn description(layout: &Layout, kind: Kind) -> String {
                 });
             format!("event function of `{}`: {}{from}", e.name, e.description)
         }
+        Kind::Fired(k) => format!(
+            "time at which the event `{}` last fired (NaN before it fires)",
+            info.events[k].name
+        ),
         Kind::Phase => "the current phase".into(),
     }
 }
@@ -104,26 +125,19 @@ fn description(layout: &Layout, kind: Kind) -> String {
 /// The `modelDescription.xml` of `model` (with its current parameter
 /// values as start values; the shared library starts from the defaults, so
 /// pass a fresh model), under `token`.
-pub fn model_description(
-    model: &dyn DynModel,
-    token: &str,
-    experiment: Option<Experiment>,
-) -> String {
-    let info = model.info();
-    let layout = Layout::new(info);
+pub fn model_description(model: &Model, token: &str, experiment: Option<Experiment>) -> String {
+    let layout = Layout::new(model.shared_info());
+    let info = &layout.info;
     let n = layout.n();
-    let (mut q0, mut qd0) = (vec![0.0; n], vec![0.0; n]);
-    model
-        .initial_state(&mut q0, &mut qd0)
-        .expect("buffers of the model's size");
-    let id = escape(info.name);
+    let (q0, qd0) = model.initial_state();
+    let id = escape(&info.name);
     let mut x = String::new();
     let w = &mut x;
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         w,
         r#"<fmiModelDescription fmiVersion="3.0" modelName="{id}" description="{}" generationTool="launcher-fmu {}" instantiationToken="{}" variableNamingConvention="structured">"#,
-        escape(info.description),
+        escape(&info.description),
         env!("CARGO_PKG_VERSION"),
         escape(token)
     );
@@ -174,8 +188,8 @@ pub fn model_description(
         let _ = writeln!(
             w,
             r#"      <Item name="{}" value="{i}" description="{}"/>"#,
-            escape(p.name),
-            escape(p.description)
+            escape(&p.name),
+            escape(&p.description)
         );
     }
     if info.phases.is_empty() {
@@ -221,20 +235,28 @@ pub fn model_description(
             Kind::Time => format!(
                 r#"<Float64 {head} causality="independent" variability="continuous"{unit_attr}/>"#
             ),
-            Kind::Param(i) => format!(
-                r#"<Float64 {head} causality="parameter" variability="fixed" start="{}"{unit_attr}/>"#,
-                number(
-                    model
-                        .param(info.params[i].name)
-                        .unwrap_or(info.params[i].default)
+            Kind::Param(i) => {
+                let b = info.params[i].bounds;
+                let mut range = String::new();
+                // FMI's min and max are inclusive; `positive` has no FMI
+                // form (the instance refuses 0 and below all the same).
+                if let Some(lo) = b.min.filter(|lo| !b.positive || *lo > 0.0) {
+                    range.push_str(&format!(r#" min="{}""#, number(lo)));
+                }
+                if let Some(hi) = b.max {
+                    range.push_str(&format!(r#" max="{}""#, number(hi)));
+                }
+                format!(
+                    r#"<Float64 {head} causality="parameter" variability="fixed" start="{}"{range}{unit_attr}/>"#,
+                    number(model.params()[i])
                 )
-            ),
+            }
             Kind::FromRest | Kind::StopAfterFreeTime => format!(
                 r#"<Boolean {head} causality="parameter" variability="fixed" start="true"/>"#
             ),
             Kind::FreeTime => format!(
                 r#"<Float64 {head} causality="parameter" variability="fixed" start="{}" min="0"{unit_attr}/>"#,
-                number(DEFAULT_FREE_TIME)
+                number(default_free_time())
             ),
             Kind::Q(i) => format!(
                 r#"<Float64 {head} causality="local" variability="continuous" initial="approx" start="{}" nominal="{}"{unit_attr}/>"#,
@@ -257,6 +279,9 @@ pub fn model_description(
             Kind::Event(_) => format!(
                 r#"<Float64 {head} causality="local" variability="continuous" initial="calculated"/>"#
             ),
+            Kind::Fired(_) => format!(
+                r#"<Float64 {head} causality="output" variability="discrete" initial="calculated"{unit_attr}/>"#
+            ),
             Kind::Phase => format!(
                 r#"<Enumeration {head} declaredType="Phase" causality="output" variability="discrete" initial="calculated"/>"#
             ),
@@ -272,6 +297,9 @@ pub fn model_description(
     for j in 0..info.outputs.len() {
         element(w, "Output", Kind::Output(j));
     }
+    for k in 0..info.events.len() {
+        element(w, "Output", Kind::Fired(k));
+    }
     element(w, "Output", Kind::Phase);
     for i in 0..n {
         element(w, "ContinuousStateDerivative", Kind::Qd(i));
@@ -285,7 +313,7 @@ pub fn model_description(
     for kind in layout.kinds() {
         if matches!(
             kind,
-            Kind::Q(_) | Kind::Qdd(_) | Kind::Output(_) | Kind::Phase
+            Kind::Q(_) | Kind::Qdd(_) | Kind::Output(_) | Kind::Fired(_) | Kind::Phase
         ) {
             element(w, "InitialUnknown", kind);
         }

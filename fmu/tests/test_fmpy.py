@@ -35,7 +35,13 @@ def fmu(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ours():
+    """The summary of our own run: the document of summary.json."""
     return launcher.launch("launcher").summary
+
+
+def by_name(entries):
+    """A list of summary.json entries (peaks, parameters) by their names."""
+    return {e["name"]: e for e in entries}
 
 
 def test_fmpy_validation_finds_no_problem(fmu):
@@ -64,7 +70,14 @@ def test_variables_carry_the_specs_units_and_descriptions(fmu):
         assert (v.causality, v.variability) == ("parameter", "fixed")
         assert float(v.start) == p["default"]
         assert (v.unit or "") == p["unit"]
-        assert v.description == p["description"]
+        assert v.description.startswith(p["description"])
+        if p["min"] is not None and not p["positive"]:
+            assert float(v.min) == p["min"]
+        if p["max"] is not None:
+            assert float(v.max) == p["max"]
+    for e in ["release", "exit"]:
+        v = byname["fired." + e]
+        assert (v.causality, v.variability, v.unit) == ("output", "discrete", "s")
     for c in m.coordinates:
         q, qd, qdd = byname[c["name"]], byname[f"der({c['name']})"], byname[f"der({c['name']},2)"]
         assert q.unit == c["unit"] and q.description == c["description"]
@@ -102,22 +115,25 @@ def simulate(fmu, kind, **kw):
         fmi_type=kind,
         output_interval=1e-3,
         relative_tolerance=1e-9,
-        output=["z_C", "u", "xi", "der(xi)", "phase", "outputs.tip_deflection"],
+        output=["z_C", "u", "xi", "der(xi)", "phase", "outputs.tip_deflection", "fired.release",
+                "fired.exit"],
         **kw,
     )
 
 
 def test_model_exchange_run_equals_ours(fmu, ours):
     r = simulate(fmu, "ModelExchange")
-    exit_ = ours["transition"]["t"]
+    exit_ = ours["exit"]["t"]
     # FMPy's CVode (BDF, rtol 1e-9) against Dormand-Prince 5(4) (rtol 1e-9).
+    assert r["fired.exit"][-1] == pytest.approx(exit_, abs=1e-7)
+    assert r["fired.release"][-1] == pytest.approx(ours["events"][0]["t"], abs=1e-7)
     assert exit_time_from_rows(r) == pytest.approx(exit_, abs=1e-7)
     entered = r["time"][np.flatnonzero(r["phase"] == 2)[0]]
-    assert entered == pytest.approx(exit_, abs=1e-7)
+    assert entered == r["fired.exit"][-1]
     # The FMU ends the run 1 s after the exit (terminateSimulation).
-    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-7)
+    assert r["time"][-1] == pytest.approx(ours["run"]["t_end"], abs=1e-7)
     z, u = peaks(r)
-    p = ours["peaks"]["coordinates_from_rest"]
+    p = by_name(ours["peaks"]["coordinates_from_rest"])
     assert z == pytest.approx(p["z_C"]["peak_abs"], rel=1e-6)
     assert u == pytest.approx(p["u"]["peak_abs"], rel=1e-6)
     np.testing.assert_array_equal(r["outputs.tip_deflection"], r["u"])
@@ -125,23 +141,43 @@ def test_model_exchange_run_equals_ours(fmu, ours):
 
 def test_co_simulation_run_equals_ours(fmu, ours):
     r = simulate(fmu, "CoSimulation")
+    # The events at their times, from the runtime's event location in the
+    # FMU (restarted at every communication point).
+    assert r["fired.exit"][-1] == pytest.approx(ours["exit"]["t"], abs=1e-8)
     # Carried on from the communication point before the exit, with the
     # travel's acceleration from the last two rows: within 1e-6 s.
-    assert exit_time_from_rows(r) == pytest.approx(ours["transition"]["t"], abs=1e-6)
-    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-8)
+    assert exit_time_from_rows(r) == pytest.approx(ours["exit"]["t"], abs=1e-6)
+    assert r["time"][-1] == pytest.approx(ours["run"]["t_end"], abs=1e-8)
     z, u = peaks(r)
-    p = ours["peaks"]["coordinates_from_rest"]
+    p = by_name(ours["peaks"]["coordinates_from_rest"])
     assert z == pytest.approx(p["z_C"]["peak_abs"], rel=1e-6)
     assert u == pytest.approx(p["u"]["peak_abs"], rel=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["ModelExchange", "CoSimulation"])
+def test_a_negative_mass_is_refused_with_its_bound(fmu, kind):
+    messages = []
+
+    def logger(env, status, category, message):
+        messages.append((status, message.decode()))
+
+    with pytest.raises(Exception, match="fmi3SetFloat64"):
+        fmpy.simulate_fmu(fmu, fmi_type=kind, start_values={"m_r": -66.0}, logger=logger)
+    line = next(p["line"] for p in launcher.Model().parameters if p["name"] == "m_r")
+    errors = [m for status, m in messages if status == 3]
+    assert any("`m_r` = -66" in m and "positive" in m
+               and f"model-spec/launcher.toml:{line}" in m for m in errors), messages
 
 
 def test_parameters_set_through_fmpy_change_the_run(fmu):
     ours = launcher.launch("launcher", l_travel=1.2, b_cil=2e5).summary
     r = simulate(fmu, "ModelExchange", start_values={"l_travel": 1.2, "b_cil": 2e5}, stop_time=2.0)
-    assert exit_time_from_rows(r, l_travel=1.2) == pytest.approx(ours["transition"]["t"], abs=1e-7)
-    assert r["time"][-1] == pytest.approx(ours["t_end"], abs=1e-7)
+    assert exit_time_from_rows(r, l_travel=1.2) == pytest.approx(ours["exit"]["t"], abs=1e-7)
+    assert r["fired.exit"][-1] == pytest.approx(ours["exit"]["t"], abs=1e-7)
+    assert r["time"][-1] == pytest.approx(ours["run"]["t_end"], abs=1e-7)
     z, u = peaks(r)
-    assert u == pytest.approx(ours["peaks"]["coordinates_from_rest"]["u"]["peak_abs"], rel=1e-6)
+    p = by_name(ours["peaks"]["coordinates_from_rest"])
+    assert u == pytest.approx(p["u"]["peak_abs"], rel=1e-6)
 
 
 def test_pendulum_swings_with_the_exact_period(tmp_path_factory):

@@ -3,13 +3,13 @@
 use std::process::Command;
 
 use launcher_embed::builtin;
-use launcher_fmu::vars::Layout;
+use launcher_fmu::vars::{Kind, Layout};
 
 #[test]
 fn every_variable_is_described_once_with_its_value_reference() {
     for &name in launcher_embed::builtin_names() {
         let m = builtin(name).unwrap();
-        let l = Layout::new(m.info());
+        let l = Layout::new(m.shared_info());
         assert_eq!(l.duplicate_name(), None, "{name}");
         let (_, xml) = launcher_fmu::package(name, b"not a library").unwrap();
         for (vr, kind) in l.kinds().enumerate() {
@@ -22,11 +22,61 @@ fn every_variable_is_described_once_with_its_value_reference() {
         }
         assert_eq!(
             xml.matches("<ContinuousStateDerivative ").count(),
-            2 * m.n(),
+            2 * m.dim(),
             "{name}"
         );
         assert_eq!(xml.matches("<EventIndicator ").count(), m.n_events());
+        // The phase switches of a model whose phases form groups are the
+        // phase machine's, not variables.
+        let switches = m.info().params.iter().filter(|p| p.switch_of.is_some());
+        for p in switches {
+            assert!(!xml.contains(&format!("name=\"{}\"", p.name)), "{}", p.name);
+        }
+        assert_eq!(
+            l.params().len(),
+            m.info().params.len()
+                - m.info()
+                    .phases
+                    .iter()
+                    .filter(|p| p.switch.is_some())
+                    .count()
+        );
     }
+}
+
+#[test]
+fn the_description_states_the_bounds_of_the_parameters() {
+    let m = builtin("launcher").unwrap();
+    let l = Layout::new(m.shared_info());
+    let (_, xml) = launcher_fmu::package("launcher", b"not a library").unwrap();
+    let line_of = |name: &str| {
+        let needle = format!("name=\"{name}\" ");
+        xml.lines()
+            .find(|l| l.contains(&needle))
+            .unwrap()
+            .to_string()
+    };
+    // 0 <= thrust_external <= 1; b_cil >= 0; m_r > 0 (no FMI form for a
+    // strict bound: no min, and the description says it).
+    let t = line_of("thrust_external");
+    assert!(t.contains(r#" min="0.0" max="1.0""#), "{t}");
+    let b = line_of("b_cil");
+    assert!(b.contains(r#" min="0.0""#) && !b.contains(" max="), "{b}");
+    let m_r = line_of("m_r");
+    let k = l.info.param_index("m_r").unwrap();
+    assert!(!m_r.contains(" min="), "{m_r}");
+    let where_ = format!(
+        "positive: model-spec/launcher.toml:{}",
+        l.info.params[k].line
+    );
+    assert!(m_r.contains(&where_), "{m_r}");
+    // The event times are outputs.
+    let fired = line_of("fired.exit");
+    assert!(
+        fired.contains(r#"causality="output" variability="discrete""#),
+        "{fired}"
+    );
+    assert_eq!(l.name(Kind::Fired(1)), "fired.exit");
 }
 
 #[test]

@@ -6,6 +6,7 @@ use std::process::Command;
 
 use launcher_embed::builtin;
 use launcher_fmu::instance::{Instance, Interface};
+use launcher_fmu::vars::Kind;
 use launcher_fmu::{instantiation_token, spec_instantiation_token};
 
 fn spec_text(name: &str) -> &'static str {
@@ -38,8 +39,8 @@ fn an_instance_derives_the_spec_in_its_resources() {
     let dir = scratch("fmu-spec-instance");
     let text = stiff_spec();
     std::fs::write(dir.join("stiff_oscillator.toml"), &text).unwrap();
-    let model = launcher_embed::spec::from_source(&text, "stiff_oscillator.toml").unwrap();
-    let token = spec_instantiation_token(&*model, &text);
+    let model = launcher_embed::from_source(&text, "resources/stiff_oscillator.toml").unwrap();
+    let token = spec_instantiation_token(&model, &text);
     assert!(
         token.starts_with("{launcher-fmu/spec/stiff_oscillator/"),
         "{token}"
@@ -47,14 +48,22 @@ fn an_instance_derives_the_spec_in_its_resources() {
 
     let mut inst =
         Instance::with_resources("i", &token, Interface::ModelExchange, Some(&dir)).unwrap();
-    assert_eq!(inst.model().info().name, "stiff_oscillator");
+    assert_eq!(inst.model().name(), "stiff_oscillator");
     assert_eq!(inst.model().param("k"), Some(40.0));
+    // A refused value names the spec in the FMU's resources, at its line.
+    let l = inst.layout().clone();
+    let m = l.info.param_index("m").unwrap();
+    let e = inst
+        .set_float64(&[l.vr(Kind::Param(m))], &[-1.0])
+        .unwrap_err();
+    let where_ = format!("resources/stiff_oscillator.toml:{}", l.info.params[m].line);
+    assert!(e.message.contains(&where_), "{}", e.message);
     // A reset derives the same model again (from the process's cache).
     inst.reset().unwrap();
     assert_eq!(inst.model().param("k"), Some(40.0));
 
     // The built-in model's token is not a spec token, and the other way round.
-    let builtin_token = instantiation_token(&*builtin("spring_mass_damper").unwrap());
+    let builtin_token = instantiation_token(&builtin("spring_mass_damper").unwrap());
     assert_ne!(builtin_token, token);
     assert!(Instance::new("i", &builtin_token, Interface::CoSimulation).is_ok());
 }
@@ -64,8 +73,8 @@ fn a_spec_instance_needs_its_resources_and_the_spec_it_was_packed_with() {
     let dir = scratch("fmu-spec-refused");
     let text = stiff_spec();
     let label = "other_oscillator.toml";
-    let model = launcher_embed::spec::from_source(&text, label).unwrap();
-    let token = spec_instantiation_token(&*model, &text);
+    let model = launcher_embed::from_source(&text, "resources/other_oscillator.toml").unwrap();
+    let token = spec_instantiation_token(&model, &text);
     let e = Instance::with_resources("i", &token, Interface::ModelExchange, None)
         .err()
         .unwrap();
