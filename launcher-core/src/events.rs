@@ -26,7 +26,7 @@
 //! Nothing here allocates after [`EventLocator::new`]: the buffers for the
 //! event values and the list of fired events are sized once.
 
-use crate::info::{Direction, EventInfo};
+use crate::info::Direction;
 use crate::model::Model;
 use crate::state::State;
 
@@ -35,16 +35,6 @@ pub const DEFAULT_EVENT_TOLERANCE: f64 = 1e-12;
 
 /// Maximum iterations of the root finder.
 const MAX_ROOT_ITERATIONS: usize = 200;
-
-/// Whether `event` is watched in phase `phase` of a model whose phases
-/// form no groups (see [`crate::PhaseMachine::watches`] for the rule of
-/// every model).
-pub fn is_watched(event: &EventInfo, phase: usize) -> bool {
-    match event.from_phase {
-        None => true,
-        Some(p) => p == phase,
-    }
-}
 
 /// Whether going from `g0` to `g1` is a crossing in `direction`.
 ///
