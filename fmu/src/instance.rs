@@ -28,7 +28,7 @@
 //! # Co-Simulation
 //!
 //! [`Instance::do_step`] integrates with the runtime's Dormand-Prince 5(4)
-//! and its event location, in stretches of [`launcher::core::advance`],
+//! and its event location, in stretches of [`launcher::core::advance()`],
 //! the same integrator as `launcher simulate`.
 //!
 //! # The end of the launch
@@ -931,7 +931,7 @@ impl Instance {
     }
 
     /// `fmi3DoStep`: integrates from the communication point `t` over `h`
-    /// in stretches of [`advance`], each ending at the communication point,
+    /// in stretches of [`advance()`], each ending at the communication point,
     /// at a terminal event or right after a transition.
     pub fn do_step(&mut self, t: f64, h: f64) -> Res<StepResult> {
         self.require(&[Mode::Step], "fmi3DoStep")?;
