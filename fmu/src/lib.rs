@@ -126,10 +126,10 @@ fn pack(
         ));
     }
     let platform = platform().ok_or("no FMI platform tuple for this operating system")?;
-    let description_model = model.clone();
-    let mut run_model = model;
-    let experiment = default_experiment(&mut run_model);
-    let description = xml::model_description(&description_model, token, experiment);
+    // The launch runs on a copy: the description takes the fresh model's
+    // start values and parameters.
+    let experiment = default_experiment(&mut model.clone());
+    let description = xml::model_description(&model, token, experiment);
     let binary = format!("binaries/{platform}/{name}{}", std::env::consts::DLL_SUFFIX);
     let mut files = vec![
         ("modelDescription.xml", description.as_bytes()),
