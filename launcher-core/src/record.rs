@@ -8,7 +8,7 @@
 //!
 //! The record keeps the **raw** coordinates `q` (outputs are computed from
 //! them). Displacements from a reference state, e.g. the static
-//! equilibrium, are derived on demand: [`Record::displacements`] and
+//! equilibrium, are derived on demand: [`Record::displacement`] and
 //! [`Record::summary`] with `Some(q_ref)`.
 //!
 //! At an event there are up to two rows with the same time: the state just
