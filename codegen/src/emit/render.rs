@@ -285,10 +285,57 @@ impl Render<'_> {
                 s.str("if ");
                 self.expr(s, a, Prec::Sum);
                 s.str(" > 0.0 { ");
-                self.expr(s, b, Prec::Sum);
+                self.block_expr(s, b);
                 s.str(" } else { ");
-                self.expr(s, c, Prec::Sum);
+                self.block_expr(s, c);
                 s.str(" }");
+            }
+        }
+    }
+
+    /// Writes `o` as the value of a block (a branch of an `if`, or the
+    /// returned value of a body), in parentheses where it needs them
+    /// ([`Render::block_needs_parens`]).
+    pub fn block_expr<S: Sink>(&self, s: &mut S, o: Operand) {
+        if self.block_needs_parens(o) {
+            s.str("(");
+            self.expr(s, o, Prec::Sum);
+            s.str(")");
+        } else {
+            self.expr(s, o, Prec::Sum);
+        }
+    }
+
+    /// Whether `o`, written as the value of a block, needs parentheses: it
+    /// opens with an `if` but is more than that `if` (at the start of a
+    /// statement, `if ...` ends at its closing brace, and `if a { b } else
+    /// { c } + d` would be an `if` statement followed by `+d`).
+    pub fn block_needs_parens(&self, o: Operand) -> bool {
+        let is_if = matches!(o, Operand::Slot(k) if self.names[k as usize] == Name::Inline
+            && matches!(self.instrs[k as usize].op.syntax(), Syntax::Sign | Syntax::Select));
+        !is_if && self.opens_with_if(o)
+    }
+
+    /// Whether the text of `o` written inline starts with an `if` (its
+    /// leftmost operand, followed to the bottom, is a selection or a sign).
+    fn opens_with_if(&self, o: Operand) -> bool {
+        let mut o = o;
+        loop {
+            let Operand::Slot(k) = o else { return false };
+            if self.names[k as usize] != Name::Inline {
+                return false;
+            }
+            let ins = &self.instrs[k as usize];
+            match ins.op.syntax() {
+                Syntax::Sign | Syntax::Select => return true,
+                // A parenthesized operand does not open the text.
+                Syntax::Infix(_, left, _) if self.prec(ins.args[0]) >= left => o = ins.args[0],
+                Syntax::Method(_) | Syntax::Method2(_) | Syntax::Powi(_)
+                    if !matches!(ins.args[0], Operand::Const(_)) =>
+                {
+                    o = ins.args[0]
+                }
+                _ => return false,
             }
         }
     }
@@ -345,12 +392,14 @@ pub(crate) fn statement(
         }
         Bind::Store(j) => stores.write_prefix(j as usize, out),
     }
+    let tail = stores.tail() && matches!(st.bind, Bind::Store(_));
     match (st.bind, st.value) {
         // The value the statement names is written out here.
         (Bind::Let(_) | Bind::Part(..), Operand::Slot(v)) => r.instr(out, &tape.instrs[v as usize]),
+        _ if tail => r.block_expr(out, st.value),
         _ => r.expr(out, st.value, Prec::Sum),
     }
-    if !(stores.tail() && matches!(st.bind, Bind::Store(_))) {
+    if !tail {
         out.push(';');
     }
     out.push('\n');

@@ -81,12 +81,6 @@ enum Stage {
 
 fn emitted_ok(code: &str) -> Result<(), TestCaseError> {
     if let Err(e) = syn::parse_file(code) {
-        if known_emitter_defect(code) && std::env::var_os("PIPELINE_FUZZ_STRICT").is_none() {
-            // Counted, not failed: see `KNOWN_DEFECT` below.
-            let n = KNOWN.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            eprintln!("pipeline_fuzz: known emitter defect ({KNOWN_DEFECT}), {n} so far");
-            return Ok(());
-        }
         return Err(TestCaseError::fail(format!(
             "the emitted module does not parse: {e}\n{code}"
         )));
@@ -103,62 +97,6 @@ fn emitted_ok(code: &str) -> Result<(), TestCaseError> {
         )));
     }
     Ok(())
-}
-
-/// How many emitted modules showed [`KNOWN_DEFECT`].
-static KNOWN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
-/// A defect of the emitter this harness found, left to its owners: an
-/// emitted `if` expression that starts a block or a function's tail
-/// expression and is followed by an operator is written without
-/// parentheses, and Rust reads it as an `if` statement followed by `+ ...`
-/// ("expected an expression"). Two shapes were found: a potential
-/// `if(t > 0, q0, p0) + p1*q0`, emitted in the tail of `potential_energy` as
-/// `if t > 0.0 { q[0] } else { p.p0 } + q[0] * p.p1`, and a nested `if` in a
-/// branch, `let x = if c { if d { a } else { b } + e } else { f };`. The
-/// emitted `if` needs parentheses there. Modules that fail to parse for this
-/// reason alone are counted instead of failing the run
-/// (`PIPELINE_FUZZ_STRICT=1` makes them fail);
-/// `known_emitter_defect_if_in_tail_position` below replays the smallest
-/// case.
-const KNOWN_DEFECT: &str =
-    "an `if` expression at the start of a block or tail expression, followed by an operator";
-
-/// Whether `code` has an `if c { a } else { b }` at the start of a line or
-/// just after a `{`, followed by an operator (the [`KNOWN_DEFECT`]).
-fn known_emitter_defect(code: &str) -> bool {
-    let bytes = code.as_bytes();
-    for (i, _) in code.match_indices("if ") {
-        let before = code[..i].trim_end_matches(' ');
-        if !(before.ends_with('{') || before.ends_with('\n')) {
-            continue;
-        }
-        // The end of the two brace groups `{ a } else { b }`.
-        let (mut depth, mut groups, mut j) = (0usize, 0, i);
-        while j < bytes.len() {
-            match bytes[j] {
-                b'{' => depth += 1,
-                b'}' => {
-                    depth = depth.saturating_sub(1);
-                    if depth == 0 {
-                        groups += 1;
-                        if groups == 2 {
-                            break;
-                        }
-                    }
-                }
-                _ => {}
-            }
-            j += 1;
-        }
-        if groups == 2 {
-            let rest = code[j + 1..].trim_start_matches(' ');
-            if rest.starts_with(['+', '-', '*', '/']) {
-                return true;
-            }
-        }
-    }
-    false
 }
 
 /// Every diagnostic points inside the input, and the display works.
@@ -497,38 +435,29 @@ proptest! {
     }
 }
 
-/// The smallest case of [`KNOWN_DEFECT`]; ignored until the emitter writes
-/// the parentheses (`cargo test -p codegen --test it known_emitter -- --ignored`).
+/// An `if` that opens the value of a block is in parentheses where it is
+/// followed by more: at the start of a statement, Rust reads `if c { a }
+/// else { b } + d` as an `if` statement followed by `+d`, as this harness
+/// found: the returned value of a body (a potential
+/// `if(t > 0, q0, p0) + p1*q0`), also where it is the receiver of a method.
 #[test]
-#[ignore = "a known defect of the emitter: an `if` at the start of a block or tail expression"]
-fn known_emitter_defect_if_in_tail_position() {
-    let src = "[parameters]\np0 = 0.1\np1 = 0.1\n[coordinates]\nq0 = {}\n[[body]]\nname = \"b0\"\n\
-               mass = \"p0\"\nposition = [\"q0\", \"0\", \"0\"]\n[[potential]]\nname = \"v0\"\n\
-               expr = \"if(t > 0, q0, p0) + p1*q0\"\n";
-    let s = spec::parse(src, "fuzz.toml").expect("parses");
-    let low = codegen::lower::lower(&s, "fuzz.toml").expect("lowers");
-    let (code, _) = codegen::emit::emit_model(&low.cas, &low.model);
-    assert!(syn::parse_file(&code).is_ok(), "{KNOWN_DEFECT}:\n{code}");
-}
-
-/// The detection of the [`KNOWN_DEFECT`] finds both shapes, and nothing in
-/// well-formed code.
-#[test]
-fn the_known_defect_is_told_apart() {
-    assert!(known_emitter_defect(
-        "fn v() -> f64 {\n    if t > 0.0 { q[0] } else { p.p0 } + q[0] * p.p1\n}"
-    ));
-    assert!(known_emitter_defect(
-        "let x = if c > 0.0 { if q > 0.0 { a } else { b } + e } else { f };"
-    ));
-    assert!(!known_emitter_defect(
-        "let x = if q > 0.0 { a } else { b } + e;\nlet y = (if c { a } else { b }) + e;"
-    ));
-    for src in CORPUS {
-        let s = spec::parse(src, "c.toml").unwrap();
-        let low = codegen::lower::lower(&s, "c.toml").unwrap();
+fn an_if_that_opens_a_block_is_in_parentheses() {
+    for (expr, shape) in [
+        ("if(t > 0, q0, p0) + p1*q0", "(if t > 0.0 {"),
+        ("sin(if(t > 0, q0, p0)) + p1", "(if t > 0.0 {"),
+    ] {
+        let src = format!(
+            "[parameters]\np0 = 0.1\np1 = 0.1\n[coordinates]\nq0 = {{}}\n[[body]]\nname = \"b0\"\n\
+             mass = \"p0\"\nposition = [\"q0\", \"0\", \"0\"]\n[[potential]]\nname = \"v0\"\n\
+             expr = \"{expr}\"\n"
+        );
+        let s = spec::parse(&src, "fuzz.toml").expect("parses");
+        let low = codegen::lower::lower(&s, "fuzz.toml").expect("lowers");
         let (code, _) = codegen::emit::emit_model(&low.cas, &low.model);
-        assert!(!known_emitter_defect(&code));
+        if let Err(e) = emitted_ok(&code) {
+            panic!("{expr}: {e}");
+        }
+        assert!(code.contains(shape), "{expr}: no `{shape}` in\n{code}");
     }
 }
 
