@@ -1,15 +1,31 @@
 //! From CAS nodes to tapes: common subexpression elimination and the
 //! statements of one body.
 //!
-//! The nodes a body needs are visited in id order, children first. A node
-//! used more than once gets a `let`; a node used once is written inline in
-//! its one use, unless its text would be long (more than [`INLINE_MAX`]
-//! columns), when it gets a `let` too. Every statement's line is kept under
-//! [`LINE_WIDTH`] columns, below prettyplease's margin, so that formatting
-//! the output changes nothing: a line that would be too long gets its
-//! longest inline part bound to a name first (repeatedly), and a sum or
-//! product of names still too long is split into partial results that
-//! continue its left-to-right chain.
+//! The nodes a body needs are visited in id order, children first. Which
+//! values get a name is decided from the expressions alone, never from
+//! the width of their text:
+//!
+//! - a node used more than once gets a `let` `x<id>` (the operand of a
+//!   sign counts twice: its `if` chain reads it twice), except the
+//!   negation of a leaf (`-q[0]`), written where it is used;
+//! - a node used once is written inline in its one use;
+//! - a statement computes at most [`MAX_OPS`] operations. Where it would
+//!   compute more, its largest inline operands are named first, as partial
+//!   results `x<id>_<k>` of the node the statement computes: a long sum or
+//!   product becomes runs that continue its left-to-right chain. A few
+//!   operations read as one formula, and the layout seldom has to break a
+//!   statement over lines. The bound also bounds the depth of every
+//!   expression (each level is an operation), so that the parsers and
+//!   printers of Rust code (syn, prettyplease, rustc), which recurse once
+//!   per level, stay well within their stack however large the model.
+//!
+//! Naming a value (a `let` or a partial result) changes no operation: a
+//! name stands for the instructions it is bound to, in the same order.
+//! Where whether a node is named matters to how its user is written (a
+//! reciprocal factor of a product is a divisor unless it has a name; a
+//! product with a negative coefficient is subtracted in a sum unless it has
+//! a name), the node's name is decided when it is visited, before any of
+//! its users is made, and once.
 //!
 //! How a node becomes instructions is decided here, once: a sum of terms
 //! is the chain `t0 ± t1 ± t2 ...`, a term with a negative coefficient
@@ -22,26 +38,24 @@
 //! ([`Sharing`], found once per model by [`super::share`]) multiplies the
 //! shared pair's value, made as a `let` where a body first needs it.
 //!
-//! Each node's instructions are made once, in an arena, and reused where
-//! the node is written inline; at the end the instructions of each
-//! statement are copied out of the arena in order, so the tape holds
-//! exactly what the statements compute.
+//! Each node's instructions are made once, in an arena, when the node is
+//! visited (so making a node's instructions never recurses into its
+//! children), and reused where the node is written inline; at the end the
+//! instructions of each statement are copied out of the arena in order, so
+//! the tape holds exactly what the statements compute.
 
-use crate::cas::{Cas, Id, Node, SymKind};
+use crate::cas::{Cas, Func, Id, Node, SymKind};
 use rustc_hash::FxHashMap;
 
-use crate::tape::{Bind, Instr, Op, Operand, Power, Prec, Stmt, Tape};
+use crate::tape::{Bind, Instr, Op, Operand, Power, Stmt, Tape};
 
 use super::count::is_reciprocal;
-use super::render::{digits, Name, Render};
+use super::render::Name;
 use super::share::{self, Key};
 
-/// Width of emitted body lines at most, indentation included: below
-/// prettyplease's margin (89 columns), so that it would keep each on one line.
-pub(crate) const LINE_WIDTH: usize = 86;
-
-/// Longest expression written inline in another; a longer one gets a name.
-pub(crate) const INLINE_MAX: usize = 48;
+/// Operations one statement computes at most (see the [module
+/// documentation](self)).
+pub(crate) const MAX_OPS: u32 = 6;
 
 /// No entry.
 pub(crate) const NONE: u32 = u32::MAX;
@@ -53,17 +67,12 @@ pub(crate) struct Scratch {
     mark: Vec<u32>,
     uses: Vec<u32>,
     /// Stamp: the node's instructions (standing alone) are made, their
-    /// value in `frag`, made when `binds` was `frag_binds`.
+    /// value in `frag`.
     has_frag: Vec<u32>,
     frag: Vec<Operand>,
-    frag_binds: Vec<u32>,
     /// Stamp: the node is bound (a `let`), its value in `value`.
     bound: Vec<u32>,
     value: Vec<Operand>,
-    /// Stamp: the node's inline text length is in `len`, measured when it
-    /// was visited.
-    has_len: Vec<u32>,
-    len: Vec<u32>,
     /// Occurrence counts for the tree counts.
     pub occ: Vec<f64>,
     stamp: u32,
@@ -85,11 +94,8 @@ pub(crate) fn with_scratch<R>(n: usize, f: impl FnOnce(&mut Scratch) -> R) -> R 
             sc.uses.resize(n, 0);
             sc.has_frag.resize(n, 0);
             sc.frag.resize(n, Operand::Time);
-            sc.frag_binds.resize(n, 0);
             sc.bound.resize(n, 0);
             sc.value.resize(n, Operand::Time);
-            sc.has_len.resize(n, 0);
-            sc.len.resize(n, 0);
             sc.occ.resize(n, 0.0);
         }
         f(&mut sc)
@@ -171,8 +177,6 @@ pub(crate) struct Context<'a> {
     pub sharing: &'a Sharing,
     /// Dense by symbol index: the parameter's position or [`NONE`].
     pub param_index: &'a [u32],
-    /// Parameter names, in spec order.
-    pub params: &'a [String],
 }
 
 /// The magnitude of a signed term of a sum (see [`Builder::signed`]).
@@ -289,37 +293,26 @@ struct Builder<'a> {
     hoist: &'a [u32],
     sc: &'a mut Scratch,
     stamp: u32,
-    indent: usize,
     /// Every instruction made, also those no statement uses in the end
-    /// (a node measured standing alone and then written as a term of a
+    /// (a product made standing alone and then written as a term of a
     /// sum): the statements' instructions are copied out of it.
     arena: Vec<Instr>,
     names: Vec<Name>,
-    /// Per instruction: the node whose value (standing alone) it is, or
-    /// [`NONE`].
-    slot_node: Vec<u32>,
     /// The statements, over the arena.
     stmts: Vec<(Operand, Bind)>,
-    /// Nodes bound so far.
-    binds: u32,
     /// The value of each shared pair, once made in this body.
     pair_value: Vec<Option<Operand>>,
     outputs: usize,
-    buf: String,
+    /// Per instruction: the operations of its expression, while a
+    /// statement is measured ([`Builder::cut`]).
+    size: Vec<u32>,
+    /// Working stack of [`Builder::cut`].
+    walk: Vec<(u32, bool)>,
 }
 
-/// The tape of the body computing `roots`, stored as `prefix(k)` says
-/// (`tail`: the one root is the value of the body) at `indent`; nodes
-/// with a slot in `hoist` are precomputed values.
-pub(crate) fn build(
-    cx: Context<'_>,
-    sc: &mut Scratch,
-    hoist: &[u32],
-    roots: &[Id],
-    prefix: &dyn Fn(usize) -> usize,
-    tail: bool,
-    indent: usize,
-) -> Tape {
+/// The tape of the body computing `roots` (stored in order); nodes with a
+/// slot in `hoist` are precomputed values.
+pub(crate) fn build(cx: Context<'_>, sc: &mut Scratch, hoist: &[u32], roots: &[Id]) -> Tape {
     let cas = cx.cas;
     let (stamp, order) = sc.collect(cas, roots, hoist);
     for &id in &order {
@@ -328,6 +321,10 @@ pub(crate) fn build(
         }
         let uses = &mut sc.uses;
         cas.each_child(id, |c| uses[c.index()] += 1);
+        // The `if` chain of a sign reads its operand twice.
+        if let Node::Func(Func::Sign, a) = cas.node(id) {
+            uses[a.index()] += 1;
+        }
     }
     for &r in roots {
         sc.uses[r.index()] += 1;
@@ -337,37 +334,31 @@ pub(crate) fn build(
         hoist,
         sc,
         stamp,
-        indent,
         arena: Vec::with_capacity(4 * order.len()),
         names: Vec::with_capacity(4 * order.len()),
-        slot_node: Vec::with_capacity(4 * order.len()),
         stmts: Vec::with_capacity(order.len() + roots.len()),
-        binds: 0,
         pair_value: vec![None; cx.sharing.pairs.len()],
         outputs: roots.len(),
-        buf: String::with_capacity(128),
+        size: Vec::new(),
+        walk: Vec::new(),
     };
     for &id in &order {
         if b.is_atomic(id) {
             continue;
         }
+        // The instructions of every node are made here, children first, so
+        // that making them never recurses into the children.
+        let v = b.lower_fresh(id);
         let negation = matches!(cas.node(id), Node::Mul(fs) if fs.len() == 2
             && fs.iter().any(|&f| cas.is_const(f, -1.0))
             && fs.iter().all(|&f| matches!(cas.node(f), Node::Const(_) | Node::Sym(_))));
-        if negation || b.sc.uses[id.index()] < 2 {
-            // Written inline in its one use; a long one gets a name.
-            let len = b.measure(id);
-            b.sc.len[id.index()] = len as u32;
-            b.sc.has_len[id.index()] = stamp;
-            if len > INLINE_MAX && !negation {
-                b.emit_let(id);
-            }
-            continue;
+        if !negation && b.sc.uses[id.index()] >= 2 {
+            b.name(id, v);
         }
-        b.emit_let(id);
     }
     for (k, &r) in roots.iter().enumerate() {
-        b.emit_store(k, prefix(k), r, tail);
+        let v = b.lower(r);
+        b.commit(v, Bind::Store(k as u32), r.0);
     }
     b.finish()
 }
@@ -398,7 +389,6 @@ impl<'a> Builder<'a> {
             args: [a, b, c],
         });
         self.names.push(Name::Inline);
-        self.slot_node.push(NONE);
         Operand::Slot(k)
     }
 
@@ -418,48 +408,15 @@ impl<'a> Builder<'a> {
         }
     }
 
-    fn render(&self) -> Render<'_> {
-        Render {
-            instrs: &self.arena,
-            names: &self.names,
-            params: self.cx.params,
-        }
-    }
-
-    /// The length of `o` written at strength `min`.
-    fn text_len(&mut self, o: Operand, min: Prec) -> usize {
-        let mut buf = std::mem::take(&mut self.buf);
-        let (sc, stamp, slot_node) = (&*self.sc, self.stamp, &self.slot_node);
-        let known = |k: u32| {
-            let c = slot_node[k as usize];
-            (c != NONE && sc.has_len[c as usize] == stamp).then(|| sc.len[c as usize] as usize)
-        };
-        let len = self.render().len(&mut buf, o, min, &known);
-        self.buf = buf;
-        len
-    }
-
-    /// The length of the text of `id` written now, inline. The nodes
-    /// inline in it that were measured before count with the length they
-    /// had then.
-    fn measure(&mut self, id: Id) -> usize {
-        let v = self.own(id);
-        self.text_len(v, Prec::Sum)
-    }
-
-    /// The length of the text of `id`: as measured when it was visited if
-    /// it was (a name bound since does not shorten it), else now.
-    fn len_of(&mut self, id: Id) -> usize {
-        if self.sc.has_len[id.index()] == self.stamp {
-            self.sc.len[id.index()] as usize
-        } else {
-            self.measure(id)
-        }
-    }
-
-    /// Closes a statement.
-    fn commit(&mut self, value: Operand, bind: Bind) {
+    /// Closes a statement of the node `owner` (its partial results are
+    /// named after it), first naming the partial results that keep its
+    /// expression within [`MAX_OPS`] operations.
+    fn commit(&mut self, value: Operand, bind: Bind, owner: u32) {
         if let Operand::Slot(k) = value {
+            // A value named before is read by its name.
+            if self.names[k as usize] == Name::Inline {
+                self.cut(k, owner);
+            }
             match bind {
                 Bind::Let(id) => self.names[k as usize] = Name::Node(id),
                 Bind::Part(id, j) => self.names[k as usize] = Name::Part(id, j),
@@ -469,22 +426,71 @@ impl<'a> Builder<'a> {
         self.stmts.push((value, bind));
     }
 
+    /// Names, as partial results `x<owner>_<k>` before the statement, the
+    /// operands that would make the expression of `root` larger than
+    /// [`MAX_OPS`] operations: walking the expression children first, an
+    /// operation over operands too large gets its largest inline operand
+    /// named until it fits. A left-to-right chain is so cut into runs that
+    /// continue it. Without recursion: the expression may be of any depth.
+    fn cut(&mut self, root: u32, owner: u32) {
+        if self.size.len() < self.arena.len() {
+            self.size.resize(self.arena.len(), 0);
+        }
+        let mut part = 0;
+        let mut walk = std::mem::take(&mut self.walk);
+        walk.clear();
+        walk.push((root, false));
+        while let Some((k, ready)) = walk.pop() {
+            let ins = self.arena[k as usize];
+            if !ready {
+                walk.push((k, true));
+                for o in ins.operands().iter().rev() {
+                    if let Operand::Slot(j) = *o {
+                        if self.names[j as usize] == Name::Inline {
+                            walk.push((j, false));
+                        }
+                    }
+                }
+                continue;
+            }
+            loop {
+                // The operations of the operands still written inline, and
+                // the largest of them.
+                let mut largest: Option<(u32, u32)> = None;
+                let mut ops = 1;
+                for o in ins.operands() {
+                    let Operand::Slot(j) = *o else { continue };
+                    if self.names[j as usize] != Name::Inline {
+                        continue;
+                    }
+                    let n = self.size[j as usize];
+                    ops += n;
+                    if largest.is_none_or(|(_, m)| n > m) {
+                        largest = Some((j, n));
+                    }
+                }
+                match largest {
+                    // (Over three operands, the largest has two operations
+                    // at least: a single one, such as a negation of a leaf
+                    // that other statements share, is never named here.)
+                    Some((j, n)) if ops > MAX_OPS && n > 1 => {
+                        self.names[j as usize] = Name::Part(owner, part);
+                        self.stmts.push((Operand::Slot(j), Bind::Part(owner, part)));
+                        part += 1;
+                    }
+                    _ => {
+                        self.size[k as usize] = ops;
+                        break;
+                    }
+                }
+            }
+        }
+        self.walk = walk;
+    }
+
     fn bind(&mut self, id: Id, value: Operand) {
         self.sc.bound[id.index()] = self.stamp;
         self.sc.value[id.index()] = value;
-        self.binds += 1;
-    }
-
-    /// The value of `id` standing alone, for the statement that names it:
-    /// its instructions made before, unless a name was bound since (which
-    /// may be one of its children, now written by name), when its own
-    /// operation is made again over its children.
-    fn own(&mut self, id: Id) -> Operand {
-        let i = id.index();
-        if self.sc.has_frag[i] == self.stamp && self.sc.frag_binds[i] == self.binds {
-            return self.sc.frag[i];
-        }
-        self.lower_fresh(id)
     }
 
     /// The tape: the instructions of each statement copied out of the
@@ -558,17 +564,10 @@ impl<'a> Builder<'a> {
 
     /// Makes the instructions of `id` over its children's values.
     fn lower_fresh(&mut self, id: Id) -> Operand {
-        let mark = self.arena.len();
         let v = self.lower_node(id);
-        if let Operand::Slot(k) = v {
-            if k as usize >= mark {
-                self.slot_node[k as usize] = id.0;
-            }
-        }
         let i = id.index();
         self.sc.has_frag[i] = self.stamp;
         self.sc.frag[i] = v;
-        self.sc.frag_binds[i] = self.binds;
         v
     }
 
@@ -589,10 +588,10 @@ impl<'a> Builder<'a> {
                 // mistake visible instead of silently wrong.
                 SymKind::Temp => Operand::Const(f64::NAN),
             },
-            Node::Add(ts) => self.terms(ts, 0, ts.len(), None),
+            Node::Add(ts) => self.terms(ts),
             Node::Mul(_) => {
                 let (neg, _) = self.signed(id);
-                let m = self.product(id, None, false);
+                let m = self.product(id, false);
                 if neg {
                     self.neg(m)
                 } else {
@@ -645,10 +644,10 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// The terms `ts[from..to]` of a sum, continuing `acc` if given.
-    fn terms(&mut self, ts: &[Id], from: usize, to: usize, acc: Option<Operand>) -> Operand {
-        let mut acc = acc;
-        for &t in &ts[from..to] {
+    /// The terms of a sum, left to right.
+    fn terms(&mut self, ts: &[Id]) -> Operand {
+        let mut acc = None;
+        for &t in ts {
             let (neg, m) = self.signed(t);
             let x = self.mag(m, neg && acc.is_none());
             acc = Some(match acc {
@@ -691,7 +690,7 @@ impl<'a> Builder<'a> {
                 }
             }
             Mag::Num(v) => Operand::Const(if neg_first { -v } else { v }),
-            Mag::Product(id) => self.product(id, None, neg_first),
+            Mag::Product(id) => self.product(id, neg_first),
         }
     }
 
@@ -712,32 +711,6 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// The factors of product `id`: the numerator factors (coefficients by
-    /// their magnitude, shared pairs in their place), and whether it has
-    /// denominators.
-    fn numerators(&self, id: Id) -> (Vec<Factor>, bool) {
-        let Node::Mul(fs) = self.cas().node(id) else {
-            return (vec![Factor::Num(id)], false);
-        };
-        let den = fs
-            .iter()
-            .any(|&f| matches!(self.factor_kind(f), Factor::Den(..)));
-        if let Some(&(a, b)) = self.cx.sharing.products.get(&id) {
-            return (
-                self.cx.sharing.factors[a as usize..b as usize].to_vec(),
-                den,
-            );
-        }
-        let mut num = Vec::with_capacity(fs.len());
-        for &f in fs.iter() {
-            match self.factor_kind(f) {
-                Factor::Skip | Factor::Den(..) => {}
-                k => num.push(k),
-            }
-        }
-        (num, den)
-    }
-
     /// The value of shared pair `v`: a `let` made where it is first used.
     fn pair(&mut self, v: u32) -> Operand {
         if let Some(o) = self.pair_value[v as usize] {
@@ -747,7 +720,8 @@ impl<'a> Builder<'a> {
         let x = self.factor(a);
         let y = self.factor(b);
         let s = self.bin(Op::Mul, x, y);
-        self.commit(s, Bind::Let(self.cx.sharing.base + v));
+        let id = self.cx.sharing.base + v;
+        self.commit(s, Bind::Let(id), id);
         self.pair_value[v as usize] = Some(s);
         s
     }
@@ -762,41 +736,14 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// The numerator factors `num[from..to]` multiplied onto `acc` (if
-    /// given); `neg_first` negates the first factor.
-    fn multiply(
-        &mut self,
-        num: &[Factor],
-        (from, to): (usize, usize),
-        acc: Option<Operand>,
-        neg_first: bool,
-    ) -> Option<Operand> {
-        let mut acc = acc;
-        for &k in &num[from..to] {
-            let mut x = self.factor(k);
-            if acc.is_none() && neg_first {
-                x = self.neg(x);
-            }
-            acc = Some(match acc {
-                None => x,
-                Some(a) => self.bin(Op::Mul, a, x),
-            });
-        }
-        acc
-    }
-
     /// The magnitude of product `id` (its factors without the sign);
-    /// with `head`, the first `head.1` numerator factors are the value
-    /// `head.0`.
-    fn product(&mut self, id: Id, head: Option<(Operand, usize)>, neg_first: bool) -> Operand {
+    /// `neg_first` negates the first factor.
+    fn product(&mut self, id: Id, neg_first: bool) -> Operand {
         let cas = self.cx.cas;
         let Node::Mul(fs) = cas.node(id) else {
             return self.lower(id);
         };
-        let (mut acc, mut skip) = match head {
-            Some((v, k)) => (Some(v), k),
-            None => (None, 0),
-        };
+        let mut acc = None;
         let mut den = false;
         let shared = self.cx.sharing.products.get(&id).copied();
         let n = shared.map_or(fs.len(), |(a, b)| (b - a) as usize);
@@ -812,10 +759,6 @@ impl<'a> Builder<'a> {
                     k => k,
                 },
             };
-            if skip > 0 {
-                skip -= 1;
-                continue;
-            }
             let mut x = self.factor(k);
             if acc.is_none() && neg_first {
                 x = self.neg(x);
@@ -849,170 +792,13 @@ impl<'a> Builder<'a> {
         acc
     }
 
-    /// The subexpressions written inline in `id`'s text, for binding when
-    /// its line is too long.
-    fn inline_parts(&self, id: Id) -> Vec<Id> {
-        let mut parts = Vec::new();
-        let cas = self.cas();
-        let mut push = |c: Id| {
-            if !self.is_atomic(c) {
-                parts.push(c);
-            }
-        };
-        match cas.node(id) {
-            Node::Mul(fs) => {
-                let sharing = self.cx.sharing;
-                let shared = (sharing.products.get(&id))
-                    .map(|&(a, b)| &sharing.factors[a as usize..b as usize]);
-                for &f in fs.iter() {
-                    match self.factor_kind(f) {
-                        Factor::Den(b, _) => push(b),
-                        Factor::Num(f) if shared.is_none() => push(f),
-                        _ => {}
-                    }
-                }
-                for &k in shared.unwrap_or(&[]) {
-                    if let Factor::Num(f) = k {
-                        push(f);
-                    }
-                }
-            }
-            Node::Pow(b, e) => {
-                if cas.as_const(*e).is_none() {
-                    push(*e);
-                }
-                push(*b);
-            }
-            Node::Add(ts) => {
-                for &t in ts.iter() {
-                    push(t);
-                }
-            }
-            _ => cas.each_child(id, &mut push),
-        }
-        parts
-    }
-
-    /// `let x<id> = ...;`, binding first what keeps the line too long.
-    fn emit_let(&mut self, id: Id) {
-        let head = "let x".len() + digits(id.0) + " = ".len();
-        loop {
-            let len = self.indent + head + self.len_of(id) + 1;
-            if len <= LINE_WIDTH {
-                break;
-            }
-            // The longest inline part gets its own name.
-            let mut best: Option<(usize, Id)> = None;
-            for c in self.inline_parts(id) {
-                let len = self.len_of(c);
-                if best.is_none_or(|(l, _)| len > l) {
-                    best = Some((len, c));
-                }
-            }
-            match best {
-                Some((_, c)) => self.emit_let(c),
-                None => {
-                    self.emit_split(id, head);
-                    return;
-                }
-            }
-        }
-        let v = self.own(id);
-        self.name(id, v);
-    }
-
     /// Binds `id` to its value `v` with a `let`, unless `v` has a name
     /// already (a product that is one shared pair is that pair).
     fn name(&mut self, id: Id, v: Operand) {
         let named = matches!(v, Operand::Slot(k) if self.names[k as usize] != Name::Inline);
         if !named {
-            self.commit(v, Bind::Let(id.0));
+            self.commit(v, Bind::Let(id.0), id.0);
         }
         self.bind(id, v);
-    }
-
-    /// A sum or product of names too long for one line, as partial results
-    /// `x<id>_<k>` over runs of its terms (factors) that fit.
-    fn emit_split(&mut self, id: Id, head: usize) {
-        let budget = LINE_WIDTH.saturating_sub(self.indent + head + 6);
-        let cas = self.cx.cas;
-        // The lengths of the items: each term with its sign, or each
-        // numerator factor with ` * ` before all but the first.
-        let mut items: Vec<usize> = Vec::new();
-        let mut num: Vec<Factor> = Vec::new();
-        match cas.node(id) {
-            Node::Add(ts) => {
-                for (k, &t) in ts.iter().enumerate() {
-                    let (neg, m) = self.signed(t);
-                    let x = self.mag(m, k == 0 && neg);
-                    let len = self.text_len(x, if k == 0 { Prec::Sum } else { Prec::Prod });
-                    items.push(len + if k == 0 { 0 } else { 3 });
-                }
-            }
-            Node::Mul(_) => {
-                num = self.numerators(id).0;
-                for (k, &f) in num.iter().enumerate() {
-                    let x = self.factor(f);
-                    let len = self.text_len(x, Prec::Unary);
-                    items.push(len + if k == 0 { 0 } else { 3 });
-                }
-            }
-            _ => {
-                // Not splittable: one long line.
-                let v = self.own(id);
-                self.name(id, v);
-                return;
-            }
-        }
-        // Partial results over runs of items that fit: `cuts` are the
-        // item indices where a new line starts.
-        let mut cuts = Vec::new();
-        let mut cur = 0usize;
-        for (k, &len) in items.iter().enumerate() {
-            if cur > 0 && cur + len > budget {
-                cuts.push(k);
-                cur = "x".len() + digits(id.0) + "_".len() + digits(cuts.len() as u32 - 1);
-            }
-            cur += len;
-        }
-        let mut acc: Option<Operand> = None;
-        let mut from = 0;
-        for (part, &to) in cuts.iter().enumerate() {
-            let v = match cas.node(id) {
-                Node::Add(ts) => self.terms(ts, from, to, acc),
-                _ => self
-                    .multiply(&num, (from, to), acc, false)
-                    .unwrap_or(Operand::Const(1.0)),
-            };
-            if !matches!(v, Operand::Slot(k) if self.names[k as usize] != Name::Inline) {
-                self.commit(v, Bind::Part(id.0, part as u32));
-            }
-            acc = Some(v);
-            from = to;
-        }
-        let v = match cas.node(id) {
-            Node::Add(ts) => self.terms(ts, from, ts.len(), acc),
-            _ => {
-                let (neg, _) = self.signed(id);
-                let m = self.product(id, acc.map(|a| (a, from)), false);
-                if neg {
-                    self.neg(m)
-                } else {
-                    m
-                }
-            }
-        };
-        self.name(id, v);
-    }
-
-    /// Stores root `k` (or returns it, `tail`), binding it first if the
-    /// line would be too long.
-    fn emit_store(&mut self, k: usize, prefix: usize, root: Id, tail: bool) {
-        let len = self.indent + prefix + self.len_of(root) + usize::from(!tail);
-        if len > LINE_WIDTH && !self.is_atomic(root) {
-            self.emit_let(root);
-        }
-        let v = self.lower(root);
-        self.commit(v, Bind::Store(k as u32));
     }
 }

@@ -210,38 +210,27 @@ impl Function {
 
     /// Appends [`Function::store_prefix`] to `out`.
     pub fn write_store_prefix(self, k: usize, n: usize, out: &mut String) {
-        let index = |out: &mut String, i: usize| {
-            out.push('[');
-            out.push_str(itoa::Buffer::new().format(i));
-            out.push(']');
-        };
+        if let Some(place) = self.store_place(k, n) {
+            super::render::write_place(out, place);
+        }
+    }
+
+    /// The place output `k` of the function is stored in: the array and
+    /// its indices (`a`, 1, `Some(2)` for `a[1][2]`; `out`, 3, `None` for
+    /// `out[3]`); `None` for a scalar function, whose value is returned.
+    pub fn store_place(self, k: usize, n: usize) -> Option<(&'static str, usize, Option<usize>)> {
         let mut k = k;
         for t in self.targets() {
             match *t {
-                Target::Matrix(a) if k < n * n => {
-                    out.push_str(a);
-                    index(out, k / n);
-                    index(out, k % n);
-                    out.push_str(" = ");
-                    return;
-                }
+                Target::Matrix(a) if k < n * n => return Some((a, k / n, Some(k % n))),
                 Target::Matrix(_) => k -= n * n,
-                Target::Vector(v) if k < n => {
-                    out.push_str(v);
-                    index(out, k);
-                    out.push_str(" = ");
-                    return;
-                }
+                Target::Vector(v) if k < n => return Some((v, k, None)),
                 Target::Vector(_) => k -= n,
-                Target::Named => {
-                    out.push_str("out");
-                    index(out, k);
-                    out.push_str(" = ");
-                    return;
-                }
-                Target::Scalar => return,
+                Target::Named => return Some(("out", k, None)),
+                Target::Scalar => return None,
             }
         }
+        None
     }
 }
 

@@ -5,13 +5,15 @@
 //! writes into fixed-size arrays. Its body is made in two steps:
 //!
 //! 1. `cse.rs`: the nodes it needs become a [`Tape`], one flat list of
-//!    IEEE operations grouped into statements (a `let` per shared or long
-//!    subexpression, partial results of long sums and products, the
-//!    stores); products that have factors in common multiply them once
+//!    IEEE operations grouped into statements (a `let` per shared
+//!    subexpression, partial results where a statement would compute more
+//!    than a few operations, the stores), chosen from the expressions
+//!    alone; products that have factors in common multiply them once
 //!    (`share.rs`). Subexpressions of the parameters alone are computed once
 //!    per parameter set by `precompute` and read from the array `c`.
-//! 2. `render.rs`: each statement of the tape becomes one line of text, every
-//!    line under prettyplease's margin, so that formatting the whole file
+//! 2. `render.rs`: each statement of the tape becomes text laid out as
+//!    prettyplease lays it out: one line where it fits, else broken by
+//!    prettyplease itself (`layout.rs`), so that formatting the whole file
 //!    again changes nothing (tested).
 //!
 //! The operation counts (`count.rs`) are the costs of the tape's
@@ -30,6 +32,7 @@ mod count;
 mod cse;
 mod function;
 mod items;
+mod layout;
 mod model;
 mod pieces;
 mod render;
@@ -103,14 +106,10 @@ struct BodyStores {
 }
 
 impl Stores for BodyStores {
-    fn write_prefix(&self, k: usize, out: &mut String) {
+    fn place(&self, k: usize) -> Option<render::Place> {
         match self.body {
-            Body::Precompute => {
-                out.push_str("pre[");
-                render::push_u32(out, k as u32);
-                out.push_str("] = ");
-            }
-            Body::Phase(f) => f.write_store_prefix(k, self.n, out),
+            Body::Precompute => Some(("pre", k, None)),
+            Body::Phase(f) => f.store_place(k, self.n),
         }
     }
     fn tail(&self) -> bool {
@@ -273,7 +272,6 @@ impl Plan {
             cas,
             sharing,
             param_index: &self.param_index,
-            params: &self.params,
         }
     }
 
@@ -301,22 +299,7 @@ impl Plan {
 
     fn tape(&self, cas: &Cas, k: usize, n: usize, sc: &mut cse::Scratch) -> (Tape, BodyStores) {
         let (roots, stores, hoist) = self.body(k, n);
-        let buf = std::cell::RefCell::new(String::new());
-        let prefix = |j: usize| {
-            let mut b = buf.borrow_mut();
-            b.clear();
-            stores.write_prefix(j, &mut b);
-            b.len()
-        };
-        let tape = cse::build(
-            self.context(cas, k),
-            sc,
-            hoist,
-            roots,
-            &prefix,
-            stores.tail(),
-            stores.indent(),
-        );
+        let tape = cse::build(self.context(cas, k), sc, hoist, roots);
         (tape, stores)
     }
 }
@@ -538,7 +521,13 @@ mod tests {
     /// Operations of `roots` (over the parameters `params`) before and
     /// after CSE, and the written body.
     fn counts(cas: &Cas, params: &[&str], roots: &[Id]) -> (OpCounts, OpCounts, String) {
-        let names: Vec<String> = params.iter().map(|p| p.to_string()).collect();
+        let (before, tape, text) = body(cas, params, roots);
+        (before, OpCounts::of(&tape.instrs), text)
+    }
+
+    /// The operations of `roots` (over the parameters `params`) before
+    /// CSE, and the tape and text of their body (storing into `out`).
+    fn body(cas: &Cas, params: &[&str], roots: &[Id]) -> (OpCounts, Tape, String) {
         let mut param_index = vec![NONE; 64];
         for (k, p) in params.iter().enumerate() {
             param_index[cas.lookup_symbol(p).expect("symbol").0 as usize] = k as u32;
@@ -548,7 +537,6 @@ mod tests {
             cas,
             sharing: &sharing,
             param_index: &param_index,
-            params: &names,
         };
         let costs = count::cost_table(cas);
         let stores = BodyStores {
@@ -557,12 +545,7 @@ mod tests {
         };
         cse::with_scratch(cas.len(), |sc| {
             let before = sc.tree_ops(cas, &costs, roots);
-            let prefix = |k: usize| {
-                let mut b = String::new();
-                stores.write_prefix(k, &mut b);
-                b.len()
-            };
-            let tape = cse::build(cx, sc, &[], roots, &prefix, false, 8);
+            let tape = cse::build(cx, sc, &[], roots);
             let names = render::names_of(&tape);
             let r = Render {
                 instrs: &tape.instrs,
@@ -571,8 +554,115 @@ mod tests {
             };
             let mut text = String::new();
             render::statements(&r, &tape, (0, tape.stmts.len()), &stores, 8, &mut text);
-            (before, OpCounts::of(&tape.instrs), text)
+            (before, tape, text)
         })
+    }
+
+    /// The same expressions over parameters named `a`, `b` or with names of
+    /// 40 letters: the same statements, the same instructions (only the
+    /// layout of the text differs). Which values are named depends on the
+    /// expressions alone: a subexpression used twice (`a b`) is a `let`;
+    /// one used once is inline, however long its text (a sine of a sum).
+    #[test]
+    fn names_depend_on_the_expressions_not_on_their_text() {
+        let mut bodies = Vec::new();
+        for long in [false, true] {
+            let mut cas = Cas::new();
+            let names: Vec<String> = ["a", "b"]
+                .iter()
+                .map(|n| {
+                    if long {
+                        format!("{n}_{}", "x".repeat(38))
+                    } else {
+                        n.to_string()
+                    }
+                })
+                .collect();
+            let [a, b] = [0, 1].map(|k| {
+                let s = cas.symbol(&names[k], SymKind::Param);
+                cas.sym(s)
+            });
+            let [q0, q1] = [0, 1].map(|i| {
+                let s = cas.symbol(&format!("q{i}"), SymKind::Coord(i));
+                cas.sym(s)
+            });
+            let ab = cas.mul(a, b);
+            let aq = cas.mul(a, q0);
+            let s = cas.add(ab, aq);
+            let sn = cas.sin(s);
+            let r0 = cas.mul(sn, q1);
+            let r1 = cas.add(ab, q1);
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            let (_, tape, text) = body(&cas, &refs, &[r0, r1]);
+            bodies.push((tape, text));
+        }
+        let [(short, short_text), (long, long_text)] = &bodies[..] else {
+            unreachable!()
+        };
+        assert_eq!(short, long, "{short_text}\n{long_text}");
+        assert_eq!(short_text.matches("let ").count(), 1, "{short_text}");
+        assert!(short_text.contains(" = p.a * p.b;"), "{short_text}");
+        assert!(short_text.contains(" + p.a * q[0]).sin()"), "{short_text}");
+        assert_eq!(long_text.matches("let ").count(), 1, "{long_text}");
+        assert!(long_text.contains(" * q[0]).sin()"), "{long_text}");
+        // Three statements, one broken over two lines by prettyplease.
+        assert_eq!(long_text.lines().count(), 4, "{long_text}");
+    }
+
+    /// A statement computes at most [`cse::MAX_OPS`] operations: a long sum
+    /// is cut into partial results that continue its chain, in its order.
+    #[test]
+    fn a_statement_computes_a_few_operations_at_most() {
+        let mut cas = Cas::new();
+        let q: Vec<Id> = (0..4)
+            .map(|i| {
+                let s = cas.symbol(&format!("q{i}"), SymKind::Coord(i));
+                cas.sym(s)
+            })
+            .collect();
+        let terms: Vec<Id> = (0..40)
+            .map(|k| {
+                let c = cas.num(k as f64 + 2.0);
+                let s = cas.sin(q[k % 4]);
+                let p = cas.powi(q[(k + 1) % 4], (k % 5 + 2) as i32);
+                cas.product(&[c, s, p])
+            })
+            .collect();
+        let sum = cas.sum(&terms);
+        let (_, tape, text) = body(&cas, &[], &[sum]);
+        assert!(tape.stmts.len() > 10, "{text}");
+        for k in 0..tape.stmts.len() {
+            let n = tape.stmt_instrs(k).len();
+            assert!(
+                n as u32 <= cse::MAX_OPS,
+                "statement {k}: {n} operations\n{text}"
+            );
+        }
+        // Partial results `x<id>_<k>`, each the next run of the chain: the
+        // value is that of the terms added left to right.
+        assert!(text.contains("_0 = "), "{text}");
+        let q: Vec<f64> = vec![0.3, -1.1, 0.7, 2.0];
+        let inputs = crate::tape::Inputs {
+            params: &[],
+            pre: &[],
+            t: 0.0,
+            q: &q,
+            qd: &[],
+        };
+        let eval = |tape: &Tape| {
+            let mut out = [0.0];
+            tape.eval(&inputs, &mut Vec::new(), &mut out);
+            out[0]
+        };
+        let Node::Add(ts) = cas.node(sum).clone() else {
+            panic!("a sum")
+        };
+        let mut chain = 0.0;
+        for (k, &t) in ts.iter().enumerate() {
+            let term = eval(&body(&cas, &[], &[t]).1);
+            chain = if k == 0 { term } else { chain + term };
+        }
+        assert_eq!(eval(&tape).to_bits(), chain.to_bits(), "{text}");
     }
 
     fn names_of_params(params: &[&str]) -> Vec<String> {

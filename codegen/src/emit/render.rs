@@ -1,11 +1,28 @@
-//! The Rust text of a tape: each statement one line, each operation
-//! written as [`Op::syntax`] says with the fewest parentheses Rust's
-//! precedence needs, so that the text parses back to the same operations
-//! in the same order (see [`crate::tape`]).
+//! The Rust text of a tape: each operation written as [`Op::syntax`] says
+//! with the fewest parentheses Rust's precedence needs, so that the text
+//! parses back to the same operations in the same order (see
+//! [`crate::tape`]).
+//!
+//! The text is laid out as prettyplease lays out the whole file, so that
+//! formatting the output again changes nothing (tested). A statement that
+//! fits on one line ([`ONE_LINE`] columns, below prettyplease's margin) is
+//! written as that line, which is what prettyplease makes of it; a longer
+//! one is handed to prettyplease, which breaks it as it breaks every
+//! expression. Which values are named is decided before, from the
+//! expressions alone (`cse.rs`); the layout only decides where lines break.
+//!
+//! [`Op::syntax`]: crate::tape::Op::syntax
 
 use std::fmt::Write as _;
 
 use crate::tape::{Bind, Instr, Operand, Prec, Syntax, Tape};
+
+use super::layout;
+
+/// Width of a statement's line at most, indentation included, for it to be
+/// written as one line: prettyplease (margin 89 columns) keeps such a line
+/// as it is.
+pub(crate) const ONE_LINE: usize = 86;
 
 /// How a slot is written where it is read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,77 +61,10 @@ pub(crate) struct Render<'a> {
     pub params: &'a [String],
 }
 
-/// Where text is written: a string, or a counter of its length.
-pub(crate) trait Sink {
-    /// Appends `s`.
-    fn str(&mut self, s: &str);
-    /// Appends the decimal digits of `v`.
-    fn u32(&mut self, v: u32);
-    /// Appends a number ([`write_number`]).
-    fn number(&mut self, v: f64);
-    /// The length of the text of inline slot `k` if it is known already
-    /// (counted, not written).
-    fn known(&mut self, _k: u32) -> Option<usize> {
-        None
-    }
-    /// Counts `n` more bytes (only called after [`Sink::known`]).
-    fn skip(&mut self, _n: usize) {}
-}
-
-impl Sink for String {
-    fn str(&mut self, s: &str) {
-        self.push_str(s);
-    }
-    fn u32(&mut self, v: u32) {
-        push_u32(self, v);
-    }
-    fn number(&mut self, v: f64) {
-        write_number(self, v);
-    }
-}
-
-/// Counts the length of what would be written; the lengths of some inline
-/// slots are given by `known`.
-pub(crate) struct Count<'a> {
-    pub len: usize,
-    pub known: &'a dyn Fn(u32) -> Option<usize>,
-    pub buf: &'a mut String,
-}
-
-impl Sink for Count<'_> {
-    fn str(&mut self, s: &str) {
-        self.len += s.len();
-    }
-    fn u32(&mut self, v: u32) {
-        self.len += digits(v);
-    }
-    fn number(&mut self, v: f64) {
-        self.buf.clear();
-        write_number(self.buf, v);
-        self.len += self.buf.len();
-    }
-    fn known(&mut self, k: u32) -> Option<usize> {
-        (self.known)(k)
-    }
-    fn skip(&mut self, n: usize) {
-        self.len += n;
-    }
-}
-
 /// Appends the decimal digits of `v` (the hot path of writing names).
 #[inline]
 pub(crate) fn push_u32(s: &mut String, v: u32) {
     s.push_str(itoa::Buffer::new().format(v));
-}
-
-/// Number of decimal digits of `v`.
-pub(crate) fn digits(mut v: u32) -> usize {
-    let mut d = 1;
-    while v >= 10 {
-        v /= 10;
-        d += 1;
-    }
-    d
 }
 
 /// A float literal as `proc_macro2` writes an unsuffixed one (`1.0`,
@@ -173,68 +123,65 @@ impl Render<'_> {
     }
 
     /// Writes `o` with at least binding strength `min`.
-    pub fn expr<S: Sink>(&self, s: &mut S, o: Operand, min: Prec) {
+    pub fn expr(&self, s: &mut String, o: Operand, min: Prec) {
         let paren = self.prec(o) < min;
         if paren {
-            s.str("(");
+            s.push('(');
         }
         match o {
             Operand::Slot(k) => match self.names[k as usize] {
-                Name::Inline => match s.known(k) {
-                    Some(n) => s.skip(n),
-                    None => self.instr(s, &self.instrs[k as usize]),
-                },
+                Name::Inline => self.instr(s, &self.instrs[k as usize]),
                 Name::Node(id) => {
-                    s.str("x");
-                    s.u32(id);
+                    s.push('x');
+                    push_u32(s, id);
                 }
                 Name::Part(id, j) => {
-                    s.str("x");
-                    s.u32(id);
-                    s.str("_");
-                    s.u32(j);
+                    s.push('x');
+                    push_u32(s, id);
+                    s.push('_');
+                    push_u32(s, j);
                 }
             },
-            Operand::Const(v) => s.number(v),
+            Operand::Const(v) => write_number(s, v),
             Operand::Param(k) => {
-                s.str("p.");
-                s.str(&self.params[k as usize]);
+                s.push_str("p.");
+                s.push_str(&self.params[k as usize]);
             }
             Operand::Pre(k) => {
-                s.str("c[");
-                s.u32(k);
-                s.str("]");
+                s.push_str("c[");
+                push_u32(s, k);
+                s.push(']');
             }
             Operand::Coord(i) => {
-                s.str("q[");
-                s.u32(i);
-                s.str("]");
+                s.push_str("q[");
+                push_u32(s, i);
+                s.push(']');
             }
             Operand::Rate(i) => {
-                s.str("qd[");
-                s.u32(i);
-                s.str("]");
+                s.push_str("qd[");
+                push_u32(s, i);
+                s.push(']');
             }
-            Operand::Time => s.str("t"),
+            Operand::Time => s.push('t'),
         }
         if paren {
-            s.str(")");
+            s.push(')');
         }
     }
 
     /// Writes the receiver of a method call: a number literal with its
     /// type (`0.0_f64.max(x)`: `0.0.max(x)` leaves the float type open).
-    fn receiver<S: Sink>(&self, s: &mut S, a: Operand) {
+    fn receiver(&self, s: &mut String, a: Operand) {
         match a {
             Operand::Const(v) if v.is_finite() => {
                 let paren = v < 0.0;
                 if paren {
-                    s.str("(");
+                    s.push('(');
                 }
-                s.number(v);
-                s.str("_f64");
+                write_number(s, v);
+                s.push_str("_f64");
                 if paren {
-                    s.str(")");
+                    s.push(')');
                 }
             }
             _ => self.expr(s, a, Prec::Atom),
@@ -242,53 +189,53 @@ impl Render<'_> {
     }
 
     /// Writes one instruction at its own binding strength.
-    pub fn instr<S: Sink>(&self, s: &mut S, ins: &Instr) {
+    pub fn instr(&self, s: &mut String, ins: &Instr) {
         let [a, b, c] = ins.args;
         match ins.op.syntax() {
             Syntax::Infix(op, left, right) => {
                 self.expr(s, a, left);
-                s.str(op);
+                s.push_str(op);
                 self.expr(s, b, right);
             }
             Syntax::Neg => {
-                s.str("-");
+                s.push('-');
                 self.expr(s, a, Prec::Unary);
             }
             Syntax::Method(name) => {
                 self.receiver(s, a);
-                s.str(".");
-                s.str(name);
-                s.str("()");
+                s.push('.');
+                s.push_str(name);
+                s.push_str("()");
             }
             Syntax::Method2(name) => {
                 self.receiver(s, a);
-                s.str(".");
-                s.str(name);
-                s.str("(");
+                s.push('.');
+                s.push_str(name);
+                s.push('(');
                 self.expr(s, b, Prec::Sum);
-                s.str(")");
+                s.push(')');
             }
             Syntax::Powi(n) => {
                 self.receiver(s, a);
-                s.str(".powi(");
-                s.u32(n);
-                s.str(")");
+                s.push_str(".powi(");
+                push_u32(s, n);
+                s.push(')');
             }
             Syntax::Sign => {
-                s.str("if ");
+                s.push_str("if ");
                 self.expr(s, a, Prec::Atom);
-                s.str(" > 0.0 { 1.0 } else if ");
+                s.push_str(" > 0.0 { 1.0 } else if ");
                 self.expr(s, a, Prec::Atom);
-                s.str(" < 0.0 { -1.0 } else { 0.0 }");
+                s.push_str(" < 0.0 { -1.0 } else { 0.0 }");
             }
             Syntax::Select => {
-                s.str("if ");
+                s.push_str("if ");
                 self.expr(s, a, Prec::Sum);
-                s.str(" > 0.0 { ");
+                s.push_str(" > 0.0 { ");
                 self.block_expr(s, b);
-                s.str(" } else { ");
+                s.push_str(" } else { ");
                 self.block_expr(s, c);
-                s.str(" }");
+                s.push_str(" }");
             }
         }
     }
@@ -296,11 +243,11 @@ impl Render<'_> {
     /// Writes `o` as the value of a block (a branch of an `if`, or the
     /// returned value of a body), in parentheses where it needs them
     /// ([`Render::block_needs_parens`]).
-    pub fn block_expr<S: Sink>(&self, s: &mut S, o: Operand) {
+    pub fn block_expr(&self, s: &mut String, o: Operand) {
         if self.block_needs_parens(o) {
-            s.str("(");
+            s.push('(');
             self.expr(s, o, Prec::Sum);
-            s.str(")");
+            s.push(')');
         } else {
             self.expr(s, o, Prec::Sum);
         }
@@ -339,32 +286,35 @@ impl Render<'_> {
             }
         }
     }
-
-    /// The length of `o` written at strength `min`; `known` gives the
-    /// lengths of some inline slots.
-    pub fn len(
-        &self,
-        buf: &mut String,
-        o: Operand,
-        min: Prec,
-        known: &dyn Fn(u32) -> Option<usize>,
-    ) -> usize {
-        let mut c = Count { len: 0, known, buf };
-        self.expr(&mut c, o, min);
-        c.len
-    }
 }
+
+/// The place a value is stored in: an array and one or two indices
+/// (`a`, 1, `Some(2)` for `a[1][2]`).
+pub(crate) type Place = (&'static str, usize, Option<usize>);
 
 /// What a body stores into, for writing its store statements.
 pub(crate) trait Stores {
-    /// The text before stored value `k` (`a[0][1] = `); empty for the
-    /// returned value of a scalar function.
-    fn write_prefix(&self, k: usize, out: &mut String);
+    /// The place of stored value `k`; `None` for the returned value of a
+    /// scalar function.
+    fn place(&self, k: usize) -> Option<Place>;
     /// Whether the body ends in its value instead of storing it.
     fn tail(&self) -> bool;
 }
 
-/// Writes statement `k` of `tape` as one line at `indent`.
+/// Appends `a[i][j] = ` for `place`.
+pub(crate) fn write_place(out: &mut String, (array, i, j): Place) {
+    out.push_str(array);
+    for i in std::iter::once(i).chain(j) {
+        out.push('[');
+        out.push_str(itoa::Buffer::new().format(i));
+        out.push(']');
+    }
+    out.push_str(" = ");
+}
+
+/// Writes statement `k` of `tape` at `indent` (a multiple of 4: 4 in a
+/// function of the file, 8 in a function of a module), laid out as
+/// prettyplease lays it out there.
 pub(crate) fn statement(
     r: &Render<'_>,
     tape: &Tape,
@@ -373,10 +323,22 @@ pub(crate) fn statement(
     indent: usize,
     out: &mut String,
 ) {
-    let st = &tape.stmts[k];
+    let start = out.len();
     for _ in 0..indent {
         out.push(' ');
     }
+    line(r, tape, k, stores, out);
+    if out.len() - start > ONE_LINE {
+        out.truncate(start);
+        layout::statement(r, tape, k, stores, indent, out);
+    } else {
+        out.push('\n');
+    }
+}
+
+/// Writes statement `k` of `tape` on one line, without indentation.
+pub(crate) fn line(r: &Render<'_>, tape: &Tape, k: usize, stores: &dyn Stores, out: &mut String) {
+    let st = &tape.stmts[k];
     match st.bind {
         Bind::Let(id) => {
             out.push_str("let x");
@@ -390,7 +352,11 @@ pub(crate) fn statement(
             push_u32(out, j);
             out.push_str(" = ");
         }
-        Bind::Store(j) => stores.write_prefix(j as usize, out),
+        Bind::Store(j) => {
+            if let Some(place) = stores.place(j as usize) {
+                write_place(out, place);
+            }
+        }
     }
     let tail = stores.tail() && matches!(st.bind, Bind::Store(_));
     match (st.bind, st.value) {
@@ -402,10 +368,9 @@ pub(crate) fn statement(
     if !tail {
         out.push(';');
     }
-    out.push('\n');
 }
 
-/// The statements of `tape` from `lo` to `hi` as lines at `indent`.
+/// The statements of `tape` from `lo` to `hi` at `indent`.
 pub(crate) fn statements(
     r: &Render<'_>,
     tape: &Tape,

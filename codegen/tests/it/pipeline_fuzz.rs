@@ -1,6 +1,7 @@
 //! The whole pipeline on generated and mutated specs: parse, lower, emit,
-//! then the emitted module must parse as Rust (`syn`) and hold nothing rustc
-//! refuses (a carriage return, a bidirectional control, a `compile_error!`).
+//! then the emitted module must parse as Rust (`syn`), hold nothing rustc
+//! refuses (a carriage return, a bidirectional control, a `compile_error!`)
+//! and be laid out as prettyplease lays it out.
 //! A spec that is refused must be refused with located errors that point
 //! inside the input. Nothing may panic.
 //!
@@ -80,11 +81,14 @@ enum Stage {
 }
 
 fn emitted_ok(code: &str) -> Result<(), TestCaseError> {
-    if let Err(e) = syn::parse_file(code) {
-        return Err(TestCaseError::fail(format!(
-            "the emitted module does not parse: {e}\n{code}"
-        )));
-    }
+    let file = match syn::parse_file(code) {
+        Ok(f) => f,
+        Err(e) => {
+            return Err(TestCaseError::fail(format!(
+                "the emitted module does not parse: {e}\n{code}"
+            )))
+        }
+    };
     prop_assert!(
         !code.contains("compile_error!"),
         "the emitter gave up:\n{}",
@@ -94,6 +98,20 @@ fn emitted_ok(code: &str) -> Result<(), TestCaseError> {
         return Err(TestCaseError::fail(format!(
             "the emitted module holds U+{:04X}",
             c as u32
+        )));
+    }
+    // Laid out as prettyplease lays it out (the header comment aside).
+    let body = &code[code.find("\n\n").map_or(0, |k| k + 2)..];
+    let again = prettyplease::unparse(&file);
+    if again != body {
+        let k = (body.lines().zip(again.lines()))
+            .position(|(a, b)| a != b)
+            .unwrap_or(0);
+        return Err(TestCaseError::fail(format!(
+            "the emitted module is not formatted at line {}:\n  emitted:   {:?}\n  formatted: {:?}",
+            k + 1,
+            body.lines().nth(k),
+            again.lines().nth(k)
         )));
     }
     Ok(())
@@ -439,11 +457,16 @@ proptest! {
 /// followed by more: at the start of a statement, Rust reads `if c { a }
 /// else { b } + d` as an `if` statement followed by `+d`, as this harness
 /// found: the returned value of a body (a potential
-/// `if(t > 0, q0, p0) + p1*q0`), also where it is the receiver of a method.
+/// `if(t > 0, q0, p0) + p1*q0`), also where it is the receiver of a method,
+/// and a branch of another `if`.
 #[test]
 fn an_if_that_opens_a_block_is_in_parentheses() {
     for (expr, shape) in [
         ("if(t > 0, q0, p0) + p1*q0", "(if t > 0.0 {"),
+        (
+            "if(q0 > 0, if(t > 0, q0, p0) + p1*q0, p1)*q0",
+            "(if t > 0.0 {",
+        ),
         ("sin(if(t > 0, q0, p0)) + p1", "(if t > 0.0 {"),
     ] {
         let src = format!(
