@@ -9,9 +9,7 @@
 # On a failure it prints the seed and proptest's smallest failing input, and
 # exits 1 (`PROPTEST_RNG_SEED=<seed> PIPELINE_FUZZ_CASES=<cases> cargo test
 # --release -p codegen --test it pipeline_fuzz` replays it). At the end it
-# prints how many cases ran, in how many seconds, without a failure, and how
-# many showed the known emitter defect the harness counts instead of failing
-# (see `KNOWN_DEFECT` in the harness; PIPELINE_FUZZ_STRICT=1 fails on it).
+# prints how many cases ran, in how many seconds, without a failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,7 +20,6 @@ cargo test --release -p codegen --test it --no-run >/dev/null 2>&1
 start=$SECONDS
 end=$((start + secs))
 rounds=0
-known=0
 while [ "$SECONDS" -lt "$end" ]; do
     seed=$(od -An -N8 -tu8 /dev/urandom | tr -d ' ')
     if ! PROPTEST_RNG_SEED=$seed PIPELINE_FUZZ_CASES=$cases \
@@ -34,9 +31,7 @@ while [ "$SECONDS" -lt "$end" ]; do
         exit 1
     fi
     rounds=$((rounds + 1))
-    seen=$(grep -c "known emitter defect" /tmp/pipeline_fuzz.$$ || true)
-    known=$((known + seen))
-    echo "fuzz: round $rounds (seed $seed): $((2 * cases)) cases, $seen with the known emitter defect, $((SECONDS - start)) s so far"
+    echo "fuzz: round $rounds (seed $seed): $((2 * cases)) cases, $((SECONDS - start)) s so far"
 done
 rm -f /tmp/pipeline_fuzz.$$
-echo "fuzz: $((rounds * 2 * cases)) cases in $((SECONDS - start)) s without a failure ($known with the known emitter defect of pipeline_fuzz.rs)"
+echo "fuzz: $((rounds * 2 * cases)) cases in $((SECONDS - start)) s without a failure"
