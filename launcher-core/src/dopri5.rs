@@ -195,14 +195,16 @@ impl Dense5 {
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let [r1, r2, r3, r4, r5] = &self.r;
+        let out = out.as_mut_slice();
+        let n = out.len();
         let (r1, r2, r3, r4, r5) = (
-            r1.as_slice(),
-            r2.as_slice(),
-            r3.as_slice(),
-            r4.as_slice(),
-            r5.as_slice(),
+            &r1.as_slice()[..n],
+            &r2.as_slice()[..n],
+            &r3.as_slice()[..n],
+            &r4.as_slice()[..n],
+            &r5.as_slice()[..n],
         );
-        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
+        for (i, o) in out.iter_mut().enumerate() {
             *o = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
         }
     }
@@ -423,32 +425,26 @@ impl<'m> Dopri5<'m> {
             crate::ode::derivative(c.model, t, ys, k).map_err(|e| (e, t))
         };
         let stats = &mut c.stats;
-        shifted(ys, y, h * A21, k1);
+        ys.combine(y, [h * A21], [k1]);
         eval(stats, t + C2 * h, ys, k2)?;
-        shifted(ys, y, h * A31, k1);
-        ys.axpy(h * A32, k2);
+        ys.combine(y, [h * A31, h * A32], [k1, k2]);
         eval(stats, t + C3 * h, ys, k3)?;
-        shifted(ys, y, h * A41, k1);
-        ys.axpy(h * A42, k2);
-        ys.axpy(h * A43, k3);
+        ys.combine(y, [h * A41, h * A42, h * A43], [k1, k2, k3]);
         eval(stats, t + C4 * h, ys, k4)?;
-        shifted(ys, y, h * A51, k1);
-        ys.axpy(h * A52, k2);
-        ys.axpy(h * A53, k3);
-        ys.axpy(h * A54, k4);
+        ys.combine(y, [h * A51, h * A52, h * A53, h * A54], [k1, k2, k3, k4]);
         eval(stats, t + C5 * h, ys, k5)?;
-        shifted(ys, y, h * A61, k1);
-        ys.axpy(h * A62, k2);
-        ys.axpy(h * A63, k3);
-        ys.axpy(h * A64, k4);
-        ys.axpy(h * A65, k5);
+        ys.combine(
+            y,
+            [h * A61, h * A62, h * A63, h * A64, h * A65],
+            [k1, k2, k3, k4, k5],
+        );
         eval(stats, t + h, ys, k6)?;
         let y_new = &mut self.y_new;
-        shifted(y_new, y, h * A71, k1);
-        y_new.axpy(h * A73, k3);
-        y_new.axpy(h * A74, k4);
-        y_new.axpy(h * A75, k5);
-        y_new.axpy(h * A76, k6);
+        y_new.combine(
+            y,
+            [h * A71, h * A73, h * A74, h * A75, h * A76],
+            [k1, k3, k4, k5, k6],
+        );
         if let Err(e) = eval(stats, t_new, y_new, k7) {
             ys.copy_from(y_new);
             return Err(e);
@@ -469,18 +465,20 @@ impl<'m> Dopri5<'m> {
             k6.as_slice(),
             k7.as_slice(),
         );
-        let y_new = self.y_new.as_slice();
+        let n = y.len();
+        let (k1, k3, k4, k5, k6, k7) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
+        let y_new = &self.y_new.as_slice()[..n];
         self.dense.t0 = t;
         self.dense.h = h;
         let [r1, r2, r3, r4, r5] = &mut self.dense.r;
         r1.as_mut_slice().copy_from_slice(y);
         let (r2, r3, r4, r5) = (
-            r2.as_mut_slice(),
-            r3.as_mut_slice(),
-            r4.as_mut_slice(),
-            r5.as_mut_slice(),
+            &mut r2.as_mut_slice()[..n],
+            &mut r3.as_mut_slice()[..n],
+            &mut r4.as_mut_slice()[..n],
+            &mut r5.as_mut_slice()[..n],
         );
-        for i in 0..y.len() {
+        for i in 0..n {
             let ydiff = y_new[i] - y[i];
             // As sums from zero, so that the signs of zeros are those of
             // Hairer's code.
@@ -560,9 +558,12 @@ impl Stepper for Dopri5<'_> {
                     k6.as_slice(),
                     k7.as_slice(),
                 );
-                let y_new = self.y_new.as_slice();
+                let n = y.len();
+                let (k1, k3, k4, k5, k6, k7) =
+                    (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
+                let y_new = &self.y_new.as_slice()[..n];
                 let mut sum = 0.0;
-                for i in 0..y.len() {
+                for i in 0..n {
                     let e = h
                         * (E1 * k1[i]
                             + E3 * k3[i]

@@ -151,7 +151,10 @@ pub use launch::{
     LaunchOptions, StartState,
 };
 pub use linearize::{linearize, natural_frequencies, Linearization, LinearizeError, Modes};
-pub use model::{accelerations_from, check_param, Equations, EquationsClone, Model, Workspace};
+pub use model::{
+    accelerations_fixed, accelerations_from, check_param, Equations, EquationsClone, Model,
+    Workspace,
+};
 pub use modes::{damped_modes, DampedMode, DampedModes, ModeKind, ModesError};
 pub use observe::{
     Event, EventRow, FiredEvent, Notice, Observer, Outcome, Row, RowKind, Start, StopReason,
@@ -163,7 +166,7 @@ pub use rk4::Rk4;
 pub use simulate::{
     run, run_with_reference, simulate, End, Integrator, OutputGrid, SimOptions, FALLBACK_H_INIT,
 };
-pub use solve::{solve_linear, SolveMethod};
+pub use solve::{solve_linear, solve_linear_fixed, SolveMethod};
 pub use state::State;
 pub use stepper::{Stats, StepOutcome, Stepper};
 pub use summary::{EventSnapshot, Extremes, Summary};

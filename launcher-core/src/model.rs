@@ -339,6 +339,33 @@ pub fn accelerations_from(
     Err(EvalError::SingularMassMatrix)
 }
 
+/// [`accelerations_from`] on arrays of a size known at compile time, for
+/// the generated code of a model ([`crate::solve::solve_linear_fixed`]: the
+/// same operations, so the same bits, with the loops unrolled).
+#[inline(always)]
+pub fn accelerations_fixed<const N: usize>(
+    a: &[[f64; N]; N],
+    s: &[f64; N],
+    qdd: &mut [f64; N],
+) -> Result<SolveMethod, EvalError> {
+    if let Some(m) = crate::solve::solve_linear_fixed(a, s, qdd) {
+        return Ok(m);
+    }
+    if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
+        return Err(EvalError::NonFinite {
+            index: i,
+            quantity: Quantity::MassMatrix,
+        });
+    }
+    if let Some(i) = s.iter().position(|v| !v.is_finite()) {
+        return Err(EvalError::NonFinite {
+            index: i,
+            quantity: Quantity::RightHandSide,
+        });
+    }
+    Err(EvalError::SingularMassMatrix)
+}
+
 /// Step of a central difference at `x` for a coordinate (or rate) sampled
 /// in `range`: `eps^(1/3) max(|x|, half-width)`, rounded so that `x + d` is
 /// exactly `x` plus the step.

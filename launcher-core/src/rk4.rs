@@ -160,10 +160,9 @@ impl Stepper for Rk4<'_> {
             t_new = c.stop;
             h = t_new - t;
         }
-        // y + a k, into `ys`.
+        // y + a k, into `ys`, in one pass.
         fn shifted(ys: &mut State, y: &State, a: f64, k: &State) {
-            ys.copy_from(y);
-            ys.axpy(a, k);
+            ys.combine(y, [a], [k]);
         }
         shifted(&mut self.ys, &c.y, 0.5 * h, &c.dy);
         let t_mid = t + 0.5 * h;

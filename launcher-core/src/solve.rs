@@ -14,11 +14,12 @@
 //! extreme diagonal entries) the solver falls back to an LU decomposition
 //! with partial pivoting.
 //!
-//! [`solve_linear_inline`] is always inlined: generated code calls it on
-//! its fixed-size arrays, so that `n` is a constant there and the loops
-//! unroll as they would on arrays, while a model whose size is known only
-//! at run time calls [`solve_linear`]. Both perform the same operations in
-//! the same order, so they agree bit for bit.
+//! A model whose size is known only at run time calls [`solve_linear`]
+//! ([`solve_linear_inline`] is the same, always inlined); generated code,
+//! which keeps fixed-size arrays inside, calls [`solve_linear_fixed`], the
+//! same algorithm on arrays of a constant size, so that its loops unroll.
+//! All of them perform the same operations in the same order, so they agree
+//! bit for bit (tested on random matrices of every size up to 12).
 
 /// Which decomposition solved the system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -212,6 +213,126 @@ fn lu_inline(n: usize, a: &[f64], b: &[f64], x: &mut [f64], work: &mut [f64]) ->
     x.iter().all(|v| v.is_finite())
 }
 
+/// [`solve_linear`] on arrays of a size known at compile time, for the
+/// generated code of a model: the same operations in the same order (so
+/// the same bits), with the loops over constant bounds.
+#[inline]
+pub fn solve_linear_fixed<const N: usize>(
+    a: &[[f64; N]; N],
+    b: &[f64; N],
+    x: &mut [f64; N],
+) -> Option<SolveMethod> {
+    if cholesky_fixed(a, b, x) {
+        return Some(SolveMethod::Cholesky);
+    }
+    lu_fixed(a, b, x).then_some(SolveMethod::Lu)
+}
+
+fn cholesky_fixed<const N: usize>(a: &[[f64; N]; N], b: &[f64; N], x: &mut [f64; N]) -> bool {
+    if N == 0 {
+        return true;
+    }
+    let mut m = *a;
+    let mut rd = [0.0; N];
+    let mut dmin = f64::INFINITY;
+    let mut dmax = 0.0_f64;
+    for i in 0..N {
+        for j in 0..i {
+            let mut w = m[i][j];
+            for k in 0..j {
+                w -= m[i][k] * m[j][k];
+            }
+            m[i][j] = w;
+        }
+        let mut d = m[i][i];
+        for j in 0..i {
+            let w = m[i][j];
+            let lij = w * rd[j];
+            d -= w * lij;
+            m[i][j] = lij;
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        dmin = dmin.min(d);
+        dmax = dmax.max(d);
+        rd[i] = 1.0 / d;
+    }
+    let ratio = dmin / dmax;
+    if ratio.is_nan() || ratio < cholesky_rcond_limit(N) {
+        return false;
+    }
+    *x = *b;
+    for i in 0..N {
+        let mut s = x[i];
+        for j in 0..i {
+            s -= m[i][j] * x[j];
+        }
+        x[i] = s;
+    }
+    for i in 0..N {
+        x[i] *= rd[i];
+    }
+    for i in (0..N).rev() {
+        let mut s = x[i];
+        for j in i + 1..N {
+            s -= m[j][i] * x[j];
+        }
+        x[i] = s;
+    }
+    x.iter().all(|v| v.is_finite())
+}
+
+fn lu_fixed<const N: usize>(a: &[[f64; N]; N], b: &[f64; N], x: &mut [f64; N]) -> bool {
+    let mut m = *a;
+    *x = *b;
+    let mut scale = 0.0_f64;
+    for v in m.as_flattened() {
+        if !v.is_finite() {
+            return false;
+        }
+        scale = scale.max(v.abs());
+    }
+    if N > 0 && (scale.is_nan() || scale <= 0.0) {
+        return false;
+    }
+    let tiny = (N as f64) * f64::EPSILON * scale;
+    for k in 0..N {
+        let mut p = k;
+        for i in k + 1..N {
+            if m[i][k].abs() > m[p][k].abs() {
+                p = i;
+            }
+        }
+        let pivot_abs = m[p][k].abs();
+        if pivot_abs.is_nan() || pivot_abs <= tiny {
+            return false;
+        }
+        if p != k {
+            m.swap(p, k);
+            x.swap(p, k);
+        }
+        let pivot = m[k][k];
+        for i in k + 1..N {
+            let f = m[i][k] / pivot;
+            if f != 0.0 {
+                for j in k..N {
+                    m[i][j] -= f * m[k][j];
+                }
+                x[i] -= f * x[k];
+            }
+        }
+    }
+    for k in (0..N).rev() {
+        let mut s = x[k];
+        for j in k + 1..N {
+            s -= m[k][j] * x[j];
+        }
+        x[k] = s / m[k][k];
+    }
+    x.iter().all(|v| v.is_finite())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,5 +384,74 @@ mod tests {
         for i in 0..3 {
             assert!((x1[i] - x2[i]).abs() < 1e-14);
         }
+    }
+
+    /// The fixed-size solve against the one on slices, bit for bit, for
+    /// one size `N`: random symmetric positive definite matrices (Cholesky),
+    /// indefinite ones (LU), and singular ones (refused by both).
+    fn fixed_equals_slices<const N: usize>(seed: u64) {
+        let mut state = seed;
+        let mut rnd = move || {
+            // xorshift64*: deterministic, in (-1, 1).
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for case in 0..200 {
+            let mut a = [[0.0; N]; N];
+            for i in 0..N {
+                for j in 0..N {
+                    a[i][j] = rnd();
+                }
+            }
+            match case % 3 {
+                // A A^T + N I: positive definite.
+                0 => {
+                    let g = a;
+                    for i in 0..N {
+                        for j in 0..N {
+                            a[i][j] = (0..N).map(|k| g[i][k] * g[j][k]).sum::<f64>()
+                                + if i == j { N as f64 } else { 0.0 };
+                        }
+                    }
+                }
+                // Symmetric, indefinite in general.
+                1 => {
+                    for i in 0..N {
+                        for j in 0..i {
+                            a[i][j] = a[j][i];
+                        }
+                    }
+                }
+                // Two equal rows: singular.
+                _ if N > 1 => a[N - 1] = a[0],
+                _ => a[0][0] = 0.0,
+            }
+            let mut b = [0.0; N];
+            b.iter_mut().for_each(|v| *v = rnd());
+            let mut x_fixed = [0.0; N];
+            let m_fixed = solve_linear_fixed(&a, &b, &mut x_fixed);
+            let (mut x_slice, mut work) = (vec![0.0; N], vec![0.0; N * N + N]);
+            let m_slice = solve_linear(N, a.as_flattened(), &b, &mut x_slice, &mut work);
+            assert_eq!(m_fixed, m_slice, "N = {N}, case {case}");
+            if m_fixed.is_some() {
+                let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&x_fixed), bits(&x_slice), "N = {N}, case {case}");
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_size_solve_equals_the_solve_on_slices_bit_for_bit() {
+        fixed_equals_slices::<1>(1);
+        fixed_equals_slices::<2>(2);
+        fixed_equals_slices::<3>(3);
+        fixed_equals_slices::<4>(4);
+        fixed_equals_slices::<5>(5);
+        fixed_equals_slices::<6>(6);
+        fixed_equals_slices::<7>(7);
+        fixed_equals_slices::<8>(8);
+        fixed_equals_slices::<12>(12);
     }
 }

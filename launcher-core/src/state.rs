@@ -103,6 +103,24 @@ impl State {
         }
     }
 
+    /// `self = y + a_1 k_1 + ... + a_K k_K`, added left to right (so the
+    /// same bits as a copy of `y` followed by one [`State::axpy`] per term),
+    /// in one pass.
+    #[inline]
+    pub fn combine<const K: usize>(&mut self, y: &State, a: [f64; K], k: [&State; K]) {
+        let n = self.y.len();
+        let out = &mut self.y[..n];
+        let y = &y.y[..n];
+        let k = k.map(|k| &k.y[..n]);
+        for i in 0..n {
+            let mut v = y[i];
+            for j in 0..K {
+                v += a[j] * k[j][i];
+            }
+            out[i] = v;
+        }
+    }
+
     /// Whether every entry is finite.
     pub fn is_finite(&self) -> bool {
         self.y.iter().all(|v| v.is_finite())

@@ -447,7 +447,6 @@ fn item_tokens(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> TokenStream {
     });
     let methods = Function::ALL.into_iter().map(|f| trait_method(f, n, sets));
     let last_set = lit(sets - 1);
-    let work_lit = lit(n * n + n);
 
     quote! {
         /// Number of generalized coordinates.
@@ -590,11 +589,10 @@ fn item_tokens(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> TokenStream {
                 _work: &mut ::launcher_core::Workspace,
             ) -> Result<::launcher_core::SolveMethod, ::launcher_core::EvalError> {
                 // On the stack, with the size a constant: the solve's loops
-                // unroll as on arrays (the same operations as the solve on
-                // slices, so the same bits).
+                // unroll (the same operations as the solve on slices, so
+                // the same bits).
                 let mut a = [[0.0; #n_lit]; #n_lit];
                 let mut s = [0.0; #n_lit];
-                let mut w = [0.0; #work_lit];
                 ::launcher_core::Equations::mass_matrix_rhs(
                     self,
                     t,
@@ -604,7 +602,7 @@ fn item_tokens(m: &GenModel, n_pre: usize, specs: &[FnSpec]) -> TokenStream {
                     &mut s,
                 );
                 let qdd = ::launcher_core::model::fixed_mut::<#n_lit>(qdd, "qdd");
-                ::launcher_core::accelerations_from(#n_lit, a.as_flattened(), &s, qdd, &mut w)
+                ::launcher_core::accelerations_fixed(&a, &s, qdd)
             }
             #(#methods)*
         }
