@@ -243,7 +243,7 @@ pub const DEFAULT_MAX_ROWS: usize = 1_000_000;
 pub fn launch(model: &mut Model, sc: &Scenario, max_rows: usize) -> Result<Launch, Error> {
     sc.validate()?;
     sc.check_rows(model.info(), max_rows)?;
-    let mut rows = Rows::new(model.info(), max_rows);
+    let mut rows = Rows::new(model.shared_info().clone(), max_rows);
     let run = scenario::run(model, sc, &mut rows)?;
     if rows.overflowed {
         return Err(Error::TooManyRows {
@@ -257,7 +257,7 @@ pub fn launch(model: &mut Model, sc: &Scenario, max_rows: usize) -> Result<Launc
 /// The series `name` of `rows` of a model described by `info`: a
 /// coordinate (raw), `der(NAME)` for a rate, or an output.
 pub fn series(rows: &Rows, info: &ModelInfo, name: &str) -> Result<Vec<f64>, Error> {
-    rows.series(info, name).ok_or_else(|| {
+    rows.series(name).ok_or_else(|| {
         let list = |v: Vec<&str>| v.join(", ");
         Error::UnknownSeries {
             name: name.to_string(),

@@ -241,6 +241,39 @@ fn shifted(out: &mut State, y: &State, a: f64, k: &State) {
     out.axpy(a, k);
 }
 
+/// The state at the start of a step, the stages used by the error
+/// estimate and the dense output, and the state at its end.
+struct Stages<'a> {
+    y: &'a [f64],
+    k1: &'a [f64],
+    k3: &'a [f64],
+    k4: &'a [f64],
+    k5: &'a [f64],
+    k6: &'a [f64],
+    k7: &'a [f64],
+    y_new: &'a [f64],
+}
+
+impl<'a> Stages<'a> {
+    /// Every slice of the state's length, so that the loops over them need
+    /// no bounds checks.
+    fn of(y: &'a State, k1: &'a State, k: &'a [State; 6], y_new: &'a State) -> Self {
+        let y = y.as_slice();
+        let n = y.len();
+        let [_, k3, k4, k5, k6, k7] = k;
+        Stages {
+            y,
+            k1: &k1.as_slice()[..n],
+            k3: &k3.as_slice()[..n],
+            k4: &k4.as_slice()[..n],
+            k5: &k5.as_slice()[..n],
+            k6: &k6.as_slice()[..n],
+            k7: &k7.as_slice()[..n],
+            y_new: &y_new.as_slice()[..n],
+        }
+    }
+}
+
 impl<'m> Dopri5<'m> {
     /// A stepper from `(t0, y0)` with the stop time `t_stop`, events enabled.
     ///
@@ -455,19 +488,17 @@ impl<'m> Dopri5<'m> {
     /// The continuous extension of the accepted step `[t, t + h]` from the
     /// stages, into `dense`.
     fn make_dense(&mut self, t: f64, h: f64) {
-        let y = self.core.y.as_slice();
-        let k1 = self.core.dy.as_slice();
-        let [_, k3, k4, k5, k6, k7] = &self.k;
-        let (k3, k4, k5, k6, k7) = (
-            k3.as_slice(),
-            k4.as_slice(),
-            k5.as_slice(),
-            k6.as_slice(),
-            k7.as_slice(),
-        );
+        let Stages {
+            y,
+            k1,
+            k3,
+            k4,
+            k5,
+            k6,
+            k7,
+            y_new,
+        } = Stages::of(&self.core.y, &self.core.dy, &self.k, &self.y_new);
         let n = y.len();
-        let (k1, k3, k4, k5, k6, k7) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
-        let y_new = &self.y_new.as_slice()[..n];
         self.dense.t0 = t;
         self.dense.h = h;
         let [r1, r2, r3, r4, r5] = &mut self.dense.r;
@@ -548,20 +579,17 @@ impl Stepper for Dopri5<'_> {
                 continue;
             }
             let err = {
-                let y = self.core.y.as_slice();
-                let k1 = self.core.dy.as_slice();
-                let [_, k3, k4, k5, k6, k7] = &self.k;
-                let (k3, k4, k5, k6, k7) = (
-                    k3.as_slice(),
-                    k4.as_slice(),
-                    k5.as_slice(),
-                    k6.as_slice(),
-                    k7.as_slice(),
-                );
+                let Stages {
+                    y,
+                    k1,
+                    k3,
+                    k4,
+                    k5,
+                    k6,
+                    k7,
+                    y_new,
+                } = Stages::of(&self.core.y, &self.core.dy, &self.k, &self.y_new);
                 let n = y.len();
-                let (k1, k3, k4, k5, k6, k7) =
-                    (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]);
-                let y_new = &self.y_new.as_slice()[..n];
                 let mut sum = 0.0;
                 for i in 0..n {
                     let e = h

@@ -321,22 +321,30 @@ pub fn accelerations_from(
     qdd: &mut [f64],
     work: &mut [f64],
 ) -> Result<SolveMethod, EvalError> {
-    if let Some(m) = crate::solve::solve_linear_inline(n, a, s, qdd, work) {
-        return Ok(m);
+    match crate::solve::solve_linear_inline(n, a, s, qdd, work) {
+        Some(m) => Ok(m),
+        None => Err(unsolved(n, a, s)),
     }
+}
+
+/// Why `A q'' = S` had no finite solution (`a` row by row, `n * n`): the
+/// first row of `A` or entry of `S` that is not finite, else a singular
+/// `A`. Looked for only once the solve failed.
+#[cold]
+fn unsolved(n: usize, a: &[f64], s: &[f64]) -> EvalError {
     if let Some(i) = (0..n).find(|&i| a[i * n..(i + 1) * n].iter().any(|v| !v.is_finite())) {
-        return Err(EvalError::NonFinite {
+        return EvalError::NonFinite {
             index: i,
             quantity: Quantity::MassMatrix,
-        });
+        };
     }
     if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-        return Err(EvalError::NonFinite {
+        return EvalError::NonFinite {
             index: i,
             quantity: Quantity::RightHandSide,
-        });
+        };
     }
-    Err(EvalError::SingularMassMatrix)
+    EvalError::SingularMassMatrix
 }
 
 /// [`accelerations_from`] on arrays of a size known at compile time, for
@@ -348,22 +356,10 @@ pub fn accelerations_fixed<const N: usize>(
     s: &[f64; N],
     qdd: &mut [f64; N],
 ) -> Result<SolveMethod, EvalError> {
-    if let Some(m) = crate::solve::solve_linear_fixed(a, s, qdd) {
-        return Ok(m);
+    match crate::solve::solve_linear_fixed(a, s, qdd) {
+        Some(m) => Ok(m),
+        None => Err(unsolved(N, a.as_flattened(), s)),
     }
-    if let Some(i) = a.iter().position(|row| row.iter().any(|v| !v.is_finite())) {
-        return Err(EvalError::NonFinite {
-            index: i,
-            quantity: Quantity::MassMatrix,
-        });
-    }
-    if let Some(i) = s.iter().position(|v| !v.is_finite()) {
-        return Err(EvalError::NonFinite {
-            index: i,
-            quantity: Quantity::RightHandSide,
-        });
-    }
-    Err(EvalError::SingularMassMatrix)
 }
 
 /// Step of a central difference at `x` for a coordinate (or rate) sampled

@@ -489,7 +489,7 @@ impl Run {
         let output_names: Vec<&str> = info.outputs.iter().map(|o| o.name.as_str()).collect();
         let coordinates = series(coord_names.clone(), &|i| rows.coordinate(i).collect())?;
         let rates = series(coord_names, &|i| rows.rate(i).collect())?;
-        let outputs = series(output_names, &|j| rows.output(j).collect())?;
+        let outputs = series(output_names, &|j| rows.output_series(j).collect())?;
         let json = to_json(&launch.run);
         let summary = py
             .import("json")?
