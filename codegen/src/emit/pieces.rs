@@ -13,6 +13,16 @@ use crate::tape::{Bind, Operand, Tape};
 use super::count::OpCounts;
 use super::render::{self, Render, Stores};
 
+/// Statements one function body may hold, whatever their operations: each
+/// `let` opens a lexical scope nested in the previous one, and LLVM's DWARF
+/// writer walks them recursively in a build with debug information, so a
+/// function of 3,000 chained `let`s overflows rustc's stack (2,500 pass;
+/// the potential's Hessian of `launcher_flex` has 6,100). Cheap statements
+/// (a product of two values) reach that long before the operation budget
+/// does. A piece may hold more where a store's partial results cannot be
+/// cut.
+pub(crate) const MAX_STATEMENTS: usize = 1_500;
+
 /// A body cut into pieces: the body that calls them, the piece functions,
 /// and the size of the array that carries values between them.
 pub(crate) struct Split {
@@ -61,10 +71,10 @@ pub(crate) fn split(
     params: &[String],
     call_args: &str,
 ) -> Option<Split> {
-    if total <= budget {
+    let nst = tape.stmts.len();
+    if total <= budget && nst <= MAX_STATEMENTS {
         return None;
     }
-    let nst = tape.stmts.len();
     let costs: Vec<f64> = (0..nst)
         .map(|k| OpCounts::of(tape.stmt_instrs(k)).total())
         .collect();
@@ -73,7 +83,8 @@ pub(crate) fn split(
     let (mut start, mut run) = (0, 0.0);
     for k in 0..nst {
         run += costs[k];
-        if !cont(k) && run >= budget && k + 1 < nst {
+        let full = run >= budget || k + 1 - start >= MAX_STATEMENTS;
+        if !cont(k) && full && k + 1 < nst {
             segs.push((start, k + 1));
             start = k + 1;
             run = 0.0;
