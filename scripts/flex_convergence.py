@@ -18,7 +18,8 @@ temporary folder, the number of modes of the ramp's vertical bending changed
   curves over the launch, and the exit quantities;
 - the convergence table: 1 to 4 vertical modes (the lateral and torsion
   modes as the spec has them), the peak of the tip deflection from rest and
-  the rocket's pitch rate at the exit.
+  the rocket's pitch rate as its front shoe leaves, what the pivot about
+  its rear shoe adds (the tip-off) and the pitch rate at the exit.
 
 Only the standard library; nothing is written outside the temporary folder.
 """
@@ -146,13 +147,15 @@ def main():
                 exit_value(s, "rocket_pitch_rate"), exit_value(s, "pitch_rate")))
         print("\nLargest difference of the tip deflection curves: %.2f mm at t = %.3f s "
               "(%.0f %% of the `u` model's peak from rest)\n" % (1e3 * d, td, 100 * d / pp))
-        print("| vertical modes | tip deflection peak from rest [mm] (at [s]) | rocket pitch rate at exit [rad/s] | rocket yaw rate at exit [rad/s] |")
-        print("|---|---|---|---|")
+        print("| vertical modes | tip deflection peak from rest [mm] (at [s]) | rocket pitch rate as the front shoe leaves [rad/s] | added by the pivot (tip-off) [rad/s] | rocket pitch rate at exit [rad/s] | rocket yaw rate at exit [rad/s] |")
+        print("|---|---|---|---|---|---|")
         for n in range(1, 5):
             s, _ = spec_run(a.launcher, tmp, "n%d" % n, variant(flex, vertical=n), ["--set", "EI=%r" % ei])
             p, t = peak(s, "tip_deflection")
-            print("| %d | %.3f (%.3f) | %.4f | %.2e |" % (
-                n, 1e3 * p, t, exit_value(s, "rocket_pitch_rate"), exit_value(s, "rocket_yaw_rate")))
+            tip = s["exit"]["tipoff"]
+            print("| %d | %.3f (%.3f) | %.4f | %.4f | %.4f | %.2e |" % (
+                n, 1e3 * p, t, tip["pitch_rate_at_start"], tip["pitch_rate_added"],
+                exit_value(s, "rocket_pitch_rate"), exit_value(s, "rocket_yaw_rate")))
 
 
 if __name__ == "__main__":

@@ -181,6 +181,49 @@ pub fn table(run: &Run) -> String {
                 q.meaning
             );
         }
+        if let Some(tip) = &x.tipoff {
+            let _ = writeln!(
+                out,
+                "\ntip-off: the rocket pivots about its rear shoe from `{}` at t = {:.6} s to `{}`, {:.6} s (phase {})",
+                tip.event, tip.t, x.event, tip.duration, tip.phase
+            );
+            let u = &tip.rate_unit;
+            let line = |out: &mut String, what: &str, v: f64, unit: &str| {
+                let _ = writeln!(out, "  {what:<42} {:>13} {unit}", num(v));
+            };
+            line(
+                &mut out,
+                "rocket pitch rate as the pivot began",
+                tip.pitch_rate_at_start,
+                u,
+            );
+            line(&mut out, "added by the pivot", tip.pitch_rate_added, u);
+            line(
+                &mut out,
+                "rocket pitch rate at the exit",
+                tip.pitch_rate_at_exit,
+                u,
+            );
+            line(
+                &mut out,
+                "pivot angle at the exit (from the ramp)",
+                tip.pivot_angle_at_exit,
+                &tip.angle_unit,
+            );
+            if let Some(share) = tip.share {
+                let how = if tip.pitch_rate_added * tip.pitch_rate_at_start < 0.0 {
+                    "the two parts are of opposite signs"
+                } else {
+                    "the two parts are of the same sign"
+                };
+                let share = format!("{:.1}", 100.0 * share);
+                let _ = writeln!(
+                    out,
+                    "  {:<42} {share:>13} %  ({how})",
+                    "the pivot's share of the two parts"
+                );
+            }
+        }
     }
     out
 }

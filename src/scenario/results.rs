@@ -9,6 +9,8 @@
 use launcher_core::Extremes;
 use serde::Serialize;
 
+use launcher_core::EventSnapshot;
+
 use super::Run;
 
 /// Extremes of one series, as reported.
@@ -152,6 +154,43 @@ pub struct Exit {
     /// ground minus their values at rest, their rates, and the launcher's
     /// roll and pitch rates.
     pub disturbances: Vec<Quantity>,
+    /// The tip-off, for a model whose rocket pivots about its rear shoe
+    /// before the exit (one with the output `pivot_angle`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tipoff: Option<TipOff>,
+}
+
+/// The tip-off: between its front shoe's exit and the exit (its rear
+/// shoe's), the rocket pivots about its rear shoe (the phase before the
+/// exit). What both shoes gave the rocket is its pitch rate when the pivot
+/// began; what the pivot adds is the change from there to the exit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TipOff {
+    /// The event that began the pivot (for `launcher_flex`: `front_exit`).
+    pub event: String,
+    /// The phase of the pivot.
+    pub phase: String,
+    /// When the pivot began \[s\].
+    pub t: f64,
+    /// How long it lasted, up to the exit \[s\].
+    pub duration: f64,
+    /// Unit of the rates (that of `rocket_pitch_rate`).
+    pub rate_unit: String,
+    /// The rocket's pitch rate when the pivot began: the launcher's part.
+    pub pitch_rate_at_start: f64,
+    /// The rocket's pitch rate at the exit.
+    pub pitch_rate_at_exit: f64,
+    /// What the pivot added: the exit's pitch rate minus the start's.
+    pub pitch_rate_added: f64,
+    /// The pivot's share of the two parts, by magnitude: `|added| /
+    /// (|at start| + |added|)`, from 0 to 1 whether the parts add or cancel
+    /// (`None` where both are 0).
+    pub share: Option<f64>,
+    /// Unit of the pivot angle.
+    pub angle_unit: String,
+    /// The rocket's pitch about its rear shoe from the ramp at the exit
+    /// (output `pivot_angle`).
+    pub pivot_angle_at_exit: f64,
 }
 
 /// Speed outputs at the exit: (name, meaning).
@@ -224,6 +263,39 @@ pub fn exit(run: &Run) -> Option<Exit> {
         phase_after: phase(ev.event.phase_after),
         speeds,
         disturbances,
+        tipoff: tipoff(run, ev),
+    })
+}
+
+/// The tip-off before the exit `exit`: for a model with the outputs
+/// `pivot_angle` and `rocket_pitch_rate`, whose phase before the exit was
+/// entered by an event of the run.
+fn tipoff(run: &Run, exit: &EventSnapshot) -> Option<TipOff> {
+    let info = &run.info;
+    let angle = info.output_index("pivot_angle")?;
+    let rate = info.output_index("rocket_pitch_rate")?;
+    let start = run.summary.entering(exit.event.phase_before)?;
+    if start.event.t > exit.event.t {
+        return None;
+    }
+    let at_start = *start.outputs_before.get(rate)?;
+    let at_exit = *exit.outputs_before.get(rate)?;
+    let added = at_exit - at_start;
+    Some(TipOff {
+        event: start.event.name.clone(),
+        phase: info.phase_name(exit.event.phase_before).to_string(),
+        t: start.event.t,
+        duration: exit.event.t - start.event.t,
+        rate_unit: info.outputs[rate].unit.to_string(),
+        pitch_rate_at_start: at_start,
+        pitch_rate_at_exit: at_exit,
+        pitch_rate_added: added,
+        share: {
+            let whole = at_start.abs() + added.abs();
+            (whole > 0.0).then(|| added.abs() / whole)
+        },
+        angle_unit: info.outputs[angle].unit.to_string(),
+        pivot_angle_at_exit: *exit.outputs_before.get(angle)?,
     })
 }
 

@@ -488,7 +488,7 @@ fn launcher_flex_reduced_to_one_vertical_mode_has_the_sag_of_u() {
         .replace("lateral = { modes = 2", "lateral = { modes = 0")
         .replace("torsion = { modes = 1", "torsion = { modes = 0");
     let mut flex = load(&text);
-    assert_eq!(flex.dim(), 6, "z_C, phi, theta, xi, psi_t, ramp_v1");
+    assert_eq!(flex.dim(), 7, "z_C, phi, theta, xi, psi_t, eta, ramp_v1");
     let mut paper = launcher::models::launcher::model();
     let (_, of) = rest(&mut flex);
     let (_, op) = rest(&mut paper);

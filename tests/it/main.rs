@@ -27,5 +27,6 @@ mod study;
 mod tape_bit_exact;
 mod tape_vs_interpreter;
 mod textbook;
+mod tipoff;
 mod units_on_input;
 mod verify;

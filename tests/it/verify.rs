@@ -658,7 +658,7 @@ value = "{force}"
 
 /// Every spec under `tests/specs/` is used by a test above (or, for
 /// `stepped_gravity.toml`, by `cli_spec.rs`; the bouncing mass by
-/// `contact.rs`; the two written out are held to the shipped launcher and
+/// `contact.rs`; the tip-off's rail by `tipoff.rs`; the two written out are held to the shipped launcher and
 /// burst, whose supports and tubes are `[[repeat]]`s, by
 /// `codegen/tests/it/repeat.rs`, the burst's by `burst.rs` too).
 #[test]
@@ -672,6 +672,7 @@ fn every_test_spec_is_used() {
         "launcher_written_out.toml",
         "negative_mass.toml",
         "stepped_gravity.toml",
+        "tipoff_rail.toml",
         "wrong_sign_damper.toml",
     ];
     let files: Vec<String> = spec_files("tests/specs")
