@@ -23,6 +23,10 @@ use super::render::{self, Render, Stores};
 /// cut.
 pub(crate) const MAX_STATEMENTS: usize = 1_500;
 
+/// `let`s one piece may hold, its statements and the values it reads from
+/// earlier pieces together; a piece over it is cut finer.
+pub(crate) const MAX_LETS: usize = 2_000;
+
 /// A body cut into pieces: the body that calls them, the piece functions,
 /// and the size of the array that carries values between them.
 pub(crate) struct Split {
@@ -79,21 +83,6 @@ pub(crate) fn split(
         .map(|k| OpCounts::of(tape.stmt_instrs(k)).total())
         .collect();
     let cont = |k: usize| matches!(tape.stmts[k].bind, Bind::Part(..));
-    let mut segs: Vec<(usize, usize)> = Vec::new();
-    let (mut start, mut run) = (0, 0.0);
-    for k in 0..nst {
-        run += costs[k];
-        let full = run >= budget || k + 1 - start >= MAX_STATEMENTS;
-        if !cont(k) && full && k + 1 < nst {
-            segs.push((start, k + 1));
-            start = k + 1;
-            run = 0.0;
-        }
-    }
-    segs.push((start, nst));
-    if segs.len() < 2 {
-        return None;
-    }
     // The statement that defines each slot bound by a `let`, and the node
     // it names.
     let mut def: Vec<Option<(usize, u32)>> = vec![None; tape.instrs.len()];
@@ -102,38 +91,24 @@ pub(crate) fn split(
             def[v as usize] = Some((k, id));
         }
     }
-    let seg_of = {
-        let mut v = vec![0usize; nst];
-        for (j, &(lo, hi)) in segs.iter().enumerate() {
-            v[lo..hi].fill(j);
+    // A piece's `let`s are its statements and the values it reads from
+    // earlier pieces: cut finer until every piece's are within the bound.
+    let mut most = MAX_STATEMENTS;
+    let (segs, imports, last_use) = loop {
+        let segs = segments(&costs, &cont, budget, most);
+        if segs.len() < 2 {
+            return None;
         }
-        v
+        let (imports, last_use) = imports_of(tape, &segs, &def);
+        let longest = (segs.iter().zip(&imports))
+            .map(|(&(lo, hi), imp)| hi - lo + imp.len())
+            .max()
+            .unwrap_or(0);
+        if longest <= MAX_LETS || most <= 64 {
+            break (segs, imports, last_use);
+        }
+        most = most * 3 / 4;
     };
-    // Which earlier names each piece reads, and the last piece that reads
-    // each name.
-    let mut imports: Vec<Vec<(u32, u32)>> = vec![Vec::new(); segs.len()];
-    let mut last_use: Vec<usize> = vec![usize::MAX; tape.instrs.len()];
-    for (j, &(lo, hi)) in segs.iter().enumerate() {
-        for k in lo..hi {
-            let range = tape.stmt_range(k);
-            let reads = tape.instrs[range.clone()]
-                .iter()
-                .flat_map(|i| i.operands().iter().copied())
-                .chain([tape.stmts[k].value]);
-            for o in reads {
-                let Operand::Slot(v) = o else { continue };
-                if v as usize >= range.start {
-                    continue;
-                }
-                if let Some((d, id)) = def[v as usize] {
-                    if seg_of[d] < j && last_use[v as usize] != j {
-                        imports[j].push((id, v));
-                        last_use[v as usize] = j;
-                    }
-                }
-            }
-        }
-    }
     // Slots: a value occupies one from the end of its piece to the start
     // of the piece after its last reader.
     let mut slot_of: Vec<usize> = vec![usize::MAX; tape.instrs.len()];
@@ -201,4 +176,71 @@ pub(crate) fn split(
         pieces: segs.len(),
         slots,
     })
+}
+
+/// Consecutive statements cut where the operations since the last cut
+/// reach `budget` or the statements `most`, never inside a store's partial
+/// results.
+fn segments(
+    costs: &[f64],
+    cont: &dyn Fn(usize) -> bool,
+    budget: f64,
+    most: usize,
+) -> Vec<(usize, usize)> {
+    let nst = costs.len();
+    let mut segs: Vec<(usize, usize)> = Vec::new();
+    let (mut start, mut run) = (0, 0.0);
+    for k in 0..nst {
+        run += costs[k];
+        let full = run >= budget || k + 1 - start >= most;
+        if !cont(k) && full && k + 1 < nst {
+            segs.push((start, k + 1));
+            start = k + 1;
+            run = 0.0;
+        }
+    }
+    segs.push((start, nst));
+    segs
+}
+
+/// Which earlier names each piece reads (node and slot), and the last
+/// piece that reads each slot.
+#[allow(clippy::type_complexity)]
+fn imports_of(
+    tape: &Tape,
+    segs: &[(usize, usize)],
+    def: &[Option<(usize, u32)>],
+) -> (Vec<Vec<(u32, u32)>>, Vec<usize>) {
+    let nst = tape.stmts.len();
+    let seg_of = {
+        let mut v = vec![0usize; nst];
+        for (j, &(lo, hi)) in segs.iter().enumerate() {
+            v[lo..hi].fill(j);
+        }
+        v
+    };
+    let mut imports: Vec<Vec<(u32, u32)>> = vec![Vec::new(); segs.len()];
+    let mut last_use: Vec<usize> = vec![usize::MAX; tape.instrs.len()];
+    for (j, &(lo, hi)) in segs.iter().enumerate() {
+        for k in lo..hi {
+            let range = tape.stmt_range(k);
+            let reads = tape.instrs[range.clone()]
+                .iter()
+                .flat_map(|i| i.operands().iter().copied())
+                .chain([tape.stmts[k].value]);
+            for o in reads {
+                let Operand::Slot(v) = o else { continue };
+                if v as usize >= range.start {
+                    continue;
+                }
+                if let Some((d, id)) = def[v as usize] {
+                    if seg_of[d] < j && last_use[v as usize] != j {
+                        imports[j].push((id, v));
+                        last_use[v as usize] = j;
+                    }
+                }
+            }
+        }
+    }
+    (imports, last_use)
 }

@@ -116,3 +116,44 @@ fn functions_split_into_pieces_are_formatted_and_counted() {
     }
     assert!(ws.functions.iter().all(|f| f.pieces == 1));
 }
+
+/// No generated function of a shipped spec holds more than 2,000 `let`s
+/// (its statements and the values a piece reads from earlier pieces): each
+/// nests a lexical scope, and LLVM's DWARF writer recurses through them, so
+/// a debug build of 3,000 chained `let`s overflows rustc's stack.
+/// `launcher_flex`'s potential Hessian alone has 6,100 statements.
+#[test]
+fn no_generated_function_nests_too_many_lets() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../model-spec");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            (p.extension()? == "toml").then(|| p.file_stem()?.to_str().map(String::from))?
+        })
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n == "launcher_flex"), "{names:?}");
+    for name in &names {
+        let code = generate(name);
+        let (mut worst, mut in_fn, mut lets) = ((0, String::new()), String::new(), 0);
+        for line in code.lines() {
+            let t = line.trim_start();
+            if let Some(rest) = t.strip_prefix("fn ").or_else(|| t.strip_prefix("pub fn ")) {
+                lets = 0;
+                in_fn = rest.split('(').next().unwrap_or("").to_string();
+            } else if t.starts_with("let ") {
+                lets += 1;
+                if lets > worst.0 {
+                    worst = (lets, in_fn.clone());
+                }
+            }
+        }
+        assert!(
+            worst.0 <= 2_000,
+            "{name}: `{}` has {} lets",
+            worst.1,
+            worst.0
+        );
+    }
+}
