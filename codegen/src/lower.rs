@@ -919,8 +919,19 @@ impl<'s> Lowerer<'s> {
             eq = groups::switch_frozen(&mut self.cas, &self.state, eq, moving);
         }
         check_mass_matrix(spec, &self.cas, &eq, &sys.frozen, phase)?;
+        let mut beam_properties = Vec::new();
+        for (k, beam) in spec.beams.iter().enumerate() {
+            for key in physics::BEAM_PROPERTIES {
+                let name = beam.property(key);
+                if spec.symbol(&name).is_some() {
+                    let id = self.ident(&mut cx, &name, beam.name.loc)?;
+                    beam_properties.push((k, key, id));
+                }
+            }
+        }
         let terms = PhaseTerms {
             phase: spec.phase_index(&phase.name.text).unwrap_or(0),
+            beam_properties,
             bodies: sys.bodies.iter().map(|b| (b.mass, b.inertia)).collect(),
             gravity: sys.gravity,
             mass: eq.mass.clone(),

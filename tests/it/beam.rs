@@ -435,6 +435,27 @@ fn bad_beams_are_located() {
         "frame = \"nowhere\"",
         "unknown frame `nowhere` for beam `b`",
     );
+    // The properties at the default parameters: stiffnesses and the length
+    // positive, the masses not negative, located at the property.
+    bad(
+        "EI = \"EI\" }",
+        "EI = \"EI - 2*EI\" }",
+        "the bending stiffness in the vertical plane (`EI`) of beam `b` is -",
+    );
+    bad("EI = \"EI\" }", "EI = \"EI - 2*EI\" }", "beam.toml:18:");
+    bad(
+        "mass_per_length = \"mp\"",
+        "mass_per_length = \"-mp\"",
+        "the mass per length of beam `b` is -",
+    );
+    bad(
+        "length = \"L\"",
+        "length = \"L - 2*L\"",
+        "the length of beam `b` is -",
+    );
+    // A plane without modes needs no stiffness.
+    let text = spec(2, 0, 0, "ground", "").replacen("GJ = \"GJ\"", "GJ = \"GJ*0\"", 1);
+    load(&text);
     bad(
         "mass_per_length = \"mp\"",
         "mass_per_length = \"EI\"",

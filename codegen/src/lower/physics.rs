@@ -21,6 +21,9 @@ pub struct PhaseTerms {
     /// Per body, in spec order: mass and inertia tensor (about the centre,
     /// body axes).
     pub bodies: Vec<(Id, Mat3)>,
+    /// The properties of the beams: (beam, key of [`BEAM_PROPERTIES`],
+    /// value).
+    pub beam_properties: Vec<(usize, &'static str, Id)>,
     /// Gravity: acceleration and direction.
     pub gravity: Option<(Id, Vec3)>,
     /// The mass matrix.
@@ -42,6 +45,12 @@ pub struct At<'a> {
     /// "with the parameters of the run".
     pub wording: &'a str,
 }
+
+/// The properties of a beam that are checked, by their keys in
+/// [`crate::spec::Beam::property`]: the length and the stiffnesses must be
+/// positive, the mass per length and the polar mass moment not negative (0
+/// leaves the mass matrix singular, which its own check reports).
+pub const BEAM_PROPERTIES: [&str; 6] = ["length", "mass_per_length", "EI_v", "EI_w", "GJ", "polar"];
 
 /// Relative tolerance of the checks: inequalities that hold exactly for a
 /// real body may fail by rounding (a thin rod: `xx + yy = zz`).
@@ -89,6 +98,64 @@ impl Checker<'_> {
         } else {
             format!(" ({})", parts.join(", "))
         }
+    }
+
+    /// The beams' lengths, masses and stiffnesses; `true` when all are
+    /// physical.
+    fn beams(&self, terms: &PhaseTerms, out: &mut Vec<SpecError>) -> bool {
+        let mut ok = true;
+        for &(k, key, id) in &terms.beam_properties {
+            let Some(beam) = self.spec.beams.get(k) else {
+                continue;
+            };
+            let unused = match key {
+                "EI_v" => beam.vertical == 0,
+                "EI_w" => beam.lateral == 0,
+                "GJ" | "polar" => beam.torsion == 0,
+                _ => false,
+            };
+            if unused {
+                continue;
+            }
+            let v = self.eval(&[id])[0];
+            let (what, positive) = match key {
+                "length" => ("the length", true),
+                "mass_per_length" => ("the mass per length", false),
+                "EI_v" => ("the bending stiffness in the vertical plane (`EI`)", true),
+                "EI_w" => ("the bending stiffness in the lateral plane (`EI`)", true),
+                "GJ" => ("the torsional stiffness (`GJ`)", true),
+                _ => ("the polar mass moment per length", false),
+            };
+            let why = if !v.is_finite() {
+                "it must be finite (a division by zero?)"
+            } else if positive && v <= 0.0 {
+                "it must be positive"
+            } else if !positive && v < 0.0 {
+                "it cannot be negative"
+            } else {
+                continue;
+            };
+            ok = false;
+            let name = beam.property(key);
+            let loc = (self.spec.definitions.iter())
+                .find(|d| d.name.text == name)
+                .map_or(beam.loc, |d| d.expr.loc);
+            out.push(
+                self.err(
+                    loc,
+                    format!(
+                        "{what} of beam `{}` is {}{} {}{}: {why}",
+                        beam.name.text,
+                        num(v),
+                        self.in_phase(terms.phase),
+                        self.wording,
+                        self.inputs(id)
+                    ),
+                )
+                .with_label(format!("= {}", num(v))),
+            );
+        }
+        ok
     }
 
     fn in_phase(&self, phase: usize) -> String {
@@ -763,7 +830,7 @@ pub(crate) fn check(
     let mut reported: BTreeSet<(usize, usize, u32)> = BTreeSet::new();
     for (t, kin) in terms.iter().zip(kinematics) {
         let mut found = Vec::new();
-        let bodies_ok = c.bodies(t, &mut found);
+        let bodies_ok = c.bodies(t, &mut found) & c.beams(t, &mut found);
         c.gravity(t, &mut found);
         if bodies_ok && found.is_empty() {
             c.mass_matrix(t, kin, &mut found);
