@@ -1,5 +1,5 @@
-"""The Python door against the program: `launcher` and `launcher_burst`,
-built in, from their spec files and from their spec text, launched with the
+"""The Python door against the program: `launcher`, `launcher_burst` and
+`launcher_flex` (whose exit carries the tip-off), built in, from their spec files and from their spec text, launched with the
 defaults, give the summary `launcher simulate` writes as summary.json, to
 the last bit (the wall time of the run aside): the same events and exit
 times, the same peaks, every other number too.
@@ -39,7 +39,7 @@ def without_wall_time(summary):
     return s
 
 
-@pytest.fixture(scope="module", params=["launcher", "launcher_burst"])
+@pytest.fixture(scope="module", params=["launcher", "launcher_burst", "launcher_flex"])
 def reference(request, tmp_path_factory):
     return request.param, program_summary(tmp_path_factory, request.param)
 
@@ -68,6 +68,7 @@ def test_the_summary_is_the_programs(reference, door):
         (e["name"], e["t"]) for e in want["events"]
     ]
     assert got["exit"] == want["exit"]
+    assert ("tipoff" in got["exit"]) == (model == "launcher_flex")
     assert got["run"]["t_end"] == want["run"]["t_end"]
     assert got["peaks"] == want["peaks"]
     # Then the whole document.
