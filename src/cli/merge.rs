@@ -170,9 +170,14 @@ pub fn merge(args: &MergeArgs) -> Result<String> {
         no_plots: f.no_plots,
         report: f.report,
         max_time,
-        // A sharded study takes no --miss (refused when the shards run).
         miss: None,
     };
+    // The miss map the shards ran with, read from its text as they read it.
+    let miss = (f.miss.as_ref())
+        .map(|m| super::study::miss::parse(&m.text, &m.file, &study.quantities))
+        .transpose()
+        .with_context(|| format!("the miss map of the part {}", name(first_path)))?;
+    let study = Finish { miss, ..study };
     let layout = Layout {
         draws: study.scatter.len(),
         values: study.quantities.len(),

@@ -39,6 +39,7 @@ fn shards_merged_give_the_files_of_the_single_run_byte_for_byte() {
     let s = Scratch::new("shards");
     std::fs::create_dir_all(s.path().join("single")).unwrap();
     std::fs::create_dir_all(s.path().join("merged")).unwrap();
+    let map = std::fs::canonicalize("examples/miss-map.toml").unwrap();
     let study = [
         "dispersion",
         "--samples",
@@ -50,6 +51,8 @@ fn shards_merged_give_the_files_of_the_single_run_byte_for_byte() {
         "--report",
         "--output-dt",
         "0.005",
+        "--miss",
+        map.to_str().unwrap(),
     ];
     let single = launcher(
         &s.path().join("single"),
@@ -81,6 +84,26 @@ fn shards_merged_give_the_files_of_the_single_run_byte_for_byte() {
     assert_ok(&merged);
     assert_eq!(stdout(&merged), stdout(&single));
     assert_same_files(&s.path().join("single/out"), &s.path().join("merged/out"));
+    // The miss at the range too, from the map's text each part carries.
+    assert!(s.path().join("merged/out/miss.json").exists());
+    assert!(stdout(&merged).contains("miss at 4000 m by the map of"));
+    // A part of the same study without the map is another study's.
+    let without: Vec<&str> = study[..study.len() - 2].to_vec();
+    let o = launcher(
+        &s.path().join("merged"),
+        &[&without[..], &["--shard", "2/3", "--out", "part2x"]].concat(),
+    );
+    assert_ok(&o);
+    let o = launcher(
+        &s.path().join("merged"),
+        &["merge", "part0", "part1", "part2x", "--out", "out2"],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("`part2x` is a part of another study than `part0`: --miss"),
+        "{}",
+        stderr(&o)
+    );
     // The traced series of the first launches came from all three shards.
     let u = std::fs::read_to_string(s.path().join("merged/out/u.svg")).unwrap();
     for k in 0..12 {
@@ -181,22 +204,6 @@ fn parts_that_are_not_one_whole_study_are_refused_naming_the_part() {
         e.contains("c/samples.bin` holds 2 samples; shard 2/3 of 10 has 3"),
         "{e}"
     );
-    // The miss at a range needs all samples at once.
-    let map = std::fs::canonicalize("examples/miss-map.toml").unwrap();
-    let o = launcher(
-        s.path(),
-        &[
-            "dispersion",
-            "--miss",
-            map.to_str().unwrap(),
-            "--shard",
-            "0/2",
-            "--out",
-            "m",
-        ],
-    );
-    assert!(stderr(&o).contains("--miss with --shard"), "{}", stderr(&o));
-    assert!(!s.path().join("m").exists());
     // A shard beyond the samples, and a malformed one.
     let o = launcher(
         s.path(),

@@ -125,7 +125,8 @@ pub struct Finish {
     pub report: bool,
     /// `--max-time` (for the warning about launches that never ended).
     pub max_time: f64,
-    /// `--miss`: the map to the points of impact (a study run whole only;
+    /// `--miss`: the map to the points of impact (a sharded study carries
+    /// its text in each part, for the merge;
     /// it holds every sample's quantities in memory).
     pub miss: Option<super::miss::Map>,
 }
@@ -222,12 +223,6 @@ fn dispersion_model(model: Model, args: &DispersionArgs) -> Result<String> {
     let miss = (args.miss.as_deref())
         .map(|p| super::miss::read(p, &quantities))
         .transpose()?;
-    if miss.is_some() && !shard.whole() {
-        bail!(
-            "--miss with --shard: the miss at a range is computed from all samples at once, so \
-             a sharded study cannot take it yet; run the shards without --miss"
-        );
-    }
     outdir::check(&args.out, args.study.force)?;
 
     let plan = Plan::new(&quantities, final_phase(info), Vec::new(), 2);

@@ -246,6 +246,19 @@ pub struct PartFinish {
     pub report: bool,
     /// `--max-time`, exact.
     pub max_time: String,
+    /// `--miss`: the map's file as given and its text, read again by the
+    /// merge (absent without `--miss`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub miss: Option<PartMiss>,
+}
+
+/// The miss map of a sharded study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartMiss {
+    /// The file as `--miss` named it (as the outputs of a whole run name it).
+    pub file: String,
+    /// Its text.
+    pub text: String,
 }
 
 /// `part.json`.
@@ -340,6 +353,21 @@ pub fn write_part(
     put("--plot", args.plot.join(", "));
     put("--no-plots", study.no_plots.to_string());
     put("--report", study.report.to_string());
+    let miss = match (&study.miss, &args.miss) {
+        (Some(map), Some(path)) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| anyhow!("--miss: cannot read `{}`: {e}", path.display()))?;
+            put(
+                "--miss",
+                format!("{} (fnv1a:{:016x})", map.file, fnv1a(&text)),
+            );
+            Some(PartMiss {
+                file: map.file.clone(),
+                text,
+            })
+        }
+        _ => None,
+    };
     let part = Part {
         format: FORMAT.into(),
         version: VERSION,
@@ -360,6 +388,7 @@ pub fn write_part(
             no_plots: study.no_plots,
             report: study.report,
             max_time: exact(study.max_time),
+            miss,
         },
         traces: traces.iter().map(PartTrace::of).collect(),
     };
