@@ -345,7 +345,11 @@ pub fn finish(
     let mut joint = vec![PairSums::default(); pairs.len()];
     let mut hit_points: Vec<Vec<(f64, f64)>> = vec![Vec::new(); pairs.len()];
     let mut missed = 0usize;
-    let mut miss_values: Option<Vec<Vec<f64>>> = study.miss.as_ref().map(|_| vec![Vec::new(); nq]);
+    let mut miss =
+        (study.miss.as_ref()).map(|map| super::miss::Streamed::new(map, staging.path("miss.csv")));
+    if let Some(m) = &mut miss {
+        m.begin(1)?;
+    }
     let csv_path = staging.path("samples.csv");
     let cannot = |e: std::io::Error| anyhow!("cannot write `{}`: {e}", csv_path.display());
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(cannot)?);
@@ -366,10 +370,8 @@ pub fn finish(
         sample_row(&mut line, r.k, r.draws, r.values);
         csv.write_all(line.as_bytes()).map_err(cannot)?;
         missed += usize::from(!r.entered);
-        if let Some(v) = &mut miss_values {
-            for (column, &x) in v.iter_mut().zip(r.values) {
-                column.push(x);
-            }
+        if let Some(m) = &mut miss {
+            m.add(1, r.values)?;
         }
         for (s, m) in moments.iter_mut().enumerate() {
             m.add(at(&r, s));
@@ -390,6 +392,9 @@ pub fn finish(
     })?;
     csv.flush().map_err(cannot)?;
     drop(csv);
+    if let Some(m) = &mut miss {
+        m.end(1)?;
+    }
     if count != n as u64 {
         bail!(
             "`{}` holds {count} samples of the study's {n}",
@@ -412,15 +417,24 @@ pub fn finish(
         .collect();
     let mut ellipses: Vec<(usize, usize, Option<Ellipse>)> = Vec::new();
     let mut pass = 2;
-    while pass <= 3 || order.iter().any(Select::pending) {
+    while pass <= 3
+        || order.iter().any(Select::pending)
+        || miss.as_ref().is_some_and(|m| m.needs(pass))
+    {
         if pass == 3 {
             ellipses = (pairs.iter().zip(&joint))
                 .map(|(&(a, b), sums)| (a, b, Ellipse::of_sums(sums)))
                 .collect();
         }
         order.iter_mut().for_each(Select::begin);
+        if let Some(m) = &mut miss {
+            m.begin(pass)?;
+        }
         outdir::check_interrupt()?;
         stream::scan(samples, layout, |r| {
+            if let Some(m) = &mut miss {
+                m.add(pass, r.values)?;
+            }
             for (s, o) in order.iter_mut().enumerate() {
                 o.add(at(&r, s));
             }
@@ -452,6 +466,9 @@ pub fn finish(
             Ok(())
         })?;
         order.iter_mut().for_each(Select::end);
+        if let Some(m) = &mut miss {
+            m.end(pass)?;
+        }
         pass += 1;
     }
     std::fs::remove_file(samples)
@@ -585,14 +602,14 @@ pub fn finish(
             files.push("hits.svg".into());
         }
     }
-    let miss_text = match (&study.miss, &miss_values) {
+    let miss_text = match (&study.miss, miss.map(super::miss::Streamed::finish)) {
         (Some(map), Some(values)) => {
             let title = format!("The points of impact: {n} launches, seed {seed}");
             let (written, text) = super::miss::stage(
                 &mut staging,
                 map,
                 quantities,
-                values,
+                &values,
                 !study.no_plots,
                 &title,
             )?;

@@ -479,22 +479,6 @@ pub struct Misses {
 }
 
 impl Misses {
-    /// The misses of the launches whose quantities are `values` (per
-    /// quantity, per launch), under `map`.
-    pub fn of(map: &Map, values: &[Vec<f64>]) -> Self {
-        let launches = values.first().map_or(0, Vec::len);
-        let mut row = vec![0.0; values.len()];
-        let points: Vec<(f64, f64)> = (0..launches)
-            .map(|k| {
-                for (r, v) in row.iter_mut().zip(values) {
-                    *r = v[k];
-                }
-                map.miss(&row)
-            })
-            .collect();
-        Self::of_points(points)
-    }
-
     /// The statistics of the misses `points` (see the module docs).
     pub fn of_points(points: Vec<(f64, f64)>) -> Self {
         let finite: Vec<(f64, f64)> = (points.iter())
@@ -524,11 +508,8 @@ impl Misses {
         } else {
             (nan, nan, nan)
         };
-        let half = 0.5 * (cov.0 + cov.1);
-        let root = (0.25 * (cov.0 - cov.1).powi(2) + cov.2 * cov.2).sqrt();
-        let axes = ((half + root).sqrt(), (half - root).max(0.0).sqrt());
-        let angle = 0.5 * (2.0 * cov.2).atan2(cov.0 - cov.1);
-        let det = cov.0 * cov.1 - cov.2 * cov.2;
+        let (axes, angle) = principal(cov);
+        let det = covariance_det(cov);
         let share = |k: f64| {
             if det.is_nan() || det <= 0.0 {
                 return nan;
@@ -582,6 +563,232 @@ impl Misses {
     }
 }
 
+/// Points of impact kept for the figure (the first finite ones).
+pub const DRAWN: usize = 5000;
+
+/// The misses of a dispersion computed in passes over its samples on disk,
+/// so that the memory does not grow with the samples: pass 1 the mean
+/// point of impact, pass 2 `miss.csv` (each row needs the distance from
+/// that point) and the covariance, pass 3 the shares inside the ellipses,
+/// and the median distance (the empirical CEP) by the exact order
+/// statistics of [`Select`](super::stream::Select) from pass 2 on, as many
+/// passes as it needs. The same sums in the same order as
+/// [`Misses::of_points`], so the same bits.
+pub struct Streamed<'a> {
+    map: &'a Map,
+    csv_path: std::path::PathBuf,
+    csv: Option<std::io::BufWriter<std::fs::File>>,
+    line: String,
+    sample: usize,
+    n: usize,
+    sums: (f64, f64),
+    squares: (f64, f64, f64),
+    inside: [usize; 2],
+    order: Option<super::stream::Select>,
+    m: Misses,
+}
+
+impl<'a> Streamed<'a> {
+    /// The misses under `map`, `miss.csv` written to `csv_path`.
+    pub fn new(map: &'a Map, csv_path: std::path::PathBuf) -> Self {
+        let nan = f64::NAN;
+        Self {
+            map,
+            csv_path,
+            csv: None,
+            line: String::new(),
+            sample: 0,
+            n: 0,
+            sums: (-0.0, -0.0),
+            squares: (0.0, 0.0, 0.0),
+            inside: [0, 0],
+            order: None,
+            m: Misses {
+                points: Vec::new(),
+                n: 0,
+                bias: (nan, nan),
+                cov: (nan, nan, nan),
+                axes: (nan, nan),
+                angle: nan,
+                inside: [nan, nan],
+                cep_empirical: nan,
+                cep_normal: nan,
+            },
+        }
+    }
+
+    /// Whether pass `pass` (from 1) is needed.
+    pub fn needs(&self, pass: usize) -> bool {
+        pass <= 3 || self.order.as_ref().is_some_and(|o| o.pending())
+    }
+
+    /// Before pass `pass`.
+    pub fn begin(&mut self, pass: usize) -> Result<()> {
+        self.sample = 0;
+        if pass == 2 {
+            let file = std::fs::File::create(&self.csv_path)
+                .map_err(|e| anyhow!("cannot write `{}`: {e}", self.csv_path.display()))?;
+            let mut w = std::io::BufWriter::new(file);
+            self.write(&mut w, CSV_HEADER)?;
+            self.csv = Some(w);
+        }
+        if let Some(o) = &mut self.order {
+            o.begin();
+        }
+        Ok(())
+    }
+
+    fn write(&self, w: &mut impl std::io::Write, text: &str) -> Result<()> {
+        w.write_all(text.as_bytes())
+            .map_err(|e| anyhow!("cannot write `{}`: {e}", self.csv_path.display()))
+    }
+
+    /// One launch of pass `pass`, whose quantities are `values`.
+    pub fn add(&mut self, pass: usize, values: &[f64]) -> Result<()> {
+        let (a, b) = self.map.miss(values);
+        let k = self.sample;
+        self.sample += 1;
+        let finite = a.is_finite() && b.is_finite();
+        let (mx, my) = self.m.bias;
+        match pass {
+            1 if finite => {
+                self.n += 1;
+                self.sums.0 += a;
+                self.sums.1 += b;
+                if self.m.points.len() < DRAWN {
+                    self.m.points.push((a, b));
+                }
+            }
+            2 => {
+                self.line.clear();
+                csv_row(&mut self.line, self.map, k, (a, b), (mx, my));
+                let mut w = self.csv.take();
+                if let Some(w) = &mut w {
+                    let line = std::mem::take(&mut self.line);
+                    let r = self.write(w, &line);
+                    self.line = line;
+                    r?;
+                }
+                self.csv = w;
+                if finite {
+                    let (dx, dy) = (a - mx, b - my);
+                    self.squares.0 += dx * dx;
+                    self.squares.1 += dy * dy;
+                    self.squares.2 += dx * dy;
+                }
+            }
+            3 if finite => {
+                let (cov, det) = (self.m.cov, covariance_det(self.m.cov));
+                let (dx, dy) = (a - mx, b - my);
+                let r2 = (cov.1 * dx * dx - 2.0 * cov.2 * dx * dy + cov.0 * dy * dy) / det;
+                for (i, k) in [1.0f64, 2.0].iter().enumerate() {
+                    self.inside[i] += usize::from(r2 <= k * k);
+                }
+            }
+            _ => {}
+        }
+        if pass >= 2 && finite {
+            if let Some(o) = &mut self.order {
+                o.add((a - mx).hypot(b - my));
+            }
+        }
+        Ok(())
+    }
+
+    /// After pass `pass`.
+    pub fn end(&mut self, pass: usize) -> Result<()> {
+        if let Some(o) = &mut self.order {
+            o.end();
+        }
+        let (n, nf) = (self.n, self.n as f64);
+        match pass {
+            1 => {
+                self.m.n = n;
+                if n > 0 {
+                    self.m.bias = (self.sums.0 / nf, self.sums.1 / nf);
+                }
+                let ranks = median_ranks(n);
+                self.order = Some(super::stream::Select::new(n as u64, &ranks));
+            }
+            2 => {
+                if let Some(mut w) = self.csv.take() {
+                    std::io::Write::flush(&mut w)
+                        .map_err(|e| anyhow!("cannot write `{}`: {e}", self.csv_path.display()))?;
+                }
+                if n > 1 {
+                    let d = nf - 1.0;
+                    let s = self.squares;
+                    self.m.cov = (s.0 / d, s.1 / d, s.2 / d);
+                }
+                let (axes, angle) = principal(self.m.cov);
+                self.m.axes = axes;
+                self.m.angle = angle;
+                self.m.cep_normal = normal_cep(axes.0, axes.1);
+            }
+            3 => {
+                let det = covariance_det(self.m.cov);
+                if !(det.is_nan() || det <= 0.0) {
+                    self.m.inside = self.inside.map(|c| c as f64 / nf);
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The statistics, once no pass is needed (the points: the first
+    /// [`DRAWN`] finite ones).
+    pub fn finish(mut self) -> Misses {
+        if let Some(o) = &self.order {
+            self.m.cep_empirical = super::stats::percentile_by(self.n, 50.0, |i| o.get(i as u64));
+        }
+        self.m
+    }
+}
+
+/// The ranks the median of `n` values interpolates between.
+fn median_ranks(n: usize) -> Vec<u64> {
+    if n == 0 {
+        return Vec::new();
+    }
+    let r = 0.5 * (n - 1) as f64;
+    let lo = r.floor() as u64;
+    vec![lo, (lo + 1).min(n as u64 - 1)]
+}
+
+/// The determinant of the covariance `(s_rr, s_dd, s_rd)`.
+fn covariance_det(cov: (f64, f64, f64)) -> f64 {
+    cov.0 * cov.1 - cov.2 * cov.2
+}
+
+/// The sigmas along the principal axes (larger first) and the larger
+/// one's angle from the range axis.
+fn principal(cov: (f64, f64, f64)) -> ((f64, f64), f64) {
+    let half = 0.5 * (cov.0 + cov.1);
+    let root = (0.25 * (cov.0 - cov.1).powi(2) + cov.2 * cov.2).sqrt();
+    let axes = ((half + root).sqrt(), (half - root).max(0.0).sqrt());
+    let angle = 0.5 * (2.0 * cov.2).atan2(cov.0 - cov.1);
+    (axes, angle)
+}
+
+/// The header of `miss.csv`.
+const CSV_HEADER: &str = "sample,range [m],deflection [m],range [mil],deflection [mil],\
+                          distance from the mean point of impact [m]\n";
+
+/// One row of `miss.csv`: launch `k`'s miss `(a, b)`, `mean` the mean
+/// point of impact.
+fn csv_row(s: &mut String, map: &Map, k: usize, (a, b): (f64, f64), mean: (f64, f64)) {
+    let _ = writeln!(
+        s,
+        "{k},{},{},{},{},{}",
+        cell(a),
+        cell(b),
+        cell(mils(a, map.range)),
+        cell(mils(b, map.range)),
+        cell((a - mean.0).hypot(b - mean.1))
+    );
+}
+
 /// Mils of `metres` at the range `range`: the angle it subtends from the
 /// launcher.
 pub fn mils(metres: f64, range: f64) -> f64 {
@@ -589,22 +796,12 @@ pub fn mils(metres: f64, range: f64) -> f64 {
 }
 
 /// `miss.csv`: every launch's miss in metres and mils and its distance
-/// from the mean point of impact.
+/// from the mean point of impact (of misses in memory; a dispersion writes
+/// it through [`Streamed`]).
 pub fn csv(map: &Map, m: &Misses) -> String {
-    let mut s = String::from(
-        "sample,range [m],deflection [m],range [mil],deflection [mil],distance from the mean \
-         point of impact [m]\n",
-    );
-    for (k, &(a, b)) in m.points.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{k},{},{},{},{},{}",
-            cell(a),
-            cell(b),
-            cell(mils(a, map.range)),
-            cell(mils(b, map.range)),
-            cell((a - m.bias.0).hypot(b - m.bias.1))
-        );
+    let mut s = String::from(CSV_HEADER);
+    for (k, &p) in m.points.iter().enumerate() {
+        csv_row(&mut s, map, k, p, m.bias);
     }
     s
 }
@@ -735,26 +932,24 @@ pub fn text(map: &Map, m: &Misses) -> String {
     s
 }
 
-/// Writes `miss.csv`, `miss.json` and (with `plots`) `miss.svg` of the
-/// dispersion's `values` (per quantity, per launch) into `staging`;
-/// returns the files written and the lines of the summary text.
+/// Writes `miss.json` and (with `plots`) `miss.svg` of the misses `m`
+/// into `staging`, whose `miss.csv` [`Streamed`] wrote; returns the files
+/// written and the lines of the summary text.
 pub fn stage(
     staging: &mut crate::cli::outdir::Staging,
     map: &Map,
     quantities: &[Quantity],
-    values: &[Vec<f64>],
+    m: &Misses,
     plots: bool,
     title: &str,
 ) -> Result<(Vec<String>, String)> {
-    let m = Misses::of(map, values);
-    super::write(&staging.path("miss.csv"), &csv(map, &m))?;
-    super::write(&staging.path("miss.json"), &json(map, &m, quantities))?;
+    super::write(&staging.path("miss.json"), &json(map, m, quantities))?;
     let mut files = vec!["miss.csv".to_string(), "miss.json".to_string()];
     if plots {
-        draw(&staging.path("miss.svg"), map, &m, title)?;
+        draw(&staging.path("miss.svg"), map, m, title)?;
         files.push("miss.svg".into());
     }
-    Ok((files, text(map, &m)))
+    Ok((files, text(map, m)))
 }
 
 /// The points of impact (the first 5,000 launches; the statistics of
@@ -767,7 +962,7 @@ fn draw(path: &Path, map: &Map, m: &Misses, title: &str) -> Result<()> {
     let points = flip(
         (m.points.iter())
             .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .take(5000)
+            .take(DRAWN)
             .copied()
             .collect(),
     );
@@ -997,6 +1192,75 @@ deflection = [0, 2.0, 0, 0]
         );
         assert!((m.cep_normal - want).abs() < tol, "{}", m.cep_normal);
         assert!((m.inside[0] - (1.0 - (-0.5f64).exp())).abs() < 0.005);
+    }
+
+    /// The misses in passes over the samples (bounded memory) are those of
+    /// all of them in memory, bit for bit, `miss.csv` byte for byte; with
+    /// launches whose miss is NaN among them, and more than the order
+    /// statistics gather in one pass (so the search narrows over passes).
+    #[test]
+    fn the_misses_in_passes_are_those_in_memory_bit_for_bit() {
+        use rand::{RngExt as _, SeedableRng};
+        let map = parse(MAP, "map.toml", &quantities()).unwrap();
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+        let launches: Vec<Vec<f64>> = (0..30_000)
+            .map(|k| {
+                let mut v: Vec<f64> = (0..4).map(|_| rng.random::<f64>() - 0.5).collect();
+                v[0] *= 2e-3;
+                v[1] *= 1e-3;
+                v[3] += 33.0;
+                if k % 997 == 5 {
+                    v[2] = f64::NAN;
+                }
+                v
+            })
+            .collect();
+        let points: Vec<(f64, f64)> = launches.iter().map(|v| map.miss(v)).collect();
+        let whole = Misses::of_points(points);
+        let dir = std::env::temp_dir().join(format!("miss-passes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv_path = dir.join("miss.csv");
+        let mut streamed = Streamed::new(&map, csv_path.clone());
+        let mut pass = 1;
+        while streamed.needs(pass) {
+            streamed.begin(pass).unwrap();
+            for v in &launches {
+                streamed.add(pass, v).unwrap();
+            }
+            streamed.end(pass).unwrap();
+            pass += 1;
+        }
+        assert!(pass > 4, "the median took {} passes", pass - 1);
+        let m = streamed.finish();
+        let bits = |m: &Misses| {
+            [
+                m.bias.0,
+                m.bias.1,
+                m.cov.0,
+                m.cov.1,
+                m.cov.2,
+                m.axes.0,
+                m.axes.1,
+                m.angle,
+                m.inside[0],
+                m.inside[1],
+                m.cep_empirical,
+                m.cep_normal,
+            ]
+            .map(f64::to_bits)
+        };
+        assert_eq!((m.n, bits(&m)), (whole.n, bits(&whole)));
+        let finite: Vec<(f64, f64)> = (whole.points.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .take(DRAWN)
+            .copied()
+            .collect();
+        assert_eq!(m.points, finite);
+        assert_eq!(
+            std::fs::read_to_string(&csv_path).unwrap(),
+            csv(&map, &whole)
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
