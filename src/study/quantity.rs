@@ -6,7 +6,7 @@
 //! of largest magnitude), a series at the event that enters the model's last
 //! phase (from its value at rest), that event's time, or the root sum of
 //! squares of series at that event. [`catalogue`] lists the quantities of a
-//! model: for a model with the launcher's names (the ramp's tip `u`, the
+//! model: for a model with the launcher's names (the ramp's tip `u` or a beam's tip outputs, the
 //! chassis `z_C`, the rocket's outputs, the support loads) the launcher's
 //! headline numbers; for any other model the peak of every coordinate and,
 //! if an event leads into a last phase, that event's time and every output
@@ -236,11 +236,23 @@ pub fn catalogue(info: &ModelInfo) -> Catalogue {
 }
 
 /// The launcher's headline numbers, if the model has the launcher's names
-/// (the ramp's tip `u`, the rocket's outputs at the exit, a last phase).
+/// (the ramp's tip `u`, or the outputs `tip_deflection` and
+/// `tip_deflection_rate` of a ramp that is a beam; the rocket's outputs at
+/// the exit, a last phase).
 fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
     let c = |n: &str| info.coordinate_index(n);
     let o = |n: &str| info.output_index(n);
-    let (u, z, theta) = (c("u")?, c("z_C")?, c("theta")?);
+    // The ramp's tip: the paper's coordinate `u`, or the outputs of a
+    // ramp that is a beam (`launcher_flex`).
+    let (tip, tip_rate) = match c("u") {
+        Some(u) => (Series::Coordinate(u), Series::Rate(u)),
+        None => (
+            Series::Output(o("tip_deflection")?),
+            Series::Output(o("tip_deflection_rate")?),
+        ),
+    };
+    let (tip_unit, tip_rate_unit) = (tip.name_unit(info).1, tip_rate.name_unit(info).1);
+    let (z, theta) = (c("z_C")?, c("theta")?);
     let pitch = o("rocket_pitch")?;
     let pitch_rate = o("rocket_pitch_rate")?;
     let speed = o("rocket_speed")?;
@@ -249,20 +261,20 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
         quantity(
             "peak_tip_deflection",
             "largest tip deflection",
-            &info.coordinates[u].unit,
-            Measure::Peak(vec![Series::Coordinate(u)]),
+            &tip_unit,
+            Measure::Peak(vec![tip]),
         ),
         quantity(
             "exit_tip_deflection",
             "tip deflection at the exit",
-            &info.coordinates[u].unit,
-            Measure::AtEntry(Series::Coordinate(u)),
+            &tip_unit,
+            Measure::AtEntry(tip),
         ),
         quantity(
             "peak_tip_deflection_rate",
             "largest tip deflection velocity",
-            &crate::scenario::results::rate_unit(&info.coordinates[u].unit),
-            Measure::Peak(vec![Series::Rate(u)]),
+            &tip_rate_unit,
+            Measure::Peak(vec![tip_rate]),
         ),
         quantity(
             "peak_chassis_displacement",
@@ -372,12 +384,12 @@ fn launcher_catalogue(info: &ModelInfo) -> Option<Catalogue> {
     );
     let traced = vec![
         (
-            Series::Coordinate(u),
+            tip,
             "tip deflection".to_string(),
             "tip_deflection".to_string(),
         ),
         (
-            Series::Rate(u),
+            tip_rate,
             "tip deflection velocity".to_string(),
             "tip_deflection_rate".to_string(),
         ),
@@ -538,5 +550,38 @@ mod tests {
         let c = catalogue(smd);
         assert_eq!(c.sensitivity, ["peak_x"]);
         assert!(c.resolve("entry:x", smd, "--quantity").is_err());
+    }
+
+    /// The launcher on a flexible ramp has no `u`: its tip is the beam's
+    /// outputs, and the studies get the launcher's headlines and defaults.
+    #[test]
+    fn the_launcher_on_a_beam_gets_the_launchers_headlines() {
+        let (flex, paper) = (
+            &crate::models::launcher_flex::INFO,
+            &crate::models::launcher::INFO,
+        );
+        let (c, p) = (catalogue(flex), catalogue(paper));
+        let keys = |c: &Catalogue| {
+            c.quantities
+                .iter()
+                .map(|q| q.key.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(keys(&c), keys(&p));
+        assert_eq!(
+            (&c.dispersion, &c.sensitivity),
+            (&p.dispersion, &p.sensitivity)
+        );
+        assert_eq!(c.scatter, p.scatter);
+        let tip = flex.output_index("tip_deflection").unwrap();
+        let q = c
+            .resolve("peak_tip_deflection", flex, "--quantity")
+            .unwrap();
+        assert_eq!(q.measure, Measure::Peak(vec![Series::Output(tip)]));
+        assert_eq!(q.unit, "m");
+        let rate = c
+            .resolve("peak_tip_deflection_rate", flex, "--quantity")
+            .unwrap();
+        assert_eq!(rate.unit, "m/s");
     }
 }
