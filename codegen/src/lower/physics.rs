@@ -21,7 +21,7 @@ pub struct PhaseTerms {
     /// Per body, in spec order: mass and inertia tensor (about the centre,
     /// body axes).
     pub bodies: Vec<(Id, Mat3)>,
-    /// The properties of the beams: (beam, key of [`BEAM_PROPERTIES`],
+    /// The properties of the beams: (beam, key (`length`, `EI_v`, ...),
     /// value).
     pub beam_properties: Vec<(usize, &'static str, Id)>,
     /// Gravity: acceleration and direction.
