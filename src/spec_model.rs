@@ -28,29 +28,54 @@
 //! compiled model computes, to the last bit, and a launch on it gives the
 //! same record (`tests/it/spec_model.rs`).
 //!
-//! # Evaluation: native code, or the interpreter
+//! # Evaluation: the interpreter, then native code
 //!
-//! By default every tape of every phase is compiled to native code
-//! ([`launcher_jit`], Cranelift, no `rustc`; those of a launch when the
-//! spec is loaded, the others when first evaluated): the same
-//! IEEE operations in the same order as the interpreter and the generated
-//! code, so the same bits (`tests/it/tape_bit_exact.rs`). An evaluation
-//! writes the time and the state into one input array (the parameters and
-//! precomputed values are written there when a parameter changes) and
-//! calls the function, which stores its outputs straight into the caller's
-//! slices. [`Engine::Interpreter`] (or the environment variable
-//! `LAUNCHER_TAPE=interp`) runs the interpreter instead: each function of
-//! each phase has its own register file, allocated when the model is made
-//! and refilled when a parameter changes; an evaluation writes the state
-//! into it and runs the program. A tape that cannot be compiled (an
+//! Every tape of every phase can run on the interpreter ([`Program`]) or
+//! as native code ([`launcher_jit`], Cranelift, no `rustc`): the same
+//! IEEE operations in the same order, so the same bits
+//! (`tests/it/tape_bit_exact.rs`), whichever runs when. The [`Engine`]
+//! decides which runs when (the environment variable `LAUNCHER_TAPE`
+//! chooses it at every door, [`Engine::from_env`]):
+//!
+//! - [`Engine::Tiered`] (the default, `tiered`): every function starts on
+//!   the interpreter, and one background thread compiles the native code
+//!   ([`Compiled::compile_in_background`]; the step functions of a launch
+//!   first, [`Compiled::background_order`]). An evaluation checks whether
+//!   its function's code is ready (one atomic load, no lock, no
+//!   allocation) and runs it from then on. A short run is over before the
+//!   compilation, a long one runs on native code for most of its steps,
+//!   and neither waits for the compiler.
+//! - [`Engine::Native`] (`jit`): the functions of a launch ([`LAUNCH`])
+//!   compiled before the model is returned (in parallel), the others when
+//!   first evaluated.
+//! - [`Engine::Interpreter`] (`interp`): the interpreter only.
+//!
+//! Native code reads the time and the state from one input array (the
+//! parameters and precomputed values are written there when a parameter
+//! changes) and stores its outputs straight into the caller's slices. On
+//! the interpreter each function of each phase has its own register file,
+//! made when the model is made (with the tiered engine, for every function
+//! whose native code is not ready then) and refilled when a parameter
+//! changes; an evaluation writes the state into it and runs the program.
+//! A function once native stays native, and a file once made stays, so a
+//! switch allocates nothing. A tape that cannot be compiled (an
 //! architecture without native code, say) runs on the interpreter, and
 //! [`Compiled::note`] says why. Neither allocates during an evaluation.
 //! The description ([`ModelInfo`]) is made once per load from the spec's
 //! AST and shared by every copy; nothing is leaked.
+//!
+//! The background thread holds the compiled spec weakly: it stops once the
+//! last model of the spec is dropped, and it writes nothing but native
+//! code, so the process may exit while it compiles. Every copy of a model
+//! (the copies of a study on many threads) shares the one compilation. A
+//! library that may be unloaded once its models are freed (the C
+//! interface, the FMU) waits for the thread first
+//! ([`Compiled::join_background`]).
 
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use codegen::emit::{Function, ModelTapes};
@@ -61,12 +86,22 @@ use launcher_core::{Equations, Model, ModelInfo};
 use launcher_jit::Native;
 use rayon::prelude::*;
 
-/// How the tapes of a spec are evaluated.
+/// How the tapes of a spec are evaluated. Every engine computes the same
+/// bits (the interpreter and the native code perform the same IEEE
+/// operations in the same order), so the choice changes how soon and how
+/// fast a model runs, never what it computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Engine {
-    /// Native code compiled at load time, the interpreter for a tape that
-    /// cannot be compiled (the default).
+    /// Every function starts on the interpreter while one background
+    /// thread compiles the native code (the functions of a launch first,
+    /// in the order a launch needs them: [`Compiled::background_order`]);
+    /// each function switches to its native code as soon as that is
+    /// ready (the default).
     #[default]
+    Tiered,
+    /// Native code for the functions of a launch ([`LAUNCH`]) compiled
+    /// before the model is made (in parallel), the others on first use;
+    /// the interpreter for a tape that cannot be compiled.
     Native,
     /// The interpreter ([`Program`]) for every tape.
     Interpreter,
@@ -74,24 +109,27 @@ pub enum Engine {
 
 /// The environment variable that chooses the [`Engine`] of [`load`] and
 /// [`from_source`] (every door: the program, C, Python, the FMU):
-/// `jit` (the default) or `interp`.
+/// `tiered` (the default), `jit` or `interp`.
 pub const ENGINE_VAR: &str = "LAUNCHER_TAPE";
 
 impl Engine {
-    /// The engine named by [`ENGINE_VAR`]: [`Engine::Native`] when it is
-    /// unset or empty; an error naming the variable and the accepted
-    /// values for any other value than `jit` or `interp`.
+    /// The engine named by [`ENGINE_VAR`]: [`Engine::Tiered`] when it is
+    /// unset, empty or `tiered`, [`Engine::Native`] for `jit`,
+    /// [`Engine::Interpreter`] for `interp`; an error naming the variable
+    /// and the accepted values for any other value.
     pub fn from_env() -> Result<Engine, SpecError> {
         let value = std::env::var_os(ENGINE_VAR).unwrap_or_default();
         match value.to_str() {
-            Some("" | "jit") => Ok(Engine::Native),
+            Some("" | "tiered") => Ok(Engine::Tiered),
+            Some("jit") => Ok(Engine::Native),
             Some("interp") => Ok(Engine::Interpreter),
             _ => Err(SpecError::new(
                 &format!("environment variable {ENGINE_VAR}"),
                 Loc::START,
                 format!(
-                    "{:?} is no tape engine: expected `jit` (native code, the default) or \
-                     `interp` (the interpreter)",
+                    "{:?} is no tape engine: expected `tiered` (the interpreter until native \
+                     code compiled in the background is ready, the default), `jit` (native \
+                     code compiled before the run) or `interp` (the interpreter)",
                     value
                 ),
             )),
@@ -100,10 +138,12 @@ impl Engine {
 }
 
 /// The functions a launch evaluates (the static equilibrium, the physics
-/// check of its start and rest states, then the steps), compiled to native
-/// code when a spec is loaded, so that a launch allocates nothing for them
-/// and no step waits for a compilation; the others are compiled on first
-/// use.
+/// check of its start and rest states, then the steps, [`STEP`]): with
+/// [`Engine::Native`] compiled to native code when a spec is loaded, so
+/// that a launch allocates nothing for them and no step waits for a
+/// compilation; with [`Engine::Tiered`] compiled first by the background
+/// thread ([`Compiled::background_order`]). The others are compiled on
+/// first use ([`Engine::Native`]) or after these ([`Engine::Tiered`]).
 pub const LAUNCH: [Function; 8] = [
     Function::PotentialEnergy,
     Function::PotentialGradient,
@@ -114,6 +154,11 @@ pub const LAUNCH: [Function; 8] = [
     Function::Events,
     Function::Outputs,
 ];
+
+/// The functions a step of a launch evaluates, in the order it first
+/// needs them: the derivative (`A` and `S`), the event functions, the
+/// outputs of a row.
+pub const STEP: [Function; 3] = [Function::MassMatrixRhs, Function::Events, Function::Outputs];
 
 /// What a loaded spec is, shared by every model made from it: its
 /// derivation, its description and the compiled tapes.
@@ -128,8 +173,13 @@ pub struct Compiled {
     /// index).
     programs: Vec<Vec<Program>>,
     /// Per set of equations, the native code of every [`Function`]: made
-    /// on its first use, `None` where it is not made.
+    /// once, by whichever thread asks first; `None` where it is not made.
     natives: Vec<Vec<OnceLock<Option<Native>>>>,
+    /// The engine asked for.
+    engine: Engine,
+    /// The thread compiling native code in the background
+    /// ([`Engine::Tiered`]).
+    background: Mutex<Background>,
     /// Why some tape runs on the interpreter although native code was
     /// asked for (the first failure).
     note: OnceLock<String>,
@@ -138,9 +188,21 @@ pub struct Compiled {
     jit_nanos: AtomicU64,
 }
 
+/// The state of the background compilation of a [`Compiled`].
+#[derive(Debug)]
+enum Background {
+    /// Not started (or not to be: another engine than [`Engine::Tiered`],
+    /// or no native code on this machine).
+    Idle,
+    /// Compiling, or done but not joined.
+    Running(JoinHandle<()>),
+    /// Started once and joined (or it could not start).
+    Over,
+}
+
 impl Compiled {
     /// Compiles the tapes of a lowered spec for the default engine
-    /// ([`Engine::Native`]).
+    /// ([`Engine::Tiered`]; see [`Compiled::with_engine`]).
     pub fn new(lowered: Lowered) -> Compiled {
         Compiled::with_engine(lowered, Engine::default())
     }
@@ -150,7 +212,10 @@ impl Compiled {
     /// [`Engine::Native`], the functions of a launch ([`LAUNCH`]) of every
     /// phase are compiled to native code now, in parallel, and every other
     /// when it is first evaluated ([`Compiled::native`]), so a run pays
-    /// only for the functions it uses and no step allocates.
+    /// only for the functions it uses and no step allocates. With
+    /// [`Engine::Tiered`] nothing is compiled yet: the background thread is
+    /// started by [`Compiled::compile_in_background`], which
+    /// [`Compiled::model`] calls.
     pub fn with_engine(lowered: Lowered, engine: Engine) -> Compiled {
         let tapes = codegen::emit::tapes(&lowered.cas, &lowered.model);
         let gm = &lowered.model;
@@ -172,7 +237,7 @@ impl Compiled {
             .collect();
         let note = OnceLock::new();
         let native = match engine {
-            Engine::Native => match launcher_jit::available() {
+            Engine::Native | Engine::Tiered => match launcher_jit::available() {
                 Ok(()) => true,
                 Err(e) => {
                     let _ = note.set(format!(
@@ -193,6 +258,10 @@ impl Compiled {
                     .collect()
             })
             .collect();
+        let background = match (engine, native) {
+            (Engine::Tiered, true) => Background::Idle,
+            _ => Background::Over,
+        };
         let compiled = Compiled {
             info: Arc::new(gm.info.clone()),
             dims,
@@ -200,11 +269,13 @@ impl Compiled {
             precompute,
             programs,
             natives,
+            engine,
+            background: Mutex::new(background),
             note,
             jit_nanos: AtomicU64::new(0),
             lowered,
         };
-        if native {
+        if native && engine == Engine::Native {
             // The functions of a launch, compiled now (in parallel): the
             // others on first use.
             let sets = 0..compiled.natives.len();
@@ -217,23 +288,112 @@ impl Compiled {
         compiled
     }
 
+    /// The engine the tapes were compiled for.
+    pub fn engine(&self) -> Engine {
+        self.engine
+    }
+
+    /// The order in which the background thread compiles the functions
+    /// ([`Engine::Tiered`]): the functions a step evaluates ([`STEP`]) of
+    /// every set, the phases in their order (a launch starts in the first
+    /// and runs through the others in turn); then the rest of a launch's
+    /// ([`LAUNCH`]: the equilibrium and the physics check) of every set;
+    /// then every other function of every set. The step functions come
+    /// first although the equilibrium is evaluated before them, because
+    /// the equilibrium is over on the interpreter long before its code
+    /// would be ready, and the steps are where a launch spends its time.
+    pub fn background_order(&self) -> Vec<(usize, Function)> {
+        let sets = 0..self.natives.len();
+        let step = sets.clone().flat_map(|s| STEP.map(|f| (s, f)));
+        let launch = sets.clone().flat_map(|s| {
+            (LAUNCH.into_iter())
+                .filter(|f| !STEP.contains(f))
+                .map(move |f| (s, f))
+        });
+        let rest = sets.flat_map(|s| {
+            (Function::ALL.into_iter())
+                .filter(|f| !LAUNCH.contains(f))
+                .map(move |f| (s, f))
+        });
+        step.chain(launch).chain(rest).collect()
+    }
+
+    /// Starts the one thread that compiles every function to native code
+    /// in the background, in [`Compiled::background_order`] (with
+    /// [`Engine::Tiered`], once; nothing otherwise). The thread holds the
+    /// compiled spec weakly: once every model of it is dropped, it stops
+    /// after the function it is compiling. It writes nothing but the
+    /// native code of the functions, so the process may exit while it
+    /// runs. Should no thread start, the functions stay on the interpreter
+    /// and [`Compiled::note`] says why.
+    pub fn compile_in_background(self: &Arc<Self>) {
+        let mut state = self.background.lock().unwrap_or_else(|e| e.into_inner());
+        if !matches!(*state, Background::Idle) {
+            return;
+        }
+        let order = self.background_order();
+        let weak: Weak<Compiled> = Arc::downgrade(self);
+        let spawned = std::thread::Builder::new()
+            .name("launcher-jit".into())
+            .spawn(move || {
+                for (set, f) in order {
+                    let Some(c) = weak.upgrade() else { return };
+                    c.native(set, f);
+                }
+            });
+        *state = match spawned {
+            Ok(handle) => Background::Running(handle),
+            Err(e) => {
+                let _ = self.note.set(format!(
+                    "no thread to compile native code in ({e}); running on the interpreter"
+                ));
+                Background::Over
+            }
+        };
+    }
+
+    /// Waits until the background compilation (if one was started) has
+    /// ended and its thread has exited: every function is then compiled
+    /// (or known not to be), and no thread runs on this spec's behalf.
+    /// A library that may be unloaded once its last model is freed (the C
+    /// interface, the FMU) calls this before freeing a model.
+    pub fn join_background(&self) {
+        let handle = {
+            let mut state = self.background.lock().unwrap_or_else(|e| e.into_inner());
+            match std::mem::replace(&mut *state, Background::Over) {
+                Background::Running(h) => Some(h),
+                other => {
+                    *state = other;
+                    None
+                }
+            }
+        };
+        if let Some(h) = handle {
+            // A panic of the compiler leaves the functions it did not
+            // finish on the interpreter; it is no error of the model's.
+            let _ = h.join();
+        }
+    }
+
     /// Why some function runs on the interpreter although native code was
     /// asked for (the first failure), if one does: known when the spec is
     /// loaded if this machine makes no native code, else once the function
-    /// is first used.
+    /// is compiled.
     pub fn note(&self) -> Option<&str> {
         self.note.get().map(String::as_str)
     }
 
     /// Whether every function of every phase runs as native code
-    /// (compiling those not used yet).
+    /// (compiling those not compiled yet, or waiting for the background
+    /// thread to finish the one it compiles).
     pub fn is_native(&self) -> bool {
         (0..self.natives.len())
             .all(|set| Function::ALL.iter().all(|&f| self.native(set, f).is_some()))
     }
 
     /// The native code of `f` in the set of equations `set`: compiled on
-    /// the first call (once, whichever thread asks first), `None` on the
+    /// the first call (once, whichever thread asks first; a call while
+    /// another thread compiles it waits for that), `None` on the
     /// interpreter or where it could not be made ([`Compiled::note`]).
     pub fn native(&self, set: usize, f: Function) -> Option<&Native> {
         self.natives[set][f.index()]
@@ -254,6 +414,13 @@ impl Compiled {
                 .ok()
             })
             .as_ref()
+    }
+
+    /// The native code of `f` in `set` if it is ready now, without
+    /// waiting or compiling: `Some(None)` where it will not be made,
+    /// `None` where it is not made yet.
+    pub fn ready(&self, set: usize, f: Function) -> Option<Option<&Native>> {
+        self.natives[set][f.index()].get().map(Option::as_ref)
     }
 
     /// Time spent compiling native code so far (summed over the functions
@@ -288,8 +455,10 @@ impl Compiled {
     }
 
     /// A model of these equations, with the default parameters, in its
-    /// first phase.
+    /// first phase; starts the background compilation if it is not
+    /// running yet ([`Compiled::compile_in_background`]).
     pub fn model(self: &Arc<Self>) -> Model {
+        self.compile_in_background();
         Model::new(SpecEquations::new(self.clone()))
     }
 }
@@ -357,9 +526,13 @@ pub struct SpecEquations {
 #[derive(Debug)]
 struct Files {
     /// Per set of equations, the register file of every program (by
-    /// [`Function`] index) that runs on the interpreter; empty for one that
-    /// runs as native code (or is to be compiled: should that fail, the file
-    /// is made on its first use).
+    /// [`Function`] index) that runs on the interpreter, or may: with
+    /// [`Engine::Tiered`], every program whose native code was not ready
+    /// when the files were made, so that a step never makes one (a file
+    /// once made stays, and a function once native stays native). Empty
+    /// for one that runs as native code, or that [`Engine::Native`]
+    /// compiles on its first use (should that fail, the file is made
+    /// then).
     programs: Vec<Vec<Vec<f64>>>,
     /// The file of the precomputation.
     precompute: Vec<f64>,
@@ -373,14 +546,18 @@ struct Files {
 
 impl Files {
     /// A register file for every program of `compiled` that runs on the
-    /// interpreter, its constants in place; the native code's arrays.
+    /// interpreter or may still (see [`Files::programs`]), its constants
+    /// in place; the native code's arrays.
     fn new(compiled: &Compiled) -> Files {
+        let tiered = compiled.engine == Engine::Tiered;
         let programs = (compiled.programs.iter().zip(&compiled.natives))
             .map(|(ph, nat)| {
                 (ph.iter().zip(nat))
                     .map(|(p, n)| match n.get() {
+                        Some(Some(_)) => Vec::new(),
                         Some(None) => p.registers(),
-                        _ => Vec::new(),
+                        None if tiered => p.registers(),
+                        None => Vec::new(),
                     })
                     .collect()
             })
@@ -422,7 +599,10 @@ impl Clone for SpecEquations {
 
 impl SpecEquations {
     /// The equations of `compiled` with the default parameters, of the
-    /// first phase.
+    /// first phase. This starts no background compilation
+    /// ([`Compiled::model`] does): with [`Engine::Tiered`], a function
+    /// switches to native code once some caller has compiled it
+    /// ([`Compiled::native`]).
     pub fn new(compiled: Arc<Compiled>) -> SpecEquations {
         let params = compiled.info.params.iter().map(|p| p.default).collect();
         let files = Files::new(&compiled);
@@ -498,7 +678,15 @@ impl SpecEquations {
         second: &mut [f64],
     ) {
         let (set, k) = (self.set, f.index());
-        if let Some(native) = self.compiled.native(set, f) {
+        // The native code if it is ready (one atomic load); else, with
+        // `Engine::Tiered`, the interpreter until the background thread
+        // has compiled it, and with `Engine::Native` the compilation now.
+        let native = match self.compiled.ready(set, f) {
+            Some(native) => native,
+            None if self.compiled.engine == Engine::Tiered => None,
+            None => self.compiled.native(set, f),
+        };
+        if let Some(native) = native {
             let n = self.compiled.dims.coords;
             let inputs = &mut self.files.inputs;
             let at = self.params.len() + self.pre.len();

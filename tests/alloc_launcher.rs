@@ -4,24 +4,32 @@
 //! allocates nothing, with either integrator, from the first step on (no
 //! warm-up is needed: the steppers make their buffers when they are made);
 //! so does the burst of `model-spec/launcher_burst.toml`, built in and
-//! loaded from its spec (eight events of four groups of phases). A spec
-//! runs as native code by default; the interpreter is stepped too. A whole
+//! loaded from its spec (eight events of four groups of phases). A spec is
+//! stepped on every engine: the default (tiered) once its background
+//! thread has compiled every function, native code compiled before the
+//! run, the interpreter, and a tiered model whose functions switch from
+//! the interpreter to native code one by one between its steps. A whole
 //! launch through the library's driver into a summary allocates a fixed
 //! number of buffers, whatever its length.
 //!
 //! A counting global allocator (stats_alloc) is installed for this test
 //! binary, which runs without the libtest harness so that no other thread
-//! allocates while it counts. It prints the closing line
-//! `alloc_launcher: N passed, 0 failed` and panics on a failure.
+//! allocates while it counts: a spec model's background compilation is
+//! joined before anything is counted (it allocates, on its own thread).
+//! It prints the closing line `alloc_launcher: N passed, 0 failed` and
+//! panics on a failure.
 
 use std::alloc::System;
 use std::path::Path;
+
+use std::sync::Arc;
 
 use launcher::core::{
     launch, rest_state, Dopri5, Dopri5Options, End, EquilibriumOptions, Integrator, LaunchOptions,
     Model, OutputGrid, Rk4, SimOptions, State, StepOutcome, Stepper, Summary,
 };
-use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use launcher::spec_model::{Compiled, Engine, SpecEquations};
+use stats_alloc::{Region, Stats, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
@@ -30,9 +38,19 @@ static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 #[derive(Debug, Clone, Copy)]
 enum Kind {
     BuiltIn(&'static str),
+    /// A spec on the default engine (tiered), once its background thread
+    /// has compiled every function.
     Spec(&'static str),
+    /// A spec on native code compiled before the run.
+    Jit(&'static str),
     /// A spec on the interpreter.
     Interp(&'static str),
+}
+
+fn spec_path(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("model-spec")
+        .join(format!("{name}.toml"))
 }
 
 impl Kind {
@@ -44,19 +62,26 @@ impl Kind {
                 m
             }
             Kind::Spec(name) => {
-                let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-                    .join("model-spec")
-                    .join(format!("{name}.toml"));
-                let m = launcher::spec_model::load(&path).unwrap_or_else(|e| panic!("{e}"));
-                assert!(launcher::spec_model::compiled(&m).is_some());
+                let m =
+                    launcher::spec_model::load(&spec_path(name)).unwrap_or_else(|e| panic!("{e}"));
+                let c = launcher::spec_model::compiled(&m).expect("a spec");
+                assert_eq!(c.engine(), Engine::Tiered);
+                // The thread allocates: it is over before anything is
+                // counted, and it compiled every function.
+                c.join_background();
+                assert!(every_function_ready(c), "{name}: {:?}", c.note());
+                m
+            }
+            Kind::Jit(name) => {
+                let m = launcher::spec_model::load_with(&spec_path(name), Engine::Native)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                assert!(launcher::spec_model::compiled(&m)
+                    .expect("a spec")
+                    .is_native());
                 m
             }
             Kind::Interp(name) => {
-                let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-                    .join("model-spec")
-                    .join(format!("{name}.toml"));
-                let engine = launcher::spec_model::Engine::Interpreter;
-                let m = launcher::spec_model::load_with(&path, engine)
+                let m = launcher::spec_model::load_with(&spec_path(name), Engine::Interpreter)
                     .unwrap_or_else(|e| panic!("{e}"));
                 assert!(!launcher::spec_model::compiled(&m)
                     .expect("a spec")
@@ -65,6 +90,12 @@ impl Kind {
             }
         }
     }
+}
+
+/// Whether the native code of every function of every set is ready, by
+/// looking only (compiling nothing).
+fn every_function_ready(c: &Compiled) -> bool {
+    (c.background_order().into_iter()).all(|(s, f)| matches!(c.ready(s, f), Some(Some(_))))
 }
 
 /// The model at rest in its first phase.
@@ -123,11 +154,13 @@ fn count<S: Stepper>(st: &mut S) -> Counted {
 /// Phases and events of a run of `kind` to the end.
 fn expected(kind: Kind) -> (&'static str, usize) {
     match kind {
-        Kind::BuiltIn("launcher") | Kind::Spec("launcher") | Kind::Interp("launcher") => {
-            ("free", 2)
-        }
+        Kind::BuiltIn("launcher")
+        | Kind::Spec("launcher")
+        | Kind::Jit("launcher")
+        | Kind::Interp("launcher") => ("free", 2),
         Kind::BuiltIn("launcher_burst")
         | Kind::Spec("launcher_burst")
+        | Kind::Jit("launcher_burst")
         | Kind::Interp("launcher_burst") => ("free_4", 8),
         other => panic!("no expectation for {other:?}"),
     }
@@ -187,6 +220,88 @@ fn rk4_steps_allocate_nothing(kind: Kind, t_end: f64, h: f64) {
     );
 }
 
+/// Allocations and reallocations from `before` to now.
+fn since(before: Stats) -> usize {
+    let now = GLOBAL.stats();
+    (now.allocations - before.allocations) + (now.reallocations - before.reallocations)
+}
+
+/// A tiered model of the launcher spec whose functions switch to native
+/// code one by one between its Dopri5 steps (compiled on this thread, in
+/// the background thread's order, none started in the background): the
+/// steps, counted one by one, allocate nothing before, during and after
+/// the switch, and the run takes every event on the way.
+fn dopri5_steps_switching_to_native_code_allocate_nothing() {
+    let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
+    let lowered =
+        codegen::lower::lower(&spec, "model-spec/launcher.toml").unwrap_or_else(|e| panic!("{e}"));
+    let c = Arc::new(Compiled::with_engine(lowered, Engine::Tiered));
+    // Not `Compiled::model`, which would start the background thread.
+    let mut m = Model::new(SpecEquations::new(c.clone()));
+    let (q0, qd0) = m.initial_state();
+    let rest = rest_state(&mut m, 0.0, &q0, &EquilibriumOptions::default()).expect("equilibrium");
+    let y = State::new(&rest.q, &qd0);
+    let mut order = c.background_order().into_iter();
+    assert!(order.clone().all(|(s, f)| c.ready(s, f).is_none()));
+    let mut st = Dopri5::new(
+        &mut m,
+        0.0,
+        &y,
+        1.2,
+        Dopri5Options::with_tolerances(1e-9, 1e-12),
+    )
+    .expect("stepper");
+    let n = st.state().dim();
+    let mut yi = State::zeros(n);
+    let mut outputs = vec![0.0; st.model().n_outputs()];
+    let (mut steps, mut events, mut allocations) = (0, 0, 0);
+    let mut switched_at = None;
+    loop {
+        let before = GLOBAL.stats();
+        match st.step() {
+            Ok(StepOutcome::Step) => steps += 1,
+            Ok(StepOutcome::Event { .. }) => {
+                steps += 1;
+                events += 1;
+            }
+            Ok(StepOutcome::StopTime | StepOutcome::Terminated) => break,
+            Err(e) => panic!("step failed: {e}"),
+        }
+        let (a, b) = st.last_step();
+        let t = 0.5 * (a + b);
+        st.interpolate(t, &mut yi).expect("inside the step");
+        let (q, qd) = yi.split();
+        st.model_mut().outputs(t, q, qd, &mut outputs);
+        allocations += since(before);
+        // Between two steps, not counted: the next function's native code.
+        match order.next() {
+            Some((s, f)) => assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note()),
+            None => {
+                switched_at.get_or_insert(steps);
+            }
+        }
+    }
+    drop(st);
+    assert!(every_function_ready(&c));
+    let switched_at = switched_at.expect("every function switched during the run");
+    // The first step ran on the interpreter alone, the last ones on
+    // native code alone.
+    assert!(
+        steps > switched_at,
+        "{steps} steps, the last switch after {switched_at}"
+    );
+    assert_eq!(m.info().phase_name(m.phase()), "free");
+    assert_eq!(events, 2, "every event fires");
+    assert_eq!(
+        allocations, 0,
+        "{allocations} allocations in {steps} Dopri5 steps switching to native code"
+    );
+    println!(
+        "tiered launcher spec: Dopri5, {steps} steps, every function native after {switched_at}, \
+         {events} events, no allocation"
+    );
+}
+
 /// Allocations of one launch that ends `free` seconds after `exit`, into a
 /// summary of every coordinate, rate and output; and its rows.
 fn launch_allocations(kind: Kind, integrator: Integrator, free: f64) -> (usize, usize) {
@@ -208,7 +323,11 @@ fn launch_allocations(kind: Kind, integrator: Integrator, free: f64) -> (usize, 
 }
 
 fn a_launch_allocates_the_same_whatever_its_length() {
-    for kind in [Kind::BuiltIn("launcher"), Kind::Spec("launcher")] {
+    for kind in [
+        Kind::BuiltIn("launcher"),
+        Kind::Spec("launcher"),
+        Kind::Jit("launcher"),
+    ] {
         for integrator in [Integrator::dopri5(1e-9, 1e-12), Integrator::Rk4 { h: 1e-4 }] {
             let (short, rows_short) = launch_allocations(kind, integrator, 1.0);
             let (long, rows_long) = launch_allocations(kind, integrator, 10.0);
@@ -253,7 +372,7 @@ fn the_counter_counts() {
 fn main() {
     const LAUNCHER: Kind = Kind::Spec("launcher");
     const BURST: Kind = Kind::Spec("launcher_burst");
-    let tests: [(&str, &dyn Fn()); 11] = [
+    let tests: [(&str, &dyn Fn()); 14] = [
         ("the_counter_counts", &the_counter_counts),
         (
             "dopri5_steps_of_the_built_in_launcher_allocate_nothing",
@@ -280,6 +399,18 @@ fn main() {
         ("rk4_steps_of_the_spec_burst_allocate_nothing", &|| {
             rk4_steps_allocate_nothing(BURST, 2.7, 2e-4)
         }),
+        (
+            "dopri5_steps_of_the_spec_launcher_compiled_before_the_run_allocate_nothing",
+            &|| dopri5_steps_allocate_nothing(Kind::Jit("launcher"), 1.2),
+        ),
+        (
+            "rk4_steps_of_the_spec_burst_compiled_before_the_run_allocate_nothing",
+            &|| rk4_steps_allocate_nothing(Kind::Jit("launcher_burst"), 2.7, 2e-4),
+        ),
+        (
+            "dopri5_steps_of_the_spec_launcher_switching_to_native_code_allocate_nothing",
+            &dopri5_steps_switching_to_native_code_allocate_nothing,
+        ),
         (
             "dopri5_steps_of_the_spec_launcher_on_the_interpreter_allocate_nothing",
             &|| dopri5_steps_allocate_nothing(Kind::Interp("launcher"), 1.2),

@@ -160,7 +160,11 @@ extern "C" fn launcher_model_free(model: *mut LauncherModel) {
     }
     // SAFETY: `model` came from `Box::into_raw` in `launcher_model_new` and
     // is freed once (header contract).
-    drop(unsafe { Box::from_raw(model) });
+    let m = unsafe { Box::from_raw(model) };
+    // The library may be unloaded after this free: no thread compiling a
+    // spec's native code may run on past it.
+    launcher_embed::finish_background(&m.model);
+    drop(m);
 }
 
 #[unsafe(no_mangle)]

@@ -9,6 +9,7 @@
 //! * opening a model: a built-in one by name ([`builtin`]), a spec derived
 //!   in-process from its text or its file ([`from_source`], [`load`]), or
 //!   either from one string ([`open`]), with errors that list what exists;
+//!   and, before a door frees one, [`finish_background`];
 //! * [`eval`]: the model's evaluations with every length checked first, so
 //!   that a caller's buffer of the wrong size is an [`Error`], never a
 //!   panic;
@@ -222,6 +223,20 @@ pub fn load(path: &Path) -> Result<Model, Error> {
         check_spec_size(m.len(), &path.display().to_string())?;
     }
     launcher::spec_model::load(path).map_err(|e| Error::Spec(e.to_string()))
+}
+
+/// Waits until no thread works on behalf of `model`: the native code of a
+/// spec model is compiled by a background thread
+/// ([`launcher::spec_model::Compiled::join_background`]), which runs the
+/// library's code. A door whose library the host may unload once its
+/// models are freed (the C interface, the FMU) calls this before freeing
+/// one, so that no thread of the library runs after the last free. Returns
+/// at once for a built-in model, on another engine, or once the
+/// compilation has ended.
+pub fn finish_background(model: &Model) {
+    if let Some(c) = launcher::spec_model::compiled(model) {
+        c.join_background();
+    }
 }
 
 /// Most bytes of a spec a door derives: the shipped specs have 18 KB at

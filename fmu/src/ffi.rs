@@ -308,6 +308,9 @@ extern "C" fn fmi3FreeInstance(instance: *mut c_void) {
     // SAFETY: `instance` came from `Box::into_raw` in `instantiate` and the
     // importer frees it once (module docs).
     let h = unsafe { Box::from_raw(instance.cast::<Handle>()) };
+    // Importers unload the library after the last free (FMPy does): no
+    // thread compiling a spec's native code may run on past it.
+    launcher_embed::finish_background(h.inst.model());
     drop(h);
 }
 

@@ -137,10 +137,11 @@ fn simulate_refuses_negative_dissipation_an_indefinite_mass_matrix_and_a_gravity
     }
 }
 
-/// `simulate --spec` on native code (the default) and on the interpreter
-/// (`LAUNCHER_TAPE=interp`) writes the same files, byte for byte; a value
-/// of `LAUNCHER_TAPE` that names no engine is an error that names the
-/// variable, and nothing is written.
+/// `simulate --spec` on the tiered engine (the default, and
+/// `LAUNCHER_TAPE=tiered`), on native code compiled before the run
+/// (`jit`) and on the interpreter (`interp`) writes the same files, byte
+/// for byte; a value of `LAUNCHER_TAPE` that names no engine is an error
+/// that names the variable and the engines, and nothing is written.
 #[test]
 fn the_tape_engine_is_chosen_by_launcher_tape_and_changes_no_byte() {
     let dir = tempfile::tempdir().unwrap();
@@ -159,7 +160,13 @@ fn the_tape_engine_is_chosen_by_launcher_tape_and_changes_no_byte() {
             .output()
             .expect("the binary runs")
     };
-    for (engine, out) in [("jit", "jit"), ("interp", "interp"), ("", "default")] {
+    let engines = [
+        ("jit", "jit"),
+        ("interp", "interp"),
+        ("tiered", "tiered"),
+        ("", "default"),
+    ];
+    for (engine, out) in engines {
         let o = run(engine, out);
         let (stdout, stderr) = text(&o);
         assert!(o.status.success(), "{engine}: {stdout}{stderr}");
@@ -179,6 +186,10 @@ fn the_tape_engine_is_chosen_by_launcher_tape_and_changes_no_byte() {
             "{file}: jit and interp differ"
         );
         assert!(
+            read("jit") == read("tiered"),
+            "{file}: jit and tiered differ"
+        );
+        assert!(
             read("jit") == read("default"),
             "{file}: jit and default differ"
         );
@@ -187,7 +198,9 @@ fn the_tape_engine_is_chosen_by_launcher_tape_and_changes_no_byte() {
     let (_, stderr) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(
-        stderr.contains("LAUNCHER_TAPE") && stderr.contains("`interp`"),
+        ["LAUNCHER_TAPE", "`tiered`", "`jit`", "`interp`"]
+            .iter()
+            .all(|w| stderr.contains(w)),
         "{stderr}"
     );
     assert!(!dir.path().join("bad").exists());

@@ -9,7 +9,10 @@ use crate::common::*;
 use launcher::core::{
     equilibrium, simulate, EquilibriumOptions, Integrator, Model, OutputGrid, Record, SimOptions,
 };
-use launcher::spec_model::{self, Engine};
+use std::sync::Arc;
+
+use codegen::emit::Function;
+use launcher::spec_model::{self, Compiled, Engine, SpecEquations};
 
 fn spec_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -147,44 +150,153 @@ fn compare(mut sm: Model, path: &Path, mut compiled: Model, seed: u64) {
     );
 }
 
-/// On native code and on the interpreter.
+/// On every engine: tiered (compared while its background thread
+/// compiles), native code compiled before, the interpreter; the first two
+/// end up native where native code is made.
 #[test]
 fn every_shipped_spec_loaded_equals_its_compiled_model() {
-    for engine in [Engine::Native, Engine::Interpreter] {
+    for engine in [Engine::Tiered, Engine::Native, Engine::Interpreter] {
         for (k, name) in launcher::models::NAMES.iter().enumerate() {
             let path = spec_path(name);
             let sm = spec_model::load_with(&path, engine).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(sm.info().name, *name);
-            let c = spec_model::compiled(&sm).expect("a spec model");
-            let native = engine == Engine::Native && cfg!(target_arch = "x86_64");
-            assert_eq!(c.is_native(), native, "{name}: {:?}", c.note());
-            assert_eq!(c.note().is_some(), engine == Engine::Native && !native);
+            let c = spec_model::compiled(&sm).expect("a spec model").clone();
+            assert_eq!(c.engine(), engine);
             let compiled = launcher::models::open(name).expect("a built-in model");
             compare(sm, &path, compiled, 0x51ec + k as u64);
+            let native = engine != Engine::Interpreter && cfg!(target_arch = "x86_64");
+            assert_eq!(c.is_native(), native, "{name}: {:?}", c.note());
+            assert_eq!(c.note().is_some(), engine != Engine::Interpreter && !native);
         }
     }
     assert!(launcher::models::open("no_such_model").is_none());
 }
 
-/// A default launch (equilibrium at rest in `held`, then events through
-/// `release` and `exit` and 1 s of free motion, rows every 1 ms) on the
-/// spec model gives the compiled model's record, number for number.
+/// The launcher spec on the tiered engine, its background thread not
+/// started: every function of every phase starts on the interpreter and is
+/// switched to native code one at a time (in the background thread's
+/// order); after each switch every function of every phase (the
+/// accelerations included) gives the bits it gave before the first.
+#[test]
+fn a_tiered_model_gives_the_same_bits_before_during_and_after_each_switch() {
+    let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
+    let lowered = codegen::lower::lower(&spec, "launcher.toml").unwrap_or_else(|e| panic!("{e}"));
+    let c = Arc::new(Compiled::with_engine(lowered, Engine::Tiered));
+    let mut m = Model::new(SpecEquations::new(c.clone()));
+    let order = c.background_order();
+    let sets = m.info().equation_sets();
+    assert_eq!(order.len(), sets * Function::ALL.len());
+    assert!(order.iter().all(|&(s, f)| c.ready(s, f).is_none()));
+    m.set_param("m_r", 61.5).unwrap();
+    let (q, qd) = (
+        [0.004, -0.01, 0.02, 0.7, 0.03],
+        [0.1, -0.2, 0.05, 12.0, -0.3],
+    );
+    let every = |m: &mut Model| -> Vec<Vec<f64>> {
+        (0..sets)
+            .map(|p| {
+                m.set_phase(p);
+                all(m, 0.05, &q, &qd)
+            })
+            .collect()
+    };
+    let on_interpreter = every(&mut m);
+    for (k, &(s, f)) in order.iter().enumerate() {
+        if cfg!(target_arch = "x86_64") {
+            assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note());
+        }
+        let now = every(&mut m);
+        for p in 0..sets {
+            assert_same(
+                &format!("phase {p}, after {} switches", k + 1),
+                &on_interpreter[p],
+                &now[p],
+            );
+        }
+    }
+    // A copy made now has no register file for a native function, and
+    // gives the same bits.
+    let mut copy = m.clone();
+    for (p, v) in every(&mut copy).iter().enumerate() {
+        assert_same(&format!("phase {p}, a copy"), &on_interpreter[p], v);
+    }
+}
+
+/// A default launch on the tiered engine with its background thread
+/// running gives the compiled model's record, bit for bit, whichever
+/// functions switched to native code during it; the thread then compiles
+/// every function by itself (nothing else asked for native code), and a
+/// launch after the switch gives the same record again.
+#[test]
+fn a_launch_on_the_tiered_engine_is_the_compiled_launch_and_ends_native() {
+    let mut compiled = launcher::models::launcher::model();
+    let reference = default_launch(&mut compiled);
+    let want = format!("{reference:?}");
+    // The record, its description that of the compiled model (the file's
+    // path is the one difference).
+    let record = |m: &mut Model| {
+        let mut r = default_launch(m);
+        r.info = reference.info.clone();
+        format!("{r:?}")
+    };
+    let mut sm = spec_model::load_with(&spec_path("launcher"), Engine::Tiered).unwrap();
+    let c = spec_model::compiled(&sm).expect("a spec model").clone();
+    assert_eq!(record(&mut sm), want);
+    c.join_background();
+    if cfg!(target_arch = "x86_64") {
+        let order = c.background_order();
+        let ready = |&(s, f): &(usize, Function)| matches!(c.ready(s, f), Some(Some(_)));
+        assert!(order.iter().all(ready), "{:?}", c.note());
+        assert!(c.note().is_none(), "{:?}", c.note());
+    }
+    assert_eq!(record(&mut sm), want);
+    // A copy shares the one compilation.
+    let mut copy = sm.clone();
+    assert!(Arc::ptr_eq(spec_model::compiled(&copy).unwrap(), &c));
+    assert_eq!(record(&mut copy), want);
+}
+
+/// A model dropped while its background thread compiles is freed all the
+/// same: the thread holds the compiled spec only while it compiles one
+/// function, and lets go of it (no join, nothing else holds it).
+#[test]
+fn a_tiered_model_dropped_while_compiling_is_freed() {
+    let sm = spec_model::load_with(&spec_path("launcher"), Engine::Tiered).unwrap();
+    let weak = Arc::downgrade(spec_model::compiled(&sm).unwrap());
+    drop(sm);
+    let start = std::time::Instant::now();
+    while weak.strong_count() > 0 {
+        // A guard against a hang, not a measure of speed.
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(600),
+            "the spec is never freed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// A default launch: equilibrium at rest in `held`, then events through
+/// `release` and `exit` and 1 s of free motion, rows every 1 ms.
+fn default_launch(m: &mut Model) -> Record {
+    let (q0, qd0) = m.initial_state();
+    m.set_phase(0);
+    let rest = equilibrium(m, 0.0, &q0, &EquilibriumOptions::default()).expect("rest");
+    let integrator = Integrator::Dopri5 {
+        rtol: 1e-9,
+        atol: 1e-12,
+        h_init: None,
+        h_max: f64::INFINITY,
+    };
+    let opts = SimOptions::new(integrator, 1.2).with_output(OutputGrid::Uniform { dt: 1e-3 });
+    assert!(qd0.iter().all(|&v| v == 0.0));
+    simulate(m, 0.0, &rest.q, &qd0, &opts).expect("launch")
+}
+
+/// A default launch ([`default_launch`]) on the spec model gives the
+/// compiled model's record, number for number.
 #[test]
 fn a_launch_on_the_spec_model_is_the_compiled_launch() {
-    fn launch(m: &mut Model) -> Record {
-        let (q0, qd0) = m.initial_state();
-        m.set_phase(0);
-        let rest = equilibrium(m, 0.0, &q0, &EquilibriumOptions::default()).expect("rest");
-        let integrator = Integrator::Dopri5 {
-            rtol: 1e-9,
-            atol: 1e-12,
-            h_init: None,
-            h_max: f64::INFINITY,
-        };
-        let opts = SimOptions::new(integrator, 1.2).with_output(OutputGrid::Uniform { dt: 1e-3 });
-        assert!(qd0.iter().all(|&v| v == 0.0));
-        simulate(m, 0.0, &rest.q, &qd0, &opts).expect("launch")
-    }
+    let launch = default_launch;
     let mut compiled = launcher::models::launcher::model();
     let want = launch(&mut compiled);
     // Read as the program embeds it, so that even the description's
