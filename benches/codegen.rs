@@ -9,11 +9,13 @@
 //! * `emit`: `codegen::emit::emit_model` (the tapes of CSE, operation
 //!   counts, the bodies written as text, the items around them built as
 //!   token streams and laid out by `prettyplease`);
-//! * `spec_model_load`: `launcher::spec_model::load`, a model ready to run
-//!   on its tapes without a rebuild (read + parse + lower + tapes + the
-//!   interpreter's programs + native code for every function of every
-//!   phase, compiled on all cores); `spec_model_load_interp` the same
-//!   without native code;
+//! * `spec_model_load`: `launcher::spec_model::load_with`, a model ready
+//!   to run on its tapes without a rebuild (read + parse + lower + tapes +
+//!   the interpreter's programs + native code for the functions of a
+//!   launch, compiled on all cores: `Engine::Native`);
+//!   `spec_model_load_interp` the same without native code, which is also
+//!   what the default engine (`Engine::Tiered`) waits for before a run
+//!   starts (its native code is compiled on a thread of its own meanwhile);
 //! * `jit_compile_all_one_thread`: the native code alone, every function of
 //!   every phase compiled one after the other on one thread
 //!   (`launcher_jit::Native::compile`);
@@ -87,9 +89,9 @@ fn bench(c: &mut Criterion) {
             })
         });
         // A model ready to run from the spec file: read, derive, the tapes
-        // and their programs (`launcher::spec_model::load`).
-        // With native code for every function of every phase (the
-        // default, compiled on all cores) and on the interpreter alone.
+        // and their programs (`launcher::spec_model::load_with`).
+        // With native code for the functions of a launch compiled before
+        // (on all cores), and on the interpreter alone.
         for (label, engine) in [("", Engine::Native), ("_interp", Engine::Interpreter)] {
             g.bench_function(format!("spec_model_load{label}"), |b| {
                 b.iter(|| black_box(spec_model::load_with(black_box(&path), engine).unwrap()))

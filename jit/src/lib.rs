@@ -185,10 +185,19 @@ pub fn inputs(dims: Dims) -> usize {
 }
 
 /// The host's code generator, made once per process: optimized for speed,
-/// without the verifier (the IR is made by [`build`] alone), with the
+/// with the backtracking register allocator (Cranelift's default), without
+/// the verifier (the IR is made by [`build`] alone), with the
 /// instruction-set extensions the CPU has (none of which changes an
 /// arithmetic result: fused multiply-add is not enabled, and would be used
 /// only for an `fma` instruction anyway).
+///
+/// The settings that trade compile time for code were measured on the
+/// launcher's 39 functions (BENCHMARKS.md, "Specs as native code"):
+/// `opt_level = none` compiles about as fast and runs A + S 4 % slower;
+/// the `single_pass` register allocator compiles 3.5x faster (5x with
+/// `none`) but runs A + S 1.8x (2.1x) the generated code's time, beyond
+/// the 1.3x a spec's native code is held to. Every setting gives the same
+/// bits (the operations are the tape's whatever the allocator does).
 fn host() -> Result<&'static OwnedTargetIsa, Error> {
     static ISA: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
     ISA.get_or_init(|| {

@@ -39,8 +39,10 @@ pub fn find_spec(name: &str) -> Result<(&'static str, &'static str, &'static str
 /// The model a command names: the spec file `spec` derived in-process if
 /// it is given (its errors as `file:line:col: message`; a note on stderr
 /// if some function runs on the interpreter although native code was
-/// asked for), else the built-in model `name` (an unknown name gets the
-/// closest known one and the list).
+/// asked for, as far as that is known when the spec is loaded: a machine
+/// without native code, or with `LAUNCHER_TAPE=jit` a function of a
+/// launch that did not compile), else the built-in model `name` (an
+/// unknown name gets the closest known one and the list).
 pub fn open_model(name: &str, spec: Option<&Path>) -> Result<Model> {
     if let Some(path) = spec {
         let (model, notes) = launcher::spec_model::load_with_notes(path)?;
