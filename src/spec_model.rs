@@ -278,14 +278,27 @@ impl Compiled {
         if native && engine == Engine::Native {
             // The functions of a launch, compiled now (in parallel): the
             // others on first use.
-            let sets = 0..compiled.natives.len();
-            let step: Vec<(usize, Function)> =
-                (sets.flat_map(|s| LAUNCH.map(|f| (s, f)))).collect();
-            step.par_iter().for_each(|&(s, f)| {
-                compiled.native(s, f);
-            });
+            compiled.compile_launch();
         }
         compiled
+    }
+
+    /// Compiles now, in parallel (rayon's pool), the native code of the
+    /// functions of a launch ([`LAUNCH`]) of every set that is not made
+    /// yet; returns when all are made (or known not to be). With
+    /// [`Engine::Tiered`] the background thread's work and this call's are
+    /// shared (each function compiled once, a function the thread is
+    /// compiling waited for): what a study of many launches on every core
+    /// calls before its first launch, since on a busy machine its
+    /// threads would otherwise run their first launches on the
+    /// interpreter while one thread compiles. On the interpreter (or where
+    /// no native code is made) it compiles nothing.
+    pub fn compile_launch(&self) {
+        let sets = 0..self.natives.len();
+        let launch: Vec<(usize, Function)> = (sets.flat_map(|s| LAUNCH.map(|f| (s, f)))).collect();
+        launch.par_iter().for_each(|&(s, f)| {
+            self.native(s, f);
+        });
     }
 
     /// The engine the tapes were compiled for.

@@ -255,6 +255,11 @@ pub fn batch<'py>(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start the threads: {e}")))?;
+    // A spec model's native code for a launch, made on the pool before
+    // the first launch (as the program's studies do).
+    if let Some(c) = launcher::spec_model::compiled(&template) {
+        py.detach(|| pool.install(|| c.compile_launch()));
+    }
     let runs: Vec<Result<Numbers, String>> = py.detach(|| {
         pool.install(|| {
             sets.par_iter()

@@ -222,6 +222,26 @@ fn a_tiered_model_gives_the_same_bits_before_during_and_after_each_switch() {
     }
 }
 
+/// What a study calls before its first launch: the functions of a launch
+/// of every set native, the others not compiled (a tiered model without
+/// its background thread); on the interpreter, nothing.
+#[test]
+fn compile_launch_makes_the_native_code_of_a_launch_and_no_more() {
+    let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
+    let lowered = codegen::lower::lower(&spec, "launcher.toml").unwrap_or_else(|e| panic!("{e}"));
+    for engine in [Engine::Tiered, Engine::Interpreter] {
+        let c = Arc::new(Compiled::with_engine(lowered.clone(), engine));
+        c.compile_launch();
+        for (s, f) in c.background_order() {
+            let made = matches!(c.ready(s, f), Some(Some(_)));
+            let want = engine == Engine::Tiered
+                && spec_model::LAUNCH.contains(&f)
+                && cfg!(target_arch = "x86_64");
+            assert_eq!(made, want, "{engine:?}, set {s}, {f}");
+        }
+    }
+}
+
 /// A default launch on the tiered engine with its background thread
 /// running gives the compiled model's record, bit for bit, whichever
 /// functions switched to native code during it; the thread then compiles

@@ -38,7 +38,6 @@ use super::stats::{percentile_by, Histogram};
 use super::stream::{self, Layout, Moments, PairSums, Select};
 use super::{cell, check_param, column, display_unit, field, num, write, Setup};
 use crate::cli::args::DispersionArgs;
-use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
 use crate::cli::params::check_value;
 
@@ -48,7 +47,7 @@ const PERCENTILES: [f64; 7] = [1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0];
 /// Runs `dispersion`; returns the text to print.
 pub fn dispersion(args: &DispersionArgs) -> Result<String> {
     super::check_threads(args.study.threads)?;
-    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    let model = super::open_study_model(&args.study.model, args.study.spec.as_deref())?;
     dispersion_model(model, args)
 }
 

@@ -40,8 +40,8 @@ use launcher::scenario::Starts;
 use rayon::prelude::*;
 
 use super::args::StudyArgs;
-use super::outdir;
 use super::params::{apply, check_name, check_value, settings, starts};
+use super::{open_model, outdir};
 pub use launcher::study::{probe, quantity};
 use probe::{Plan, Probe};
 use quantity::{Catalogue, Quantity};
@@ -186,6 +186,19 @@ pub fn check_threads(threads: Option<u16>) -> Result<usize> {
         )),
         n => Ok(n.unwrap_or(0)),
     }
+}
+
+/// The model a study names ([`open_model`]), its native code for a launch
+/// made before the first launch if it is a spec model
+/// ([`launcher::spec_model::Compiled::compile_launch`]: on all cores, the
+/// tiered engine's background thread joining in), so that no thread of
+/// the study runs its first launches on the interpreter.
+pub fn open_study_model(name: &str, spec: Option<&std::path::Path>) -> Result<Model> {
+    let model = open_model(name, spec)?;
+    if let Some(c) = launcher::spec_model::compiled(&model) {
+        c.compile_launch();
+    }
+    Ok(model)
 }
 
 /// Runs `f` on a copy of `model` for every job (one copy per thread, made

@@ -34,14 +34,13 @@ use super::probe::Plan;
 use super::quantity::{Quantity, Series};
 use super::{cell, check_param, display_unit, field, num, run_jobs, write, Measured, Setup};
 use crate::cli::args::{relative_step, SensitivityArgs};
-use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
 use crate::cli::params::check_value;
 
 /// Runs `sensitivity`; returns the text to print.
 pub fn sensitivity(args: &SensitivityArgs) -> Result<String> {
     super::check_threads(args.study.threads)?;
-    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    let model = super::open_study_model(&args.study.model, args.study.spec.as_deref())?;
     sensitivity_model(model, args)
 }
 

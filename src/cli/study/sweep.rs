@@ -32,7 +32,6 @@ use super::{
     Measured, Setup,
 };
 use crate::cli::args::{Fit, SweepArgs};
-use crate::cli::open_model;
 use crate::cli::outdir::{self, Staging};
 
 /// Total trace buckets per traced series over all launches.
@@ -41,7 +40,7 @@ const TRACE_BUDGET: usize = 16_384;
 /// Runs `sweep`; returns the text to print.
 pub fn sweep(args: &SweepArgs) -> Result<String> {
     super::check_threads(args.study.threads)?;
-    let model = open_model(&args.study.model, args.study.spec.as_deref())?;
+    let model = super::open_study_model(&args.study.model, args.study.spec.as_deref())?;
     sweep_model(model, args)
 }
 
