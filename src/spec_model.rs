@@ -43,8 +43,8 @@
 //!   first, [`Compiled::background_order`]). An evaluation checks whether
 //!   its function's code is ready (one atomic load, no lock, no
 //!   allocation) and runs it from then on. A short run is over before the
-//!   compilation, a long one runs on native code for most of its steps,
-//!   and neither waits for the compiler.
+//!   compilation, a longer one switches on the way, and neither waits for
+//!   the compiler.
 //! - [`Engine::Native`] (`jit`): the functions of a launch ([`LAUNCH`])
 //!   compiled before the model is returned (in parallel), the others when
 //!   first evaluated.
@@ -93,8 +93,8 @@ use rayon::prelude::*;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Engine {
     /// Every function starts on the interpreter while one background
-    /// thread compiles the native code (the functions of a launch first,
-    /// in the order a launch needs them: [`Compiled::background_order`]);
+    /// thread compiles the native code (the step functions of every phase
+    /// first, then the rest of a launch's: [`Compiled::background_order`]);
     /// each function switches to its native code as soon as that is
     /// ready (the default).
     #[default]
@@ -191,12 +191,12 @@ pub struct Compiled {
 /// The state of the background compilation of a [`Compiled`].
 #[derive(Debug)]
 enum Background {
-    /// Not started (or not to be: another engine than [`Engine::Tiered`],
-    /// or no native code on this machine).
+    /// Not started yet ([`Engine::Tiered`] on a machine with native code).
     Idle,
     /// Compiling, or done but not joined.
     Running(JoinHandle<()>),
-    /// Started once and joined (or it could not start).
+    /// Joined, or it could not start, or it is never to run (another
+    /// engine, or no native code on this machine).
     Over,
 }
 
