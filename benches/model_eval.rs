@@ -3,8 +3,9 @@
 //! launch): `A + S` (`mass_matrix_rhs`), `dV/dq` (`potential_gradient`) and
 //! the two Jacobians of `S` (`rhs_jacobian_q` + `rhs_jacobian_qd`); and
 //! A + S of the same spec derived in-process and run on its tapes
-//! (`launcher::spec_model`), as native code (`spec_jit_*`, the default)
-//! and on the interpreter (`spec_interp_*`).
+//! (`launcher::spec_model`), as native code (`spec_jit_*`: compiled
+//! before, what the default engine switches to once its background thread
+//! has compiled it) and on the interpreter (`spec_interp_*`).
 //!
 //! `cargo bench --bench model_eval`
 

@@ -73,7 +73,7 @@
 //! ([`Compiled::join_background`]).
 
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, Weak};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -186,6 +186,10 @@ pub struct Compiled {
     /// Time spent compiling native code, in nanoseconds (all functions,
     /// summed over threads).
     jit_nanos: AtomicU64,
+    /// Set by [`Compiled::compile_launch`]: from then on a function not
+    /// compiled yet is compiled on its first use, as with
+    /// [`Engine::Native`], and the background thread stops.
+    eager: AtomicBool,
 }
 
 /// The state of the background compilation of a [`Compiled`].
@@ -273,6 +277,7 @@ impl Compiled {
             background: Mutex::new(background),
             note,
             jit_nanos: AtomicU64::new(0),
+            eager: AtomicBool::new(false),
             lowered,
         };
         if native && engine == Engine::Native {
@@ -291,9 +296,13 @@ impl Compiled {
     /// compiling waited for): what a study of many launches on every core
     /// calls before its first launch, since on a busy machine its
     /// threads would otherwise run their first launches on the
-    /// interpreter while one thread compiles. On the interpreter (or where
-    /// no native code is made) it compiles nothing.
+    /// interpreter while one thread compiles. Afterwards the model is one
+    /// of [`Engine::Native`]: a function not compiled yet is compiled on
+    /// its first use, and the background thread stops after the function
+    /// it is compiling (a study would not use the others). On the
+    /// interpreter (or where no native code is made) it compiles nothing.
     pub fn compile_launch(&self) {
+        self.eager.store(true, Ordering::Relaxed);
         let sets = 0..self.natives.len();
         let launch: Vec<(usize, Function)> = (sets.flat_map(|s| LAUNCH.map(|f| (s, f)))).collect();
         launch.par_iter().for_each(|&(s, f)| {
@@ -334,8 +343,9 @@ impl Compiled {
     /// Starts the one thread that compiles every function to native code
     /// in the background, in [`Compiled::background_order`] (with
     /// [`Engine::Tiered`], once; nothing otherwise). The thread holds the
-    /// compiled spec weakly: once every model of it is dropped, it stops
-    /// after the function it is compiling. It writes nothing but the
+    /// compiled spec weakly: once every model of it is dropped (or
+    /// [`Compiled::compile_launch`] was called), it stops after the
+    /// function it is compiling. It writes nothing but the
     /// native code of the functions, so the process may exit while it
     /// runs. Should no thread start, the functions stay on the interpreter
     /// and [`Compiled::note`] says why.
@@ -351,6 +361,9 @@ impl Compiled {
             .spawn(move || {
                 for (set, f) in order {
                     let Some(c) = weak.upgrade() else { return };
+                    if c.eager.load(Ordering::Relaxed) {
+                        return;
+                    }
                     c.native(set, f);
                 }
             });
@@ -367,7 +380,9 @@ impl Compiled {
 
     /// Waits until the background compilation (if one was started) has
     /// ended and its thread has exited: every function is then compiled
-    /// (or known not to be), and no thread runs on this spec's behalf.
+    /// (or known not to be; after [`Compiled::compile_launch`], those of a
+    /// launch, the others on first use), and no thread runs on this
+    /// spec's behalf.
     /// A library that may be unloaded once its last model is freed (the C
     /// interface, the FMU) calls this before freeing a model.
     pub fn join_background(&self) {
@@ -693,11 +708,13 @@ impl SpecEquations {
         let (set, k) = (self.set, f.index());
         // The native code if it is ready (one atomic load); else, with
         // `Engine::Tiered`, the interpreter until the background thread
-        // has compiled it, and with `Engine::Native` the compilation now.
-        let native = match self.compiled.ready(set, f) {
+        // has compiled it, and with `Engine::Native` (or once
+        // `compile_launch` was called) the compilation now.
+        let c = &self.compiled;
+        let native = match c.ready(set, f) {
             Some(native) => native,
-            None if self.compiled.engine == Engine::Tiered => None,
-            None => self.compiled.native(set, f),
+            None if c.engine == Engine::Tiered && !c.eager.load(Ordering::Relaxed) => None,
+            None => c.native(set, f),
         };
         if let Some(native) = native {
             let n = self.compiled.dims.coords;

@@ -224,7 +224,8 @@ fn a_tiered_model_gives_the_same_bits_before_during_and_after_each_switch() {
 
 /// What a study calls before its first launch: the functions of a launch
 /// of every set native, the others not compiled (a tiered model without
-/// its background thread); on the interpreter, nothing.
+/// its background thread) until first used, which then compiles them as
+/// with the code compiled before the run; on the interpreter, nothing.
 #[test]
 fn compile_launch_makes_the_native_code_of_a_launch_and_no_more() {
     let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
@@ -239,6 +240,12 @@ fn compile_launch_makes_the_native_code_of_a_launch_and_no_more() {
                 && cfg!(target_arch = "x86_64");
             assert_eq!(made, want, "{engine:?}, set {s}, {f}");
         }
+        let mut m = Model::new(SpecEquations::new(c.clone()));
+        let (q, qd) = m.initial_state();
+        let _ = m.kinetic_energy(0.0, &q, &qd);
+        let made = matches!(c.ready(0, Function::KineticEnergy), Some(Some(_)));
+        let want = engine == Engine::Tiered && cfg!(target_arch = "x86_64");
+        assert_eq!(made, want, "{engine:?}: compiled on first use");
     }
 }
 
