@@ -119,13 +119,19 @@ struct Counted {
 /// Steps to the end, evaluating the outputs and the dense output between
 /// steps as a driver does; counts the allocations from the first step.
 fn count<S: Stepper>(st: &mut S) -> Counted {
+    count_between(st, |_| {})
+}
+
+/// [`count`], calling `between` (not counted) after each step with the
+/// number of steps so far.
+fn count_between<S: Stepper>(st: &mut S, mut between: impl FnMut(usize)) -> Counted {
     // The caller's buffers, made before counting.
     let n = st.state().dim();
     let mut y = State::zeros(n);
     let mut outputs = vec![0.0; st.model().n_outputs()];
-    let (mut steps, mut events) = (0, 0);
-    let region = Region::new(GLOBAL);
+    let (mut steps, mut events, mut allocations) = (0, 0, 0);
     loop {
+        let before = GLOBAL.stats();
         match st.step() {
             Ok(StepOutcome::Step) => steps += 1,
             Ok(StepOutcome::Event { .. }) => {
@@ -142,10 +148,11 @@ fn count<S: Stepper>(st: &mut S) -> Counted {
         st.interpolate(t, &mut y).expect("inside the step");
         let (q, qd) = y.split();
         st.model_mut().outputs(t, q, qd, &mut outputs);
+        allocations += since(before);
+        between(steps);
     }
-    let c = region.change();
     Counted {
-        allocations: c.allocations + c.reallocations,
+        allocations,
         steps,
         events,
     }
@@ -251,36 +258,18 @@ fn dopri5_steps_switching_to_native_code_allocate_nothing() {
         Dopri5Options::with_tolerances(1e-9, 1e-12),
     )
     .expect("stepper");
-    let n = st.state().dim();
-    let mut yi = State::zeros(n);
-    let mut outputs = vec![0.0; st.model().n_outputs()];
-    let (mut steps, mut events, mut allocations) = (0, 0, 0);
     let mut switched_at = None;
-    loop {
-        let before = GLOBAL.stats();
-        match st.step() {
-            Ok(StepOutcome::Step) => steps += 1,
-            Ok(StepOutcome::Event { .. }) => {
-                steps += 1;
-                events += 1;
-            }
-            Ok(StepOutcome::StopTime | StepOutcome::Terminated) => break,
-            Err(e) => panic!("step failed: {e}"),
+    // Between two steps, not counted: the next function's native code.
+    let Counted {
+        allocations,
+        steps,
+        events,
+    } = count_between(&mut st, |steps| match order.next() {
+        Some((s, f)) => assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note()),
+        None => {
+            switched_at.get_or_insert(steps);
         }
-        let (a, b) = st.last_step();
-        let t = 0.5 * (a + b);
-        st.interpolate(t, &mut yi).expect("inside the step");
-        let (q, qd) = yi.split();
-        st.model_mut().outputs(t, q, qd, &mut outputs);
-        allocations += since(before);
-        // Between two steps, not counted: the next function's native code.
-        match order.next() {
-            Some((s, f)) => assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note()),
-            None => {
-                switched_at.get_or_insert(steps);
-            }
-        }
-    }
+    });
     drop(st);
     assert!(every_function_ready(&c));
     let switched_at = switched_at.expect("every function switched during the run");
