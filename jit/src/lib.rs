@@ -36,6 +36,16 @@
 //!   same `libm` entry points), through `extern "C"` wrappers whose
 //!   addresses are constants of the code ([`libm`]).
 //!
+//! # Two tiers of code
+//!
+//! [`Tier::Optimized`] (what [`Native::compile`] makes) is Cranelift's
+//! optimizing setting, code within about 1.15x the generated Rust's time;
+//! [`Tier::Quick`] ([`Native::compile_tier`]) allocates registers in a
+//! single pass and skips the optimizer, and compiles several times faster
+//! for code about twice as slow (BENCHMARKS.md, "A quick tier"). Both
+//! compile the same IR, whose operations no setting changes, so both give
+//! the same bits (the tests above run on both).
+//!
 //! # Safety
 //!
 //! The one unsafe operation, the call into the finalized code, lives in
@@ -82,10 +92,56 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// How much the code generator works on a tape: the trade of compile time
+/// against the code's speed. Every tier gives the same bits (the same
+/// operations in the same order; only the registers and the instruction
+/// selection differ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Tier {
+    /// Compiled fast, for code that runs a while before the optimized
+    /// code is ready: Cranelift's `single_pass` register allocator with
+    /// `opt_level = none` (the launcher's 39 functions in about a fifth of
+    /// the optimized tier's compile time, A + S about 2x the generated
+    /// code's time, still well ahead of the interpreter).
+    Quick,
+    /// Optimized for speed: `opt_level = speed` with the backtracking
+    /// register allocator (Cranelift's defaults; A + S about 1.15x the
+    /// generated code's time).
+    Optimized,
+}
+
+impl Tier {
+    /// Both tiers, the quick one first.
+    pub const ALL: [Tier; 2] = [Tier::Quick, Tier::Optimized];
+
+    /// The Cranelift settings of this tier: `opt_level` and
+    /// `regalloc_algorithm`.
+    pub fn settings(self) -> [(&'static str, &'static str); 2] {
+        match self {
+            Tier::Quick => [("opt_level", "none"), ("regalloc_algorithm", "single_pass")],
+            Tier::Optimized => [
+                ("opt_level", "speed"),
+                ("regalloc_algorithm", "backtracking"),
+            ],
+        }
+    }
+}
+
+impl fmt::Display for Tier {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Tier::Quick => "quick",
+            Tier::Optimized => "optimized",
+        })
+    }
+}
+
 /// One tape as native code (see the [crate documentation](crate)).
 #[derive(Debug)]
 pub struct Native {
     code: enter::Code,
+    /// The settings it was compiled with.
+    tier: Tier,
     /// Time the compilation took.
     compile_time: Duration,
 }
@@ -94,10 +150,21 @@ impl Native {
     /// Compiles `tape`, whose operands index inputs of the sizes `dims`;
     /// outputs `0..split` are stored into the first output array of
     /// [`Native::call`], the others into the second (`split` is clamped to
-    /// the number of outputs).
+    /// the number of outputs). Optimized code ([`Tier::Optimized`]).
     pub fn compile(tape: &Tape, dims: Dims, split: usize) -> Result<Native, Error> {
+        Native::compile_tier(tape, dims, split, Tier::Optimized)
+    }
+
+    /// [`Native::compile`] with the settings of `tier`: the same
+    /// operations, so the same bits, whichever tier.
+    pub fn compile_tier(
+        tape: &Tape,
+        dims: Dims,
+        split: usize,
+        tier: Tier,
+    ) -> Result<Native, Error> {
         let start = Instant::now();
-        let isa = host()?;
+        let isa = host(tier)?;
         let split = split.min(tape.outputs);
         let func = build(tape, dims, split, &**isa)?;
         let mut ctx = Context::for_function(func);
@@ -119,8 +186,14 @@ impl Native {
         .map_err(|e| Error(format!("no executable memory for the code: {e}")))?;
         Ok(Native {
             code,
+            tier,
             compile_time: start.elapsed(),
         })
+    }
+
+    /// The settings the code was compiled with.
+    pub fn tier(&self) -> Tier {
+        self.tier
     }
 
     /// Number of input values the code reads: the parameters, the
@@ -176,7 +249,7 @@ impl Native {
 /// Whether native code can be made on this machine: an error saying why
 /// not (an architecture without it) otherwise.
 pub fn available() -> Result<(), Error> {
-    host().map(|_| ())
+    host(Tier::Optimized).map(|_| ())
 }
 
 /// Number of input values of a tape of the sizes `dims`.
@@ -184,59 +257,72 @@ pub fn inputs(dims: Dims) -> usize {
     dims.params + dims.pre + 1 + 2 * dims.coords
 }
 
-/// The host's code generator, made once per process: optimized for speed,
-/// with the backtracking register allocator (Cranelift's default), without
-/// the verifier (the IR is made by [`build`] alone), with the
-/// instruction-set extensions the CPU has (none of which changes an
-/// arithmetic result: fused multiply-add is not enabled, and would be used
-/// only for an `fma` instruction anyway).
+/// The host's code generator for `tier`, made once per process and tier:
+/// the tier's settings ([`Tier::settings`]), without the verifier (the IR
+/// is made by [`build`] alone), with the instruction-set extensions the
+/// CPU has (none of which changes an arithmetic result: fused
+/// multiply-add is not enabled, and would be used only for an `fma`
+/// instruction anyway).
 ///
-/// The settings that trade compile time for code were measured on the
-/// launcher's 39 functions (BENCHMARKS.md, "Specs as native code"):
-/// `opt_level = none` compiles about as fast and runs A + S 4 % slower;
-/// the `single_pass` register allocator compiles 3.5x faster (5x with
-/// `none`) but runs A + S 1.8x (2.1x) the generated code's time, beyond
-/// the 1.3x a spec's native code is held to. Every setting gives the same
-/// bits (the operations are the tape's whatever the allocator does).
-fn host() -> Result<&'static OwnedTargetIsa, Error> {
-    static ISA: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
-    ISA.get_or_init(|| {
-        if !cfg!(target_arch = "x86_64") {
-            return Err(Error(format!(
-                "native code is made on x86-64 only, not on {}",
-                std::env::consts::ARCH
-            )));
-        }
-        let mut flags = settings::builder();
-        let set = |b: &mut settings::Builder, k: &str, v: &str| {
-            b.set(k, v)
-                .map_err(|e| Error(format!("Cranelift setting {k} = {v}: {e}")))
-        };
-        set(&mut flags, "opt_level", "speed")?;
-        set(&mut flags, "enable_verifier", "false")?;
-        let mut isa = cranelift_codegen::isa::lookup(target_lexicon::Triple::host())
-            .map_err(|e| Error(format!("no Cranelift backend for this machine: {e}")))?;
-        #[cfg(target_arch = "x86_64")]
-        {
-            for (name, has) in [
-                ("has_sse3", std::is_x86_feature_detected!("sse3")),
-                ("has_ssse3", std::is_x86_feature_detected!("ssse3")),
-                ("has_sse41", std::is_x86_feature_detected!("sse4.1")),
-                ("has_sse42", std::is_x86_feature_detected!("sse4.2")),
-                ("has_popcnt", std::is_x86_feature_detected!("popcnt")),
-                ("has_avx", std::is_x86_feature_detected!("avx")),
-            ] {
-                if has {
-                    isa.enable(name)
-                        .map_err(|e| Error(format!("Cranelift setting {name}: {e}")))?;
-                }
+/// The settings were measured on the launcher's 39 functions
+/// (BENCHMARKS.md, "Specs as native code" and "A quick tier"):
+/// `opt_level = none` with the backtracking allocator compiles about as
+/// fast as `speed` and runs A + S 4 % slower, so the optimized tier keeps
+/// `speed`; the `single_pass` register allocator compiles 3.5x faster
+/// with `speed` and 5x with `none` but runs A + S 1.8x (2.1x) the
+/// generated code's time, so it makes the quick tier, with `none`, the
+/// one that keeps all 39 functions under 20 ms on one thread. Every
+/// setting gives the same bits (the operations are the tape's whatever the
+/// allocator does).
+fn host(tier: Tier) -> Result<&'static OwnedTargetIsa, Error> {
+    static QUICK: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
+    static OPTIMIZED: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
+    let cell = match tier {
+        Tier::Quick => &QUICK,
+        Tier::Optimized => &OPTIMIZED,
+    };
+    cell.get_or_init(|| make_host(tier))
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The code generator of [`host`], made.
+fn make_host(tier: Tier) -> Result<OwnedTargetIsa, Error> {
+    if !cfg!(target_arch = "x86_64") {
+        return Err(Error(format!(
+            "native code is made on x86-64 only, not on {}",
+            std::env::consts::ARCH
+        )));
+    }
+    let mut flags = settings::builder();
+    let set = |b: &mut settings::Builder, k: &str, v: &str| {
+        b.set(k, v)
+            .map_err(|e| Error(format!("Cranelift setting {k} = {v}: {e}")))
+    };
+    for (k, v) in tier.settings() {
+        set(&mut flags, k, v)?;
+    }
+    set(&mut flags, "enable_verifier", "false")?;
+    let mut isa = cranelift_codegen::isa::lookup(target_lexicon::Triple::host())
+        .map_err(|e| Error(format!("no Cranelift backend for this machine: {e}")))?;
+    #[cfg(target_arch = "x86_64")]
+    {
+        for (name, has) in [
+            ("has_sse3", std::is_x86_feature_detected!("sse3")),
+            ("has_ssse3", std::is_x86_feature_detected!("ssse3")),
+            ("has_sse41", std::is_x86_feature_detected!("sse4.1")),
+            ("has_sse42", std::is_x86_feature_detected!("sse4.2")),
+            ("has_popcnt", std::is_x86_feature_detected!("popcnt")),
+            ("has_avx", std::is_x86_feature_detected!("avx")),
+        ] {
+            if has {
+                isa.enable(name)
+                    .map_err(|e| Error(format!("Cranelift setting {name}: {e}")))?;
             }
         }
-        isa.finish(settings::Flags::new(flags))
-            .map_err(|e| Error(format!("Cranelift backend: {e}")))
-    })
-    .as_ref()
-    .map_err(Clone::clone)
+    }
+    isa.finish(settings::Flags::new(flags))
+        .map_err(|e| Error(format!("Cranelift backend: {e}")))
 }
 
 /// The IR of `tape`: `fn(inputs: *const f64, first: *mut f64, second:

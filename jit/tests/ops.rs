@@ -2,11 +2,14 @@
 //! the interpreter's [`Op::eval`] (the generated code's operation) at the
 //! special values of IEEE arithmetic (signed zeros, subnormals, infinities,
 //! NaN) and at ordinary ones, for every operand pair; `powi` for every
-//! exponent from 1 to 64. Two NaNs count as equal (NaN payloads are not
-//! part of the contract).
+//! exponent from 1 to 64; and a long tape with more live values than
+//! there are registers, against the tape's own walk. Each on every tier
+//! ([`Tier::Quick`] and [`Tier::Optimized`]: other register allocation
+//! and instruction selection, the same operations). Two NaNs count as
+//! equal (NaN payloads are not part of the contract).
 
-use codegen::tape::{Bind, Dims, Instr, Op, Operand, Stmt, Tape};
-use launcher_jit::Native;
+use codegen::tape::{Bind, Dims, Inputs, Instr, Op, Operand, Stmt, Tape};
+use launcher_jit::{Native, Tier};
 
 const VALUES: [f64; 19] = [
     0.0,
@@ -86,8 +89,11 @@ fn inputs(q: [f64; 3]) -> [f64; 7] {
 #[test]
 fn every_operation_gives_the_interpreters_bits_at_special_values() {
     let mut compared = 0;
-    for op in OPS.into_iter().chain((1..=64).map(Op::Powi)) {
-        let native = Native::compile(&one(op), DIMS, 1).unwrap();
+    for (op, tier) in (OPS.into_iter().chain((1..=64).map(Op::Powi)))
+        .flat_map(|op| Tier::ALL.map(|tier| (op, tier)))
+    {
+        let native = Native::compile_tier(&one(op), DIMS, 1, tier).unwrap();
+        assert_eq!(native.tier(), tier);
         assert_eq!((native.inputs(), native.outputs()), (7, 1));
         for &a in &VALUES {
             for &b in &VALUES {
@@ -97,8 +103,8 @@ fn every_operation_gives_the_interpreters_bits_at_special_values() {
                     let want = op.eval(a, b, c);
                     assert!(
                         same(out[0], want),
-                        "{op:?}({a:e}, {b:e}, {c:e}): native {:e} ({:#x}), interpreter {want:e} \
-                         ({:#x})",
+                        "{op:?}({a:e}, {b:e}, {c:e}): native ({tier}) {:e} ({:#x}), interpreter \
+                         {want:e} ({:#x})",
                         out[0],
                         out[0].to_bits(),
                         want.to_bits()
@@ -108,7 +114,98 @@ fn every_operation_gives_the_interpreters_bits_at_special_values() {
             }
         }
     }
-    assert_eq!(compared, (21 + 64) * 19 * 19 * 2);
+    assert_eq!(compared, 2 * (21 + 64) * 19 * 19 * 2);
+}
+
+/// A tape of `n` instructions, each an operation of [`OPS`] or a `powi`
+/// on earlier results and inputs chosen by a fixed pseudo-random sequence,
+/// most of them read again much later (so that far more values are live
+/// at once than the 16 registers hold, and both allocators spill), with
+/// `outputs` of them stored.
+fn long_tape(n: usize, outputs: usize, dims: Dims) -> Tape {
+    let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = move |m: usize| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % m as u64) as usize
+    };
+    let mut instrs = Vec::with_capacity(n);
+    for k in 0..n {
+        let operand = |next: &mut dyn FnMut(usize) -> usize| match next(8) {
+            0 => Operand::Param(next(dims.params) as u32),
+            1 => Operand::Pre(next(dims.pre) as u32),
+            2 => Operand::Time,
+            3 => Operand::Coord(next(dims.coords) as u32),
+            4 => Operand::Rate(next(dims.coords) as u32),
+            5 => Operand::Const([0.5, -1.25, 3.0, 0.0][next(4)]),
+            _ if k > 0 => Operand::Slot(next(k) as u32),
+            _ => Operand::Time,
+        };
+        let op = match next(OPS.len() + 1) {
+            i if i < OPS.len() => OPS[i],
+            _ => Op::Powi(1 + next(5) as u32),
+        };
+        let args = [operand(&mut next), operand(&mut next), operand(&mut next)];
+        instrs.push(Instr { op, args });
+    }
+    let stmts = (0..outputs)
+        .map(|k| Stmt {
+            end: n as u32,
+            value: Operand::Slot((n - 1 - k * (n / outputs)) as u32),
+            bind: Bind::Store(k as u32),
+        })
+        .collect();
+    Tape {
+        instrs,
+        stmts,
+        outputs,
+    }
+}
+
+#[test]
+fn a_long_tape_with_many_live_values_gives_the_tapes_bits_on_every_tier() {
+    let dims = Dims {
+        params: 4,
+        pre: 3,
+        coords: 5,
+    };
+    let tape = long_tape(1500, 60, dims);
+    let (params, pre) = ([0.75, -2.0, 1e-3, 4.5], [0.2, -0.9, 12.0]);
+    let (t, q, qd) = (
+        0.3,
+        [0.1, -0.4, 1.2, 0.0, -3.0],
+        [2.0, 0.5, -0.05, 7.0, -1.0],
+    );
+    let inputs = Inputs {
+        params: &params,
+        pre: &pre,
+        t,
+        q: &q,
+        qd: &qd,
+    };
+    let mut want = vec![f64::NAN; tape.outputs];
+    tape.eval(&inputs, &mut Vec::new(), &mut want);
+    assert!(
+        want.iter().filter(|v| v.is_finite()).count() > 10,
+        "a tape of mostly finite values: {want:?}"
+    );
+    let mut flat: Vec<f64> = params.iter().chain(&pre).copied().collect();
+    flat.push(t);
+    flat.extend(q.iter().chain(&qd));
+    for tier in Tier::ALL {
+        let native = Native::compile_tier(&tape, dims, 20, tier).unwrap();
+        let (mut first, mut second) = (vec![f64::NAN; 20], vec![f64::NAN; 40]);
+        native.call(&flat, &mut first, &mut second);
+        for (k, (got, want)) in first.iter().chain(&second).zip(&want).enumerate() {
+            assert!(
+                same(*got, *want),
+                "{tier}, output {k}: native {got:e} ({:#x}), tape {want:e} ({:#x})",
+                got.to_bits(),
+                want.to_bits()
+            );
+        }
+    }
 }
 
 /// `q0 * q1 + p0 - pre0 * t` with a constant, its outputs split over the
@@ -152,14 +249,16 @@ fn operands_come_from_their_inputs_and_outputs_go_to_their_arrays() {
         pre: 1,
         coords: 2,
     };
-    let native = Native::compile(&tape, dims, 2).unwrap();
-    assert_eq!(native.inputs(), 2 + 1 + 1 + 4);
-    let (p, pre, t, q, qd) = ([10.0, 20.0], [0.5], 3.0, [2.0, 7.0], [-1.0, 4.0]);
-    let inputs = [p[0], p[1], pre[0], t, q[0], q[1], qd[0], qd[1]];
-    let (mut first, mut second) = ([0.0; 2], [0.0; 1]);
-    native.call(&inputs, &mut first, &mut second);
-    assert_eq!(first, [4.0 * 3.0, 10.0]);
-    assert_eq!(second, [2.0 * 7.0 + 20.0 - 0.5 * 3.0]);
+    for tier in Tier::ALL {
+        let native = Native::compile_tier(&tape, dims, 2, tier).unwrap();
+        assert_eq!(native.inputs(), 2 + 1 + 1 + 4);
+        let (p, pre, t, q, qd) = ([10.0, 20.0], [0.5], 3.0, [2.0, 7.0], [-1.0, 4.0]);
+        let inputs = [p[0], p[1], pre[0], t, q[0], q[1], qd[0], qd[1]];
+        let (mut first, mut second) = ([0.0; 2], [0.0; 1]);
+        native.call(&inputs, &mut first, &mut second);
+        assert_eq!(first, [4.0 * 3.0, 10.0], "{tier}");
+        assert_eq!(second, [2.0 * 7.0 + 20.0 - 0.5 * 3.0], "{tier}");
+    }
 }
 
 #[test]
@@ -170,8 +269,10 @@ fn an_operand_outside_the_inputs_is_refused() {
         pre: 0,
         coords: 1,
     };
-    let err = Native::compile(&tape, small, 1).unwrap_err();
-    assert!(err.to_string().contains("outside the inputs"), "{err}");
+    for tier in Tier::ALL {
+        let err = Native::compile_tier(&tape, small, 1, tier).unwrap_err();
+        assert!(err.to_string().contains("outside the inputs"), "{err}");
+    }
 }
 
 #[test]
