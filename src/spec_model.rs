@@ -40,14 +40,19 @@
 //! - [`Engine::Tiered`] (the default, `tiered`): every function starts on
 //!   the interpreter, and one background thread compiles the native code
 //!   ([`Compiled::compile_in_background`]; the step functions of a launch
-//!   first, [`Compiled::background_order`]). An evaluation checks whether
-//!   its function's code is ready (one atomic load, no lock, no
-//!   allocation) and runs it from then on. A short run is over before the
-//!   compilation, a longer one switches on the way, and neither waits for
-//!   the compiler.
+//!   first, [`Compiled::background_order`]) in two passes: every function
+//!   as quick code first ([`Tier::Quick`]: compiled about five times
+//!   faster, A + S about twice the generated code's time, still well
+//!   ahead of the interpreter), then every function again as optimized
+//!   code ([`Tier::Optimized`]). An evaluation takes the optimized code if
+//!   it is ready, else the quick code if that is ready, else the
+//!   interpreter (one or two atomic loads, no lock, no allocation) and
+//!   runs it from then on ([`Compiled::tier`] says which). A short run is
+//!   over before the compilation, a longer one switches on the way, and
+//!   neither waits for the compiler.
 //! - [`Engine::Native`] (`jit`): the functions of a launch ([`LAUNCH`])
 //!   compiled before the model is returned (in parallel), the others when
-//!   first evaluated.
+//!   first evaluated; optimized code only.
 //! - [`Engine::Interpreter`] (`interp`): the interpreter only.
 //!
 //! Native code reads the time and the state from one input array (the
@@ -57,8 +62,9 @@
 //! made when the model is made (with the tiered engine, for every function
 //! whose native code is not ready then) and refilled when a parameter
 //! changes; an evaluation writes the state into it and runs the program.
-//! A function once native stays native, and a file once made stays, so a
-//! switch allocates nothing. A tape that cannot be compiled (an
+//! A function once native stays native (quick code is replaced by
+//! optimized code only), and a file once made stays, so a switch
+//! allocates nothing. A tape that cannot be compiled (an
 //! architecture without native code, say) runs on the interpreter, and
 //! [`Compiled::note`] says why. Neither allocates during an evaluation.
 //! The description ([`ModelInfo`]) is made once per load from the spec's
@@ -84,6 +90,8 @@ use codegen::spec::{Loc, SpecError};
 use codegen::tape::{Dims, Operand, Program};
 use launcher_core::{Equations, Model, ModelInfo};
 use launcher_jit::Native;
+/// The tiers of native code ([`Compiled::tier`], [`Compiled::quick`]).
+pub use launcher_jit::Tier;
 use rayon::prelude::*;
 
 /// How the tapes of a spec are evaluated. Every engine computes the same
@@ -94,14 +102,17 @@ use rayon::prelude::*;
 pub enum Engine {
     /// Every function starts on the interpreter while one background
     /// thread compiles the native code (the step functions of every phase
-    /// first, then the rest of a launch's: [`Compiled::background_order`]);
-    /// each function switches to its native code as soon as that is
-    /// ready (the default).
+    /// first, then the rest of a launch's: [`Compiled::background_order`]),
+    /// every function as quick code ([`Tier::Quick`]) first, then every
+    /// function again as optimized code ([`Tier::Optimized`]); each
+    /// function switches to the best code that is ready as soon as it is
+    /// (the default).
     #[default]
     Tiered,
     /// Native code for the functions of a launch ([`LAUNCH`]) compiled
     /// before the model is made (in parallel), the others on first use;
-    /// the interpreter for a tape that cannot be compiled.
+    /// optimized code only ([`Tier::Optimized`]); the interpreter for a
+    /// tape that cannot be compiled.
     Native,
     /// The interpreter ([`Program`]) for every tape.
     Interpreter,
@@ -172,9 +183,15 @@ pub struct Compiled {
     /// Per set of equations, the program of every [`Function`] (by its
     /// index).
     programs: Vec<Vec<Program>>,
-    /// Per set of equations, the native code of every [`Function`]: made
-    /// once, by whichever thread asks first; `None` where it is not made.
+    /// Per set of equations, the optimized native code of every
+    /// [`Function`] ([`Tier::Optimized`]): made once, by whichever thread
+    /// asks first; `None` where it is not made.
     natives: Vec<Vec<OnceLock<Option<Native>>>>,
+    /// Per set of equations, the quick native code of every [`Function`]
+    /// ([`Tier::Quick`], [`Engine::Tiered`] only, what runs until the
+    /// optimized code is ready): made once; `None` where it is not made
+    /// (and from the start with another engine).
+    quick: Vec<Vec<OnceLock<Option<Native>>>>,
     /// The engine asked for.
     engine: Engine,
     /// The thread compiling native code in the background
@@ -183,9 +200,9 @@ pub struct Compiled {
     /// Why some tape runs on the interpreter although native code was
     /// asked for (the first failure).
     note: OnceLock<String>,
-    /// Time spent compiling native code, in nanoseconds (all functions,
-    /// summed over threads).
-    jit_nanos: AtomicU64,
+    /// Time spent compiling native code, in nanoseconds, per tier
+    /// ([`Tier::ALL`]'s order; all functions, summed over threads).
+    jit_nanos: [AtomicU64; 2],
     /// Set by [`Compiled::compile_launch`]: from then on a function not
     /// compiled yet is compiled on its first use, as with
     /// [`Engine::Native`], and the background thread stops.
@@ -252,16 +269,21 @@ impl Compiled {
             },
             Engine::Interpreter => false,
         };
-        let natives = (tapes.phases.iter())
-            .map(|ph| {
-                (ph.iter())
-                    .map(|_| match native {
-                        true => OnceLock::new(),
-                        false => OnceLock::from(None),
-                    })
-                    .collect()
-            })
-            .collect();
+        let locks = |made: bool| -> Vec<Vec<OnceLock<Option<Native>>>> {
+            (tapes.phases.iter())
+                .map(|ph| {
+                    (ph.iter())
+                        .map(|_| match made {
+                            true => OnceLock::new(),
+                            false => OnceLock::from(None),
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let natives = locks(native);
+        // Quick code is the tiered engine's alone.
+        let quick = locks(native && engine == Engine::Tiered);
         let background = match (engine, native) {
             (Engine::Tiered, true) => Background::Idle,
             _ => Background::Over,
@@ -273,10 +295,11 @@ impl Compiled {
             precompute,
             programs,
             natives,
+            quick,
             engine,
             background: Mutex::new(background),
             note,
-            jit_nanos: AtomicU64::new(0),
+            jit_nanos: [AtomicU64::new(0), AtomicU64::new(0)],
             eager: AtomicBool::new(false),
             lowered,
         };
@@ -296,10 +319,13 @@ impl Compiled {
     /// compiling waited for): what a study of many launches on every core
     /// calls before its first launch, since on a busy machine its
     /// threads would otherwise run their first launches on the
-    /// interpreter while one thread compiles. Afterwards the model is one
-    /// of [`Engine::Native`]: a function not compiled yet is compiled on
-    /// its first use, and the background thread stops after the function
-    /// it is compiling (a study would not use the others). On the
+    /// interpreter while one thread compiles. Optimized code only (no
+    /// quick code: a study's launches are many, the compile time is paid
+    /// once). Afterwards the model is one of [`Engine::Native`]: a
+    /// function without optimized code is compiled on its first use (even
+    /// where its quick code is ready), and the background thread stops
+    /// after the function it is compiling (a study would not use the
+    /// others). On the
     /// interpreter (or where no native code is made) it compiles nothing.
     pub fn compile_launch(&self) {
         self.eager.store(true, Ordering::Relaxed);
@@ -316,7 +342,8 @@ impl Compiled {
     }
 
     /// The order in which the background thread compiles the functions
-    /// ([`Engine::Tiered`]): the functions a step evaluates ([`STEP`]) of
+    /// ([`Engine::Tiered`]; in each of its two passes, the quick code's and
+    /// the optimized code's): the functions a step evaluates ([`STEP`]) of
     /// every set, the phases in their order (a launch starts in the first
     /// and runs through the others in turn); then the rest of a launch's
     /// ([`LAUNCH`]: the equilibrium and the physics check) of every set;
@@ -341,8 +368,11 @@ impl Compiled {
     }
 
     /// Starts the one thread that compiles every function to native code
-    /// in the background, in [`Compiled::background_order`] (with
-    /// [`Engine::Tiered`], once; nothing otherwise). The thread holds the
+    /// in the background (with [`Engine::Tiered`], once; nothing
+    /// otherwise): every function as quick code ([`Compiled::quick`]) in
+    /// [`Compiled::background_order`] (one whose optimized code is made
+    /// already is skipped), then every function as optimized code
+    /// ([`Compiled::native`]) in the same order. The thread holds the
     /// compiled spec weakly: once every model of it is dropped (or
     /// [`Compiled::compile_launch`] was called), it stops after the
     /// function it is compiling. It writes nothing but the
@@ -359,12 +389,22 @@ impl Compiled {
         let spawned = std::thread::Builder::new()
             .name("launcher-jit".into())
             .spawn(move || {
-                for (set, f) in order {
-                    let Some(c) = weak.upgrade() else { return };
-                    if c.eager.load(Ordering::Relaxed) {
-                        return;
+                for tier in Tier::ALL {
+                    for &(set, f) in &order {
+                        let Some(c) = weak.upgrade() else { return };
+                        if c.eager.load(Ordering::Relaxed) {
+                            return;
+                        }
+                        match tier {
+                            Tier::Quick if c.ready(set, f).is_none() => {
+                                c.quick(set, f);
+                            }
+                            Tier::Quick => {}
+                            Tier::Optimized => {
+                                c.native(set, f);
+                            }
+                        }
                     }
-                    c.native(set, f);
                 }
             });
         *state = match spawned {
@@ -380,9 +420,9 @@ impl Compiled {
 
     /// Waits until the background compilation (if one was started) has
     /// ended and its thread has exited: every function is then compiled
-    /// (or known not to be; after [`Compiled::compile_launch`], those of a
-    /// launch, the others on first use), and no thread runs on this
-    /// spec's behalf.
+    /// as optimized code (or known not to be; after
+    /// [`Compiled::compile_launch`], those of a launch, the others on first
+    /// use), and no thread runs on this spec's behalf.
     /// A library that may be unloaded once its last model is freed (the C
     /// interface, the FMU) calls this before freeing a model.
     pub fn join_background(&self) {
@@ -411,50 +451,101 @@ impl Compiled {
         self.note.get().map(String::as_str)
     }
 
-    /// Whether every function of every phase runs as native code
-    /// (compiling those not compiled yet, or waiting for the background
-    /// thread to finish the one it compiles).
+    /// Whether every function of every phase runs as optimized native
+    /// code (compiling those not compiled yet, or waiting for the
+    /// background thread to finish the one it compiles).
     pub fn is_native(&self) -> bool {
         (0..self.natives.len())
             .all(|set| Function::ALL.iter().all(|&f| self.native(set, f).is_some()))
     }
 
-    /// The native code of `f` in the set of equations `set`: compiled on
-    /// the first call (once, whichever thread asks first; a call while
-    /// another thread compiles it waits for that), `None` on the
-    /// interpreter or where it could not be made ([`Compiled::note`]).
+    /// The optimized native code ([`Tier::Optimized`]) of `f` in the set
+    /// of equations `set`: compiled on the first call (once, whichever
+    /// thread asks first; a call while another thread compiles it waits
+    /// for that), `None` on the interpreter or where it could not be made
+    /// ([`Compiled::note`]).
     pub fn native(&self, set: usize, f: Function) -> Option<&Native> {
         self.natives[set][f.index()]
-            .get_or_init(|| {
-                let split = match f {
-                    Function::MassMatrixRhs => self.dims.coords * self.dims.coords,
-                    _ => usize::MAX,
-                };
-                let start = Instant::now();
-                let r = Native::compile(self.tapes.get(set, f), self.dims, split);
-                let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
-                self.jit_nanos.fetch_add(nanos, Ordering::Relaxed);
-                r.map_err(|e| {
-                    let _ = self.note.set(format!(
-                        "native code of {f} not made ({e}); running on the interpreter"
-                    ));
-                })
-                .ok()
-            })
+            .get_or_init(|| self.compile(set, f, Tier::Optimized))
             .as_ref()
     }
 
-    /// The native code of `f` in `set` if it is ready now, without
-    /// waiting or compiling: `Some(None)` where it will not be made,
-    /// `None` where it is not made yet.
+    /// The quick native code ([`Tier::Quick`]) of `f` in `set`, what a
+    /// tiered model runs until the optimized code is ready: compiled on
+    /// the first call as [`Compiled::native`] is; `None` where it is not
+    /// made: with another engine than [`Engine::Tiered`] (which compile
+    /// optimized code only), on a machine without native code, or where
+    /// it could not be made ([`Compiled::note`]).
+    pub fn quick(&self, set: usize, f: Function) -> Option<&Native> {
+        self.quick[set][f.index()]
+            .get_or_init(|| self.compile(set, f, Tier::Quick))
+            .as_ref()
+    }
+
+    /// Compiles `f` of `set` for `tier`, adds the time to
+    /// [`Compiled::jit_time`], and notes a failure.
+    fn compile(&self, set: usize, f: Function, tier: Tier) -> Option<Native> {
+        let split = match f {
+            Function::MassMatrixRhs => self.dims.coords * self.dims.coords,
+            _ => usize::MAX,
+        };
+        let start = Instant::now();
+        let r = Native::compile_tier(self.tapes.get(set, f), self.dims, split, tier);
+        let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.jit_nanos[tier_index(tier)].fetch_add(nanos, Ordering::Relaxed);
+        r.map_err(|e| {
+            let _ = self.note.set(format!(
+                "{tier} native code of {f} not made ({e}); running on the interpreter"
+            ));
+        })
+        .ok()
+    }
+
+    /// The optimized native code of `f` in `set` if it is ready now,
+    /// without waiting or compiling: `Some(None)` where it will not be
+    /// made, `None` where it is not made yet.
     pub fn ready(&self, set: usize, f: Function) -> Option<Option<&Native>> {
         self.natives[set][f.index()].get().map(Option::as_ref)
     }
 
+    /// The quick code of the function of index `k` in `set` if it is
+    /// ready now (one atomic load, no lock, no allocation).
+    #[inline]
+    fn quick_ready(&self, set: usize, k: usize) -> Option<&Native> {
+        self.quick[set][k].get().and_then(Option::as_ref)
+    }
+
+    /// The best native code of the function of index `k` in `set` that is
+    /// ready now, without waiting or compiling: the optimized code, else
+    /// the quick code, else none.
+    fn best_ready(&self, set: usize, k: usize) -> Option<&Native> {
+        match self.natives[set][k].get() {
+            Some(Some(n)) => Some(n),
+            _ => self.quick_ready(set, k),
+        }
+    }
+
+    /// Which tier of native code is ready for `f` in `set` (looking only:
+    /// compiling nothing, waiting for nothing): the optimized code if it
+    /// is ready, else the quick code if that is; `None` where neither is.
+    /// What an evaluation runs now, but with [`Engine::Native`] (or after
+    /// [`Compiled::compile_launch`]), where an evaluation of a function
+    /// without optimized code compiles it first.
+    pub fn tier(&self, set: usize, f: Function) -> Option<Tier> {
+        self.best_ready(set, f.index()).map(Native::tier)
+    }
+
     /// Time spent compiling native code so far (summed over the functions
-    /// compiled; zero on the interpreter).
+    /// compiled and both tiers; zero on the interpreter).
     pub fn jit_time(&self) -> Duration {
-        Duration::from_nanos(self.jit_nanos.load(Ordering::Relaxed))
+        Tier::ALL.iter().map(|&t| self.jit_time_of(t)).sum()
+    }
+
+    /// Time spent compiling native code of `tier` so far (summed over the
+    /// functions compiled; zero for [`Tier::Quick`] with another engine
+    /// than [`Engine::Tiered`]).
+    pub fn jit_time_of(&self, tier: Tier) -> Duration {
+        Duration::from_nanos(self.jit_nanos[tier_index(tier)].load(Ordering::Relaxed))
     }
 
     /// The derivation the model was compiled from.
@@ -488,6 +579,14 @@ impl Compiled {
     pub fn model(self: &Arc<Self>) -> Model {
         self.compile_in_background();
         Model::new(SpecEquations::new(self.clone()))
+    }
+}
+
+/// The index of `tier` in [`Tier::ALL`].
+fn tier_index(tier: Tier) -> usize {
+    match tier {
+        Tier::Quick => 0,
+        Tier::Optimized => 1,
     }
 }
 
@@ -555,9 +654,10 @@ pub struct SpecEquations {
 struct Files {
     /// Per set of equations, the register file of every program (by
     /// [`Function`] index) that runs on the interpreter, or may: with
-    /// [`Engine::Tiered`], every program whose native code was not ready
-    /// when the files were made, so that a step never makes one (a file
-    /// once made stays, and a function once native stays native). Empty
+    /// [`Engine::Tiered`], every program whose native code (quick or
+    /// optimized) was not ready when the files were made, so that a step
+    /// never makes one (a file once made stays, and a function once native
+    /// stays native: quick code gives way only to optimized code). Empty
     /// for one that runs as native code, or that [`Engine::Native`]
     /// compiles on its first use (should that fail, the file is made
     /// then).
@@ -578,12 +678,12 @@ impl Files {
     /// in place; the native code's arrays.
     fn new(compiled: &Compiled) -> Files {
         let tiered = compiled.engine == Engine::Tiered;
-        let programs = (compiled.programs.iter().zip(&compiled.natives))
-            .map(|(ph, nat)| {
-                (ph.iter().zip(nat))
-                    .map(|(p, n)| match n.get() {
-                        Some(Some(_)) => Vec::new(),
-                        Some(None) => p.registers(),
+        let programs = (compiled.programs.iter().enumerate())
+            .map(|(set, ph)| {
+                (ph.iter().enumerate())
+                    .map(|(k, p)| match compiled.natives[set][k].get() {
+                        _ if compiled.best_ready(set, k).is_some() => Vec::new(),
+                        Some(_) => p.registers(),
                         None if tiered => p.registers(),
                         None => Vec::new(),
                     })
@@ -706,14 +806,18 @@ impl SpecEquations {
         second: &mut [f64],
     ) {
         let (set, k) = (self.set, f.index());
-        // The native code if it is ready (one atomic load); else, with
-        // `Engine::Tiered`, the interpreter until the background thread
-        // has compiled it, and with `Engine::Native` (or once
-        // `compile_launch` was called) the compilation now.
+        // The optimized code if it is ready (one atomic load); else, with
+        // `Engine::Tiered`, the quick code if it is ready (one more), the
+        // interpreter until the background thread has compiled one; with
+        // `Engine::Native` (or once `compile_launch` was called) the
+        // optimized code's compilation now.
         let c = &self.compiled;
-        let native = match c.ready(set, f) {
-            Some(native) => native,
-            None if c.engine == Engine::Tiered && !c.eager.load(Ordering::Relaxed) => None,
+        let native = match c.natives[set][k].get() {
+            Some(Some(native)) => Some(native),
+            Some(None) => c.quick_ready(set, k),
+            None if c.engine == Engine::Tiered && !c.eager.load(Ordering::Relaxed) => {
+                c.quick_ready(set, k)
+            }
             None => c.native(set, f),
         };
         if let Some(native) = native {

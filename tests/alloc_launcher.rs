@@ -8,7 +8,8 @@
 //! stepped on every engine: the default (tiered) once its background
 //! thread has compiled every function, native code compiled before the
 //! run, the interpreter, and a tiered model whose functions switch from
-//! the interpreter to native code one by one between its steps. A whole
+//! the interpreter to quick native code and then to optimized native code
+//! one by one between its steps. A whole
 //! launch through the library's driver into a summary allocates a fixed
 //! number of buffers, whatever its length.
 //!
@@ -29,6 +30,7 @@ use launcher::core::{
     Model, OutputGrid, Rk4, SimOptions, State, StepOutcome, Stepper, Summary,
 };
 use launcher::spec_model::{Compiled, Engine, SpecEquations};
+use launcher_jit::Tier;
 use stats_alloc::{Region, Stats, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 #[global_allocator]
@@ -234,10 +236,13 @@ fn since(before: Stats) -> usize {
 }
 
 /// A tiered model of the launcher spec whose functions switch to native
-/// code one by one between its Dopri5 steps (compiled on this thread, in
-/// the background thread's order, none started in the background): the
-/// steps, counted one by one, allocate nothing before, during and after
-/// the switch, and the run takes every event on the way.
+/// code one by one between its Dopri5 steps (compiled on this thread, as
+/// the background thread compiles them, none started in the background):
+/// every function to quick code in the background thread's order, then
+/// every function to optimized code in the same order. The steps, counted
+/// one by one, allocate nothing before, during and after the switches,
+/// some run with every function on quick code, and the run takes every
+/// event on the way.
 fn dopri5_steps_switching_to_native_code_allocate_nothing() {
     let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
     let lowered =
@@ -248,8 +253,12 @@ fn dopri5_steps_switching_to_native_code_allocate_nothing() {
     let (q0, qd0) = m.initial_state();
     let rest = rest_state(&mut m, 0.0, &q0, &EquilibriumOptions::default()).expect("equilibrium");
     let y = State::new(&rest.q, &qd0);
-    let mut order = c.background_order().into_iter();
-    assert!(order.clone().all(|(s, f)| c.ready(s, f).is_none()));
+    let order = c.background_order();
+    let n = order.len();
+    assert!(order.iter().all(|&(s, f)| c.tier(s, f).is_none()));
+    let mut switches = Tier::ALL
+        .into_iter()
+        .flat_map(|tier| order.iter().map(move |&(s, f)| (tier, s, f)));
     let mut st = Dopri5::new(
         &mut m,
         0.0,
@@ -258,23 +267,40 @@ fn dopri5_steps_switching_to_native_code_allocate_nothing() {
         Dopri5Options::with_tolerances(1e-9, 1e-12),
     )
     .expect("stepper");
-    let mut switched_at = None;
-    // Between two steps, not counted: the next function's native code.
+    let (mut switched_at, mut k) = (None, 0);
+    // Between two steps, not counted: the next function's native code of
+    // the next tier.
     let Counted {
         allocations,
         steps,
         events,
-    } = count_between(&mut st, |steps| match order.next() {
-        Some((s, f)) => assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note()),
-        None => {
-            switched_at.get_or_insert(steps);
+    } = count_between(&mut st, |steps| {
+        let made = match switches.next() {
+            Some((Tier::Quick, s, f)) => c.quick(s, f),
+            Some((Tier::Optimized, s, f)) => c.native(s, f),
+            None => {
+                switched_at.get_or_insert(steps);
+                return;
+            }
+        };
+        assert!(made.is_some(), "switch {k}: {:?}", c.note());
+        k += 1;
+        // After the quick pass, every function runs on quick code.
+        if k == n {
+            assert!(order
+                .iter()
+                .all(|&(s, f)| c.tier(s, f) == Some(Tier::Quick)));
         }
     });
     drop(st);
     assert!(every_function_ready(&c));
+    assert!(order
+        .iter()
+        .all(|&(s, f)| c.tier(s, f) == Some(Tier::Optimized)));
     let switched_at = switched_at.expect("every function switched during the run");
-    // The first step ran on the interpreter alone, the last ones on
-    // native code alone.
+    assert_eq!(switched_at, 2 * n + 1, "one switch after each step");
+    // The first step ran on the interpreter alone, step n + 1 on quick
+    // code alone, the last ones on optimized code alone.
     assert!(
         steps > switched_at,
         "{steps} steps, the last switch after {switched_at}"
@@ -286,8 +312,8 @@ fn dopri5_steps_switching_to_native_code_allocate_nothing() {
         "{allocations} allocations in {steps} Dopri5 steps switching to native code"
     );
     println!(
-        "tiered launcher spec: Dopri5, {steps} steps, every function native after {switched_at}, \
-         {events} events, no allocation"
+        "tiered launcher spec: Dopri5, {steps} steps, every function on quick code after {n}, \
+         optimized after {switched_at}, {events} events, no allocation"
     );
 }
 

@@ -13,6 +13,7 @@ use std::sync::Arc;
 
 use codegen::emit::Function;
 use launcher::spec_model::{self, Compiled, Engine, SpecEquations};
+use launcher_jit::Tier;
 
 fn spec_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -167,16 +168,55 @@ fn every_shipped_spec_loaded_equals_its_compiled_model() {
             let native = engine != Engine::Interpreter && cfg!(target_arch = "x86_64");
             assert_eq!(c.is_native(), native, "{name}: {:?}", c.note());
             assert_eq!(c.note().is_some(), engine != Engine::Interpreter && !native);
+            if engine != Engine::Tiered {
+                // Quick code is the tiered engine's alone.
+                assert!(c.quick(0, Function::KineticEnergy).is_none(), "{engine:?}");
+                assert_eq!(c.jit_time_of(Tier::Quick), std::time::Duration::ZERO);
+            }
         }
     }
     assert!(launcher::models::open("no_such_model").is_none());
 }
 
+/// Every shipped spec on the tiered engine with the quick code of every
+/// function of every phase made and no optimized code (no background
+/// thread): the compiled model, bit for bit, as [`compare`] checks it.
+#[test]
+fn every_shipped_spec_on_its_quick_code_equals_its_compiled_model() {
+    for (k, name) in launcher::models::NAMES.iter().enumerate() {
+        let path = spec_path(name);
+        let spec = codegen::spec::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let label = path.display().to_string();
+        let lowered = codegen::lower::lower(&spec, &label).unwrap_or_else(|e| panic!("{e}"));
+        let c = Arc::new(Compiled::with_engine(lowered, Engine::Tiered));
+        let native = cfg!(target_arch = "x86_64");
+        for (s, f) in c.background_order() {
+            assert_eq!(
+                c.quick(s, f).is_some(),
+                native,
+                "{name} {f}: {:?}",
+                c.note()
+            );
+            let want = native.then_some(Tier::Quick);
+            assert_eq!(c.tier(s, f), want, "{name}, set {s}, {f}");
+        }
+        let sm = Model::new(SpecEquations::new(c.clone()));
+        let compiled = launcher::models::open(name).expect("a built-in model");
+        compare(sm, &path, compiled, 0x9b1c + k as u64);
+        // Nothing compiled the optimized code meanwhile.
+        for (s, f) in c.background_order() {
+            assert!(c.ready(s, f).is_none(), "{name}, set {s}, {f}");
+        }
+    }
+}
+
 /// The launcher spec on the tiered engine, its background thread not
 /// started: every function of every phase starts on the interpreter and is
-/// switched to native code one at a time (in the background thread's
-/// order); after each switch every function of every phase (the
-/// accelerations included) gives the bits it gave before the first.
+/// switched to quick native code one at a time (in the background
+/// thread's order), then to optimized native code one at a time (in the
+/// same order), as the thread does; after each of the 78 switches every
+/// function of every phase (the accelerations included) gives the bits it
+/// gave before the first.
 #[test]
 fn a_tiered_model_gives_the_same_bits_before_during_and_after_each_switch() {
     let spec = codegen::spec::load(&spec_path("launcher")).unwrap_or_else(|e| panic!("{e}"));
@@ -201,21 +241,45 @@ fn a_tiered_model_gives_the_same_bits_before_during_and_after_each_switch() {
             .collect()
     };
     let on_interpreter = every(&mut m);
-    for (k, &(s, f)) in order.iter().enumerate() {
-        if cfg!(target_arch = "x86_64") {
-            assert!(c.native(s, f).is_some(), "{f}: {:?}", c.note());
-        }
+    let native = cfg!(target_arch = "x86_64");
+    let switches = Tier::ALL
+        .into_iter()
+        .flat_map(|t| order.iter().map(move |&sf| (t, sf)));
+    for (k, (tier, (s, f))) in switches.enumerate() {
+        // Before: the interpreter in the first pass, quick code in the
+        // second.
+        let before = (k >= order.len()).then_some(Tier::Quick);
+        assert_eq!(c.tier(s, f), before.filter(|_| native), "set {s}, {f}");
+        let made = match tier {
+            Tier::Quick => c.quick(s, f),
+            Tier::Optimized => c.native(s, f),
+        };
+        assert_eq!(made.is_some(), native, "{tier} {f}: {:?}", c.note());
+        assert_eq!(c.tier(s, f), native.then_some(tier), "set {s}, {f}");
         let now = every(&mut m);
         for p in 0..sets {
             assert_same(
-                &format!("phase {p}, after {} switches", k + 1),
+                &format!(
+                    "phase {p}, after {} switches, the last to {tier} code",
+                    k + 1
+                ),
                 &on_interpreter[p],
                 &now[p],
             );
         }
+        // A copy made now, once every function runs on quick code, has no
+        // register file for a native function, and gives the same bits.
+        if k + 1 == order.len() {
+            let mut copy = m.clone();
+            for (p, v) in every(&mut copy).iter().enumerate() {
+                assert_same(
+                    &format!("phase {p}, a copy on quick code"),
+                    &on_interpreter[p],
+                    v,
+                );
+            }
+        }
     }
-    // A copy made now has no register file for a native function, and
-    // gives the same bits.
     let mut copy = m.clone();
     for (p, v) in every(&mut copy).iter().enumerate() {
         assert_same(&format!("phase {p}, a copy"), &on_interpreter[p], v);
@@ -240,20 +304,28 @@ fn compile_launch_makes_the_native_code_of_a_launch_and_no_more() {
                 && cfg!(target_arch = "x86_64");
             assert_eq!(made, want, "{engine:?}, set {s}, {f}");
         }
+        // A function whose quick code is ready is compiled as optimized
+        // code on its first use all the same (the thread that would have
+        // compiled it stops).
+        let quick = c.quick(0, Function::KineticEnergy).is_some();
+        let want = engine == Engine::Tiered && cfg!(target_arch = "x86_64");
+        assert_eq!(quick, want, "{engine:?}: quick code");
         let mut m = Model::new(SpecEquations::new(c.clone()));
         let (q, qd) = m.initial_state();
         let _ = m.kinetic_energy(0.0, &q, &qd);
         let made = matches!(c.ready(0, Function::KineticEnergy), Some(Some(_)));
-        let want = engine == Engine::Tiered && cfg!(target_arch = "x86_64");
         assert_eq!(made, want, "{engine:?}: compiled on first use");
+        let tier = c.tier(0, Function::KineticEnergy);
+        assert_eq!(tier, want.then_some(Tier::Optimized), "{engine:?}");
     }
 }
 
 /// A default launch on the tiered engine with its background thread
 /// running gives the compiled model's record, bit for bit, whichever
-/// functions switched to native code during it; the thread then compiles
-/// every function by itself (nothing else asked for native code), and a
-/// launch after the switch gives the same record again.
+/// functions switched to quick or optimized native code during it; the
+/// thread then compiles every function by itself, quick code and then
+/// optimized code (nothing else asked for native code), and a launch
+/// after the switch gives the same record again.
 #[test]
 fn a_launch_on_the_tiered_engine_is_the_compiled_launch_and_ends_native() {
     let mut compiled = launcher::models::launcher::model();
@@ -275,6 +347,10 @@ fn a_launch_on_the_tiered_engine_is_the_compiled_launch_and_ends_native() {
         let ready = |&(s, f): &(usize, Function)| matches!(c.ready(s, f), Some(Some(_)));
         assert!(order.iter().all(ready), "{:?}", c.note());
         assert!(c.note().is_none(), "{:?}", c.note());
+        let optimized = |&(s, f): &(usize, Function)| c.tier(s, f) == Some(Tier::Optimized);
+        assert!(order.iter().all(optimized));
+        // The thread compiled quick code first: every function's.
+        assert!(c.jit_time_of(Tier::Quick) > std::time::Duration::ZERO);
     }
     assert_eq!(record(&mut sm), want);
     // A copy shares the one compilation.

@@ -1,6 +1,7 @@
 //! The tapes of every shipped spec, evaluated by the interpreter and as
-//! native code (`launcher_jit`, where it is made), equal the compiled model
-//! bit for bit: every function, in every phase, at random
+//! native code (`launcher_jit`, where it is made: the quick tier's and the
+//! optimized tier's), equal the compiled model bit for bit: every
+//! function, in every phase, at random
 //! states, times and parameter values (two NaNs count as equal). The
 //! generated code is compared as it is; through [`Model`], which writes
 //! the rows and columns of frozen coordinates of the Hessian and the
@@ -17,7 +18,7 @@ use codegen::emit::{Function, ModelTapes};
 use codegen::lower::Lowered;
 use codegen::tape::{Dims, Inputs, Program};
 use launcher::core::Model;
-use launcher_jit::Native;
+use launcher_jit::{Native, Tier};
 
 /// Samples per phase and parameter set.
 const SAMPLES: usize = 40;
@@ -138,9 +139,9 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
         .iter()
         .map(|ph| ph.iter().map(|t| Program::new(t, dims)).collect())
         .collect();
-    // Native code, `A` and `S` of `MassMatrixRhs` into two arrays as the
-    // model calls it.
-    let natives: Vec<Vec<Option<Native>>> = tapes
+    // Native code of both tiers, `A` and `S` of `MassMatrixRhs` into two
+    // arrays as the model calls it.
+    let natives: Vec<Vec<Vec<Native>>> = tapes
         .phases
         .iter()
         .map(|ph| {
@@ -151,9 +152,13 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
                         Function::MassMatrixRhs => dims.coords * dims.coords,
                         _ => usize::MAX,
                     };
-                    let native = Native::compile(&ph[f.index()], dims, split);
-                    assert_eq!(native.is_ok(), cfg!(target_arch = "x86_64"), "{native:?}");
-                    native.ok()
+                    (Tier::ALL.iter())
+                        .filter_map(|&tier| {
+                            let native = Native::compile_tier(&ph[f.index()], dims, split, tier);
+                            assert_eq!(native.is_ok(), cfg!(target_arch = "x86_64"), "{native:?}");
+                            native.ok()
+                        })
+                        .collect()
                 })
                 .collect()
         })
@@ -241,8 +246,11 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
                     tape.eval(&inputs, &mut slots, &mut got);
                     let mut fast = vec![f64::NAN; tape.outputs];
                     programs[phase][f.index()].eval(&inputs, &mut work, &mut fast);
-                    let mut native = fast.clone();
-                    if let Some(code) = &natives[phase][f.index()] {
+                    // The native code of each tier, or (where none is
+                    // made) the program's outputs again.
+                    let codes = &natives[phase][f.index()];
+                    let mut native = vec![fast.clone(); codes.len().max(1)];
+                    for (code, native) in codes.iter().zip(&mut native) {
                         let mut input = params.clone();
                         input.extend(&pre);
                         input.push(t);
@@ -253,21 +261,26 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
                     }
                     assert_eq!(got.len(), want.len(), "{name} {f}: outputs");
                     for k in 0..want.len() {
-                        assert!(
-                            same(got[k], want[k])
-                                && same(fast[k], want[k])
-                                && same(native[k], want[k]),
-                            "{name}, phase {phase}, {f}[{k}]: compiled {:e} ({:#x}), tape {:e} \
-                             ({:#x}), program {:e}, native {:e} ({:#x}) at t = {t}, q = {q:?}, \
-                             qd = {qd:?}, params = {params:?}",
-                            want[k],
-                            want[k].to_bits(),
-                            got[k],
-                            got[k].to_bits(),
-                            fast[k],
-                            native[k],
-                            native[k].to_bits(),
-                        );
+                        for (j, native) in native.iter().enumerate() {
+                            assert!(
+                                same(got[k], want[k])
+                                    && same(fast[k], want[k])
+                                    && same(native[k], want[k]),
+                                "{name}, phase {phase}, {f}[{k}]: compiled {:e} ({:#x}), tape \
+                                 {:e} ({:#x}), program {:e}, native ({}) {:e} ({:#x}) at t = \
+                                 {t}, q = {q:?}, qd = {qd:?}, params = {params:?}",
+                                want[k],
+                                want[k].to_bits(),
+                                got[k],
+                                got[k].to_bits(),
+                                fast[k],
+                                codes
+                                    .get(j)
+                                    .map_or("none made".into(), |c| c.tier().to_string()),
+                                native[k],
+                                native[k].to_bits(),
+                            );
+                        }
                         compared += 1;
                     }
                 }
