@@ -18,7 +18,16 @@
 //!   starts (its native code is compiled on a thread of its own meanwhile);
 //! * `jit_compile_all_one_thread`: the native code alone, every function of
 //!   every phase compiled one after the other on one thread
-//!   (`launcher_jit::Native::compile`);
+//!   (`launcher_jit::Native::compile`, the optimized tier);
+//!   `jit_compile_all_one_thread_quick` the same as quick code
+//!   (`launcher_jit::Tier::Quick`);
+//! * `tiered_until_first_phase_quick` and `..._optimized` (the launcher
+//!   only): from the start of a load on the default engine
+//!   (`Engine::Tiered`) until every function of a launch
+//!   (`spec_model::LAUNCH`) of the first phase runs as quick code (or
+//!   better), resp. as optimized code, compiled by the background thread
+//!   (polled every 50 us; the thread is let go of and gone before the next
+//!   load);
 //! * `format_whole_output`: for comparison, what formatting the whole
 //!   output with `syn` + `prettyplease` would cost (parse the text, unparse),
 //!   the bodies included, which emission writes as text instead.
@@ -27,11 +36,12 @@
 
 use std::hint::black_box;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use codegen::tape::Dims;
 use criterion::{criterion_group, criterion_main, Criterion};
-use launcher::spec_model::{self, Engine};
+use launcher::spec_model::{self, Engine, Tier, LAUNCH};
 use launcher_jit::Native;
 
 const SPECS: [&str; 5] = [
@@ -108,13 +118,27 @@ fn bench(c: &mut Criterion) {
         let (count, instrs) =
             (tapes.phases.iter().flatten()).fold((0, 0), |(c, i), t| (c + 1, i + t.instrs.len()));
         eprintln!("{name}: {count} functions, {instrs} instructions");
-        g.bench_function("jit_compile_all_one_thread", |b| {
-            b.iter(|| {
-                for t in tapes.phases.iter().flatten() {
-                    black_box(Native::compile(black_box(t), dims, usize::MAX).unwrap());
-                }
-            })
-        });
+        for (label, tier) in [("", Tier::Optimized), ("_quick", Tier::Quick)] {
+            g.bench_function(format!("jit_compile_all_one_thread{label}"), |b| {
+                b.iter(|| {
+                    for t in tapes.phases.iter().flatten() {
+                        let n = Native::compile_tier(black_box(t), dims, usize::MAX, tier);
+                        black_box(n.unwrap());
+                    }
+                })
+            });
+        }
+        if name == "launcher" {
+            for tier in Tier::ALL {
+                g.bench_function(format!("tiered_until_first_phase_{tier}"), |b| {
+                    b.iter_custom(|iters| {
+                        (0..iters)
+                            .map(|_| until_first_phase_runs(&path, tier))
+                            .sum()
+                    })
+                });
+            }
+        }
         g.bench_function("format_whole_output", |b| {
             b.iter(|| {
                 let file = syn::parse_file(black_box(&code)).unwrap();
@@ -123,6 +147,28 @@ fn bench(c: &mut Criterion) {
         });
         g.finish();
     }
+}
+
+/// From the start of a load of the spec at `path` on the tiered engine
+/// until every function of a launch of its first phase runs as code of
+/// `tier` or better; the background thread is gone before this returns.
+fn until_first_phase_runs(path: &std::path::Path, tier: Tier) -> Duration {
+    let poll = Duration::from_micros(50);
+    let start = Instant::now();
+    let sm = spec_model::load_with(path, Engine::Tiered).unwrap();
+    let c = spec_model::compiled(&sm).unwrap().clone();
+    while !LAUNCH.iter().all(|&f| c.tier(0, f) >= Some(tier)) {
+        std::thread::sleep(poll);
+    }
+    let took = start.elapsed();
+    // Dropped, the spec is let go of by the thread after the function it
+    // compiles.
+    let weak = Arc::downgrade(&c);
+    drop((c, sm));
+    while weak.strong_count() > 0 {
+        std::thread::sleep(poll);
+    }
+    took
 }
 
 criterion_group!(benches, bench);

@@ -3,21 +3,24 @@
 //! launch): `A + S` (`mass_matrix_rhs`), `dV/dq` (`potential_gradient`) and
 //! the two Jacobians of `S` (`rhs_jacobian_q` + `rhs_jacobian_qd`); and
 //! A + S of the same spec derived in-process and run on its tapes
-//! (`launcher::spec_model`), as native code (`spec_jit_*`: compiled
-//! before, what the default engine switches to once its background thread
-//! has compiled it) and on the interpreter (`spec_interp_*`).
+//! (`launcher::spec_model`), as optimized native code (`spec_jit_*`:
+//! compiled before, what the default engine switches to once its
+//! background thread has compiled it), as quick native code
+//! (`spec_quick_*`: what the default engine runs in between) and on the
+//! interpreter (`spec_interp_*`).
 //!
 //! `cargo bench --bench model_eval`
 
 mod common;
 
 use std::hint::black_box;
+use std::sync::Arc;
 
 use common::{mid_ramp_state, N, PHASE_RAMP};
 use criterion::{criterion_group, criterion_main, Criterion};
-use launcher::core::{derivative, solve, solve_linear, State};
+use launcher::core::{derivative, solve, solve_linear, Model, State};
 use launcher::models::launcher as lm;
-use launcher::spec_model::{self, Engine};
+use launcher::spec_model::{self, Compiled, Engine, SpecEquations, Tier};
 
 fn bench(c: &mut Criterion) {
     let (t, q, qd) = mid_ramp_state();
@@ -34,14 +37,28 @@ fn bench(c: &mut Criterion) {
         })
     });
     // The same A + S of the spec derived in-process
-    // (`launcher::spec_model`), as native code and on the interpreter: bit
-    // for bit the numbers above.
+    // (`launcher::spec_model`), as optimized and quick native code and on
+    // the interpreter: bit for bit the numbers above.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("model-spec/launcher.toml");
     let y = State::new(&q, &qd);
+    let mut models = Vec::new();
     for (label, engine) in [("jit", Engine::Native), ("interp", Engine::Interpreter)] {
-        let mut sm = spec_model::load_with(&path, engine).expect("the launcher spec loads");
+        let sm = spec_model::load_with(&path, engine).expect("the launcher spec loads");
         let native = spec_model::compiled(&sm).is_some_and(|c| c.is_native());
         assert_eq!(native, engine == Engine::Native, "{label}");
+        models.push((label, sm));
+    }
+    // A tiered model without its background thread, every function's
+    // quick code made.
+    let spec = codegen::spec::load(&path).expect("the launcher spec loads");
+    let lowered = codegen::lower::lower(&spec, "model-spec/launcher.toml").expect("it lowers");
+    let c = Arc::new(Compiled::with_engine(lowered, Engine::Tiered));
+    for (s, f) in c.background_order() {
+        assert!(c.quick(s, f).is_some(), "{f}: {:?}", c.note());
+        assert_eq!(c.tier(s, f), Some(Tier::Quick));
+    }
+    models.insert(1, ("quick", Model::new(SpecEquations::new(c))));
+    for (label, mut sm) in models {
         assert_eq!(sm.dim(), N);
         sm.set_phase(PHASE_RAMP);
         g.bench_function(format!("spec_{label}_mass_matrix_rhs"), |b| {

@@ -193,8 +193,10 @@ fn a_long_tape_with_many_live_values_gives_the_tapes_bits_on_every_tier() {
     let mut flat: Vec<f64> = params.iter().chain(&pre).copied().collect();
     flat.push(t);
     flat.extend(q.iter().chain(&qd));
+    let mut sizes = Vec::new();
     for tier in Tier::ALL {
         let native = Native::compile_tier(&tape, dims, 20, tier).unwrap();
+        sizes.push(native.code_size());
         let (mut first, mut second) = (vec![f64::NAN; 20], vec![f64::NAN; 40]);
         native.call(&flat, &mut first, &mut second);
         for (k, (got, want)) in first.iter().chain(&second).zip(&want).enumerate() {
@@ -206,6 +208,9 @@ fn a_long_tape_with_many_live_values_gives_the_tapes_bits_on_every_tier() {
             );
         }
     }
+    // The tiers are two compilations (other registers, other code), of the
+    // same operations.
+    assert_ne!(sizes[0], sizes[1], "bytes of code per tier");
 }
 
 /// `q0 * q1 + p0 - pre0 * t` with a constant, its outputs split over the
