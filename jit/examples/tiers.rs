@@ -1,7 +1,7 @@
 //! The two tiers of native code side by side on one spec: the time to
 //! compile every function of every phase on one thread, the bytes of code,
 //! and one evaluation of `A + S` of the second phase (the first if there is
-//! one only) at the spec's start state with its default parameters.
+//! one only) near the spec's start state with its default parameters.
 //!
 //! ```sh
 //! cargo run --release -p launcher-jit --example tiers -- model-spec/launcher.toml 15
@@ -83,8 +83,15 @@ fn run() -> Result<(), String> {
         qd: &[],
     };
     tapes.precompute.eval(&none, &mut Vec::new(), &mut pre);
-    let q: Vec<f64> = info.coordinates.iter().map(|c| c.guess).collect();
-    let qd: Vec<f64> = info.coordinates.iter().map(|c| c.start_rate).collect();
+    // Off the start state a little (no coordinate at zero, where an
+    // elementary function may take a short way), moving.
+    let step = |k: usize| 0.01 * (k + 1) as f64;
+    let q: Vec<f64> = (info.coordinates.iter().enumerate())
+        .map(|(k, c)| c.guess + step(k))
+        .collect();
+    let qd: Vec<f64> = (info.coordinates.iter().enumerate())
+        .map(|(k, c)| c.start_rate + 10.0 * step(k))
+        .collect();
     let mut input: Vec<f64> = params.iter().chain(&pre).copied().collect();
     input.push(0.0);
     input.extend(q.iter().chain(&qd));
