@@ -42,8 +42,8 @@
 //!   ([`Compiled::compile_in_background`]; the step functions of a launch
 //!   first, [`Compiled::background_order`]) in two passes: every function
 //!   as quick code first ([`Tier::Quick`]: compiled about five times
-//!   faster, A + S about twice the generated code's time, still well
-//!   ahead of the interpreter), then every function again as optimized
+//!   faster, A + S about twice the optimized code's time, still ahead of
+//!   the interpreter), then every function again as optimized
 //!   code ([`Tier::Optimized`]). An evaluation takes the optimized code if
 //!   it is ready, else the quick code if that is ready, else the
 //!   interpreter (one or two atomic loads, no lock, no allocation) and

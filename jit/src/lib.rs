@@ -101,8 +101,8 @@ pub enum Tier {
     /// Compiled fast, for code that runs a while before the optimized
     /// code is ready: Cranelift's `single_pass` register allocator with
     /// `opt_level = none` (the launcher's 39 functions in about a fifth of
-    /// the optimized tier's compile time, A + S about 2x the generated
-    /// code's time, still well ahead of the interpreter).
+    /// the optimized tier's compile time, A + S in 1.4 to 2x the optimized
+    /// code's time, still ahead of the interpreter).
     Quick,
     /// Optimized for speed: `opt_level = speed` with the backtracking
     /// register allocator (Cranelift's defaults; A + S about 1.15x the
@@ -268,12 +268,13 @@ pub fn inputs(dims: Dims) -> usize {
 /// (BENCHMARKS.md, "Specs as native code" and "A quick tier"):
 /// `opt_level = none` with the backtracking allocator compiles about as
 /// fast as `speed` and runs A + S 4 % slower, so the optimized tier keeps
-/// `speed`; the `single_pass` register allocator compiles 3.5x faster
-/// with `speed` and 5x with `none` but runs A + S 1.8x (2.1x) the
-/// generated code's time, so it makes the quick tier, with `none`, the
-/// one that keeps all 39 functions under 20 ms on one thread. Every
-/// setting gives the same bits (the operations are the tape's whatever the
-/// allocator does).
+/// `speed`. The `single_pass` register allocator compiles several times
+/// faster for slower code, so it makes the quick tier, with `none`: it
+/// compiles in about two thirds of `speed`'s time (all 39 functions under
+/// 20 ms on one thread, where `speed` passed 20 ms on a slow machine) and
+/// its code runs faster too (A + S 1.42x the optimized code's time,
+/// against 1.57x). Every setting gives the same bits (the operations are
+/// the tape's whatever the allocator does).
 fn host(tier: Tier) -> Result<&'static OwnedTargetIsa, Error> {
     static QUICK: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
     static OPTIMIZED: OnceLock<Result<OwnedTargetIsa, Error>> = OnceLock::new();
