@@ -35,6 +35,13 @@
 //! every public function of the model; binary: the `#[inline]` functions it
 //! calls, `mass_matrix_rhs` among them).
 //!
+//! The packages are compiled for this machine's CPU (`--target-cpu native`,
+//! as the peers of `BENCHMARKS.md` are, `-march=native`): on a core with
+//! AVX the three-operand instructions leave out the register copies that
+//! SSE2's two-operand ones need (41 % of the instructions of A + S at
+//! n = 14), so the function stays in the decoded-op cache to larger n.
+//! `--target-cpu x86-64` compiles for the portable baseline instead.
+//!
 //! On the 2-core machine of `BENCHMARKS.md` the compile of n = 20 takes about 20 s (37 s with
 //! `--piece-ops 100000000`, no function split into pieces) and the full run about 2.5 minutes.
 //!
@@ -192,6 +199,14 @@ struct Args {
     /// (`codegen::emit::EmitOptions::piece_ops`; a huge value: no split).
     #[arg(long, value_name = "OPS", default_value_t = codegen::emit::EmitOptions::default().piece_ops)]
     piece_ops: usize,
+    /// The CPU the generated code is compiled for (rustc's `-C
+    /// target-cpu`): `native` (the default) as the peers of `BENCHMARKS.md`
+    /// are compiled (`-march=native`), or `x86-64` for the portable
+    /// baseline a plain `cargo build` makes. Either gives the same bits:
+    /// rustc contracts no multiply and add into a fused one whatever the
+    /// CPU. Each CPU has a target directory of its own under `--work-dir`.
+    #[arg(long, value_name = "CPU", default_value = "native")]
+    target_cpu: String,
     /// Give up on a compile after this many seconds (and on larger n).
     #[arg(long, value_name = "S", default_value_t = 300.0)]
     compile_timeout: f64,
@@ -653,18 +668,30 @@ struct Workshop {
     target: PathBuf,
     lock: Option<String>,
     core: PathBuf,
+    /// rustc's `-C target-cpu` for every build.
+    cpu: String,
 }
 
 impl Workshop {
-    fn new(root: &Path) -> Result<Self> {
+    fn new(root: &Path, cpu: &str) -> Result<Self> {
+        if cpu.is_empty()
+            || !cpu
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            bail!("--target-cpu {cpu:?}: expected a CPU name of rustc's (`native`, `x86-64`, `znver4`, ...)");
+        }
         let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
         std::fs::create_dir_all(root).with_context(|| format!("creating {}", root.display()))?;
         let root = root.canonicalize()?;
         Ok(Self {
-            target: root.join("target"),
+            // One target directory per CPU: the flags differ, so sharing
+            // one would rebuild the dependencies at every switch.
+            target: root.join(format!("target-{cpu}")),
             root,
             lock: std::fs::read_to_string(repo.join("Cargo.lock")).ok(),
             core: repo.join("launcher-core"),
+            cpu: cpu.to_string(),
         })
     }
 
@@ -705,6 +732,11 @@ impl Workshop {
         }
         cmd.current_dir(dir)
             .env("CARGO_TARGET_DIR", &self.target)
+            .env_remove("RUSTFLAGS")
+            .env(
+                "CARGO_ENCODED_RUSTFLAGS",
+                format!("-Ctarget-cpu={}", self.cpu),
+            )
             .args(["build", "--release", "--offline", "--quiet"])
             .args(extra)
             .stdout(Stdio::null())
@@ -1052,7 +1084,7 @@ fn measure(args: &Args) -> Result<Vec<Row>> {
     } else {
         args.compile_max_n.unwrap_or(args.max_n)
     };
-    let shop = Workshop::new(&args.work_dir)?;
+    let shop = Workshop::new(&args.work_dir, &args.target_cpu)?;
     if compile_max >= args.min_n {
         // The dependencies once, with a one-link package, so that the timed
         // builds compile the generated crate only.

@@ -236,8 +236,10 @@ impl Compiled {
                 ..dims
             },
         );
-        let programs = (tapes.phases.iter())
-            .map(|ph| ph.iter().map(|t| Program::new(t, dims)).collect())
+        // The interpreter's programs, in parallel: together they are most
+        // of what loading a spec costs after the derivation.
+        let programs = (tapes.phases.par_iter())
+            .map(|ph| ph.par_iter().map(|t| Program::new(t, dims)).collect())
             .collect();
         let note = OnceLock::new();
         let native = match engine {

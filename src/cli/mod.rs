@@ -12,6 +12,7 @@ pub mod params;
 pub mod plot;
 pub mod report;
 pub mod say;
+pub mod shortest;
 pub mod simulate;
 pub mod study;
 pub mod table;

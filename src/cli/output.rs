@@ -3,7 +3,6 @@
 //! memory). The columns and `summary.json` are the library's
 //! ([`launcher::scenario::report`]).
 
-use std::fmt::Write as _;
 use std::fs::File;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -19,7 +18,7 @@ use super::outdir;
 /// Writes the rows of a run to a CSV file as they come: `t`, the phase's
 /// name, per coordinate its displacement from rest and its rate, then the
 /// outputs. Numbers are the shortest text that reads back as the same
-/// `f64` (`{:?}`). At most `max_rows` rows: one more stops the run with an
+/// `f64`, as `{:?}` writes it ([`super::shortest`]). At most `max_rows` rows: one more stops the run with an
 /// error (the run's length was checked up front; this guards against event
 /// rows beyond the estimate).
 pub struct CsvRows {
@@ -27,7 +26,7 @@ pub struct CsvRows {
     path: PathBuf,
     info: Arc<ModelInfo>,
     rest: Vec<f64>,
-    field: String,
+    number: super::shortest::Buffer,
     rows: usize,
     max_rows: usize,
     error: Option<anyhow::Error>,
@@ -47,7 +46,7 @@ impl CsvRows {
             path: path.to_path_buf(),
             rest: vec![0.0; info.dim()],
             info,
-            field: String::new(),
+            number: super::shortest::Buffer::new(),
             rows: 0,
             max_rows,
             error: None,
@@ -74,12 +73,8 @@ impl CsvRows {
 
     fn write_row(&mut self, row: &Row<'_>) -> Result<()> {
         let w = &mut self.writer;
-        let f = &mut self.field;
-        let mut num = |w: &mut csv::Writer<File>, v: f64| {
-            f.clear();
-            let _ = write!(f, "{v:?}");
-            w.write_field(f.as_bytes())
-        };
+        let f = &mut self.number;
+        let mut num = |w: &mut csv::Writer<File>, v: f64| w.write_field(f.format(v));
         num(w, row.t)?;
         w.write_field(self.info.phase_name(row.phase))?;
         for ((q, rest), qd) in row.q.iter().zip(&self.rest).zip(row.qd) {

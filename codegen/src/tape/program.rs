@@ -104,19 +104,46 @@ pub struct Program {
     outputs: Vec<u32>,
 }
 
-/// One unit before scheduling: a kind, its operands (tape operands), the
-/// signs of a sum's steps, and the tape slot it computes.
+/// One unit before scheduling: a kind, its operands (tape operands, from
+/// `at` in [`Units::args`], [`Kind::width`] of them), the signs of a sum's
+/// steps (from `sgn` in [`Units::signs`], one fewer than the operands),
+/// and the tape slot it computes.
 struct Unit {
     kind: Kind,
+    at: u32,
+    sgn: u32,
+    slot: u32,
+}
+
+/// The units of a tape, their operands and signs in two flat arrays (a
+/// tape of the launcher has thousands of units: one allocation each would
+/// cost more than the rest of the compilation).
+struct Units {
+    units: Vec<Unit>,
     args: Vec<Operand>,
     signs: Vec<f64>,
-    slot: u32,
+}
+
+impl Units {
+    /// The operands of `u`.
+    fn args(&self, u: &Unit) -> &[Operand] {
+        let at = u.at as usize;
+        &self.args[at..at + u.kind.width()]
+    }
+
+    /// The signs of the steps of `u` (empty unless a sum).
+    fn signs(&self, u: &Unit) -> &[f64] {
+        match u.kind {
+            Kind::Sum(k) => &self.signs[u.sgn as usize..u.sgn as usize + k as usize],
+            _ => &[],
+        }
+    }
 }
 
 /// The units of a tape: chains of sums and of products folded (a step's
 /// left operand is the previous step's result, read by nobody else), the
 /// other instructions one each.
-fn units(tape: &Tape) -> Vec<Unit> {
+fn units(tape: &Tape) -> Units {
     let n = tape.instrs.len();
     let mut uses = vec![0u32; n];
     let slot = |o: &Operand| match *o {
@@ -151,56 +178,61 @@ fn units(tape: &Tape) -> Vec<Unit> {
             absorbed[p] = true;
         }
     }
-    let mut out = Vec::with_capacity(n);
+    let mut out = Units {
+        units: Vec::with_capacity(n),
+        args: Vec::with_capacity(2 * n),
+        signs: Vec::new(),
+    };
+    let mut chain = Vec::new();
     for k in 0..n {
         if absorbed[k] {
             continue;
         }
         let ins = &tape.instrs[k];
         let Some(sum) = family(ins.op) else {
-            out.push(Unit {
+            out.units.push(Unit {
                 kind: Kind::Op(ins.op),
-                args: ins.operands().to_vec(),
-                signs: Vec::new(),
+                at: out.args.len() as u32,
+                sgn: 0,
                 slot: k as u32,
             });
+            out.args.extend_from_slice(ins.operands());
             continue;
         };
         // The chain ending here, first step first.
-        let mut chain = vec![k];
+        chain.clear();
+        chain.push(k);
         while let Some(p) = continues(*chain.last().unwrap_or(&k)) {
             chain.push(p);
         }
         chain.reverse();
         let first = tape.instrs[chain[0]].args[0];
-        let steps: Vec<(f64, Operand)> = chain
-            .iter()
-            .map(|&s| {
-                let i = &tape.instrs[s];
-                (if i.op == Op::Sub { -1.0 } else { 1.0 }, i.args[1])
-            })
-            .collect();
         // Folds of at most MAX_FOLD steps, each continuing the one before
         // (its first operand that fold's result).
         let mut acc = first;
-        for (j, part) in steps.chunks(MAX_FOLD).enumerate() {
-            let last = j == steps.len().div_ceil(MAX_FOLD) - 1;
+        let folds = chain.len().div_ceil(MAX_FOLD);
+        for (j, part) in chain.chunks(MAX_FOLD).enumerate() {
+            let last = j == folds - 1;
             // A fold before the last writes the slot of its last step.
-            let end = chain[(j * MAX_FOLD + part.len()) - 1] as u32;
-            let mut args = vec![acc];
-            args.extend(part.iter().map(|s| s.1));
-            out.push(Unit {
+            let end = part[part.len() - 1] as u32;
+            let at = out.args.len() as u32;
+            let sgn = out.signs.len() as u32;
+            out.args.push(acc);
+            for &s in part {
+                let i = &tape.instrs[s];
+                out.args.push(i.args[1]);
+                if sum {
+                    out.signs.push(if i.op == Op::Sub { -1.0 } else { 1.0 });
+                }
+            }
+            out.units.push(Unit {
                 kind: if sum {
                     Kind::Sum(part.len() as u8)
                 } else {
                     Kind::Mul(part.len() as u8)
                 },
-                args,
-                signs: if sum {
-                    part.iter().map(|s| s.0).collect()
-                } else {
-                    Vec::new()
-                },
+                at,
+                sgn,
                 slot: if last { k as u32 } else { end },
             });
             acc = Operand::Slot(end);
@@ -213,23 +245,37 @@ fn units(tape: &Tape) -> Vec<Unit> {
 /// each as long as the dependencies allow. Repeatedly, the kind with the
 /// most units ready is taken, and its run goes on while units of that kind
 /// become ready.
-fn schedule(units: &[Unit], slots: usize) -> Vec<usize> {
-    let n = units.len();
-    let mut producer = vec![usize::MAX; slots];
-    for (u, unit) in units.iter().enumerate() {
-        producer[unit.slot as usize] = u;
+fn schedule(units: &Units, slots: usize) -> Vec<usize> {
+    let n = units.units.len();
+    let mut producer = vec![u32::MAX; slots];
+    for (u, unit) in units.units.iter().enumerate() {
+        producer[unit.slot as usize] = u as u32;
     }
+    // The users of each unit, in the order of the units reading them
+    // (compressed rows: `users[first[p]..first[p + 1]]`).
     let mut pending = vec![0u32; n];
-    let mut users: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (u, unit) in units.iter().enumerate() {
-        for o in &unit.args {
-            if let Operand::Slot(j) = *o {
-                let p = producer[j as usize];
-                if p != usize::MAX {
-                    pending[u] += 1;
-                    users[p].push(u as u32);
-                }
-            }
+    let mut first = vec![0u32; n + 1];
+    let producers = |unit: &Unit| {
+        (units.args(unit).iter()).filter_map(|o| match *o {
+            Operand::Slot(j) => Some(producer[j as usize]).filter(|&p| p != u32::MAX),
+            _ => None,
+        })
+    };
+    for (u, unit) in units.units.iter().enumerate() {
+        for p in producers(unit) {
+            pending[u] += 1;
+            first[p as usize + 1] += 1;
+        }
+    }
+    for p in 0..n {
+        first[p + 1] += first[p];
+    }
+    let mut fill = first.clone();
+    let mut users = vec![0u32; first[n] as usize];
+    for (u, unit) in units.units.iter().enumerate() {
+        for p in producers(unit) {
+            users[fill[p as usize] as usize] = u as u32;
+            fill[p as usize] += 1;
         }
     }
     let mut kinds: Vec<Kind> = Vec::new();
@@ -245,7 +291,7 @@ fn schedule(units: &[Unit], slots: usize) -> Vec<usize> {
                 }
             }
         };
-    for (u, unit) in units.iter().enumerate() {
+    for (u, unit) in units.units.iter().enumerate() {
         if pending[u] == 0 {
             let i = kind_of(unit.kind, &mut kinds, &mut ready);
             ready[i].push_back(u as u32);
@@ -261,10 +307,11 @@ fn schedule(units: &[Unit], slots: usize) -> Vec<usize> {
         };
         while let Some(u) = ready[i].pop_front() {
             order.push(u as usize);
-            for &v in &users[u as usize] {
+            let (a, b) = (first[u as usize] as usize, first[u as usize + 1] as usize);
+            for &v in &users[a..b] {
                 pending[v as usize] -= 1;
                 if pending[v as usize] == 0 {
-                    let j = kind_of(units[v as usize].kind, &mut kinds, &mut ready);
+                    let j = kind_of(units.units[v as usize].kind, &mut kinds, &mut ready);
                     ready[j].push_back(v);
                 }
             }
@@ -440,7 +487,7 @@ impl Program {
         const RESULT: u32 = 1 << 31;
         let mut position = vec![u32::MAX; tape.instrs.len()];
         for (p, &u) in order.iter().enumerate() {
-            position[units[u].slot as usize] = p as u32;
+            position[units.units[u].slot as usize] = p as u32;
         }
         let mut reg = |o: Operand| -> u32 {
             match o {
@@ -454,10 +501,10 @@ impl Program {
             }
         };
         let mut runs: Vec<Run> = Vec::new();
-        let mut idx: Vec<u32> = Vec::new();
-        let mut signs: Vec<f64> = Vec::new();
+        let mut idx: Vec<u32> = Vec::with_capacity(units.args.len());
+        let mut signs: Vec<f64> = Vec::with_capacity(units.signs.len());
         for (p, &u) in order.iter().enumerate() {
-            let unit = &units[u];
+            let unit = &units.units[u];
             match runs.last_mut() {
                 Some(r) if r.kind == unit.kind => r.count += 1,
                 _ => runs.push(Run {
@@ -468,8 +515,8 @@ impl Program {
                     dst: RESULT | p as u32,
                 }),
             }
-            idx.extend(unit.args.iter().map(|&o| reg(o)));
-            signs.extend(&unit.signs);
+            idx.extend(units.args(unit).iter().map(|&o| reg(o)));
+            signs.extend(units.signs(unit));
         }
         let mut outputs = vec![0u32; tape.outputs];
         for (k, v) in tape.stores() {

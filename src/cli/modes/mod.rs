@@ -40,7 +40,7 @@ pub fn fixed(v: f64, prec: usize) -> String {
 
 /// The shortest text that reads back as `v` (for CSV files).
 pub fn exact(v: f64) -> String {
-    format!("{v:?}")
+    crate::cli::shortest::text(v)
 }
 
 /// The linearization and its modes at the rest state of one phase.

@@ -304,7 +304,7 @@ pub fn cell(v: f64) -> String {
     if v.is_nan() {
         String::new()
     } else {
-        format!("{v:?}")
+        crate::cli::shortest::text(v)
     }
 }
 

@@ -107,7 +107,7 @@ pub fn parse(s: &str) -> Result<Shard, String> {
 
 /// A number as the text that reads back as it, bit for bit.
 fn exact(v: f64) -> String {
-    format!("{v:?}")
+    crate::cli::shortest::text(v)
 }
 
 /// The number [`exact`] wrote; `what` names it in the error.
