@@ -78,10 +78,10 @@ use std::sync::{Arc, Mutex, OnceLock, Weak};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use codegen::emit::{Function, ModelTapes};
+use codegen::emit::{Function, TapePlan};
 use codegen::lower::Lowered;
 use codegen::spec::{Loc, SpecError};
-use codegen::tape::{Dims, Operand, Program};
+use codegen::tape::{Dims, Operand, Program, Tape};
 use launcher_core::{Equations, Model, ModelInfo};
 use launcher_jit::Native;
 use rayon::prelude::*;
@@ -162,16 +162,26 @@ pub const STEP: [Function; 3] = [Function::MassMatrixRhs, Function::Events, Func
 
 /// What a loaded spec is, shared by every model made from it: its
 /// derivation, its description and the compiled tapes.
+///
+/// The tapes and the interpreter's programs of the functions of a launch
+/// ([`LAUNCH`]) are made with it; those of the others (the Jacobians, the
+/// right-hand side alone, the kinetic energy, the generalized forces:
+/// about three quarters of the launcher's operations) when first asked
+/// for, once, by whichever thread asks first. A launch never asks for
+/// them, so its steps never wait for one.
 #[derive(Debug)]
 pub struct Compiled {
     lowered: Lowered,
     info: Arc<ModelInfo>,
     dims: Dims,
-    tapes: ModelTapes,
+    plan: TapePlan,
+    /// Per set of equations, the tape of every [`Function`] (by its
+    /// index), made once.
+    tapes: Vec<Vec<OnceLock<Tape>>>,
     precompute: Program,
     /// Per set of equations, the program of every [`Function`] (by its
-    /// index).
-    programs: Vec<Vec<Program>>,
+    /// index), made once.
+    programs: Vec<Vec<OnceLock<Program>>>,
     /// Per set of equations, the native code of every [`Function`]: made
     /// once, by whichever thread asks first; `None` where it is not made.
     natives: Vec<Vec<OnceLock<Option<Native>>>>,
@@ -211,8 +221,10 @@ impl Compiled {
         Compiled::with_engine(lowered, Engine::default())
     }
 
-    /// Compiles the tapes of a lowered spec for `engine`: the interpreter's
-    /// programs always (the reference, and the fallback); with
+    /// Compiles the tapes of a lowered spec for `engine`: the tapes and the
+    /// interpreter's programs (the reference, and the fallback) of a
+    /// launch's functions of every phase now, in parallel, the others on
+    /// first use ([`Compiled::program`]); with
     /// [`Engine::Native`], the functions of a launch ([`LAUNCH`]) of every
     /// phase are compiled to native code now, in parallel, and every other
     /// when it is first evaluated ([`Compiled::native`]), so a run pays
@@ -221,26 +233,28 @@ impl Compiled {
     /// started by [`Compiled::compile_in_background`], which
     /// [`Compiled::model`] calls.
     pub fn with_engine(lowered: Lowered, engine: Engine) -> Compiled {
-        let tapes = codegen::emit::tapes(&lowered.cas, &lowered.model);
         let gm = &lowered.model;
+        let plan = TapePlan::new(&lowered.cas, gm);
+        let pre_tape = plan.precompute(&lowered.cas);
         let dims = Dims {
             params: gm.info.params.len(),
-            pre: tapes.n_pre(),
+            pre: pre_tape.outputs,
             coords: gm.dim(),
         };
         let precompute = Program::new(
-            &tapes.precompute,
+            &pre_tape,
             Dims {
                 pre: 0,
                 coords: 0,
                 ..dims
             },
         );
-        // The interpreter's programs, in parallel: together they are most
-        // of what loading a spec costs after the derivation.
-        let programs = (tapes.phases.par_iter())
-            .map(|ph| ph.par_iter().map(|t| Program::new(t, dims)).collect())
-            .collect();
+        let sets = plan.phases();
+        fn unmade<T>(sets: usize) -> Vec<Vec<OnceLock<T>>> {
+            let row = || (Function::ALL.iter()).map(|_| OnceLock::new()).collect();
+            (0..sets).map(|_| row()).collect()
+        }
+        let (tapes, programs) = (unmade(sets), unmade(sets));
         let note = OnceLock::new();
         let native = match engine {
             Engine::Native | Engine::Tiered => match launcher_jit::available() {
@@ -254,9 +268,9 @@ impl Compiled {
             },
             Engine::Interpreter => false,
         };
-        let natives = (tapes.phases.iter())
-            .map(|ph| {
-                (ph.iter())
+        let natives = (0..sets)
+            .map(|_| {
+                (Function::ALL.iter())
                     .map(|_| match native {
                         true => OnceLock::new(),
                         false => OnceLock::from(None),
@@ -271,6 +285,7 @@ impl Compiled {
         let compiled = Compiled {
             info: Arc::new(gm.info.clone()),
             dims,
+            plan,
             tapes,
             precompute,
             programs,
@@ -282,6 +297,13 @@ impl Compiled {
             eager: AtomicBool::new(false),
             lowered,
         };
+        // The tapes and programs of a launch's functions, in parallel: with
+        // the derivation, most of what loading a spec costs.
+        let launch: Vec<(usize, Function)> =
+            ((0..sets).flat_map(|s| LAUNCH.map(|f| (s, f)))).collect();
+        launch.par_iter().for_each(|&(s, f)| {
+            compiled.program(s, f);
+        });
         if native && engine == Engine::Native {
             // The functions of a launch, compiled now (in parallel): the
             // others on first use.
@@ -433,7 +455,7 @@ impl Compiled {
                     _ => usize::MAX,
                 };
                 let start = Instant::now();
-                let r = Native::compile(self.tapes.get(set, f), self.dims, split);
+                let r = Native::compile(self.tape(set, f), self.dims, split);
                 let nanos = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
                 self.jit_nanos.fetch_add(nanos, Ordering::Relaxed);
                 r.map_err(|e| {
@@ -474,14 +496,21 @@ impl Compiled {
         self.dims.coords
     }
 
-    /// The tapes the programs were compiled from.
-    pub fn tapes(&self) -> &ModelTapes {
-        &self.tapes
+    /// The tape of `f` in the set of equations `set`, the one the program
+    /// and the native code are compiled from (made on the first call).
+    pub fn tape(&self, set: usize, f: Function) -> &Tape {
+        self.tapes[set][f.index()].get_or_init(|| self.plan.tape(&self.lowered.cas, set, f))
     }
 
-    /// The program of `f` in the set of equations `set`.
+    /// The program of `f` in the set of equations `set` (made on the
+    /// first call).
     pub fn program(&self, set: usize, f: Function) -> &Program {
-        &self.programs[set][f.index()]
+        self.programs[set][f.index()].get_or_init(|| Program::new(self.tape(set, f), self.dims))
+    }
+
+    /// Number of sets of equations (phases).
+    pub fn sets(&self) -> usize {
+        self.programs.len()
     }
 
     /// A model of these equations, with the default parameters, in its
@@ -557,12 +586,13 @@ pub struct SpecEquations {
 struct Files {
     /// Per set of equations, the register file of every program (by
     /// [`Function`] index) that runs on the interpreter, or may: with
-    /// [`Engine::Tiered`], every program whose native code was not ready
-    /// when the files were made, so that a step never makes one (a file
+    /// [`Engine::Tiered`], every program made with the model (a launch's)
+    /// whose native code was not ready when the files were made, so that a
+    /// step never makes one (a file
     /// once made stays, and a function once native stays native). Empty
-    /// for one that runs as native code, or that [`Engine::Native`]
+    /// for one that runs as native code, one that [`Engine::Native`]
     /// compiles on its first use (should that fail, the file is made
-    /// then).
+    /// then), and one outside a launch (made on its first use).
     programs: Vec<Vec<Vec<f64>>>,
     /// The file of the precomputation.
     precompute: Vec<f64>,
@@ -583,17 +613,17 @@ impl Files {
         let programs = (compiled.programs.iter().zip(&compiled.natives))
             .map(|(ph, nat)| {
                 (ph.iter().zip(nat))
-                    .map(|(p, n)| match n.get() {
-                        Some(Some(_)) => Vec::new(),
-                        Some(None) => p.registers(),
-                        None if tiered => p.registers(),
-                        None => Vec::new(),
+                    .map(|(p, n)| match (p.get(), n.get()) {
+                        (_, Some(Some(_))) | (None, _) => Vec::new(),
+                        (Some(p), Some(None)) => p.registers(),
+                        (Some(p), None) if tiered => p.registers(),
+                        (Some(_), None) => Vec::new(),
                     })
                     .collect()
             })
             .collect();
-        let widest = (compiled.tapes.phases.iter().flatten())
-            .map(|t| t.outputs)
+        let plan = &compiled.plan;
+        let widest = ((0..plan.phases()).flat_map(|s| Function::ALL.map(|f| plan.outputs(s, f))))
             .max()
             .unwrap_or(0);
         Files {
@@ -677,7 +707,7 @@ impl SpecEquations {
         let programs = self.compiled.programs.iter();
         for (ph, files) in programs.zip(self.files.programs.iter_mut()) {
             for (p, r) in ph.iter().zip(files.iter_mut()) {
-                if !r.is_empty() {
+                if let Some(p) = p.get().filter(|_| !r.is_empty()) {
                     p.load_params(r, &self.params, &self.pre);
                 }
             }
@@ -740,7 +770,7 @@ impl SpecEquations {
             }
             return;
         }
-        let p = &self.compiled.programs[set][k];
+        let p = self.compiled.program(set, f);
         let r = &mut self.files.programs[set][k];
         if r.is_empty() {
             *r = p.registers();
@@ -810,7 +840,7 @@ impl Equations for SpecEquations {
         self.set = set.min(self.compiled.programs.len() - 1);
     }
     fn gravity_direction(&self) -> Option<[f64; 3]> {
-        let d = self.compiled.tapes.gravity.get(self.set)?.as_ref()?;
+        let d = self.compiled.plan.gravity().get(self.set)?.as_ref()?;
         Some(d.map(|o| match o {
             Operand::Const(v) => v,
             Operand::Param(k) => self.params[k as usize],

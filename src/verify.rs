@@ -745,7 +745,6 @@ impl Tapes {
     fn values_with_magnitude(&self, s: &Sample) -> (Vec<f64>, Vec<f64>) {
         let m = self.model.borrow();
         let eq = spec(&m);
-        let tapes = eq.compiled().tapes();
         let inputs = Inputs {
             params: launcher_core::Equations::params(eq),
             pre: eq.pre(),
@@ -755,7 +754,7 @@ impl Tapes {
         };
         let (mut v, mut mag) = (Vec::new(), Vec::new());
         for f in ORDER {
-            let tape = tapes.get(eq.equation_set(), f);
+            let tape = eq.compiled().tape(eq.equation_set(), f);
             let (mut a, mut b) = (vec![f64::NAN; tape.outputs], vec![f64::NAN; tape.outputs]);
             tape.eval_with_magnitude(&inputs, &mut a, &mut b);
             v.extend(a);
@@ -767,7 +766,7 @@ impl Tapes {
     fn eval(&self, f: Function, s: &Sample, q: &[f64], qd: &[f64]) -> Vec<f64> {
         let mut m = self.model.borrow_mut();
         let eq = spec_mut(&mut m);
-        let len = eq.compiled().tapes().get(eq.equation_set(), f).outputs;
+        let len = eq.compiled().tape(eq.equation_set(), f).outputs;
         let mut out = vec![f64::NAN; len];
         eq.eval(f, s.t, q, qd, &mut out);
         out

@@ -344,27 +344,109 @@ impl Plan {
     }
 }
 
+/// The tapes of a model one function at a time: what every tape needs
+/// (the precomputed values, the parameters' positions, the factors shared
+/// across functions) made once, then the tape of any function when asked,
+/// the same as [`tapes`] makes (it makes them all from this plan). A
+/// caller that evaluates a few functions of a large model (a launch needs
+/// 8 of the 13 of each phase, not the Jacobians, most of the operations)
+/// pays only for those.
+pub struct TapePlan {
+    plan: Plan,
+    n: usize,
+    cas_len: usize,
+    gravity: Vec<Option<[Operand; 3]>>,
+}
+
+impl std::fmt::Debug for TapePlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TapePlan")
+            .field("phases", &self.phases())
+            .field("precomputed", &self.plan.hoisted.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl TapePlan {
+    /// The plan of the tapes of `m`.
+    pub fn new(cas: &Cas, m: &GenModel) -> TapePlan {
+        let plan = Plan::new(cas, m);
+        TapePlan {
+            gravity: gravity_operands(cas, m, &plan.hoisted),
+            plan,
+            n: m.dim(),
+            cas_len: cas.len(),
+        }
+    }
+
+    /// Number of phases (sets of equations).
+    pub fn phases(&self) -> usize {
+        self.plan.specs.len() / Function::ALL.len()
+    }
+
+    /// Body `k + 1` of the plan: the function `f` of `phase`.
+    fn body(&self, phase: usize, f: Function) -> usize {
+        let k = phase * Function::ALL.len() + f.index();
+        debug_assert_eq!(self.plan.specs[k].function, f);
+        k + 1
+    }
+
+    /// Number of outputs of `f` in `phase` (its tape's
+    /// [`Tape::outputs`](crate::tape::Tape::outputs)).
+    pub fn outputs(&self, phase: usize, f: Function) -> usize {
+        self.plan.specs[self.body(phase, f) - 1].len
+    }
+
+    /// The tape of `precompute`. `cas` is the arena the plan was made
+    /// from.
+    pub fn precompute(&self, cas: &Cas) -> Tape {
+        self.build(cas, 0)
+    }
+
+    /// The tape of `f` in `phase`. `cas` is the arena the plan was made
+    /// from.
+    pub fn tape(&self, cas: &Cas, phase: usize, f: Function) -> Tape {
+        self.build(cas, self.body(phase, f))
+    }
+
+    fn build(&self, cas: &Cas, k: usize) -> Tape {
+        cse::with_scratch(self.cas_len, |sc| self.plan.tape(cas, k, self.n, sc).0)
+    }
+
+    /// The CAS node of each precomputed value (see
+    /// [`ModelTapes::precomputed`]).
+    pub fn precomputed(&self) -> &[Id] {
+        &self.plan.hoisted
+    }
+
+    /// Where each set's gravity direction is found (see
+    /// [`ModelTapes::gravity`]).
+    pub fn gravity(&self) -> &[Option<[Operand; 3]>] {
+        &self.gravity
+    }
+}
+
 /// The tapes of every function of a model (what [`emit_model`] writes as
-/// Rust, without the text).
+/// Rust, without the text), in parallel.
 pub fn tapes(cas: &Cas, m: &GenModel) -> ModelTapes {
     use rayon::prelude::*;
-    let plan = Plan::new(cas, m);
-    let n = m.dim();
-    let mut all: Vec<Tape> = (0..plan.specs.len() + 1)
+    let plan = TapePlan::new(cas, m);
+    let bodies = plan.plan.specs.len() + 1;
+    let mut all: Vec<Tape> = (0..bodies)
         .into_par_iter()
-        .map(|k| cse::with_scratch(cas.len(), |sc| plan.tape(cas, k, n, sc).0))
+        .map(|k| plan.build(cas, k))
         .collect();
     let rest = all.split_off(1);
     let precompute = all.pop().unwrap_or_default();
     let mut phases = vec![Vec::new(); m.phases.len()];
-    for (spec, t) in plan.specs.iter().zip(rest) {
+    for (spec, t) in plan.plan.specs.iter().zip(rest) {
         phases[spec.phase].push(t);
     }
     ModelTapes {
         precompute,
         phases,
-        gravity: gravity_operands(cas, m, &plan.hoisted),
-        precomputed: plan.hoisted.clone(),
+        gravity: plan.gravity.clone(),
+        precomputed: plan.plan.hoisted.clone(),
     }
 }
 

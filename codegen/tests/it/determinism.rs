@@ -157,3 +157,44 @@ fn no_generated_function_nests_too_many_lets() {
         );
     }
 }
+
+/// A tape made alone from the plan ([`codegen::emit::TapePlan`], as a
+/// loaded spec makes the tapes of the functions outside a launch when
+/// first asked) is the tape [`codegen::emit::tapes`] makes with all the
+/// others, and the plan knows its number of outputs beforehand: for every
+/// function of every phase of every shipped spec.
+#[test]
+fn a_tape_made_alone_is_the_tape_made_with_the_others() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../model-spec");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 9, "{paths:?}");
+    for path in &paths {
+        let label = path.display().to_string();
+        let src = std::fs::read_to_string(path).unwrap();
+        let lw =
+            codegen::lower::lower(&codegen::spec::parse(&src, &label).unwrap(), &label).unwrap();
+        let all = codegen::emit::tapes(&lw.cas, &lw.model);
+        let plan = codegen::emit::TapePlan::new(&lw.cas, &lw.model);
+        assert_eq!(plan.phases(), all.phases.len(), "{label}");
+        assert_eq!(plan.precompute(&lw.cas), all.precompute, "{label}");
+        assert_eq!(plan.precomputed(), all.precomputed.as_slice(), "{label}");
+        assert_eq!(plan.gravity(), all.gravity.as_slice(), "{label}");
+        // Asked in the reverse order, so that no tape follows the one it
+        // follows in `tapes`.
+        for phase in (0..plan.phases()).rev() {
+            for &f in Function::ALL.iter().rev() {
+                let t = plan.tape(&lw.cas, phase, f);
+                assert_eq!(plan.outputs(phase, f), t.outputs, "{label} {phase} {f}");
+                assert!(
+                    t == *all.get(phase, f),
+                    "{label}, phase {phase}, {f}: tapes differ"
+                );
+            }
+        }
+    }
+}
