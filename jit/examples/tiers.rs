@@ -16,7 +16,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use codegen::emit::Function;
-use codegen::tape::{Dims, Inputs};
+use codegen::tape::Dims;
 use launcher_jit::{Native, Tier};
 
 fn main() {
@@ -74,15 +74,7 @@ fn run() -> Result<(), String> {
     // A + S at the start state.
     let set = 1.min(tapes.phases.len() - 1);
     let params: Vec<f64> = info.params.iter().map(|p| p.default).collect();
-    let mut pre = vec![0.0; tapes.n_pre()];
-    let none = Inputs {
-        params: &params,
-        pre: &[],
-        t: 0.0,
-        q: &[],
-        qd: &[],
-    };
-    tapes.precompute.eval(&none, &mut Vec::new(), &mut pre);
+    let pre = tapes.precompute_values(&params);
     // Off the start state a little (no coordinate at zero, where an
     // elementary function may take a short way), moving.
     let step = |k: usize| 0.01 * (k + 1) as f64;

@@ -193,7 +193,7 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
                 m.set_param(&p.name, v).unwrap();
             }
         }
-        let mut pre = vec![f64::NAN; tapes.n_pre()];
+        let pre = tapes.precompute_values(&params);
         let none = Inputs {
             params: &params,
             pre: &[],
@@ -201,7 +201,6 @@ fn compare(lw: &Lowered, mut m: Model, seed: u64) -> usize {
             q: &[],
             qd: &[],
         };
-        tapes.precompute.eval(&none, &mut slots, &mut pre);
         let mut pre2 = vec![f64::NAN; tapes.n_pre()];
         pre_program.eval(&none, &mut work, &mut pre2);
         assert!(pre.iter().zip(&pre2).all(|(a, b)| same(*a, *b)));

@@ -206,7 +206,6 @@ fn compare(lw: &Lowered, m: Model, seed: u64) {
         lw.params.iter().enumerate().map(|(i, &s)| (s, i)).collect();
     let mut rng = Rng::new(seed);
     let mut compared = 0usize;
-    let mut slots = Vec::new();
     for set in 0..PARAM_SETS {
         // Parameters: the defaults, then each scaled by a factor in
         // [0.8, 1.2] (zero defaults drawn in [0, 1]).
@@ -225,15 +224,7 @@ fn compare(lw: &Lowered, m: Model, seed: u64) {
                 }
             })
             .collect();
-        let mut pre = vec![f64::NAN; tapes.n_pre()];
-        let only_params = Inputs {
-            params: &values,
-            pre: &[],
-            t: 0.0,
-            q: &[],
-            qd: &[],
-        };
-        tapes.precompute.eval(&only_params, &mut slots, &mut pre);
+        let pre = tapes.precompute_values(&values);
         for phase in 0..lw.model.phases.len() {
             let (labels, roots) = phase_roots(lw, phase);
             for sample in 0..SAMPLES {

@@ -94,6 +94,22 @@ impl ModelTapes {
     pub fn n_pre(&self) -> usize {
         self.precompute.outputs
     }
+
+    /// The precomputed values for the parameter values `params`: the tape
+    /// `precompute` evaluated on them alone.
+    pub fn precompute_values(&self, params: &[f64]) -> Vec<f64> {
+        let mut pre = vec![0.0; self.n_pre()];
+        let only_params = crate::tape::Inputs {
+            params,
+            pre: &[],
+            t: 0.0,
+            q: &[],
+            qd: &[],
+        };
+        self.precompute
+            .eval(&only_params, &mut Vec::new(), &mut pre);
+        pre
+    }
 }
 
 /// The bodies of a model: body 0 is `precompute`, body `k + 1` the
@@ -354,7 +370,6 @@ impl Plan {
 pub struct TapePlan {
     plan: Plan,
     n: usize,
-    cas_len: usize,
     gravity: Vec<Option<[Operand; 3]>>,
 }
 
@@ -375,7 +390,6 @@ impl TapePlan {
             gravity: gravity_operands(cas, m, &plan.hoisted),
             plan,
             n: m.dim(),
-            cas_len: cas.len(),
         }
     }
 
@@ -410,7 +424,7 @@ impl TapePlan {
     }
 
     fn build(&self, cas: &Cas, k: usize) -> Tape {
-        cse::with_scratch(self.cas_len, |sc| self.plan.tape(cas, k, self.n, sc).0)
+        cse::with_scratch(cas.len(), |sc| self.plan.tape(cas, k, self.n, sc).0)
     }
 
     /// The CAS node of each precomputed value (see

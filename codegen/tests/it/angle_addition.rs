@@ -794,15 +794,7 @@ fn the_tapes_of_the_chain_formulation_compute_its_equations() {
     let low = lowered_chains(&loaded_chain(6), Chains::Absolute);
     let tapes = codegen::emit::tapes(&low.cas, &low.model);
     let params: Vec<f64> = low.model.info.params.iter().map(|p| p.default).collect();
-    let mut pre = vec![0.0; tapes.n_pre()];
-    let none = codegen::tape::Inputs {
-        params: &params,
-        pre: &[],
-        t: 0.0,
-        q: &[],
-        qd: &[],
-    };
-    tapes.precompute.eval(&none, &mut Vec::new(), &mut pre);
+    let pre = tapes.precompute_values(&params);
     let mut rng = Rng(0x0bad_c0de_dead_beef);
     let n = low.state.coords.len();
     for (p, phase) in low.model.phases.iter().enumerate() {
